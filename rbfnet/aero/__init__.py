@@ -1,0 +1,47 @@
+"""The built-in aerodynamic model hierarchy: stand-ins for the paper's Euler and RANS solvers.
+
+One interface for every level, cheapest first (``relative_cost`` per simulated second, the
+``indicial`` level = 1)::
+
+    quasi-steady      thin-airfoil theory with the pitch-rate term           (sanity level)
+    theodorsen        incompressible unsteady thin-airfoil theory, state space (exact oracle)
+    indicial          Leishman compressible attached-flow indicial model      (plays Euler)
+    beddoes-leishman  Leishman-Beddoes dynamic stall, NACA 0012 constants     (plays RANS)
+
+>>> from rbfnet import aero, maneuvers, Condition
+>>> cond = Condition(mach=0.3)
+>>> m = maneuvers.parse("harmonic-pitch:alpha0_deg=0,amp_deg=5,freq_hz=1,cycles=2").sample(1e-3)
+>>> loads = aero.get("indicial").simulate([m], cond)
+>>> loads.CN.shape
+(1, 2001)
+
+``beddoes-leishman`` is a semi-empirical model of viscous effects, not a RANS solution. An external
+solver (a CFD run that takes hours) plugs in as another :class:`AeroModel` whose ``run`` writes case
+folders, restarts them and caches results by the hash of (level, maneuver, mesh, time step).
+"""
+
+from __future__ import annotations
+
+import difflib
+
+from .beddoes import BeddoesLeishman
+from .indicial import Indicial
+from .model import AeroModel, Loads, START_MODES
+from .quasisteady import QuasiSteady
+from .theodorsen import Theodorsen
+
+__all__ = ["AeroModel", "Loads", "REGISTRY", "get", "START_MODES"]
+
+#: level name -> model class, cheapest first
+REGISTRY: dict[str, type[AeroModel]] = {
+    cls.name: cls for cls in (QuasiSteady, Theodorsen, Indicial, BeddoesLeishman)
+}
+
+
+def get(name: str, **options) -> AeroModel:
+    """The model registered as ``name``, built with ``options``."""
+    if name not in REGISTRY:
+        close = difflib.get_close_matches(name, list(REGISTRY), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise KeyError(f"unknown aerodynamic model {name!r}{hint} (models: {', '.join(REGISTRY)})")
+    return REGISTRY[name](**options)

@@ -1,0 +1,341 @@
+"""Level 2, ``beddoes-leishman``: the Leishman-Beddoes dynamic-stall model (the paper's RANS).
+
+A semi-empirical surrogate for viscous effects, *not* a RANS solution: it adds to the compressible
+attached-flow model (:mod:`rbfnet.aero.indicial`) trailing-edge separation through a Kirchhoff
+separation point with boundary-layer and pressure lags, leading-edge separation at a critical
+normal force, and the lift and moment of the shed leading-edge vortex (Leishman & Beddoes 1989,
+J. AHS 34(3); discrete chain after OpenFAST UAMod=3). Time constants are in semichords
+(s = 2 V t / c). With NACA 0012 constants of set (A) (:data:`NACA0012_TABLE`, Leishman & Crouse 1989).
+
+The chain, per time step n:
+
+1. Attached flow: CN_pot = CN_c + CN_nc (indicial model with the airfoil's slope CNa and alpha0).
+2. Leading-edge pressure lag: CN' = CN_pot - D_p, D_p the deficiency of CN_pot with T_p.
+3. Effective separation angle: alpha_f = CN' / CNa + alpha0.
+4. Static separation point (Kirchhoff), mirrored about alpha0:
+   f = 1 - 0.3 exp((|alpha_f - alpha0| - da1) / S1) below da1 = alpha1 - alpha0,
+   f = 0.04 + 0.66 exp((da1 - |alpha_f - alpha0|) / S2) above; alpha1 is lowered by dalpha1 while the
+   angle moves back toward alpha0 (L-B 1989's downstroke delay of reattachment).
+5. Boundary-layer lag: f'' = f' - D_f, D_f the deficiency of f' with T_f = T_f0 / sigma1.
+6. CN_f = CNa (alpha_E - alpha0) ((1 + sqrt f'') / 2)^2 + CN_nc.
+7. Leading-edge separation when |CN'| > CN1 starts the vortex clock tau_v (semichords); while
+   0 < tau_v <= T_vl the vortex lift accumulates the increments of
+   C_V = CNa (alpha_E - alpha0) (1 - ((1 + sqrt f'') / 2)^2), decaying with T_v / sigma3; afterwards
+   it only decays. A new vortex is shed every T_vl + T_sh while LE separation persists,
+   T_sh = 2 (1 - f'') / St_sh.
+8. Moments about c/4: Cm_f = Cm0 + [K0 + K1 (1 - f'') + K2 sin(pi f''^m)] CN_fc (CN_fc the separated
+   circulatory normal force), Cm_v = -x_v (1 - cos(pi min(tau_v / T_vl, 1))) CN_v, plus the impulsive
+   and pitch-rate moments of the attached model.
+9. Chord force CC = eta CNa (alpha_E - alpha0) tan(alpha_E) sqrt(f'') (+ CD0 in drag).
+
+The time-constant modifiers are one documented rule set (:class:`Rules`, after OpenFAST UAMod=3;
+aero-models.md §1c.9): while f'' falls (separation) sigma1 = 1, or 1.75 / 2 (f'' above / below 0.7)
+under LE separation, and 2 when moving toward alpha0; while f'' rises (reattachment) sigma1 = 0.5,
+0.25 with a vortex on the chord, 0.75 when moving away from alpha0. sigma3 = 1 (2 toward alpha0)
+with the vortex on the chord, 3 (4 toward alpha0) once it has passed the trailing edge.
+
+Mach dependence: rows of set (A) at M = 0.3 ... 0.8 are interpolated linearly; below 0.3 the M = 0.3
+row is used. The table's constant CNa = 0.113/deg is replaced by the Prandtl-Glauert-consistent
+0.113 beta(0.3) / beta(M) per degree (aero-models.md §1c.5); rows at M >= 0.5 are unverified.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from ..conditions import Condition
+from ..maneuvers import Kinematics
+from .indicial import attached_flow, body_to_wind
+from .lag import deficiency, ramp_gain
+from .model import AeroModel, Loads, transfer_moment
+
+__all__ = ["BeddoesLeishman", "Params", "Rules", "NACA0012_TABLE", "params_at", "static_separation"]
+
+_DEG = math.pi / 180.0
+
+#: NACA 0012 set (A) (Leishman & Crouse 1989, as transcribed in laurapla/BLcode2.0; aero-models.md
+#: §1c.5). Angles in degrees, time constants in semichords. CNa column: per degree, as printed.
+NACA0012_TABLE = {
+    #      CNa    alpha0 Cm0     alpha1 dalpha1 S1    S2    K0      K1      K2     Tp   Tf   eta    CN1   Tv   Tvl
+    0.30: (0.113, 0.17, -0.0037, 15.25, 2.1, 3.0, 2.3, 0.0025, -0.135, 0.04, 1.7, 3.0, 0.965, 1.45, 6.0, 7.0),
+    0.40: (0.113, 0.17, -0.0037, 12.5, 2.0, 3.25, 1.6, 0.006, -0.135, 0.05, 1.8, 2.5, 0.96, 1.2, 6.0, 9.0),
+    0.50: (0.113, 0.17, -0.0037, 10.5, 1.45, 3.5, 1.2, 0.02, -0.125, 0.04, 2.0, 2.2, 0.96, 1.05, 6.0, 9.0),
+    0.60: (0.113, 0.17, -0.0037, 8.5, 1.0, 4.0, 0.7, 0.038, -0.12, 0.04, 2.5, 2.0, 0.96, 0.92, 6.0, 9.0),
+    0.70: (0.113, 0.17, -0.0037, 5.6, 0.8, 4.5, 0.5, 0.03, -0.09, 0.15, 3.0, 2.0, 0.96, 0.68, 6.0, 9.0),
+    0.75: (0.113, 0.17, -0.0037, 3.5, 0.2, 3.5, 0.8, 0.001, -0.13, -0.02, 3.3, 2.0, 0.955, 0.5, 6.0, 9.0),
+    0.80: (0.113, 0.17, -0.0037, 0.7, 0.1, 0.7, 0.18, -0.01, 0.02, -0.01, 4.3, 2.0, 0.955, 0.18, 4.0, 9.0),
+}
+_COLUMNS = ("cna", "alpha0", "cm0", "alpha1", "dalpha1", "s1", "s2", "k0", "k1", "k2", "tp", "tf", "eta", "cn1", "tv", "tvl")
+_ANGLES = {"alpha0", "alpha1", "dalpha1", "s1", "s2"}
+VERIFIED_MAX_MACH = 0.45
+
+
+@dataclass(frozen=True)
+class Params:
+    """Airfoil constants of the B-L model; angles in radians, times in semichords, cna per radian."""
+
+    cna: float
+    alpha0: float
+    cm0: float
+    alpha1: float
+    dalpha1: float
+    s1: float
+    s2: float
+    k0: float
+    k1: float
+    k2: float
+    tp: float
+    tf: float
+    eta: float
+    cn1: float
+    tv: float
+    tvl: float
+    m: float = 2.0  # exponent of f'' in the centre-of-pressure law (L-B 1989)
+    st_sh: float = 0.19  # Strouhal number of vortex shedding
+    x_v: float = 0.2  # travel of the vortex centre of pressure (fraction of chord) over T_vl
+    cd0: float = 0.0  # drag at zero lift added to CD (0: pressure drag, as in McAlister's CD)
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Rules:
+    """Time-constant modifiers sigma1 (T_f = T_f0 / sigma1) and sigma3 (T_v = T_v0 / sigma3)."""
+
+    sep: float = 1.0  # f'' falling, no LE separation
+    sep_le_attached: float = 1.75  # f'' falling, LE separated, f'' > 0.7
+    sep_le_separated: float = 2.0  # f'' falling, LE separated, f'' <= 0.7
+    sep_toward: float = 2.0  # f'' falling while the angle moves toward alpha0
+    reattach: float = 0.5  # f'' rising
+    reattach_vortex: float = 0.25  # f'' rising, vortex over the chord
+    reattach_away: float = 0.75  # f'' rising while moving away from alpha0
+    vortex_on_chord: float = 1.0  # sigma3, 0 < tau_v <= T_vl
+    vortex_on_chord_toward: float = 2.0
+    vortex_wake: float = 3.0  # sigma3 otherwise
+    vortex_wake_toward: float = 4.0
+    moment_force: str = "separated"  # CN in the Kirchhoff moment law: "separated" or "attached"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def params_at(mach: float, **overrides: float) -> Params:
+    """Set (A) at Mach ``mach`` (rows interpolated, see module docstring), with overrides in SI/rad."""
+    machs = sorted(NACA0012_TABLE)
+    if mach > machs[-1] + 1e-9:
+        raise ValueError(f"beddoes-leishman: no NACA 0012 constants above M = {machs[-1]}, got M = {mach}")
+    m = min(max(mach, machs[0]), machs[-1])
+    rows = np.array([NACA0012_TABLE[k] for k in machs])
+    vals = {c: float(np.interp(m, machs, rows[:, j])) for j, c in enumerate(_COLUMNS)}
+    beta = lambda x: math.sqrt(1.0 - x * x)  # noqa: E731
+    vals["cna"] = vals["cna"] * beta(0.3) / beta(mach)  # Prandtl-Glauert-consistent slope, per degree
+    vals["cna"] /= _DEG
+    for c in _ANGLES:
+        vals[c] *= _DEG
+    unknown = set(overrides) - set(Params.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"beddoes-leishman: unknown constants {sorted(unknown)}")
+    vals.update({k: float(v) for k, v in overrides.items()})
+    return Params(**vals)
+
+
+def static_separation(alpha: np.ndarray, p: Params, alpha1: np.ndarray | float | None = None) -> np.ndarray:
+    """Kirchhoff separation point f(alpha) in [0.04, 1], mirrored about alpha0 (step 4)."""
+    a1 = p.alpha1 if alpha1 is None else alpha1
+    d = np.abs(alpha - p.alpha0)
+    da1 = a1 - p.alpha0
+    below = 1.0 - 0.3 * np.exp(np.minimum(d - da1, 0.0) / p.s1)
+    above = 0.04 + 0.66 * np.exp(np.minimum(da1 - d, 0.0) / p.s2)
+    return np.where(d <= da1, below, above)
+
+
+def static_normal_force(alpha: np.ndarray, p: Params) -> np.ndarray:
+    """Steady CN(alpha) of the model: CNa (alpha - alpha0) ((1 + sqrt f) / 2)^2."""
+    f = static_separation(alpha, p)
+    return p.cna * (alpha - p.alpha0) * (0.5 * (1.0 + np.sqrt(f))) ** 2
+
+
+#: batches up to this size run the sequential chain as a plain Python loop per motion (about
+#: 2 us per step); larger ones as a NumPy loop over time vectorised across the batch
+PYTHON_CHAIN_MAX_BATCH = 24
+
+
+def _chain_python(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v, g_v):
+    """Steps 5 and 7 for each motion in turn, scalar Python (fast for small batches).
+
+    sigma1 index k: 0 sep, 1 sep + LE separated (f'' <= 0.7), 2 sep + LE (f'' > 0.7), 3 sep toward
+    alpha0, 4 reattach with vortex on chord, 5 reattach toward alpha0, 6 reattach away.
+    sigma3 index j: 0 on chord, 1 on chord toward alpha0, 2 wake, 3 wake toward alpha0.
+    Returns (f'', tau_v, CN_v), (batch, time) each. Must equal :func:`_chain_numpy`.
+    """
+    B, N = f_prime.shape
+    out = np.empty((3, B, N))
+    e_f, g_f, e_v, g_v = (list(map(float, x)) for x in (e_f, g_f, e_v, g_v))
+    sqrt = math.sqrt
+    two_tvl = 2.0 * tvl
+    for b in range(B):
+        fpr, tw_l, le_l, cc_l = f_prime[b].tolist(), toward[b].tolist(), lesf[b].tolist(), cn_circ[b].tolist()
+        fpp_o, tau_o, cnv_o = [0.0] * N, [0.0] * N, [0.0] * N
+        f_prev = fpp = fpr[0]
+        d_f = 0.0
+        tau = ds if le_l[0] else 0.0
+        cnv = 0.0
+        kn = 0.5 * (1.0 + sqrt(fpp))
+        cv_prev = cc_l[0] * (1.0 - kn * kn)
+        fpp_o[0], tau_o[0] = fpp, tau
+        for n in range(1, N):
+            fp, tw, le = fpr[n], tw_l[n], le_l[n]
+            if fp < fpp:
+                k = 3 if tw else ((1 if fpp <= 0.7 else 2) if le else 0)
+            else:
+                k = 4 if 0.0 < tau <= tvl else (5 if tw else 6)
+            d_f = e_f[k] * d_f + g_f[k] * (fp - f_prev)
+            f2 = fp - d_f
+            f2 = 0.0 if f2 < 0.0 else (1.0 if f2 > 1.0 else f2)
+            if le or 0.0 < tau < two_tvl:
+                tau += ds
+                if le and tau > tvl + 2.0 * (1.0 - f2) / st_sh:
+                    tau = 0.0
+            else:
+                tau = 0.0
+            kn = 0.5 * (1.0 + sqrt(f2))
+            c = cc_l[n]
+            cv = c * (1.0 - kn * kn)
+            if tau > tvl:
+                cnv = e_v[3 if tw else 2] * cnv
+            else:
+                j = 1 if tw else 0
+                cnv = e_v[j] * cnv
+                if tau > 0.0:
+                    cnv += g_v[j] * (cv - cv_prev)
+            if cnv * c < 0.0:
+                cnv = 0.0
+            fpp_o[n], tau_o[n], cnv_o[n] = f2, tau, cnv
+            f_prev, fpp, cv_prev = fp, f2, cv
+        out[0, b], out[1, b], out[2, b] = fpp_o, tau_o, cnv_o
+    return out[0], out[1], out[2]
+
+
+def _chain_numpy(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v, g_v):
+    """Steps 5 and 7 as a loop over time vectorised across the batch (see :func:`_chain_python`)."""
+    B, N = f_prime.shape
+    fpp, tau, cnv = np.empty((B, N)), np.empty((B, N)), np.empty((B, N))
+    sgn = np.sign(cn_circ)
+    f_prev = f_prime[:, 0].copy()
+    fpp_prev = f_prev.copy()
+    d_f = np.zeros(B)
+    tau_n = np.where(lesf[:, 0], ds, 0.0)
+    cnv_n = np.zeros(B)
+    kn = 0.5 * (1.0 + np.sqrt(fpp_prev))
+    cv_prev = cn_circ[:, 0] * (1.0 - kn * kn)
+    fpp[:, 0], tau[:, 0], cnv[:, 0] = fpp_prev, tau_n, cnv_n
+    tw_i = toward.astype(np.int64)
+    k_sep0 = np.where(toward, 3, np.where(lesf, 1, 0))
+    le_free = lesf & ~toward  # where f'' > 0.7 turns index 1 into 2
+    k_att0 = 6 - tw_i
+    for n in range(1, N):
+        fp = f_prime[:, n]
+        on_chord = (tau_n > 0.0) & (tau_n <= tvl)
+        k_sep = k_sep0[:, n] + (le_free[:, n] & (fpp_prev > 0.7))
+        k = np.where(fp < fpp_prev, k_sep, np.where(on_chord, 4, k_att0[:, n]))
+        d_f = e_f[k] * d_f + g_f[k] * (fp - f_prev)
+        fpp_n = np.clip(fp - d_f, 0.0, 1.0)
+        le = lesf[:, n]
+        tau_n = np.where(le | ((tau_n > 0.0) & (tau_n < 2.0 * tvl)), tau_n + ds, 0.0)
+        tau_n[le & (tau_n > tvl + 2.0 * (1.0 - fpp_n) / st_sh)] = 0.0  # shed the next vortex
+        kn = 0.5 * (1.0 + np.sqrt(fpp_n))
+        cv = cn_circ[:, n] * (1.0 - kn * kn)
+        wake = tau_n > tvl
+        j = 2 * wake + tw_i[:, n]
+        cnv_n = e_v[j] * cnv_n + (g_v[j] * (cv - cv_prev)) * ((tau_n > 0.0) & ~wake)
+        cnv_n[cnv_n * sgn[:, n] < 0.0] = 0.0
+        fpp[:, n], tau[:, n], cnv[:, n] = fpp_n, tau_n, cnv_n
+        f_prev, fpp_prev, cv_prev = fp, fpp_n, cv
+    return fpp, tau, cnv
+
+
+class BeddoesLeishman(AeroModel):
+    """Leishman-Beddoes dynamic stall, NACA 0012 constants (a semi-empirical viscous surrogate)."""
+
+    name = "beddoes-leishman"
+    relative_cost = 5.0
+    fidelity = "high"
+    description = "Leishman-Beddoes dynamic-stall model, NACA 0012 (stands in for RANS CFD; semi-empirical)"
+    min_mach = 0.05
+    max_mach = 0.8
+
+    def __init__(self, params: Params | dict | None = None, rules: Rules | dict | None = None, rule: str = "exact"):
+        self._params = params if isinstance(params, Params) else None
+        self._overrides = dict(params) if isinstance(params, dict) else {}
+        self.rules = rules if isinstance(rules, Rules) else Rules(**(rules or {}))
+        if self.rules.moment_force not in ("separated", "attached"):
+            raise ValueError(f"moment_force must be 'separated' or 'attached', got {self.rules.moment_force!r}")
+        self.rule = rule
+
+    def params(self, cond: Condition) -> Params:
+        """The constants used at this condition."""
+        if self._params is not None:
+            return self._params
+        if cond.mach > VERIFIED_MAX_MACH:
+            warnings.warn(
+                f"beddoes-leishman: NACA 0012 constants at M = {cond.mach:.2f} are unverified "
+                "(no dynamic-stall measurements above M = 0.3 back them)",
+                stacklevel=3,
+            )
+        return params_at(cond.mach, **self._overrides)
+
+    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
+        p = self.params(cond)
+        r = self.rules
+        att = attached_flow(kin, cond, start, cna=p.cna, alpha0=p.alpha0, rule=self.rule)
+        fr = att.frame
+        ds = fr.ds
+        B = kin.batch
+
+        # steps 2-4, all linear or memoryless: vectorised over (batch, time)
+        cn_pot = att.cn_pot
+        rest = None if fr.rest_alpha_34 is None else p.cna * (fr.rest_alpha_34 - p.alpha0)
+        cn_prime = cn_pot - deficiency(cn_pot, ds / p.tp, 1.0, rest, self.rule)
+        alpha_f = cn_prime / p.cna + p.alpha0
+        rel = fr.alpha_34 - p.alpha0
+        toward = rel * np.gradient(fr.alpha_34, axis=1) < 0.0  # moving back toward alpha0
+        f_prime = static_separation(alpha_f, p, np.where(toward, p.alpha1 - p.dalpha1, p.alpha1))
+        lesf = np.abs(cn_prime) > p.cn1
+        cn_circ = p.cna * (att.alpha_e - p.alpha0)  # attached circulatory normal force
+
+        # steps 5 and 7: the state-dependent lags, one step at a time
+        # sigma1 and sigma3 take a few values: tabulate their (E, G) once and index them per step
+        s1_vals = np.array([r.sep, r.sep_le_separated, r.sep_le_attached, r.sep_toward,
+                            r.reattach_vortex, r.reattach, r.reattach_away])
+        s3_vals = np.array([r.vortex_on_chord, r.vortex_on_chord_toward, r.vortex_wake, r.vortex_wake_toward])
+        tables = ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
+        chain = _chain_python if B <= PYTHON_CHAIN_MAX_BATCH else _chain_numpy
+        fpp, tau, cnv = chain(f_prime, toward, lesf, cn_circ, ds, p.tvl, p.st_sh, *tables)
+
+        # steps 6, 8, 9: outputs, vectorised
+        kn = (0.5 * (1.0 + np.sqrt(fpp))) ** 2
+        cn_fc = cn_circ * kn
+        cn = cn_fc + att.cn_nc + cnv
+        xcp = p.k0 + p.k1 * (1.0 - fpp) + p.k2 * np.sin(math.pi * fpp**p.m)
+        cm_f = p.cm0 + xcp * (cn_fc if r.moment_force == "separated" else cn_circ)
+        cm_v = -p.x_v * (1.0 - np.cos(math.pi * np.minimum(tau / p.tvl, 1.0))) * cnv
+        cm_c4 = cm_f + cm_v + att.cm_nc + att.cm_qc
+        cc = p.eta * cn_circ * np.tan(att.alpha_e) * np.sqrt(fpp)
+        cl, cd = body_to_wind(cn, cc, kin.theta)
+        cd = cd + p.cd0
+        cm = transfer_moment(cm_c4, cn, 0.25, cond.moment_ref_xc)
+        return Loads(
+            CN=cn, Cm=cm, CL=cl, CD=cd, CC=cc, lengths=kin.lengths.copy(),
+            states={"f2": fpp, "f1": f_prime, "tau_v": tau, "cn_v": cnv, "cn_prime": cn_prime, "alpha_e": att.alpha_e},
+        )
+
+    def with_params(self, **changes) -> "BeddoesLeishman":
+        """A copy with some constants replaced (for tuning on calibration data)."""
+        if self._params is not None:
+            return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule)
+        return BeddoesLeishman({**self._overrides, **changes}, self.rules, self.rule)

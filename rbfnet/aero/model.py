@@ -1,0 +1,159 @@
+"""The one interface of the aerodynamic model hierarchy, and the kinematics every level shares.
+
+``model.simulate(motions, condition) -> Loads`` for a batch of motions sampled with one time step.
+Each level declares ``relative_cost`` (the cost of one simulated second relative to the
+``indicial`` level, which plays the paper's Euler solver; ``beddoes-leishman`` plays RANS at the
+paper's Euler/RANS cost ratio of about 1:5, Ghoreyshi et al. 2013 §4.2) so that multi-fidelity
+cost savings can be accounted for, and ``fidelity`` ("low" / "high" / "oracle").
+
+An external, long-running solver (CFD) implements the same interface; it is expected to run
+cases in folders and cache results, see ``rbfnet.aero`` module docs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..conditions import Condition
+from ..maneuvers import Kinematics, Motion
+
+__all__ = ["Loads", "AeroModel", "Frame", "START_MODES"]
+
+#: "steady": the flow is in equilibrium with the first sample, rates included (no start-up
+#: transient). "impulsive": the body was at rest at theta(0), h(0) and starts moving at t = 0
+#: (the CFD practice of the paper, which produces its initial jump).
+START_MODES = ("steady", "impulsive")
+
+
+@dataclass
+class Loads:
+    """Simulated loads of a batch, (batch, time) arrays, dimensionless coefficients.
+
+    ``CN`` along the body normal, ``CC`` along the chord toward the leading edge, ``CL``/``CD``
+    normal / parallel to the free stream, ``Cm`` nose-up about ``condition.moment_ref_xc``.
+    ``states`` holds internal model variables (e.g. separation point) for diagnostics.
+    """
+
+    CN: np.ndarray
+    Cm: np.ndarray
+    CL: np.ndarray
+    lengths: np.ndarray
+    CD: np.ndarray | None = None
+    CC: np.ndarray | None = None
+    states: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def channels(self) -> dict[str, np.ndarray]:
+        """The load coefficients present, name -> (batch, time)."""
+        out = {"CN": self.CN, "Cm": self.Cm, "CL": self.CL}
+        if self.CD is not None:
+            out["CD"] = self.CD
+        if self.CC is not None:
+            out["CC"] = self.CC
+        return out
+
+    def item(self, b: int) -> dict[str, np.ndarray]:
+        """Motion b's loads, cut to its own length: name -> (time,)."""
+        n = int(self.lengths[b])
+        return {k: v[b, :n] for k, v in self.channels().items()}
+
+
+@dataclass
+class Frame:
+    """Kinematics seen by the airfoil, (batch, time) arrays, SI and radians.
+
+    Attributes:
+        alpha_c4: angle of the normal velocity at the quarter chord,
+            theta - atan(h_dot / V) + theta_dot c (1/4 - x_p) / V (rad).
+        q: nondimensional pitch rate theta_dot c / V.
+        alpha_34: angle at the three-quarter chord, alpha_c4 + q / 2 (rad).
+        ds: step in semichords, 2 V dt / c.
+    """
+
+    alpha_c4: np.ndarray
+    q: np.ndarray
+    alpha_34: np.ndarray
+    ds: float
+    dt: float
+    rest_alpha_c4: np.ndarray | None  # (batch,) before t = 0, impulsive start only
+    rest_q: np.ndarray | None
+    rest_alpha_34: np.ndarray | None
+
+    @classmethod
+    def build(cls, kin: Kinematics, cond: Condition, start: str = "steady", linear: bool = False) -> "Frame":
+        if start not in START_MODES:
+            raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
+        V, c = cond.velocity_mps, cond.chord_m
+        plunge = -(kin.h_dot / V if linear else np.arctan(kin.h_dot / V))
+        alpha_c4 = kin.theta + plunge + kin.theta_dot * c * (0.25 - cond.pivot_xc) / V
+        q = kin.theta_dot * c / V
+        rest = None if start == "steady" else kin.theta[:, 0].copy()
+        return cls(
+            alpha_c4=alpha_c4,
+            q=q,
+            alpha_34=alpha_c4 + 0.5 * q,
+            ds=2.0 * V * kin.dt / c,
+            dt=kin.dt,
+            rest_alpha_c4=rest,
+            rest_q=None if rest is None else np.zeros_like(rest),
+            rest_alpha_34=rest,
+        )
+
+
+class AeroModel:
+    """Base class of a level of the hierarchy.
+
+    Subclasses set ``name``, ``relative_cost``, ``fidelity`` and implement :meth:`run`.
+    """
+
+    name: ClassVar[str] = ""
+    relative_cost: ClassVar[float] = 1.0
+    fidelity: ClassVar[str] = "low"
+    description: ClassVar[str] = ""
+    #: below this Mach number a compressible level refuses to run (see aero-models.md pitfall 2)
+    min_mach: ClassVar[float] = 0.0
+    max_mach: ClassVar[float] = 1.0
+
+    def simulate(
+        self,
+        motions: "Kinematics | Motion | list[Motion]",
+        condition: Condition,
+        start: str = "steady",
+    ) -> Loads:
+        """Loads of a batch of motions at one flight condition.
+
+        Args:
+            motions: a :class:`Kinematics` batch, one :class:`Motion`, or a list of motions with a
+                common time step.
+            condition: the flight condition.
+            start: "steady" or "impulsive", see :data:`START_MODES`.
+
+        Returns:
+            :class:`Loads` with (batch, time) arrays; entries past each motion's length are padding.
+        """
+        kin = motions if isinstance(motions, Kinematics) else Kinematics.stack(motions)
+        if not self.min_mach <= condition.mach <= self.max_mach:
+            raise ValueError(
+                f"model {self.name!r} is valid for {self.min_mach} <= M <= {self.max_mach}, got M = {condition.mach}"
+                + ("; use 'theodorsen' for incompressible flow" if condition.mach < self.min_mach else "")
+            )
+        return self.run(kin, condition, start)
+
+    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:  # pragma: no cover
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"<aero model {self.name} (cost {self.relative_cost}, {self.fidelity})>"
+
+
+def transfer_moment(cm_about: np.ndarray, cn: np.ndarray, from_xc: float, to_xc: float) -> np.ndarray:
+    """Move a pitching moment (nose-up, per c) from one chord station to another.
+
+    A normal force ahead of the new point pitches the nose up: Cm_to = Cm_from + CN (to - from).
+    """
+    if math.isclose(from_xc, to_xc):
+        return cm_about
+    return cm_about + cn * (to_xc - from_xc)

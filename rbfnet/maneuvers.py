@@ -39,6 +39,7 @@ __all__ = [
     "parse",
     "describe",
     "smoothstep",
+    "parse_list",
 ]
 
 _DEG = math.pi / 180.0
@@ -734,3 +735,52 @@ def describe() -> str:
             keys.append(key if par.default is _REQUIRED else f"{key}={_fmt(par.default) if par.default is not None else 'auto'}")
         lines.append(f"  {kind}: {cls.summary}\n      keys: {', '.join(keys)}")
     return "\n".join(lines)
+
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def parse_list(items, condition: Condition | None = None, where: str = "maneuvers") -> list[tuple[str, Maneuver]]:
+    """Named maneuvers from a list (e.g. a YAML file's content).
+
+    Each item is a spec string, a mapping ``{name: ..., spec: ...}``, or a mapping with ``kind`` and
+    keys; a mapping ``{name: spec, ...}`` is accepted too. Unnamed maneuvers are named ``NN_kind``.
+
+    Raises:
+        ManeuverError: naming ``where`` and the item index for anything malformed or duplicated.
+    """
+    if isinstance(items, Mapping) and "kind" not in items and "spec" not in items:
+        items = [{"name": k, "spec": v} for k, v in items.items()]
+    if isinstance(items, (str, Mapping)):
+        items = [items]
+    if not isinstance(items, (list, tuple)) or not items:
+        raise ManeuverError(f"{where}: expected a non-empty list of maneuvers, got {type(items).__name__}")
+    out: list[tuple[str, Maneuver]] = []
+    for i, item in enumerate(items):
+        label = f"{where}: item {i + 1}"
+        name = None
+        if isinstance(item, Mapping):
+            item = dict(item)
+            name = item.pop("name", None)
+            if "spec" in item:
+                spec = item.pop("spec")
+                if item:
+                    raise ManeuverError(f"{label}: unexpected keys {sorted(item)} beside 'spec'")
+            else:
+                spec = item
+        else:
+            spec = item
+        try:
+            m = parse(spec, condition)
+        except ManeuverError as exc:
+            raise ManeuverError(f"{label}: {exc}") from None
+        if name is None:
+            kind = m.kind if not isinstance(m, Sum) else "+".join(p.kind for p in m.parts)
+            name = f"{i + 1:02d}_{kind.replace('+', '_')}"
+        name = str(name)
+        if not _NAME.match(name):
+            raise ManeuverError(f"{label}: name {name!r} must be letters, digits, '_', '-', '.' (it names a file)")
+        if any(name == n for n, _ in out):
+            raise ManeuverError(f"{label}: name {name!r} used twice")
+        out.append((name, m))
+    return out

@@ -68,7 +68,7 @@ def plot_loops(models: dict, frames, out: Path) -> list[Path]:
                 ax.set_xlabel("alpha (deg)", fontsize=8)
             fig.tight_layout()
             p = out / f"loops_{split}_{page // 12 + 1}.png"
-            fig.savefig(p, dpi=90)
+            fig.savefig(p, dpi=70)
             plt.close(fig)
             paths.append(p)
     return paths

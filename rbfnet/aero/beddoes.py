@@ -69,6 +69,13 @@ NACA0012_TABLE = {
     0.75: (0.113, 0.17, -0.0037, 3.5, 0.2, 3.5, 0.8, 0.001, -0.13, -0.02, 3.3, 2.0, 0.955, 0.5, 6.0, 9.0),
     0.80: (0.113, 0.17, -0.0037, 0.7, 0.1, 0.7, 0.18, -0.01, 0.02, -0.01, 4.3, 2.0, 0.955, 0.18, 4.0, 9.0),
 }
+#: the M = 0.3 row re-tuned on the 45 *calibration* frames of McAlister et al. (1982)
+#: (``python scripts/validate_hierarchy.py --tune``: coordinate descent of the median RMSE of CL
+#: and Cm; the 21 validation frames were never used). Table units; x_v is not a table column.
+#: Median calibration RMSE CL / Cm: published row 0.112 / 0.0276, calibrated 0.095 / 0.0231.
+CALIBRATED_M03 = {"tvl": 6.37, "tf": 2.9325, "tp": 1.955, "tv": 3.57, "s1": 2.9325, "s2": 1.61,
+                  "k1": -0.11475, "k2": 0.028, "x_v": 0.14}
+CONSTANT_SETS = ("calibrated", "published")
 _COLUMNS = ("cna", "alpha0", "cm0", "alpha1", "dalpha1", "s1", "s2", "k0", "k1", "k2", "tp", "tf", "eta", "cn1", "tv", "tvl")
 _ANGLES = {"alpha0", "alpha1", "dalpha1", "s1", "s2"}
 VERIFIED_MAX_MACH = 0.45
@@ -124,19 +131,39 @@ class Rules:
         return asdict(self)
 
 
-def params_at(mach: float, **overrides: float) -> Params:
-    """Set (A) at Mach ``mach`` (rows interpolated, see module docstring), with overrides in SI/rad."""
+def params_at(mach: float, constants: str = "calibrated", **overrides: float) -> Params:
+    """Set (A) at Mach ``mach`` (rows interpolated, see module docstring), with overrides in SI/rad.
+
+    ``constants``: "calibrated" (the M = 0.3 row tuned on McAlister calibration frames,
+    :data:`CALIBRATED_M03`) or "published" (the table as printed).
+    """
+    if constants not in CONSTANT_SETS:
+        raise ValueError(f"beddoes-leishman: constants must be one of {CONSTANT_SETS}, got {constants!r}")
     machs = sorted(NACA0012_TABLE)
     if mach > machs[-1] + 1e-9:
         raise ValueError(f"beddoes-leishman: no NACA 0012 constants above M = {machs[-1]}, got M = {mach}")
     m = min(max(mach, machs[0]), machs[-1])
-    rows = np.array([NACA0012_TABLE[k] for k in machs])
+    table = dict(NACA0012_TABLE)
+    extra = {}
+    if constants == "calibrated":
+        row = list(table[0.30])
+        for key, v in CALIBRATED_M03.items():
+            if key in _COLUMNS:
+                row[_COLUMNS.index(key)] = v
+            else:
+                extra[key] = v
+        table[0.30] = tuple(row)
+    rows = np.array([table[k] for k in machs])
     vals = {c: float(np.interp(m, machs, rows[:, j])) for j, c in enumerate(_COLUMNS)}
     beta = lambda x: math.sqrt(1.0 - x * x)  # noqa: E731
     vals["cna"] = vals["cna"] * beta(0.3) / beta(mach)  # Prandtl-Glauert-consistent slope, per degree
     vals["cna"] /= _DEG
     for c in _ANGLES:
         vals[c] *= _DEG
+    for key, v in extra.items():
+        # non-table constants calibrated at M = 0.3 fade out linearly by the next row (M = 0.4)
+        w = float(np.clip((0.4 - m) / 0.1, 0.0, 1.0))
+        vals[key] = w * v + (1 - w) * Params.__dataclass_fields__[key].default
     unknown = set(overrides) - set(Params.__dataclass_fields__)
     if unknown:
         raise ValueError(f"beddoes-leishman: unknown constants {sorted(unknown)}")
@@ -269,7 +296,11 @@ class BeddoesLeishman(AeroModel):
     min_mach = 0.05
     max_mach = 0.8
 
-    def __init__(self, params: Params | dict | None = None, rules: Rules | dict | None = None, rule: str = "exact"):
+    def __init__(self, params: Params | dict | None = None, rules: Rules | dict | None = None, rule: str = "exact",
+                 constants: str = "calibrated"):
+        if constants not in CONSTANT_SETS:
+            raise ValueError(f"beddoes-leishman: constants must be one of {CONSTANT_SETS}, got {constants!r}")
+        self.constants = constants
         self._params = params if isinstance(params, Params) else None
         self._overrides = dict(params) if isinstance(params, dict) else {}
         self.rules = rules if isinstance(rules, Rules) else Rules(**(rules or {}))
@@ -287,7 +318,7 @@ class BeddoesLeishman(AeroModel):
                 "(no dynamic-stall measurements above M = 0.3 back them)",
                 stacklevel=3,
             )
-        return params_at(cond.mach, **self._overrides)
+        return params_at(cond.mach, self.constants, **self._overrides)
 
     def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
         p = self.params(cond)
@@ -337,5 +368,5 @@ class BeddoesLeishman(AeroModel):
     def with_params(self, **changes) -> "BeddoesLeishman":
         """A copy with some constants replaced (for tuning on calibration data)."""
         if self._params is not None:
-            return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule)
-        return BeddoesLeishman({**self._overrides, **changes}, self.rules, self.rule)
+            return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule, self.constants)
+        return BeddoesLeishman({**self._overrides, **changes}, self.rules, self.rule, self.constants)

@@ -1,0 +1,175 @@
+"""The recurrent RBF network: the one-step NARX map of Eq. (4) and its closed-loop rollout.
+
+    y[k+1] = W phi(x_k) + L x_k + b,      x_k = [y[k..k-n+1], u[k+lead..k-n+1]]   (windowing)
+
+phi is the Gaussian RBF layer (:mod:`rbfnet.rbf`); ``L x_k`` is the linear term on the regressor
+(on by default: in attached flow the linear part carries most of the map, and without it free
+runs drift). Everything here is in standardised units and knows nothing of files.
+
+Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
+rollout is warm-started with the first n outputs (given, or the steady state of the map) and then
+for k = n-1, ..., T-2 computes y^[k+1] = step(x^_k). Because the input part of every regressor is
+known in advance, its share of the RBF distances and of the linear term is computed for all k in
+one batched product before the loop; the loop only handles the n p output lags.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .rbf import RBFLayer
+from .windowing import regressor_dim, regressors
+
+__all__ = ["NARX", "RolloutDiverged"]
+
+
+class RolloutDiverged(RuntimeError):
+    """A free run left its bound or produced NaN."""
+
+    def __init__(self, step: int, message: str):
+        self.step = step
+        super().__init__(message)
+
+
+class NARX(nn.Module):
+    """One-step map and closed-loop rollout.
+
+    Args:
+        n_out: outputs p (2: CN, Cm).
+        n_in: inputs m per time step.
+        n_lags: n.
+        n_centers: K RBF centres.
+        width: "center" or "dim" (see :class:`RBFLayer`).
+        linear: include the linear term L x.
+        lead: 1 to give the map u[k+1] as well (default), 0 for the paper's Eq. (4).
+    """
+
+    def __init__(self, n_out: int, n_in: int, n_lags: int = 4, n_centers: int = 32, width: str = "center",
+                 linear: bool = True, lead: int = 1):
+        super().__init__()
+        self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
+        self.n_centers, self.width, self.linear = n_centers, width, linear
+        self.dim = regressor_dim(n_lags, n_out, n_in, lead)
+        self.rbf = RBFLayer(self.dim, n_centers, width)
+        self.head = nn.Linear(n_centers, n_out)
+        self.lin = nn.Linear(self.dim, n_out, bias=False) if linear else None
+        nn.init.zeros_(self.head.weight)
+        nn.init.zeros_(self.head.bias)
+        if self.lin is not None:
+            nn.init.zeros_(self.lin.weight)
+
+    # -- the map ------------------------------------------------------------------------------
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """(..., D) -> (..., K [+ D] + 1): what the head combines linearly (for ridge fits)."""
+        parts = [self.rbf(x)]
+        if self.linear:
+            parts.append(x)
+        parts.append(torch.ones_like(x[..., :1]))
+        return torch.cat(parts, dim=-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """One step: regressors (..., D) -> next outputs (..., p)."""
+        y = self.head(self.rbf(x))
+        if self.lin is not None:
+            y = y + self.lin(x)
+        return y
+
+    @torch.no_grad()
+    def set_head(self, coef: torch.Tensor) -> None:
+        """Load head weights from a (K [+ D] + 1, p) coefficient matrix of :meth:`features`."""
+        k = self.n_centers
+        self.head.weight.copy_(coef[:k].T)
+        if self.linear:
+            self.lin.weight.copy_(coef[k: k + self.dim].T)
+        self.head.bias.copy_(coef[-1])
+
+    # -- closed loop --------------------------------------------------------------------------
+    def _input_part(self, u: torch.Tensor) -> torch.Tensor:
+        """(B, T, m) -> (B, T - n, (n + lead) m): the input lags of every regressor."""
+        B, T, _ = u.shape
+        dummy = u.new_zeros(B, T, self.n_out)
+        x, _ = regressors(dummy, u, self.n_lags, self.lead)
+        return x[..., self.n_lags * self.n_out:]
+
+    def rollout(
+        self,
+        u: torch.Tensor,
+        y_init: torch.Tensor | None = None,
+        bound: float | None = None,
+    ) -> torch.Tensor:
+        """Free run over the whole input sequence.
+
+        Args:
+            u: (B, T, m) standardised inputs.
+            y_init: (B, n, p) the first n outputs; ``None``: the steady state of the map at u[:, 0].
+            bound: stop with :class:`RolloutDiverged` if |y| exceeds it (standardised units) or NaN.
+
+        Returns:
+            (B, T, p) with rows [0, n) equal to ``y_init`` and row k + 1 = step(x^_k).
+        """
+        B, T, m = u.shape
+        n, p = self.n_lags, self.n_out
+        if T <= n:
+            raise ValueError(f"a rollout needs more than n_lags = {n} steps, got {T}")
+        if y_init is None:
+            y_init = self.steady_state(u[:, 0]).unsqueeze(1).expand(B, n, p)
+        ui = self._input_part(u)  # (B, T - n, (n + lead) m)
+        d_y = n * p
+        c = self.rbf.centers  # (K, D)
+        inv2 = torch.exp(-2.0 * self.rbf.log_beta)  # (K, 1 | D)
+        if self.width == "center":
+            w2y = inv2[:, 0]  # (K,)
+            cy = c[:, :d_y]  # (K, n p)
+            # input share of ||x - c||^2 / beta^2 for every step: (B, T - n, K)
+            du = ((ui * ui).sum(-1, keepdim=True) - 2.0 * ui @ c[:, d_y:].T + (c[:, d_y:] ** 2).sum(-1)) * w2y
+            c2y = (cy * cy).sum(-1)  # (K,)
+        else:
+            w2 = inv2  # (K, D)
+            w2y, w2u = w2[:, :d_y], w2[:, d_y:]
+            cy, cu = c[:, :d_y], c[:, d_y:]
+            du = (ui * ui) @ w2u.T - 2.0 * ui @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
+            c2y = (cy * cy * w2y).sum(-1)
+        base = self.head.bias + (ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p))  # (B, T - n, p)
+        ly = self.lin.weight[:, :d_y] if self.linear else None  # (p, n p)
+        wh = self.head.weight  # (p, K)
+        # y_hist[:, j] = y[k - j]: newest first
+        y_hist = y_init.flip(1).reshape(B, d_y)  # (B, n p)
+        outs = [y_init[:, j] for j in range(n)]
+        for r in range(T - n):  # r = k - (n - 1): predicts y[k + 1] = y[r + n]
+            if self.width == "center":
+                dy = ((y_hist * y_hist).sum(-1, keepdim=True) - 2.0 * y_hist @ cy.T + c2y) * w2y
+            else:
+                dy = (y_hist * y_hist) @ w2y.T - 2.0 * y_hist @ (cy * w2y).T + c2y
+            phi = torch.exp(-(dy + du[:, r]).clamp_min(0.0))  # (B, K)
+            y_next = phi @ wh.T + base[:, r]
+            if ly is not None:
+                y_next = y_next + y_hist @ ly.T
+            if bound is not None and not bool(torch.isfinite(y_next).all() and y_next.abs().max() <= bound):
+                raise RolloutDiverged(r + n, f"free run diverged at step {r + n} of {T}: |y| > {bound:g} or NaN")
+            outs.append(y_next)
+            y_hist = torch.cat([y_next, y_hist[:, :-p]], dim=-1)  # shift in the newest output
+        return torch.stack(outs, dim=1)  # (B, T, p)
+
+    def one_step(self, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """Teacher-forced predictions (B, T - n, p) of y[:, n:] from the true lags."""
+        x, _ = regressors(y, u, self.n_lags, self.lead)
+        return self(x)
+
+    @torch.no_grad()
+    def steady_state(self, u0: torch.Tensor, iterations: int = 200, tol: float = 1e-10) -> torch.Tensor:
+        """Fixed point y* = step([y*, ..., y*, u0, ..., u0]) for each row of u0 (B, m) -> (B, p).
+
+        Found by iterating the map from y = 0; for a stable map this converges geometrically.
+        """
+        B = u0.shape[0]
+        n, p = self.n_lags, self.n_out
+        u_part = u0.unsqueeze(1).expand(B, n + self.lead, self.n_in).reshape(B, -1)
+        y = u0.new_zeros(B, p)
+        for _ in range(iterations):
+            x = torch.cat([y.repeat(1, n), u_part], dim=-1)
+            y_new = self(x)
+            if float((y_new - y).abs().max()) < tol:
+                return y_new
+            y = y_new
+        return y

@@ -1,0 +1,141 @@
+"""RBF layer, lag windows and the closed-loop rollout: exact maths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from rbfnet.narx import NARX, RolloutDiverged
+from rbfnet.rbf import RBFLayer, kmeans_pp, neighbour_widths
+from rbfnet.windowing import regressor_dim, regressors, valid_mask, window
+
+
+@pytest.mark.parametrize("width", ["center", "dim"])
+def test_rbf_matches_the_definition_and_passes_gradcheck(width):
+    layer = RBFLayer(3, 5, width)
+    with torch.no_grad():
+        layer.centers.normal_()
+        layer.log_beta.uniform_(-0.5, 0.5)
+    x = torch.randn(7, 3, requires_grad=True)
+    phi = layer(x)
+    beta = layer.beta
+    ref = torch.exp(-(((x[:, None, :] - layer.centers[None]) / beta[None]) ** 2).sum(-1))
+    torch.testing.assert_close(phi, ref, rtol=1e-12, atol=1e-12)
+    assert torch.autograd.gradcheck(lambda x, c, lb: _phi(layer, x, c, lb), (x, layer.centers, layer.log_beta))
+
+
+def _phi(layer, x, c, lb):
+    layer.centers.data, layer.log_beta.data = c.data, lb.data
+    inv2 = torch.exp(-2 * lb)
+    return torch.exp(-(((x[:, None, :] - c[None]) ** 2) * inv2[None]).sum(-1)) if layer.width == "dim" else \
+        torch.exp(-(((x[:, None, :] - c[None]) ** 2).sum(-1)) * inv2[:, 0][None])
+
+
+def test_rbf_layer_gradcheck_through_module():
+    layer = RBFLayer(2, 4, "dim")
+    with torch.no_grad():
+        layer.centers.normal_()
+    x = torch.randn(5, 2, requires_grad=True)
+    assert torch.autograd.gradcheck(layer, (x,))
+    # gradients reach centres and widths
+    layer(x).sum().backward()
+    assert layer.centers.grad.abs().sum() > 0 and layer.log_beta.grad.abs().sum() > 0
+
+
+def test_kmeans_pp_is_seeded_and_finds_separated_clusters():
+    rng = np.random.default_rng(1)
+    blobs = np.concatenate([rng.normal(m, 0.05, (200, 2)) for m in ((0, 0), (3, 0), (0, 3))])
+    a, b = kmeans_pp(blobs, 3, seed=4), kmeans_pp(blobs, 3, seed=4)
+    np.testing.assert_array_equal(a, b)
+    found = sorted(map(tuple, np.round(a).astype(int)))
+    assert found == [(0, 0), (0, 3), (3, 0)]
+    w = neighbour_widths(a, 2)
+    np.testing.assert_allclose(np.sort(w), [3.0, (3 + 18**0.5) / 2, (3 + 18**0.5) / 2], rtol=0.05)
+
+
+def test_windowing_alignment_on_a_counting_signal():
+    # y[t] = 10 t + channel, u[t] = 1000 + t: every entry says which time it came from
+    B, T, n = 2, 9, 3
+    t = torch.arange(T, dtype=torch.float64)
+    y = torch.stack([10 * t, 10 * t + 1], -1).expand(B, T, 2)
+    u = (1000 + t)[None, :, None].expand(B, T, 1)
+    for lead in (0, 1):
+        x, tgt = regressors(y, u, n, lead)
+        assert x.shape == (B, T - n, regressor_dim(n, 2, 1, lead))
+        for r in range(T - n):
+            k = r + n - 1
+            expect_y = [10 * (k - j) + c for j in range(n) for c in (0, 1)]
+            expect_u = [1000 + k + lead - j for j in range(n + lead)]
+            assert x[0, r].tolist() == expect_y + expect_u
+            assert tgt[0, r].tolist() == [10 * (k + 1), 10 * (k + 1) + 1]
+        # window() builds the same row from newest-first buffers
+        k = 5
+        yh = torch.stack([y[:, k - j] for j in range(n)], 1)
+        uh = torch.stack([u[:, k + lead - j] for j in range(n + lead)], 1)
+        torch.testing.assert_close(window(yh, uh), x[:, k - n + 1])
+    m = valid_mask(torch.tensor([9, 6]), T, n)
+    assert m.sum(1).tolist() == [6, 3]
+
+
+def _random_narx(width="center", linear=True, lead=1, n=3):
+    torch.manual_seed(3)
+    net = NARX(2, 2, n_lags=n, n_centers=6, width=width, linear=linear, lead=lead)
+    with torch.no_grad():
+        net.rbf.centers.normal_()
+        net.rbf.log_beta.uniform_(0.0, 0.8)
+        net.head.weight.normal_(0, 0.2)
+        net.head.bias.normal_(0, 0.1)
+        if linear:
+            net.lin.weight.normal_(0, 0.15)
+    return net
+
+
+@pytest.mark.parametrize("width,linear,lead", [("center", True, 1), ("dim", True, 0), ("center", False, 1)])
+def test_rollout_equals_repeated_one_step_map(width, linear, lead):
+    net = _random_narx(width, linear, lead)
+    B, T, n = 3, 25, net.n_lags
+    u = torch.randn(B, T, 2)
+    y0 = torch.randn(B, n, 2)
+    fast = net.rollout(u, y0)
+    # the slow, obvious way: build each regressor from the running prediction
+    y = [y0[:, j] for j in range(n)]
+    for k in range(n - 1, T - 1):
+        yh = torch.stack([y[k - j] for j in range(n)], 1)
+        uh = torch.stack([u[:, k + lead - j] for j in range(n + lead)], 1)
+        y.append(net(window(yh, uh)))
+    torch.testing.assert_close(fast, torch.stack(y, 1), rtol=1e-10, atol=1e-12)
+
+
+def test_rollout_with_true_outputs_reproduces_teacher_forcing_on_its_first_step():
+    net = _random_narx()
+    y = torch.randn(2, 12, 2)
+    u = torch.randn(2, 12, 2)
+    free = net.rollout(u, y[:, : net.n_lags])
+    tf = net.one_step(y, u)
+    torch.testing.assert_close(free[:, net.n_lags], tf[:, 0])
+
+
+def test_rollout_is_differentiable():
+    net = _random_narx()
+    u = torch.randn(2, 15, 2)
+    net.rollout(u, torch.zeros(2, net.n_lags, 2)).pow(2).mean().backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in net.parameters())
+
+
+def test_steady_state_is_a_fixed_point():
+    net = _random_narx()
+    u0 = torch.randn(4, 2)
+    ys = net.steady_state(u0)
+    u = u0[:, None, :].expand(4, 30, 2)
+    run = net.rollout(u)  # warm start from the steady state: stays there
+    torch.testing.assert_close(run, ys[:, None, :].expand_as(run), atol=1e-8, rtol=0)
+
+
+def test_diverging_rollout_is_stopped():
+    net = _random_narx()
+    with torch.no_grad():
+        net.lin.weight.zero_()
+        net.lin.weight[:, 0] = 3.0  # y[k+1] = 3 y[k] + ...: explodes
+    with pytest.raises(RolloutDiverged, match="diverged at step"):
+        net.rollout(torch.randn(1, 200, 2), torch.ones(1, net.n_lags, 2), bound=1e3)

@@ -59,18 +59,6 @@ maneuver kinds (KIND:key=value,...; '+' sums motions; k = omega c / 2V may repla
 """
 
 
-def default_dt(condition) -> float:
-    """The largest of 1, 2, 5 x 10^j s not above 0.01 c / V (a step of 0.02 semichords at most:
-    aero-models.md pitfall 4 asks ds <= 0.05 and dt << T_alpha). 5e-5 s for c = 1 m at M = 0.3,
-    the paper's CFD step."""
-    limit = 0.01 * condition.chord_m / condition.velocity_mps
-    e = math.floor(math.log10(limit))
-    for mant in (5, 2, 1):
-        if mant * 10.0**e <= limit * (1 + 1e-12):
-            return mant * 10.0**e
-    return 10.0 ** (e - 1) * 5  # pragma: no cover
-
-
 def _read_yaml(path: str):
     import yaml
 
@@ -89,6 +77,7 @@ def cmd_simulate(args) -> int:
     from . import aero
     from . import maneuvers as mv
     from .conditions import Condition
+    from .aero.model import default_step
     from .data import history
 
     if args.model not in aero.REGISTRY:
@@ -115,7 +104,7 @@ def cmd_simulate(args) -> int:
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
         raise UsageError(f"maneuver name {dup!r} used twice; name them in the YAML file")
-    dt = args.dt_s if args.dt_s is not None else default_dt(cond)
+    dt = args.dt_s if args.dt_s is not None else default_step(cond)
     if not (dt > 0 and math.isfinite(dt)):
         raise UsageError(f"--dt-s must be positive, got {dt}")
     motions = [m.sample(dt, name=n) for n, m in named]

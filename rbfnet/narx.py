@@ -102,18 +102,24 @@ class NARX(nn.Module):
 
         Args:
             u: (B, T, m) standardised inputs.
-            y_init: (B, n, p) the first n outputs; ``None``: the steady state of the map at u[:, 0].
+            y_init: (B, n, p) the first n outputs; ``None``: start from the steady state of the map at
+                u[:, 0] (as if the input had been u[:, 0] forever), so that only row 0 is the fixed
+                point and rows 1 ... are predictions.
             bound: stop with :class:`RolloutDiverged` if |y| exceeds it (standardised units) or NaN.
 
         Returns:
-            (B, T, p) with rows [0, n) equal to ``y_init`` and row k + 1 = step(x^_k).
+            (B, T, p): rows [0, n) equal to ``y_init`` (if given) and row k + 1 = step(x^_k).
         """
         B, T, m = u.shape
         n, p = self.n_lags, self.n_out
         if T <= n:
             raise ValueError(f"a rollout needs more than n_lags = {n} steps, got {T}")
         if y_init is None:
-            y_init = self.steady_state(u[:, 0]).unsqueeze(1).expand(B, n, p)
+            # the infinite past was steady at u[0]: pad n - 1 copies of u[0] in front, start every
+            # lag at the map's fixed point, and drop the padding from the result
+            pad = u[:, :1].expand(B, n - 1, m)
+            ys = self.steady_state(u[:, 0]).unsqueeze(1).expand(B, n, p)
+            return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1:]
         ui = self._input_part(u)  # (B, T - n, (n + lead) m)
         d_y = n * p
         c = self.rbf.centers  # (K, D)

@@ -93,6 +93,8 @@ def test_version(capsys):
 
 
 def test_default_dt_is_the_papers_step_at_m03():
-    assert cli.default_dt(Condition(mach=0.3)) == 5e-5
-    assert cli.default_dt(Condition(mach=0.3, chord_m=0.61)) == 5e-5
-    assert cli.default_dt(Condition(mach=0.6)) == 2e-5
+    from rbfnet.aero.model import default_step
+
+    assert default_step(Condition(mach=0.3)) == 5e-5
+    assert default_step(Condition(mach=0.3, chord_m=0.61)) == 5e-5
+    assert default_step(Condition(mach=0.6)) == 2e-5

@@ -308,6 +308,12 @@ class BeddoesLeishman(AeroModel):
             raise ValueError(f"moment_force must be 'separated' or 'attached', got {self.rules.moment_force!r}")
         self.rule = rule
 
+    def cache_key(self) -> dict:
+        key = super().cache_key()
+        key.update(constants=self.constants, rules=self.rules.to_dict(),
+                   params=self._params.to_dict() if self._params is not None else dict(sorted(self._overrides.items())))
+        return key
+
     def params(self, cond: Condition) -> Params:
         """The constants used at this condition."""
         if self._params is not None:

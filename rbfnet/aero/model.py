@@ -21,7 +21,7 @@ import numpy as np
 from ..conditions import Condition
 from ..maneuvers import Kinematics, Motion
 
-__all__ = ["Loads", "AeroModel", "Frame", "START_MODES"]
+__all__ = ["Loads", "AeroModel", "Frame", "START_MODES", "default_step"]
 
 #: "steady": the flow is in equilibrium with the first sample, rates included (no start-up
 #: transient). "impulsive": the body was at rest at theta(0), h(0) and starts moving at t = 0
@@ -116,6 +116,12 @@ class AeroModel:
     #: below this Mach number a compressible level refuses to run (see aero-models.md pitfall 2)
     min_mach: ClassVar[float] = 0.0
     max_mach: ClassVar[float] = 1.0
+    #: bump when a change of the model changes its results (invalidates cached simulations)
+    revision: ClassVar[str] = "1"
+
+    def cache_key(self) -> dict:
+        """What identifies this model's results (with the maneuver, condition and step)."""
+        return {"model": self.name, "revision": self.revision}
 
     def simulate(
         self,
@@ -157,3 +163,15 @@ def transfer_moment(cm_about: np.ndarray, cn: np.ndarray, from_xc: float, to_xc:
     if math.isclose(from_xc, to_xc):
         return cm_about
     return cm_about + cn * (to_xc - from_xc)
+
+
+def default_step(condition: Condition) -> float:
+    """The largest of 1, 2, 5 x 10^j s not above 0.01 c / V: a step of at most 0.02 semichords
+    (aero-models.md pitfall 4 asks ds <= 0.05 and dt << T_alpha). 5e-5 s for c = 1 m at M = 0.3,
+    the paper's CFD step."""
+    limit = 0.01 * condition.chord_m / condition.velocity_mps
+    e = math.floor(math.log10(limit))
+    for mant in (5, 2, 1):
+        if mant * 10.0**e <= limit * (1 + 1e-12):
+            return mant * 10.0**e
+    return 5 * 10.0 ** (e - 1)  # pragma: no cover

@@ -1,0 +1,141 @@
+"""Checkpoints: one file with tensors and plain types only, written atomically.
+
+Loaded with ``torch.load(..., weights_only=True)`` only, so a checkpoint can never run code. A
+checkpoint carries everything that rebuilds the ROM (network hyper-parameters and weights,
+normalisers, input set, lag order, time step, condition, training envelope, the resolved config,
+and for a fused ROM the whole secondary ROM), a format name and version, and optionally the
+training state that ``--resume`` continues from.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import torch
+
+from .conditions import Condition
+from .data.normalizer import Normalizer
+from .narx import NARX
+from .rom import ROM
+
+__all__ = ["FORMAT", "VERSION", "CheckpointError", "to_dict", "from_dict", "save", "load", "read"]
+
+FORMAT = "rbfnet.rom"
+VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A file that is not a usable rbfnet checkpoint; the message names the file."""
+
+
+def _net_dict(net: NARX) -> dict:
+    return {
+        "hyper": {"n_out": net.n_out, "n_in": net.n_in, "n_lags": net.n_lags, "n_centers": net.n_centers,
+                  "width": net.width, "linear": net.linear, "lead": net.lead},
+        "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
+    }
+
+
+def to_dict(rom: ROM) -> dict:
+    """The ROM as nested dicts of tensors and plain types."""
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "net": _net_dict(rom.net),
+        "u_norm": rom.u_norm.to_dict(),
+        "y_norm": rom.y_norm.to_dict(),
+        "inputs": rom.inputs,
+        "with_mach": rom.with_mach,
+        "outputs": list(rom.outputs),
+        "dt_s": rom.dt_s,
+        "condition": rom.condition.to_dict(),
+        "envelope": {k: float(v) for k, v in rom.envelope.items()},
+        "input_range": {k: [float(a), float(b)] for k, (a, b) in rom.input_range.items()},
+        "config": rom.config,
+        "secondary": to_dict(rom.secondary) if rom.secondary is not None else None,
+    }
+
+
+def from_dict(d: dict, where: str = "checkpoint") -> ROM:
+    """Rebuild a ROM (on the CPU, in the stored dtype)."""
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise CheckpointError(f"{where}: not an rbfnet checkpoint (format {d.get('format') if isinstance(d, dict) else type(d).__name__!r})")
+    v = d.get("version")
+    if not isinstance(v, int) or v > VERSION:
+        raise CheckpointError(f"{where}: checkpoint format version {v} is newer than this rbfnet understands ({VERSION}); upgrade rbfnet")
+    try:
+        hyper = d["net"]["hyper"]
+        net = NARX(**hyper)
+        state = d["net"]["state"]
+        net.to(state["rbf.centers"].dtype)
+        net.load_state_dict(state)
+        secondary = from_dict(d["secondary"], where + " (secondary)") if d.get("secondary") is not None else None
+        return ROM(
+            net=net,
+            u_norm=Normalizer.from_dict(d["u_norm"]),
+            y_norm=Normalizer.from_dict(d["y_norm"]),
+            inputs=d["inputs"],
+            outputs=d["outputs"],
+            dt_s=float(d["dt_s"]),
+            condition=Condition(**d["condition"]),
+            with_mach=bool(d["with_mach"]),
+            secondary=secondary,
+            envelope=d.get("envelope"),
+            input_range={k: tuple(v) for k, v in (d.get("input_range") or {}).items()},
+            config=d.get("config") or {},
+        )
+    except CheckpointError:
+        raise
+    except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+        raise CheckpointError(f"{where}: incomplete or inconsistent checkpoint ({type(exc).__name__}: {exc})") from None
+
+
+def atomic_save(obj, path: str | os.PathLike) -> Path:
+    """torch.save to a temp file in the same folder, fsync, rename: readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            torch.save(obj, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def save(rom: ROM, path: str | os.PathLike, training: dict | None = None) -> Path:
+    """Write a ROM (and optionally the training state for --resume) atomically."""
+    d = to_dict(rom)
+    if training is not None:
+        d["training"] = training
+    return atomic_save(d, path)
+
+
+def read(path: str | os.PathLike) -> dict:
+    """The raw checkpoint dict, loaded with weights_only=True (no code can run)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        d = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated files, pickles with code, other formats
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CheckpointError(f"{path}: cannot be read as an rbfnet checkpoint ({msg[:200]})") from None
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not an rbfnet checkpoint")
+    return d
+
+
+def load(path: str | os.PathLike, device: str | torch.device = "cpu") -> ROM:
+    """The ROM stored at ``path``."""
+    rom = from_dict(read(path), str(path))
+    return rom.to(device)

@@ -1,0 +1,280 @@
+"""Run configuration: documented defaults, YAML files that override them, ``key.sub=value`` overrides.
+
+A config file states only what differs from :data:`DEFAULTS_YAML` (printed by
+``python train.py --print-defaults``). Unknown keys are refused with a "did you mean"; values are
+checked where a wrong type would only fail later. The resolved config is a plain dict (YAML- and
+checkpoint-safe).
+
+Data sources (``data.train`` / ``data.validation`` / ``data.test`` are lists of these)::
+
+    - model: beddoes-leishman            # a level of the built-in hierarchy ...
+      maneuvers: configs/maneuvers/paper_training.yaml   # ... a YAML list file, or an inline list
+      sim_dt_s: 5.0e-5                   # its simulation step (default: rbfnet simulate's)
+      start: steady
+    - folder: data/rans                  # or a folder of time-history CSV files
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = ["ConfigError", "DEFAULTS_YAML", "defaults", "load", "resolve", "apply_overrides", "dump", "SOURCE_KEYS", "PHASE_KEYS"]
+
+
+class ConfigError(ValueError):
+    """A config that cannot be used; the message names the file and the key."""
+
+
+DEFAULTS_YAML = """\
+name: run                 # label of the run in logs and TensorBoard
+seed: 0                   # seeds k-means++, batching and torch
+device: auto              # auto (cuda when present) | cpu | cuda
+dtype: float64            # float64: reproducible to the bit on CPU; float32: faster
+
+condition:                # flight condition of built-in simulations (files carry their own)
+  mach: 0.3
+  chord_m: 1.0
+  speed_of_sound_mps: 340.3
+  pivot_xc: 0.25
+  moment_ref_xc: 0.25
+
+data:
+  dt_s: 1.0e-3            # the ROM's own time step; histories are resampled to it
+  outputs: [CN, Cm]
+  train: []               # data sources (see the module docstring)
+  validation: []          # held-out maneuvers: free-run validation, never split by time
+  test: []                # evaluated at the end of training
+  cache_dir: .cache/rbfnet  # simulated histories, keyed by (model, maneuver, condition, dt)
+
+model:
+  inputs: paper           # input set: paper (theta, q, h/c, h_dot/V) | effective (alpha_e, its rate, q)
+  with_mach: false        # append the Mach number as an input
+  n_lags: 4               # n of Eq. (4); the paper chose 4
+  n_centers: 24           # RBF centres
+  width: center           # center: one width per centre | dim: one per centre and input
+  linear: true            # linear term on the regressor (attached flow is mostly linear)
+  lead: 1                 # 1: the map also sees u[k+1]; 0: the paper's Eq. (4)
+
+fusion:
+  secondary: null         # low-fidelity ROM: a checkpoint path, or a nested config trained first;
+                          # its predictions y~ join the inputs, so with lead 1 the map sees y~[k+1] too
+  use_histories: false    # train on real low-fidelity histories (data.*_low) instead of the secondary's rollout
+
+training:
+  ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
+  width_scale: 1.0        # initial widths = scale x mean distance to the 3 nearest centres
+  phases:                 # run in order
+    - kind: teacher       # one-step loss on the true lags
+      epochs: 150
+      lr: 3.0e-3
+      batch_size: 2048
+    - kind: free          # closed-loop rollouts, backpropagation through time
+      epochs: 40
+      lr: 1.0e-3
+      horizons: [64, 256, 1024, 0]   # curriculum of window lengths (steps); 0 = whole maneuvers
+      windows: 32         # rollout windows per gradient step
+      steps_per_epoch: 4
+      clip: 1.0           # gradient-norm clip
+  patience: 20            # early stopping: validations without improvement
+  validate_every: 5       # epochs between free-run validations
+  divergence_bound: 50.0  # |y| beyond this (standardised) counts as a diverged rollout
+
+tracking:
+  tensorboard: true
+  figure_every: 20        # epochs between validation figures in TensorBoard
+"""
+
+SOURCE_KEYS = {
+    "model": {"model", "maneuvers", "sim_dt_s", "start", "name"},
+    "folder": {"folder", "name", "resample"},
+}
+PHASE_KEYS = {
+    "teacher": {"kind", "epochs", "lr", "batch_size"},
+    "free": {"kind", "epochs", "lr", "horizons", "windows", "steps_per_epoch", "clip"},
+}
+_LIST_SCHEMAS = {("data", "train"), ("data", "validation"), ("data", "test"), ("training", "phases")}
+
+
+def defaults() -> dict:
+    """A fresh copy of the documented defaults."""
+    return yaml.safe_load(DEFAULTS_YAML)
+
+
+def _hint(key: str, choices) -> str:
+    close = difflib.get_close_matches(key, list(choices), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(sorted(choices))})"
+
+
+def _merge(base: dict, over: dict, where: str, path: tuple = ()) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        full = ".".join(path + (str(key),))
+        if key not in base:
+            raise ConfigError(f"{where}: unknown key {full!r}{_hint(str(key), base)}")
+        if isinstance(base[key], dict) and key != "secondary":
+            if not isinstance(value, dict):
+                raise ConfigError(f"{where}: {full!r} must be a mapping, got {type(value).__name__}")
+            out[key] = _merge(base[key], value, where, path + (key,))
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _check_sources(cfg: dict, where: str) -> None:
+    for split in ("train", "validation", "test"):
+        items = cfg["data"][split]
+        if not isinstance(items, list):
+            raise ConfigError(f"{where}: data.{split} must be a list of sources")
+        for i, src in enumerate(items):
+            label = f"{where}: data.{split}[{i}]"
+            if not isinstance(src, dict):
+                raise ConfigError(f"{label}: a source is a mapping with 'model' or 'folder'")
+            kinds = [k for k in SOURCE_KEYS if k in src]
+            if len(kinds) != 1:
+                raise ConfigError(f"{label}: give exactly one of 'model' or 'folder'")
+            allowed = SOURCE_KEYS[kinds[0]]
+            for key in src:
+                if key not in allowed:
+                    raise ConfigError(f"{label}: unknown key {key!r}{_hint(key, allowed)}")
+            if kinds[0] == "model" and "maneuvers" not in src:
+                raise ConfigError(f"{label}: a 'model' source needs 'maneuvers' (a list or a YAML file)")
+
+
+def _check_phases(cfg: dict, where: str) -> None:
+    phases = cfg["training"]["phases"]
+    if not isinstance(phases, list) or not phases:
+        raise ConfigError(f"{where}: training.phases must be a non-empty list")
+    for i, ph in enumerate(phases):
+        label = f"{where}: training.phases[{i}]"
+        if not isinstance(ph, dict) or ph.get("kind") not in PHASE_KEYS:
+            raise ConfigError(f"{label}: needs kind: teacher | free")
+        allowed = PHASE_KEYS[ph["kind"]]
+        for key in ph:
+            if key not in allowed:
+                raise ConfigError(f"{label}: unknown key {key!r}{_hint(key, allowed)}")
+        defaults_for = next((p for p in defaults()["training"]["phases"] if p["kind"] == ph["kind"]), {})
+        for key, value in defaults_for.items():
+            ph.setdefault(key, copy.deepcopy(value))
+        for key in ("epochs",):
+            if not isinstance(ph[key], int) or ph[key] < 0:
+                raise ConfigError(f"{label}: {key} must be a non-negative integer, got {ph[key]!r}")
+        if not (isinstance(ph["lr"], (int, float)) and ph["lr"] > 0):
+            raise ConfigError(f"{label}: lr must be positive, got {ph['lr']!r}")
+
+
+def _check_model(cfg: dict, where: str) -> None:
+    m = cfg["model"]
+    for key in ("n_lags", "n_centers"):
+        if not isinstance(m[key], int) or m[key] < 1:
+            raise ConfigError(f"{where}: model.{key} must be a positive integer, got {m[key]!r}")
+    if m["width"] not in ("center", "dim"):
+        raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
+    if m["lead"] not in (0, 1):
+        raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
+    from .inputs import INPUT_SETS
+
+    if m["inputs"] not in INPUT_SETS:
+        raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")
+    if cfg["dtype"] not in ("float64", "float32"):
+        raise ConfigError(f"{where}: dtype must be float64 or float32, got {cfg['dtype']!r}")
+    if cfg["device"] not in ("auto", "cpu", "cuda"):
+        raise ConfigError(f"{where}: device must be auto, cpu or cuda, got {cfg['device']!r}")
+    if not (isinstance(cfg["data"]["dt_s"], (int, float)) and cfg["data"]["dt_s"] > 0):
+        raise ConfigError(f"{where}: data.dt_s must be positive, got {cfg['data']['dt_s']!r}")
+
+
+def resolve(user: dict | None, where: str = "config") -> dict:
+    """Defaults overridden by ``user``, validated."""
+    user = user or {}
+    if not isinstance(user, dict):
+        raise ConfigError(f"{where}: the top level must be a mapping, got {type(user).__name__}")
+    cfg = _merge(defaults(), user, where)
+    _check_sources(cfg, where)
+    _check_phases(cfg, where)
+    _check_model(cfg, where)
+    sec = cfg["fusion"]["secondary"]
+    if sec is not None and not isinstance(sec, (str, dict)):
+        raise ConfigError(f"{where}: fusion.secondary must be a checkpoint path or a config mapping")
+    return cfg
+
+
+def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
+    """Apply ``a.b.c=value`` strings (value parsed as YAML; list items by index) to a user dict."""
+    out = copy.deepcopy(cfg_user or {})
+    base = defaults()
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"override {item!r}: expected key.sub=value")
+        key, raw = item.split("=", 1)
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ConfigError(f"override {item!r}: value is not valid YAML") from None
+        parts = key.strip().split(".")
+        node, ref = out, base
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ConfigError(f"override {item!r}: {'.'.join(parts[:i])} has no item {part}")
+                idx = int(part)
+                if last:
+                    node[idx] = value
+                else:
+                    node, ref = node[idx], (ref[idx] if isinstance(ref, list) and idx < len(ref) else {})
+                continue
+            if isinstance(ref, dict) and ref and part not in ref and not isinstance(node.get(part), (dict, list)):
+                raise ConfigError(f"override {item!r}: unknown key {'.'.join(parts[: i + 1])!r}{_hint(part, ref)}")
+            if last:
+                node[part] = value
+            else:
+                if part not in node:
+                    # copy the default subtree so that list indices refer to real items
+                    node[part] = copy.deepcopy(ref.get(part, {})) if isinstance(ref, dict) else {}
+                node = node[part]
+                ref = ref.get(part, {}) if isinstance(ref, dict) else {}
+    return out
+
+
+def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
+    """Read a YAML config (or none: the defaults), apply overrides, resolve.
+
+    Relative paths inside the config (maneuver files, folders, secondary) are taken relative to the
+    current directory, as on the command line.
+    """
+    user: dict = {}
+    where = "config"
+    if path is not None:
+        p = Path(path)
+        where = str(p)
+        if not p.is_file():
+            raise ConfigError(f"{p}: no such config file")
+        try:
+            user = yaml.safe_load(p.read_text()) or {}
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            line = f", line {mark.line + 1}" if mark is not None else ""
+            raise ConfigError(f"{p}{line}: bad YAML: {getattr(exc, 'problem', None) or exc}") from None
+        if not isinstance(user, dict):
+            raise ConfigError(f"{p}: the top level must be a mapping")
+    if overrides:
+        user = apply_overrides(user, overrides)
+    return resolve(user, where)
+
+
+def dump(cfg: dict) -> str:
+    """YAML text of a resolved config."""
+    return yaml.safe_dump(cfg, sort_keys=False, default_flow_style=None)
+
+
+def get(cfg: dict, dotted: str) -> Any:
+    """cfg['a']['b'] for 'a.b'."""
+    node: Any = cfg
+    for part in dotted.split("."):
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    return node

@@ -1,0 +1,113 @@
+"""Data sources of a run: dataset folders, or maneuvers simulated by the built-in hierarchy.
+
+A simulated source is generated at its own (fine) simulation step, then resampled to the ROM's
+step, and cached on disk as a time-history CSV keyed by a hash of everything that determines it
+(model and its constants, maneuver spec, condition, both steps, start mode, rbfnet version), so a
+second run with the same data reads files instead of simulating. A long-running external solver
+plugs in the same way: its results are files in a folder source.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..conditions import Condition
+from .history import DataError, History, from_simulation, read, read_dataset, write
+
+__all__ = ["load_source", "load_sources", "resample_to"]
+
+
+def resample_to(hist: History, dt_s: float) -> History:
+    """The history at step ``dt_s``: plain decimation when the steps divide exactly (no
+    interpolation error), a cubic spline otherwise."""
+    dt0 = hist.dt
+    ratio = dt_s / dt0
+    if math.isclose(ratio, 1.0, rel_tol=1e-6):
+        return hist
+    r = round(ratio)
+    if r >= 1 and math.isclose(ratio, r, rel_tol=1e-6):
+        frame = hist.frame.iloc[::r].reset_index(drop=True)
+        return History(frame, {**hist.meta, "dt_s": dt_s}, hist.path)
+    return hist.resample(dt_s)
+
+
+def _maneuver_items(src: dict, where: str):
+    import yaml
+
+    items = src["maneuvers"]
+    if isinstance(items, str):
+        p = Path(items)
+        if not p.is_file():
+            raise DataError(p, f"{where}: no such maneuver file")
+        try:
+            items = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as exc:
+            raise DataError(p, f"bad YAML: {exc}") from None
+        if isinstance(items, dict) and "maneuvers" in items:
+            items = items["maneuvers"]
+        where = str(p)
+    return items, where
+
+
+def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | None, where: str) -> list[History]:
+    from .. import aero
+    from .. import maneuvers as mv
+    from ..aero.model import default_step
+
+    model = aero.get(src["model"])
+    items, where = _maneuver_items(src, where)
+    named = mv.parse_list(items, condition, where=where)
+    sim_dt = float(src.get("sim_dt_s") or default_step(condition))
+    start = src.get("start", "steady")
+    out: list[History] = []
+    todo: list[tuple[int, str, object, Path | None]] = []
+    for i, (name, man) in enumerate(named):
+        key = {"v": __version__, **model.cache_key(), "spec": man.spec, "condition": condition.to_dict(),
+               "sim_dt_s": sim_dt, "dt_s": dt_s, "start": start}
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        path = cache_dir / f"{model.name}-{name}-{digest}.csv" if cache_dir else None
+        if path is not None and path.is_file():
+            h = read(path)
+            h.meta["name"] = name
+            out.append(h)
+        else:
+            out.append(None)  # type: ignore[arg-type]
+            todo.append((i, name, man, path))
+    for i, name, man, path in todo:
+        m = man.sample(sim_dt, name=name)
+        loads = model.simulate([m], condition, start=start)
+        meta = {"fidelity": model.fidelity, "model": model.name, "start": start,
+                "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s"}
+        h = resample_to(from_simulation(m, loads.item(0), condition, meta), dt_s)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write(path, h)
+        out[i] = h
+    return out
+
+
+def load_source(src: dict, condition: Condition, dt_s: float, cache_dir: str | Path | None = None, where: str = "source") -> list[History]:
+    """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``."""
+    if "folder" in src:
+        hists = read_dataset(src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s)
+        return [resample_to(h, dt_s) for h in hists]
+    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
+
+
+def load_sources(sources: list[dict], condition: Condition, dt_s: float, cache_dir=None, where: str = "data") -> list[History]:
+    """All histories of a list of sources; names must be unique."""
+    out: list[History] = []
+    for i, src in enumerate(sources):
+        out += load_source(src, condition, dt_s, cache_dir, where=f"{where}[{i}]")
+    names = [h.name for h in out]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise DataError(where, f"two histories are named {dup!r}; maneuver names must be unique")
+    return out

@@ -1,0 +1,307 @@
+"""Metrics of free-run ROM predictions against reference (truth) load histories.
+
+A free-run prediction is the ROM marched on its own outputs over a whole maneuver, so errors
+accumulate; the metrics here summarise how far it drifts from the truth:
+
+* ``rmse`` and ``max_error`` in coefficient units;
+* ``nrmse_envelope``: RMSE over the range the channel spans in the *training* set (the envelope),
+  comparable across maneuvers, including small-amplitude ones;
+* ``nrmse_own``: RMSE over the maneuver's own range of the truth, i.e. error relative to what
+  happens in that maneuver (undefined, NaN, when the truth is constant);
+* ``loop_area_error``: error of the hysteresis-loop area of the last cycle of a periodic motion,
+  which measures the phase lag/aerodynamic damping that a pointwise error hides.
+
+Histories are dicts ``channel -> (time,)`` arrays; angles are in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "CHANNELS",
+    "COLUMNS",
+    "rmse",
+    "envelope",
+    "loop_area",
+    "loop_area_error",
+    "metrics",
+    "table",
+    "summary",
+    "format_table",
+    "to_markdown",
+]
+
+#: load channels predicted by the ROMs: normal-force and pitching-moment coefficients (-)
+CHANNELS = ("CN", "Cm")
+
+#: columns of :func:`table`, in order
+COLUMNS = ("maneuver", "channel", "rmse", "nrmse_envelope", "nrmse_own", "max_error", "loop_area_error")
+
+#: metrics aggregated by :func:`summary`, and the statistics taken over maneuvers
+_SUMMARY_METRICS = ("rmse", "nrmse_envelope", "nrmse_own")
+_SUMMARY_STATS = ("median", "max")
+
+
+def _as_1d(x, what: str) -> np.ndarray:
+    """``x`` as a float (time,) array; ValueError naming ``what`` otherwise."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 1:
+        raise ValueError(f"{what}: expected a 1-D (time,) array, got shape {a.shape}")
+    return a
+
+
+def _pair(pred, truth, what: str) -> tuple[np.ndarray, np.ndarray]:
+    p = _as_1d(pred, f"{what} prediction")
+    t = _as_1d(truth, f"{what} truth")
+    if p.shape != t.shape:
+        raise ValueError(f"{what}: prediction shape {p.shape} != truth shape {t.shape}")
+    if p.size == 0:
+        raise ValueError(f"{what}: empty history")
+    return p, t
+
+
+def rmse(pred: np.ndarray, truth: np.ndarray) -> float:
+    """Root-mean-square error of ``pred`` against ``truth``.
+
+    Parameters: ``pred``, ``truth`` — (time,) arrays of the same shape, any units.
+    Returns: float, in the units of the inputs.
+    """
+    p, t = _pair(pred, truth, "rmse")
+    return float(np.sqrt(np.mean((p - t) ** 2)))
+
+
+def envelope(truths: Iterable[Mapping[str, np.ndarray]], channels: Iterable[str] = CHANNELS) -> dict[str, float]:
+    """Range (max - min) of each channel over a whole set of histories (the training envelope).
+
+    Parameters: ``truths`` — iterable of histories ``channel -> (time,)`` array; ``channels`` — names.
+    Returns: ``channel -> range`` (coefficient units), taken over all samples of all histories.
+    """
+    channels = tuple(channels)
+    lo = {c: math.inf for c in channels}
+    hi = {c: -math.inf for c in channels}
+    n = 0
+    for i, h in enumerate(truths):
+        n += 1
+        for c in channels:
+            if c not in h:
+                raise ValueError(f"envelope: history {i} has no channel {c!r} (has {sorted(h)})")
+            a = _as_1d(h[c], f"envelope: history {i}, channel {c!r}")
+            if a.size == 0:
+                continue
+            lo[c] = min(lo[c], float(np.min(a)))
+            hi[c] = max(hi[c], float(np.max(a)))
+    if n == 0:
+        raise ValueError("envelope: no histories given")
+    for c in channels:
+        if not math.isfinite(hi[c] - lo[c]):
+            raise ValueError(f"envelope: channel {c!r} has no finite samples")
+    return {c: hi[c] - lo[c] for c in channels}
+
+
+def loop_area(alpha: np.ndarray, y: np.ndarray) -> float:
+    """Signed area enclosed by the closed curve (alpha, y) over whole cycles.
+
+    Shoelace formula on the polygon of the samples, closed by joining the last point to the first,
+    so pass whole cycles (a repeated end point is harmless: it adds a zero-length edge). Over
+    several cycles the areas add up.
+
+    Parameters: ``alpha`` — (time,) angle of attack (rad); ``y`` — (time,) load coefficient (-).
+    Returns: float, rad x coefficient; positive = counter-clockwise in the (alpha, y) plane.
+    """
+    x, yy = _pair(alpha, y, "loop_area")
+    # centre first: the area is translation invariant, and products of offsets about the mean
+    # avoid cancellation when the loop sits far from the origin (e.g. CN ~ 1 at alpha ~ 0.3 rad)
+    x = x - x.mean()
+    yy = yy - yy.mean()
+    return float(0.5 * np.sum(x * np.roll(yy, -1) - np.roll(x, -1) * yy))
+
+
+def loop_area_error(alpha: np.ndarray, pred: np.ndarray, truth: np.ndarray, period_steps: int) -> float:
+    """|area(pred) - area(truth)| over the LAST whole cycle (the last ``period_steps`` samples).
+
+    For periodic motions: earlier cycles carry the start transient. ``period_steps`` is the number
+    of samples in one period (the last sample is one step before the period closes).
+
+    Parameters: ``alpha`` (rad), ``pred``, ``truth`` (-) — (time,) arrays; ``period_steps`` — int >= 3.
+    Returns: float, rad x coefficient.
+    """
+    a = _as_1d(alpha, "loop_area_error alpha")
+    p, t = _pair(pred, truth, "loop_area_error")
+    if a.shape != p.shape:
+        raise ValueError(f"loop_area_error: alpha shape {a.shape} != prediction shape {p.shape}")
+    n = int(period_steps)
+    if n != period_steps or n < 3:
+        raise ValueError(f"loop_area_error: period_steps must be an integer >= 3, got {period_steps!r}")
+    if n > a.size:
+        raise ValueError(f"loop_area_error: period_steps={n} exceeds the history length {a.size}")
+    a, p, t = a[-n:], p[-n:], t[-n:]
+    return abs(loop_area(a, p) - loop_area(a, t))
+
+
+def metrics(
+    name: str,
+    pred: Mapping[str, np.ndarray],
+    truth: Mapping[str, np.ndarray],
+    env: Mapping[str, float],
+    alpha: np.ndarray | None = None,
+    period_steps: int | None = None,
+    skip: int = 0,
+    channels: Iterable[str] = CHANNELS,
+) -> list[dict]:
+    """Metrics of one maneuver's free-run prediction, one row per channel.
+
+    Parameters
+    ----------
+    name : maneuver name, copied into the rows and into error messages.
+    pred, truth : ``channel -> (time,)`` arrays (-), same length per channel.
+    env : ``channel -> range`` of the training envelope (see :func:`envelope`).
+    alpha : (time,) angle of attack (rad); with ``period_steps`` enables ``loop_area_error``.
+    period_steps : samples per period of a periodic motion.
+    skip : number of leading samples dropped from all metrics (the warm start, where the ROM is
+        fed the truth and would otherwise look better than it is).
+    channels : channels to evaluate.
+
+    Returns
+    -------
+    list of dicts with keys :data:`COLUMNS`: ``rmse``, ``max_error`` (coefficient units),
+    ``nrmse_envelope`` = rmse / env[channel], ``nrmse_own`` = rmse / (max - min of the truth,
+    after ``skip``; NaN if 0), ``loop_area_error`` (rad x coefficient; NaN unless ``alpha`` and
+    ``period_steps`` are given).
+    """
+    skip = int(skip)
+    if skip < 0:
+        raise ValueError(f"maneuver {name!r}: skip must be >= 0, got {skip}")
+    if alpha is not None:
+        alpha = _as_1d(alpha, f"maneuver {name!r}: alpha")
+    rows = []
+    for c in channels:
+        if c not in truth:
+            raise ValueError(f"maneuver {name!r}: truth has no channel {c!r} (has {sorted(truth)})")
+        if c not in pred:
+            raise ValueError(f"maneuver {name!r}: prediction has no channel {c!r} (has {sorted(pred)})")
+        if c not in env:
+            raise ValueError(f"maneuver {name!r}: envelope has no channel {c!r} (has {sorted(env)})")
+        p, t = _pair(pred[c], truth[c], f"maneuver {name!r}, channel {c!r}")
+        if skip >= p.size:
+            raise ValueError(f"maneuver {name!r}, channel {c!r}: skip={skip} leaves no samples of {p.size}")
+        p, t = p[skip:], t[skip:]
+        r = rmse(p, t)
+        own = float(np.max(t) - np.min(t))
+        e = float(env[c])
+        area_err = math.nan
+        if alpha is not None and period_steps is not None:
+            if alpha.size != p.size + skip:
+                raise ValueError(
+                    f"maneuver {name!r}, channel {c!r}: alpha length {alpha.size} != history length {p.size + skip}"
+                )
+            area_err = loop_area_error(alpha[skip:], p, t, period_steps)
+        rows.append(
+            {
+                "maneuver": name,
+                "channel": c,
+                "rmse": r,
+                "nrmse_envelope": r / e if e > 0 else math.nan,
+                "nrmse_own": r / own if own > 0 else math.nan,
+                "max_error": float(np.max(np.abs(p - t))),
+                "loop_area_error": area_err,
+            }
+        )
+    return rows
+
+
+def table(rows: Iterable[dict]) -> pd.DataFrame:
+    """Rows of :func:`metrics` (possibly of many maneuvers) as a DataFrame with columns :data:`COLUMNS`."""
+    return pd.DataFrame(list(rows), columns=list(COLUMNS))
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per channel: median and max over maneuvers of ``rmse``, ``nrmse_envelope`` and ``nrmse_own``.
+
+    Parameters: ``df`` — a :func:`table`.
+    Returns: one row per channel (in :data:`CHANNELS` order, then others as they appear), columns
+    ``channel, n_maneuvers, rmse_median, rmse_max, nrmse_envelope_median, ..., nrmse_own_max,
+    worst_maneuver`` (the maneuver of largest ``nrmse_envelope``, the one to look at first). NaNs
+    (e.g. ``nrmse_own`` of a constant truth) are left out of the statistics.
+    """
+    missing = [c for c in ("maneuver", "channel", *_SUMMARY_METRICS) if c not in df.columns]
+    if missing:
+        raise ValueError(f"summary: table lacks columns {missing}")
+    seen = list(dict.fromkeys(df["channel"]))
+    order = [c for c in CHANNELS if c in seen] + [c for c in seen if c not in CHANNELS]
+    out = []
+    for c in order:
+        g = df[df["channel"] == c]
+        row: dict = {"channel": c, "n_maneuvers": int(g["maneuver"].nunique())}
+        for m in _SUMMARY_METRICS:
+            v = pd.to_numeric(g[m], errors="coerce")
+            row[f"{m}_median"] = float(v.median()) if v.notna().any() else math.nan
+            row[f"{m}_max"] = float(v.max()) if v.notna().any() else math.nan
+        key = pd.to_numeric(g["nrmse_envelope"], errors="coerce")
+        if not key.notna().any():
+            key = pd.to_numeric(g["rmse"], errors="coerce")
+        row["worst_maneuver"] = g["maneuver"].loc[key.idxmax()] if key.notna().any() else ""
+        out.append(row)
+    cols = ["channel", "n_maneuvers"] + [f"{m}_{s}" for m in _SUMMARY_METRICS for s in _SUMMARY_STATS] + ["worst_maneuver"]
+    return pd.DataFrame(out, columns=cols)
+
+
+def _cells(df: pd.DataFrame, floatfmt: str) -> tuple[list[str], list[list[str]], list[bool]]:
+    """Header, formatted body cells and per-column 'is numeric' flags of ``df``.
+
+    A non-default index (e.g. after ``set_index``) is shown as leading column(s), as it carries data.
+    """
+    if not isinstance(df.index, pd.RangeIndex) or df.index.name is not None:
+        df = df.reset_index()
+    header = [str(c) for c in df.columns]
+    numeric = [pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]) for c in df.columns]
+
+    def fmt(v) -> str:
+        if isinstance(v, (bool, np.bool_)):
+            return str(bool(v))
+        if isinstance(v, (int, np.integer)):
+            return str(int(v))
+        if isinstance(v, (float, np.floating)):
+            return "nan" if math.isnan(v) else format(float(v), floatfmt)
+        return "" if v is None else str(v)
+
+    body = [[fmt(v) for v in row] for row in df.itertuples(index=False, name=None)]
+    return header, body, numeric
+
+
+def format_table(df: pd.DataFrame, floatfmt: str = ".3g") -> str:
+    """Fixed-width text table of ``df`` for printing (numbers right-aligned, text left-aligned).
+
+    Parameters: ``df`` — any DataFrame (e.g. :func:`table` or :func:`summary`); ``floatfmt`` — format
+    spec for floats. Returns: str, a header line, a dashed rule, one line per row.
+    """
+    header, body, numeric = _cells(df, floatfmt)
+    widths = [max([len(h)] + [len(r[j]) for r in body]) for j, h in enumerate(header)]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.rjust(w) if num else c.ljust(w) for c, w, num in zip(cells, widths, numeric)).rstrip()
+
+    return "\n".join([line(header), "  ".join("-" * w for w in widths)] + [line(r) for r in body])
+
+
+def to_markdown(df: pd.DataFrame, floatfmt: str = ".3g") -> str:
+    """GitHub-flavoured Markdown table of ``df`` (numeric columns right-aligned).
+
+    Parameters: ``df`` — any DataFrame; ``floatfmt`` — format spec for floats.
+    Returns: str, header row, separator row (``---`` / ``---:``), one row per DataFrame row.
+    """
+    header, body, numeric = _cells(df, floatfmt)
+
+    def esc(s: str) -> str:
+        # a bare '|' would split the cell; newlines would end the row
+        return s.replace("|", "\\|").replace("\n", " ")
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(esc(c) for c in cells) + " |"
+
+    sep = "|" + "|".join("---:" if num else "---" for num in numeric) + "|"
+    return "\n".join([line(header), sep] + [line(r) for r in body])

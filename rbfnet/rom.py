@@ -1,0 +1,297 @@
+"""A trained reduced-order model: motions in, free-run loads out.
+
+:class:`ROM` wraps the network (:class:`rbfnet.narx.NARX`) with what it needs to meet the world:
+the input set, the normalisers, the time step, and for a fused model (Eqs. 5-7) the secondary ROM
+whose predictions y~ join the inputs. At prediction the secondary rolls out first, so no cheap
+simulation is needed.
+
+>>> rom = rbfnet.load("runs/quickstart/best.pt")
+>>> frames = rom.predict(["harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3"])   # DataFrames
+>>> sim = rom.stepper(); y = sim.step(theta=0.01, theta_dot=0.2, h=0.0, h_dot=0.0)  # one step
+
+Free runs start from rest: the infinite past is taken as steady at the first input, and the loads
+start at the map's fixed point there (pass ``y_init`` to start from known loads instead).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Iterable
+
+import numpy as np
+import pandas as pd
+import torch
+
+from . import inputs as inp
+from . import maneuvers as mv
+from .conditions import Condition
+from .data.normalizer import Normalizer
+from .narx import NARX, RolloutDiverged
+
+__all__ = ["ROM", "Stepper", "PredictionDiverged"]
+
+
+class PredictionDiverged(RuntimeError):
+    """A free-running prediction left the bound derived from the training data."""
+
+
+class ROM:
+    """A trained ROM.
+
+    Attributes:
+        net: the NARX network (standardised units).
+        u_norm, y_norm: input and output normalisers (inputs include y~ for a fused ROM).
+        inputs: name of the input set (:mod:`rbfnet.inputs`); ``with_mach`` appends M.
+        outputs: output channel names, e.g. ("CN", "Cm").
+        dt_s: the ROM's time step (s).
+        condition: the flight condition of the training data (default for predictions).
+        secondary: the low-fidelity ROM of a fused model, else None.
+        envelope: training range of each output (max - min), for NRMSE and divergence bounds.
+        input_range: per input channel (min, max) over the training data (for range warnings).
+        config: the resolved training config (plain dict).
+    """
+
+    def __init__(self, net: NARX, u_norm: Normalizer, y_norm: Normalizer, inputs: str, outputs, dt_s: float,
+                 condition: Condition, with_mach: bool = False, secondary: "ROM | None" = None,
+                 envelope: dict | None = None, input_range: dict | None = None, config: dict | None = None):
+        self.net = net
+        self.u_norm, self.y_norm = u_norm, y_norm
+        self.inputs, self.with_mach = inputs, with_mach
+        self.outputs = tuple(outputs)
+        self.dt_s = float(dt_s)
+        self.condition = condition
+        self.secondary = secondary
+        self.envelope = dict(envelope or {})
+        self.input_range = dict(input_range or {})
+        self.config = config or {}
+
+    # -- properties ---------------------------------------------------------------------------
+    @property
+    def fused(self) -> bool:
+        return self.secondary is not None
+
+    @property
+    def n_lags(self) -> int:
+        return self.net.n_lags
+
+    @property
+    def device(self) -> torch.device:
+        return self.net.rbf.centers.device
+
+    @property
+    def dtype(self) -> torch.dtype:
+        return self.net.rbf.centers.dtype
+
+    def input_names(self) -> tuple[str, ...]:
+        base = inp.names(self.inputs, self.with_mach)
+        return base + tuple(f"{o}_low" for o in self.secondary.outputs) if self.fused else base
+
+    def to(self, device) -> "ROM":
+        self.net.to(device)
+        if self.secondary is not None:
+            self.secondary.to(device)
+        return self
+
+    # -- inputs -------------------------------------------------------------------------------
+    def _motion(self, item, condition: Condition) -> mv.Motion:
+        """A Motion sampled at the ROM step from a spec, maneuver, Motion, History or DataFrame."""
+        from .data.history import History
+
+        if isinstance(item, str) or isinstance(item, mv.Maneuver):
+            man = mv.parse(item, condition) if isinstance(item, str) else item
+            return man.sample(self.dt_s, name=getattr(man, "kind", "motion"))
+        if isinstance(item, pd.DataFrame):
+            item = History(item, {})
+        if isinstance(item, History):
+            if not math.isclose(item.dt, self.dt_s, rel_tol=1e-6):
+                item = item.resample(self.dt_s)
+            return item.motion()
+        if isinstance(item, mv.Motion):
+            if len(item) > 1 and not math.isclose(item.dt, self.dt_s, rel_tol=1e-6):
+                from scipy.interpolate import CubicSpline
+
+                tn = np.arange(int(math.floor(item.t[-1] / self.dt_s + 1e-9)) + 1) * self.dt_s
+                th = CubicSpline(item.t, item.theta)(tn)
+                h = CubicSpline(item.t, item.h)(tn)
+                return mv.Motion.from_samples(tn, th, h, name=item.name, spec=item.spec)
+            return item
+        raise TypeError(f"cannot predict from {type(item).__name__}; give a spec, Maneuver, Motion, History or DataFrame")
+
+    def base_inputs(self, motion: mv.Motion, condition: Condition) -> np.ndarray:
+        """(time, m0) physical inputs of the input set (without y~)."""
+        return inp.compute(self.inputs, motion, condition, self.with_mach)
+
+    def range_report(self, u: np.ndarray, name: str = "motion") -> list[str]:
+        """Messages for input channels that leave the training range, with by how much."""
+        out = []
+        for j, ch in enumerate(inp.names(self.inputs, self.with_mach)):
+            if ch not in self.input_range:
+                continue
+            lo, hi = self.input_range[ch]
+            span = max(hi - lo, 1e-12)
+            below, above = lo - u[:, j].min(), u[:, j].max() - hi
+            worst = max(below, above)
+            if worst > 0.05 * span:
+                side = "below" if below >= above else "above"
+                out.append(f"{name}: input {ch} goes {worst:.3g} {side} the training range [{lo:.3g}, {hi:.3g}] "
+                           f"({100 * worst / span:.0f}% of its span)")
+        return out
+
+    # -- prediction ---------------------------------------------------------------------------
+    @torch.no_grad()
+    def predict_inputs(self, u_base: list[np.ndarray], y_init: list[np.ndarray] | None = None,
+                       y_low: list[np.ndarray] | None = None, check: bool = True) -> list[np.ndarray]:
+        """Free runs from physical base inputs.
+
+        Args:
+            u_base: per motion a (time, m0) array at the ROM step.
+            y_init: per motion the first n outputs (n, p) in physical units; default: steady start.
+            y_low: for a fused ROM, real low-fidelity histories (time, p) to use instead of the
+                secondary's rollout.
+            check: stop a prediction that leaves the training-derived bound (PredictionDiverged).
+
+        Returns:
+            per motion a (time, p) array of outputs in physical units.
+        """
+        if self.fused:
+            low = y_low if y_low is not None else self.secondary.predict_inputs(u_base, check=check)
+            u_full = [np.concatenate([u, yl[: len(u)]], axis=-1) for u, yl in zip(u_base, low)]
+        else:
+            u_full = list(u_base)
+        lengths = [len(u) for u in u_full]
+        T = max(lengths)
+        B = len(u_full)
+        m = u_full[0].shape[1]
+        ub = np.empty((B, T, m))
+        for b, u in enumerate(u_full):
+            ub[b, : len(u)] = u
+            ub[b, len(u):] = u[-1]  # hold the last input past the end (cut below)
+        dev, dt = self.device, self.dtype
+        u_std = torch.as_tensor(self.u_norm(ub), device=dev, dtype=dt)
+        yi = None
+        if y_init is not None:
+            yi = torch.as_tensor(self.y_norm(np.stack([np.asarray(y)[: self.n_lags] for y in y_init])), device=dev, dtype=dt)
+        bound = self.divergence_bound() if check else None
+        try:
+            y = self.net.rollout(u_std, yi, bound=bound)
+        except RolloutDiverged as exc:
+            raise PredictionDiverged(
+                f"prediction diverged at step {exc.step} (t = {exc.step * self.dt_s:.4g} s): the free run left "
+                f"{bound:g} standard deviations of the training loads; the motion is probably outside the training range"
+            ) from None
+        out = self.y_norm.inverse(y.cpu().numpy())
+        return [out[b, :n] for b, n in enumerate(lengths)]
+
+    def divergence_bound(self) -> float:
+        """|y| bound in standardised units: 10 training envelopes around the mean."""
+        if not self.envelope:
+            return 50.0
+        env = np.array([self.envelope.get(o, 1.0) for o in self.outputs])
+        return float(10.0 * (env / self.y_norm.std).max())
+
+    def predict(self, motions, condition: Condition | None = None, y_init=None, warn: bool = True):
+        """Loads of one or several motions, as DataFrames in the time-history format.
+
+        Args:
+            motions: a spec string, Maneuver, Motion, History or DataFrame, or a list of them.
+            condition: flight condition (default: the training condition; a History's header wins).
+            y_init: optional list of (n, p) initial loads.
+            warn: warn when inputs leave the training range (the frame gets ``out_of_range = 1``).
+
+        Returns:
+            a DataFrame (one motion) or a list of DataFrames with t_s, theta_deg, h_m, rates, the
+            outputs, and ``out_of_range``.
+        """
+        from .data.history import History
+
+        single = not isinstance(motions, (list, tuple))
+        items = [motions] if single else list(motions)
+        conds, ms = [], []
+        for it in items:
+            c = condition or self.condition
+            if isinstance(it, History) and "mach" in it.meta:
+                c = it.condition()
+            ms.append(self._motion(it, c))
+            conds.append(c)
+        u = [self.base_inputs(m, c) for m, c in zip(ms, conds)]
+        flags = []
+        for m, ub in zip(ms, u):
+            msgs = self.range_report(ub, m.name)
+            flags.append(bool(msgs))
+            if warn:
+                for msg in msgs:
+                    warnings.warn(msg, stacklevel=2)
+        ys = self.predict_inputs(u, y_init)
+        frames = []
+        for m, y, flag in zip(ms, ys, flags):
+            df = pd.DataFrame({
+                "t_s": m.t, "theta_deg": np.degrees(m.theta), "h_m": m.h,
+                "theta_dot_degps": np.degrees(m.theta_dot), "h_dot_mps": m.h_dot,
+            })
+            for j, o in enumerate(self.outputs):
+                df[o] = y[:, j]
+            df["out_of_range"] = int(flag)
+            df.attrs["name"] = m.name
+            frames.append(df)
+        return frames[0] if single else frames
+
+    def stepper(self, condition: Condition | None = None, y_init: np.ndarray | None = None) -> "Stepper":
+        """A step-by-step predictor for use inside a simulator (see :class:`Stepper`)."""
+        return Stepper(self, condition or self.condition, y_init)
+
+
+class Stepper:
+    """Step-by-step free run: call :meth:`step` once per ROM time step with the motion state at the
+    new instant; it returns the loads there. Equals :meth:`ROM.predict` on the same motion.
+
+    The first call sets the lag buffers to the steady state at that motion state (or to
+    ``y_init``, (n, p) physical, oldest first) and returns the loads there.
+    """
+
+    def __init__(self, rom: ROM, condition: Condition, y_init: np.ndarray | None = None):
+        self.rom, self.condition = rom, condition
+        self.low = Stepper(rom.secondary, condition) if rom.fused else None
+        self._y_init = y_init
+        self._u_hist = None  # (n + lead, m) standardised, newest first
+        self._y_hist = None  # (n, p) standardised, newest first
+        self.k = -1
+
+    def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
+        one = mv.Motion(*(np.array([float(v)]) for v in (0.0, theta, theta_dot, theta_ddot, h, h_dot, h_ddot)))
+        return self.rom.base_inputs(one, self.condition)[0]
+
+    @torch.no_grad()
+    def step(self, theta: float, theta_dot: float, h: float = 0.0, h_dot: float = 0.0,
+             theta_ddot: float = 0.0, h_ddot: float = 0.0) -> np.ndarray:
+        """Loads (p,) at the new instant from the motion there (SI units, radians)."""
+        rom, net = self.rom, self.rom.net
+        u = self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+        if self.low is not None:
+            u = np.concatenate([u, self.low.step(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)])
+        us = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype, device=rom.device)
+        n, lead = net.n_lags, net.lead
+        self.k += 1
+        if self._u_hist is None:
+            self._u_hist = us.expand(n + lead, -1).clone()
+            if self._y_init is None:
+                y0 = net.steady_state(us[None])[0]
+                self._y_hist = y0.expand(n, -1).clone()
+            else:
+                yi = torch.as_tensor(rom.y_norm(np.asarray(self._y_init)[:n]), dtype=rom.dtype, device=rom.device)
+                self._y_hist = yi.flip(0).clone()
+            return rom.y_norm.inverse(self._y_hist[0].cpu().numpy())
+        # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
+        if lead == 1:
+            self._u_hist = torch.cat([us[None], self._u_hist[:-1]])
+            x = torch.cat([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
+        else:
+            x = torch.cat([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
+            self._u_hist = torch.cat([us[None], self._u_hist[:-1]])
+        y = net(x[None])[0]
+        self._y_hist = torch.cat([y[None], self._y_hist[:-1]])
+        return rom.y_norm.inverse(y.cpu().numpy())
+
+
+def _as_list(x) -> list:
+    return list(x) if isinstance(x, Iterable) and not isinstance(x, (str, bytes)) else [x]

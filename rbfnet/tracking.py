@@ -1,0 +1,419 @@
+"""Run folder and monitoring for training runs (design: "tracking (run folder, TensorBoard)").
+
+A training run owns one folder, ``RUN_DIR``, laid out as::
+
+    RUN_DIR/
+        config.yaml   the resolved configuration of the run, written atomically by ``Run.write_config``
+        train.log     human-readable, timestamped log lines, appended by ``Run.log`` (one flush per line)
+        tb/           TensorBoard event files (``tensorboard --logdir RUN_DIR/tb``)
+        best.pt       checkpoint with the best validation score  } written by the trainer, not by
+        last.pt       checkpoint after the most recent epoch     } this module: ``Run.checkpoint_path``
+
+``train.log`` and ``last.pt`` mark a folder as holding a run: opening such a folder again is refused
+unless ``resume=True``, so that a second training run cannot silently interleave its curves and log
+lines with (or overwrite the checkpoints of) an earlier one.
+
+TensorBoard writing goes through ``torch.utils.tensorboard.SummaryWriter``; with ``tensorboard=False``
+every TensorBoard call is a no-op and only ``train.log`` is written. ``read_scalars`` and ``read_tags``
+read a run's events back with TensorBoard's own ``EventAccumulator`` (for tests, reports and
+notebooks).
+
+Example::
+
+    with Run("runs/m03", resume=args.resume) as run:
+        run.write_config(yaml_text)
+        for epoch in run.progress(range(n_epochs), desc="epochs"):
+            ...
+            run.scalars({"loss": train_loss, "rmse_cn": rmse}, step=epoch, prefix="train/")
+            run.log(f"epoch {epoch}: loss {train_loss:.3e}")
+        run.hparams({"n_centers": 40, "lr": 1e-3}, {"rmse_cn": best_rmse})
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+__all__ = ["Run", "read_scalars", "read_tags", "read_hparams", "CHECKPOINT_NAMES"]
+
+CHECKPOINT_NAMES = ("best", "last")
+
+# Files whose presence means "this folder already holds a run" (see the module docstring).
+_RUN_MARKERS = ("train.log", "last.pt")
+
+# Prefix of the scalar tags under which ``Run.hparams`` records its final metrics. A metric tag equal
+# to a training-curve tag would make the hparams plugin show the curve's last value instead of the
+# metric passed in, so the metrics get their own namespace.
+_HPARAM_METRIC_PREFIX = "hparams/"
+
+
+def _stderr_is_tty() -> bool:
+    stream = sys.stderr
+    try:
+        return bool(stream is not None and stream.isatty())
+    except (AttributeError, ValueError):  # replaced or closed stream
+        return False
+
+
+class Run:
+    """A training run's folder: RUN_DIR/config.yaml, RUN_DIR/train.log, RUN_DIR/tb/ (TensorBoard events),
+    RUN_DIR/best.pt, RUN_DIR/last.pt (checkpoints are written by others; Run only gives their paths).
+
+    Args:
+        out_dir: the run folder RUN_DIR; created with its parents if missing.
+        tensorboard: write TensorBoard events to RUN_DIR/tb. If False, every TensorBoard method is a
+            no-op (``figure`` still closes its figure) and no ``tb`` folder is created.
+        quiet: do not print log lines to stderr and disable progress bars. None: quiet when stderr
+            is not a TTY (batch jobs, CI), so that their logs are not flooded with bar redraws.
+        resume: allow opening a folder that already holds a run; ``train.log`` is then appended to
+            and a new TensorBoard event file is added next to the old ones.
+
+    Raises:
+        FileExistsError: the folder holds a run (train.log or last.pt exists) and ``resume`` is False.
+
+    Also a context manager: ``with Run(...) as run:`` closes the run on exit.
+    """
+
+    def __init__(
+        self,
+        out_dir: str | os.PathLike,
+        tensorboard: bool = True,
+        quiet: bool | None = None,
+        resume: bool = False,
+    ):
+        self.path: Path = Path(out_dir)
+        if not resume:
+            existing = [name for name in _RUN_MARKERS if (self.path / name).exists()]
+            if existing:
+                raise FileExistsError(
+                    f"{self.path} already holds a run ({', '.join(existing)} exists); "
+                    f"pass --resume to continue it or choose another --out"
+                )
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.quiet: bool = (not _stderr_is_tty()) if quiet is None else bool(quiet)
+        self.tensorboard: bool = bool(tensorboard)
+        self._closed = False
+        # Largest step seen by any TensorBoard call; ``hparams`` records its metrics there so they
+        # line up with the end of the training curves.
+        self._last_step = 0
+        # Line-buffered append: every line is on disk as soon as it is logged, so a crashed or killed
+        # run still has its log; creating the file here also claims the folder for this run.
+        self._log_file = open(self.path / "train.log", "a", encoding="utf-8", buffering=1)
+        self._writer = None
+        if self.tensorboard:
+            # Imported here: importing torch.utils.tensorboard pulls in tensorboard and protobuf,
+            # which runs without TensorBoard output need not pay for.
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(log_dir=str(self.tb_path))
+
+    # ------------------------------------------------------------------ paths
+
+    @property
+    def tb_path(self) -> Path:
+        """RUN_DIR/tb, the TensorBoard log dir (exists only when ``tensorboard=True``)."""
+        return self.path / "tb"
+
+    @property
+    def log_path(self) -> Path:
+        """RUN_DIR/train.log."""
+        return self.path / "train.log"
+
+    @property
+    def config_path(self) -> Path:
+        """RUN_DIR/config.yaml."""
+        return self.path / "config.yaml"
+
+    def checkpoint_path(self, name: str) -> Path:
+        """RUN_DIR/{name}.pt for ``name`` in {"best", "last"}; the file itself is not touched."""
+        if name not in CHECKPOINT_NAMES:
+            raise ValueError(f"checkpoint name must be one of {CHECKPOINT_NAMES}, got {name!r}")
+        return self.path / f"{name}.pt"
+
+    # ------------------------------------------------------------ config, log
+
+    def write_config(self, text: str) -> Path:
+        """Write ``text`` (YAML) to RUN_DIR/config.yaml atomically and return that path.
+
+        The text goes to a temporary file in RUN_DIR, is flushed and fsync'ed, then renamed over
+        config.yaml with ``os.replace``: a reader (or a crash) sees either the old file or the whole
+        new one, never a truncated config.
+        """
+        self._check_open()
+        target = self.config_path
+        fd, tmp_name = tempfile.mkstemp(dir=self.path, prefix=".config.yaml.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8", newline="") as tmp:
+                tmp.write(text)
+                tmp.flush()
+                os.fsync(tmp.fileno())
+            os.replace(tmp_name, target)
+        except BaseException:
+            try:
+                os.unlink(tmp_name)
+            except FileNotFoundError:
+                pass
+            raise
+        self._fsync_dir()
+        return target
+
+    def _fsync_dir(self) -> None:
+        # The rename itself is durable only once the directory entry is on disk. Not possible on
+        # every platform (Windows cannot open directories), hence best effort.
+        try:
+            dir_fd = os.open(self.path, os.O_RDONLY)
+        except OSError:
+            return
+        try:
+            os.fsync(dir_fd)
+        except OSError:
+            pass
+        finally:
+            os.close(dir_fd)
+
+    def log(self, message: str) -> None:
+        """Append ``message`` to train.log as ``YYYY-MM-DD HH:MM:SS  message`` (local time).
+
+        A multi-line message gives one timestamped line per line. Unless quiet, the message is also
+        printed to stderr through ``tqdm.write``, which redraws any active progress bar below it.
+        """
+        self._check_open()
+        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+        lines = str(message).splitlines() or [""]
+        for line in lines:
+            self._log_file.write(f"{stamp}  {line}\n")
+        self._log_file.flush()
+        if not self.quiet:
+            tqdm.write(str(message), file=sys.stderr)
+
+    # ------------------------------------------------------------ TensorBoard
+
+    def _tb(self, step: int):
+        """The SummaryWriter, or None when TensorBoard is off; records ``step`` as seen."""
+        self._check_open()
+        if self._writer is None:
+            return None
+        self._last_step = max(self._last_step, int(step))
+        return self._writer
+
+    def scalar(self, tag: str, value: float, step: int) -> None:
+        """One point (step, value) of the scalar series ``tag``.
+
+        ``value`` may be a Python/NumPy number or a one-element tensor; it is stored as float32 by
+        TensorBoard. NaN and +-inf are recorded as they are (a diverging loss should show up in the
+        curves, not crash the run).
+        """
+        writer = self._tb(step)
+        if writer is None:
+            return
+        writer.add_scalar(tag, _as_float(value), global_step=int(step))
+
+    def scalars(self, values: dict[str, float], step: int, prefix: str = "") -> None:
+        """One scalar per entry of ``values``, tag = ``prefix + key`` (e.g. prefix "val/")."""
+        for key, value in values.items():
+            self.scalar(f"{prefix}{key}", value, step)
+
+    def histogram(self, tag: str, values: Any, step: int) -> None:
+        """Histogram of ``values`` (torch.Tensor or np.ndarray, any shape; flattened).
+
+        Non-finite entries are dropped first, because TensorBoard's binning rejects them; if nothing
+        finite is left, no histogram is written for this step.
+        """
+        writer = self._tb(step)
+        if writer is None:
+            return
+        if isinstance(values, torch.Tensor):
+            array = values.detach().to(device="cpu", dtype=torch.float64).numpy()
+        else:
+            array = np.asarray(values, dtype=np.float64)
+        array = array.ravel()
+        array = array[np.isfinite(array)]
+        if array.size == 0:
+            return
+        writer.add_histogram(tag, array, global_step=int(step))
+
+    def figure(self, tag: str, fig: Any, step: int) -> None:
+        """Render the matplotlib Figure ``fig`` as an image under ``tag``; the figure is closed
+        afterwards in every case (also with TensorBoard off), so plotting loops do not leak figures."""
+        try:
+            writer = self._tb(step)
+            if writer is not None:
+                writer.add_figure(tag, fig, global_step=int(step), close=False)
+        finally:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
+
+    def hparams(self, hparams: dict, metrics: dict[str, float]) -> None:
+        """An entry for TensorBoard's HParams dashboard, to be called once at the end of a run.
+
+        Args:
+            hparams: name -> value. str, int, float and bool are kept (NumPy scalars and one-element
+                tensors are converted to Python numbers); anything else (None, lists, paths, ...)
+                is recorded as its ``str``. Note that torch records bools as numbers (1.0/0.0).
+            metrics: name -> final value. Each is also written as the scalar ``hparams/<name>``
+                (unless the name already starts with "hparams/") at the last step seen, which is
+                where the dashboard looks the metric values up.
+
+        Unlike ``SummaryWriter.add_hparams``, the entry goes into RUN_DIR/tb itself rather than a
+        timestamped sub-run, so the dashboard row and the training curves are the same run.
+        """
+        writer = self._tb(self._last_step)
+        if writer is None:
+            return
+        from torch.utils.tensorboard.summary import hparams as hparams_summaries
+
+        clean = {str(k): _tb_hparam_value(v) for k, v in hparams.items()}
+        tags = {
+            (k if str(k).startswith(_HPARAM_METRIC_PREFIX) else _HPARAM_METRIC_PREFIX + str(k)): _as_float(v)
+            for k, v in metrics.items()
+        }
+        exp, ssi, sei = hparams_summaries(clean, tags)
+        file_writer = writer._get_file_writer()
+        for summary in (exp, ssi, sei):
+            file_writer.add_summary(summary, self._last_step)
+        for tag, value in tags.items():
+            writer.add_scalar(tag, value, global_step=self._last_step)
+
+    # -------------------------------------------------------- progress, close
+
+    def progress(self, iterable: Iterable | None = None, total: int | None = None, desc: str = "") -> tqdm:
+        """A tqdm progress bar on stderr over ``iterable`` (or a manual one with ``total``); disabled
+        (iterates silently) when the run is quiet."""
+        return tqdm(iterable, total=total, desc=desc, disable=self.quiet, file=sys.stderr, dynamic_ncols=True)
+
+    def flush(self) -> None:
+        """Push pending TensorBoard events and log lines to disk (e.g. before reading them back)."""
+        if self._closed:
+            return
+        self._log_file.flush()
+        if self._writer is not None:
+            self._writer.flush()
+
+    def close(self) -> None:
+        """Flush and close train.log and the event writer. Idempotent; further writes raise."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._writer is not None:
+                self._writer.close()
+        finally:
+            self._log_file.close()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"run {self.path} is closed")
+
+    def __enter__(self) -> Run:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Run({str(self.path)!r}, tensorboard={self.tensorboard}, quiet={self.quiet})"
+
+
+def _as_float(value: Any) -> float:
+    """A Python float from a number, NumPy scalar or one-element tensor (NaN/inf kept)."""
+    if isinstance(value, torch.Tensor):
+        return float(value.detach().cpu().item())
+    return float(value)
+
+
+def _tb_hparam_value(value: Any) -> str | float | int | bool:
+    """A value the hparams plugin accepts: str, float, int or bool; anything else as its str."""
+    if isinstance(value, torch.Tensor) and value.numel() == 1:
+        value = value.detach().cpu().item()
+    elif isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, (str, bool, int, float)):
+        return value
+    return str(value)
+
+
+# ------------------------------------------------------------------- reading back
+
+
+def _accumulator(run_dir: str | os.PathLike):
+    """A loaded EventAccumulator over RUN_DIR/tb (or over ``run_dir`` itself if it has no ``tb``)."""
+    from tensorboard.backend.event_processing import event_accumulator as ea
+
+    root = Path(run_dir)
+    log_dir = root / "tb" if (root / "tb").is_dir() else root
+    if not log_dir.is_dir():
+        raise FileNotFoundError(f"no TensorBoard log dir at {root / 'tb'}")
+    # 0 = keep everything; the default guidance subsamples long series (e.g. 10000 scalars, 4 images).
+    size_guidance = {
+        ea.SCALARS: 0,
+        ea.HISTOGRAMS: 0,
+        ea.COMPRESSED_HISTOGRAMS: 0,
+        ea.IMAGES: 0,
+        ea.AUDIO: 0,
+        ea.TENSORS: 0,
+    }
+    acc = ea.EventAccumulator(str(log_dir), size_guidance=size_guidance)
+    acc.Reload()
+    return acc
+
+
+def read_scalars(run_dir: str | os.PathLike) -> dict[str, list[tuple[int, float]]]:
+    """All scalar series of a run's TensorBoard events, tag -> [(step, value), ...] sorted by step,
+    read back with tensorboard's own reader (tensorboard.backend.event_processing.event_accumulator.EventAccumulator).
+
+    Args:
+        run_dir: RUN_DIR (its ``tb`` subfolder is read) or a TensorBoard log dir itself.
+
+    Values are float32-rounded (as stored by TensorBoard). If a step was written more than once
+    (a resumed run repeating steps after its last checkpoint), the most recently written value wins.
+    Events not yet flushed by an open ``Run`` are not seen; call ``Run.flush()`` first.
+    """
+    acc = _accumulator(run_dir)
+    series: dict[str, list[tuple[int, float]]] = {}
+    for tag in acc.Tags().get("scalars", []):
+        latest: dict[int, tuple[float, float]] = {}
+        for event in acc.Scalars(tag):
+            step = int(event.step)
+            if step not in latest or event.wall_time >= latest[step][0]:
+                latest[step] = (event.wall_time, float(event.value))
+        series[tag] = [(step, latest[step][1]) for step in sorted(latest)]
+    return series
+
+
+def read_tags(run_dir: str | os.PathLike) -> dict[str, list[str]]:
+    """The accumulator's ``Tags()`` for a run: keys 'scalars', 'histograms', 'images', 'tensors',
+    'distributions', 'audio', ... -> list of tags ('graph'/'meta_graph' map to bools)."""
+    return dict(_accumulator(run_dir).Tags())
+
+
+def read_hparams(run_dir: str | os.PathLike) -> dict[str, str | float | bool]:
+    """The hyperparameters recorded by ``Run.hparams`` (name -> value), {} if none were recorded.
+
+    Parsed from the hparams plugin's session-start summary, i.e. what the HParams dashboard shows.
+    """
+    from tensorboard.plugins.hparams import metadata as hp_metadata
+    from tensorboard.plugins.hparams.plugin_data_pb2 import HParamsPluginData
+
+    acc = _accumulator(run_dir)
+    try:
+        contents = acc.PluginTagToContent(hp_metadata.PLUGIN_NAME)
+    except KeyError:
+        return {}
+    content = contents.get(hp_metadata.SESSION_START_INFO_TAG)
+    if content is None:
+        return {}
+    data = HParamsPluginData.FromString(content)
+    values: dict[str, str | float | bool] = {}
+    for name, value in data.session_start_info.hparams.items():
+        kind = value.WhichOneof("kind")  # google.protobuf.Value: number/string/bool (null/list unused)
+        values[name] = getattr(value, kind) if kind is not None else None
+    return values

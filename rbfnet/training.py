@@ -1,0 +1,533 @@
+"""Training: initialisation, teacher forcing, then free-running fine-tuning.
+
+1. Initialisation: RBF centres by seeded k-means++ on the teacher-forced regressors, widths from
+   neighbour distances, and the linear head (RBF weights, linear term, bias) by ridge least
+   squares, the ridge strength chosen by free-run error on the validation maneuvers. No gradient
+   step has been taken yet.
+2. Phases from the config, in order:
+   - ``teacher``: one-step loss on the true lags (Adam, minibatches, cosine learning rate);
+   - ``free``: closed-loop rollouts over windows with a horizon curriculum up to whole maneuvers,
+     backpropagation through time, gradient clipping, cosine learning rate.
+3. Validation is a free run from rest on held-out maneuvers (split by maneuver, never by time);
+   the score is the mean over maneuvers and channels of RMSE / training envelope. The best state
+   over the whole run (initialisation included) is kept, so fine-tuning can never make the kept
+   model worse on validation. Early stopping after ``patience`` validations without improvement.
+   A non-finite loss or a rollout beyond ``divergence_bound`` restores the last good state and
+   halves the learning rate, with a message.
+
+Everything random draws from one ``torch.Generator`` seeded by the config, whose state is saved in
+``last.pt`` with the optimizer's, so ``--resume`` continues the same sequence of batches.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from . import config as cfgmod
+from . import inputs as inp
+from .conditions import Condition
+from .data.history import History
+from .data.normalizer import Normalizer
+from .narx import NARX
+from .rom import ROM
+from .windowing import regressors, valid_mask
+
+__all__ = ["Trainer", "Sequences", "train", "prepare", "TrainingResult"]
+
+
+@dataclass
+class Sequences:
+    """Physical inputs and outputs of a set of histories, one (time, channels) array each."""
+
+    names: list[str]
+    u: list[np.ndarray]
+    y: list[np.ndarray]
+    theta: list[np.ndarray] = field(default_factory=list)  # (time,) rad, for loop plots
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, condition: Condition) -> Sequences:
+    """Input and output arrays of histories (each history's header condition wins)."""
+    names, us, ys, th = [], [], [], []
+    for h in histories:
+        cond = h.condition(**condition.to_dict()) if h.meta else condition
+        m = h.motion()
+        us.append(inp.compute(inputs, m, cond, with_mach))
+        missing = [o for o in outputs if o not in h.frame]
+        if missing:
+            from .data.history import DataError
+
+            raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])
+        ys.append(np.stack([h.frame[o].to_numpy(float) for o in outputs], axis=-1))
+        names.append(h.name)
+        th.append(m.theta)
+    return Sequences(names, us, ys, th)
+
+
+def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(B, T, c) padded by holding each sequence's last row, and lengths (B,)."""
+    lengths = np.array([len(a) for a in arrays])
+    T = int(lengths.max())
+    out = np.empty((len(arrays), T, arrays[0].shape[1]))
+    for b, a in enumerate(arrays):
+        out[b, : len(a)] = a
+        out[b, len(a):] = a[-1]
+    return out, lengths
+
+
+@dataclass
+class TrainingResult:
+    rom: ROM
+    best_score: float
+    phase_scores: list[dict]
+    history: dict[str, list[tuple[int, float]]]
+    times: dict[str, float]
+
+
+class Trainer:
+    """Fits a ROM to training histories, validating on held-out ones.
+
+    Args:
+        cfg: resolved config (:func:`rbfnet.config.resolve`).
+        train, val: training and validation histories (at the ROM step).
+        run: a :class:`rbfnet.tracking.Run` for logs, TensorBoard and checkpoints (optional).
+        secondary: low-fidelity ROM for fusion (its predictions join the inputs).
+        train_low, val_low: real low-fidelity outputs per history instead of the secondary's rollout.
+    """
+
+    def __init__(self, cfg: dict, train: list[History], val: list[History], run=None, secondary: ROM | None = None,
+                 train_low: list[np.ndarray] | None = None, val_low: list[np.ndarray] | None = None):
+        self.cfg = cfg
+        self.run = run
+        mc, tc = cfg["model"], cfg["training"]
+        self.dtype = torch.float64 if cfg["dtype"] == "float64" else torch.float32
+        dev = cfg["device"]
+        self.device = torch.device("cuda" if dev == "cuda" or (dev == "auto" and torch.cuda.is_available()) else "cpu")
+        if dev == "cuda" and not torch.cuda.is_available():
+            raise cfgmod.ConfigError("device: cuda requested but torch sees no CUDA device")
+        torch.manual_seed(cfg["seed"])
+        self.gen = torch.Generator().manual_seed(cfg["seed"])
+        self.condition = Condition(**cfg["condition"])
+        outputs = tuple(cfg["data"]["outputs"])
+        if not train:
+            raise cfgmod.ConfigError("data.train: no training histories")
+        if not val:
+            raise cfgmod.ConfigError("data.validation: no validation histories (validation is free-running on held-out maneuvers)")
+        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition)
+        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition)
+        base_names = inp.names(mc["inputs"], mc["with_mach"])
+        input_range = {ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
+                       for j, ch in enumerate(base_names)}
+        if secondary is not None:
+            low_tr = train_low if train_low is not None else secondary.predict_inputs(tr.u)
+            low_va = val_low if val_low is not None else secondary.predict_inputs(va.u)
+            tr.u = [np.concatenate([u, yl[: len(u)]], -1) for u, yl in zip(tr.u, low_tr)]
+            va.u = [np.concatenate([u, yl[: len(u)]], -1) for u, yl in zip(va.u, low_va)]
+            names = base_names + tuple(f"{o}_low" for o in secondary.outputs)
+        else:
+            names = base_names
+        self.tr, self.va = tr, va
+        u_norm = Normalizer.fit(tr.u, names)
+        y_norm = Normalizer.fit(tr.y, outputs)
+        envelope = {o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)}
+        net = NARX(len(outputs), len(names), mc["n_lags"], mc["n_centers"], mc["width"], mc["linear"], mc["lead"])
+        net.to(device=self.device, dtype=self.dtype)
+        self.rom = ROM(net, u_norm, y_norm, mc["inputs"], outputs, cfg["data"]["dt_s"], self.condition, mc["with_mach"],
+                       secondary, envelope, input_range, cfg)
+        self.net = net
+        n = mc["n_lags"]
+        for s, label in ((tr, "training"), (va, "validation")):
+            short = [nm for nm, u in zip(s.names, s.u) if len(u) <= n + 1]
+            if short:
+                raise cfgmod.ConfigError(f"{label} history {short[0]!r} is shorter than the lag order n = {n} (+2 samples)")
+        t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
+        # every history starts from steady flow: n copies of its first sample in front teach the map
+        # that y[0] is its fixed point at u[0], which is how a free run from rest starts
+        front = lambda a: np.concatenate([np.repeat(a[:1], n, axis=0), a], axis=0)  # noqa: E731
+        ut, self.len_tr = pad([front(u_norm(u)) for u in tr.u])
+        yt, _ = pad([front(y_norm(y)) for y in tr.y])
+        uv, self.len_va = pad([u_norm(u) for u in va.u])
+        self.U, self.Y, self.Uv = t(ut), t(yt), t(uv)
+        self.Lt = torch.as_tensor(self.len_tr, device=self.device)
+        self.envelope = envelope
+        self.bound = float(tc["divergence_bound"])
+        self.history: dict[str, list[tuple[int, float]]] = {}
+        self.best_score = math.inf
+        self.best_state = None
+        self.good_state = None
+        self.phase_scores: list[dict] = []
+        self.times: dict[str, float] = {}
+        self.step = 0  # global epoch counter (TensorBoard step)
+
+    # -- helpers ------------------------------------------------------------------------------
+    def log(self, msg: str) -> None:
+        if self.run is not None:
+            self.run.log(msg)
+
+    def _scalar(self, tag: str, value: float) -> None:
+        self.history.setdefault(tag, []).append((self.step, float(value)))
+        if self.run is not None:
+            self.run.scalar(tag, float(value), self.step)
+
+    def teacher_data(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Valid teacher-forced regressors X (N, D) and targets (N, p)."""
+        x, y = regressors(self.Y, self.U, self.net.n_lags, self.net.lead)
+        mask = valid_mask(self.Lt, self.U.shape[1], self.net.n_lags)
+        return x[mask], y[mask]
+
+    @torch.no_grad()
+    def validate(self) -> tuple[float, dict[str, float], list[np.ndarray] | None]:
+        """Free run from rest on the validation maneuvers: (score, mean RMSE per channel, predictions)."""
+        try:
+            y = self.net.rollout(self.Uv, None, bound=self.bound)
+        except Exception:  # RolloutDiverged or non-finite
+            return math.inf, {o: math.inf for o in self.rom.outputs}, None
+        pred = self.rom.y_norm.inverse(y.cpu().numpy())
+        preds = [pred[b, :n] for b, n in enumerate(self.len_va)]
+        per = {o: [] for o in self.rom.outputs}
+        score = []
+        for p, truth in zip(preds, self.va.y):
+            for j, o in enumerate(self.rom.outputs):
+                r = float(np.sqrt(np.mean((p[:, j] - truth[:, j]) ** 2)))
+                per[o].append(r)
+                score.append(r / max(self.envelope[o], 1e-12))
+        return float(np.mean(score)), {o: float(np.mean(v)) for o, v in per.items()}, preds
+
+    def _record_validation(self, tag: str) -> bool:
+        score, per, preds = self.validate()
+        self._scalar("val/score", score)
+        for o, v in per.items():
+            self._scalar(f"val/rmse_{o}", v)
+        improved = score < self.best_score
+        if improved:
+            self.best_score = score
+            self.best_state = copy.deepcopy(self.net.state_dict())
+        if math.isfinite(score):
+            self.good_state = copy.deepcopy(self.net.state_dict())
+        every = self.cfg["tracking"]["figure_every"]
+        if self.run is not None and preds is not None and every and self.step % every == 0:
+            self._figure(preds)
+        self.log(f"{tag}: validation score {score:.4g} ({', '.join(f'RMSE {o} {v:.3g}' for o, v in per.items())})"
+                 + (" *" if improved else ""))
+        return improved
+
+    def _figure(self, preds) -> None:
+        from . import plots
+
+        t = np.arange(len(self.va.y[0])) * self.rom.dt_s
+        truth = {o: self.va.y[0][:, j] for j, o in enumerate(self.rom.outputs)}
+        pred = {"ROM": {o: preds[0][:, j] for j, o in enumerate(self.rom.outputs)}}
+        fig = plots.time_history(t, truth, pred, channels=self.rom.outputs, title=f"validation: {self.va.names[0]}")
+        self.run.figure("val/prediction", fig, self.step)
+
+    def _histograms(self) -> None:
+        if self.run is not None:
+            self.run.histogram("rbf/centers", self.net.rbf.centers.detach(), self.step)
+            self.run.histogram("rbf/width", self.net.rbf.beta.detach(), self.step)
+
+    # -- initialisation -----------------------------------------------------------------------
+    @torch.no_grad()
+    def initialise(self) -> None:
+        t0 = time.perf_counter()
+        x, y = self.teacher_data()
+        self.net.rbf.initialise(x, seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"])
+        phi = self.net.features(x)  # (N, F)
+        gram = phi.T @ phi
+        rhs = phi.T @ y
+        scale = torch.diagonal(gram).mean()
+        best = (math.inf, None, None)
+        for lam in self.cfg["training"]["ridge"]:
+            reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * (float(lam) * scale)
+            reg[-1, -1] = 0.0  # the bias is not shrunk
+            coef = torch.linalg.solve(gram + reg, rhs)
+            self.net.set_head(coef)
+            score, per, _ = self.validate()
+            self.log(f"init: ridge {float(lam):.0e}: validation score {score:.4g}")
+            if score < best[0] or best[1] is None:
+                best = (score, coef, float(lam))
+        self.net.set_head(best[1])
+        self.ridge = best[2]
+        self.times["init"] = time.perf_counter() - t0
+        self.log(f"init: k-means++ centres ({self.net.n_centers}), ridge {self.ridge:.0e} chosen on validation "
+                 f"({self.times['init']:.2f} s)")
+        self._record_validation("init")
+        self._histograms()
+        self.phase_scores.append({"phase": "init", "best_score": self.best_score})
+
+    # -- phases -------------------------------------------------------------------------------
+    def _restore_good(self, opt, why: str) -> None:
+        self.net.load_state_dict(self.good_state if self.good_state is not None else self.best_state)
+        for g in opt.param_groups:
+            g["lr"] *= 0.5
+        self.lr_scale *= 0.5
+        self.log(f"{why}: restored the last good state and halved the learning rate (scale {self.lr_scale:g})")
+
+    def _teacher_epoch(self, opt, x, y, batch: int, sched_lr: float) -> float:
+        for g in opt.param_groups:
+            g["lr"] = sched_lr * self.lr_scale
+        perm = torch.randperm(len(x), generator=self.gen).to(self.device)
+        total, count = 0.0, 0
+        for i in range(0, len(x), batch):
+            idx = perm[i: i + batch]
+            opt.zero_grad(set_to_none=True)
+            loss = torch.mean((self.net(x[idx]) - y[idx]) ** 2)
+            if not torch.isfinite(loss):
+                self._restore_good(opt, "teacher: non-finite loss")
+                return math.nan
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(idx)
+            count += len(idx)
+        return total / max(count, 1)
+
+    def _windows(self, horizon: int, count: int):
+        """Random training windows: (u (W, n + H, m), y (W, n + H, p), mask (W, n + H))."""
+        n = self.net.n_lags
+        if horizon <= 0:
+            T = self.U.shape[1]
+            mask = torch.arange(T, device=self.device)[None, :] < self.Lt[:, None]
+            return self.U, self.Y, mask
+        starts = torch.as_tensor(self.len_tr - n - horizon + 1)  # number of valid starts per sequence
+        ok = starts > 0
+        if not bool(ok.any()):
+            return self._windows(0, count)
+        weights = torch.where(ok, starts, torch.zeros_like(starts)).double()
+        b = torch.multinomial(weights, count, replacement=True, generator=self.gen)
+        s = (torch.rand(count, generator=self.gen, dtype=torch.float64) * starts[b]).long()
+        t_idx = s[:, None] + torch.arange(n + horizon)[None, :]
+        b, t_idx = b.to(self.device), t_idx.to(self.device)
+        u = self.U[b[:, None], t_idx]
+        y = self.Y[b[:, None], t_idx]
+        return u, y, torch.ones(y.shape[:2], dtype=torch.bool, device=self.device)
+
+    def _free_epoch(self, opt, ph: dict, horizon: int, sched_lr: float) -> float:
+        for g in opt.param_groups:
+            g["lr"] = sched_lr * self.lr_scale
+        n = self.net.n_lags
+        total = 0.0
+        for _ in range(int(ph["steps_per_epoch"])):
+            u, y, mask = self._windows(horizon, int(ph["windows"]))
+            opt.zero_grad(set_to_none=True)
+            pred = self.net.rollout(u, y[:, :n])
+            m = mask[:, n:].unsqueeze(-1).to(pred.dtype)
+            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / (m.sum() * pred.shape[-1])
+            if not torch.isfinite(loss) or float(pred.detach().abs().max()) > self.bound:
+                self._restore_good(opt, f"free (horizon {horizon or 'full'}): diverging rollout")
+                return math.nan
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), float(ph["clip"]))
+            opt.step()
+            total += float(loss)
+        return total / int(ph["steps_per_epoch"])
+
+    def fit(self, resume: dict | None = None, save=None) -> TrainingResult:
+        """Run initialisation (unless resuming) and every phase.
+
+        Args:
+            resume: the ``training`` dict of a ``last.pt`` to continue from.
+            save: callable(kind, training_state) that writes checkpoints ("last" / "best").
+        """
+        tc = self.cfg["training"]
+        phases = tc["phases"]
+        start_phase, start_epoch = 0, 0
+        self.lr_scale = 1.0
+        bad = 0
+        opt_state = None
+        if resume is None:
+            self.initialise()
+            if save:
+                save("best", self._state(0, 0, None, 0))
+        else:
+            self._load_state(resume)
+            start_phase, start_epoch = int(resume["phase"]), int(resume["epoch"])
+            bad = int(resume["bad"])
+            opt_state = resume.get("optimizer")
+            self.log(f"resumed at phase {start_phase}, epoch {start_epoch}")
+        stop = False
+        for pi in range(start_phase, len(phases)):
+            ph = phases[pi]
+            kind = ph["kind"]
+            t0 = time.perf_counter()
+            opt = torch.optim.Adam(self.net.parameters(), lr=float(ph["lr"]))
+            if pi == start_phase and opt_state is not None:
+                opt.load_state_dict(opt_state)
+            if kind == "teacher":
+                x, y = self.teacher_data()
+            epochs = int(ph["epochs"])
+            horizons = list(ph.get("horizons", [0]))
+            first = start_epoch if pi == start_phase else 0
+            bar = self.run.progress(range(first, epochs), total=epochs - first, desc=f"{kind}") if self.run else range(first, epochs)
+            for ep in bar:
+                lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
+                if kind == "teacher":
+                    loss = self._teacher_epoch(opt, x, y, int(ph["batch_size"]), lr)
+                else:
+                    stage = min(len(horizons) - 1, ep * len(horizons) // max(epochs, 1))
+                    loss = self._free_epoch(opt, ph, int(horizons[stage]), lr)
+                    self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
+                self.step += 1
+                self._scalar(f"{kind}/loss", loss)
+                self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
+                last_epoch = ep + 1 == epochs
+                if (ep + 1) % int(tc["validate_every"]) == 0 or last_epoch:
+                    improved = self._record_validation(f"{kind} epoch {ep + 1}/{epochs}")
+                    self._histograms()
+                    bad = 0 if improved else bad + 1
+                    state = self._state(pi, ep + 1, opt, bad)
+                    if save:
+                        save("last", state)
+                        if improved:
+                            save("best", state)
+                    if bad >= int(tc["patience"]):
+                        self.log(f"{kind}: early stopping after {bad} validations without improvement")
+                        break
+            self.times[f"{kind}_{pi}"] = time.perf_counter() - t0
+            self.phase_scores.append({"phase": f"{kind}_{pi}", "best_score": self.best_score,
+                                      "seconds": self.times[f"{kind}_{pi}"]})
+            self.log(f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}")
+            bad = 0
+            if stop:
+                break
+        if self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
+        if save:
+            save("last", self._state(len(phases), 0, None, 0))
+        return TrainingResult(self.rom, self.best_score, self.phase_scores, self.history, self.times)
+
+    # -- resumable state ----------------------------------------------------------------------
+    def _state(self, phase: int, epoch: int, opt, bad: int) -> dict:
+        return {
+            "phase": phase, "epoch": epoch, "bad": bad, "step": self.step,
+            "optimizer": opt.state_dict() if opt is not None else None,
+            "generator": self.gen.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "best_score": self.best_score,
+            "best_state": self.best_state,
+            "good_state": self.good_state,
+            "current_state": copy.deepcopy(self.net.state_dict()),
+            "lr_scale": self.lr_scale,
+            "ridge": getattr(self, "ridge", None),
+            "phase_scores": self.phase_scores,
+            "times": self.times,
+            "history": {k: [[int(s), float(v)] for s, v in vals] for k, vals in self.history.items()},
+        }
+
+    def _load_state(self, st: dict) -> None:
+        self.net.load_state_dict(st["current_state"])
+        self.gen.set_state(st["generator"])
+        torch.set_rng_state(st["torch_rng"])
+        self.best_score = float(st["best_score"])
+        self.best_state = st["best_state"]
+        self.good_state = st["good_state"]
+        self.lr_scale = float(st["lr_scale"])
+        self.ridge = st.get("ridge")
+        self.step = int(st["step"])
+        self.phase_scores = list(st.get("phase_scores") or [])
+        self.times = dict(st.get("times") or {})
+        self.history = {k: [(int(s), float(v)) for s, v in vals] for k, vals in (st.get("history") or {}).items()}
+
+
+def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, quiet: bool | None = None,
+          tensorboard: bool | None = None) -> TrainingResult:
+    """Train a ROM from a resolved config; with ``out_dir``, write a run folder.
+
+    The run folder holds ``config.yaml`` (resolved), ``train.log``, ``tb/`` (TensorBoard),
+    ``best.pt``, ``last.pt`` and ``summary.csv`` / ``summary.txt`` (test-set evaluation). A fused
+    config with a nested secondary config trains the secondary first into ``secondary/``.
+    """
+    from . import checkpoint as ckpt
+    from .data.source import load_sources
+    from .tracking import Run
+
+    run = None
+    if out_dir is not None:
+        tb = cfg["tracking"]["tensorboard"] if tensorboard is None else tensorboard
+        run = Run(out_dir, tensorboard=tb, quiet=quiet, resume=resume)
+        run.write_config(cfgmod.dump(cfg))
+    try:
+        cond = Condition(**cfg["condition"])
+        dt = float(cfg["data"]["dt_s"])
+        cache = cfg["data"]["cache_dir"]
+        secondary = None
+        sec = cfg["fusion"]["secondary"]
+        if isinstance(sec, str):
+            secondary = ckpt.load(sec)
+            if run:
+                run.log(f"fusion: secondary ROM from {sec}")
+        elif isinstance(sec, dict):
+            sub = cfgmod.resolve(sec, "fusion.secondary")
+            sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
+            if resume and sub_dir is not None and (sub_dir / "best.pt").is_file() and (sub_dir / "summary.csv").is_file():
+                secondary = ckpt.load(sub_dir / "best.pt")
+                run.log("fusion: secondary ROM already trained, loaded from secondary/best.pt")
+            else:
+                if run:
+                    run.log("fusion: training the secondary (low-fidelity) ROM first")
+                secondary = train(sub, sub_dir, resume=False, quiet=quiet, tensorboard=tensorboard).rom
+        t0 = time.perf_counter()
+        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train")
+        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation")
+        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test")
+        if run:
+            run.log(f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
+                    f"at dt = {dt:g} s ({time.perf_counter() - t0:.1f} s)")
+        trainer = Trainer(cfg, train_h, val_h, run, secondary)
+        resume_state = None
+        if resume and run is not None and run.checkpoint_path("last").is_file():
+            d = ckpt.read(run.checkpoint_path("last"))
+            resume_state = d.get("training")
+            if resume_state is not None and int(resume_state["phase"]) >= len(cfg["training"]["phases"]):
+                run.log("resume: training had already finished")
+
+        def save(kind: str, state: dict) -> None:
+            if run is None:
+                return
+            if kind == "best":
+                tmp = copy.deepcopy(trainer.net.state_dict())
+                if trainer.best_state is not None:
+                    trainer.net.load_state_dict(trainer.best_state)
+                ckpt.save(trainer.rom, run.checkpoint_path("best"))
+                trainer.net.load_state_dict(tmp)
+            else:
+                ckpt.save(trainer.rom, run.checkpoint_path("last"), training=state)
+
+        result = trainer.fit(resume_state, save)
+        if run is not None:
+            _summarise(result.rom, test_h or val_h, "test" if test_h else "validation", run, trainer)
+            run.hparams(
+                {"inputs": cfg["model"]["inputs"], "n_lags": cfg["model"]["n_lags"], "n_centers": cfg["model"]["n_centers"],
+                 "width": cfg["model"]["width"], "linear": cfg["model"]["linear"], "lead": cfg["model"]["lead"],
+                 "fused": secondary is not None},
+                {"best_val_score": result.best_score},
+            )
+        return result
+    finally:
+        if run is not None:
+            run.close()
+
+
+def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer) -> None:
+    """Free-run errors of the kept model on the test set: summary.csv and summary.txt in the run."""
+    from . import evaluation as ev
+
+    seqs = prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    preds = rom.predict_inputs(seqs.u, check=False)
+    rows = []
+    for name, p, y in zip(seqs.names, preds, seqs.y):
+        rows += ev.metrics(name, {o: p[:, j] for j, o in enumerate(rom.outputs)},
+                           {o: y[:, j] for j, o in enumerate(rom.outputs)}, rom.envelope, channels=rom.outputs)
+    table = ev.table(rows)
+    table.to_csv(run.path / "summary.csv", index=False)
+    text = (f"free-run errors on the {label} set (from rest), kept model (best validation score {trainer.best_score:.4g})\n"
+            + ev.format_table(table) + "\n\ntimes (s): " + ", ".join(f"{k} {v:.1f}" for k, v in trainer.times.items()) + "\n")
+    (run.path / "summary.txt").write_text(text)
+    run.log("summary:\n" + text)

@@ -5,10 +5,10 @@ name: quickstart
 data:
   train:
     - model: beddoes-leishman
-      maneuvers: configs/maneuvers/paper_training.yaml
+      maneuvers: maneuvers/paper_training.yaml
   validation:
     - model: beddoes-leishman
-      maneuvers: configs/maneuvers/quickstart_validation.yaml
+      maneuvers: maneuvers/quickstart_validation.yaml
   test:
     - model: beddoes-leishman
-      maneuvers: configs/maneuvers/paper_tests.yaml
+      maneuvers: maneuvers/paper_tests.yaml

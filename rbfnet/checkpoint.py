@@ -33,7 +33,7 @@ class CheckpointError(ValueError):
 def _net_dict(net: NARX) -> dict:
     return {
         "hyper": {"n_out": net.n_out, "n_in": net.n_in, "n_lags": net.n_lags, "n_centers": net.n_centers,
-                  "width": net.width, "linear": net.linear, "lead": net.lead},
+                  "width": net.width, "linear": net.linear, "lead": net.lead, "rbf_lags": net.rbf_lags},
         "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }
 

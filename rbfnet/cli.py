@@ -31,10 +31,14 @@ class _Parser(argparse.ArgumentParser):
 def _user_errors() -> tuple[type[BaseException], ...]:
     import yaml
 
+    from .checkpoint import CheckpointError
+    from .config import ConfigError
     from .data.history import DataError
     from .maneuvers import ManeuverError
+    from .rom import PredictionDiverged
 
-    return (UsageError, DataError, ManeuverError, yaml.YAMLError, ValueError, KeyError, FileNotFoundError)
+    return (UsageError, DataError, ManeuverError, ConfigError, CheckpointError, PredictionDiverged, yaml.YAMLError,
+            ValueError, KeyError, FileNotFoundError, FileExistsError)
 
 
 def _message(exc: BaseException) -> str:
@@ -120,6 +124,8 @@ def cmd_simulate(args) -> int:
             results[i] = loads.item(j)
     meta = {"fidelity": model.fidelity, "model": model.name, "relative_cost": model.relative_cost,
             "start": args.start, "source": f"rbfnet {__version__} simulate --model {model.name}"}
+    if args.start == "impulsive":
+        motions = [m.with_rest() for m in motions]  # the loads carry the rest sample at t = -dt
     hists = [history.from_simulation(m, results[i], cond, meta) for i, m in enumerate(motions)]
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -130,6 +136,139 @@ def cmd_simulate(args) -> int:
         print(f"wrote {len(paths)} file(s) to {out} ({args.model}, M = {cond.mach:g}, dt = {dt:g} s, {steps} steps)")
         for p in paths:
             print(f"  {p}")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# train / predict / evaluate
+# ----------------------------------------------------------------------------------------------
+
+TRAIN_EXAMPLES = """\
+examples:
+  python train.py                                   # the quickstart: configs/quickstart.yaml
+  rbfnet train --config configs/quickstart.yaml --out runs/qs model.n_centers=32 training.phases.1.epochs=10
+  rbfnet train --config configs/quickstart.yaml --out runs/qs --resume
+  rbfnet train --print-defaults                     # every key, its default and why
+"""
+
+
+def _default_config() -> Path | None:
+    """configs/quickstart.yaml of the source tree (beside train.py), or of the current folder."""
+    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        p = base / "configs" / "quickstart.yaml"
+        if p.is_file():
+            return p
+    return None
+
+
+def _free_run_dir(name: str) -> Path:
+    base = Path("runs") / name
+    if not base.exists():
+        return base
+    i = 2
+    while (Path("runs") / f"{name}-{i}").exists():
+        i += 1
+    return Path("runs") / f"{name}-{i}"
+
+
+def cmd_train(args) -> int:
+    from . import config as cfgmod
+    from .training import train
+
+    if args.print_defaults:
+        print(cfgmod.DEFAULTS_YAML, end="")
+        return 0
+    path = args.config or _default_config()
+    if path is None:
+        raise UsageError("no --config given and no configs/quickstart.yaml found")
+    overrides = list(args.overrides or [])
+    if args.device:
+        overrides.append(f"device={args.device}")
+    cfg = cfgmod.load(path, overrides)
+    out = Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
+    if args.resume and not (out / "last.pt").is_file():
+        raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
+    if not args.resume and out.exists() and any(out.iterdir()):
+        raise UsageError(f"--out {out} already holds files; use --resume to continue that run or choose another --out")
+    res = train(cfg, out, resume=args.resume, quiet=args.quiet)
+    if not args.quiet:
+        print(f"run folder: {out}  (best validation score {res.best_score:.4g}; tensorboard --logdir {out / 'tb'})")
+        summary = out / "summary.txt"
+        if summary.is_file():
+            print(summary.read_text(), end="")
+    return 0
+
+
+def _load_rom(path: str, device: str | None = None):
+    from . import checkpoint
+
+    try:
+        return checkpoint.load(path, device or "cpu")
+    except checkpoint.CheckpointError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def cmd_predict(args) -> int:
+    import warnings
+
+    import numpy as np
+
+    from . import maneuvers as mv
+    from .data import history
+
+    rom = _load_rom(args.checkpoint, args.device)
+    items: list = []
+    for f in args.motion or []:
+        h = history.read(f, kind="motion")
+        items.append((h.name, h))
+    if args.maneuver:
+        for name, man in mv.parse_list(list(args.maneuver), rom.condition, where="--maneuver"):
+            items.append((name, man))
+    if not items:
+        raise UsageError("give at least one --motion FILE.csv or --maneuver SPEC")
+    names = [n for n, _ in items]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise UsageError(f"two motions are named {dup!r}")
+    y0 = None
+    if args.y0:
+        try:
+            y0 = np.array([float(v) for v in args.y0.split(",")])
+        except ValueError:
+            raise UsageError(f"--y0 {args.y0!r}: expected numbers like 0.55,-0.01") from None
+        if len(y0) != len(rom.outputs):
+            raise UsageError(f"--y0 needs {len(rom.outputs)} values ({', '.join(rom.outputs)}), got {len(y0)}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        frames = rom.predict([it for _, it in items], y0=y0, start=args.start)
+    for w in caught:
+        print(f"rbfnet predict: warning: {w.message}", file=sys.stderr)
+    hists = []
+    for (name, it), df in zip(items, frames):
+        cond = it.condition() if isinstance(it, history.History) and "mach" in it.meta else rom.condition
+        meta = {"name": name, **cond.metadata(), "dt_s": rom.dt_s, "fidelity": "rom",
+                "source": f"rbfnet {__version__} predict --checkpoint {args.checkpoint}"}
+        if isinstance(it, mv.Maneuver):
+            meta["maneuver"] = it.spec
+        hists.append(history.History(df, meta))
+    out = Path(args.out)
+    paths = history.write_many(out, hists)
+    if not args.quiet:
+        print(f"wrote {len(paths)} prediction(s) to {out}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from .evaluation import report
+
+    rom = _load_rom(args.checkpoint, args.device)
+    out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent / "eval"
+    table = report(rom, args.data, out, quiet=args.quiet)
+    if not args.quiet:
+        from .evaluation import format_table
+
+        print(format_table(table))
+        print(f"\nwrote {out / 'metrics.csv'} and plots to {out}")
     return 0
 
 
@@ -148,6 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  rbfnet simulate --model beddoes-leishman --mach 0.3 --out data/bl "
         "--maneuver chirp-pitch:amp_deg=5,f0_hz=1,f1_hz=6,duration_s=3\n"
+        "  rbfnet train --config configs/quickstart.yaml --out runs/qs\n"
+        "  rbfnet predict --checkpoint runs/qs/best.pt --maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3 --out pred\n"
+        "  rbfnet evaluate --checkpoint runs/qs/best.pt\n"
         "run 'rbfnet COMMAND --help' for a command's options.",
     )
     p.add_argument("--version", action="version", version=f"rbfnet {__version__}")
@@ -171,11 +313,56 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--moment-ref-xc", type=float, default=0.25, help="moment reference, fraction of chord, default 0.25")
     s.add_argument("--dt-s", type=float, default=None, help="time step (s); default: 1/2/5e-j s below 0.01 c/V")
     s.add_argument("--start", choices=("steady", "impulsive"), default="steady",
-                   help="flow at t=0: in equilibrium with the motion (default) or at rest (the CFD start)")
+                   help="steady (default): from steady flow at the initial state, no start-up transient; impulsive: "
+                   "at rest until t = 0 as a CFD run started from a steady solution (files get a rest sample at t = -dt)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     s.add_argument("--quiet", action="store_true", help="print nothing on success")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.set_defaults(func=cmd_simulate)
+
+    t = sub.add_parser("train", help="train a ROM from a YAML config (writes a run folder)",
+                       description="Train a ROM: teacher forcing, then free-running fine-tuning.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, epilog=TRAIN_EXAMPLES)
+    t.add_argument("--config", metavar="FILE.yaml", help="run config (default: configs/quickstart.yaml)")
+    t.add_argument("--out", metavar="RUN_DIR", help="run folder (default: runs/NAME, numbered if taken)")
+    t.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
+    t.add_argument("--device", choices=("auto", "cpu", "cuda"), help="override the config's device")
+    t.add_argument("--print-defaults", action="store_true", help="print the documented default config and exit")
+    t.add_argument("--quiet", action="store_true", help="no progress bars or log lines on the terminal")
+    t.add_argument("--debug", action="store_true", help="show tracebacks")
+    t.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
+    t.set_defaults(func=cmd_train)
+
+    pr = sub.add_parser("predict", help="predict loads of motions with a trained ROM (one CSV each)",
+                        description="Free-run predictions of a trained ROM, one time-history CSV per motion.",
+                        formatter_class=argparse.RawDescriptionHelpFormatter,
+                        epilog="examples:\n  rbfnet predict --checkpoint runs/quickstart/best.pt --out pred "
+                        "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n"
+                        "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n")
+    pr.add_argument("--checkpoint", required=True, metavar="CKPT")
+    pr.add_argument("--motion", action="append", metavar="FILE.csv", help="a motion file (repeatable)")
+    pr.add_argument("--maneuver", action="append", metavar="SPEC", help="a maneuver spec (repeatable)")
+    pr.add_argument("--out", required=True, metavar="DIR")
+    pr.add_argument("--y0", metavar="CN,Cm", help="initial steady loads (default: the ROM's own steady state)")
+    pr.add_argument("--start", choices=("steady", "rest"), default="steady",
+                    help="steady (default): from steady flow at the initial state; rest: at rest until t = 0")
+    pr.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    pr.add_argument("--quiet", action="store_true")
+    pr.add_argument("--debug", action="store_true")
+    pr.set_defaults(func=cmd_predict)
+
+    ev = sub.add_parser("evaluate", help="free-run errors of a ROM on held-out histories (table, CSV, plots)",
+                        description="Free-run RMSE / NRMSE per maneuver and channel, with time-history plots.",
+                        formatter_class=argparse.RawDescriptionHelpFormatter,
+                        epilog="examples:\n  python evaluate.py --checkpoint runs/quickstart/best.pt\n"
+                        "  rbfnet evaluate --checkpoint runs/quickstart/best.pt --data data/rans_test --out eval\n")
+    ev.add_argument("--checkpoint", required=True, metavar="CKPT")
+    ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
+    ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
+    ev.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    ev.add_argument("--quiet", action="store_true")
+    ev.add_argument("--debug", action="store_true")
+    ev.set_defaults(func=cmd_evaluate)
     return p
 
 

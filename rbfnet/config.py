@@ -59,6 +59,7 @@ model:
   width: center           # center: one width per centre | dim: one per centre and input
   linear: true            # linear term on the regressor (attached flow is mostly linear)
   lead: 1                 # 1: the map also sees u[k+1]; 0: the paper's Eq. (4)
+  rbf_lags: null          # lags the RBF layer sees (null: all n, as the paper); the linear term sees all
 
 fusion:
   secondary: null         # low-fidelity ROM: a checkpoint path, or a nested config trained first;
@@ -110,6 +111,18 @@ def _hint(key: str, choices) -> str:
     return f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(sorted(choices))})"
 
 
+def _number(value):
+    """YAML reads 1e-4 (no dot) as a string: take such strings as the numbers they spell."""
+    if isinstance(value, str):
+        try:
+            return int(value) if value.strip().lstrip("+-").isdigit() else float(value)
+        except ValueError:
+            return value
+    if isinstance(value, list):
+        return [_number(v) for v in value]
+    return value
+
+
 def _merge(base: dict, over: dict, where: str, path: tuple = ()) -> dict:
     out = copy.deepcopy(base)
     for key, value in over.items():
@@ -121,7 +134,12 @@ def _merge(base: dict, over: dict, where: str, path: tuple = ()) -> dict:
                 raise ConfigError(f"{where}: {full!r} must be a mapping, got {type(value).__name__}")
             out[key] = _merge(base[key], value, where, path + (key,))
         else:
-            out[key] = copy.deepcopy(value)
+            value = copy.deepcopy(value)
+            default = base[key]
+            if isinstance(default, (int, float)) and not isinstance(default, bool) or (
+                    isinstance(default, list) and default and all(isinstance(v, (int, float)) for v in default)):
+                value = _number(value)
+            out[key] = value
     return out
 
 
@@ -160,6 +178,8 @@ def _check_phases(cfg: dict, where: str) -> None:
         defaults_for = next((p for p in defaults()["training"]["phases"] if p["kind"] == ph["kind"]), {})
         for key, value in defaults_for.items():
             ph.setdefault(key, copy.deepcopy(value))
+            if key != "kind":
+                ph[key] = _number(ph[key])
         for key in ("epochs",):
             if not isinstance(ph[key], int) or ph[key] < 0:
                 raise ConfigError(f"{label}: {key} must be a non-negative integer, got {ph[key]!r}")
@@ -174,6 +194,8 @@ def _check_model(cfg: dict, where: str) -> None:
             raise ConfigError(f"{where}: model.{key} must be a positive integer, got {m[key]!r}")
     if m["width"] not in ("center", "dim"):
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
+    if m["rbf_lags"] is not None and (not isinstance(m["rbf_lags"], int) or not 1 <= m["rbf_lags"] <= m["n_lags"]):
+        raise ConfigError(f"{where}: model.rbf_lags must be null or an integer in [1, n_lags], got {m['rbf_lags']!r}")
     if m["lead"] not in (0, 1):
         raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
     from .inputs import INPUT_SETS
@@ -241,11 +263,34 @@ def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
     return out
 
 
+def _anchor(user: dict, base: Path) -> dict:
+    """Relative paths of a config (maneuver files, folders, a secondary checkpoint) made relative
+    to the folder of the config file, as in other tools' config files."""
+    out = copy.deepcopy(user)
+
+    def fix(p):
+        return str((base / p).resolve()) if isinstance(p, str) and not Path(p).is_absolute() else p
+
+    data = out.get("data") if isinstance(out.get("data"), dict) else {}
+    for split in ("train", "validation", "test"):
+        for src in data.get(split) or []:
+            if isinstance(src, dict):
+                for key in ("maneuvers", "folder"):
+                    if isinstance(src.get(key), str):
+                        src[key] = fix(src[key])
+    fus = out.get("fusion") if isinstance(out.get("fusion"), dict) else {}
+    if isinstance(fus.get("secondary"), str):
+        fus["secondary"] = fix(fus["secondary"])
+    elif isinstance(fus.get("secondary"), dict):
+        fus["secondary"] = _anchor(fus["secondary"], base)
+    return out
+
+
 def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
     """Read a YAML config (or none: the defaults), apply overrides, resolve.
 
-    Relative paths inside the config (maneuver files, folders, secondary) are taken relative to the
-    current directory, as on the command line.
+    Relative paths inside a config file (maneuver files, folders, a secondary checkpoint) are
+    relative to the file's folder; in command-line overrides, to the current folder.
     """
     user: dict = {}
     where = "config"
@@ -262,6 +307,7 @@ def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
             raise ConfigError(f"{p}{line}: bad YAML: {getattr(exc, 'problem', None) or exc}") from None
         if not isinstance(user, dict):
             raise ConfigError(f"{p}: the top level must be a mapping")
+        user = _anchor(user, p.resolve().parent)
     if overrides:
         user = apply_overrides(user, overrides)
     return resolve(user, where)

@@ -34,6 +34,8 @@ __all__ = [
     "summary",
     "format_table",
     "to_markdown",
+    "evaluate",
+    "report",
 ]
 
 #: load channels predicted by the ROMs: normal-force and pitching-moment coefficients (-)
@@ -305,3 +307,76 @@ def to_markdown(df: pd.DataFrame, floatfmt: str = ".3g") -> str:
 
     sep = "|" + "|".join("---:" if num else "---" for num in numeric) + "|"
     return "\n".join([line(header), sep] + [line(r) for r in body])
+
+
+# ----------------------------------------------------------------------------------------------
+# A ROM against held-out histories: the evaluate command
+# ----------------------------------------------------------------------------------------------
+
+
+def _period_steps(meta: dict, dt: float) -> int | None:
+    """Steps per cycle of a harmonic maneuver spec in a history header, else None."""
+    spec = str(meta.get("maneuver", ""))
+    if not spec.startswith("harmonic-") or "+" in spec:
+        return None
+    from . import maneuvers as mv
+
+    try:
+        m = mv.parse(spec)
+    except Exception:  # a spec with k needs the condition; skip loop areas then
+        return None
+    f = getattr(m, "freq_hz", 0.0)
+    return int(round(1.0 / (f * dt))) if f > 0 else None
+
+
+def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, dict, dict]]]:
+    """Free runs of ``rom`` on histories (from steady flow with the histories' initial loads).
+
+    Returns the metrics table and, per history, (name, t, truth, prediction) for plots.
+    """
+    from .training import prepare
+
+    seqs = prepare(histories, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
+    rows, curves = [], []
+    env = rom.envelope or envelope([{o: y[:, j] for j, o in enumerate(rom.outputs)} for y in seqs.y], rom.outputs)
+    for h, name, p, y, th in zip(histories, seqs.names, preds, seqs.y, seqs.theta):
+        truth = {o: y[:, j] for j, o in enumerate(rom.outputs)}
+        pred = {o: p[:, j] for j, o in enumerate(rom.outputs)}
+        period = _period_steps(h.meta, rom.dt_s)
+        if period is not None and period > len(th):
+            period = None
+        rows += metrics(name, pred, truth, env, alpha=th if period else None, period_steps=period, channels=rom.outputs)
+        curves.append((name, h.frame["t_s"].to_numpy(), truth, pred, th))
+    return table(rows), curves
+
+
+def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
+    """Evaluate a ROM on a folder of histories (or its config's test set) and write
+    ``metrics.csv``, ``metrics.md`` and one time-history and one loop PNG per maneuver into ``out``."""
+    from pathlib import Path
+
+    from . import plots
+    from .conditions import Condition
+    from .data.history import atomic_write_text, read_dataset
+    from .data.source import load_sources, resample_to
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if data:
+        hists = [resample_to(h, rom.dt_s) for h in read_dataset(data)]
+    else:
+        cfg = rom.config
+        if not cfg or not cfg.get("data", {}).get("test"):
+            raise ValueError("the checkpoint's config has no test set; give --data DIR")
+        hists = load_sources(cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"]["cache_dir"], "data.test")
+    df, curves = evaluate(rom, hists)
+    atomic_write_text(out / "metrics.csv", df.to_csv(index=False))
+    atomic_write_text(out / "metrics.md", to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    for name, t, truth, pred, th in curves:
+        plots.save(plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_time.png")
+        plots.save(plots.loops(th, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_loops.png")
+    return df

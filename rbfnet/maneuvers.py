@@ -87,6 +87,17 @@ class Motion:
         """Time step (s)."""
         return float(self.t[1] - self.t[0]) if len(self) > 1 else 0.0
 
+    def with_rest(self) -> "Motion":
+        """The motion with a rest sample in front, at t[0] - dt: same angle and plunge, zero rates
+        (the airfoil at rest before the motion starts)."""
+        dt = self.dt
+        out = {"t": np.concatenate([[self.t[0] - dt], self.t])}
+        for ch in self.CHANNELS:
+            x = getattr(self, ch)
+            first = x[0] if ch in ("theta", "h") else 0.0
+            out[ch] = np.concatenate([[first], x])
+        return Motion(**out, name=self.name, spec=self.spec)
+
     @classmethod
     def from_samples(
         cls,
@@ -138,6 +149,15 @@ class Kinematics:
     @property
     def steps(self) -> int:
         return int(self.t.shape[1])
+
+    def with_rest(self) -> "Kinematics":
+        """Every motion with a rest sample in front (see :meth:`Motion.with_rest`)."""
+        out = {"t": np.concatenate([self.t[:, :1] - self.dt, self.t], axis=1)}
+        for ch in Motion.CHANNELS:
+            x = getattr(self, ch)
+            first = x[:, :1] if ch in ("theta", "h") else np.zeros_like(x[:, :1])
+            out[ch] = np.concatenate([first, x], axis=1)
+        return Kinematics(**out, lengths=self.lengths + 1, dt=self.dt, names=list(self.names))
 
     @classmethod
     def stack(cls, motions: "list[Motion] | Motion") -> "Kinematics":

@@ -1,10 +1,14 @@
 """The recurrent RBF network: the one-step NARX map of Eq. (4) and its closed-loop rollout.
 
-    y[k+1] = W phi(x_k) + L x_k + b,      x_k = [y[k..k-n+1], u[k+lead..k-n+1]]   (windowing)
+    y[k+1] = W phi(s(x_k)) + L x_k + b,      x_k = [y[k..k-n+1], u[k+lead..k-n+1]]   (windowing)
 
 phi is the Gaussian RBF layer (:mod:`rbfnet.rbf`); ``L x_k`` is the linear term on the regressor
 (on by default: in attached flow the linear part carries most of the map, and without it free
-runs drift). Everything here is in standardised units and knows nothing of files.
+runs drift). ``s`` selects what the RBF layer sees: the newest ``rbf_lags`` output lags and
+``rbf_lags + lead`` input lags (all n by default, as in the paper). With fewer, the Gaussians
+live in a low-dimensional space (the current loads and motion) that a few dozen centres cover,
+while the linear term still sees every lag. Everything here is in standardised units and knows
+nothing of files.
 
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
 rollout is warm-started with the first n outputs (given, or the steady state of the map) and then
@@ -43,15 +47,23 @@ class NARX(nn.Module):
         width: "center" or "dim" (see :class:`RBFLayer`).
         linear: include the linear term L x.
         lead: 1 to give the map u[k+1] as well (default), 0 for the paper's Eq. (4).
+        rbf_lags: lags the RBF layer sees (1 ... n_lags; None = n_lags).
     """
 
     def __init__(self, n_out: int, n_in: int, n_lags: int = 4, n_centers: int = 32, width: str = "center",
-                 linear: bool = True, lead: int = 1):
+                 linear: bool = True, lead: int = 1, rbf_lags: int | None = None):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
         self.n_centers, self.width, self.linear = n_centers, width, linear
+        self.rbf_lags = n_lags if rbf_lags is None else int(rbf_lags)
+        if not 1 <= self.rbf_lags <= n_lags:
+            raise ValueError(f"rbf_lags must lie in [1, n_lags = {n_lags}], got {rbf_lags}")
         self.dim = regressor_dim(n_lags, n_out, n_in, lead)
-        self.rbf = RBFLayer(self.dim, n_centers, width)
+        # regressor entries the RBF sees: y[k .. k-r+1] then u[k+lead .. k-r+1]
+        self._ry = self.rbf_lags * n_out
+        self._ru = (self.rbf_lags + lead) * n_in
+        self.rbf_dim = self._ry + self._ru
+        self.rbf = RBFLayer(self.rbf_dim, n_centers, width)
         self.head = nn.Linear(n_centers, n_out)
         self.lin = nn.Linear(self.dim, n_out, bias=False) if linear else None
         nn.init.zeros_(self.head.weight)
@@ -60,9 +72,16 @@ class NARX(nn.Module):
             nn.init.zeros_(self.lin.weight)
 
     # -- the map ------------------------------------------------------------------------------
+    def rbf_input(self, x: torch.Tensor) -> torch.Tensor:
+        """(..., D) -> (..., D_rbf): the part of the regressor the RBF layer sees."""
+        if self.rbf_lags == self.n_lags:
+            return x
+        ny = self.n_lags * self.n_out
+        return torch.cat([x[..., : self._ry], x[..., ny: ny + self._ru]], dim=-1)
+
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., K [+ D] + 1): what the head combines linearly (for ridge fits)."""
-        parts = [self.rbf(x)]
+        parts = [self.rbf(self.rbf_input(x))]
         if self.linear:
             parts.append(x)
         parts.append(torch.ones_like(x[..., :1]))
@@ -70,7 +89,7 @@ class NARX(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """One step: regressors (..., D) -> next outputs (..., p)."""
-        y = self.head(self.rbf(x))
+        y = self.head(self.rbf(self.rbf_input(x)))
         if self.lin is not None:
             y = y + self.lin(x)
         return y
@@ -97,15 +116,17 @@ class NARX(nn.Module):
         u: torch.Tensor,
         y_init: torch.Tensor | None = None,
         bound: float | None = None,
+        y0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Free run over the whole input sequence.
 
         Args:
             u: (B, T, m) standardised inputs.
-            y_init: (B, n, p) the first n outputs; ``None``: start from the steady state of the map at
-                u[:, 0] (as if the input had been u[:, 0] forever), so that only row 0 is the fixed
-                point and rows 1 ... are predictions.
+            y_init: (B, n, p) the first n outputs. If ``None``, the run starts from steady flow: the
+                past is taken as steady at u[:, 0] with loads ``y0`` (or, without ``y0``, the map's
+                fixed point there), so that only row 0 is given and rows 1 ... are predictions.
             bound: stop with :class:`RolloutDiverged` if |y| exceeds it (standardised units) or NaN.
+            y0: (B, p) the steady initial outputs (e.g. the trim loads), used when y_init is None.
 
         Returns:
             (B, T, p): rows [0, n) equal to ``y_init`` (if given) and row k + 1 = step(x^_k).
@@ -118,23 +139,26 @@ class NARX(nn.Module):
             # the infinite past was steady at u[0]: pad n - 1 copies of u[0] in front, start every
             # lag at the map's fixed point, and drop the padding from the result
             pad = u[:, :1].expand(B, n - 1, m)
-            ys = self.steady_state(u[:, 0]).unsqueeze(1).expand(B, n, p)
+            start = self.steady_state(u[:, 0]) if y0 is None else y0
+            ys = start.unsqueeze(1).expand(B, n, p)
             return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1:]
         ui = self._input_part(u)  # (B, T - n, (n + lead) m)
         d_y = n * p
-        c = self.rbf.centers  # (K, D)
-        inv2 = torch.exp(-2.0 * self.rbf.log_beta)  # (K, 1 | D)
+        ry = self._ry  # output lags the RBF sees: y_hist[:, :ry]
+        ur = ui[..., : self._ru]  # input lags the RBF sees
+        c = self.rbf.centers  # (K, D_rbf)
+        inv2 = torch.exp(-2.0 * self.rbf.log_beta)  # (K, 1 | D_rbf)
         if self.width == "center":
             w2y = inv2[:, 0]  # (K,)
-            cy = c[:, :d_y]  # (K, n p)
-            # input share of ||x - c||^2 / beta^2 for every step: (B, T - n, K)
-            du = ((ui * ui).sum(-1, keepdim=True) - 2.0 * ui @ c[:, d_y:].T + (c[:, d_y:] ** 2).sum(-1)) * w2y
+            cy = c[:, :ry]  # (K, r p)
+            # input share of ||s(x) - c||^2 / beta^2 for every step: (B, T - n, K)
+            du = ((ur * ur).sum(-1, keepdim=True) - 2.0 * ur @ c[:, ry:].T + (c[:, ry:] ** 2).sum(-1)) * w2y
             c2y = (cy * cy).sum(-1)  # (K,)
         else:
-            w2 = inv2  # (K, D)
-            w2y, w2u = w2[:, :d_y], w2[:, d_y:]
-            cy, cu = c[:, :d_y], c[:, d_y:]
-            du = (ui * ui) @ w2u.T - 2.0 * ui @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
+            w2 = inv2  # (K, D_rbf)
+            w2y, w2u = w2[:, :ry], w2[:, ry:]
+            cy, cu = c[:, :ry], c[:, ry:]
+            du = (ur * ur) @ w2u.T - 2.0 * ur @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
             c2y = (cy * cy * w2y).sum(-1)
         base = self.head.bias + (ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p))  # (B, T - n, p)
         ly = self.lin.weight[:, :d_y] if self.linear else None  # (p, n p)
@@ -143,10 +167,11 @@ class NARX(nn.Module):
         y_hist = y_init.flip(1).reshape(B, d_y)  # (B, n p)
         outs = [y_init[:, j] for j in range(n)]
         for r in range(T - n):  # r = k - (n - 1): predicts y[k + 1] = y[r + n]
+            yr = y_hist[:, :ry]
             if self.width == "center":
-                dy = ((y_hist * y_hist).sum(-1, keepdim=True) - 2.0 * y_hist @ cy.T + c2y) * w2y
+                dy = ((yr * yr).sum(-1, keepdim=True) - 2.0 * yr @ cy.T + c2y) * w2y
             else:
-                dy = (y_hist * y_hist) @ w2y.T - 2.0 * y_hist @ (cy * w2y).T + c2y
+                dy = (yr * yr) @ w2y.T - 2.0 * yr @ (cy * w2y).T + c2y
             phi = torch.exp(-(dy + du[:, r]).clamp_min(0.0))  # (B, K)
             y_next = phi @ wh.T + base[:, r]
             if ly is not None:

@@ -9,8 +9,11 @@ simulation is needed.
 >>> frames = rom.predict(["harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3"])   # DataFrames
 >>> sim = rom.stepper(); y = sim.step(theta=0.01, theta_dot=0.2, h=0.0, h_dot=0.0)  # one step
 
-Free runs start from rest: the infinite past is taken as steady at the first input, and the loads
-start at the map's fixed point there (pass ``y_init`` to start from known loads instead).
+Free runs start from steady flow at the motion's initial state, as the training data do: the past
+is taken as steady at the first input, with the initial loads ``y0`` when they are known (the
+trim loads, from a steady solution or the static polar), else the map's own fixed point there.
+``start="rest"`` instead puts a rest sample in front of a moving first sample (the airfoil at
+rest until t = 0, for data simulated with an impulsive start).
 """
 
 from __future__ import annotations
@@ -140,13 +143,14 @@ class ROM:
 
     # -- prediction ---------------------------------------------------------------------------
     @torch.no_grad()
-    def predict_inputs(self, u_base: list[np.ndarray], y_init: list[np.ndarray] | None = None,
+    def predict_inputs(self, u_base: list[np.ndarray], y0: list[np.ndarray] | None = None,
                        y_low: list[np.ndarray] | None = None, check: bool = True) -> list[np.ndarray]:
         """Free runs from physical base inputs.
 
         Args:
             u_base: per motion a (time, m0) array at the ROM step.
-            y_init: per motion the first n outputs (n, p) in physical units; default: steady start.
+            y0: per motion the initial steady outputs (p,) in physical units; default: the map's
+                fixed point at the first input.
             y_low: for a fused ROM, real low-fidelity histories (time, p) to use instead of the
                 secondary's rollout.
             check: stop a prediction that leaves the training-derived bound (PredictionDiverged).
@@ -169,12 +173,12 @@ class ROM:
             ub[b, len(u):] = u[-1]  # hold the last input past the end (cut below)
         dev, dt = self.device, self.dtype
         u_std = torch.as_tensor(self.u_norm(ub), device=dev, dtype=dt)
-        yi = None
-        if y_init is not None:
-            yi = torch.as_tensor(self.y_norm(np.stack([np.asarray(y)[: self.n_lags] for y in y_init])), device=dev, dtype=dt)
+        start = None
+        if y0 is not None:
+            start = torch.as_tensor(self.y_norm(np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0])), device=dev, dtype=dt)
         bound = self.divergence_bound() if check else None
         try:
-            y = self.net.rollout(u_std, yi, bound=bound)
+            y = self.net.rollout(u_std, None, bound=bound, y0=start)
         except RolloutDiverged as exc:
             raise PredictionDiverged(
                 f"prediction diverged at step {exc.step} (t = {exc.step * self.dt_s:.4g} s): the free run left "
@@ -190,14 +194,16 @@ class ROM:
         env = np.array([self.envelope.get(o, 1.0) for o in self.outputs])
         return float(10.0 * (env / self.y_norm.std).max())
 
-    def predict(self, motions, condition: Condition | None = None, y_init=None, warn: bool = True):
+    def predict(self, motions, condition: Condition | None = None, y0=None, warn: bool = True, start: str = "steady"):
         """Loads of one or several motions, as DataFrames in the time-history format.
 
         Args:
             motions: a spec string, Maneuver, Motion, History or DataFrame, or a list of them.
             condition: flight condition (default: the training condition; a History's header wins).
-            y_init: optional list of (n, p) initial loads.
+            y0: initial steady loads, (p,) for all motions or one (p,) per motion; default: the
+                map's fixed point.
             warn: warn when inputs leave the training range (the frame gets ``out_of_range = 1``).
+            start: "steady" or "rest" (module docstring).
 
         Returns:
             a DataFrame (one motion) or a list of DataFrames with t_s, theta_deg, h_m, rates, the
@@ -205,6 +211,8 @@ class ROM:
         """
         from .data.history import History
 
+        if start not in ("steady", "rest"):
+            raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
         single = not isinstance(motions, (list, tuple))
         items = [motions] if single else list(motions)
         conds, ms = [], []
@@ -212,7 +220,10 @@ class ROM:
             c = condition or self.condition
             if isinstance(it, History) and "mach" in it.meta:
                 c = it.condition()
-            ms.append(self._motion(it, c))
+            m = self._motion(it, c)
+            if start == "rest" and (m.theta_dot[0] != 0 or m.h_dot[0] != 0):
+                m = m.with_rest()
+            ms.append(m)
             conds.append(c)
         u = [self.base_inputs(m, c) for m, c in zip(ms, conds)]
         flags = []
@@ -222,7 +233,10 @@ class ROM:
             if warn:
                 for msg in msgs:
                     warnings.warn(msg, stacklevel=2)
-        ys = self.predict_inputs(u, y_init)
+        if y0 is not None:
+            y0 = np.asarray(y0, dtype=float)
+            y0 = [y0] * len(u) if y0.ndim == 1 else list(y0)
+        ys = self.predict_inputs(u, y0)
         frames = []
         for m, y, flag in zip(ms, ys, flags):
             df = pd.DataFrame({
@@ -236,23 +250,23 @@ class ROM:
             frames.append(df)
         return frames[0] if single else frames
 
-    def stepper(self, condition: Condition | None = None, y_init: np.ndarray | None = None) -> "Stepper":
+    def stepper(self, condition: Condition | None = None, y0: np.ndarray | None = None) -> "Stepper":
         """A step-by-step predictor for use inside a simulator (see :class:`Stepper`)."""
-        return Stepper(self, condition or self.condition, y_init)
+        return Stepper(self, condition or self.condition, y0)
 
 
 class Stepper:
     """Step-by-step free run: call :meth:`step` once per ROM time step with the motion state at the
     new instant; it returns the loads there. Equals :meth:`ROM.predict` on the same motion.
 
-    The first call sets the lag buffers to the steady state at that motion state (or to
-    ``y_init``, (n, p) physical, oldest first) and returns the loads there.
+    The first call sets the lag buffers to steady flow at that motion state, with loads ``y0``
+    ((p,) physical) or the map's fixed point, and returns the loads there.
     """
 
-    def __init__(self, rom: ROM, condition: Condition, y_init: np.ndarray | None = None):
+    def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None):
         self.rom, self.condition = rom, condition
         self.low = Stepper(rom.secondary, condition) if rom.fused else None
-        self._y_init = y_init
+        self._y0 = y0
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
         self.k = -1
@@ -274,12 +288,11 @@ class Stepper:
         self.k += 1
         if self._u_hist is None:
             self._u_hist = us.expand(n + lead, -1).clone()
-            if self._y_init is None:
+            if self._y0 is None:
                 y0 = net.steady_state(us[None])[0]
-                self._y_hist = y0.expand(n, -1).clone()
             else:
-                yi = torch.as_tensor(rom.y_norm(np.asarray(self._y_init)[:n]), dtype=rom.dtype, device=rom.device)
-                self._y_hist = yi.flip(0).clone()
+                y0 = torch.as_tensor(rom.y_norm(np.asarray(self._y0, dtype=float)), dtype=rom.dtype, device=rom.device)
+            self._y_hist = y0.expand(n, -1).clone()
             return rom.y_norm.inverse(self._y_hist[0].cpu().numpy())
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
         if lead == 1:

@@ -139,7 +139,8 @@ class Trainer:
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
         envelope = {o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)}
-        net = NARX(len(outputs), len(names), mc["n_lags"], mc["n_centers"], mc["width"], mc["linear"], mc["lead"])
+        net = NARX(len(outputs), len(names), mc["n_lags"], mc["n_centers"], mc["width"], mc["linear"], mc["lead"],
+                   mc["rbf_lags"])
         net.to(device=self.device, dtype=self.dtype)
         self.rom = ROM(net, u_norm, y_norm, mc["inputs"], outputs, cfg["data"]["dt_s"], self.condition, mc["with_mach"],
                        secondary, envelope, input_range, cfg)
@@ -157,6 +158,8 @@ class Trainer:
         yt, _ = pad([front(y_norm(y)) for y in tr.y])
         uv, self.len_va = pad([u_norm(u) for u in va.u])
         self.U, self.Y, self.Uv = t(ut), t(yt), t(uv)
+        # free runs from steady flow with the initial loads known (the steady solution a run starts from)
+        self.Y0v = t(np.stack([y_norm(y[0]) for y in va.y]))
         self.Lt = torch.as_tensor(self.len_tr, device=self.device)
         self.envelope = envelope
         self.bound = float(tc["divergence_bound"])
@@ -188,7 +191,7 @@ class Trainer:
     def validate(self) -> tuple[float, dict[str, float], list[np.ndarray] | None]:
         """Free run from rest on the validation maneuvers: (score, mean RMSE per channel, predictions)."""
         try:
-            y = self.net.rollout(self.Uv, None, bound=self.bound)
+            y = self.net.rollout(self.Uv, None, bound=self.bound, y0=self.Y0v)
         except Exception:  # RolloutDiverged or non-finite
             return math.inf, {o: math.inf for o in self.rom.outputs}, None
         pred = self.rom.y_norm.inverse(y.cpu().numpy())
@@ -239,7 +242,7 @@ class Trainer:
     def initialise(self) -> None:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
-        self.net.rbf.initialise(x, seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"])
+        self.net.rbf.initialise(self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"])
         phi = self.net.features(x)  # (N, F)
         gram = phi.T @ phi
         rhs = phi.T @ y
@@ -285,7 +288,7 @@ class Trainer:
                 return math.nan
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += float(loss.detach()) * len(idx)
             count += len(idx)
         return total / max(count, 1)
 
@@ -326,7 +329,7 @@ class Trainer:
             loss.backward()
             torch.nn.utils.clip_grad_norm_(self.net.parameters(), float(ph["clip"]))
             opt.step()
-            total += float(loss)
+            total += float(loss.detach())
         return total / int(ph["steps_per_epoch"])
 
     def fit(self, resume: dict | None = None, save=None) -> TrainingResult:
@@ -520,7 +523,7 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
     from . import evaluation as ev
 
     seqs = prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
-    preds = rom.predict_inputs(seqs.u, check=False)
+    preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows = []
     for name, p, y in zip(seqs.names, preds, seqs.y):
         rows += ev.metrics(name, {o: p[:, j] for j, o in enumerate(rom.outputs)},

@@ -34,7 +34,7 @@ def simulate_cycle(model: AeroModel, frame: "mcalister.Frame", n: int = 360, cyc
     """
     cond = frame.condition
     m = mv.parse(frame.maneuver_spec(cycles, cond)).sample(ds * cond.semichord_time_s)
-    lo = model.simulate([m], cond)
+    lo = model.simulate([m], cond, start="steady")  # the last cycle is periodic either way
     period = 1.0 / frame.freq_hz(cond)
     wt = -90.0 + 360.0 * np.arange(n) / n
     # the motion starts at omega t = -90 deg: phase wt is reached at t = (wt + 90) / 360 * period

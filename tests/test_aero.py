@@ -30,7 +30,7 @@ def periodic_response(model, cond, k, kind="pitch", ds=0.01, amp=1.0):
     else:
         spec = f"harmonic-plunge:amp_m={amp},freq_hz={f!r},cycles={cycles},phase_deg=90"
     m = mv.parse(spec).sample(ds * cond.semichord_time_s)
-    loads = model.simulate([m], cond)
+    loads = model.simulate([m], cond, start="steady")
     last = m.t >= m.t[-1] - 2 / f
     cl = first_harmonic(m.t[last], loads.CL[0, last], omega) / amp
     cm = first_harmonic(m.t[last], loads.Cm[0, last], omega) / amp
@@ -98,7 +98,7 @@ def test_theodorsen_step_gives_wagner_function():
     ts = cond.semichord_time_s
     da = math.radians(1.0)
     m = mv.parse(f"step-pitch:amp_deg=1,duration_s={60 * ts!r},t_step_s={ts!r},rise_s={0.02 * ts!r}").sample(0.005 * ts)
-    loads = aero.get("theodorsen").simulate([m], cond)
+    loads = aero.get("theodorsen").simulate([m], cond, start="steady")
     s = (m.t - (1.02 * ts)) / ts  # semichords since the end of the rise
     after = s > 0.5
     phi = 1 - 0.165 * np.exp(-0.0455 * s[after]) - 0.335 * np.exp(-0.3 * s[after])
@@ -110,8 +110,8 @@ def test_theodorsen_step_gives_wagner_function():
 def test_quasi_steady_is_theodorsen_without_the_wake():
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:alpha0_deg=2,amp_deg=3,k=0.002,cycles=3", cond).sample(2e-3)
-    qs = aero.get("quasi-steady").simulate([m], cond)
-    th = aero.get("theodorsen").simulate([m], cond)
+    qs = aero.get("quasi-steady").simulate([m], cond, start="steady")
+    th = aero.get("theodorsen").simulate([m], cond, start="steady")
     # at k -> 0 the wake lag vanishes: the two agree to O(k)
     assert np.abs(qs.CN - th.CN).max() < 0.01 * np.abs(qs.CN).max()
     steady = aero.get("quasi-steady").simulate(
@@ -130,7 +130,7 @@ def test_indicial_recovers_prandtl_glauert_slope():
     cond = Condition(mach=0.3)
     ts = cond.semichord_time_s
     m = mv.parse(f"step-pitch:alpha0_deg=0,amp_deg=2,duration_s={400 * ts!r},t_step_s={ts!r},rise_s={5 * ts!r}").sample(0.02 * ts)
-    cn = aero.get("indicial").simulate([m], cond).CN[0, -1]
+    cn = aero.get("indicial").simulate([m], cond, start="steady").CN[0, -1]
     slope = cn / math.radians(2)
     assert slope == pytest.approx(2 * math.pi / cond.beta, rel=1e-3)  # issue asks 1 %
     assert 2 * math.pi / cond.beta == pytest.approx(6.587, abs=1e-3)
@@ -154,7 +154,7 @@ def test_indicial_impulsive_start_is_piston_theory():
     h_ddot = w * mv.smoothstep(x, 1) / rise
     z = np.zeros_like(t)
     m = mv.Motion(t, z, z, z, h, h_dot, h_ddot)
-    cn = aero.get("indicial").simulate([m], cond).CN[0]
+    cn = aero.get("indicial").simulate([m], cond, start="steady").CN[0]
     end = np.searchsorted(t, 3 * rise)
     assert cn[end] == pytest.approx(4 / cond.mach * da, rel=0.02)
     # one T_alpha later: the impulsive part has decayed by 1/e, the circulatory part has built up
@@ -176,7 +176,7 @@ def test_results_converge_as_dt_shrinks(name):
     runs = {}
     for dt in dts:
         m = man.sample(dt)
-        runs[dt] = (m.t, model.simulate([m], cond))
+        runs[dt] = (m.t, model.simulate([m], cond, start="steady"))
     t_ref, ref = runs[dts[-1]]
     errs = []
     for dt in dts[:-1]:
@@ -195,15 +195,15 @@ def test_results_converge_as_dt_shrinks(name):
 def test_beddoes_leishman_reduces_to_indicial_below_stall():
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.1,cycles=3", cond).sample(5e-5)
-    ind = aero.get("indicial").simulate([m], cond)
+    ind = aero.get("indicial").simulate([m], cond, start="steady")
     same = aero.get("beddoes-leishman", params={"cna": 2 * math.pi / cond.beta, "alpha0": 0.0, "cm0": 0.0, "k0": 0.0})
-    bl = same.simulate([m], cond)
+    bl = same.simulate([m], cond, start="steady")
     span = np.ptp(ind.CN)
     assert np.abs(bl.CN - ind.CN).max() < 0.01 * span
     assert np.abs(bl.Cm - ind.Cm).max() < 2e-3
     assert bl.states["f2"].min() > 0.98 and bl.states["cn_v"].max() == 0.0
     # with its own NACA 0012 constants it stays within a few per cent of the inviscid level
-    own = aero.get("beddoes-leishman").simulate([m], cond)
+    own = aero.get("beddoes-leishman").simulate([m], cond, start="steady")
     # (alpha0 = 0.17 deg shifts CN by 0.019, the measured slope is 1.7 % below 2 pi / beta)
     assert np.abs(own.CN - ind.CN).max() < 0.02 + 0.03 * np.abs(ind.CN).max()
 
@@ -223,7 +223,7 @@ def test_beddoes_leishman_static_curve_stalls_at_cn1():
 def test_beddoes_leishman_deep_stall_has_overshoot_hysteresis_and_moment_stall():
     cond = Condition(mach=0.3, chord_m=0.61)
     m = mv.parse("harmonic-pitch:alpha0_deg=15,amp_deg=10,k=0.1,cycles=3", cond).sample(1e-4)
-    lo = aero.get("beddoes-leishman").simulate([m], cond)
+    lo = aero.get("beddoes-leishman").simulate([m], cond, start="steady")
     last = m.t >= m.t[-1] - m.t[-1] / 3
     cn, cm = lo.CN[0, last], lo.Cm[0, last]
     alpha = np.degrees(m.theta[last])
@@ -242,9 +242,9 @@ def test_chain_kernels_agree_exactly(monkeypatch):
     ms = [mv.parse(f"harmonic-pitch:alpha0_deg={a},amp_deg=10,k={k},cycles=2", cond).sample(2e-4)
           for a, k in ((5, 0.05), (12, 0.1), (15, 0.15), (-14, 0.1))]
     model = aero.get("beddoes-leishman")
-    py = model.simulate(ms, cond)
+    py = model.simulate(ms, cond, start="steady")
     monkeypatch.setattr(beddoes, "PYTHON_CHAIN_MAX_BATCH", 0)
-    vec = model.simulate(ms, cond)
+    vec = model.simulate(ms, cond, start="steady")
     for ch in ("CN", "Cm", "CL", "CD"):
         np.testing.assert_array_equal(getattr(py, ch), getattr(vec, ch))
     # negative stall mirrors positive stall (symmetric section, alpha0 small)
@@ -259,9 +259,9 @@ def test_batch_equals_one_by_one(name):
         mv.parse("harmonic-plunge:alpha0_deg=3,amp_m=0.3,freq_hz=2,duration_s=0.3").sample(1e-4),
     ]
     model = aero.get(name)
-    both = model.simulate(ms, cond)
+    both = model.simulate(ms, cond, start="steady")
     for b, m in enumerate(ms):
-        one = model.simulate([m], cond)
+        one = model.simulate([m], cond, start="steady")
         for ch, arr in one.item(0).items():
             np.testing.assert_allclose(both.item(b)[ch], arr, rtol=0, atol=1e-13)
 
@@ -271,7 +271,7 @@ def test_every_level_outputs_cn_cm_cl_and_declares_its_cost():
     m = mv.parse("harmonic-pitch:amp_deg=5,freq_hz=1,cycles=1").sample(1e-3)
     costs = []
     for name, cls in aero.REGISTRY.items():
-        lo = aero.get(name).simulate(m, cond)
+        lo = aero.get(name).simulate(m, cond, start="steady")
         assert {"CN", "Cm", "CL"} <= set(lo.channels())
         assert all(np.isfinite(v).all() for v in lo.channels().values())
         costs.append(cls.relative_cost)
@@ -284,8 +284,25 @@ def test_registry_and_mach_limits_give_clear_errors():
         aero.get("indicail")
     m = mv.parse("harmonic-pitch:amp_deg=5,freq_hz=1,cycles=1").sample(1e-3)
     with pytest.raises(ValueError, match="theodorsen"):
-        aero.get("indicial").simulate(m, Condition(mach=0.02))
+        aero.get("indicial").simulate(m, Condition(mach=0.02), start="steady")
     with pytest.warns(UserWarning, match="unverified"):
-        aero.get("beddoes-leishman").simulate(m, Condition(mach=0.6))
+        aero.get("beddoes-leishman").simulate(m, Condition(mach=0.6), start="steady")
     with pytest.raises(ValueError, match="M = 0.8"):
         beddoes.params_at(0.9)
+
+
+@pytest.mark.parametrize("name", list(aero.REGISTRY))
+def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
+    cond = Condition(mach=0.3)
+    m = mv.parse("harmonic-pitch:alpha0_deg=3,amp_deg=4,freq_hz=3,cycles=1").sample(1e-4)
+    model = aero.get(name)
+    imp = model.simulate([m], cond)  # the default: at rest until t = 0
+    assert imp.CN.shape[1] == len(m) + 1
+    rest = model.simulate([mv.parse("ramp-pitch:alpha0_deg=3,rate_deg_per_s=0,duration_s=0.01").sample(1e-4)], cond, start="steady")
+    np.testing.assert_allclose(imp.CN[0, 0], rest.CN[0, 0], rtol=1e-12)  # the rest sample: static loads at theta(0)
+    same = model.simulate([m.with_rest()], cond, start="steady")
+    np.testing.assert_array_equal(imp.CN, same.CN)
+    # the start differs from the equilibrium start only by a decaying transient
+    st = model.simulate([m], cond, start="steady")
+    diff = np.abs(imp.CN[0, 1:] - st.CN[0])
+    assert diff[-200:].max() <= 0.1 * diff[:50].max() + 1e-12

@@ -78,9 +78,9 @@ def test_windowing_alignment_on_a_counting_signal():
     assert m.sum(1).tolist() == [6, 3]
 
 
-def _random_narx(width="center", linear=True, lead=1, n=3):
+def _random_narx(width="center", linear=True, lead=1, n=3, rbf_lags=None):
     torch.manual_seed(3)
-    net = NARX(2, 2, n_lags=n, n_centers=6, width=width, linear=linear, lead=lead)
+    net = NARX(2, 2, n_lags=n, n_centers=6, width=width, linear=linear, lead=lead, rbf_lags=rbf_lags)
     with torch.no_grad():
         net.rbf.centers.normal_()
         net.rbf.log_beta.uniform_(0.0, 0.8)
@@ -91,9 +91,10 @@ def _random_narx(width="center", linear=True, lead=1, n=3):
     return net
 
 
-@pytest.mark.parametrize("width,linear,lead", [("center", True, 1), ("dim", True, 0), ("center", False, 1)])
-def test_rollout_equals_repeated_one_step_map(width, linear, lead):
-    net = _random_narx(width, linear, lead)
+@pytest.mark.parametrize("width,linear,lead,rbf_lags", [("center", True, 1, None), ("dim", True, 0, None),
+                                                        ("center", False, 1, None), ("center", True, 1, 1), ("dim", True, 1, 2)])
+def test_rollout_equals_repeated_one_step_map(width, linear, lead, rbf_lags):
+    net = _random_narx(width, linear, lead, rbf_lags=rbf_lags)
     B, T, n = 3, 25, net.n_lags
     u = torch.randn(B, T, 2)
     y0 = torch.randn(B, n, 2)

@@ -326,18 +326,17 @@ class BeddoesLeishman(AeroModel):
             )
         return params_at(cond.mach, self.constants, **self._overrides)
 
-    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:
         p = self.params(cond)
         r = self.rules
-        att = attached_flow(kin, cond, start, cna=p.cna, alpha0=p.alpha0, rule=self.rule)
+        att = attached_flow(kin, cond, cna=p.cna, alpha0=p.alpha0, rule=self.rule)
         fr = att.frame
         ds = fr.ds
         B = kin.batch
 
         # steps 2-4, all linear or memoryless: vectorised over (batch, time)
         cn_pot = att.cn_pot
-        rest = None if fr.rest_alpha_34 is None else p.cna * (fr.rest_alpha_34 - p.alpha0)
-        cn_prime = cn_pot - deficiency(cn_pot, ds / p.tp, 1.0, rest, self.rule)
+        cn_prime = cn_pot - deficiency(cn_pot, ds / p.tp, rule=self.rule)
         alpha_f = cn_prime / p.cna + p.alpha0
         rel = fr.alpha_34 - p.alpha0
         toward = rel * np.gradient(fr.alpha_34, axis=1) < 0.0  # moving back toward alpha0

@@ -82,7 +82,6 @@ def time_constants(cond: Condition) -> dict[str, float]:
 def attached_flow(
     kin: Kinematics,
     cond: Condition,
-    start: str = "steady",
     cna: float | None = None,
     alpha0: float = 0.0,
     rule: str = "exact",
@@ -92,28 +91,27 @@ def attached_flow(
     Args:
         kin: (batch, time) kinematics.
         cond: flight condition.
-        start: "steady" or "impulsive".
         cna: circulatory normal-force slope (1/rad); default 2 pi / beta.
         alpha0: zero-lift angle (rad).
         rule: "exact" or "midpoint" discretisation of the Duhamel sums.
     """
-    fr = Frame.build(kin, cond, start)
+    fr = Frame.build(kin, cond)
     m, beta = cond.mach, cond.beta
     cna = 2.0 * math.pi / beta if cna is None else float(cna)
     b2 = beta * beta
     alpha_e = fr.alpha_34.copy()
     for a_i, b_i in ((A1, B1), (A2, B2)):
-        alpha_e -= deficiency(fr.alpha_34, b_i * b2 * fr.ds, a_i, fr.rest_alpha_34, rule)
+        alpha_e -= deficiency(fr.alpha_34, b_i * b2 * fr.ds, a_i, rule=rule)
     cn_c = cna * (alpha_e - alpha0)
 
     tc = time_constants(cond)
-    d_a = deficiency(fr.alpha_c4, fr.dt / tc["T_alpha"], 1.0, fr.rest_alpha_c4, rule)
-    d_q = deficiency(fr.q, fr.dt / tc["T_q"], 1.0, fr.rest_q, rule)
-    d_mq = deficiency(fr.q, fr.dt / tc["T_mq"], 1.0, fr.rest_q, rule)
+    d_a = deficiency(fr.alpha_c4, fr.dt / tc["T_alpha"], rule=rule)
+    d_q = deficiency(fr.q, fr.dt / tc["T_q"], rule=rule)
+    d_mq = deficiency(fr.q, fr.dt / tc["T_mq"], rule=rule)
     cn_a_nc = 4.0 / m * d_a
     cn_nc = cn_a_nc + d_q / m
     cm_nc = -0.25 * cn_a_nc - 7.0 / (12.0 * m) * d_mq
-    q_lag = fr.q - deficiency(fr.q, B5 * b2 * fr.ds, A5, fr.rest_q, rule)
+    q_lag = fr.q - deficiency(fr.q, B5 * b2 * fr.ds, A5, rule=rule)
     cm_qc = -cna / 16.0 * q_lag
     return Attached(fr, alpha_e, cn_c, cn_nc, cm_nc, cm_qc)
 
@@ -137,8 +135,8 @@ class Indicial(AeroModel):
     def __init__(self, rule: str = "exact"):
         self.rule = rule
 
-    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
-        att = attached_flow(kin, cond, start, rule=self.rule)
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:
+        att = attached_flow(kin, cond, rule=self.rule)
         cn = att.cn_pot
         cm_c4 = att.cm_nc + att.cm_qc
         cc = att.cn_c * np.tan(att.alpha_e)

@@ -23,9 +23,12 @@ from ..maneuvers import Kinematics, Motion
 
 __all__ = ["Loads", "AeroModel", "Frame", "START_MODES", "default_step"]
 
-#: "steady": the flow is in equilibrium with the first sample, rates included (no start-up
-#: transient). "impulsive": the body was at rest at theta(0), h(0) and starts moving at t = 0
-#: (the CFD practice of the paper, which produces its initial jump).
+#: "steady" (the default): the motion starts from steady flow at its initial state, every lag state
+#: in equilibrium with the first sample (rates included), so there is no start-up transient.
+#: "impulsive": the airfoil rests at theta(0), h(0) until t = 0 and then starts moving, as a CFD
+#: run started from a steady solution does; the loads carry the start-up transient (the paper's
+#: initial jump, its Fig. 7) and gain a leading *rest sample* at t = -dt (use
+#: ``motion.with_rest()`` for the matching kinematics).
 START_MODES = ("steady", "impulsive")
 
 
@@ -71,6 +74,8 @@ class Frame:
         q: nondimensional pitch rate theta_dot c / V.
         alpha_34: angle at the three-quarter chord, alpha_c4 + q / 2 (rad).
         ds: step in semichords, 2 V dt / c.
+
+    The lag states start in equilibrium with the first sample (deficiencies zero).
     """
 
     alpha_c4: np.ndarray
@@ -78,29 +83,14 @@ class Frame:
     alpha_34: np.ndarray
     ds: float
     dt: float
-    rest_alpha_c4: np.ndarray | None  # (batch,) before t = 0, impulsive start only
-    rest_q: np.ndarray | None
-    rest_alpha_34: np.ndarray | None
 
     @classmethod
-    def build(cls, kin: Kinematics, cond: Condition, start: str = "steady", linear: bool = False) -> "Frame":
-        if start not in START_MODES:
-            raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
+    def build(cls, kin: Kinematics, cond: Condition, linear: bool = False) -> "Frame":
         V, c = cond.velocity_mps, cond.chord_m
         plunge = -(kin.h_dot / V if linear else np.arctan(kin.h_dot / V))
         alpha_c4 = kin.theta + plunge + kin.theta_dot * c * (0.25 - cond.pivot_xc) / V
         q = kin.theta_dot * c / V
-        rest = None if start == "steady" else kin.theta[:, 0].copy()
-        return cls(
-            alpha_c4=alpha_c4,
-            q=q,
-            alpha_34=alpha_c4 + 0.5 * q,
-            ds=2.0 * V * kin.dt / c,
-            dt=kin.dt,
-            rest_alpha_c4=rest,
-            rest_q=None if rest is None else np.zeros_like(rest),
-            rest_alpha_34=rest,
-        )
+        return cls(alpha_c4=alpha_c4, q=q, alpha_34=alpha_c4 + 0.5 * q, ds=2.0 * V * kin.dt / c, dt=kin.dt)
 
 
 class AeroModel:
@@ -139,16 +129,22 @@ class AeroModel:
 
         Returns:
             :class:`Loads` with (batch, time) arrays; entries past each motion's length are padding.
+            With an impulsive start the time axis gains the rest sample in front (use
+            ``motion.with_rest()`` for the matching kinematics).
         """
+        if start not in START_MODES:
+            raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
         kin = motions if isinstance(motions, Kinematics) else Kinematics.stack(motions)
+        if start == "impulsive":
+            kin = kin.with_rest()
         if not self.min_mach <= condition.mach <= self.max_mach:
             raise ValueError(
                 f"model {self.name!r} is valid for {self.min_mach} <= M <= {self.max_mach}, got M = {condition.mach}"
                 + ("; use 'theodorsen' for incompressible flow" if condition.mach < self.min_mach else "")
             )
-        return self.run(kin, condition, start)
+        return self.run(kin, condition)
 
-    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:  # pragma: no cover
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:  # pragma: no cover
         raise NotImplementedError
 
     def __repr__(self) -> str:

@@ -27,6 +27,6 @@ class QuasiSteady(AeroModel):
     fidelity = "oracle"
     description = "quasi-steady thin-airfoil theory with the pitch-rate term and apparent mass"
 
-    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
-        fr = Frame.build(kin, cond, start, linear=True)
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:
+        fr = Frame.build(kin, cond, linear=True)
         return assemble(kin, cond, 2.0 * math.pi * fr.alpha_34)

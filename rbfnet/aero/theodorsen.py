@@ -109,11 +109,11 @@ class Theodorsen(AeroModel):
         self.constants = tuple(constants)
         self.rule = rule
 
-    def run(self, kin: Kinematics, cond: Condition, start: str) -> Loads:
-        fr = Frame.build(kin, cond, start, linear=True)
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:
+        fr = Frame.build(kin, cond, linear=True)
         alpha_e = fr.alpha_34.copy()
         for a_i, b_i in self.constants:
-            alpha_e -= deficiency(fr.alpha_34, b_i * fr.ds, a_i, fr.rest_alpha_34, self.rule)
+            alpha_e -= deficiency(fr.alpha_34, b_i * fr.ds, a_i, rule=self.rule)
         loads = assemble(kin, cond, 2.0 * math.pi * alpha_e)
         loads.states["alpha_e"] = alpha_e
         return loads

@@ -154,14 +154,23 @@ class History:
         from scipy.interpolate import CubicSpline
 
         t = self.frame["t_s"].to_numpy()
-        n = int(math.floor((t[-1] - t[0]) / dt_s + 1e-9)) + 1
+        # a leading rest sample (t < 0 <= t[1], an impulsive start) holds for all t < 0: keep it
+        # out of the spline and put it back at t = -dt
+        rest = len(t) > 1 and t[0] < 0 <= t[1]
+        body = self.frame.iloc[1:] if rest else self.frame
+        tb = body["t_s"].to_numpy()
+        n = int(math.floor((tb[-1] - tb[0]) / dt_s + 1e-9)) + 1
         if n < 3:
             raise DataError(self.path or self.name, f"resampling to dt = {dt_s} s leaves {n} samples", "t_s")
-        tn = t[0] + dt_s * np.arange(n)
+        tn = tb[0] + dt_s * np.arange(n)
         out = {"t_s": tn}
         for c in self.frame.columns:
             if c != "t_s":
-                out[c] = CubicSpline(t, self.frame[c].to_numpy())(tn)
+                out[c] = CubicSpline(tb, body[c].to_numpy())(tn)
+        if rest:
+            for c in out:
+                first = tn[0] - dt_s if c == "t_s" else float(self.frame[c].iloc[0])
+                out[c] = np.concatenate([[first], out[c]])
         meta = {**self.meta, "dt_s": dt_s}
         return History(pd.DataFrame(out), meta, self.path)
 

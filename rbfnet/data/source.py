@@ -26,14 +26,22 @@ __all__ = ["load_source", "load_sources", "resample_to"]
 
 def resample_to(hist: History, dt_s: float) -> History:
     """The history at step ``dt_s``: plain decimation when the steps divide exactly (no
-    interpolation error), a cubic spline otherwise."""
+    interpolation error), a cubic spline otherwise. A leading rest sample (t < 0, an impulsive
+    start) holds for all t < 0: it is kept and moved to t = -dt_s."""
     dt0 = hist.dt
     ratio = dt_s / dt0
     if math.isclose(ratio, 1.0, rel_tol=1e-6):
         return hist
     r = round(ratio)
+    t = hist.frame["t_s"].to_numpy()
     if r >= 1 and math.isclose(ratio, r, rel_tol=1e-6):
-        frame = hist.frame.iloc[::r].reset_index(drop=True)
+        rest = t[0] < 0 <= t[1]
+        body = hist.frame.iloc[1:] if rest else hist.frame
+        frame = body.iloc[::r].reset_index(drop=True)
+        if rest:
+            first = hist.frame.iloc[:1].copy()
+            first["t_s"] = frame["t_s"].iloc[0] - dt_s
+            frame = pd.concat([first, frame], ignore_index=True)
         return History(frame, {**hist.meta, "dt_s": dt_s}, hist.path)
     return hist.resample(dt_s)
 
@@ -83,6 +91,8 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
     for i, name, man, path in todo:
         m = man.sample(sim_dt, name=name)
         loads = model.simulate([m], condition, start=start)
+        if start == "impulsive":
+            m = m.with_rest()
         meta = {"fidelity": model.fidelity, "model": model.name, "start": start,
                 "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s"}
         h = resample_to(from_simulation(m, loads.item(0), condition, meta), dt_s)

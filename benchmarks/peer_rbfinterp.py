@@ -1,0 +1,104 @@
+"""The classical fixed-centre Gaussian RBF NARX that a user could build in ten lines, as a peer.
+
+scipy's ``RBFInterpolator`` on the same lagged, standardised regressors as rbfnet (same inputs,
+lags, lead and normalisers), a few thousand training regressors as centres (every k-th), a linear
+polynomial tail, kernel width and smoothing chosen on the validation maneuvers by free-run error;
+then a free run on the test motions from the same steady start. This is the paper's own method
+(Ghoreyshi et al. 2013, Eqs. 10-12) with the width chosen for the user.
+
+    python benchmarks/peer_rbfinterp.py [--config configs/quickstart.yaml] [key=value ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+
+import numpy as np
+import torch
+from scipy.interpolate import RBFInterpolator
+
+from rbfnet import config, training
+from rbfnet.conditions import Condition
+from rbfnet.data.source import load_sources
+from rbfnet.windowing import regressors
+
+
+def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) -> np.ndarray:
+    """Closed loop of a one-step regressor map, steady past at u[0] with loads y0 (standardised)."""
+    T, m = u_std.shape
+    p = y0_std.shape[0]
+    u = np.concatenate([np.repeat(u_std[:1], n - 1, 0), u_std])  # steady past
+    y = [y0_std.copy() for _ in range(n)]
+    for k in range(n - 1, len(u) - 1):
+        x = np.concatenate([np.concatenate([y[k - j] for j in range(n)]),
+                            np.concatenate([u[k + lead - j] for j in range(n + lead)])])
+        y.append(model(x[None])[0])
+        if not np.isfinite(y[-1]).all() or np.abs(y[-1]).max() > 1e3:
+            y[-1] = np.full(p, np.nan)
+            y += [np.full(p, np.nan)] * (len(u) - len(y))
+            break
+    return np.asarray(y)[n - 1:]
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="configs/quickstart.yaml")
+    ap.add_argument("--centers", type=int, default=3000, help="training regressors used as centres")
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args(argv)
+    cfg = config.load(args.config, args.overrides)
+    cond = Condition(**cfg["condition"])
+    dt = cfg["data"]["dt_s"]
+    cache = cfg["data"]["cache_dir"]
+    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cache) for s in ("train", "validation", "test"))
+    # the same inputs, normalisers and regressors as rbfnet, from its trainer
+    trainer = training.Trainer(cfg, tr, va)
+    n, lead = cfg["model"]["n_lags"], cfg["model"]["lead"]
+    x, y = trainer.teacher_data()
+    x, y = x.numpy(), y.numpy()
+    step = max(1, len(x) // args.centers)
+    xc, yc = x[::step], y[::step]
+    rom = trainer.rom
+
+    def run_set(model, seqs):
+        out = []
+        for u, yt in zip(seqs.u, seqs.y):
+            ys = free_run(model, rom.u_norm(u), rom.y_norm(yt[0]), n, lead)
+            out.append(rom.y_norm.inverse(ys))
+        return out
+
+    seq_va = training.prepare(va, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seq_te = training.prepare(te, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    env = rom.envelope
+    best = (np.inf, None)
+    t0 = time.perf_counter()
+    for eps, smooth in itertools.product((0.005, 0.01, 0.02, 0.05, 0.1, 0.2), (1e-8, 1e-6, 1e-4, 1e-2)):
+        try:
+            model = RBFInterpolator(xc, yc, kernel="gaussian", epsilon=eps, smoothing=smooth, degree=1)
+        except np.linalg.LinAlgError:
+            continue
+        preds = run_set(model, seq_va)
+        score = float(np.mean([np.sqrt(np.mean((p[:, j] - t[:, j]) ** 2)) / env[o]
+                               for p, t in zip(preds, seq_va.y) for j, o in enumerate(rom.outputs)]))
+        score = score if np.isfinite(score) else np.inf
+        print(f"  epsilon {eps:g}, smoothing {smooth:g}: validation score {score:.4g}", flush=True)
+        if score < best[0]:
+            best = (score, (eps, smooth, model))
+    eps, smooth, model = best[1]
+    fit_time = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    preds = run_set(model, seq_te)
+    pred_time = time.perf_counter() - t0
+    print(f"\nRBFInterpolator NARX: {len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g} "
+          f"(selection {fit_time:.1f} s, test free runs {pred_time:.1f} s)")
+    print(f"{'maneuver':14s} {'RMSE CN':>10s} {'RMSE Cm':>10s}")
+    for name, p, t in zip(seq_te.names, preds, seq_te.y):
+        r = np.sqrt(np.mean((p - t) ** 2, axis=0))
+        print(f"{name:14s} {r[0]:10.3e} {r[1]:10.3e}")
+
+
+if __name__ == "__main__":
+    torch.set_default_dtype(torch.float64)
+    main()

@@ -1,0 +1,230 @@
+"""The ROM end to end: recovery of a known system, checkpoints, stepping, fusion, the CLI."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from rbfnet import checkpoint, cli, config, training
+from rbfnet import inputs as inp
+from rbfnet import maneuvers as mv
+from rbfnet.conditions import Condition
+from rbfnet.data.history import History
+from rbfnet.tracking import read_scalars
+
+COND = Condition(mach=0.3)
+
+
+def arx_history(spec: str, name: str, dt: float = 2e-3) -> History:
+    """A history whose loads follow a known linear ARX in the 'paper' inputs (lead 1, n = 2):
+    y[k+1] = A1 y[k] + A2 y[k-1] + B0 u[k+1] + B1 u[k] + c, started at its fixed point."""
+    m = mv.parse(spec).sample(dt, name=name)
+    u = inp.compute("paper", m, COND)  # (T, 4)
+    A1 = np.array([[0.6, 0.05], [0.0, 0.5]])
+    A2 = np.array([[0.2, 0.0], [0.02, 0.1]])
+    B0 = np.array([[2.0, 1.0, 0.0, -3.0], [-0.2, 0.5, 0.0, 0.1]])
+    B1 = np.array([[-0.5, 0.3, 0.0, 1.0], [0.05, -0.1, 0.0, 0.0]])
+    c = np.array([0.01, -0.002])
+    ys = np.linalg.solve(np.eye(2) - A1 - A2, (B0 + B1) @ u[0] + c)
+    y = [ys, ys]
+    for k in range(1, len(u)):
+        y.append(A1 @ y[-1] + A2 @ y[-2] + B0 @ u[k] + B1 @ u[k - 1] + c)
+    y = np.array(y[1:])
+    df = pd.DataFrame({"t_s": m.t, "theta_deg": np.degrees(m.theta), "h_m": m.h,
+                       "theta_dot_degps": np.degrees(m.theta_dot), "h_dot_mps": m.h_dot, "CN": y[:, 0], "Cm": y[:, 1]})
+    return History(df, {"name": name, **COND.metadata()})
+
+
+def small_cfg(**over) -> dict:
+    user = {
+        "model": {"inputs": "paper", "n_lags": 2, "n_centers": 4},
+        "data": {"dt_s": 2e-3},
+        "training": {"ridge": [1e-12], "phases": [{"kind": "teacher", "epochs": 0}]},
+        "tracking": {"tensorboard": False},
+    }
+    for k, v in over.items():
+        user[k] = {**user.get(k, {}), **v} if isinstance(v, dict) else v
+    return config.resolve(user)
+
+
+def test_recovers_a_known_linear_arx_system_exactly():
+    train = [arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
+             arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b")]
+    val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6", "v")]
+    tr = training.Trainer(small_cfg(), train, val)
+    res = tr.fit()
+    seqs = training.prepare(val, "paper", False, ("CN", "Cm"), COND)
+    pred = res.rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])[0]
+    # a free run over 300 steps reproduces the system (the 4 RBF units and the ridge leave ~1e-6)
+    assert np.abs(pred - seqs.y[0]).max() < 2e-5 * np.abs(seqs.y[0]).max()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A small but real ROM of the indicial level, trained through the public train() with a run folder."""
+    out = tmp_path_factory.mktemp("run") / "r"
+    cfg = config.resolve({
+        "name": "tiny",
+        "data": {
+            "dt_s": 2e-3,
+            "cache_dir": str(out.parent / "cache"),
+            "train": [{"model": "indicial", "maneuvers": [
+                "chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.8",
+                "chirp-plunge:alpha0_deg=2,amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=0.8"]}],
+            "validation": [{"model": "indicial", "maneuvers": [{"name": "val", "spec": "harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=2,duration_s=0.6"}]}],
+            "test": [{"model": "indicial", "maneuvers": [{"name": "test_pitch", "spec": "harmonic-pitch:alpha0_deg=0,amp_deg=3,freq_hz=2.5,duration_s=0.8"}]}],
+        },
+        "model": {"n_lags": 3, "n_centers": 6},
+        "training": {"validate_every": 2, "phases": [
+            {"kind": "teacher", "epochs": 4, "batch_size": 256},
+            {"kind": "free", "epochs": 2, "horizons": [16, 0], "windows": 4, "steps_per_epoch": 1}]},
+        "tracking": {"figure_every": 2},
+    })
+    res = training.train(cfg, out, quiet=True)
+    return out, res
+
+
+def test_run_folder_has_config_log_events_checkpoints_and_summary(trained):
+    out, res = trained
+    for f in ("config.yaml", "train.log", "best.pt", "last.pt", "summary.csv", "summary.txt"):
+        assert (out / f).is_file(), f
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["model"]["n_lags"] == 3 and cfg["name"] == "tiny"
+    scalars = read_scalars(out)
+    assert {"teacher/loss", "free/loss", "val/rmse_CN", "val/rmse_Cm", "teacher/lr"} <= set(scalars)
+    steps = [s for s, _ in scalars["teacher/loss"]]
+    assert steps == sorted(steps) and len(steps) == 4
+    summary = pd.read_csv(out / "summary.csv")
+    assert set(summary.maneuver) == {"test_pitch"} and np.isfinite(summary.rmse).all()
+    assert "ridge" in (out / "train.log").read_text()
+
+
+def test_kept_model_is_the_best_validated_one(trained):
+    out, res = trained
+    scores = [v for _, v in read_scalars(out)["val/score"]]
+    assert res.best_score == pytest.approx(min(scores), rel=1e-5)
+    # phase by phase the kept score never gets worse
+    kept = [p["best_score"] for p in res.phase_scores]
+    assert kept == sorted(kept, reverse=True)
+
+
+def test_checkpoint_round_trip_gives_identical_predictions(trained, tmp_path):
+    out, res = trained
+    rom = checkpoint.load(out / "best.pt")
+    spec = "harmonic-pitch:alpha0_deg=1,amp_deg=2,freq_hz=3,duration_s=0.5"
+    a = rom.predict(spec)
+    p = checkpoint.save(rom, tmp_path / "again.pt")
+    b = checkpoint.load(p).predict(spec)
+    pd.testing.assert_frame_equal(a, b)
+    raw = torch.load(out / "best.pt", weights_only=True)  # tensors and plain types only
+    assert raw["format"] == "rbfnet.rom" and raw["version"] == checkpoint.VERSION
+    assert raw["net"]["hyper"]["n_lags"] == 3 and raw["config"]["name"] == "tiny"
+
+
+def test_stepper_equals_free_run(trained):
+    out, _ = trained
+    rom = checkpoint.load(out / "best.pt")
+    m = mv.parse("harmonic-pitch:alpha0_deg=1,amp_deg=2,freq_hz=3,duration_s=0.4+harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.4").sample(rom.dt_s)
+    y0 = np.array([0.1, -0.001])
+    full = rom.predict(m, y0=y0)
+    sim = rom.stepper(y0=y0)
+    steps = np.array([sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))])
+    np.testing.assert_allclose(steps, full[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-12)
+
+
+def test_predictions_follow_the_model_they_learned(trained):
+    out, _ = trained
+    summary = pd.read_csv(out / "summary.csv")
+    # a tiny ROM trained for seconds: still within 5 % of the training envelope on a new motion
+    assert summary.nrmse_envelope.max() < 0.05
+
+
+def test_fusion_wires_the_secondary_predictions_into_the_inputs(trained):
+    out, _ = trained
+    low = checkpoint.load(out / "best.pt")
+    train = [arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a")]
+    val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6", "v")]
+    cfg = small_cfg()
+    cfg["data"]["dt_s"] = low.dt_s
+    tr = training.Trainer(cfg, train, val, secondary=low)
+    rom = tr.fit().rom
+    assert rom.fused and rom.input_names()[-2:] == ("CN_low", "Cm_low")
+    assert rom.net.n_in == inp.n_inputs("paper") + 2
+    seqs = training.prepare(val, "paper", False, ("CN", "Cm"), COND)
+    # by hand: the secondary rolls out first, its loads join the inputs of the primary
+    ylow = low.predict_inputs(seqs.u)[0]
+    u_full = rom.u_norm(np.concatenate([seqs.u[0], ylow], -1))
+    by_hand = rom.y_norm.inverse(rom.net.rollout(torch.as_tensor(u_full)[None]).detach().numpy()[0])
+    np.testing.assert_allclose(rom.predict_inputs(seqs.u)[0], by_hand, rtol=1e-10, atol=1e-12)
+    # the fused checkpoint carries the secondary inside
+    d = checkpoint.to_dict(rom)
+    again = checkpoint.from_dict(d)
+    assert again.fused and again.secondary.net.n_in == low.net.n_in
+
+
+def test_cli_train_then_predict_then_evaluate(tmp_path, capsys):
+    man = tmp_path / "m.yaml"
+    man.write_text(yaml.safe_dump({"maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}))
+    val = tmp_path / "v.yaml"
+    val.write_text(yaml.safe_dump({"maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.5"}]}))
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "name": "cli",
+        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
+                 "train": [{"model": "quasi-steady", "maneuvers": "m.yaml"}],
+                 "validation": [{"model": "quasi-steady", "maneuvers": "v.yaml"}],
+                 "test": [{"model": "quasi-steady", "maneuvers": "v.yaml"}]},
+        "model": {"n_lags": 2, "n_centers": 3},
+        "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
+        "tracking": {"tensorboard": False},
+    }))
+    run = tmp_path / "run"
+    assert cli.main(["train", "--config", str(cfg), "--out", str(run), "--quiet"]) == 0
+    assert (run / "best.pt").is_file()
+    # a second train into the same folder is refused without --resume
+    assert cli.main(["train", "--config", str(cfg), "--out", str(run), "--quiet"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    pred = tmp_path / "pred"
+    assert cli.main(["predict", "--checkpoint", str(run / "best.pt"), "--out", str(pred), "--quiet",
+                     "--maneuver", "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3"]) == 0
+    files = list(pred.glob("*.csv"))
+    assert len(files) == 1
+    df = pd.read_csv(files[0], comment="#")
+    assert {"t_s", "theta_deg", "CN", "Cm", "out_of_range"} <= set(df.columns) and len(df) == 151
+    evo = tmp_path / "eval"
+    assert cli.main(["evaluate", "--checkpoint", str(run / "best.pt"), "--out", str(evo), "--quiet"]) == 0
+    assert (evo / "metrics.csv").is_file() and list(evo.glob("*_time.png"))
+    # bad checkpoint: one line, exit 2
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    assert cli.main(["predict", "--checkpoint", str(bad), "--out", str(tmp_path / "x"), "--maneuver", "ramp-pitch:rate_deg_per_s=1,duration_s=1"]) == 2
+    err = capsys.readouterr().err
+    assert "bad.pt" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_config_errors_name_the_key_with_a_suggestion(tmp_path):
+    with pytest.raises(config.ConfigError, match="did you mean 'n_lags'"):
+        config.resolve({"model": {"n_lag": 3}})
+    with pytest.raises(config.ConfigError, match="did you mean 'epochs'"):
+        config.resolve({"training": {"phases": [{"kind": "teacher", "epoch": 3}]}})
+    cfg = config.load(None, ["model.n_centers=7", "training.phases.1.lr=1e-4"])
+    assert cfg["model"]["n_centers"] == 7 and cfg["training"]["phases"][1]["lr"] == 1e-4
+    with pytest.raises(config.ConfigError, match="unknown key 'model.n_center'"):
+        config.load(None, ["model.n_center=7"])
+    p = tmp_path / "bad.yaml"
+    p.write_text("model: [1, 2\n")
+    with pytest.raises(config.ConfigError, match="bad.yaml, line"):
+        config.load(p)
+
+
+def test_print_defaults(capsys):
+    assert cli.main(["train", "--print-defaults"]) == 0
+    text = capsys.readouterr().out
+    assert "n_lags: 4" in text and yaml.safe_load(text)["model"]["linear"] is True
+    assert math.isclose(config.defaults()["data"]["dt_s"], 1e-3)

@@ -296,7 +296,7 @@ def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:alpha0_deg=3,amp_deg=4,freq_hz=3,cycles=1").sample(1e-4)
     model = aero.get(name)
-    imp = model.simulate([m], cond)  # the default: at rest until t = 0
+    imp = model.simulate([m], cond, start="impulsive")  # at rest until t = 0
     assert imp.CN.shape[1] == len(m) + 1
     rest = model.simulate([mv.parse("ramp-pitch:alpha0_deg=3,rate_deg_per_s=0,duration_s=0.01").sample(1e-4)], cond, start="steady")
     np.testing.assert_allclose(imp.CN[0, 0], rest.CN[0, 0], rtol=1e-12)  # the rest sample: static loads at theta(0)

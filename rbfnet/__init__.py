@@ -10,4 +10,16 @@ __version__ = "0.1.0"
 from .conditions import Condition  # noqa: E402
 from . import maneuvers  # noqa: E402
 
-__all__ = ["Condition", "maneuvers", "__version__"]
+
+def load(path, device: str = "cpu"):
+    """The trained ROM stored in a checkpoint (loaded with ``weights_only=True``: no code runs).
+
+    >>> rom = rbfnet.load("runs/quickstart/best.pt")
+    >>> df = rom.predict("harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3")
+    """
+    from .checkpoint import load as _load
+
+    return _load(path, device)
+
+
+__all__ = ["Condition", "maneuvers", "load", "__version__"]

@@ -62,25 +62,27 @@ model:
   rbf_lags: null          # lags the RBF layer sees (null: all n, as the paper); the linear term sees all
 
 fusion:
-  secondary: null         # low-fidelity ROM: a checkpoint path, or a nested config trained first;
-                          # its predictions y~ join the inputs, so with lead 1 the map sees y~[k+1] too
-  use_histories: false    # train on real low-fidelity histories (data.*_low) instead of the secondary's rollout
+  secondary: null         # low-fidelity ROM: a checkpoint (.pt), a config file (.yaml) or an inline
+                          # config, trained first; its predictions y~ join the inputs (with lead 1
+                          # the map sees y~[k+1] too)
 
 training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
   width_scale: 1.0        # initial widths = scale x mean distance to the 3 nearest centres
   phases:                 # run in order
     - kind: teacher       # one-step loss on the true lags
+      solver: ridge       # ridge: centres and widths by Adam, head re-solved by ridge every step; adam: all by Adam
       epochs: 150
-      lr: 3.0e-3
-      batch_size: 2048
+      lr: 1.0e-2          # of the centres and (log) widths, in standardised units
+      batch_size: 2048    # (solver adam only)
     - kind: free          # closed-loop rollouts, backpropagation through time
+      optimizer: lbfgs    # lbfgs: strong-Wolfe L-BFGS on each epoch's windows; adam: minibatch Adam (lr, clip)
       epochs: 40
-      lr: 1.0e-3
+      lr: 1.0e-4          # small: the map is already good and free runs amplify every change
       horizons: [64, 256, 1024, 0]   # curriculum of window lengths (steps); 0 = whole maneuvers
       windows: 32         # rollout windows per gradient step
-      steps_per_epoch: 4
-      clip: 1.0           # gradient-norm clip
+      steps_per_epoch: 4  # L-BFGS iterations (or Adam steps) per epoch
+      clip: 1.0           # gradient-norm clip (adam)
   patience: 20            # early stopping: validations without improvement
   validate_every: 5       # epochs between free-run validations
   divergence_bound: 50.0  # |y| beyond this (standardised) counts as a diverged rollout
@@ -95,8 +97,8 @@ SOURCE_KEYS = {
     "folder": {"folder", "name", "resample"},
 }
 PHASE_KEYS = {
-    "teacher": {"kind", "epochs", "lr", "batch_size"},
-    "free": {"kind", "epochs", "lr", "horizons", "windows", "steps_per_epoch", "clip"},
+    "teacher": {"kind", "epochs", "lr", "batch_size", "solver"},
+    "free": {"kind", "epochs", "lr", "horizons", "windows", "steps_per_epoch", "clip", "optimizer"},
 }
 _LIST_SCHEMAS = {("data", "train"), ("data", "validation"), ("data", "test"), ("training", "phases")}
 
@@ -180,6 +182,8 @@ def _check_phases(cfg: dict, where: str) -> None:
             ph.setdefault(key, copy.deepcopy(value))
             if key != "kind":
                 ph[key] = _number(ph[key])
+        if ph["kind"] == "teacher" and ph["solver"] not in ("ridge", "adam"):
+            raise ConfigError(f"{label}: solver must be 'ridge' or 'adam', got {ph['solver']!r}")
         for key in ("epochs",):
             if not isinstance(ph[key], int) or ph[key] < 0:
                 raise ConfigError(f"{label}: {key} must be a non-negative integer, got {ph[key]!r}")

@@ -19,6 +19,7 @@ one batched product before the loop; the loop only handles the n p output lags.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -181,6 +182,65 @@ class NARX(nn.Module):
             outs.append(y_next)
             y_hist = torch.cat([y_next, y_hist[:, :-p]], dim=-1)  # shift in the newest output
         return torch.stack(outs, dim=1)  # (B, T, p)
+
+    @torch.no_grad()
+    def rollout_fast(self, u: np.ndarray, y0: np.ndarray | None = None, bound: float | None = None) -> np.ndarray:
+        """The same free run as :meth:`rollout` (steady start) in float64 NumPy, for inference.
+
+        Per step it does one small product per output lag block and one exp: about 10 us per step
+        for one maneuver on a CPU, where the autograd-ready torch loop pays its dispatch overhead.
+
+        Args:
+            u: (B, T, m) standardised inputs.
+            y0: (B, p) steady initial outputs, or None for the map's fixed point at u[:, 0].
+            bound: as in :meth:`rollout`.
+        """
+        B, T, m = u.shape
+        n, p = self.n_lags, self.n_out
+        u_t = torch.as_tensor(u, dtype=self.rbf.centers.dtype, device=self.rbf.centers.device)
+        start = self.steady_state(u_t[:, 0]).cpu().numpy() if y0 is None else np.asarray(y0, dtype=float)
+        u = np.concatenate([np.repeat(u[:, :1], n - 1, axis=1), u], axis=1)  # steady past
+        ui = self._input_part(torch.as_tensor(u)).numpy()  # (B, T + n - 1 - n, (n + lead) m)
+        c = self.rbf.centers.detach().cpu().double().numpy()
+        inv2 = np.exp(-2.0 * self.rbf.log_beta.detach().cpu().double().numpy())
+        ry = self._ry
+        cy, cu = c[:, :ry], c[:, ry:]
+        if self.width == "center":
+            w2y = inv2[:, 0]
+            cyw = (cy * w2y[:, None]).T  # (r p, K)
+            c2y = (cy**2).sum(-1) * w2y
+            wy = np.broadcast_to(w2y, (ry, len(w2y)))  # (r p, K): weight of y^2 per centre
+            wu, cuw, c2u = np.broadcast_to(w2y, (cu.shape[1], len(w2y))), (cu * w2y[:, None]).T, (cu**2).sum(-1) * w2y
+        else:
+            w2y, w2u = inv2[:, :ry], inv2[:, ry:]
+            cyw, c2y, wy = (cy * w2y).T, (cy**2 * w2y).sum(-1), w2y.T
+            wu, cuw, c2u = w2u.T, (cu * w2u).T, (cu**2 * w2u).sum(-1)
+        wh = self.head.weight.detach().cpu().double().numpy().T  # (K, p)
+        lw = self.lin.weight.detach().cpu().double().numpy() if self.linear else None
+        bias = self.head.bias.detach().cpu().double().numpy()
+        ly = lw[:, : n * p].T if lw is not None else None  # (n p, p)
+        steps = ui.shape[1]
+        out = np.empty((B, steps + n, p))
+        out[:, :n] = start[:, None, :]
+        y_hist = np.tile(start, (1, n))  # (B, n p), newest first
+        block = max(1, int(2**22 // max(B * len(c2y), 1)))  # bounds the (B, block, K) buffer
+        for r0 in range(0, steps, block):
+            blk = ui[:, r0: r0 + block]
+            ur = blk[..., : self._ru]
+            du = (ur * ur) @ wu - 2.0 * ur @ cuw + c2u  # input share of the distances (B, block, K)
+            base = bias + (blk @ lw[:, n * p:].T if lw is not None else 0.0)  # (B, block, p)
+            for i in range(blk.shape[1]):
+                yr = y_hist[:, :ry]
+                d = (yr * yr) @ wy - 2.0 * yr @ cyw + c2y + du[:, i]
+                y_next = np.exp(-np.maximum(d, 0.0)) @ wh + base[:, i]
+                if ly is not None:
+                    y_next += y_hist @ ly
+                r = r0 + i
+                if bound is not None and not (np.isfinite(y_next).all() and np.abs(y_next).max() <= bound):
+                    raise RolloutDiverged(r + n, f"free run diverged at step {r + n} of {steps + n}: |y| > {bound:g} or NaN")
+                out[:, r + n] = y_next
+                y_hist = np.concatenate([y_next, y_hist[:, :-p]], axis=1)
+        return out[:, n - 1:]
 
     def one_step(self, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Teacher-forced predictions (B, T - n, p) of y[:, n:] from the true lags."""

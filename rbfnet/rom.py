@@ -87,8 +87,9 @@ class ROM:
         return self.net.rbf.centers.dtype
 
     def input_names(self) -> tuple[str, ...]:
-        base = inp.names(self.inputs, self.with_mach)
-        return base + tuple(f"{o}_low" for o in self.secondary.outputs) if self.fused else base
+        from .fusion import input_names
+
+        return input_names(inp.names(self.inputs, self.with_mach), self.secondary)
 
     def to(self, device) -> "ROM":
         self.net.to(device)
@@ -159,8 +160,9 @@ class ROM:
             per motion a (time, p) array of outputs in physical units.
         """
         if self.fused:
-            low = y_low if y_low is not None else self.secondary.predict_inputs(u_base, check=check)
-            u_full = [np.concatenate([u, yl[: len(u)]], axis=-1) for u, yl in zip(u_base, low)]
+            from .fusion import augment, low_fidelity
+
+            u_full = augment(u_base, low_fidelity(self.secondary, u_base, y_low, check))
         else:
             u_full = list(u_base)
         lengths = [len(u) for u in u_full]
@@ -171,20 +173,24 @@ class ROM:
         for b, u in enumerate(u_full):
             ub[b, : len(u)] = u
             ub[b, len(u):] = u[-1]  # hold the last input past the end (cut below)
-        dev, dt = self.device, self.dtype
-        u_std = torch.as_tensor(self.u_norm(ub), device=dev, dtype=dt)
         start = None
         if y0 is not None:
-            start = torch.as_tensor(self.y_norm(np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0])), device=dev, dtype=dt)
+            start = self.y_norm(np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0]))
         bound = self.divergence_bound() if check else None
         try:
-            y = self.net.rollout(u_std, None, bound=bound, y0=start)
+            if self.device.type == "cpu":
+                y = self.net.rollout_fast(self.u_norm(ub), start, bound=bound)
+            else:
+                dev, dt = self.device, self.dtype
+                u_std = torch.as_tensor(self.u_norm(ub), device=dev, dtype=dt)
+                st = None if start is None else torch.as_tensor(start, device=dev, dtype=dt)
+                y = self.net.rollout(u_std, None, bound=bound, y0=st).cpu().numpy()
         except RolloutDiverged as exc:
             raise PredictionDiverged(
                 f"prediction diverged at step {exc.step} (t = {exc.step * self.dt_s:.4g} s): the free run left "
                 f"{bound:g} standard deviations of the training loads; the motion is probably outside the training range"
             ) from None
-        out = self.y_norm.inverse(y.cpu().numpy())
+        out = self.y_norm.inverse(y)
         return [out[b, :n] for b, n in enumerate(lengths)]
 
     def divergence_bound(self) -> float:

@@ -5,7 +5,10 @@
    squares, the ridge strength chosen by free-run error on the validation maneuvers. No gradient
    step has been taken yet.
 2. Phases from the config, in order:
-   - ``teacher``: one-step loss on the true lags (Adam, minibatches, cosine learning rate);
+   - ``teacher``: one-step loss on the true lags. With ``solver: ridge`` (the default) it is
+     variable projection: Adam moves the centres and widths while the head is, at every step, the
+     ridge solution for them (differentiable through the linear solve), so a step can never leave
+     the head off its optimum; ``solver: adam`` trains everything by minibatch Adam instead;
    - ``free``: closed-loop rollouts over windows with a horizon curriculum up to whole maneuvers,
      backpropagation through time, gradient clipping, cosine learning rate.
 3. Validation is a free run from rest on held-out maneuvers (split by maneuver, never by time);
@@ -127,14 +130,12 @@ class Trainer:
         base_names = inp.names(mc["inputs"], mc["with_mach"])
         input_range = {ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
                        for j, ch in enumerate(base_names)}
+        from . import fusion
+
         if secondary is not None:
-            low_tr = train_low if train_low is not None else secondary.predict_inputs(tr.u)
-            low_va = val_low if val_low is not None else secondary.predict_inputs(va.u)
-            tr.u = [np.concatenate([u, yl[: len(u)]], -1) for u, yl in zip(tr.u, low_tr)]
-            va.u = [np.concatenate([u, yl[: len(u)]], -1) for u, yl in zip(va.u, low_va)]
-            names = base_names + tuple(f"{o}_low" for o in secondary.outputs)
-        else:
-            names = base_names
+            tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low))
+            va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low))
+        names = fusion.input_names(base_names, secondary)
         self.tr, self.va = tr, va
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
@@ -191,10 +192,13 @@ class Trainer:
     def validate(self) -> tuple[float, dict[str, float], list[np.ndarray] | None]:
         """Free run from rest on the validation maneuvers: (score, mean RMSE per channel, predictions)."""
         try:
-            y = self.net.rollout(self.Uv, None, bound=self.bound, y0=self.Y0v)
+            if self.device.type == "cpu":
+                y = self.net.rollout_fast(self.Uv.numpy(), self.Y0v.numpy(), bound=self.bound)
+            else:
+                y = self.net.rollout(self.Uv, None, bound=self.bound, y0=self.Y0v).cpu().numpy()
         except Exception:  # RolloutDiverged or non-finite
             return math.inf, {o: math.inf for o in self.rom.outputs}, None
-        pred = self.rom.y_norm.inverse(y.cpu().numpy())
+        pred = self.rom.y_norm.inverse(y)
         preds = [pred[b, :n] for b, n in enumerate(self.len_va)]
         per = {o: [] for o in self.rom.outputs}
         score = []
@@ -274,6 +278,33 @@ class Trainer:
         self.lr_scale *= 0.5
         self.log(f"{why}: restored the last good state and halved the learning rate (scale {self.lr_scale:g})")
 
+    def _ridge_solve(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Head coefficients (F, p) by ridge on the features of x, and the features (N, F);
+        differentiable in the RBF parameters."""
+        phi = self.net.features(x)  # (N, F)
+        gram = phi.T @ phi
+        scale = torch.diagonal(gram).mean().detach()
+        reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * (float(self.ridge) * scale)
+        reg[-1, -1] = 0.0
+        return torch.linalg.solve(gram + reg, phi.T @ y), phi
+
+    def _projection_epoch(self, opt, x, y, sched_lr: float) -> float:
+        """One variable-projection step: gradient on centres and widths through the ridge head."""
+        for g in opt.param_groups:
+            g["lr"] = sched_lr * self.lr_scale
+        opt.zero_grad(set_to_none=True)
+        coef, phi = self._ridge_solve(x, y)
+        loss = torch.mean((phi @ coef - y) ** 2)
+        if not torch.isfinite(loss):
+            self._restore_good(opt, "teacher: non-finite loss")
+            return math.nan
+        loss.backward()
+        opt.step()
+        with torch.no_grad():
+            coef, _ = self._ridge_solve(x, y)
+            self.net.set_head(coef)
+        return float(loss.detach())
+
     def _teacher_epoch(self, opt, x, y, batch: int, sched_lr: float) -> float:
         for g in opt.param_groups:
             g["lr"] = sched_lr * self.lr_scale
@@ -332,6 +363,34 @@ class Trainer:
             total += float(loss.detach())
         return total / int(ph["steps_per_epoch"])
 
+    def _free_lbfgs_epoch(self, opt, ph: dict, horizon: int) -> float:
+        """One L-BFGS solve (strong-Wolfe line search) of the free-run loss on one draw of windows.
+
+        Second-order steps scale themselves to the curvature, where Adam's normalised steps of a
+        fixed size knock a converged map off its optimum and its free runs with it.
+        """
+        n = self.net.n_lags
+        u, y, mask = self._windows(horizon, int(ph["windows"]))
+        m = mask[:, n:].unsqueeze(-1).to(y.dtype)
+        denom = m.sum() * y.shape[-1]
+
+        def closure():
+            opt.zero_grad(set_to_none=True)
+            pred = self.net.rollout(u, y[:, :n])
+            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / denom
+            if torch.isfinite(loss):
+                loss.backward()
+            return loss
+
+        before = copy.deepcopy(self.net.state_dict())
+        loss = opt.step(closure)
+        loss = loss.detach() if isinstance(loss, torch.Tensor) else torch.as_tensor(loss)
+        if not torch.isfinite(loss) or any(not torch.isfinite(p).all() for p in self.net.parameters()):
+            self.net.load_state_dict(before)
+            self.log(f"free (horizon {horizon or 'full'}): L-BFGS step failed; kept the previous state")
+            return math.nan
+        return float(loss)
+
     def fit(self, resume: dict | None = None, save=None) -> TrainingResult:
         """Run initialisation (unless resuming) and every phase.
 
@@ -360,7 +419,14 @@ class Trainer:
             ph = phases[pi]
             kind = ph["kind"]
             t0 = time.perf_counter()
-            opt = torch.optim.Adam(self.net.parameters(), lr=float(ph["lr"]))
+            projection = kind == "teacher" and ph.get("solver", "ridge") == "ridge"
+            lbfgs = kind == "free" and ph.get("optimizer", "lbfgs") == "lbfgs"
+            params = self.net.rbf.parameters() if projection else self.net.parameters()
+            if lbfgs:
+                opt = torch.optim.LBFGS(params, lr=1.0, max_iter=int(ph["steps_per_epoch"]), history_size=20,
+                                        line_search_fn="strong_wolfe")
+            else:
+                opt = torch.optim.Adam(params, lr=float(ph["lr"]))
             if pi == start_phase and opt_state is not None:
                 opt.load_state_dict(opt_state)
             if kind == "teacher":
@@ -371,11 +437,16 @@ class Trainer:
             bar = self.run.progress(range(first, epochs), total=epochs - first, desc=f"{kind}") if self.run else range(first, epochs)
             for ep in bar:
                 lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
-                if kind == "teacher":
+                if projection:
+                    loss = self._projection_epoch(opt, x, y, lr)
+                elif kind == "teacher":
                     loss = self._teacher_epoch(opt, x, y, int(ph["batch_size"]), lr)
                 else:
                     stage = min(len(horizons) - 1, ep * len(horizons) // max(epochs, 1))
-                    loss = self._free_epoch(opt, ph, int(horizons[stage]), lr)
+                    if lbfgs:
+                        loss = self._free_lbfgs_epoch(opt, ph, int(horizons[stage]))
+                    else:
+                        loss = self._free_epoch(opt, ph, int(horizons[stage]), lr)
                     self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
@@ -460,22 +531,9 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
         cond = Condition(**cfg["condition"])
         dt = float(cfg["data"]["dt_s"])
         cache = cfg["data"]["cache_dir"]
-        secondary = None
-        sec = cfg["fusion"]["secondary"]
-        if isinstance(sec, str):
-            secondary = ckpt.load(sec)
-            if run:
-                run.log(f"fusion: secondary ROM from {sec}")
-        elif isinstance(sec, dict):
-            sub = cfgmod.resolve(sec, "fusion.secondary")
-            sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
-            if resume and sub_dir is not None and (sub_dir / "best.pt").is_file() and (sub_dir / "summary.csv").is_file():
-                secondary = ckpt.load(sub_dir / "best.pt")
-                run.log("fusion: secondary ROM already trained, loaded from secondary/best.pt")
-            else:
-                if run:
-                    run.log("fusion: training the secondary (low-fidelity) ROM first")
-                secondary = train(sub, sub_dir, resume=False, quiet=quiet, tensorboard=tensorboard).rom
+        from .fusion import secondary_from_config
+
+        secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
         t0 = time.perf_counter()
         train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train")
         val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation")

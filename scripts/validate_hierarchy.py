@@ -87,9 +87,9 @@ def tune(frames_cal, sweeps: int = 2) -> dict:
     """
     from rbfnet.aero.beddoes import params_at
 
-    base = params_at(0.3)
+    base = params_at(0.3, "published")
     cur: dict[str, float] = {}
-    best = score(compare(aero.get("beddoes-leishman"), frames_cal))
+    best = score(compare(aero.get("beddoes-leishman", constants="published"), frames_cal))
     print(f"start (set A): calibration score {best:.4f}")
     for sweep in range(sweeps):
         for key in TUNE_KEYS:
@@ -97,13 +97,13 @@ def tune(frames_cal, sweeps: int = 2) -> dict:
             trial_best = None
             for step in TUNE_STEPS:
                 trial = {**cur, key: v0 * step}
-                sc = score(compare(aero.get("beddoes-leishman", params=trial), frames_cal))
+                sc = score(compare(aero.get("beddoes-leishman", constants="published", params=trial), frames_cal))
                 if sc < best - 1e-4 and (trial_best is None or sc < trial_best[0]):
                     trial_best = (sc, v0 * step)
             if trial_best:
                 best, cur[key] = trial_best[0], trial_best[1]
                 print(f"  sweep {sweep + 1}: {key} = {cur[key]:.5g} -> score {best:.4f}", flush=True)
-    tab = compare(aero.get("beddoes-leishman", params=cur), frames_cal)
+    tab = compare(aero.get("beddoes-leishman", constants="published", params=cur), frames_cal)
     print(f"calibration medians: CL {tab.rmse_CL.median():.4f}, Cm {tab.rmse_Cm.median():.4f}")
     print("overrides:", {k: round(v, 6) for k, v in cur.items()})
     return cur

@@ -140,3 +140,15 @@ def test_diverging_rollout_is_stopped():
         net.lin.weight[:, 0] = 3.0  # y[k+1] = 3 y[k] + ...: explodes
     with pytest.raises(RolloutDiverged, match="diverged at step"):
         net.rollout(torch.randn(1, 200, 2), torch.ones(1, net.n_lags, 2), bound=1e3)
+
+
+@pytest.mark.parametrize("width,rbf_lags,lead", [("center", None, 1), ("dim", 1, 1), ("center", 2, 0)])
+def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead):
+    net = _random_narx(width, True, lead, rbf_lags=rbf_lags)
+    u = torch.randn(3, 40, 2)
+    y0 = torch.randn(3, 2) * 0.3
+    ref = net.rollout(u, None, y0=y0).detach().numpy()
+    fast = net.rollout_fast(u.numpy(), y0.numpy())
+    np.testing.assert_allclose(fast, ref, rtol=1e-11, atol=1e-12)
+    ref_fp = net.rollout(u).detach().numpy()
+    np.testing.assert_allclose(net.rollout_fast(u.numpy()), ref_fp, rtol=1e-10, atol=1e-11)

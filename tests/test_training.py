@@ -228,3 +228,20 @@ def test_print_defaults(capsys):
     text = capsys.readouterr().out
     assert "n_lags: 4" in text and yaml.safe_load(text)["model"]["linear"] is True
     assert math.isclose(config.defaults()["data"]["dt_s"], 1e-3)
+
+
+def test_every_shipped_config_resolves():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    files = sorted(root.glob("*.yaml"))
+    assert {"quickstart.yaml", "paper_m03_euler.yaml", "paper_m03_fusion.yaml", "paper_m06_fusion.yaml"} <= {f.name for f in files}
+    for f in files:
+        cfg = config.load(f)
+        for split in ("train", "validation", "test"):
+            for src in cfg["data"][split]:
+                if "maneuvers" in src:
+                    assert Path(src["maneuvers"]).is_file(), (f.name, src["maneuvers"])
+        sec = cfg["fusion"]["secondary"]
+        if isinstance(sec, str):
+            assert Path(sec).is_file(), (f.name, sec)

@@ -15,7 +15,9 @@ The chain, per time step n:
 4. Static separation point (Kirchhoff), mirrored about alpha0:
    f = 1 - 0.3 exp((|alpha_f - alpha0| - da1) / S1) below da1 = alpha1 - alpha0,
    f = 0.04 + 0.66 exp((da1 - |alpha_f - alpha0|) / S2) above; alpha1 is lowered by dalpha1 while the
-   angle moves back toward alpha0 (L-B 1989's downstroke delay of reattachment).
+   angle moves back toward alpha0 (L-B 1989's downstroke delay of reattachment) once the flow has
+   separated: by w dalpha1, w rising from 0 at f'' = 0.85 to 1 at f'' = 0.7 (the break), so that
+   attached flow has no hysteresis and the loads stay continuous at the turning points.
 5. Boundary-layer lag: f'' = f' - D_f, D_f the deficiency of f' with T_f = T_f0 / sigma1.
 6. CN_f = CNa (alpha_E - alpha0) ((1 + sqrt f'') / 2)^2 + CN_nc.
 7. Leading-edge separation when |CN'| > CN1 starts the vortex clock tau_v (semichords); while
@@ -125,6 +127,8 @@ class Rules:
     vortex_on_chord_toward: float = 2.0
     vortex_wake: float = 3.0  # sigma3 otherwise
     vortex_wake_toward: float = 4.0
+    delay_start: float = 0.85  # f'' below which the downstroke delay of reattachment (dalpha1) sets in
+    delay_full: float = 0.7  # f'' at which all of dalpha1 applies
     moment_force: str = "separated"  # CN in the Kirchhoff moment law: "separated" or "attached"
 
     def to_dict(self) -> dict:
@@ -192,31 +196,49 @@ def static_normal_force(alpha: np.ndarray, p: Params) -> np.ndarray:
 PYTHON_CHAIN_MAX_BATCH = 24
 
 
-def _chain_python(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v, g_v):
-    """Steps 5 and 7 for each motion in turn, scalar Python (fast for small batches).
+def _delay_weight(fpp_prev, start: float, full: float):
+    """Share of dalpha1 applied on the way back toward alpha0: 0 while f'' > start (attached flow
+    has no hysteresis), 1 once f'' <= full (the flow is past the Kirchhoff break at f = 0.7)."""
+    return np.clip((start - fpp_prev) / (start - full), 0.0, 1.0)
 
+
+def _chain_python(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
+    """Steps 4, 5 and 7 for each motion in turn, scalar Python (fast for small batches).
+
+    ``d_f_arr`` is |alpha_f - alpha0| (rad). The static separation point f' uses alpha1 lowered
+    by w dalpha1 with w = :func:`_delay_weight` of the previous f'' while moving toward alpha0.
     sigma1 index k: 0 sep, 1 sep + LE separated (f'' <= 0.7), 2 sep + LE (f'' > 0.7), 3 sep toward
     alpha0, 4 reattach with vortex on chord, 5 reattach toward alpha0, 6 reattach away.
     sigma3 index j: 0 on chord, 1 on chord toward alpha0, 2 wake, 3 wake toward alpha0.
-    Returns (f'', tau_v, CN_v), (batch, time) each. Must equal :func:`_chain_numpy`.
+    Returns (f', f'', tau_v, CN_v), (batch, time) each. Must equal :func:`_chain_numpy`.
     """
-    B, N = f_prime.shape
-    out = np.empty((3, B, N))
+    B, N = d_f_arr.shape
+    out = np.empty((4, B, N))
     e_f, g_f, e_v, g_v = (list(map(float, x)) for x in (e_f, g_f, e_v, g_v))
-    sqrt = math.sqrt
+    sqrt, exp = math.sqrt, math.exp
+    tvl, st_sh = p.tvl, p.st_sh
     two_tvl = 2.0 * tvl
+    da1, dal, s1, s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
+    w_start, w_span = r.delay_start, r.delay_start - r.delay_full
     for b in range(B):
-        fpr, tw_l, le_l, cc_l = f_prime[b].tolist(), toward[b].tolist(), lesf[b].tolist(), cn_circ[b].tolist()
-        fpp_o, tau_o, cnv_o = [0.0] * N, [0.0] * N, [0.0] * N
-        f_prev = fpp = fpr[0]
+        dl, tw_l, le_l, cc_l = d_f_arr[b].tolist(), toward[b].tolist(), lesf[b].tolist(), cn_circ[b].tolist()
+        fp_o, fpp_o, tau_o, cnv_o = [0.0] * N, [0.0] * N, [0.0] * N, [0.0] * N
+        d = dl[0]
+        fp = 1.0 - 0.3 * exp((d - da1) / s1) if d <= da1 else 0.04 + 0.66 * exp((da1 - d) / s2)
+        f_prev = fpp = fp
         d_f = 0.0
         tau = ds if le_l[0] else 0.0
         cnv = 0.0
         kn = 0.5 * (1.0 + sqrt(fpp))
         cv_prev = cc_l[0] * (1.0 - kn * kn)
-        fpp_o[0], tau_o[0] = fpp, tau
+        fp_o[0], fpp_o[0], tau_o[0] = fp, fpp, tau
         for n in range(1, N):
-            fp, tw, le = fpr[n], tw_l[n], le_l[n]
+            d, tw, le = dl[n], tw_l[n], le_l[n]
+            a1 = da1
+            if tw:
+                w = (w_start - fpp) / w_span
+                a1 = da1 - dal * (0.0 if w < 0.0 else (1.0 if w > 1.0 else w))
+            fp = 1.0 - 0.3 * exp((d - a1) / s1) if d <= a1 else 0.04 + 0.66 * exp((a1 - d) / s2)
             if fp < fpp:
                 k = 3 if tw else ((1 if fpp <= 0.7 else 2) if le else 0)
             else:
@@ -242,31 +264,40 @@ def _chain_python(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v,
                     cnv += g_v[j] * (cv - cv_prev)
             if cnv * c < 0.0:
                 cnv = 0.0
-            fpp_o[n], tau_o[n], cnv_o[n] = f2, tau, cnv
+            fp_o[n], fpp_o[n], tau_o[n], cnv_o[n] = fp, f2, tau, cnv
             f_prev, fpp, cv_prev = fp, f2, cv
-        out[0, b], out[1, b], out[2, b] = fpp_o, tau_o, cnv_o
-    return out[0], out[1], out[2]
+        out[0, b], out[1, b], out[2, b], out[3, b] = fp_o, fpp_o, tau_o, cnv_o
+    return out[0], out[1], out[2], out[3]
 
 
-def _chain_numpy(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v, g_v):
-    """Steps 5 and 7 as a loop over time vectorised across the batch (see :func:`_chain_python`)."""
-    B, N = f_prime.shape
-    fpp, tau, cnv = np.empty((B, N)), np.empty((B, N)), np.empty((B, N))
+def _chain_numpy(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
+    """Steps 4, 5 and 7 as a loop over time vectorised across the batch (see :func:`_chain_python`)."""
+    B, N = d_f_arr.shape
+    fpr, fpp, tau, cnv = np.empty((B, N)), np.empty((B, N)), np.empty((B, N)), np.empty((B, N))
+    tvl, st_sh = p.tvl, p.st_sh
+    da1, dal, s1, s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
+
+    def f_of(d, a1):
+        return np.where(d <= a1, 1.0 - 0.3 * np.exp(np.minimum(d - a1, 0.0) / s1),
+                        0.04 + 0.66 * np.exp(np.minimum(a1 - d, 0.0) / s2))
+
     sgn = np.sign(cn_circ)
-    f_prev = f_prime[:, 0].copy()
+    f_prev = f_of(d_f_arr[:, 0], da1)
     fpp_prev = f_prev.copy()
     d_f = np.zeros(B)
     tau_n = np.where(lesf[:, 0], ds, 0.0)
     cnv_n = np.zeros(B)
     kn = 0.5 * (1.0 + np.sqrt(fpp_prev))
     cv_prev = cn_circ[:, 0] * (1.0 - kn * kn)
-    fpp[:, 0], tau[:, 0], cnv[:, 0] = fpp_prev, tau_n, cnv_n
+    fpr[:, 0], fpp[:, 0], tau[:, 0], cnv[:, 0] = f_prev, fpp_prev, tau_n, cnv_n
     tw_i = toward.astype(np.int64)
     k_sep0 = np.where(toward, 3, np.where(lesf, 1, 0))
     le_free = lesf & ~toward  # where f'' > 0.7 turns index 1 into 2
     k_att0 = 6 - tw_i
     for n in range(1, N):
-        fp = f_prime[:, n]
+        tw = toward[:, n]
+        a1 = da1 - dal * np.where(tw, _delay_weight(fpp_prev, r.delay_start, r.delay_full), 0.0)
+        fp = f_of(d_f_arr[:, n], a1)
         on_chord = (tau_n > 0.0) & (tau_n <= tvl)
         k_sep = k_sep0[:, n] + (le_free[:, n] & (fpp_prev > 0.7))
         k = np.where(fp < fpp_prev, k_sep, np.where(on_chord, 4, k_att0[:, n]))
@@ -281,9 +312,9 @@ def _chain_numpy(f_prime, toward, lesf, cn_circ, ds, tvl, st_sh, e_f, g_f, e_v, 
         j = 2 * wake + tw_i[:, n]
         cnv_n = e_v[j] * cnv_n + (g_v[j] * (cv - cv_prev)) * ((tau_n > 0.0) & ~wake)
         cnv_n[cnv_n * sgn[:, n] < 0.0] = 0.0
-        fpp[:, n], tau[:, n], cnv[:, n] = fpp_n, tau_n, cnv_n
+        fpr[:, n], fpp[:, n], tau[:, n], cnv[:, n] = fp, fpp_n, tau_n, cnv_n
         f_prev, fpp_prev, cv_prev = fp, fpp_n, cv
-    return fpp, tau, cnv
+    return fpr, fpp, tau, cnv
 
 
 class BeddoesLeishman(AeroModel):
@@ -295,6 +326,7 @@ class BeddoesLeishman(AeroModel):
     description = "Leishman-Beddoes dynamic-stall model, NACA 0012 (stands in for RANS CFD; semi-empirical)"
     min_mach = 0.05
     max_mach = 0.8
+    revision = "2"  # 2: the downstroke delay (dalpha1) applies only once the flow has separated
 
     def __init__(self, params: Params | dict | None = None, rules: Rules | dict | None = None, rule: str = "exact",
                  constants: str = "calibrated"):
@@ -340,7 +372,6 @@ class BeddoesLeishman(AeroModel):
         alpha_f = cn_prime / p.cna + p.alpha0
         rel = fr.alpha_34 - p.alpha0
         toward = rel * np.gradient(fr.alpha_34, axis=1) < 0.0  # moving back toward alpha0
-        f_prime = static_separation(alpha_f, p, np.where(toward, p.alpha1 - p.dalpha1, p.alpha1))
         lesf = np.abs(cn_prime) > p.cn1
         cn_circ = p.cna * (att.alpha_e - p.alpha0)  # attached circulatory normal force
 
@@ -351,7 +382,7 @@ class BeddoesLeishman(AeroModel):
         s3_vals = np.array([r.vortex_on_chord, r.vortex_on_chord_toward, r.vortex_wake, r.vortex_wake_toward])
         tables = ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
         chain = _chain_python if B <= PYTHON_CHAIN_MAX_BATCH else _chain_numpy
-        fpp, tau, cnv = chain(f_prime, toward, lesf, cn_circ, ds, p.tvl, p.st_sh, *tables)
+        f_prime, fpp, tau, cnv = chain(np.abs(alpha_f - p.alpha0), toward, lesf, cn_circ, ds, p, r, *tables)
 
         # steps 6, 8, 9: outputs, vectorised
         kn = (0.5 * (1.0 + np.sqrt(fpp))) ** 2

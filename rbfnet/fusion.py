@@ -1,0 +1,61 @@
+"""Fidelity fusion (Ghoreyshi et al. 2013, Eqs. 5-7).
+
+A secondary ROM, trained on cheap (Euler-level) data, predicts y~ over a maneuver; the primary
+network for expensive (RANS-level) data takes y~[k], ..., y~[k-n+1] as extra inputs (and y~[k+1]
+with ``lead = 1``). Here y~ simply joins the primary's input channels, so the lag windows, the
+normalisers and the rollout treat it like any other input. At prediction the secondary rolls out
+first, so no cheap simulation is needed; real low-fidelity histories can be passed instead.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["low_fidelity", "augment", "input_names", "secondary_from_config"]
+
+
+def low_fidelity(secondary, u_base: list[np.ndarray], y_low: list[np.ndarray] | None = None, check: bool = True) -> list[np.ndarray]:
+    """y~ per motion, (time, p_low): the secondary's free runs, or the given histories."""
+    if y_low is not None:
+        if len(y_low) != len(u_base):
+            raise ValueError(f"fusion: {len(y_low)} low-fidelity histories for {len(u_base)} motions")
+        for u, y in zip(u_base, y_low):
+            if len(y) < len(u):
+                raise ValueError(f"fusion: a low-fidelity history has {len(y)} samples, the motion {len(u)}")
+        return [np.asarray(y, dtype=float)[: len(u)] for u, y in zip(u_base, y_low)]
+    return secondary.predict_inputs(u_base, check=check)
+
+
+def augment(u_base: list[np.ndarray], y_low: list[np.ndarray]) -> list[np.ndarray]:
+    """Primary inputs: base inputs (time, m0) and y~ (time, p) side by side, (time, m0 + p)."""
+    return [np.concatenate([u, y[: len(u)]], axis=-1) for u, y in zip(u_base, y_low)]
+
+
+def input_names(base: tuple[str, ...], secondary) -> tuple[str, ...]:
+    """Channel names of the primary's inputs: the base set, then ``CN_low``, ``Cm_low``, ..."""
+    return base + tuple(f"{o}_low" for o in secondary.outputs) if secondary is not None else base
+
+
+def secondary_from_config(spec, out_dir: Path | None, resume: bool, quiet, tensorboard, run=None):
+    """The secondary ROM of ``fusion.secondary``: a checkpoint (``.pt``), a config file (``.yaml``)
+    or an inline config mapping; configs are trained first into ``RUN_DIR/secondary`` (reused on
+    ``--resume`` once finished)."""
+    from . import checkpoint as ckpt
+    from . import config as cfgmod
+    from .training import train
+
+    if spec is None:
+        return None
+    log = run.log if run is not None else (lambda m: None)
+    if isinstance(spec, str) and not spec.endswith((".yaml", ".yml")):
+        log(f"fusion: secondary ROM from {spec}")
+        return ckpt.load(spec)
+    sub = cfgmod.load(spec) if isinstance(spec, str) else cfgmod.resolve(spec, "fusion.secondary")
+    sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
+    if resume and sub_dir is not None and (sub_dir / "summary.csv").is_file() and (sub_dir / "best.pt").is_file():
+        log("fusion: secondary ROM already trained, loaded from secondary/best.pt")
+        return ckpt.load(sub_dir / "best.pt")
+    log("fusion: training the secondary (low-fidelity) ROM first")
+    return train(sub, sub_dir, resume=False, quiet=quiet, tensorboard=tensorboard).rom

@@ -52,14 +52,16 @@ data:
   cache_dir: .cache/rbfnet  # simulated histories, keyed by (model, maneuver, condition, dt)
 
 model:
-  inputs: paper           # input set: paper (theta, q, h/c, h_dot/V) | effective (alpha_e, its rate, q)
+  inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
+                          # from pitch to plunge) | paper (Eq. 9: theta, q, h/c, h_dot/V)
   with_mach: false        # append the Mach number as an input
   n_lags: 4               # n of Eq. (4); the paper chose 4
-  n_centers: 24           # RBF centres
+  n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)
   width: center           # center: one width per centre | dim: one per centre and input
   linear: true            # linear term on the regressor (attached flow is mostly linear)
   lead: 1                 # 1: the map also sees u[k+1]; 0: the paper's Eq. (4)
-  rbf_lags: null          # lags the RBF layer sees (null: all n, as the paper); the linear term sees all
+  rbf_lags: 1             # lags the RBF layer sees (null: all n, as the paper); the linear term sees all:
+                          # the Gaussians then cover the current loads and motion, a 5-D space
 
 fusion:
   secondary: null         # low-fidelity ROM: a checkpoint (.pt), a config file (.yaml) or an inline
@@ -68,23 +70,24 @@ fusion:
 
 training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
-  width_scale: 1.0        # initial widths = scale x mean distance to the 3 nearest centres
+  width_scale: 3.0        # initial widths = scale x mean distance to the 3 nearest centres (wide
+                          # Gaussians: the static nonlinearity is smooth)
   phases:                 # run in order
     - kind: teacher       # one-step loss on the true lags
       solver: ridge       # ridge: centres and widths by Adam, head re-solved by ridge every step; adam: all by Adam
-      epochs: 150
+      epochs: 60
       lr: 1.0e-2          # of the centres and (log) widths, in standardised units
       batch_size: 2048    # (solver adam only)
     - kind: free          # closed-loop rollouts, backpropagation through time
       optimizer: lbfgs    # lbfgs: strong-Wolfe L-BFGS on each epoch's windows; adam: minibatch Adam (lr, clip)
-      epochs: 40
-      lr: 1.0e-4          # small: the map is already good and free runs amplify every change
-      horizons: [64, 256, 1024, 0]   # curriculum of window lengths (steps); 0 = whole maneuvers
-      windows: 32         # rollout windows per gradient step
-      steps_per_epoch: 4  # L-BFGS iterations (or Adam steps) per epoch
+      epochs: 8
+      lr: 1.0e-4          # (adam) small: the map is already good and free runs amplify every change
+      horizons: [64, 256]  # curriculum of window lengths (steps); 0 = whole maneuvers
+      windows: 16         # rollout windows per epoch
+      steps_per_epoch: 8  # L-BFGS iterations (or Adam steps) per epoch
       clip: 1.0           # gradient-norm clip (adam)
   patience: 20            # early stopping: validations without improvement
-  validate_every: 5       # epochs between free-run validations
+  validate_every: 4       # epochs between free-run validations
   divergence_bound: 50.0  # |y| beyond this (standardised) counts as a diverged rollout
 
 tracking:

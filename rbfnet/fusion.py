@@ -5,6 +5,7 @@ network for expensive (RANS-level) data takes y~[k], ..., y~[k-n+1] as extra inp
 with ``lead = 1``). Here y~ simply joins the primary's input channels, so the lag windows, the
 normalisers and the rollout treat it like any other input. At prediction the secondary rolls out
 first, so no cheap simulation is needed; real low-fidelity histories can be passed instead.
+Primary and secondary share the input set (checked when the primary is trained).
 """
 
 from __future__ import annotations

@@ -132,6 +132,10 @@ class Trainer:
                        for j, ch in enumerate(base_names)}
         from . import fusion
 
+        if secondary is not None and (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"]):
+            raise cfgmod.ConfigError(
+                f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}), "
+                f"the primary {mc['inputs']!r} (with_mach {mc['with_mach']}); they must match")
         if secondary is not None:
             tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low))
             va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low))
@@ -210,6 +214,7 @@ class Trainer:
         return float(np.mean(score)), {o: float(np.mean(v)) for o, v in per.items()}, preds
 
     def _record_validation(self, tag: str) -> bool:
+        self._refresh_head()
         score, per, preds = self.validate()
         self._scalar("val/score", score)
         for o, v in per.items():
@@ -300,10 +305,15 @@ class Trainer:
             return math.nan
         loss.backward()
         opt.step()
-        with torch.no_grad():
-            coef, _ = self._ridge_solve(x, y)
-            self.net.set_head(coef)
+        self._head_stale = True  # re-solved lazily, before the head is used (validation, phase end)
         return float(loss.detach())
+
+    @torch.no_grad()
+    def _refresh_head(self) -> None:
+        if getattr(self, "_head_stale", False):
+            coef, _ = self._ridge_solve(self._x_teacher, self._y_teacher)
+            self.net.set_head(coef)
+            self._head_stale = False
 
     def _teacher_epoch(self, opt, x, y, batch: int, sched_lr: float) -> float:
         for g in opt.param_groups:
@@ -431,6 +441,7 @@ class Trainer:
                 opt.load_state_dict(opt_state)
             if kind == "teacher":
                 x, y = self.teacher_data()
+                self._x_teacher, self._y_teacher = x, y
             epochs = int(ph["epochs"])
             horizons = list(ph.get("horizons", [0]))
             first = start_epoch if pi == start_phase else 0
@@ -464,6 +475,7 @@ class Trainer:
                     if bad >= int(tc["patience"]):
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
                         break
+            self._refresh_head()
             self.times[f"{kind}_{pi}"] = time.perf_counter() - t0
             self.phase_scores.append({"phase": f"{kind}_{pi}", "best_score": self.best_score,
                                       "seconds": self.times[f"{kind}_{pi}"]})

@@ -151,11 +151,12 @@ def test_fusion_wires_the_secondary_predictions_into_the_inputs(trained):
     val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6", "v")]
     cfg = small_cfg()
     cfg["data"]["dt_s"] = low.dt_s
+    cfg["model"]["inputs"] = low.inputs  # primary and secondary share the input set
     tr = training.Trainer(cfg, train, val, secondary=low)
     rom = tr.fit().rom
     assert rom.fused and rom.input_names()[-2:] == ("CN_low", "Cm_low")
-    assert rom.net.n_in == inp.n_inputs("paper") + 2
-    seqs = training.prepare(val, "paper", False, ("CN", "Cm"), COND)
+    assert rom.net.n_in == inp.n_inputs(low.inputs) + 2
+    seqs = training.prepare(val, low.inputs, False, ("CN", "Cm"), COND)
     # by hand: the secondary rolls out first, its loads join the inputs of the primary
     ylow = low.predict_inputs(seqs.u)[0]
     u_full = rom.u_norm(np.concatenate([seqs.u[0], ylow], -1))

@@ -74,9 +74,9 @@ NACA0012_TABLE = {
 #: the M = 0.3 row re-tuned on the 45 *calibration* frames of McAlister et al. (1982)
 #: (``python scripts/validate_hierarchy.py --tune``: coordinate descent of the median RMSE of CL
 #: and Cm; the 21 validation frames were never used). Table units; x_v is not a table column.
-#: Median calibration RMSE CL / Cm: published row 0.112 / 0.0276, calibrated 0.095 / 0.0231.
-CALIBRATED_M03 = {"tvl": 6.37, "tf": 2.9325, "tp": 1.955, "tv": 3.57, "s1": 2.9325, "s2": 1.61,
-                  "k1": -0.11475, "k2": 0.028, "x_v": 0.14}
+#: Median calibration RMSE CL / Cm: published row 0.115 / 0.0269, calibrated 0.099 / 0.0208.
+CALIBRATED_M03 = {"tvl": 5.95, "tf": 2.1, "tp": 1.445, "tv": 6.9, "s1": 3.9, "s2": 1.61,
+                  "k1": -0.11475, "k2": 0.034, "x_v": 0.119}
 CONSTANT_SETS = ("calibrated", "published")
 _COLUMNS = ("cna", "alpha0", "cm0", "alpha1", "dalpha1", "s1", "s2", "k0", "k1", "k2", "tp", "tf", "eta", "cn1", "tv", "tvl")
 _ANGLES = {"alpha0", "alpha1", "dalpha1", "s1", "s2"}

@@ -22,7 +22,6 @@ from scipy.interpolate import RBFInterpolator
 from rbfnet import config, training
 from rbfnet.conditions import Condition
 from rbfnet.data.source import load_sources
-from rbfnet.windowing import regressors
 
 
 def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) -> np.ndarray:

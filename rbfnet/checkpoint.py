@@ -10,7 +10,6 @@ training state that ``--resume`` continues from.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import torch
@@ -93,23 +92,10 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
 
 
 def atomic_save(obj, path: str | os.PathLike) -> Path:
-    """torch.save to a temp file in the same folder, fsync, rename: readers never see half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            torch.save(obj, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    """torch.save through :func:`rbfnet.atomic.replace`: readers never see half a checkpoint."""
+    from .atomic import replace
+
+    return replace(path, lambda fh: torch.save(obj, fh), binary=True)
 
 
 def save(rom: ROM, path: str | os.PathLike, training: dict | None = None) -> Path:

@@ -63,6 +63,13 @@ maneuver kinds (KIND:key=value,...; '+' sums motions; k = omega c / 2V may repla
 """
 
 
+def _unique(names: list[str], message: str) -> None:
+    """UsageError(message.format(name)) for the first name that appears twice."""
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise UsageError(message.format(dup))
+
+
 def _read_yaml(path: str):
     import yaml
 
@@ -104,10 +111,7 @@ def cmd_simulate(args) -> int:
         named += mv.parse_list(content, cond, where=f)
     if not named:
         raise UsageError("give at least one --maneuver SPEC or --maneuvers FILE.yaml")
-    names = [n for n, _ in named]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup:
-        raise UsageError(f"maneuver name {dup!r} used twice; name them in the YAML file")
+    _unique([n for n, _ in named], "maneuver name {!r} used twice; name them in the YAML file")
     dt = args.dt_s if args.dt_s is not None else default_step(cond)
     if not (dt > 0 and math.isfinite(dt)):
         raise UsageError(f"--dt-s must be positive, got {dt}")
@@ -226,10 +230,7 @@ def cmd_predict(args) -> int:
             items.append((name, man))
     if not items:
         raise UsageError("give at least one --motion FILE.csv or --maneuver SPEC")
-    names = [n for n, _ in items]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup:
-        raise UsageError(f"two motions are named {dup!r}")
+    _unique([n for n, _ in items], "two motions are named {!r}")
     y0 = None
     if args.y0:
         try:

@@ -335,64 +335,56 @@ class _Duration:
         return float(p["cycles"]) / freq_hz
 
 
-class HarmonicPitch(_Duration, Maneuver):
+def _harmonic_params(amp_key: str, amp_doc: str, alpha_doc: str) -> dict[str, Param]:
+    return {
+        "alpha0_deg": Param(0.0, alpha_doc),
+        amp_key: Param(_REQUIRED, amp_doc),
+        "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
+        "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
+        "cycles": Param(_REQUIRED, "number of cycles"),
+        "duration_s": Param(_REQUIRED, "duration (s)"),
+        "phase_deg": Param(0.0, "phase (deg)"),
+    }
+
+
+class _Harmonic(_Duration, Maneuver):
+    """x = A sin(omega t + phase) on one axis (pitch or plunge) at pitch alpha0."""
+
+    ONE_OF = (("freq_hz", "k"), ("cycles", "duration_s"))
+    axis: ClassVar[str] = "pitch"
+    amp_key: ClassVar[str] = "amp_deg"
+
+    def _resolve(self, p, condition):
+        self.alpha0 = p["alpha0_deg"] * _DEG
+        self.amp = p[self.amp_key] * (_DEG if self.axis == "pitch" else 1.0)
+        self.freq_hz = self._freq(p, "freq_hz", "k", condition)
+        self.omega = 2 * math.pi * self.freq_hz
+        self.phase = p["phase_deg"] * _DEG
+        self.duration_s = self._duration(p, self.freq_hz)
+
+    def evaluate(self, t):
+        ph = self.omega * t + self.phase
+        w = self.omega
+        s, c = np.sin(ph), np.cos(ph)
+        z = _zeros(t)
+        x = (self.amp * s, self.amp * w * c, -self.amp * w * w * s)
+        if self.axis == "pitch":
+            return self.alpha0 + x[0], x[1], x[2], z, z.copy(), z.copy()
+        return z + self.alpha0, z.copy(), z.copy(), x[0], x[1], x[2]
+
+
+class HarmonicPitch(_Harmonic):
     kind = "harmonic-pitch"
     summary = "theta = alpha0 + A sin(omega t + phase)"
-    PARAMS = {
-        "alpha0_deg": Param(0.0, "mean angle (deg)"),
-        "amp_deg": Param(_REQUIRED, "amplitude A (deg)"),
-        "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
-        "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
-        "cycles": Param(_REQUIRED, "number of cycles"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
-        "phase_deg": Param(0.0, "phase (deg)"),
-    }
-    ONE_OF = (("freq_hz", "k"), ("cycles", "duration_s"))
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        self.freq_hz = self._freq(p, "freq_hz", "k", condition)
-        self.omega = 2 * math.pi * self.freq_hz
-        self.phase = p["phase_deg"] * _DEG
-        self.duration_s = self._duration(p, self.freq_hz)
-
-    def evaluate(self, t):
-        ph = self.omega * t + self.phase
-        w = self.omega
-        s, c = np.sin(ph), np.cos(ph)
-        z = _zeros(t)
-        return self.alpha0 + self.amp * s, self.amp * w * c, -self.amp * w * w * s, z, z.copy(), z.copy()
+    PARAMS = _harmonic_params("amp_deg", "amplitude A (deg)", "mean angle (deg)")
 
 
-class HarmonicPlunge(_Duration, Maneuver):
+class HarmonicPlunge(_Harmonic):
     kind = "harmonic-plunge"
     summary = "h = H sin(omega t + phase) at pitch alpha0"
-    PARAMS = {
-        "alpha0_deg": Param(0.0, "pitch angle held during the plunge (deg)"),
-        "amp_m": Param(_REQUIRED, "plunge amplitude H (m)"),
-        "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
-        "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
-        "cycles": Param(_REQUIRED, "number of cycles"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
-        "phase_deg": Param(0.0, "phase (deg)"),
-    }
-    ONE_OF = (("freq_hz", "k"), ("cycles", "duration_s"))
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = float(p["amp_m"])
-        self.freq_hz = self._freq(p, "freq_hz", "k", condition)
-        self.omega = 2 * math.pi * self.freq_hz
-        self.phase = p["phase_deg"] * _DEG
-        self.duration_s = self._duration(p, self.freq_hz)
-
-    def evaluate(self, t):
-        ph = self.omega * t + self.phase
-        w = self.omega
-        s, c = np.sin(ph), np.cos(ph)
-        z = _zeros(t)
-        return z + self.alpha0, z.copy(), z.copy(), self.amp * s, self.amp * w * c, -self.amp * w * w * s
+    PARAMS = _harmonic_params("amp_m", "plunge amplitude H (m)", "pitch angle held during the plunge (deg)")
+    axis = "plunge"
+    amp_key = "amp_m"
 
 
 class _Chirp(Maneuver):
@@ -567,7 +559,30 @@ class RampPitch(Maneuver):
         return th, thd, thdd, z.copy(), z.copy(), z.copy()
 
 
-class StepPitch(Maneuver):
+class _Steps(Maneuver):
+    """theta = alpha0 + A sum_i w_i s((t - t_i) / rise): a weighted sum of C2 smooth steps."""
+
+    def _steps(self) -> list[tuple[float, float]]:  # pragma: no cover
+        """(weight, start time) of each step."""
+        raise NotImplementedError
+
+    def _common(self, p) -> None:
+        self.alpha0 = p["alpha0_deg"] * _DEG
+        self.amp = p["amp_deg"] * _DEG
+        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=float)
+        z = _zeros(t)
+        out = [z.copy(), z.copy(), z.copy()]
+        for w, t0 in self._steps():
+            x = (t - t0) / self.rise
+            for order in range(3):
+                out[order] += w * self.amp * smoothstep(x, order) / self.rise**order
+        return self.alpha0 + out[0], out[1], out[2], z, z.copy(), z.copy()
+
+
+class StepPitch(_Steps):
     kind = "step-pitch"
     summary = "theta = alpha0 + A s((t - t_step)/rise), s the C2 smooth step"
     PARAMS = {
@@ -579,22 +594,17 @@ class StepPitch(Maneuver):
     }
 
     def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
+        self._common(p)
         self.t0 = 0.1 * self.duration_s if p["t_step_s"] is None else float(p["t_step_s"])
         self.rise = self._positive("rise_s", 0.05 * self.duration_s if p["rise_s"] is None else float(p["rise_s"]))
         if self.t0 < 0 or self.t0 + self.rise > self.duration_s:
             raise ManeuverError(f"maneuver {self.spec!r}: the step must fit inside the duration")
 
-    def evaluate(self, t):
-        x = (np.asarray(t, dtype=float) - self.t0) / self.rise
-        z = _zeros(t)
-        a, r = self.amp, self.rise
-        return self.alpha0 + a * smoothstep(x), a * smoothstep(x, 1) / r, a * smoothstep(x, 2) / r**2, z, z.copy(), z.copy()
+    def _steps(self):
+        return [(1.0, self.t0)]
 
 
-class DoubletPitch(Maneuver):
+class DoubletPitch(_Steps):
     kind = "doublet-pitch"
     summary = "alpha0 + A for pulse_s, then alpha0 - A for pulse_s, then alpha0 (smoothed steps)"
     PARAMS = {
@@ -607,9 +617,7 @@ class DoubletPitch(Maneuver):
     }
 
     def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
+        self._common(p)
         self.t0 = self.duration_s / 8 if p["t_start_s"] is None else float(p["t_start_s"])
         self.pulse = self._positive("pulse_s", self.duration_s / 4 if p["pulse_s"] is None else float(p["pulse_s"]))
         self.rise = self._positive("rise_s", self.pulse / 5 if p["rise_s"] is None else float(p["rise_s"]))
@@ -618,15 +626,8 @@ class DoubletPitch(Maneuver):
         if self.t0 < 0 or self.t0 + 2 * self.pulse + self.rise > self.duration_s:
             raise ManeuverError(f"maneuver {self.spec!r}: the doublet must fit inside the duration")
 
-    def evaluate(self, t):
-        t = np.asarray(t, dtype=float)
-        z = _zeros(t)
-        out = [z.copy(), z.copy(), z.copy()]
-        for w, t0 in ((1.0, self.t0), (-2.0, self.t0 + self.pulse), (1.0, self.t0 + 2 * self.pulse)):
-            x = (t - t0) / self.rise
-            for order in range(3):
-                out[order] += w * self.amp * smoothstep(x, order) / self.rise**order
-        return self.alpha0 + out[0], out[1], out[2], z, z.copy(), z.copy()
+    def _steps(self):
+        return [(1.0, self.t0), (-2.0, self.t0 + self.pulse), (1.0, self.t0 + 2 * self.pulse)]
 
 
 class Sum(Maneuver):

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterable
@@ -147,37 +146,10 @@ class Run:
         config.yaml with ``os.replace``: a reader (or a crash) sees either the old file or the whole
         new one, never a truncated config.
         """
-        self._check_open()
-        target = self.config_path
-        fd, tmp_name = tempfile.mkstemp(dir=self.path, prefix=".config.yaml.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as tmp:
-                tmp.write(text)
-                tmp.flush()
-                os.fsync(tmp.fileno())
-            os.replace(tmp_name, target)
-        except BaseException:
-            try:
-                os.unlink(tmp_name)
-            except FileNotFoundError:
-                pass
-            raise
-        self._fsync_dir()
-        return target
+        from .atomic import write_text
 
-    def _fsync_dir(self) -> None:
-        # The rename itself is durable only once the directory entry is on disk. Not possible on
-        # every platform (Windows cannot open directories), hence best effort.
-        try:
-            dir_fd = os.open(self.path, os.O_RDONLY)
-        except OSError:
-            return
-        try:
-            os.fsync(dir_fd)
-        except OSError:
-            pass
-        finally:
-            os.close(dir_fd)
+        self._check_open()
+        return write_text(self.config_path, text)
 
     def log(self, message: str) -> None:
         """Append ``message`` to train.log as ``YYYY-MM-DD HH:MM:SS  message`` (local time).

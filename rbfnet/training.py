@@ -52,7 +52,7 @@ class Sequences:
     names: list[str]
     u: list[np.ndarray]
     y: list[np.ndarray]
-    theta: list[np.ndarray] = field(default_factory=list)  # (time,) rad, for loop plots
+    theta: list[np.ndarray] = field(default_factory=list)  # (time,) effective angle theta - atan(h_dot/V), rad
 
     def __len__(self) -> int:
         return len(self.names)
@@ -72,7 +72,7 @@ def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, con
             raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])
         ys.append(np.stack([h.frame[o].to_numpy(float) for o in outputs], axis=-1))
         names.append(h.name)
-        th.append(m.theta)
+        th.append(m.theta - np.arctan(m.h_dot / cond.velocity_mps))  # the angle the air sees, for loops
     return Sequences(names, us, ys, th)
 
 

@@ -246,3 +246,51 @@ def test_every_shipped_config_resolves():
         sec = cfg["fusion"]["secondary"]
         if isinstance(sec, str):
             assert Path(sec).is_file(), (f.name, sec)
+
+
+def _tiny_cfg(tmp_path, phases, **model):
+    return config.resolve({
+        "name": "t",
+        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
+                 "train": [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}],
+                 "validation": [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]},
+        "model": {"n_lags": 2, "n_centers": 4, **model},
+        "training": {"validate_every": 1, "phases": phases},
+        "tracking": {"tensorboard": False},
+    })
+
+
+def test_a_diverging_learning_rate_restores_the_last_good_state(tmp_path):
+    cfg = _tiny_cfg(tmp_path, [{"kind": "free", "optimizer": "adam", "lr": 1.0e3, "epochs": 3, "horizons": [32],
+                                "windows": 4, "steps_per_epoch": 2, "clip": 1.0e9}])
+    res = training.train(cfg, tmp_path / "run", quiet=True)
+    log = (tmp_path / "run" / "train.log").read_text()
+    assert "restored the last good state and halved the learning rate" in log
+    # the kept model is still the initial, validated one, and it predicts finite loads
+    assert res.best_score == pytest.approx(res.phase_scores[0]["best_score"])
+    assert np.isfinite(res.rom.predict("harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2")[["CN", "Cm"]].to_numpy()).all()
+
+
+def test_resume_continues_to_the_same_final_model(tmp_path, monkeypatch):
+    phases = [{"kind": "teacher", "epochs": 4}, {"kind": "free", "epochs": 2, "horizons": [16], "windows": 4, "steps_per_epoch": 2}]
+    cfg = _tiny_cfg(tmp_path, phases)
+    ref = training.train(cfg, tmp_path / "a", quiet=True).rom
+    # interrupt a second run after its third epoch's checkpoint, then resume it
+    calls = {"n": 0}
+    real_save = training.Trainer._state
+
+    def interrupting_state(self, *args, **kw):
+        st = real_save(self, *args, **kw)
+        calls["n"] += 1
+        if calls["n"] == 4:  # init + 3 epochs
+            raise KeyboardInterrupt
+        return st
+
+    monkeypatch.setattr(training.Trainer, "_state", interrupting_state)
+    with pytest.raises(KeyboardInterrupt):
+        training.train(cfg, tmp_path / "b", quiet=True)
+    monkeypatch.setattr(training.Trainer, "_state", real_save)
+    assert (tmp_path / "b" / "last.pt").is_file()
+    again = training.train(cfg, tmp_path / "b", resume=True, quiet=True).rom
+    spec = "harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.3"
+    np.testing.assert_array_equal(again.predict(spec)[["CN", "Cm"]].to_numpy(), ref.predict(spec)[["CN", "Cm"]].to_numpy())

@@ -24,7 +24,6 @@ from __future__ import annotations
 import io
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -416,21 +415,10 @@ def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: fl
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write a text file so that readers see the old file or the whole new one (temp, fsync, rename)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    """Write a text file so that readers see the old file or the whole new one (:mod:`rbfnet.atomic`)."""
+    from ..atomic import write_text
+
+    write_text(path, text)
 
 
 def to_text(hist: History, float_format: str = "%.10g") -> str:
@@ -439,10 +427,10 @@ def to_text(hist: History, float_format: str = "%.10g") -> str:
     return head + hist.frame.to_csv(index=False, float_format=float_format, lineterminator="\n")
 
 
-def write(path: str | os.PathLike, hist: History) -> Path:
-    """Write atomically; returns the path."""
+def write(path: str | os.PathLike, hist: History, float_format: str = "%.10g") -> Path:
+    """Write atomically; returns the path. ``float_format="%.17g"`` round-trips float64 exactly."""
     path = Path(path)
-    atomic_write_text(path, to_text(hist))
+    atomic_write_text(path, to_text(hist, float_format))
     return path
 
 

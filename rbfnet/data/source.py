@@ -14,7 +14,6 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from .. import __version__
@@ -98,7 +97,7 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
         h = resample_to(from_simulation(m, loads.item(0), condition, meta), dt_s)
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-            write(path, h)
+            write(path, h, float_format="%.17g")  # exact: a cached run equals a fresh one
         out[i] = h
     return out
 

@@ -1,0 +1,51 @@
+"""Atomic file replacement: readers see the old file or the whole new one, never half of it.
+
+Everything rbfnet writes that a reader may look at while it is written (checkpoints, configs,
+time histories, reports) goes through :func:`replace`: write a temp file in the same folder,
+flush, fsync, rename over the target, fsync the folder. An interrupted write leaves no temp file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable, IO
+
+__all__ = ["replace", "write_text", "write_bytes"]
+
+
+def replace(path: str | os.PathLike, write: Callable[[IO], None], binary: bool = False) -> Path:
+    """Write ``path`` atomically with ``write(handle)``; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    try:  # make the rename itself durable
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+    except OSError:  # some file systems cannot fsync a folder
+        pass
+    return path
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    return replace(path, lambda fh: fh.write(text))
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    return replace(path, lambda fh: fh.write(data), binary=True)

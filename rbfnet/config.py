@@ -70,6 +70,8 @@ fusion:
 
 training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
+  start_weight: 30.0      # weight of each history's first start_steps one-step predictions (its start
+  start_steps: 100        # from steady flow) in the ridge and teacher-forcing losses (chosen on validation)
   width_scale: 3.0        # initial widths = scale x mean distance to the 3 nearest centres (wide
                           # Gaussians: the static nonlinearity is smooth)
   phases:                 # run in order

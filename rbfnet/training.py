@@ -187,10 +187,24 @@ class Trainer:
             self.run.scalar(tag, float(value), self.step)
 
     def teacher_data(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Valid teacher-forced regressors X (N, D) and targets (N, p)."""
+        """Valid teacher-forced regressors X (N, D) and targets (N, p), rows scaled by the square
+        root of their weight: ``start_weight`` for the first ``start_steps`` predictions of every
+        history (its start from steady flow, a handful of rows among thousands), 1 elsewhere."""
         x, y = regressors(self.Y, self.U, self.net.n_lags, self.net.lead)
         mask = valid_mask(self.Lt, self.U.shape[1], self.net.n_lags)
+        tc = self.cfg["training"]
+        # row r predicts y[r + n] of the front-padded sequence, i.e. original sample r
+        r = torch.arange(x.shape[1], device=x.device)
+        w = torch.where(r < int(tc["start_steps"]), float(tc["start_weight"]), 1.0).to(x.dtype)
+        sw = w.sqrt()[None, :, None].expand(x.shape[0], -1, 1)
+        self._row_scale = sw[mask]  # (N, 1)
         return x[mask], y[mask]
+
+    def _weighted(self, phi: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        s = getattr(self, "_row_scale", None)
+        if s is None or s.shape[0] != phi.shape[0]:
+            return phi, y
+        return phi * s, y * s
 
     @torch.no_grad()
     def validate(self) -> tuple[float, dict[str, float], list[np.ndarray] | None]:
@@ -252,9 +266,9 @@ class Trainer:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
         self.net.rbf.initialise(self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"])
-        phi = self.net.features(x)  # (N, F)
+        phi, yw = self._weighted(self.net.features(x), y)  # (N, F), (N, p)
         gram = phi.T @ phi
-        rhs = phi.T @ y
+        rhs = phi.T @ yw
         scale = torch.diagonal(gram).mean()
         best = (math.inf, None, None)
         for lam in self.cfg["training"]["ridge"]:
@@ -286,12 +300,12 @@ class Trainer:
     def _ridge_solve(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Head coefficients (F, p) by ridge on the features of x, and the features (N, F);
         differentiable in the RBF parameters."""
-        phi = self.net.features(x)  # (N, F)
+        phi, yw = self._weighted(self.net.features(x), y)  # rows scaled by sqrt(weight)
         gram = phi.T @ phi
         scale = torch.diagonal(gram).mean().detach()
         reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * (float(self.ridge) * scale)
         reg[-1, -1] = 0.0
-        return torch.linalg.solve(gram + reg, phi.T @ y), phi
+        return torch.linalg.solve(gram + reg, phi.T @ yw), phi
 
     def _projection_epoch(self, opt, x, y, sched_lr: float) -> float:
         """One variable-projection step: gradient on centres and widths through the ridge head."""
@@ -299,7 +313,8 @@ class Trainer:
             g["lr"] = sched_lr * self.lr_scale
         opt.zero_grad(set_to_none=True)
         coef, phi = self._ridge_solve(x, y)
-        loss = torch.mean((phi @ coef - y) ** 2)
+        _, yw = self._weighted(phi, y)
+        loss = torch.mean((phi @ coef - yw) ** 2)
         if not torch.isfinite(loss):
             self._restore_good(opt, "teacher: non-finite loss")
             return math.nan

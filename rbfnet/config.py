@@ -74,7 +74,7 @@ training:
   start_steps: 100        # from steady flow) in the ridge and teacher-forcing losses (chosen on validation)
   width_scale: 3.0        # initial widths = scale x mean distance to the 3 nearest centres (wide
                           # Gaussians: the static nonlinearity is smooth)
-  phases:                 # run in order
+  phases:                 # run in order, each from the best validated model so far
     - kind: teacher       # one-step loss on the true lags
       solver: ridge       # ridge: centres and widths by Adam, head re-solved by ridge every step; adam: all by Adam
       epochs: 60

@@ -228,7 +228,7 @@ class NARX(nn.Module):
             blk = ui[:, r0: r0 + block]
             ur = blk[..., : self._ru]
             du = (ur * ur) @ wu - 2.0 * ur @ cuw + c2u  # input share of the distances (B, block, K)
-            base = bias + (blk @ lw[:, n * p:].T if lw is not None else 0.0)  # (B, block, p)
+            base = bias + (blk @ lw[:, n * p:].T if lw is not None else np.zeros(blk.shape[:2] + (p,)))  # (B, block, p)
             for i in range(blk.shape[1]):
                 yr = y_hist[:, :ry]
                 d = (yr * yr) @ wy - 2.0 * yr @ cyw + c2y + du[:, i]

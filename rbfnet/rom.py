@@ -193,6 +193,19 @@ class ROM:
         out = self.y_norm.inverse(y)
         return [out[b, :n] for b, n in enumerate(lengths)]
 
+    def predict_tensor(self, u: torch.Tensor, y0: torch.Tensor | None = None, lengths=None) -> torch.Tensor:
+        """Batched free runs on tensors: physical base inputs (B, T, m0) -> outputs (B, T, p).
+
+        ``y0`` (B, p) gives the initial steady loads; ``lengths`` (B,) the valid steps of each row
+        (outputs past them repeat the last valid one). No gradients flow (inference).
+        """
+        arr = u.detach().cpu().double().numpy()
+        L = [int(n) for n in (lengths if lengths is not None else [arr.shape[1]] * arr.shape[0])]
+        starts = None if y0 is None else list(y0.detach().cpu().double().numpy())
+        ys = self.predict_inputs([a[:n] for a, n in zip(arr, L)], y0=starts)
+        out = np.stack([np.concatenate([y, np.repeat(y[-1:], arr.shape[1] - len(y), 0)]) for y in ys])
+        return torch.as_tensor(out, dtype=u.dtype, device=u.device)
+
     def divergence_bound(self) -> float:
         """|y| bound in standardised units: 10 training envelopes around the mean."""
         if not self.envelope:

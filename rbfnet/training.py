@@ -282,6 +282,8 @@ class Trainer:
                 best = (score, coef, float(lam))
         self.net.set_head(best[1])
         self.ridge = best[2]
+        # the same shrinkage per sample, for losses that are means: lam * mean(diag(Phi^T Phi)) / N
+        self.penalty = float(self.ridge * scale / phi.shape[0])
         self.times["init"] = time.perf_counter() - t0
         self.log(f"init: k-means++ centres ({self.net.n_centers}), ridge {self.ridge:.0e} chosen on validation "
                  f"({self.times['init']:.2f} s)")
@@ -378,7 +380,7 @@ class Trainer:
             opt.zero_grad(set_to_none=True)
             pred = self.net.rollout(u, y[:, :n])
             m = mask[:, n:].unsqueeze(-1).to(pred.dtype)
-            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / (m.sum() * pred.shape[-1])
+            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / (m.sum() * pred.shape[-1]) + self._shrinkage()
             if not torch.isfinite(loss) or float(pred.detach().abs().max()) > self.bound:
                 self._restore_good(opt, f"free (horizon {horizon or 'full'}): diverging rollout")
                 return math.nan
@@ -402,19 +404,31 @@ class Trainer:
         def closure():
             opt.zero_grad(set_to_none=True)
             pred = self.net.rollout(u, y[:, :n])
-            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / denom
+            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / denom + self._shrinkage()
             if torch.isfinite(loss):
                 loss.backward()
             return loss
 
         before = copy.deepcopy(self.net.state_dict())
-        loss = opt.step(closure)
+        try:
+            loss = opt.step(closure)
+        except (IndexError, RuntimeError):  # the line search met a diverging rollout (non-finite loss)
+            loss = torch.tensor(math.nan)
         loss = loss.detach() if isinstance(loss, torch.Tensor) else torch.as_tensor(loss)
         if not torch.isfinite(loss) or any(not torch.isfinite(p).all() for p in self.net.parameters()):
             self.net.load_state_dict(before)
             self.log(f"free (horizon {horizon or 'full'}): L-BFGS step failed; kept the previous state")
             return math.nan
         return float(loss)
+
+    def _shrinkage(self) -> torch.Tensor:
+        """The ridge penalty of the initialisation on the head (bias excluded), per sample: free-run
+        fine-tuning keeps the regularisation that validation chose instead of fitting it away."""
+        pen = getattr(self, "penalty", 0.0)
+        w = self.net.head.weight.pow(2).sum()
+        if self.net.lin is not None:
+            w = w + self.net.lin.weight.pow(2).sum()
+        return pen * w
 
     def fit(self, resume: dict | None = None, save=None) -> TrainingResult:
         """Run initialisation (unless resuming) and every phase.
@@ -444,6 +458,12 @@ class Trainer:
             ph = phases[pi]
             kind = ph["kind"]
             t0 = time.perf_counter()
+            fresh = not (pi == start_phase and resume is not None)
+            if fresh and self.best_state is not None:
+                # every phase refines the kept (best validated) model, not the last state of the
+                # previous phase: teacher forcing can fit one step better and free-run worse
+                self.net.load_state_dict(self.best_state)
+                self._head_stale = False
             projection = kind == "teacher" and ph.get("solver", "ridge") == "ridge"
             lbfgs = kind == "free" and ph.get("optimizer", "lbfgs") == "lbfgs"
             params = self.net.rbf.parameters() if projection else self.net.parameters()
@@ -517,6 +537,7 @@ class Trainer:
             "current_state": copy.deepcopy(self.net.state_dict()),
             "lr_scale": self.lr_scale,
             "ridge": getattr(self, "ridge", None),
+            "penalty": getattr(self, "penalty", 0.0),
             "phase_scores": self.phase_scores,
             "times": self.times,
             "history": {k: [[int(s), float(v)] for s, v in vals] for k, vals in self.history.items()},
@@ -531,6 +552,7 @@ class Trainer:
         self.good_state = st["good_state"]
         self.lr_scale = float(st["lr_scale"])
         self.ridge = st.get("ridge")
+        self.penalty = float(st.get("penalty") or 0.0)
         self.step = int(st["step"])
         self.phase_scores = list(st.get("phase_scores") or [])
         self.times = dict(st.get("times") or {})

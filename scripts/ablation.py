@@ -64,6 +64,9 @@ def main(argv=None) -> int:
             row["study"] = study
             rows.append(row)
             print(f"[{study}] {row['variant']}: val {row['val_score']:.3g}, {row['train_s']:.0f} s", flush=True)
+            if args.out:  # keep what is done if a later variant fails or the run is stopped
+                Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+                pd.DataFrame(rows).to_csv(args.out, index=False)
     df = pd.DataFrame(rows)
     rmse_cols = [c for c in df.columns if "/" in c]
     with pd.option_context("display.width", 250, "display.max_columns", 50, "display.float_format", "{:.2e}".format):

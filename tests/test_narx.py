@@ -142,9 +142,10 @@ def test_diverging_rollout_is_stopped():
         net.rollout(torch.randn(1, 200, 2), torch.ones(1, net.n_lags, 2), bound=1e3)
 
 
-@pytest.mark.parametrize("width,rbf_lags,lead", [("center", None, 1), ("dim", 1, 1), ("center", 2, 0)])
-def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead):
-    net = _random_narx(width, True, lead, rbf_lags=rbf_lags)
+@pytest.mark.parametrize("width,rbf_lags,lead,linear", [("center", None, 1, True), ("dim", 1, 1, True),
+                                                        ("center", 2, 0, True), ("center", 1, 1, False)])
+def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead, linear):
+    net = _random_narx(width, linear, lead, rbf_lags=rbf_lags)
     u = torch.randn(3, 40, 2)
     y0 = torch.randn(3, 2) * 0.3
     ref = net.rollout(u, None, y0=y0).detach().numpy()

@@ -126,6 +126,23 @@ def test_checkpoint_round_trip_gives_identical_predictions(trained, tmp_path):
     assert raw["net"]["hyper"]["n_lags"] == 3 and raw["config"]["name"] == "tiny"
 
 
+def test_predict_tensor_batches_motions_of_different_lengths(trained):
+    out, _ = trained
+    rom = checkpoint.load(out / "best.pt")
+    ms = [mv.parse(s).sample(rom.dt_s) for s in ("harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.4",
+                                                 "harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.2")]
+    us = [rom.base_inputs(m, rom.condition) for m in ms]
+    T = max(len(u) for u in us)
+    batch = torch.zeros(2, T, us[0].shape[1])
+    for b, u in enumerate(us):
+        batch[b, : len(u)] = torch.as_tensor(u)
+        batch[b, len(u):] = torch.as_tensor(u[-1])
+    y = rom.predict_tensor(batch, lengths=[len(u) for u in us])
+    assert y.shape == (2, T, 2)
+    for b, m in enumerate(ms):
+        np.testing.assert_allclose(y[b, : len(m)].numpy(), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-12, atol=1e-14)
+
+
 def test_stepper_equals_free_run(trained):
     out, _ = trained
     rom = checkpoint.load(out / "best.pt")

@@ -85,7 +85,7 @@ training:
       epochs: 8
       lr: 1.0e-4          # (adam) small: the map is already good and free runs amplify every change
       horizons: [64, 256]  # curriculum of window lengths (steps); 0 = whole maneuvers
-      windows: 16         # rollout windows per epoch
+      windows: 16         # random rollout windows per epoch; 0 = a fixed tiling of all training data
       steps_per_epoch: 8  # L-BFGS iterations (or Adam steps) per epoch
       clip: 1.0           # gradient-norm clip (adam)
   patience: 20            # early stopping: validations without improvement

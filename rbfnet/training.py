@@ -351,7 +351,8 @@ class Trainer:
         return total / max(count, 1)
 
     def _windows(self, horizon: int, count: int):
-        """Random training windows: (u (W, n + H, m), y (W, n + H, p), mask (W, n + H))."""
+        """Training windows: (u (W, n + H, m), y (W, n + H, p), mask (W, n + H)); ``count``
+        random ones, or with ``count <= 0`` a fixed tiling of all training data."""
         n = self.net.n_lags
         if horizon <= 0:
             T = self.U.shape[1]
@@ -361,6 +362,17 @@ class Trainer:
         ok = starts > 0
         if not bool(ok.any()):
             return self._windows(0, count)
+        if count <= 0:
+            # tile every training sequence with windows overlapping by half: a fixed objective
+            # (what L-BFGS assumes) that covers all of the training data
+            step = max(1, horizon // 2)
+            pairs = [(bi, s0) for bi in range(len(self.len_tr)) for s0 in range(0, int(starts[bi]), step)]
+            b = torch.tensor([p[0] for p in pairs])
+            s = torch.tensor([p[1] for p in pairs])
+            t_idx = (s[:, None] + torch.arange(n + horizon)[None, :]).to(self.device)
+            b = b.to(self.device)
+            y = self.Y[b[:, None], t_idx]
+            return self.U[b[:, None], t_idx], y, torch.ones(y.shape[:2], dtype=torch.bool, device=self.device)
         weights = torch.where(ok, starts, torch.zeros_like(starts)).double()
         b = torch.multinomial(weights, count, replacement=True, generator=self.gen)
         s = (torch.rand(count, generator=self.gen, dtype=torch.float64) * starts[b]).long()

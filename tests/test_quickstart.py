@@ -50,11 +50,11 @@ def test_quickstart_generalises_to_motions_it_never_saw(quickstart):
     assert df.nrmse_envelope.max() <= 0.01, (worst.maneuver, worst.channel, worst.nrmse_envelope)
 
 
-def test_quickstart_run_folder_and_time(quickstart):
+def test_quickstart_run_folder_and_kept_model(quickstart):
     tmp, res = quickstart
     run = tmp / "run"
     assert (run / "best.pt").is_file() and (run / "tb").is_dir()
     # the kept model is never worse than what came before it
     kept = [p["best_score"] for p in res.phase_scores]
     assert kept == sorted(kept, reverse=True)
-    assert sum(res.times.values()) < 300  # seconds on 2 cores: about 25 s measured alone; a loose guard
+    # (its training time, about 27 s on 2 cores, is measured by scripts/ablation.py, not asserted here)

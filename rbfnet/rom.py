@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Iterable
-
 import numpy as np
 import pandas as pd
 import torch
@@ -324,6 +322,3 @@ class Stepper:
         self._y_hist = torch.cat([y[None], self._y_hist[:-1]])
         return rom.y_norm.inverse(y.cpu().numpy())
 
-
-def _as_list(x) -> list:
-    return list(x) if isinstance(x, Iterable) and not isinstance(x, (str, bytes)) else [x]

@@ -465,7 +465,6 @@ class Trainer:
             bad = int(resume["bad"])
             opt_state = resume.get("optimizer")
             self.log(f"resumed at phase {start_phase}, epoch {start_epoch}")
-        stop = False
         for pi in range(start_phase, len(phases)):
             ph = phases[pi]
             kind = ph["kind"]
@@ -528,8 +527,6 @@ class Trainer:
                                       "seconds": self.times[f"{kind}_{pi}"]})
             self.log(f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}")
             bad = 0
-            if stop:
-                break
         if self.best_state is not None:
             self.net.load_state_dict(self.best_state)
         if save:

@@ -43,7 +43,6 @@ def deficiency(
     x: np.ndarray,
     decay: float,
     gain: float = 1.0,
-    x_before: np.ndarray | None = None,
     rule: str = "exact",
 ) -> np.ndarray:
     """Duhamel deficiency ``D`` of input ``x`` for the kernel ``gain * exp(-lam s)``.
@@ -52,9 +51,6 @@ def deficiency(
         x: (batch, time) input samples on a uniform grid.
         decay: lam * ds, the kernel's decay per step (dimensionless, > 0).
         gain: kernel amplitude A.
-        x_before: (batch,) the input just before the first sample. ``None`` (the default) means
-            the flow was in equilibrium with ``x[:, 0]`` (steady start: ``D_0 = 0``); otherwise the
-            step ``x[:, 0] - x_before`` enters at the first sample (impulsive start).
         rule: "exact" (piecewise-linear input) or "midpoint".
 
     Returns:
@@ -63,6 +59,7 @@ def deficiency(
     x = np.atleast_2d(np.asarray(x, dtype=float))
     dx = np.empty_like(x)
     dx[:, 1:] = np.diff(x, axis=1)  # dx_n = x_n - x_{n-1}
-    dx[:, 0] = 0.0 if x_before is None else x[:, 0] - np.asarray(x_before, dtype=float)
+    dx[:, 0] = 0.0  # the flow is in equilibrium with the first sample: D_0 = 0 (an impulsive
+    # start is a rest sample in front, see AeroModel.simulate)
     e, g = ramp_gain(decay, rule)
     return lfilter([gain * float(g)], [1.0, -float(e)], dx, axis=-1)

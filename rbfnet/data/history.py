@@ -256,8 +256,7 @@ def read(
             if c in LOAD_COLUMNS and kind == "loads" and not any(x in cols for x in LOAD_COLUMNS):
                 hint = " (this looks like a motion file; loads CN and Cm are needed here)"
             raise DataError(path, f"missing required column{hint}", c, header_line)
-    if kind == "motion" and any(c in cols for c in LOAD_COLUMNS):
-        pass  # a load file is a valid motion file; its loads are ignored by the caller
+    # a load file is a valid motion file: its loads are dropped below
     keep = [c for c in cols if c in MOTION_COLUMNS + LOAD_COLUMNS + OPTIONAL_COLUMNS]
     if kind == "motion":
         keep = [c for c in keep if c not in LOAD_COLUMNS + ("CL", "CD", "CC")]

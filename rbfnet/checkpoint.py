@@ -10,6 +10,7 @@ training state that ``--resume`` continues from.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import torch
@@ -114,11 +115,22 @@ def read(path: str | os.PathLike) -> dict:
     try:
         d = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated files, pickles with code, other formats
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise CheckpointError(f"{path}: cannot be read as an rbfnet checkpoint ({msg[:200]})") from None
+        raise CheckpointError(f"{path}: {_unreadable(exc)}") from None
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not an rbfnet checkpoint")
     return d
+
+
+def _unreadable(exc: Exception) -> str:
+    """Why torch.load(weights_only=True) refused a file, in one line."""
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    unsafe = re.search(r"Unsupported global: GLOBAL ([\w.]+)", text)
+    if unsafe:
+        return (f"refused: the file holds a Python object ({unsafe.group(1)}) besides tensors and plain types, "
+                "and loading it could run code; rbfnet loads checkpoints with weights_only=True only")
+    if "zip archive" in text or "central directory" in text:
+        return "not a complete checkpoint: its zip archive is unreadable (truncated or corrupted)"
+    return "not an rbfnet checkpoint (not a PyTorch file that loads with weights_only=True)"
 
 
 def load(path: str | os.PathLike, device: str | torch.device = "cpu") -> ROM:

@@ -79,9 +79,9 @@ def _read_yaml(path: str):
     try:
         return yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f", line {mark.line + 1}" if mark is not None else ""
-        raise UsageError(f"{path}{where}: bad YAML: {getattr(exc, 'problem', None) or exc}") from None
+        from .config import yaml_message
+
+        raise UsageError(yaml_message(path, exc)) from None
 
 
 def cmd_simulate(args) -> int:
@@ -194,7 +194,16 @@ def cmd_train(args) -> int:
         raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
     if not args.resume and out.exists() and any(out.iterdir()):
         raise UsageError(f"--out {out} already holds files; use --resume to continue that run or choose another --out")
-    res = train(cfg, out, resume=args.resume, quiet=args.quiet)
+    try:
+        res = train(cfg, out, resume=args.resume, quiet=args.quiet)
+    except KeyboardInterrupt:
+        last = out / "last.pt"
+        if last.is_file():
+            print(f"rbfnet train: interrupted; {last} holds the last completed epoch. Continue with:\n"
+                  f"  rbfnet train --config {out / 'config.yaml'} --out {out} --resume", file=sys.stderr)
+        else:
+            print("rbfnet train: interrupted before the first checkpoint; nothing was kept", file=sys.stderr)
+        return 130
     if not args.quiet:
         print(f"run folder: {out}  (best validation score {res.best_score:.4g}; tensorboard --logdir {out / 'tb'})")
         summary = out / "summary.txt"

@@ -49,7 +49,8 @@ data:
   train: []               # data sources (see the module docstring)
   validation: []          # held-out maneuvers: free-run validation, never split by time
   test: []                # evaluated at the end of training
-  cache_dir: .cache/rbfnet  # simulated histories, keyed by (model, maneuver, condition, dt)
+  cache_dir: null         # simulated histories, keyed by (model, maneuver, condition, dt); null: RUN_DIR/cache,
+                          # so a run writes nothing outside its folder; name a folder to share it between runs
 
 model:
   inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
@@ -281,6 +282,8 @@ def _anchor(user: dict, base: Path) -> dict:
         return str((base / p).resolve()) if isinstance(p, str) and not Path(p).is_absolute() else p
 
     data = out.get("data") if isinstance(out.get("data"), dict) else {}
+    if isinstance(data.get("cache_dir"), str):
+        data["cache_dir"] = fix(data["cache_dir"])
     for split in ("train", "validation", "test"):
         for src in data.get(split) or []:
             if isinstance(src, dict):
@@ -293,6 +296,19 @@ def _anchor(user: dict, base: Path) -> dict:
     elif isinstance(fus.get("secondary"), dict):
         fus["secondary"] = _anchor(fus["secondary"], base)
     return out
+
+
+def yaml_problem(exc: Exception) -> tuple[int | None, str]:
+    """(1-based line or None, one-line problem) of a ``yaml.YAMLError``."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+    return (mark.line + 1 if mark is not None else None), f"bad YAML: {problem}"
+
+
+def yaml_message(path, exc: Exception) -> str:
+    """``"PATH, line N: bad YAML: problem"``."""
+    line, problem = yaml_problem(exc)
+    return f"{path}{f', line {line}' if line else ''}: {problem}"
 
 
 def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
@@ -311,9 +327,7 @@ def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
         try:
             user = yaml.safe_load(p.read_text()) or {}
         except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            line = f", line {mark.line + 1}" if mark is not None else ""
-            raise ConfigError(f"{p}{line}: bad YAML: {getattr(exc, 'problem', None) or exc}") from None
+            raise ConfigError(yaml_message(p, exc)) from None
         if not isinstance(user, dict):
             raise ConfigError(f"{p}: the top level must be a mapping")
         user = _anchor(user, p.resolve().parent)

@@ -336,6 +336,8 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
     """
     from .training import prepare
 
+    for h in histories:
+        rom.check_length(len(h.frame), h.path or h.name)
     seqs = prepare(histories, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows, curves = [], []
@@ -361,15 +363,14 @@ def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
     from .data.history import atomic_write_text, read_dataset
     from .data.source import load_sources, resample_to
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out)  # created only once the data are read and evaluated: bad input writes nothing
     if data:
         hists = [resample_to(h, rom.dt_s) for h in read_dataset(data)]
     else:
         cfg = rom.config
         if not cfg or not cfg.get("data", {}).get("test"):
             raise ValueError("the checkpoint's config has no test set; give --data DIR")
-        hists = load_sources(cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"]["cache_dir"], "data.test")
+        hists = load_sources(cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test")
     df, curves = evaluate(rom, hists)
     atomic_write_text(out / "metrics.csv", df.to_csv(index=False))
     atomic_write_text(out / "metrics.md", to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")

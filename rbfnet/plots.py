@@ -186,15 +186,18 @@ def _finite(x) -> bool:
 def save(fig: "Figure", path: str | Path) -> Path:
     """Write ``fig`` to ``path`` (format from the suffix, dpi 100, tight box), then close it.
 
-    The parent folder is created if missing. Closing frees the figure (pyplot keeps a reference
-    to every open figure otherwise). Returns: the path written, as a :class:`pathlib.Path`.
+    The parent folder is created if missing; the file is replaced atomically (a reader never sees
+    half an image). Closing frees the figure (pyplot keeps a reference to every open figure
+    otherwise). Returns: the path written, as a :class:`pathlib.Path`.
     """
     import matplotlib.pyplot as plt
 
+    from . import atomic
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    fmt = path.suffix.lstrip(".") or "png"
     try:
-        fig.savefig(path, dpi=100, bbox_inches="tight")
+        atomic.replace(path, lambda fh: fig.savefig(fh, format=fmt, dpi=100, bbox_inches="tight"), binary=True)
     finally:
         plt.close(fig)
     return path

@@ -124,6 +124,14 @@ class ROM:
         """(time, m0) physical inputs of the input set (without y~)."""
         return inp.compute(self.inputs, motion, condition, self.with_mach)
 
+    def check_length(self, n_samples: int, where: str) -> None:
+        """Refuse a motion of fewer than ``n_lags + 1`` samples at the ROM step (DataError naming ``where``)."""
+        if n_samples < self.n_lags + 1:
+            from .data.history import DataError
+
+            raise DataError(where, f"{n_samples} samples at the ROM step {self.dt_s:g} s, fewer than the lag order + 1 "
+                            f"({self.n_lags + 1}) that a prediction needs")
+
     def range_report(self, u: np.ndarray, name: str = "motion") -> list[str]:
         """Messages for input channels that leave the training range, with by how much."""
         out = []
@@ -238,6 +246,7 @@ class ROM:
             if isinstance(it, History) and "mach" in it.meta:
                 c = it.condition()
             m = self._motion(it, c)
+            self.check_length(len(m), it.path if isinstance(it, History) and it.path else f"motion {m.name!r}")
             if start == "rest" and (m.theta_dot[0] != 0 or m.h_dot[0] != 0):
                 m = m.with_rest()
             ms.append(m)

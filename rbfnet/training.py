@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import math
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,6 +75,22 @@ def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, con
         names.append(h.name)
         th.append(m.theta - np.arctan(m.h_dot / cond.velocity_mps))  # the angle the air sees, for loops
     return Sequences(names, us, ys, th)
+
+
+def check_lengths(histories: list[History], model: dict, where: str) -> None:
+    """Refuse histories too short for the lag order: a training row needs ``n + lead + 1`` samples.
+
+    Raises:
+        DataError: naming the history's file (or name) and its length.
+    """
+    need = int(model["n_lags"]) + int(model["lead"]) + 1
+    for h in histories:
+        if len(h.frame) < need:
+            from .data.history import DataError
+
+            raise DataError(h.path or f"{where}: {h.name}",
+                            f"{len(h.frame)} samples at the ROM step, fewer than the lag order needs "
+                            f"(n_lags + lead + 1 = {need}); use a longer history or a smaller data.dt_s")
 
 
 def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +142,8 @@ class Trainer:
             raise cfgmod.ConfigError("data.train: no training histories")
         if not val:
             raise cfgmod.ConfigError("data.validation: no validation histories (validation is free-running on held-out maneuvers)")
+        check_lengths(train, mc, "data.train")
+        check_lengths(val, mc, "data.validation")
         tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition)
         va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition)
         base_names = inp.names(mc["inputs"], mc["with_mach"])
@@ -455,16 +474,40 @@ class Trainer:
         self.lr_scale = 1.0
         bad = 0
         opt_state = None
+        self._unsaved, self.checkpointed = None, resume is not None
         if resume is None:
             self.initialise()
             if save:
-                save("best", self._state(0, 0, None, 0))
+                st = self._state(0, 0, None, 0)
+                save("best", st)
+                save("last", st)  # so that --resume works from the first checkpoint on
+                self.checkpointed = True
         else:
             self._load_state(resume)
             start_phase, start_epoch = int(resume["phase"]), int(resume["epoch"])
             bad = int(resume["bad"])
             opt_state = resume.get("optimizer")
             self.log(f"resumed at phase {start_phase}, epoch {start_epoch}")
+        try:
+            self._run_phases(phases, start_phase, start_epoch, resume, opt_state, bad, save)
+        except KeyboardInterrupt:
+            # Ctrl-C: keep the state of the last completed epoch (a consistent point that --resume
+            # continues from exactly), then let the caller report the interruption
+            if save and self._unsaved is not None:
+                save("last", self._unsaved)
+                st = self._unsaved
+                self.log(f"interrupted: saved last.pt at phase {st['phase']}, epoch {st['epoch']}; continue with --resume")
+            elif self.checkpointed:
+                self.log("interrupted: last.pt holds the last completed epoch; continue with --resume")
+            raise
+        if self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
+        if save:
+            save("last", self._state(len(phases), 0, None, 0))
+        return TrainingResult(self.rom, self.best_score, self.phase_scores, self.history, self.times)
+
+    def _run_phases(self, phases, start_phase: int, start_epoch: int, resume, opt_state, bad: int, save) -> None:
+        tc = self.cfg["training"]
         for pi in range(start_phase, len(phases)):
             ph = phases[pi]
             kind = ph["kind"]
@@ -509,15 +552,20 @@ class Trainer:
                 self._scalar(f"{kind}/loss", loss)
                 self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
                 last_epoch = ep + 1 == epochs
-                if (ep + 1) % int(tc["validate_every"]) == 0 or last_epoch:
+                validated = (ep + 1) % int(tc["validate_every"]) == 0 or last_epoch
+                if validated:
                     improved = self._record_validation(f"{kind} epoch {ep + 1}/{epochs}")
                     self._histograms()
                     bad = 0 if improved else bad + 1
-                    state = self._state(pi, ep + 1, opt, bad)
+                # the state after every epoch: written at validations, and on Ctrl-C in between
+                self._unsaved = self._state(pi, ep + 1, opt, bad)
+                if validated:
                     if save:
-                        save("last", state)
+                        save("last", self._unsaved)
                         if improved:
-                            save("best", state)
+                            save("best", self._unsaved)
+                        self.checkpointed = True
+                    self._unsaved = None
                     if bad >= int(tc["patience"]):
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
                         break
@@ -527,17 +575,13 @@ class Trainer:
                                       "seconds": self.times[f"{kind}_{pi}"]})
             self.log(f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}")
             bad = 0
-        if self.best_state is not None:
-            self.net.load_state_dict(self.best_state)
-        if save:
-            save("last", self._state(len(phases), 0, None, 0))
-        return TrainingResult(self.rom, self.best_score, self.phase_scores, self.history, self.times)
 
     # -- resumable state ----------------------------------------------------------------------
     def _state(self, phase: int, epoch: int, opt, bad: int) -> dict:
         return {
             "phase": phase, "epoch": epoch, "bad": bad, "step": self.step,
-            "optimizer": opt.state_dict() if opt is not None else None,
+            # a copy: Adam and L-BFGS update their buffers in place after this epoch
+            "optimizer": copy.deepcopy(opt.state_dict()) if opt is not None else None,
             "generator": self.gen.get_state(),
             "torch_rng": torch.get_rng_state(),
             "best_score": self.best_score,
@@ -581,6 +625,9 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
     from .tracking import Run
 
     run = None
+    # a fresh run that fails or is interrupted before its first checkpoint leaves no folder behind
+    # (bad input writes nothing, and the same command can simply be run again)
+    fresh = out_dir is not None and not resume and not (Path(out_dir).exists() and any(Path(out_dir).iterdir()))
     if out_dir is not None:
         tb = cfg["tracking"]["tensorboard"] if tensorboard is None else tensorboard
         run = Run(out_dir, tensorboard=tb, quiet=quiet, resume=resume)
@@ -588,10 +635,10 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
     try:
         cond = Condition(**cfg["condition"])
         dt = float(cfg["data"]["dt_s"])
-        cache = cfg["data"]["cache_dir"]
+        cache = cfg["data"].get("cache_dir") or (Path(out_dir) / "cache" if out_dir is not None else None)
         from .fusion import secondary_from_config
 
-        secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
+        # the primary data first: a bad file is refused before the secondary ROM is trained
         t0 = time.perf_counter()
         train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train")
         val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation")
@@ -599,6 +646,9 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
         if run:
             run.log(f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
                     f"at dt = {dt:g} s ({time.perf_counter() - t0:.1f} s)")
+        for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
+            check_lengths(hs, cfg["model"], where)
+        secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
         trainer = Trainer(cfg, train_h, val_h, run, secondary)
         resume_state = None
         if resume and run is not None and run.checkpoint_path("last").is_file():
@@ -629,6 +679,13 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
                 {"best_val_score": result.best_score},
             )
         return result
+    except BaseException:
+        if run is not None:
+            run.close()
+            run = None
+            if fresh and not any(Path(out_dir).rglob("*.pt")):
+                shutil.rmtree(out_dir, ignore_errors=True)
+        raise
     finally:
         if run is not None:
             run.close()

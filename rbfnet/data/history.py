@@ -238,7 +238,7 @@ def read(
     try:
         df = pd.read_csv(io.StringIO("\n".join(body)), skip_blank_lines=False, dtype=str, keep_default_na=False)
     except pd.errors.ParserError as exc:
-        raise DataError(path, f"malformed CSV: {exc}") from None
+        raise DataError(path, f"malformed CSV: {str(exc).strip().splitlines()[0]}") from None
     import csv
 
     cols = [c.strip() for c in next(csv.reader([body[0]]))]
@@ -246,6 +246,10 @@ def read(
         dup = next(c for c in cols if cols.count(c) > 1)
         raise DataError(path, "column appears twice", dup, header_line)
     df.columns = cols
+    # a row with fewer (or more) fields than the header is a broken file, not missing values
+    for i, row in enumerate(csv.reader(body[1:])):
+        if row and any(c.strip() for c in row) and len(row) != len(cols):
+            raise DataError(path, f"{len(row)} values where the header has {len(cols)} columns", line=header_line + 1 + i)
     required = MOTION_COLUMNS + (LOAD_COLUMNS if kind == "loads" else ())
     for c in required:
         if c not in cols:
@@ -255,6 +259,8 @@ def read(
             hint = f"; found {close[0]!r}, did you mean {c!r}?" if close else f" (columns: {', '.join(cols)})"
             if c in LOAD_COLUMNS and kind == "loads" and not any(x in cols for x in LOAD_COLUMNS):
                 hint = " (this looks like a motion file; loads CN and Cm are needed here)"
+            elif c in MOTION_COLUMNS and not close and any(x in cols for x in LOAD_COLUMNS):
+                hint = " (this looks like a file of loads only; a motion needs t_s, theta_deg and h_m)"
             raise DataError(path, f"missing required column{hint}", c, header_line)
     # a load file is a valid motion file: its loads are dropped below
     keep = [c for c in cols if c in MOTION_COLUMNS + LOAD_COLUMNS + OPTIONAL_COLUMNS]

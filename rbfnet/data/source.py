@@ -56,7 +56,10 @@ def _maneuver_items(src: dict, where: str):
         try:
             items = yaml.safe_load(p.read_text())
         except yaml.YAMLError as exc:
-            raise DataError(p, f"bad YAML: {exc}") from None
+            from ..config import yaml_problem
+
+            line, problem = yaml_problem(exc)
+            raise DataError(p, problem, line=line) from None
         if isinstance(items, dict) and "maneuvers" in items:
             items = items["maneuvers"]
         where = str(p)

@@ -1,0 +1,2 @@
+# a run config that is a list, not a mapping
+- name: list

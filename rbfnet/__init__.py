@@ -7,8 +7,8 @@ of aerodynamic models (built in, or the user's own CFD).
 
 __version__ = "0.1.0"
 
-from .conditions import Condition  # noqa: E402
 from . import maneuvers  # noqa: E402
+from .conditions import Condition  # noqa: E402
 
 
 def load(path, device: str = "cpu"):

@@ -87,8 +87,8 @@ def _read_yaml(path: str):
 def cmd_simulate(args) -> int:
     from . import aero
     from . import maneuvers as mv
-    from .conditions import Condition
     from .aero.model import default_step
+    from .conditions import Condition
     from .data import history
 
     if args.model not in aero.REGISTRY:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import warnings
+
 import numpy as np
 import pandas as pd
 import torch
@@ -31,6 +32,8 @@ from .data.normalizer import Normalizer
 from .narx import NARX, RolloutDiverged
 
 __all__ = ["ROM", "Stepper", "PredictionDiverged"]
+
+_ANGLES = ("alpha_e", "theta")  # input channels in radians, reported in degrees
 
 
 class PredictionDiverged(RuntimeError):
@@ -132,9 +135,11 @@ class ROM:
             raise DataError(where, f"{n_samples} samples at the ROM step {self.dt_s:g} s, fewer than the lag order + 1 "
                             f"({self.n_lags + 1}) that a prediction needs")
 
-    def range_report(self, u: np.ndarray, name: str = "motion") -> list[str]:
-        """Messages for input channels that leave the training range, with by how much."""
-        out = []
+    def range_report(self, u: np.ndarray, name: str = "motion") -> str | None:
+        """One message naming the input channels that leave the training range, and by how much
+        (angles in degrees, the rest in their nondimensional units); None when all stay inside
+        (within 5 % of each channel's span)."""
+        parts = []
         for j, ch in enumerate(inp.names(self.inputs, self.with_mach)):
             if ch not in self.input_range:
                 continue
@@ -144,9 +149,10 @@ class ROM:
             worst = max(below, above)
             if worst > 0.05 * span:
                 side = "below" if below >= above else "above"
-                out.append(f"{name}: input {ch} goes {worst:.3g} {side} the training range [{lo:.3g}, {hi:.3g}] "
-                           f"({100 * worst / span:.0f}% of its span)")
-        return out
+                k, unit = (math.degrees(1.0), " deg") if ch in _ANGLES else (1.0, "")
+                parts.append(f"{ch} goes {k * worst:.3g}{unit} {side} [{k * lo:.3g}, {k * hi:.3g}]{unit} "
+                             f"({100 * worst / span:.0f}% of its span)")
+        return f"{name}: outside the training range: " + "; ".join(parts) if parts else None
 
     # -- prediction ---------------------------------------------------------------------------
     @torch.no_grad()
@@ -254,11 +260,10 @@ class ROM:
         u = [self.base_inputs(m, c) for m, c in zip(ms, conds)]
         flags = []
         for m, ub in zip(ms, u):
-            msgs = self.range_report(ub, m.name)
-            flags.append(bool(msgs))
-            if warn:
-                for msg in msgs:
-                    warnings.warn(msg, stacklevel=2)
+            msg = self.range_report(ub, m.name)
+            flags.append(msg is not None)
+            if warn and msg:
+                warnings.warn(msg, stacklevel=2)
         if y0 is not None:
             y0 = np.asarray(y0, dtype=float)
             y0 = [y0] * len(u) if y0.ndim == 1 else list(y0)
@@ -295,6 +300,7 @@ class Stepper:
         self._y0 = y0
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
+        self._bound = rom.divergence_bound()
         self.k = -1
 
     def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
@@ -328,6 +334,11 @@ class Stepper:
             x = torch.cat([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
             self._u_hist = torch.cat([us[None], self._u_hist[:-1]])
         y = net(x[None])[0]
+        if not bool(torch.isfinite(y).all()) or float(y.abs().max()) > self._bound:
+            # the same guard as ROM.predict: a simulator must not fly on runaway loads
+            raise PredictionDiverged(
+                f"prediction diverged at step {self.k} (t = {self.k * rom.dt_s:.4g} s): the free run left "
+                f"{self._bound:g} standard deviations of the training loads")
         self._y_hist = torch.cat([y[None], self._y_hist[:-1]])
         return rom.y_norm.inverse(y.cpu().numpy())
 

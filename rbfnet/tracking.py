@@ -97,6 +97,10 @@ class Run:
                     f"pass --resume to continue it or choose another --out"
                 )
         self.path.mkdir(parents=True, exist_ok=True)
+        if resume:
+            # temp files of atomic writes that a killed run could not finish (rbfnet.atomic)
+            for stale in self.path.rglob(".*.tmp"):
+                stale.unlink(missing_ok=True)
         self.quiet: bool = (not _stderr_is_tty()) if quiet is None else bool(quiet)
         self.tensorboard: bool = bool(tensorboard)
         self._closed = False

@@ -8,14 +8,13 @@ there is one), exit code 2, no traceback, and nothing written.
 
 from __future__ import annotations
 
-import io
-import pickle
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 import yaml
@@ -165,3 +164,178 @@ def test_every_command_refuses_the_case_with_one_line(case, ckpt, tmp_path, caps
         new = {p for p in _files(tmp_path) - before if "cache" not in p.parts}
         assert not new, f"{where}: left files behind: {sorted(new)}"
         assert not (tmp_path / "input" / "PWNED").exists(), f"{where}: the checkpoint's code ran"
+
+
+# -- random corruptions of the CSV reader (hypothesis) ----------------------------------------------
+
+def _good_text() -> str:
+    t = np.arange(30) * 2e-3
+    th = 3.0 * np.sin(2 * np.pi * 2 * t)
+    rows = "".join(f"{a:.4f},{b:.6f},0,{0.11 * b:.6f},{-0.002 * b:.6f}\n" for a, b in zip(t, th))
+    return "# mach = 0.3\n# chord_m = 1\nt_s,theta_deg,h_m,CN,Cm\n" + rows
+
+
+GOOD_TEXT = _good_text()
+_PIECES = st.sampled_from([",", "\n", "nan", "inf", "-", "e", "E+400", "#", "=", " ", "\t", "\r", '"', "0", "9.5",
+                           "1e-300", "x", "CN", "t_s", "\x00", "é", ",,", "\n\n", "theta_deg", "# mach = 2"])
+_EDIT = st.tuples(st.sampled_from(["insert", "delete", "replace_line", "duplicate_line", "drop_line", "swap_lines",
+                                   "truncate"]),
+                  st.integers(0, 10_000), st.integers(0, 10_000), _PIECES)
+
+
+def _corrupt(text: str, edits) -> str:
+    for op, i, j, piece in edits:
+        lines = text.split("\n")
+        if op == "insert":
+            k = i % (len(text) + 1)
+            text = text[:k] + piece + text[k:]
+        elif op == "delete" and text:
+            k = i % len(text)
+            text = text[:k] + text[k + 1 + j % 8:]
+        elif op == "replace_line":
+            lines[i % len(lines)] = piece
+            text = "\n".join(lines)
+        elif op == "duplicate_line":
+            k = i % len(lines)
+            text = "\n".join(lines[:k + 1] + lines[k:])
+        elif op == "drop_line":
+            del lines[i % len(lines)]
+            text = "\n".join(lines)
+        elif op == "swap_lines":
+            a, b = i % len(lines), j % len(lines)
+            lines[a], lines[b] = lines[b], lines[a]
+            text = "\n".join(lines)
+        elif op == "truncate":
+            text = text[: i % (len(text) + 1)]
+    return text
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(_EDIT, min_size=1, max_size=4), kind=st.sampled_from(["loads", "motion"]))
+def test_random_corruptions_load_correctly_or_raise_data_error(tmp_path, edits, kind):
+    p = tmp_path / "fuzz.csv"
+    p.write_bytes(_corrupt(GOOD_TEXT, edits).encode("utf-8", "surrogatepass"))
+    try:
+        h = hf.read(p, kind=kind)
+    except hf.DataError as exc:
+        assert str(p) in str(exc) and "\n" not in str(exc)
+        return
+    # what loads is a valid history: strictly increasing, uniform time, finite numbers
+    t = h.frame["t_s"].to_numpy(float)
+    assert len(t) >= 3 and np.all(np.diff(t) > 0)
+    assert np.allclose(np.diff(t), np.diff(t).mean(), rtol=1e-3, atol=1e-9)
+    assert np.isfinite(h.frame.select_dtypes("number").to_numpy()).all()
+    if kind == "loads":
+        assert {"CN", "Cm"} <= set(h.frame.columns)
+
+
+# -- untrusted checkpoints -------------------------------------------------------------------------
+
+def test_a_checkpoint_that_would_run_code_is_refused_without_running_it(ckpt, tmp_path):
+    marker = tmp_path / "PWNED"
+    evil = _make_checkpoint("pickle-code", ckpt, tmp_path)
+    # the payload is real: an unguarded torch.load runs it
+    torch.load(evil, weights_only=False)
+    assert marker.exists()
+    marker.unlink()
+    with pytest.raises(checkpoint.CheckpointError, match="could run code"):
+        rbfnet.load(evil)
+    # hidden inside an otherwise valid checkpoint, too
+    d = torch.load(ckpt, weights_only=True)
+    d["config"]["note"] = _Payload(marker)
+    hidden = tmp_path / "hidden.pt"
+    torch.save(d, hidden)
+    with pytest.raises(checkpoint.CheckpointError, match=r"\(io.open\)"):
+        checkpoint.read(hidden)
+    # and from a separate process through the CLI: refused, no traceback, nothing ran
+    proc = subprocess.run([sys.executable, "-m", "rbfnet.cli", "predict", "--checkpoint", str(hidden), "--maneuver",
+                           GOOD_SPEC, "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "refused" in proc.stderr and "Traceback" not in proc.stderr
+    assert not marker.exists() and not (tmp_path / "out").exists()
+
+
+def test_the_checkpoint_loader_never_unpickles_without_weights_only(monkeypatch, ckpt):
+    calls = []
+    real = torch.load
+
+    def spy(*args, **kw):
+        calls.append(kw.get("weights_only"))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(torch, "load", spy)
+    rbfnet.load(ckpt)
+    checkpoint.read(ckpt)
+    assert calls and all(w is True for w in calls)
+
+
+# -- inputs outside the training range; diverging predictions ------------------------------------
+
+def test_inputs_beyond_the_training_range_warn_by_how_much_and_are_flagged(ckpt, tmp_path, capsys):
+    rom = rbfnet.load(ckpt)
+    lo, hi = rom.input_range["alpha_e"]
+    spec = "harmonic-pitch:amp_deg=12,freq_hz=2,duration_s=0.4"
+    with pytest.warns(UserWarning, match=r"outside the training range: alpha_e goes ([0-9.]+) deg (above|below)") as rec:
+        df = rom.predict(spec)
+    assert len(rec) == 1 and (df["out_of_range"] == 1).all()
+    # by how much: the motion's excursion beyond the range, in degrees (to the 3 digits shown)
+    u = rom.base_inputs(rom._motion(spec, rom.condition), rom.condition)[:, 0]
+    beyond = np.degrees(max(u.max() - hi, lo - u.min()))
+    shown = float(str(rec[0].message).split("alpha_e goes ")[1].split(" deg")[0])
+    assert shown == pytest.approx(beyond, rel=5e-3)
+    inside = rom.predict(GOOD_SPEC, warn=False)
+    assert (inside["out_of_range"] == 0).all()
+    rc = cli.main(["predict", "--checkpoint", str(ckpt), "--maneuver", spec, "--maneuver", GOOD_SPEC,
+                   "--out", str(tmp_path / "pred")])
+    err = capsys.readouterr().err
+    assert rc == 0 and err.count("warning:") == 1 and "outside the training range" in err
+    flags = sorted(pd.read_csv(p, comment="#")["out_of_range"].max() for p in (tmp_path / "pred").glob("*.csv"))
+    assert flags == [0, 1]
+
+
+def _diverging(ckpt: Path, tmp_path: Path) -> Path:
+    """The tiny ROM with its linear term scaled until the recursion is unstable."""
+    d = torch.load(ckpt, weights_only=True)
+    d["net"]["state"]["lin.weight"] = d["net"]["state"]["lin.weight"] * 40.0
+    p = tmp_path / "unstable.pt"
+    torch.save(d, p)
+    return p
+
+
+def test_a_diverging_prediction_is_stopped_and_reported_not_returned(ckpt, tmp_path, capsys):
+    bad = _diverging(ckpt, tmp_path)
+    with pytest.raises(rbfnet.rom.PredictionDiverged, match=r"diverged at step \d+ \(t = "):
+        rbfnet.load(bad).predict(GOOD_SPEC, warn=False)
+    rc = cli.main(["predict", "--checkpoint", str(bad), "--maneuver", GOOD_SPEC, "--out", str(tmp_path / "pred")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "prediction diverged" in err[0]
+    assert not (tmp_path / "pred").exists()
+    # the stepper (a simulator's interface) stops too, at the same step
+    st = rbfnet.load(bad).stepper()
+    with pytest.raises(rbfnet.rom.PredictionDiverged):
+        for _ in range(1000):
+            st.step(0.05, 0.0)
+
+
+# -- nothing written outside what the user named -----------------------------------------------------
+
+def test_commands_write_only_inside_their_out_folders(ckpt, tmp_path, monkeypatch, capsys):
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    cfg = tmp_path / "run.yaml"
+    c = _tiny_cfg(tmp_path, [{"model": "indicial", "maneuvers": ["chirp-pitch:amp_deg=3,f0_hz=1,f1_hz=5,duration_s=0.4"]}])
+    del c["data"]["cache_dir"]  # the default: the run folder's own cache
+    cfg.write_text(yaml.safe_dump(c))
+    outs = {"simulate": tmp_path / "sim", "train": tmp_path / "run", "predict": tmp_path / "pred", "evaluate": tmp_path / "ev"}
+    before = _files(tmp_path)
+    assert cli.main(["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", GOOD_SPEC, "--out", str(outs["simulate"]),
+                     "--quiet"]) == 0
+    assert cli.main(["train", "--config", str(cfg), "--out", str(outs["train"]), "--quiet"]) == 0
+    assert cli.main(["predict", "--checkpoint", str(ckpt), "--maneuver", GOOD_SPEC, "--out", str(outs["predict"]), "--quiet"]) == 0
+    assert cli.main(["evaluate", "--checkpoint", str(outs["train"] / "best.pt"), "--data", str(outs["simulate"]),
+                     "--out", str(outs["evaluate"]), "--quiet"]) == 0
+    capsys.readouterr()
+    new = _files(tmp_path) - before
+    assert new and all(any(o in p.parents for o in outs.values()) for p in new), sorted(new)
+    assert not any(work.iterdir())
+    assert (outs["train"] / "cache").is_dir()

@@ -26,7 +26,7 @@ import difflib
 
 from .beddoes import BeddoesLeishman
 from .indicial import Indicial
-from .model import AeroModel, Loads, START_MODES
+from .model import START_MODES, AeroModel, Loads
 from .quasisteady import QuasiSteady
 from .theodorsen import Theodorsen
 

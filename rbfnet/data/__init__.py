@@ -4,6 +4,14 @@
 - :mod:`rbfnet.data.mcalister`: McAlister et al. (1982) NACA 0012 dynamic-stall frames.
 """
 
-from .history import DataError, History, from_simulation, read, read_dataset, write, write_many
+from .history import (
+    DataError,
+    History,
+    from_simulation,
+    read,
+    read_dataset,
+    write,
+    write_many,
+)
 
 __all__ = ["DataError", "History", "read", "read_dataset", "write", "write_many", "from_simulation"]

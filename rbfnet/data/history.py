@@ -311,10 +311,10 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
     dt = np.diff(t)
     if (dt == 0).any():
         i = int(np.nonzero(dt == 0)[0][0]) + 1
-        raise DataError(path, f"duplicate time {t[i]!r}", "t_s", int(line_of[i]))
+        raise DataError(path, f"duplicate time {float(t[i]):g} s", "t_s", int(line_of[i]))
     if (dt < 0).any():
         i = int(np.nonzero(dt < 0)[0][0]) + 1
-        raise DataError(path, f"time decreases ({t[i - 1]!r} -> {t[i]!r}); time must increase strictly", "t_s", int(line_of[i]))
+        raise DataError(path, f"time decreases ({float(t[i - 1]):g} s -> {float(t[i]):g} s); time must increase strictly", "t_s", int(line_of[i]))
     step = float(np.median(dt))
     off = np.abs(dt - step) > STEP_TOLERANCE * step + 1e-12
     if off.any() and resample_dt is None:

@@ -282,6 +282,24 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from . import export
+
+    rom = _load_rom(args.checkpoint)
+    out = Path(args.out)
+    if args.format == "torchscript":
+        paths = [export.to_torchscript(rom, out)]
+    else:
+        try:
+            paths = list(export.to_onnx(rom, out))
+        except ImportError as exc:
+            raise UsageError(str(exc)) from None
+    if not args.quiet:
+        print(f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
+              f"one step = {rom.dt_s:g} s; {export.STATE_DOC})")
+    return 0
+
+
 # ----------------------------------------------------------------------------------------------
 # entry point
 # ----------------------------------------------------------------------------------------------
@@ -373,6 +391,20 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true")
     ev.add_argument("--debug", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
+
+    ex = sub.add_parser("export", help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
+                        description="Export a trained ROM as a module with start(motion) and forward(motion, state) "
+                        "(see rbfnet.export). ONNX writes FILE (the step) and FILE.start.onnx (the steady start).",
+                        formatter_class=argparse.RawDescriptionHelpFormatter,
+                        epilog="examples:\n  rbfnet export --checkpoint runs/quickstart/best.pt --format torchscript --out rom.ts\n"
+                        "  rbfnet export --checkpoint runs/quickstart/best.pt --format onnx --out rom.onnx   # pip install 'rbfnet[onnx]'\n"
+                        "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n")
+    ex.add_argument("--checkpoint", required=True, metavar="CKPT")
+    ex.add_argument("--format", choices=("torchscript", "onnx"), default="torchscript")
+    ex.add_argument("--out", required=True, metavar="FILE")
+    ex.add_argument("--quiet", action="store_true")
+    ex.add_argument("--debug", action="store_true")
+    ex.set_defaults(func=cmd_export)
     return p
 
 

@@ -765,11 +765,14 @@ def parse_list(items, condition: Condition | None = None, where: str = "maneuver
     """Named maneuvers from a list (e.g. a YAML file's content).
 
     Each item is a spec string, a mapping ``{name: ..., spec: ...}``, or a mapping with ``kind`` and
-    keys; a mapping ``{name: spec, ...}`` is accepted too. Unnamed maneuvers are named ``NN_kind``.
+    keys; a mapping ``{name: spec, ...}`` is accepted too, and so is a maneuver file's
+    ``{maneuvers: [...]}``. Unnamed maneuvers are named ``NN_kind``.
 
     Raises:
         ManeuverError: naming ``where`` and the item index for anything malformed or duplicated.
     """
+    if isinstance(items, Mapping) and set(items) == {"maneuvers"}:  # a maneuver file's top level
+        items = items["maneuvers"]
     if isinstance(items, Mapping) and "kind" not in items and "spec" not in items:
         items = [{"name": k, "spec": v} for k, v in items.items()]
     if isinstance(items, (str, Mapping)):

@@ -242,6 +242,10 @@ class NARX(nn.Module):
                 y_hist = np.concatenate([y_next, y_hist[:, :-p]], axis=1)
         return out[:, n - 1:]
 
+    def numpy_map(self) -> "NumpyMap":
+        """The one-step map as float64 NumPy arrays (for step-by-step inference; see NumpyMap)."""
+        return NumpyMap(self)
+
     def one_step(self, y: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Teacher-forced predictions (B, T - n, p) of y[:, n:] from the true lags."""
         x, _ = regressors(y, u, self.n_lags, self.lead)
@@ -263,4 +267,34 @@ class NARX(nn.Module):
             if float((y_new - y).abs().max()) < tol:
                 return y_new
             y = y_new
+        return y
+
+
+class NumpyMap:
+    """The one-step map ``y = W^T phi(x_rbf) + b + L x`` of a :class:`NARX` in float64 NumPy.
+
+    A copy of the weights at construction. One call on a (D,) regressor costs a few microseconds,
+    where the torch module pays its dispatch overhead on every small op: what a simulator calling
+    the ROM once per step needs.
+    """
+
+    def __init__(self, net: NARX):
+        def arr(t: torch.Tensor) -> np.ndarray:
+            return t.detach().cpu().double().numpy().copy()
+
+        self.centers = arr(net.rbf.centers)                    # (K, D_rbf)
+        self.inv2 = np.exp(-2.0 * arr(net.rbf.log_beta))       # (K, 1 | D_rbf): 1 / beta^2
+        self.w_head = arr(net.head.weight).T                   # (K, p)
+        self.bias = arr(net.head.bias)                         # (p,)
+        self.w_lin = arr(net.lin.weight) if net.lin is not None else None  # (p, D)
+        self.ny, self.ry, self.ru = net.n_lags * net.n_out, net._ry, net._ru
+        self.full = net.rbf_lags == net.n_lags
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """(D,) regressor (standardised) -> (p,) next outputs (standardised)."""
+        xr = x if self.full else np.concatenate([x[: self.ry], x[self.ny: self.ny + self.ru]])
+        d = ((xr - self.centers) ** 2 * self.inv2).sum(-1)     # (K,) squared scaled distances
+        y = np.exp(-d) @ self.w_head + self.bias
+        if self.w_lin is not None:
+            y = y + self.w_lin @ x
         return y

@@ -291,54 +291,75 @@ class Stepper:
     new instant; it returns the loads there. Equals :meth:`ROM.predict` on the same motion.
 
     The first call sets the lag buffers to steady flow at that motion state, with loads ``y0``
-    ((p,) physical) or the map's fixed point, and returns the loads there.
+    ((p,) physical) or the map's fixed point, and returns the loads there. Runs in float64 NumPy
+    (:class:`rbfnet.narx.NumpyMap`): tens of microseconds a step, for use inside a simulator loop.
     """
 
     def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None):
         self.rom, self.condition = rom, condition
         self.low = Stepper(rom.secondary, condition) if rom.fused else None
         self._y0 = y0
+        self._map = rom.net.numpy_map()
+        self._n, self._p, self._lead = rom.net.n_lags, rom.net.n_out, rom.net.lead
+        self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std
+        self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std
+        self._formula = inp.INPUT_SETS[rom.inputs][1]
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
         self._bound = rom.divergence_bound()
         self.k = -1
 
     def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
-        one = mv.Motion(*(np.array([float(v)]) for v in (0.0, theta, theta_dot, theta_ddot, h, h_dot, h_ddot)))
-        return self.rom.base_inputs(one, self.condition)[0]
+        """(m0,) physical inputs of one motion state: the input set's own formula on scalars."""
+        state = _MotionState(float(theta), float(theta_dot), float(h), float(h_dot), float(theta_ddot), float(h_ddot))
+        u = np.asarray(self._formula(state, self.condition), dtype=float)
+        return np.append(u, self.condition.mach) if self.rom.with_mach else u
 
-    @torch.no_grad()
     def step(self, theta: float, theta_dot: float, h: float = 0.0, h_dot: float = 0.0,
              theta_ddot: float = 0.0, h_ddot: float = 0.0) -> np.ndarray:
-        """Loads (p,) at the new instant from the motion there (SI units, radians)."""
-        rom, net = self.rom, self.rom.net
+        """Loads (p,) at the new instant from the motion there (SI units, radians).
+
+        Raises:
+            PredictionDiverged: the loads left the training-derived bound (or are not finite).
+        """
         u = self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
         if self.low is not None:
             u = np.concatenate([u, self.low.step(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)])
-        us = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype, device=rom.device)
-        n, lead = net.n_lags, net.lead
+        us = (u - self._u_mean) / self._u_std
+        n, lead = self._n, self._lead
         self.k += 1
         if self._u_hist is None:
-            self._u_hist = us.expand(n + lead, -1).clone()
+            self._u_hist = np.tile(us, (n + lead, 1))
             if self._y0 is None:
-                y0 = net.steady_state(us[None])[0]
+                u0 = torch.as_tensor(us[None], dtype=self.rom.dtype, device=self.rom.device)
+                y0 = self.rom.net.steady_state(u0)[0].detach().cpu().double().numpy()
             else:
-                y0 = torch.as_tensor(rom.y_norm(np.asarray(self._y0, dtype=float)), dtype=rom.dtype, device=rom.device)
-            self._y_hist = y0.expand(n, -1).clone()
-            return rom.y_norm.inverse(self._y_hist[0].cpu().numpy())
+                y0 = (np.asarray(self._y0, dtype=float) - self._y_mean) / self._y_std
+            self._y_hist = np.tile(y0, (n, 1))
+            return self._y_hist[0] * self._y_std + self._y_mean
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
         if lead == 1:
-            self._u_hist = torch.cat([us[None], self._u_hist[:-1]])
-            x = torch.cat([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
+            self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
+            x = np.concatenate([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
         else:
-            x = torch.cat([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
-            self._u_hist = torch.cat([us[None], self._u_hist[:-1]])
-        y = net(x[None])[0]
-        if not bool(torch.isfinite(y).all()) or float(y.abs().max()) > self._bound:
+            x = np.concatenate([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
+            self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
+        y = self._map(x)
+        if not np.isfinite(y).all() or np.abs(y).max() > self._bound:
             # the same guard as ROM.predict: a simulator must not fly on runaway loads
             raise PredictionDiverged(
-                f"prediction diverged at step {self.k} (t = {self.k * rom.dt_s:.4g} s): the free run left "
+                f"prediction diverged at step {self.k} (t = {self.k * self.rom.dt_s:.4g} s): the free run left "
                 f"{self._bound:g} standard deviations of the training loads")
-        self._y_hist = torch.cat([y[None], self._y_hist[:-1]])
-        return rom.y_norm.inverse(y.cpu().numpy())
+        self._y_hist = np.concatenate([y[None], self._y_hist[:-1]])
+        return y * self._y_std + self._y_mean
 
+
+class _MotionState:
+    """One instant of a motion, with the attribute names of :class:`rbfnet.maneuvers.Motion`, so
+    that the input sets' formulas apply to it unchanged."""
+
+    __slots__ = ("theta", "theta_dot", "h", "h_dot", "theta_ddot", "h_ddot")
+
+    def __init__(self, theta: float, theta_dot: float, h: float, h_dot: float, theta_ddot: float, h_ddot: float):
+        self.theta, self.theta_dot, self.h, self.h_dot = theta, theta_dot, h, h_dot
+        self.theta_ddot, self.h_ddot = theta_ddot, h_ddot

@@ -1,0 +1,249 @@
+"""Export a trained ROM for simulators: its one-step map and lag buffer as TorchScript or ONNX.
+
+A flight simulator calls the ROM once per ROM time step with the motion state at the new instant
+and keeps the ROM's memory (the lag buffers) as one state vector of its own. The exported module
+has two methods, both in physical units on the way in and out:
+
+* ``start(motion) -> (loads, state)``: steady flow at the initial motion state (the lag buffers
+  filled with it and with the map's fixed point, as :class:`rbfnet.rom.Stepper` does), or
+  ``start_from(motion, loads)`` with known trim loads (TorchScript only);
+* ``forward(motion, state) -> (loads, state)``: one step.
+
+``motion`` is (B, 6): theta (rad), theta_dot (rad/s), h (m), h_dot (m/s), theta_ddot (rad/s^2),
+h_ddot (m/s^2) at the new instant; ``loads`` is (B, p) in the ROM's outputs (CN, Cm). ``state``
+is (B, S) and opaque to the caller; its layout, for a plain ROM, is
+
+    state = [ y[k-1], ..., y[k-n]  (n p values, standardised, newest first),
+              u[k-1+lead], ..., u[k-n]  ((n + lead) m values, standardised, newest first) ]
+
+and a fused ROM appends its secondary ROM's state behind its own. A free run through ``start``
+then ``forward`` once per step equals :meth:`rbfnet.rom.ROM.predict` from steady flow.
+
+TorchScript (``torch.jit.script``) keeps both methods in one file. ONNX has one graph per file:
+``to_onnx`` writes ``NAME.onnx`` (the step) and ``NAME.start.onnx`` (the steady start, a fixed
+number of fixed-point iterations unrolled). Neither export checks for divergence: the caller
+should stop when the loads stop being finite or leave the training range (``ROM.divergence_bound``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import torch
+from torch import nn
+
+from .rom import ROM
+
+__all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "STATE_DOC"]
+
+STATE_DOC = "motion (B, 6): theta rad, theta_dot rad/s, h m, h_dot m/s, theta_ddot rad/s^2, h_ddot m/s^2"
+
+_INPUT_CODES = {"effective": 0, "paper": 1}
+
+
+class StepModule(nn.Module):
+    """The ROM's step with explicit state (see the module docstring); scriptable and ONNX-exportable.
+
+    Args:
+        rom: a trained ROM (plain or fused); its network is copied.
+        start_iterations: fixed-point iterations of the steady start (the loaded ROM stops at a
+            1e-10 change; a stable map converges geometrically, 200 is ample at the paper's step).
+    """
+
+    def __init__(self, rom: ROM, start_iterations: int = 200):
+        super().__init__()
+        import copy
+
+        net = copy.deepcopy(rom.net).cpu()
+        net.requires_grad_(False)  # inference only
+        self.net = net
+        dt = net.head.weight.dtype
+        self.n, self.p, self.lead, self.m = net.n_lags, net.n_out, net.lead, net.n_in
+        self.iterations = int(start_iterations)
+        c = rom.condition
+        self.V, self.chord, self.pivot, self.mach = c.velocity_mps, c.chord_m, c.pivot_xc, c.mach
+        self.code = _INPUT_CODES[rom.inputs]
+        self.with_mach = bool(rom.with_mach)
+        self.register_buffer("u_mean", torch.tensor(rom.u_norm.mean, dtype=dt))
+        self.register_buffer("u_std", torch.tensor(rom.u_norm.std, dtype=dt))
+        self.register_buffer("y_mean", torch.tensor(rom.y_norm.mean, dtype=dt))
+        self.register_buffer("y_std", torch.tensor(rom.y_norm.std, dtype=dt))
+        self.fused = rom.secondary is not None
+        # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in
+        self.low = StepModule(rom.secondary, start_iterations) if self.fused else _NoSecondary()
+        self.own = self.n * self.p + (self.n + self.lead) * self.m
+        self.state_size = self.own + (self.low.state_size if self.fused else 0)
+
+    def _base(self, motion: torch.Tensor) -> torch.Tensor:
+        """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch)."""
+        th, thd, h, hd, thdd, hdd = (motion[:, i] for i in range(6))
+        V, ch = self.V, self.chord
+        if self.code == 0:
+            r = hd / V
+            lever = ch * (0.25 - self.pivot) / V
+            alpha = th - _atan(r) + thd * lever
+            alpha_dot = thd - (hdd / V) / (1.0 + r * r) + thdd * lever
+            u = torch.stack([alpha, alpha_dot * ch / (2 * V), thd * ch / (2 * V)], dim=-1)
+        else:
+            u = torch.stack([th, thd * ch / (2 * V), h / ch, hd / V], dim=-1)
+        if self.with_mach:
+            u = torch.cat([u, torch.full_like(u[:, :1], self.mach)], dim=-1)
+        return u
+
+    def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor) -> torch.Tensor:
+        u = self._base(motion)
+        if self.fused:
+            u = torch.cat([u, low_y], dim=-1)
+        return (u - self.u_mean) / self.u_std
+
+    @torch.jit.export
+    def start(self, motion: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Steady flow at ``motion`` (B, 6), loads at the map's fixed point: loads (B, p), state (B, S)."""
+        return self._start(motion, None)
+
+    @torch.jit.export
+    def start_from(self, motion: torch.Tensor, loads: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Steady flow at ``motion`` (B, 6) with known initial (trim) loads (B, p), as ``y0`` of
+        :meth:`rbfnet.rom.ROM.predict`: loads (B, p), state (B, S)."""
+        return self._start(motion, loads)
+
+    def _start(self, motion: torch.Tensor, loads: Optional[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        B = motion.shape[0]
+        low_state = motion.new_zeros(B, 0)
+        low_y = motion.new_zeros(B, 0)
+        if self.fused:
+            low_y, low_state = self.low.start(motion)
+        us = self._inputs(motion, low_y)                      # (B, m)
+        u_hist = us.repeat(1, self.n + self.lead)             # (B, (n + lead) m), all u[0]
+        if loads is None:
+            y = motion.new_zeros(B, self.p)
+            for _ in range(self.iterations):                  # fixed point y* = step([y*...], [u0...])
+                y = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1))
+        else:
+            y = (loads - self.y_mean) / self.y_std
+        state = torch.cat([y.repeat(1, self.n), u_hist, low_state], dim=-1)
+        return y * self.y_std + self.y_mean, state
+
+    def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
+        ny = self.n * self.p
+        y_hist = state[:, :ny]                                # y[k-1], ..., y[k-n]
+        u_hist = state[:, ny: self.own]                       # u[k-1+lead], ..., u[k-n]
+        low_state = state[:, self.own:]
+        low_y = motion.new_zeros(motion.shape[0], 0)
+        if self.fused:
+            low_y, low_state = self.low.forward(motion, low_state)
+        us = self._inputs(motion, low_y)
+        if self.lead == 1:
+            # x_k sees u[k] (the new input) .. u[k-n]: shift it in first
+            u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
+            y = self.net(torch.cat([y_hist, u_hist], dim=-1))
+        else:
+            y = self.net(torch.cat([y_hist, u_hist], dim=-1))
+            u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
+        y_hist = torch.cat([y, y_hist[:, : -self.p]], dim=-1)
+        return y * self.y_std + self.y_mean, torch.cat([y_hist, u_hist, low_state], dim=-1)
+
+
+def _atan(x: torch.Tensor) -> torch.Tensor:
+    """atan from +, *, / and sqrt only (ONNX Runtime has no float64 Atan): three argument halvings,
+    atan(x) = 2 atan(x / (1 + sqrt(1 + x^2))), bring |z| below tan(pi/16 / 2) ~ 0.0985 for any x;
+    the odd Taylor series to z^19 is then exact to ~1e-21."""
+    z = x
+    for _ in range(3):
+        z = z / (1.0 + torch.sqrt(1.0 + z * z))
+    z2 = z * z
+    s = torch.zeros_like(z)
+    for j in range(9, -1, -1):  # Horner: sum_j (-1)^j z^(2j+1) / (2j+1)
+        s = s * z2 + ((-1.0) ** j) / (2 * j + 1)
+    return 8.0 * z * s
+
+
+class _NoSecondary(nn.Module):
+    """Stand-in for the secondary of a plain ROM (never called)."""
+
+    state_size: int = 0
+
+    @torch.jit.export
+    def start(self, motion: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return motion.new_zeros(motion.shape[0], 0), motion.new_zeros(motion.shape[0], 0)
+
+    def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return motion.new_zeros(motion.shape[0], 0), state
+
+
+class _Start(nn.Module):
+    """``StepModule.start`` as a forward method (one ONNX graph per method)."""
+
+    def __init__(self, inner: StepModule):
+        super().__init__()
+        self.inner = inner
+
+    def forward(self, motion: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.inner.start(motion)
+
+
+def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
+    return {"rbfnet_outputs": ",".join(rom.outputs), "rbfnet_dt_s": repr(rom.dt_s),
+            "rbfnet_state_size": str(module.state_size), "rbfnet_motion": STATE_DOC}
+
+
+def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 200) -> Path:
+    """Write ``rom`` as a TorchScript module (``torch.jit.load(path)``; methods ``start`` and
+    ``forward``); the time step and outputs ride along as extra files. Written atomically."""
+    from .atomic import replace
+
+    module = torch.jit.script(StepModule(rom, start_iterations).eval())
+    extra = {k: v.encode() for k, v in _metadata(rom, module).items()}
+    return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)
+
+
+def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 200, opset: int = 17) -> tuple[Path, Path]:
+    """Write the step as ``path`` and the steady start as ``path`` with ``.start.onnx``; batch
+    size is dynamic. Needs the ``onnx`` extra (``pip install rbfnet[onnx]``)."""
+    try:
+        import onnx  # noqa: F401
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("ONNX export needs the onnx package: pip install 'rbfnet[onnx]'") from None
+    path = Path(path)
+    start_path = path.with_name(path.name.removesuffix(".onnx") + ".start.onnx")
+    module = StepModule(rom, start_iterations).eval()
+    dt = module.y_mean.dtype
+    motion = torch.zeros(2, 6, dtype=dt)
+    state = torch.zeros(2, module.state_size, dtype=dt)
+
+    batch = {0: "batch"}
+    _export(module, (motion, state), path, ["motion", "state"], ["loads", "next_state"],
+            {"motion": batch, "state": batch, "loads": batch, "next_state": batch}, opset, _metadata(rom, module))
+    # scripted, so that the fixed-point loop becomes one ONNX Loop instead of being unrolled
+    _export(torch.jit.script(_Start(module)), (motion,), start_path, ["motion"], ["loads", "state"],
+            {"motion": batch, "loads": batch, "state": batch}, opset, _metadata(rom, module))
+    return path, start_path
+
+
+def _export(module, args, path: Path, names_in, names_out, axes, opset: int, meta: dict) -> None:
+    import io
+    import warnings
+
+    import onnx
+
+    from .atomic import write_bytes
+
+    buf = io.BytesIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # tracer notes on the unrolled start loop
+        torch.onnx.export(module, args, buf, input_names=names_in, output_names=names_out, dynamic_axes=axes,
+                          opset_version=opset, dynamo=False)
+    model = onnx.load_from_string(buf.getvalue())
+    for k, v in meta.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = k, v
+    write_bytes(path, model.SerializeToString())
+
+
+def motion_row(theta: float, theta_dot: float, h: float = 0.0, h_dot: float = 0.0, theta_ddot: float = 0.0,
+               h_ddot: float = 0.0, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+    """One motion state as the (1, 6) tensor the exported modules take (SI units, radians)."""
+    return torch.tensor([[theta, theta_dot, h, h_dot, theta_ddot, h_ddot]], dtype=dtype)
+

@@ -1,0 +1,122 @@
+"""Exports for simulators (issue 7): a free run through the TorchScript and the ONNX export, one
+``forward`` call per ROM step after ``start``, equals the PyTorch rollout (ROM.predict) to 1e-6,
+for a plain ROM, a ROM with the paper's inputs, Mach and no lead, and a fused ROM."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from rbfnet import cli, export, training
+from rbfnet import maneuvers as mv
+
+SPECS = ["harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=3,duration_s=0.3",
+         "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3+harmonic-plunge:amp_m=0.05,freq_hz=4,duration_s=0.3"]
+TRAIN = [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6",
+                                              "chirp-plunge:amp_m=0.1,f0_hz=1,f1_hz=6,duration_s=0.6"]}]
+VAL = [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]
+
+
+def _cfg(tmp, model: dict, secondary=None, level="indicial") -> dict:
+    train = [{**TRAIN[0], "model": level}]
+    val = [{**VAL[0], "model": level}]
+    return training.cfgmod.resolve({
+        "name": "x", "data": {"dt_s": 2e-3, "cache_dir": str(tmp / "cache"), "train": train, "validation": val},
+        "model": {"n_lags": 3, "n_centers": 6, **model},
+        "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
+        "fusion": {"secondary": secondary},
+        "tracking": {"tensorboard": False},
+    })
+
+
+@pytest.fixture(scope="module")
+def roms(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("export")
+    plain = training.train(_cfg(tmp, {}), quiet=True).rom
+    paper = training.train(_cfg(tmp, {"inputs": "paper", "with_mach": True, "lead": 0}), quiet=True).rom
+    low = {k: v for k, v in _cfg(tmp, {}).items()}
+    fused = training.train(_cfg(tmp, {}, secondary=low, level="beddoes-leishman"), quiet=True).rom
+    assert fused.secondary is not None
+    return {"plain": plain, "paper-inputs-mach-lead0": paper, "fused": fused}
+
+
+def _motions(rom):
+    """(B, T, 6) motion states and the ROM's own free runs (B, T, p)."""
+    ms = [mv.parse(s, rom.condition).sample(rom.dt_s) for s in SPECS]
+    T = min(len(m) for m in ms)
+    M = np.stack([np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)[:T] for m in ms])
+    ref = np.stack([rom.predict(s, warn=False)[list(rom.outputs)].to_numpy()[:T] for s in SPECS])
+    return M, ref
+
+
+def _free_run(start, step, M):
+    y, state = start(M[:, 0])
+    out = [y]
+    for k in range(1, M.shape[1]):
+        y, state = step(M[:, k], state)
+        out.append(y)
+    return np.stack([np.asarray(o) for o in out], axis=1)
+
+
+@pytest.mark.parametrize("name", ["plain", "paper-inputs-mach-lead0", "fused"])
+def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
+    rom = roms[name]
+    M, ref = _motions(rom)
+    path = export.to_torchscript(rom, tmp_path / "rom.ts")
+    ts = torch.jit.load(str(path))
+    Mt = torch.as_tensor(M)
+    got = _free_run(lambda m: tuple(x.detach() for x in ts.start(m)),
+                    lambda m, s: tuple(x.detach() for x in ts(m, s)), Mt)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
+    assert np.abs(got - ref).max() < 1e-8  # in float64 it is the same arithmetic
+
+
+@pytest.mark.parametrize("name", ["plain", "paper-inputs-mach-lead0", "fused"])
+def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
+    ort = pytest.importorskip("onnxruntime")
+    rom = roms[name]
+    M, ref = _motions(rom)
+    step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
+    step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
+    got = _free_run(lambda m: start.run(None, {"motion": m}),
+                    lambda m, s: step.run(None, {"motion": m, "state": s}), M)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
+    meta = step.get_modelmeta().custom_metadata_map
+    assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
+
+
+def test_state_layout_is_the_documented_lag_buffer(roms):
+    rom = roms["plain"]
+    mod = export.StepModule(rom)
+    n, p, lead, m = rom.net.n_lags, rom.net.n_out, rom.net.lead, rom.net.n_in
+    assert mod.state_size == n * p + (n + lead) * m
+    y, state = mod.start(export.motion_row(0.02, 0.0))
+    # steady start: every y lag is the fixed point, every u lag the initial input
+    y_std = state[0, : n * p].reshape(n, p)
+    assert torch.allclose(y_std, y_std[:1].expand(n, p))
+    np.testing.assert_allclose((y_std[0] * mod.y_std + mod.y_mean).numpy(), y[0].numpy(), rtol=1e-12)
+    # with known trim loads the buffers hold them instead
+    y1, state1 = mod.start_from(export.motion_row(0.02, 0.0), torch.tensor([[0.3, -0.01]], dtype=torch.float64))
+    np.testing.assert_allclose(y1[0].numpy(), [0.3, -0.01], rtol=1e-12)
+    np.testing.assert_allclose(state1[0, n * p:].numpy(), state[0, n * p:].numpy(), rtol=1e-12)
+    fused = export.StepModule(roms["fused"])
+    assert fused.state_size == fused.own + export.StepModule(roms["fused"].secondary).state_size
+
+
+def test_atan_without_atan_is_exact():
+    x = torch.cat([torch.linspace(-60, 60, 20001, dtype=torch.float64), torch.tensor([0.0, 1e-300, -1e-9, 1e9])])
+    assert (export._atan(x) - torch.atan(x)).abs().max() < 4e-15
+
+
+def test_cli_export_writes_a_loadable_module(roms, tmp_path, capsys):
+    from rbfnet import checkpoint
+
+    ck = checkpoint.save(roms["plain"], tmp_path / "best.pt")
+    assert cli.main(["export", "--checkpoint", str(ck), "--format", "torchscript", "--out", str(tmp_path / "rom.ts")]) == 0
+    assert "state of" in capsys.readouterr().out
+    ts = torch.jit.load(str(tmp_path / "rom.ts"))
+    y, _ = ts.start(export.motion_row(0.01, 0.0))
+    assert y.shape == (1, 2) and torch.isfinite(y).all()
+    assert cli.main(["export", "--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path / "x.ts")]) == 2
+    assert not (tmp_path / "x.ts").exists()

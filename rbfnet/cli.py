@@ -84,37 +84,54 @@ def _read_yaml(path: str):
         raise UsageError(yaml_message(path, exc)) from None
 
 
+def _add_condition_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mach", type=float, required=True, help="free-stream Mach number")
+    p.add_argument("--chord-m", type=float, default=1.0, help="chord (m), default 1")
+    p.add_argument("--speed-of-sound-mps", type=float, default=340.3, help="speed of sound (m/s), default 340.3")
+    p.add_argument("--pivot-xc", type=float, default=0.25, help="pitch axis, fraction of chord, default 0.25")
+    p.add_argument("--moment-ref-xc", type=float, default=0.25, help="moment reference, fraction of chord, default 0.25")
+
+
+def _condition(args):
+    from .conditions import Condition
+
+    return Condition(mach=args.mach, speed_of_sound_mps=args.speed_of_sound_mps, chord_m=args.chord_m,
+                     pivot_xc=args.pivot_xc, moment_ref_xc=args.moment_ref_xc)
+
+
+def _named_maneuvers(args, cond) -> list:
+    """(name, Maneuver) from --maneuver SPEC and --maneuvers FILE.yaml, names unique."""
+    from . import maneuvers as mv
+
+    named: list = []
+    if args.maneuver:
+        named += mv.parse_list(list(args.maneuver), cond, where="--maneuver")
+    for f in args.maneuvers or []:
+        named += mv.parse_list(_read_yaml(f), cond, where=f)
+    if not named:
+        raise UsageError("give at least one --maneuver SPEC or --maneuvers FILE.yaml")
+    _unique([n for n, _ in named], "maneuver name {!r} used twice; name them in the YAML file")
+    return named
+
+
+def _step(args, cond) -> float:
+    from .aero.model import default_step
+
+    dt = args.dt_s if args.dt_s is not None else default_step(cond)
+    if not (dt > 0 and math.isfinite(dt)):
+        raise UsageError(f"--dt-s must be positive, got {dt}")
+    return dt
+
+
 def cmd_simulate(args) -> int:
     from . import aero
-    from . import maneuvers as mv
-    from .aero.model import default_step
-    from .conditions import Condition
     from .data import history
 
     if args.model not in aero.REGISTRY:
         aero.get(args.model)  # raises with a suggestion
-    cond = Condition(
-        mach=args.mach,
-        speed_of_sound_mps=args.speed_of_sound_mps,
-        chord_m=args.chord_m,
-        pivot_xc=args.pivot_xc,
-        moment_ref_xc=args.moment_ref_xc,
-    )
-    items: list = list(args.maneuver or [])
-    named: list[tuple[str, mv.Maneuver]] = []
-    if items:
-        named += mv.parse_list(items, cond, where="--maneuver")
-    for f in args.maneuvers or []:
-        content = _read_yaml(f)
-        if isinstance(content, dict) and "maneuvers" in content:
-            content = content["maneuvers"]
-        named += mv.parse_list(content, cond, where=f)
-    if not named:
-        raise UsageError("give at least one --maneuver SPEC or --maneuvers FILE.yaml")
-    _unique([n for n, _ in named], "maneuver name {!r} used twice; name them in the YAML file")
-    dt = args.dt_s if args.dt_s is not None else default_step(cond)
-    if not (dt > 0 and math.isfinite(dt)):
-        raise UsageError(f"--dt-s must be positive, got {dt}")
+    cond = _condition(args)
+    named = _named_maneuvers(args, cond)
+    dt = _step(args, cond)
     motions = [m.sample(dt, name=n) for n, m in named]
     model = aero.get(args.model)
     # simulate everything in memory first: nothing is written unless all of it succeeds
@@ -138,6 +155,86 @@ def cmd_simulate(args) -> int:
     if not args.quiet:
         steps = sum(len(m) for m in motions)
         print(f"wrote {len(paths)} file(s) to {out} ({args.model}, M = {cond.mach:g}, dt = {dt:g} s, {steps} steps)")
+        for p in paths:
+            print(f"  {p}")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# CFD files in and out: convert, motion
+# ----------------------------------------------------------------------------------------------
+
+CONVERT_EXAMPLES = """\
+examples:
+  rbfnet convert --su2 run/history.csv --maneuver chirp-pitch:amp_deg=5,f0_hz=1,f1_hz=6,duration_s=3 \\
+      --mach 0.3 --out data/rans/chirp_pitch.csv
+  rbfnet convert --openfoam case/postProcessing/forceCoeffs --motion case/constant/motion.dat \\
+      --mach 0.3 --pitch-axis 0,0,-1 --out data/rans/pitch.csv --fidelity high
+"""
+
+MOTION_EXAMPLES = """\
+examples:
+  rbfnet motion --maneuvers configs/maneuvers/paper_training.yaml --mach 0.3 --format openfoam --out motions
+  rbfnet motion --maneuver harmonic-pitch:amp_deg=5,k=0.1,cycles=3 --mach 0.3 --dt-s 1e-4 --out motions
+"""
+
+
+def _vector3(text: str, flag: str):
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3:
+        raise UsageError(f"{flag} {text!r}: expected three numbers like 0,0,-1")
+    return v
+
+
+def cmd_convert(args) -> int:
+    from .data import history
+
+    cond = _condition(args)
+    motion = args.maneuver or args.motion
+    if bool(args.maneuver) == bool(args.motion):
+        raise UsageError("give the run's motion: --maneuver SPEC or --motion FILE (one of them)")
+    if args.su2:
+        from .data.su2 import read_history
+
+        h = read_history(args.su2, motion, cond, moment_origin=args.moment_origin, origin_xc=args.origin_xc,
+                         dt_s=args.dt_s, name=args.name, fidelity=args.fidelity)
+    else:
+        from .data.openfoam import read_force_coeffs
+
+        h = read_force_coeffs(args.openfoam, motion, cond, lift_dir=_vector3(args.lift_dir, "--lift-dir"),
+                              drag_dir=_vector3(args.drag_dir, "--drag-dir"),
+                              pitch_axis=_vector3(args.pitch_axis, "--pitch-axis"), cofr_xc=args.origin_xc,
+                              name=args.name, fidelity=args.fidelity)
+    out = Path(args.out)
+    path = history.write(out / f"{h.name}.csv" if out.is_dir() or not out.suffix else out, h)
+    if not args.quiet:
+        t = h.frame["t_s"].to_numpy()
+        print(f"wrote {path}: {len(t)} samples, t = {t[0]:g} ... {t[-1]:g} s, CN in "
+              f"[{h.frame['CN'].min():.3g}, {h.frame['CN'].max():.3g}]")
+    return 0
+
+
+def cmd_motion(args) -> int:
+    from .data import history
+    from .data.motionfile import motion_history
+    from .data.openfoam import write_tabulated6dof
+
+    cond = _condition(args)
+    named = _named_maneuvers(args, cond)
+    dt = _step(args, cond)
+    motions = [(n, m.sample(dt, name=n)) for n, m in named]  # all sampled before anything is written
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    if args.format == "csv":
+        paths = history.write_many(out, [motion_history(m, cond, n) for n, m in motions])
+    else:
+        paths = [write_tabulated6dof(out / f"{n}.dat", m, cond) for n, m in motions]
+    if not args.quiet:
+        print(f"wrote {len(paths)} motion file(s) ({args.format}, dt = {dt:g} s) to {out}")
         for p in paths:
             print(f"  {p}")
     return 0
@@ -318,6 +415,9 @@ def build_parser() -> argparse.ArgumentParser:
         "  rbfnet train --config configs/quickstart.yaml --out runs/qs\n"
         "  rbfnet predict --checkpoint runs/qs/best.pt --maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3 --out pred\n"
         "  rbfnet evaluate --checkpoint runs/qs/best.pt\n"
+        "  rbfnet motion --maneuvers configs/maneuvers/paper_training.yaml --mach 0.3 --format openfoam --out motions\n"
+        "  rbfnet convert --su2 run/history.csv --maneuver chirp-pitch:amp_deg=5,f0_hz=1,f1_hz=6,duration_s=3 --mach 0.3 --out data/rans\n"
+        "  rbfnet export --checkpoint runs/qs/best.pt --format torchscript --out rom.ts\n"
         "run 'rbfnet COMMAND --help' for a command's options.",
     )
     p.add_argument("--version", action="version", version=f"rbfnet {__version__}")
@@ -334,11 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--model", required=True, metavar="NAME", help=f"one of: {', '.join(aero.REGISTRY)}")
     s.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
     s.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
-    s.add_argument("--mach", type=float, required=True, help="free-stream Mach number")
-    s.add_argument("--chord-m", type=float, default=1.0, help="chord (m), default 1")
-    s.add_argument("--speed-of-sound-mps", type=float, default=340.3, help="speed of sound (m/s), default 340.3")
-    s.add_argument("--pivot-xc", type=float, default=0.25, help="pitch axis, fraction of chord, default 0.25")
-    s.add_argument("--moment-ref-xc", type=float, default=0.25, help="moment reference, fraction of chord, default 0.25")
+    _add_condition_args(s)
     s.add_argument("--dt-s", type=float, default=None, help="time step (s); default: 1/2/5e-j s below 0.01 c/V")
     s.add_argument("--start", choices=("steady", "impulsive"), default="steady",
                    help="steady (default): from steady flow at the initial state, no start-up transient; impulsive: "
@@ -391,6 +487,48 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true")
     ev.add_argument("--debug", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
+
+    cv = sub.add_parser("convert", help="convert SU2 or OpenFOAM force output to a time-history CSV",
+                        description="Read SU2's history.csv or OpenFOAM's forceCoeffs output (coefficient.dat / "
+                        "forceCoeffs.dat) with the run's prescribed motion, and write the project's time-history "
+                        "CSV (CN, Cm about the moving moment reference; CL, CD, CC). Frame: free stream along +x, "
+                        "lift along +y; nose-up pitch is a rotation about -z.",
+                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=CONVERT_EXAMPLES)
+    src = cv.add_mutually_exclusive_group(required=True)
+    src.add_argument("--su2", metavar="history.csv")
+    src.add_argument("--openfoam", metavar="PATH", help="coefficient.dat, forceCoeffs.dat or a postProcessing folder")
+    cv.add_argument("--maneuver", metavar="SPEC", help="the run's motion as a maneuver spec")
+    cv.add_argument("--motion", metavar="FILE", help="the run's motion: a motion CSV or a tabulated6DoFMotion table")
+    _add_condition_args(cv)
+    cv.add_argument("--moment-origin", choices=("moving", "fixed"), default="moving",
+                    help="SU2: REF_ORIGIN_MOMENT moves with the body (default) or stays at its rest position")
+    cv.add_argument("--origin-xc", type=float, default=None,
+                    help="chord fraction of SU2's moment origin / OpenFOAM's CofR at rest (default: --moment-ref-xc)")
+    cv.add_argument("--dt-s", type=float, default=None, help="SU2 time step, only when the file has no Cur_Time")
+    cv.add_argument("--lift-dir", default="0,1,0", help="OpenFOAM liftDir (default 0,1,0)")
+    cv.add_argument("--drag-dir", default="1,0,0", help="OpenFOAM dragDir (default 1,0,0)")
+    cv.add_argument("--pitch-axis", default="0,0,1", help="OpenFOAM pitchAxis (default 0,0,1; the probe used 0,0,-1)")
+    cv.add_argument("--name", help="the history's name (default: the motion's)")
+    cv.add_argument("--fidelity", help="fidelity header key (low / high for fusion; default su2 / openfoam)")
+    cv.add_argument("--out", required=True, metavar="FILE.csv|DIR")
+    cv.add_argument("--quiet", action="store_true")
+    cv.add_argument("--debug", action="store_true")
+    cv.set_defaults(func=cmd_convert)
+
+    mo = sub.add_parser("motion", help="write maneuvers as motion files for a CFD solver (CSV or OpenFOAM table)",
+                        description="Sample maneuvers and write one motion file each: the project's motion CSV (t_s, "
+                        "theta_deg, h_m and rates) or an OpenFOAM tabulated6DoFMotion table (NAME.dat; its header "
+                        "states the CofG and frame for dynamicMeshDict).",
+                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=MOTION_EXAMPLES)
+    mo.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
+    mo.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
+    _add_condition_args(mo)
+    mo.add_argument("--dt-s", type=float, default=None, help="time step (s); default: as rbfnet simulate")
+    mo.add_argument("--format", choices=("csv", "openfoam"), default="csv")
+    mo.add_argument("--out", required=True, metavar="DIR")
+    mo.add_argument("--quiet", action="store_true")
+    mo.add_argument("--debug", action="store_true")
+    mo.set_defaults(func=cmd_motion)
 
     ex = sub.add_parser("export", help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
                         description="Export a trained ROM as a module with start(motion) and forward(motion, state) "

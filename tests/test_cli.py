@@ -98,3 +98,17 @@ def test_default_dt_is_the_papers_step_at_m03():
     assert default_step(Condition(mach=0.3)) == 5e-5
     assert default_step(Condition(mach=0.3, chord_m=0.61)) == 5e-5
     assert default_step(Condition(mach=0.6)) == 2e-5
+
+
+def test_every_command_help_lists_examples(capsys):
+    commands = ["simulate", "train", "predict", "evaluate", "convert", "motion", "export"]
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    top = capsys.readouterr().out
+    for c in commands:
+        assert c in top
+        with pytest.raises(SystemExit) as e:
+            cli.main([c, "--help"])
+        text = capsys.readouterr().out
+        assert e.value.code == 0 and "examples:" in text
+        assert f"rbfnet {c}" in text.split("examples:")[1], c

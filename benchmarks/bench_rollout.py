@@ -1,0 +1,132 @@
+"""Rollout speed: free runs of a trained ROM over batches of maneuvers, against a plain loop.
+
+Batches of 1, 64 and 1024 maneuvers x 3000 steps (harmonic pitch and plunge of random amplitude and
+frequency inside the quickstart's training range). For each batch it times, best of --repeat:
+
+* ``rbfnet``: ``ROM.predict_inputs`` (the NumPy inference path, with the divergence guard on);
+* ``torch rollout``: ``NARX.rollout`` under ``torch.no_grad`` (the differentiable training path);
+* ``plain loop``: the one-step torch module called once per step, written the obvious way
+  (concatenate the lags, call the module, append), the baseline a user would write;
+
+and prints microseconds per step (wall time / steps) and maneuvers per second, with the plain
+loop's time over rbfnet's in the same run. On a GPU (``--device cuda``) the torch paths run there.
+
+    python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt] [--repeat 3] [--steps 3000]
+
+Without --checkpoint it trains a short quickstart ROM first (about 20 s). Targets on 2 CPU cores
+(issue 4): <= 10 us per step for one maneuver; 1024 x 3000 steps in <= 1.5 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import rbfnet
+from rbfnet import config, training
+from rbfnet import maneuvers as mv
+
+
+def _rom(path: str | None):
+    if path:
+        return rbfnet.load(path)
+    root = Path(__file__).resolve().parents[1]
+    cfg = config.load(root / "configs" / "quickstart.yaml",
+                      ["training.phases.0.epochs=8", "training.phases.1.epochs=0", "tracking.tensorboard=false"])
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg["data"]["cache_dir"] = str(Path(tmp) / "cache")
+        return training.train(cfg, quiet=True).rom
+
+
+def _inputs(rom, batch: int, steps: int, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    out = []
+    duration = (steps - 1) * rom.dt_s
+    for b in range(batch):
+        if b % 2:
+            spec = (f"harmonic-plunge:alpha0_deg={rng.uniform(-3, 3):.2f},amp_m={rng.uniform(0.05, 0.4):.3f},"
+                    f"freq_hz={rng.uniform(1, 5):.2f},duration_s={duration:.6f}")
+        else:
+            spec = (f"harmonic-pitch:alpha0_deg={rng.uniform(-3, 3):.2f},amp_deg={rng.uniform(1, 5):.2f},"
+                    f"freq_hz={rng.uniform(0.5, 5):.2f},duration_s={duration:.6f}")
+        m = mv.parse(spec, rom.condition).sample(rom.dt_s)
+        out.append(rom.base_inputs(m, rom.condition)[:steps])
+    return out
+
+
+def _best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+@torch.no_grad()
+def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
+    """The obvious per-step loop: y[k+1] = net([y[k], ..., y[k-n+1], u[k+lead], ..., u[k-n+1]])."""
+    B, T, m = u.shape
+    n, lead = net.n_lags, net.lead
+    ys = [y0] * n                                       # steady past: n copies of y0, newest last
+    us = [u[:, 0]] * (n - 1)                            # and of u[0]
+    out = [y0]
+    for k in range(T - 1):
+        us = us + [u[:, k]]
+        u_lags = us[::-1][:n]                           # u[k], ..., u[k-n+1]
+        if lead:
+            u_lags = [u[:, k + 1]] + u_lags             # u[k+1] first
+        x = torch.cat(ys[::-1][:n] + u_lags, dim=-1)
+        y = net(x)
+        ys.append(y)
+        out.append(y)
+    return torch.stack(out, dim=1)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint")
+    ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--plain-max-batch", type=int, default=1024, help="skip the plain loop above this batch")
+    args = ap.parse_args(argv)
+    rom = _rom(args.checkpoint)
+    dev = torch.device(args.device)
+    net = rom.net.to(dev)
+    print(f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs, lead {net.lead}; "
+          f"{args.steps} steps of {rom.dt_s:g} s; torch on {dev}, {torch.get_num_threads()} threads")
+    print(f"{'batch':>6} {'path':>14} {'seconds':>9} {'us/step':>9} {'maneuvers/s':>12} {'plain/this':>10}")
+    rows = []
+    for B in args.batches:
+        u = _inputs(rom, B, args.steps)
+        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)   # (B, T, m)
+        y0 = net.steady_state(ub[:, 0])
+        times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}
+        with torch.no_grad():
+            times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)
+        if B <= args.plain_max_batch:
+            times["plain loop"] = _best(lambda: _plain_loop(net, ub, y0), max(1, args.repeat - 1))
+        for path, s in times.items():
+            ratio = times.get("plain loop", float("nan")) / s
+            print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {ratio:10.1f}")
+            rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
+    # the same free run, whichever path: a check that the timings compare like with like
+    u = _inputs(rom, 2, 300)
+    ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)
+    y0 = net.steady_state(ub[:, 0])
+    a = rom.y_norm(np.stack(rom.predict_inputs(u)))
+    b = net.rollout(ub, y0=y0).detach().cpu().numpy()
+    c = _plain_loop(net, ub, y0).cpu().numpy()
+    print(f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, plain {np.abs(a - c).max():.1e}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -25,6 +25,8 @@ def replace(path: str | os.PathLike, write: Callable[[IO], None], binary: bool =
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        # mkstemp creates the file 0600; give it the mode a plain open() would (0666 less the umask)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -41,6 +43,12 @@ def replace(path: str | os.PathLike, write: Callable[[IO], None], binary: bool =
     except OSError:  # some file systems cannot fsync a folder
         pass
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

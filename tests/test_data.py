@@ -161,3 +161,15 @@ def test_condition_from_header_defaults(tmp_path):
 
 def test_condition_from_header_matches_condition(m03):
     assert Condition(**m03.to_dict()) == m03
+
+
+def test_atomic_writes_get_the_usual_file_mode(tmp_path):
+    import os
+
+    from rbfnet import atomic
+
+    p = atomic.write_text(tmp_path / "x.txt", "hello")
+    plain = tmp_path / "y.txt"
+    plain.write_text("hello")
+    assert (p.stat().st_mode & 0o777) == (plain.stat().st_mode & 0o777)
+    assert os.access(p, os.R_OK)

@@ -142,7 +142,11 @@ class NARX(nn.Module):
             pad = u[:, :1].expand(B, n - 1, m)
             start = self.steady_state(u[:, 0]) if y0 is None else y0
             ys = start.unsqueeze(1).expand(B, n, p)
-            return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1:]
+            try:
+                return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1:]
+            except RolloutDiverged as exc:  # report the step of the caller's sequence, not of the padded one
+                k = exc.step - (n - 1)
+                raise RolloutDiverged(k, f"free run diverged at step {k} of {T}: |y| > {bound:g} or NaN") from None
         ui = self._input_part(u)  # (B, T - n, (n + lead) m)
         d_y = n * p
         ry = self._ry  # output lags the RBF sees: y_hist[:, :ry]
@@ -185,62 +189,105 @@ class NARX(nn.Module):
 
     @torch.no_grad()
     def rollout_fast(self, u: np.ndarray, y0: np.ndarray | None = None, bound: float | None = None) -> np.ndarray:
-        """The same free run as :meth:`rollout` (steady start) in float64 NumPy, for inference.
+        """The same free run as :meth:`rollout` (steady start) in float64, for inference.
 
-        Per step it does one small product per output lag block and one exp: about 10 us per step
-        for one maneuver on a CPU, where the autograd-ready torch loop pays its dispatch overhead.
+        One product ``f @ G`` gives minus every centre's squared distance and the linear term
+        together, with ``f = [y_r^2, y_hist, u_r^2, u_lags, 1]`` and ``G`` built once
+        (:meth:`_quadratic`). The inputs' share is one matrix product per block of steps; each step
+        adds the outputs' share (two small products), then one exp and one product with the head.
+        The bound is checked once per block. One maneuver runs in NumPy; a batch of
+        ``TORCH_BATCH`` or more runs the same algebra in torch (multithreaded kernels).
 
         Args:
             u: (B, T, m) standardised inputs.
             y0: (B, p) steady initial outputs, or None for the map's fixed point at u[:, 0].
             bound: as in :meth:`rollout`.
+
+        Returns:
+            (B, T, p) standardised outputs; row 0 is the steady start.
         """
         B, T, m = u.shape
         n, p = self.n_lags, self.n_out
-        u_t = torch.as_tensor(u, dtype=self.rbf.centers.dtype, device=self.rbf.centers.device)
-        start = self.steady_state(u_t[:, 0]).cpu().numpy() if y0 is None else np.asarray(y0, dtype=float)
-        u = np.concatenate([np.repeat(u[:, :1], n - 1, axis=1), u], axis=1)  # steady past
-        ui = self._input_part(torch.as_tensor(u)).numpy()  # (B, T + n - 1 - n, (n + lead) m)
-        c = self.rbf.centers.detach().cpu().double().numpy()
-        inv2 = np.exp(-2.0 * self.rbf.log_beta.detach().cpu().double().numpy())
-        ry = self._ry
-        cy, cu = c[:, :ry], c[:, ry:]
-        if self.width == "center":
-            w2y = inv2[:, 0]
-            cyw = (cy * w2y[:, None]).T  # (r p, K)
-            c2y = (cy**2).sum(-1) * w2y
-            wy = np.broadcast_to(w2y, (ry, len(w2y)))  # (r p, K): weight of y^2 per centre
-            wu, cuw, c2u = np.broadcast_to(w2y, (cu.shape[1], len(w2y))), (cu * w2y[:, None]).T, (cu**2).sum(-1) * w2y
+        dev, dt = self.rbf.centers.device, self.rbf.centers.dtype
+        u_t = torch.as_tensor(u, dtype=torch.float64)
+        if y0 is not None:
+            start = torch.as_tensor(np.asarray(y0, dtype=float))
+        elif B < TORCH_BATCH:  # the same fixed-point iteration, without torch's per-call overhead
+            start = torch.as_tensor(self.numpy_map().steady_state(u_t[:, 0].numpy()))
         else:
-            w2y, w2u = inv2[:, :ry], inv2[:, ry:]
-            cyw, c2y, wy = (cy * w2y).T, (cy**2 * w2y).sum(-1), w2y.T
-            wu, cuw, c2u = w2u.T, (cu * w2u).T, (cu**2 * w2u).sum(-1)
-        wh = self.head.weight.detach().cpu().double().numpy().T  # (K, p)
-        lw = self.lin.weight.detach().cpu().double().numpy() if self.linear else None
-        bias = self.head.bias.detach().cpu().double().numpy()
-        ly = lw[:, : n * p].T if lw is not None else None  # (n p, p)
-        steps = ui.shape[1]
-        out = np.empty((B, steps + n, p))
-        out[:, :n] = start[:, None, :]
-        y_hist = np.tile(start, (1, n))  # (B, n p), newest first
-        block = max(1, int(2**22 // max(B * len(c2y), 1)))  # bounds the (B, block, K) buffer
-        for r0 in range(0, steps, block):
-            blk = ui[:, r0: r0 + block]
-            ur = blk[..., : self._ru]
-            du = (ur * ur) @ wu - 2.0 * ur @ cuw + c2u  # input share of the distances (B, block, K)
-            base = bias + (blk @ lw[:, n * p:].T if lw is not None else np.zeros(blk.shape[:2] + (p,)))  # (B, block, p)
-            for i in range(blk.shape[1]):
-                yr = y_hist[:, :ry]
-                d = (yr * yr) @ wy - 2.0 * yr @ cyw + c2y + du[:, i]
-                y_next = np.exp(-np.maximum(d, 0.0)) @ wh + base[:, i]
-                if ly is not None:
-                    y_next += y_hist @ ly
-                r = r0 + i
-                if bound is not None and not (np.isfinite(y_next).all() and np.abs(y_next).max() <= bound):
-                    raise RolloutDiverged(r + n, f"free run diverged at step {r + n} of {steps + n}: |y| > {bound:g} or NaN")
-                out[:, r + n] = y_next
-                y_hist = np.concatenate([y_next, y_hist[:, :-p]], axis=1)
-        return out[:, n - 1:]
+            start = self.steady_state(u_t[:, 0].to(dev, dt)).cpu().double()
+        u_t = torch.cat([u_t[:, :1].expand(B, n - 1, m), u_t], dim=1)  # the steady past: n - 1 copies of u[0]
+        # windows[:, r] = u_pad[r ... r + n + lead - 1] (a view): step r + 1 predicts y[r + 1] from
+        # the input lags u[r + lead], ..., u[r - n + 1] (unpadded indices) = windows[:, r] newest first
+        lags = n + self.lead
+        windows = u_t.unfold(1, lags, 1)                              # (B, T - lead, m, n + lead)
+        S = T - 1
+        G, wh = self._quadratic()
+        use_torch = B >= TORCH_BATCH
+        if not use_torch:
+            G, wh = G.numpy(), wh.numpy()
+        xp_cat = torch.cat if use_torch else np.concatenate
+        K, ry, ru = wh.shape[0], self._ry, self._ru
+        out = torch.empty(B, S + 1, p, dtype=torch.float64) if use_torch else np.empty((B, S + 1, p))
+        out[:, 0] = start if use_torch else start.numpy()
+        y_hist = start.repeat(1, n) if use_torch else np.tile(start.numpy(), (1, n))  # (B, n p), newest first
+        ones = torch.ones(B, 1, 1, dtype=torch.float64) if use_torch else np.ones((B, 1, 1))
+        ny = n * p
+        block = max(1, min(S, int(2**23 // max(B * (K + p), 1))))              # bounds the (B, b, K + p) buffer
+        for r0 in range(0, S, block):
+            # (B, b, (n + lead) m): the input part of the regressors of steps r0 + 1 ... r0 + b
+            blk = windows[:, r0: r0 + block].flip(-1).transpose(2, 3).reshape(B, -1, lags * m)
+            if not use_torch:
+                blk = blk.numpy()
+            b = blk.shape[1]
+            f_u = xp_cat([blk[..., :ru] * blk[..., :ru], blk, ones.repeat(1, b, 1) if use_torch
+                          else np.broadcast_to(ones, (B, b, 1))], 2)            # (B, b, ru + (n + lead) m + 1)
+            if use_torch:
+                # time-major (b, B, .), the distances apart from the linear term: every step then
+                # reads and exps contiguous memory
+                f_t = f_u.transpose(0, 1)
+                z_d, z_l = f_t @ G[ry + ny:, :K], f_t @ G[ry + ny:, K:]      # (b, B, K), (b, B, p)
+                y_hist = _steps_torch(y_hist, z_d, z_l, G[:ry], G[ry: ry + ny], wh, out, r0 + 1, ry, K)
+            else:
+                z_u = f_u @ G[ry + ny:]                                          # (B, b, K + p): the inputs' share
+                y_hist = _steps_numpy(y_hist, z_u, G[:ry], G[ry: ry + ny], wh, out, r0 + 1, ry, K)
+            if bound is not None:
+                _check(out[:, r0 + 1: r0 + 1 + b], r0 + 1, T, bound)
+        return out.numpy() if use_torch else out
+
+    def _quadratic(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``G`` and the head ``wh`` (K, p) of the fast rollout, float64 on the CPU.
+
+        With s = the RBF part of the regressor, output lags y_r (ry entries) then input lags u_r (ru),
+        and w = 1 / beta^2 (per centre, or per centre and dimension)::
+
+            -d_k = -sum_j w_kj s_j^2 + 2 sum_j w_kj c_kj s_j - sum_j w_kj c_kj^2
+
+        ``G`` ((ry + n p + ru + (n + lead) m + 1), (K + p)) maps ``f = [y_r^2, y_hist, u_r^2,
+        u_lags, 1]`` to ``(-d_1, ..., -d_K, L x + b)``: y_hist and u_lags begin with y_r and u_r.
+        """
+        n, p, ry, ru = self.n_lags, self.n_out, self._ry, self._ru
+        c = self.rbf.centers.detach().cpu().double()                                  # (K, D_rbf)
+        w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf)
+        K, ny = c.shape[0], n * p
+        nu = self.dim - ny                                                            # (n + lead) m
+        lin = (self.lin.weight.detach().cpu().double() if self.lin is not None
+               else torch.zeros(p, self.dim, dtype=torch.float64))
+        G = torch.zeros(ry + ny + ru + nu + 1, K + p, dtype=torch.float64)
+        o = 0
+        G[o: o + ry, :K] = -w[:, :ry].T                                              # y_r^2
+        o += ry
+        G[o: o + ry, :K] = 2.0 * (w[:, :ry] * c[:, :ry]).T                           # y_hist (y_r first)
+        G[o: o + ny, K:] = lin[:, :ny].T
+        o += ny
+        G[o: o + ru, :K] = -w[:, ry:].T                                              # u_r^2
+        o += ru
+        G[o: o + ru, :K] = 2.0 * (w[:, ry:] * c[:, ry:]).T                           # u_lags (u_r first)
+        G[o: o + nu, K:] = lin[:, ny:].T
+        o += nu
+        G[o, :K] = -(w * c * c).sum(-1)                                              # 1
+        G[o, K:] = self.head.bias.detach().cpu().double()
+        return G, self.head.weight.detach().cpu().double().T.contiguous()
 
     def numpy_map(self) -> "NumpyMap":
         """The one-step map as float64 NumPy arrays (for step-by-step inference; see NumpyMap)."""
@@ -270,6 +317,55 @@ class NARX(nn.Module):
         return y
 
 
+TORCH_BATCH = 32  # rollout_fast: batches this large run in torch (multithreaded kernels), smaller in NumPy
+
+
+def _steps_numpy(y_hist, z_u, g_sq, g_hist, wh, out, first: int, ry: int, K: int):
+    """Steps ``first ...`` of :meth:`NARX.rollout_fast` for one block, in NumPy; returns y_hist.
+
+    Step i predicts y[first + i] from y_hist = y[first + i - 1], ..., y[first + i - n] (newest
+    first): z = y_r^2 g_sq + y_hist g_hist + z_u[:, i] = (-d_1 ... -d_K, L x + b).
+    """
+    p = wh.shape[1]
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is caught by the bound check
+        for i in range(z_u.shape[1]):
+            yr = y_hist[:, :ry]
+            z = (yr * yr) @ g_sq + y_hist @ g_hist + z_u[:, i]               # (B, K + p)
+            y = np.exp(z[:, :K]) @ wh + z[:, K:]                            # (B, p)
+            out[:, first + i] = y
+            y_hist = np.concatenate((y, y_hist[:, :-p]), axis=1)
+    return y_hist
+
+
+def _steps_torch(y_hist, z_d, z_l, g_sq, g_hist, wh, out, first: int, ry: int, K: int):
+    """The same as :func:`_steps_numpy` with torch tensors (large batches), the inputs' share
+    time-major: ``z_d`` (b, B, K) of the distances, ``z_l`` (b, B, p) of the linear term."""
+    p = wh.shape[1]
+    B = y_hist.shape[0]
+    d = torch.empty(B, K, dtype=z_d.dtype)
+    lin = torch.empty(B, p, dtype=z_d.dtype)
+    gd_sq, gd_hist, gl_hist = g_sq[:, :K].contiguous(), g_hist[:, :K].contiguous(), g_hist[:, K:].contiguous()
+    for i in range(z_d.shape[0]):
+        yr = y_hist[:, :ry]
+        torch.addmm(z_d[i], yr * yr, gd_sq, out=d)
+        d.addmm_(y_hist, gd_hist).exp_()                          # (B, K): phi = exp(-distance)
+        torch.addmm(z_l[i], y_hist, gl_hist, out=lin)             # (B, p): L x + b
+        y = torch.addmm(lin, d, wh)
+        out[:, first + i] = y
+        y_hist = torch.cat([y, y_hist[:, :-p]], dim=1)
+    return y_hist
+
+
+def _check(block, first: int, T: int, bound: float) -> None:
+    """RolloutDiverged at the first step of ``block`` (B, b, p) that is not finite or beyond ``bound``."""
+    a = np.asarray(block)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.isfinite(a) & (np.abs(a) <= bound))
+    if bad.any():
+        step = first + int(np.nonzero(bad.any(axis=(0, 2)))[0][0])
+        raise RolloutDiverged(step, f"free run diverged at step {step} of {T}: |y| > {bound:g} or NaN")
+
+
 class NumpyMap:
     """The one-step map ``y = W^T phi(x_rbf) + b + L x`` of a :class:`NARX` in float64 NumPy.
 
@@ -288,7 +384,21 @@ class NumpyMap:
         self.bias = arr(net.head.bias)                         # (p,)
         self.w_lin = arr(net.lin.weight) if net.lin is not None else None  # (p, D)
         self.ny, self.ry, self.ru = net.n_lags * net.n_out, net._ry, net._ru
+        self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
         self.full = net.rbf_lags == net.n_lags
+
+    def steady_state(self, u0: np.ndarray, iterations: int = 200, tol: float = 1e-10) -> np.ndarray:
+        """:meth:`NARX.steady_state` in NumPy: u0 (B, m) -> (B, p), the same iteration and stop."""
+        B = u0.shape[0]
+        u_part = np.tile(u0, (1, self.n_lags + self.lead))                  # (B, (n + lead) m)
+        y = np.zeros((B, self.p))
+        with np.errstate(all="ignore"):  # an unstable map runs off; the rollout's bound reports it
+            for _ in range(iterations):
+                y_new = np.stack([self(np.concatenate([np.tile(yb, self.n_lags), ub])) for yb, ub in zip(y, u_part)])
+                if not np.isfinite(y_new).all() or float(np.abs(y_new - y).max()) < tol:
+                    return y_new
+                y = y_new
+        return y
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(D,) regressor (standardised) -> (p,) next outputs (standardised)."""

@@ -331,10 +331,12 @@ class Stepper:
         if self._u_hist is None:
             self._u_hist = np.tile(us, (n + lead, 1))
             if self._y0 is None:
-                u0 = torch.as_tensor(us[None], dtype=self.rom.dtype, device=self.rom.device)
-                y0 = self.rom.net.steady_state(u0)[0].detach().cpu().double().numpy()
+                y0 = self._map.steady_state(us[None])[0]
             else:
                 y0 = (np.asarray(self._y0, dtype=float) - self._y_mean) / self._y_std
+            if not np.isfinite(y0).all():
+                raise PredictionDiverged("prediction diverged at step 0: the ROM has no finite steady state at "
+                                         "this motion state")
             self._y_hist = np.tile(y0, (n, 1))
             return self._y_hist[0] * self._y_std + self._y_mean
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
@@ -344,7 +346,8 @@ class Stepper:
         else:
             x = np.concatenate([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
             self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
-        y = self._map(x)
+        with np.errstate(all="ignore"):  # runaway loads are reported just below
+            y = self._map(x)
         if not np.isfinite(y).all() or np.abs(y).max() > self._bound:
             # the same guard as ROM.predict: a simulator must not fly on runaway loads
             raise PredictionDiverged(

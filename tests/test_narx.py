@@ -153,3 +153,28 @@ def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead, line
     np.testing.assert_allclose(fast, ref, rtol=1e-11, atol=1e-12)
     ref_fp = net.rollout(u).detach().numpy()
     np.testing.assert_allclose(net.rollout_fast(u.numpy()), ref_fp, rtol=1e-10, atol=1e-11)
+
+
+@pytest.mark.parametrize("width", ["center", "dim"])
+def test_fast_rollout_of_a_large_batch_runs_in_torch_and_equals_the_rollout(width):
+    from rbfnet import narx
+
+    net = _random_narx(width, True, 1, rbf_lags=1)
+    u = torch.randn(narx.TORCH_BATCH + 3, 30, 2)
+    ref = net.rollout(u).detach().numpy()
+    np.testing.assert_allclose(net.rollout_fast(u.numpy()), ref, rtol=1e-10, atol=1e-11)
+
+
+@pytest.mark.parametrize("batch", [1, 40])
+def test_fast_rollout_stops_at_the_first_diverging_step(batch):
+    net = _random_narx()
+    with torch.no_grad():
+        net.lin.weight.zero_()
+        net.lin.weight[:, 0] = 3.0  # y[k+1] = 3 y[k] + ...: explodes
+    u = torch.randn(batch, 200, 2)
+    y0 = np.ones((batch, 2))
+    with pytest.raises(RolloutDiverged) as fast:
+        net.rollout_fast(u.numpy(), y0, bound=1e3)
+    with pytest.raises(RolloutDiverged) as slow:
+        net.rollout(u, None, bound=1e3, y0=torch.ones(batch, 2))
+    assert fast.value.step == slow.value.step

@@ -201,6 +201,20 @@ def _parse_header(path: str, lines: list[str]) -> tuple[dict, int]:
     return meta, len(lines)
 
 
+def read_text(path: str | os.PathLike, expected: str) -> str:
+    """The text of a file, or a DataError that says why not (missing, a folder, not UTF-8)."""
+    try:
+        return Path(path).read_text()
+    except FileNotFoundError:
+        raise DataError(path, "no such file") from None
+    except IsADirectoryError:
+        raise DataError(path, f"is a folder, expected {expected}") from None
+    except UnicodeDecodeError:
+        raise DataError(path, "not a text file (could not decode as UTF-8)") from None
+    except OSError as exc:
+        raise DataError(path, f"cannot read: {exc.strerror}") from None
+
+
 def read(
     path: str | os.PathLike,
     kind: str = "loads",
@@ -219,16 +233,7 @@ def read(
     path = str(path)
     if kind not in ("loads", "motion", "any"):
         raise ValueError(f"kind must be 'loads', 'motion' or 'any', got {kind!r}")
-    try:
-        text = Path(path).read_text()
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a CSV file") from None
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file (could not decode as UTF-8)") from None
-    except OSError as exc:
-        raise DataError(path, f"cannot read: {exc.strerror}") from None
+    text = read_text(path, "a CSV file")
     lines = text.splitlines()
     meta, first = _parse_header(path, lines)
     body = [ln for ln in lines[first:]]

@@ -51,7 +51,7 @@ import numpy as np
 from ..conditions import Condition
 from ..maneuvers import Maneuver, Motion
 from .fixedaxes import body_loads, rest_point
-from .history import DataError, History, from_simulation
+from .history import DataError, History, from_simulation, read_text
 from .motionfile import MotionLike, motion_at, resolve_motion
 
 __all__ = ["read_force_coeffs", "write_tabulated6dof", "read_tabulated6dof", "FORCE_COEFF_FILES"]
@@ -60,19 +60,6 @@ __all__ = ["read_force_coeffs", "write_tabulated6dof", "read_tabulated6dof", "FO
 FORCE_COEFF_FILES = ("coefficient.dat", "forceCoeffs.dat")
 
 _HEADER_VECTORS = {"liftDir": "lift_dir", "dragDir": "drag_dir", "pitchAxis": "pitch_axis"}
-
-
-def _read_text(path: Path, what: str) -> str:
-    try:
-        return path.read_text()
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, f"is a folder, expected {what}") from None
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file (could not decode as UTF-8)") from None
-    except OSError as exc:
-        raise DataError(path, f"cannot read: {exc.strerror}") from None
 
 
 def _unit(v, what: str) -> np.ndarray:
@@ -131,7 +118,7 @@ def _parse_force_file(path: Path, blocks: list[dict], allow_empty: bool = False)
 
     ``allow_empty``: a file with a header and no rows is no error (in a folder of restarts, a run
     stopped before its first step leaves one)."""
-    text = _read_text(path, "a forceCoeffs file (coefficient.dat or forceCoeffs.dat)")
+    text = read_text(path, "a forceCoeffs file (coefficient.dat or forceCoeffs.dat)")
     lines = text.splitlines()
     if not any(ln.strip() for ln in lines):
         raise DataError(path, "empty file: no '# Time ...' column header and no data")
@@ -494,7 +481,7 @@ def read_tabulated6dof(path: str | os.PathLike, condition: Condition, *, cofg_xc
             about the pivot cannot produce (surge, or a table written for another pivot or CofG).
     """
     path = Path(path)
-    text = _read_text(path, "a tabulated6DoFMotion table")
+    text = read_text(path, "a tabulated6DoFMotion table")
     if not text.strip():
         raise DataError(path, "empty file: no table")
     toks, meta = _tokens(path, text)

@@ -36,25 +36,12 @@ import numpy as np
 
 from ..conditions import Condition
 from .fixedaxes import body_loads, body_point, rest_point
-from .history import DataError, History, from_simulation
+from .history import DataError, History, from_simulation, read_text
 from .motionfile import MotionLike, motion_at, resolve_motion
 
 __all__ = ["read_history", "MOMENT_ORIGINS"]
 
 MOMENT_ORIGINS = ("moving", "fixed")
-
-
-def _read_text(path: str) -> str:
-    try:
-        return Path(path).read_text()
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected SU2's history.csv") from None
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file (could not decode as UTF-8)") from None
-    except OSError as exc:
-        raise DataError(path, f"cannot read: {exc.strerror}") from None
 
 
 def _fields(line: str) -> list[str]:
@@ -109,7 +96,7 @@ def read_history(
     if moment_origin not in MOMENT_ORIGINS:
         raise ValueError(f"moment_origin must be one of {MOMENT_ORIGINS}, got {moment_origin!r}")
     source = resolve_motion(motion, condition)
-    text = _read_text(path)
+    text = read_text(path, "SU2's history.csv")
     lines = text.splitlines()
     numbered = [(i + 1, ln) for i, ln in enumerate(lines) if ln.strip()]
     if not numbered:

@@ -56,7 +56,8 @@ model:
   inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
                           # from pitch to plunge) | paper (Eq. 9: theta, q, h/c, h_dot/V)
   with_mach: false        # append the Mach number as an input
-  n_lags: 4               # n of Eq. (4); the paper chose 4
+  n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
+  lag_candidates: [1, 2, 3, 4, 5, 6, 7, 8]  # initial (ridge) fit has the best free-run validation score
   n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)
   width: center           # center: one width per centre | dim: one per centre and input
   linear: true            # linear term on the regressor (attached flow is mostly linear)
@@ -199,12 +200,17 @@ def _check_phases(cfg: dict, where: str) -> None:
 
 def _check_model(cfg: dict, where: str) -> None:
     m = cfg["model"]
-    for key in ("n_lags", "n_centers"):
-        if not isinstance(m[key], int) or m[key] < 1:
-            raise ConfigError(f"{where}: model.{key} must be a positive integer, got {m[key]!r}")
+    cands = m["lag_candidates"]
+    if not isinstance(cands, list) or not cands or not all(isinstance(c, int) and c >= 1 for c in cands):
+        raise ConfigError(f"{where}: model.lag_candidates must be a list of positive integers, got {cands!r}")
+    if m["n_lags"] != "auto" and (not isinstance(m["n_lags"], int) or m["n_lags"] < 1):
+        raise ConfigError(f"{where}: model.n_lags must be a positive integer or auto, got {m['n_lags']!r}")
+    if not isinstance(m["n_centers"], int) or m["n_centers"] < 1:
+        raise ConfigError(f"{where}: model.n_centers must be a positive integer, got {m['n_centers']!r}")
+    n_min = min(cands) if m["n_lags"] == "auto" else m["n_lags"]
     if m["width"] not in ("center", "dim"):
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
-    if m["rbf_lags"] is not None and (not isinstance(m["rbf_lags"], int) or not 1 <= m["rbf_lags"] <= m["n_lags"]):
+    if m["rbf_lags"] is not None and (not isinstance(m["rbf_lags"], int) or not 1 <= m["rbf_lags"] <= n_min):
         raise ConfigError(f"{where}: model.rbf_lags must be null or an integer in [1, n_lags], got {m['rbf_lags']!r}")
     if m["lead"] not in (0, 1):
         raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")

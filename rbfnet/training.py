@@ -83,7 +83,8 @@ def check_lengths(histories: list[History], model: dict, where: str) -> None:
     Raises:
         DataError: naming the history's file (or name) and its length.
     """
-    need = int(model["n_lags"]) + int(model["lead"]) + 1
+    n = max(model["lag_candidates"]) if model["n_lags"] == "auto" else int(model["n_lags"])
+    need = n + int(model["lead"]) + 1
     for h in histories:
         if len(h.frame) < need:
             from .data.history import DataError
@@ -649,6 +650,10 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
             check_lengths(hs, cfg["model"], where)
         secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
+        if cfg["model"]["n_lags"] == "auto":
+            cfg = pick_lags(cfg, train_h, val_h, run, secondary)
+            if run is not None:
+                run.write_config(cfgmod.dump(cfg))  # the run's config holds the lag order it picked
         trainer = Trainer(cfg, train_h, val_h, run, secondary)
         resume_state = None
         if resume and run is not None and run.checkpoint_path("last").is_file():
@@ -689,6 +694,27 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
     finally:
         if run is not None:
             run.close()
+
+
+def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None, secondary: ROM | None = None) -> dict:
+    """The config with ``model.n_lags`` set to the candidate whose initialised model (k-means++
+    centres, ridge head with its strength chosen on validation) has the best free-run validation
+    score. The initial fit is the cheap proxy (about a second per candidate on the quickstart);
+    ``scripts/ablation.py --only lags`` trains every candidate fully for comparison."""
+    scores = {}
+    for n in cfg["model"]["lag_candidates"]:
+        trial = copy.deepcopy(cfg)
+        trial["model"]["n_lags"] = int(n)
+        t = Trainer(trial, train_h, val_h, None, secondary)
+        t.initialise()
+        scores[int(n)] = t.best_score
+    best = min(scores, key=lambda k: (not math.isfinite(scores[k]), scores[k]))
+    out = copy.deepcopy(cfg)
+    out["model"]["n_lags"] = best
+    if run is not None:
+        run.log("lag order: auto picked n = {} (validation score of the initial fit by n: {})".format(
+            best, ", ".join(f"{n}: {v:.4g}" for n, v in scores.items())))
+    return out
 
 
 def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer) -> None:

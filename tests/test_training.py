@@ -311,3 +311,39 @@ def test_resume_continues_to_the_same_final_model(tmp_path, monkeypatch):
     again = training.train(cfg, tmp_path / "b", resume=True, quiet=True).rom
     spec = "harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.3"
     np.testing.assert_array_equal(again.predict(spec)[["CN", "Cm"]].to_numpy(), ref.predict(spec)[["CN", "Cm"]].to_numpy())
+
+
+def test_auto_lag_order_finds_the_order_of_a_known_system():
+    """Data from a known ARX of order 2: with n = 1 the initial fit cannot reproduce it, with n >= 2
+    it can (up to the ridge and the RBF units); auto must not pick 1."""
+    train = [arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
+             arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b")]
+    val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6", "v")]
+    cfg = small_cfg(model={"n_lags": "auto", "lag_candidates": [1, 2, 3], "rbf_lags": 1})
+    picked = training.pick_lags(cfg, train, val)
+    assert picked["model"]["n_lags"] in (2, 3)
+    scores = {}
+    for n in (1, 2):
+        c = small_cfg(model={"n_lags": n, "rbf_lags": 1})
+        t = training.Trainer(c, train, val)
+        t.initialise()
+        scores[n] = t.best_score
+    assert scores[2] < 1e-2 * scores[1]  # order 1 misses the system by two orders of magnitude (measured: 480x)
+
+
+def test_auto_lag_order_through_train_is_logged_and_stored(tmp_path):
+    cfg = config.resolve({
+        "name": "auto",
+        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
+                 "train": [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}],
+                 "validation": [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]},
+        "model": {"n_lags": "auto", "lag_candidates": [1, 3], "n_centers": 4},
+        "training": {"phases": [{"kind": "teacher", "epochs": 1}]},
+        "tracking": {"tensorboard": False},
+    })
+    res = training.train(cfg, tmp_path / "run", quiet=True)
+    log = (tmp_path / "run" / "train.log").read_text()
+    n = res.rom.n_lags
+    assert f"lag order: auto picked n = {n} (validation score of the initial fit by n: 1: " in log
+    assert config.load(tmp_path / "run" / "config.yaml")["model"]["n_lags"] == n
+    assert checkpoint.load(tmp_path / "run" / "best.pt").n_lags == n

@@ -369,23 +369,27 @@ def _check(block, first: int, T: int, bound: float) -> None:
 class NumpyMap:
     """The one-step map ``y = W^T phi(x_rbf) + b + L x`` of a :class:`NARX` in float64 NumPy.
 
-    A copy of the weights at construction. One call on a (D,) regressor costs a few microseconds,
-    where the torch module pays its dispatch overhead on every small op: what a simulator calling
-    the ROM once per step needs.
+    A copy of the weights at construction, arranged as in :meth:`NARX._quadratic` so that one
+    product ``[s^2, x, 1] @ G`` (s: the RBF part of the regressor x) gives minus every centre's
+    squared distance and the linear term together. One call on a (D,) regressor costs a few
+    microseconds, where the torch module pays its dispatch overhead on every small op: what a
+    simulator calling the ROM once per step needs.
     """
 
     def __init__(self, net: NARX):
-        def arr(t: torch.Tensor) -> np.ndarray:
-            return t.detach().cpu().double().numpy().copy()
-
-        self.centers = arr(net.rbf.centers)                    # (K, D_rbf)
-        self.inv2 = np.exp(-2.0 * arr(net.rbf.log_beta))       # (K, 1 | D_rbf): 1 / beta^2
-        self.w_head = arr(net.head.weight).T                   # (K, p)
-        self.bias = arr(net.head.bias)                         # (p,)
-        self.w_lin = arr(net.lin.weight) if net.lin is not None else None  # (p, D)
-        self.ny, self.ry, self.ru = net.n_lags * net.n_out, net._ry, net._ru
-        self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
+        G, wh = net._quadratic()
+        G, wh = G.numpy(), wh.numpy()
+        ry, ru, ny = net._ry, net._ru, net.n_lags * net.n_out
+        # rows of G: [y_r^2, y_hist, u_r^2, u_lags, 1] -> [s^2 = (y_r^2, u_r^2), x = (y_hist, u_lags), 1]
+        sq = np.r_[0:ry, ry + ny: ry + ny + ru]
+        lin = np.r_[ry: ry + ny, ry + ny + ru: G.shape[0] - 1]
+        self.G = np.concatenate([G[sq], G[lin], G[-1:]])       # (D_rbf + D + 1, K + p)
+        self.w_head = wh                                        # (K, p)
+        self.K = wh.shape[0]
+        self.ny, self.ry, self.ru = ny, ry, ru
         self.full = net.rbf_lags == net.n_lags
+        self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
+        self._one = np.ones(1)
 
     def steady_state(self, u0: np.ndarray, iterations: int = 200, tol: float = 1e-10) -> np.ndarray:
         """:meth:`NARX.steady_state` in NumPy: u0 (B, m) -> (B, p), the same iteration and stop."""
@@ -402,9 +406,6 @@ class NumpyMap:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(D,) regressor (standardised) -> (p,) next outputs (standardised)."""
-        xr = x if self.full else np.concatenate([x[: self.ry], x[self.ny: self.ny + self.ru]])
-        d = ((xr - self.centers) ** 2 * self.inv2).sum(-1)     # (K,) squared scaled distances
-        y = np.exp(-d) @ self.w_head + self.bias
-        if self.w_lin is not None:
-            y = y + self.w_lin @ x
-        return y
+        s = x if self.full else np.concatenate((x[: self.ry], x[self.ny: self.ny + self.ru]))
+        z = np.concatenate((s * s, x, self._one)) @ self.G     # (K + p,): (-d, L x + b)
+        return np.exp(z[: self.K]) @ self.w_head + z[self.K:]

@@ -177,6 +177,27 @@ def study_fusion(st: Study, lines: list[str], mach: str, low_ckpt: Path | None, 
               f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
               f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). "
               f"![fusion](paper/fusion_m{mach}.png)", ""]
+    high = rows["high only (2 short maneuvers)"]
+    if ref["CN"] > high["CN"]:
+        lines += ["Caveat: the expensive reference (six chirps on the expensive level) is *worse* here than the ROM of the "
+                  "two short maneuvers, which we do not yet understand; against such a reference the 1.5x verdict means "
+                  "little.", ""]
+    if mach == "03":
+        # what else the fused ROM can be, on the same data: measured here, not assumed
+        lines += ["Variants of the fused ROM on the same data (free-run RMSE on the same test):", "",
+                  "| fused variant | RMSE CN | RMSE Cm | validation score |", "|---|---|---|---|"]
+        close = []
+        for extra in (["model.n_centers=16"], ["model.n_centers=32"], ["model.n_centers=192"], ["model.n_lags=2"],
+                      ["model.rbf_lags=2"], ["model.width=dim"], ["model.lead=0"], ["training.phases.1.epochs=0"]):
+            res, _, _ = st.train(fused_cfg, [f"fusion.secondary={low_ckpt}"] + extra)
+            r = _rmse(res.rom, truth)[name]
+            lines.append(f"| {' '.join(extra)} | {r['CN']:.2e} | {r['Cm']:.2e} | {res.best_score:.3g} |")
+            if all(r[c] <= 1.5 * ref[c] for c in ("CN", "Cm")):
+                close.append(" ".join(extra))
+        lines += ["", (f"Within 1.5x of the reference: {', '.join(close)}." if close else
+                       "None of them comes within 1.5x of the reference: three seconds of expensive data leave the "
+                       "correction to the cheap ROM under-determined; more or longer expensive maneuvers is the next "
+                       "thing to try."), ""]
     print(f"study {3 if mach == '03' else 4} done", flush=True)
 
 

@@ -1,0 +1,142 @@
+"""An LSTM of about rbfnet's size on the same data, as a peer: accuracy in free run, fit and predict time.
+
+The usual recurrent-network recipe for load prediction: an LSTM (hidden size H, about 1100 weights
+for H = 14, close to the quickstart ROM's 1104) reads the same standardised inputs as rbfnet and a
+linear layer maps its state to (CN, Cm). It never sees the loads it predicts (an output-error
+model), so every prediction is a free run. Each sequence starts with ``--warmup`` steps of the
+first input held constant, so the state starts from steady flow as rbfnet's does. Trained by
+Adam with full backpropagation through time on random windows of the six training chirps;
+the kept model is the best on the validation maneuvers. Then the paper's four test motions.
+
+    python benchmarks/peer_lstm.py [--config configs/quickstart.yaml] [--hidden 14] [--iterations 400]
+                                   [--checkpoint runs/quickstart/best.pt]
+
+With --checkpoint, rbfnet's errors on the same test motions are printed beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+from rbfnet import config, training
+from rbfnet.conditions import Condition
+from rbfnet.data.source import load_sources
+
+
+class LSTMPeer(nn.Module):
+    """(B, T, m) standardised inputs -> (B, T, p) standardised outputs."""
+
+    def __init__(self, m: int, p: int, hidden: int):
+        super().__init__()
+        self.lstm = nn.LSTM(m, hidden, batch_first=True)
+        self.head = nn.Linear(hidden, p)
+
+    def forward(self, u: torch.Tensor) -> torch.Tensor:
+        h, _ = self.lstm(u)
+        return self.head(h)
+
+
+def _with_warmup(u: np.ndarray, warmup: int) -> np.ndarray:
+    """(T, m) -> (warmup + T, m): the first input held for ``warmup`` steps (a steady past)."""
+    return np.concatenate([np.repeat(u[:1], warmup, 0), u])
+
+
+def _predict(model: LSTMPeer, us: list[np.ndarray], warmup: int) -> list[np.ndarray]:
+    with torch.no_grad():
+        return [model(torch.as_tensor(_with_warmup(u, warmup))[None])[0, warmup:].numpy() for u in us]
+
+
+def _score(preds, ys) -> float:
+    return float(np.mean([np.sqrt(np.mean((p - y) ** 2)) for p, y in zip(preds, ys)]))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="configs/quickstart.yaml")
+    ap.add_argument("--hidden", type=int, default=14)
+    ap.add_argument("--iterations", type=int, default=400)
+    ap.add_argument("--window", type=int, default=600, help="training window (steps), after the warm-up")
+    ap.add_argument("--warmup", type=int, default=200)
+    ap.add_argument("--lr", type=float, default=1e-2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--checkpoint", help="an rbfnet checkpoint of the same config, for the side-by-side table")
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args(argv)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    cfg = config.load(args.config, args.overrides)
+    cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
+    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test"))
+    # rbfnet's own inputs and normalisers, so that the two models see the same numbers
+    trainer = training.Trainer(cfg, tr, va)
+    rom = trainer.rom
+    seqs = {k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition) for k, h in
+            (("train", tr), ("val", va), ("test", te))}
+    U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
+    Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
+    model = LSTMPeer(U["train"][0].shape[1], len(rom.outputs), args.hidden).double()
+    n_params = sum(p.numel() for p in model.parameters())
+    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, args.iterations, eta_min=args.lr / 30)
+    best, best_state = float("inf"), None
+    t0 = time.perf_counter()
+    for it in range(args.iterations):
+        # a window per training maneuver, each preceded by the steady warm-up at its first input
+        xs, ys = [], []
+        for u, y in zip(U["train"], Y["train"]):
+            s = int(rng.integers(0, max(1, len(u) - args.window)))
+            if rng.random() < 0.3:
+                s = 0  # starts from steady flow are what the test motions do
+            seg_u, seg_y = u[s: s + args.window], y[s: s + args.window]
+            xs.append(_with_warmup(seg_u, args.warmup))
+            ys.append(np.concatenate([np.repeat(seg_y[:1], args.warmup, 0), seg_y]))
+        L = min(len(x) for x in xs)
+        x = torch.as_tensor(np.stack([a[:L] for a in xs]))
+        y = torch.as_tensor(np.stack([a[:L] for a in ys]))
+        loss = ((model(x)[:, args.warmup:] - y[:, args.warmup:]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        if (it + 1) % 20 == 0 or it + 1 == args.iterations:
+            score = _score(_predict(model, U["val"], args.warmup), Y["val"])
+            if score < best:
+                best, best_state = score, {k: v.clone() for k, v in model.state_dict().items()}
+            print(f"iteration {it + 1}: loss {loss.item():.3e}, validation {score:.3e}", flush=True)
+    fit_s = time.perf_counter() - t0
+    model.load_state_dict(best_state)
+    t1 = time.perf_counter()
+    preds = [rom.y_norm.inverse(p) for p in _predict(model, U["test"], args.warmup)]
+    predict_s = time.perf_counter() - t1
+    ours = None
+    if args.checkpoint:
+        import rbfnet
+
+        r = rbfnet.load(args.checkpoint)
+        t2 = time.perf_counter()
+        ours = r.predict_inputs(seqs["test"].u, y0=[y[0] for y in seqs["test"].y])
+        ours_s = time.perf_counter() - t2
+    print(f"\nLSTM: hidden {args.hidden}, {n_params} weights; fit {fit_s:.0f} s ({args.iterations} iterations), "
+          f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
+          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
+    print(f"{'test motion':14s} {'LSTM CN':>9s} {'LSTM Cm':>9s}" + ("  rbfnet CN  rbfnet Cm" if ours is not None else ""))
+    rows = {}
+    for i, name in enumerate(seqs["test"].names):
+        e = np.sqrt(np.mean((preds[i] - seqs["test"].y[i]) ** 2, axis=0))
+        line = f"{name:14s} {e[0]:9.2e} {e[1]:9.2e}"
+        if ours is not None:
+            o = np.sqrt(np.mean((ours[i] - seqs["test"].y[i]) ** 2, axis=0))
+            line += f"  {o[0]:9.2e}  {o[1]:9.2e}"
+        rows[name] = e
+        print(line)
+    return rows
+
+
+if __name__ == "__main__":
+    main()

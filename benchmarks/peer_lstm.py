@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 import torch
+from comparison import print_table, rbfnet_runs
 from torch import nn
 
 from rbfnet import config, training
@@ -114,27 +115,11 @@ def main(argv: list[str] | None = None) -> dict:
     t1 = time.perf_counter()
     preds = [rom.y_norm.inverse(p) for p in _predict(model, U["test"], args.warmup)]
     predict_s = time.perf_counter() - t1
-    ours = None
-    if args.checkpoint:
-        import rbfnet
-
-        r = rbfnet.load(args.checkpoint)
-        t2 = time.perf_counter()
-        ours = r.predict_inputs(seqs["test"].u, y0=[y[0] for y in seqs["test"].y])
-        ours_s = time.perf_counter() - t2
+    ours, ours_s = rbfnet_runs(args.checkpoint, seqs["test"])
     print(f"\nLSTM: hidden {args.hidden}, {n_params} weights; fit {fit_s:.0f} s ({args.iterations} iterations), "
           f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
           + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    print(f"{'test motion':14s} {'LSTM CN':>9s} {'LSTM Cm':>9s}" + ("  rbfnet CN  rbfnet Cm" if ours is not None else ""))
-    rows = {}
-    for i, name in enumerate(seqs["test"].names):
-        e = np.sqrt(np.mean((preds[i] - seqs["test"].y[i]) ** 2, axis=0))
-        line = f"{name:14s} {e[0]:9.2e} {e[1]:9.2e}"
-        if ours is not None:
-            o = np.sqrt(np.mean((ours[i] - seqs["test"].y[i]) ** 2, axis=0))
-            line += f"  {o[0]:9.2e}  {o[1]:9.2e}"
-        rows[name] = e
-        print(line)
+    rows = print_table("LSTM", seqs["test"], preds, ours)
     return rows
 
 

@@ -18,6 +18,7 @@ import argparse
 import time
 
 import numpy as np
+from comparison import print_table, rbfnet_runs
 
 from rbfnet import config, training
 from rbfnet.conditions import Condition
@@ -69,28 +70,11 @@ def main(argv: list[str] | None = None) -> dict:
         cols = [mdl.predict(X=x, y=ys[: mdl.max_lag, j: j + 1])[:, 0] for j, mdl in enumerate(models)]
         preds.append(rom.y_norm.inverse(np.stack(cols, axis=-1)[: len(y)]))
     predict_s = time.perf_counter() - t1
-    ours = None
-    if args.checkpoint:
-        import rbfnet
-
-        r = rbfnet.load(args.checkpoint)
-        t2 = time.perf_counter()
-        ours = r.predict_inputs(seqs["test"].u, y0=[y[0] for y in seqs["test"].y])
-        ours_s = time.perf_counter() - t2
+    ours, ours_s = rbfnet_runs(args.checkpoint, seqs["test"])
     print(f"\nSysIdentPy polynomial NARX (degree {args.degree}, lags {args.lags}, FROLS + AIC): fit {fit_s:.1f} s, "
           f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
           + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    print(f"{'test motion':14s} {'NARX CN':>9s} {'NARX Cm':>9s}" + ("  rbfnet CN  rbfnet Cm" if ours is not None else ""))
-    rows = {}
-    for i, name in enumerate(seqs["test"].names):
-        with np.errstate(all="ignore"):
-            e = np.sqrt(np.mean((preds[i] - seqs["test"].y[i]) ** 2, axis=0))
-        line = f"{name:14s} {e[0]:9.2e} {e[1]:9.2e}"
-        if ours is not None:
-            o = np.sqrt(np.mean((ours[i] - seqs["test"].y[i]) ** 2, axis=0))
-            line += f"  {o[0]:9.2e}  {o[1]:9.2e}"
-        rows[name] = e
-        print(line)
+    rows = print_table("NARX", seqs["test"], preds, ours)
     return rows
 
 

@@ -398,14 +398,15 @@ class NumpyMap:
         y = np.zeros((B, self.p))
         with np.errstate(all="ignore"):  # an unstable map runs off; the rollout's bound reports it
             for _ in range(iterations):
-                y_new = np.stack([self(np.concatenate([np.tile(yb, self.n_lags), ub])) for yb, ub in zip(y, u_part)])
+                y_new = self(np.concatenate([np.tile(y, (1, self.n_lags)), u_part], axis=1))   # (B, p)
                 if not np.isfinite(y_new).all() or float(np.abs(y_new - y).max()) < tol:
                     return y_new
                 y = y_new
         return y
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """(D,) regressor (standardised) -> (p,) next outputs (standardised)."""
-        s = x if self.full else np.concatenate((x[: self.ry], x[self.ny: self.ny + self.ru]))
-        z = np.concatenate((s * s, x, self._one)) @ self.G     # (K + p,): (-d, L x + b)
-        return np.exp(z[: self.K]) @ self.w_head + z[self.K:]
+        """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""
+        s = x if self.full else np.concatenate((x[..., : self.ry], x[..., self.ny: self.ny + self.ru]), axis=-1)
+        one = self._one if x.ndim == 1 else np.ones(x.shape[:-1] + (1,))
+        z = np.concatenate((s * s, x, one), axis=-1) @ self.G   # (..., K + p): (-d, L x + b)
+        return np.exp(z[..., : self.K]) @ self.w_head + z[..., self.K:]

@@ -12,6 +12,9 @@ Data sources (``data.train`` / ``data.validation`` / ``data.test`` are lists of 
       sim_dt_s: 5.0e-5                   # its simulation step (default: rbfnet simulate's)
       start: steady
     - folder: data/rans                  # or a folder of time-history CSV files
+    - mcalister: calibration             # or the shipped McAlister (1982) wind-tunnel frames of a
+      cycles: 3                          # split (calibration | validation), each repeated cycles times
+      frames: [10022, 10113]             # (optional) only these frames of the split
 """
 
 from __future__ import annotations
@@ -74,6 +77,8 @@ training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
   start_weight: 30.0      # weight of each history's first start_steps one-step predictions (its start
   start_steps: 100        # from steady flow) in the ridge and teacher-forcing losses (chosen on validation)
+  history_weight: samples # samples: every one-step prediction weighs the same | equal: every history weighs
+                          # the same in total (a long quasi-static history then does not drown short fast ones)
   width_scale: 3.0        # initial widths = scale x mean distance to the 3 nearest centres (wide
                           # Gaussians: the static nonlinearity is smooth)
   phases:                 # run in order, each from the best validated model so far
@@ -102,6 +107,7 @@ tracking:
 SOURCE_KEYS = {
     "model": {"model", "maneuvers", "sim_dt_s", "start", "name"},
     "folder": {"folder", "name", "resample"},
+    "mcalister": {"mcalister", "frames", "cycles", "name"},
 }
 PHASE_KEYS = {
     "teacher": {"kind", "epochs", "lr", "batch_size", "solver"},
@@ -160,16 +166,25 @@ def _check_sources(cfg: dict, where: str) -> None:
         for i, src in enumerate(items):
             label = f"{where}: data.{split}[{i}]"
             if not isinstance(src, dict):
-                raise ConfigError(f"{label}: a source is a mapping with 'model' or 'folder'")
+                raise ConfigError(f"{label}: a source is a mapping with 'model', 'folder' or 'mcalister'")
             kinds = [k for k in SOURCE_KEYS if k in src]
             if len(kinds) != 1:
-                raise ConfigError(f"{label}: give exactly one of 'model' or 'folder'")
+                raise ConfigError(f"{label}: give exactly one of 'model', 'folder' or 'mcalister'")
             allowed = SOURCE_KEYS[kinds[0]]
             for key in src:
                 if key not in allowed:
                     raise ConfigError(f"{label}: unknown key {key!r}{_hint(key, allowed)}")
             if kinds[0] == "model" and "maneuvers" not in src:
                 raise ConfigError(f"{label}: a 'model' source needs 'maneuvers' (a list or a YAML file)")
+            if kinds[0] == "mcalister":
+                if src["mcalister"] not in ("calibration", "validation"):
+                    raise ConfigError(f"{label}: mcalister must be 'calibration' or 'validation', got {src['mcalister']!r}")
+                cyc = src.get("cycles", 3)
+                if not isinstance(cyc, int) or isinstance(cyc, bool) or cyc < 1:
+                    raise ConfigError(f"{label}: cycles must be a positive integer, got {cyc!r}")
+                ids = src.get("frames")
+                if ids is not None and not (isinstance(ids, list) and all(isinstance(i, (int, str)) for i in ids)):
+                    raise ConfigError(f"{label}: frames must be a list of frame numbers, got {ids!r}")
 
 
 def _check_phases(cfg: dict, where: str) -> None:

@@ -216,7 +216,12 @@ class Trainer:
         # row r predicts y[r + n] of the front-padded sequence, i.e. original sample r
         r = torch.arange(x.shape[1], device=x.device)
         w = torch.where(r < int(tc["start_steps"]), float(tc["start_weight"]), 1.0).to(x.dtype)
-        sw = w.sqrt()[None, :, None].expand(x.shape[0], -1, 1)
+        w = w[None, :].expand(x.shape[0], -1)  # (B, T)
+        if tc.get("history_weight", "samples") == "equal":
+            # history b's rows r < L_b scaled by mean(L) / L_b: each history's total weight is equal
+            L = self.Lt.to(x.dtype)
+            w = w * (L.mean() / L)[:, None]
+        sw = w.sqrt()[:, :, None]  # (B, T, 1)
         self._row_scale = sw[mask]  # (N, 1)
         return x[mask], y[mask]
 

@@ -13,7 +13,7 @@ from . import maneuvers as mv
 from .aero.model import AeroModel
 from .data import mcalister
 
-__all__ = ["simulate_cycle", "compare_frames", "rmse", "CYCLES", "DS"]
+__all__ = ["simulate_cycle", "rom_cycle", "compare_frames", "rmse", "CYCLES", "DS"]
 
 #: cycles simulated from steady flow; the last one is compared (start transients have decayed:
 #: the slowest attached-flow lag, 1/(b1 beta^2) ~ 8 semichords, is short of one cycle even at k = 0.2)
@@ -47,12 +47,33 @@ def simulate_cycle(model: AeroModel, frame: "mcalister.Frame", n: int = 360, cyc
     return pd.DataFrame(out)
 
 
-def compare_frames(model: AeroModel, frames: "list[mcalister.Frame]") -> pd.DataFrame:
-    """Per-frame RMSE of CL and Cm (c/4) over the cycle, model against measurement."""
+def rom_cycle(rom, frame: "mcalister.Frame", n: int = 360, cycles: int = CYCLES) -> pd.DataFrame:
+    """A ROM's last cycle of the frame's motion, from the motion alone, on the phase grid of
+    :func:`mcalister.cycle`.
+
+    The free run starts from the ROM's own steady state at the first sample (omega t = -90 deg)
+    and runs ``cycles`` cycles at the ROM step; no measured load enters the prediction. Returns
+    columns ``wt_deg, alpha_deg`` and the ROM's outputs under the measurement's names (CM for Cm).
+    """
+    cond = frame.condition
+    pred = rom.predict(frame.maneuver_spec(cycles, cond), condition=cond, warn=False)
+    t = pred["t_s"].to_numpy()
+    period = 1.0 / frame.freq_hz(cond)
+    wt = -90.0 + 360.0 * np.arange(n) / n
+    t_last = (cycles - 1) * period + (wt + 90.0) / 360.0 * period  # the index formula of simulate_cycle
+    out = {"wt_deg": wt, "alpha_deg": frame.alpha0_deg + frame.alpha1_deg * np.sin(np.radians(wt))}
+    for ch in rom.outputs:
+        out["CM" if ch == "Cm" else ch] = np.interp(t_last, t, pred[ch].to_numpy())
+    return pd.DataFrame(out)
+
+
+def compare_frames(model, frames: "list[mcalister.Frame]") -> pd.DataFrame:
+    """Per-frame RMSE of CL and Cm (c/4) over the last cycle, against the measurement: ``model``
+    is an aerodynamic model (:class:`AeroModel`) or a trained ROM with outputs CL and Cm."""
     rows = []
     for fr in frames:
         meas = mcalister.cycle(fr)
-        sim = simulate_cycle(model, fr)
+        sim = simulate_cycle(model, fr) if isinstance(model, AeroModel) else rom_cycle(model, fr)
         rows.append({
             "frame": fr.frame_id, "split": fr.split, "regime": fr.regime, "M": fr.mach, "k": fr.k,
             "alpha0_deg": fr.alpha0_deg, "alpha1_deg": fr.alpha1_deg,

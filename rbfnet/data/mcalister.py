@@ -25,7 +25,7 @@ import pandas as pd
 from ..conditions import Condition
 from .history import DataError, History
 
-__all__ = ["Frame", "ROOT", "CHORD_M", "read_frame", "frames", "cycle", "to_history"]
+__all__ = ["Frame", "ROOT", "CHORD_M", "read_frame", "frames", "loads_at", "cycle", "to_history", "histories"]
 
 #: the shipped frames
 ROOT = Path(__file__).resolve().parents[1] / "measurements" / "mcalister1982_naca0012"
@@ -129,6 +129,21 @@ def _periodic_interp(x_deg: np.ndarray, y: np.ndarray, grid_deg: np.ndarray) -> 
     return np.interp(grid_deg, x, y)
 
 
+def loads_at(frame: Frame, wt_deg: np.ndarray) -> dict[str, np.ndarray]:
+    """The measured loads at phases ``wt_deg`` (any values; the cycle repeats every 360 deg).
+
+    Returns CL, CM, CD by periodic linear interpolation of the digitized points, and CN, CC from
+    them at alpha = alpha0 + alpha1 sin(omega t).
+    """
+    wt = np.asarray(wt_deg, dtype=float)
+    wrapped = (wt + 90.0) % 360.0 - 90.0  # into the digitized range -90 ... 270
+    out = {key: _periodic_interp(*frame.curves[curve], wrapped) for key, curve in _PHASE_CURVES.items()}
+    a = np.radians(frame.alpha0_deg + frame.alpha1_deg * np.sin(np.radians(wt)))
+    out["CN"] = out["CL"] * np.cos(a) + out["CD"] * np.sin(a)
+    out["CC"] = out["CL"] * np.sin(a) - out["CD"] * np.cos(a)
+    return out
+
+
 def cycle(frame: Frame, n: int = 360) -> pd.DataFrame:
     """One measured cycle on a uniform phase grid omega t = -90, ... (n points, degrees).
 
@@ -136,27 +151,31 @@ def cycle(frame: Frame, n: int = 360) -> pd.DataFrame:
     """
     wt = -90.0 + 360.0 * np.arange(n) / n
     out = {"wt_deg": wt, "alpha_deg": frame.alpha0_deg + frame.alpha1_deg * np.sin(np.radians(wt))}
-    for key, curve in _PHASE_CURVES.items():
-        out[key] = _periodic_interp(*frame.curves[curve], wt)
-    a = np.radians(out["alpha_deg"])
-    out["CN"] = out["CL"] * np.cos(a) + out["CD"] * np.sin(a)
-    out["CC"] = out["CL"] * np.sin(a) - out["CD"] * np.cos(a)
-    return pd.DataFrame(out)
+    return pd.DataFrame({**out, **loads_at(frame, wt)})
 
 
-def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condition: Condition | None = None) -> History:
+def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condition: Condition | None = None,
+               dt_s: float | None = None) -> History:
     """The frame as a periodic time history in the project's format.
 
-    The measured cycle (uniform in phase) repeats ``cycles`` times; t = 0 at omega t = -90 deg,
-    alpha(t) = alpha0 + alpha1 sin(omega t - 90 deg); Cm about c/4 as measured.
+    The measured cycle repeats ``cycles`` times; t = 0 at omega t = -90 deg (the minimum angle),
+    alpha(t) = alpha0 + alpha1 sin(omega t - 90 deg); Cm about c/4 as measured. The time grid is
+    ``points_per_cycle`` samples a cycle, or, with ``dt_s``, the uniform step dt_s (s) for
+    ``floor(cycles T / dt_s) + 1`` samples: frames at different k then share one ROM step, and
+    sample i lies at phase omega t_i - 90 deg = 360 f i dt_s - 90 deg (the loads are interpolated
+    there, not resampled from another grid).
     """
     cond = condition or frame.condition
-    one = cycle(frame, points_per_cycle)
     f = frame.freq_hz(cond)
-    n = cycles * points_per_cycle + 1  # closes the last cycle
-    idx = np.arange(n) % points_per_cycle
-    t = np.arange(n) / (points_per_cycle * f)
+    if dt_s is None:
+        n = cycles * points_per_cycle + 1  # closes the last cycle
+        t = np.arange(n) / (points_per_cycle * f)
+    else:
+        n = int(math.floor(cycles / (f * dt_s) + 1e-9)) + 1
+        t = np.arange(n) * float(dt_s)
     w = 2 * math.pi * f
+    wt_deg = np.degrees(w * t) - 90.0
+    one = loads_at(frame, wt_deg)
     a0, a1 = math.radians(frame.alpha0_deg), math.radians(frame.alpha1_deg)
     theta = a0 + a1 * np.sin(w * t - math.pi / 2)
     data = {
@@ -165,11 +184,11 @@ def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condi
         "h_m": np.zeros(n),
         "theta_dot_degps": np.degrees(a1 * w * np.cos(w * t - math.pi / 2)),
         "h_dot_mps": np.zeros(n),
-        "CN": one["CN"].to_numpy()[idx],
-        "Cm": one["CM"].to_numpy()[idx],
-        "CL": one["CL"].to_numpy()[idx],
-        "CD": one["CD"].to_numpy()[idx],
-        "CC": one["CC"].to_numpy()[idx],
+        "CN": one["CN"],
+        "Cm": one["CM"],
+        "CL": one["CL"],
+        "CD": one["CD"],
+        "CC": one["CC"],
     }
     meta = {
         "name": f"mcalister_{frame.frame_id}",
@@ -182,3 +201,17 @@ def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condi
         "k": frame.k,
     }
     return History(pd.DataFrame(data), meta)
+
+
+def histories(split: str, dt_s: float, cycles: int = 3, frame_ids=None, root: str | Path | None = None) -> list[History]:
+    """The frames of one split as histories at the ROM step ``dt_s`` (s), ``cycles`` cycles each;
+    ``frame_ids`` picks frames of the split by number (all by default)."""
+    chosen = frames(split, root)
+    if frame_ids is not None:
+        want = [str(i).zfill(5) for i in frame_ids]
+        have = {fr.frame_id for fr in chosen}
+        bad = [i for i in want if i not in have]
+        if bad:
+            raise DataError(Path(root or ROOT) / "SPLIT.csv", f"frames {bad} are not in the {split!r} split", "frame")
+        chosen = [fr for fr in chosen if fr.frame_id in want]
+    return [to_history(fr, cycles=cycles, dt_s=dt_s) for fr in chosen]

@@ -1,4 +1,5 @@
-"""Data sources of a run: dataset folders, or maneuvers simulated by the built-in hierarchy.
+"""Data sources of a run: dataset folders, maneuvers simulated by the built-in hierarchy, or the
+shipped McAlister (1982) wind-tunnel frames (:mod:`rbfnet.data.mcalister`).
 
 A simulated source is generated at its own (fine) simulation step, then resampled to the ROM's
 step, and cached on disk as a time-history CSV keyed by a hash of everything that determines it
@@ -107,6 +108,10 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
 
 def load_source(src: dict, condition: Condition, dt_s: float, cache_dir: str | Path | None = None, where: str = "source") -> list[History]:
     """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``."""
+    if "mcalister" in src:
+        from . import mcalister
+
+        return mcalister.histories(src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames"))
     if "folder" in src:
         hists = read_dataset(src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s)
         return [resample_to(h, dt_s) for h in hists]

@@ -1,0 +1,31 @@
+# Real measurements as the expensive level (issue 5): the McAlister et al. (1982) NACA 0012
+# dynamic-stall frames at M = 0.3. Secondary = ROM of the cheap `indicial` level; primary = the
+# calibration frames, fused as in Eq. 7. Eight calibration frames (both regimes, k 0.05-0.2) are
+# held out of training to select the model; the 21 validation frames are never seen
+# (scripts/mcalister_study.py predicts them from their motion alone).
+name: mcalister_fusion
+condition: {mach: 0.3, chord_m: 0.61}
+fusion:
+  secondary: mcalister_secondary.yaml
+data:
+  # 4 ms = 1.3 semichord times (23 steps a cycle at k = 0.2, 4700 at k = 0.001): n = 4 lags span
+  # 5 semichords, the separation and vortex time scale; at 1 and 2 ms the held-out calibration
+  # frames came out 20-30 % worse (scripts/mcalister_study.py --sweep reruns the comparison)
+  dt_s: 4.0e-3
+  outputs: [CL, Cm]       # what the balance-free pressure integration measured (CN needs the noisy CD)
+  train:
+    - mcalister: calibration
+      cycles: 3
+      frames: [7019, 7023, 7101, 7108, 7110, 7112, 7117, 7118, 7120, 7202, 7205, 7212, 7214,
+               7222, 7300, 7305, 9208, 9213, 9218, 9221, 9223, 10022, 10104, 10108, 10113,
+               10118, 10123, 10202, 10207, 10211, 10212, 10221, 10222, 10309, 12102, 14208, 14218]
+  validation:             # held-out calibration frames: select ridge and epochs
+    - mcalister: calibration
+      cycles: 3
+      frames: [7113, 7121, 9214, 9302, 10117, 10204, 10305, 14220]
+model:
+  n_centers: 256          # 96 -> 256: held-out calibration median Cm 0.033 -> 0.022 (CL 0.10 either way)
+training:
+  phases:                 # the ridge initialisation is hard to beat on these data: the teacher phase
+    - {kind: teacher, epochs: 20}   # moves it by 1 %, the free phase never improved it
+    - {kind: free, epochs: 8}

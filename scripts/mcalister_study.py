@@ -1,0 +1,306 @@
+"""Real experiments: a fused ROM trained on the McAlister (1982) calibration frames, validated on
+the 21 held-out validation frames against Beddoes-Leishman and an unfused ROM (issue 5).
+
+    python scripts/mcalister_study.py                 # trains two ROMs (~3 min), writes reports/mcalister.md
+    python scripts/mcalister_study.py --sweep         # also the settings comparison on held-out calibration frames
+
+What it does:
+1. Trains ``configs/mcalister_fusion.yaml``: the secondary ROM of the cheap ``indicial`` level on
+   chirps, then the primary on 37 calibration frames with the secondary's predictions as inputs
+   (Eq. 7); 8 further calibration frames select the model. The same config with
+   ``fusion.secondary=null`` gives the unfused ROM.
+2. Predicts every validation frame from its motion alone: a free run from the ROM's own steady
+   state at the frame's minimum angle, ``CYCLES`` cycles, the last compared with the measurement
+   on a uniform phase grid (360 points). ``beddoes-leishman`` (its own constants, nothing fitted
+   here) and ``indicial`` are simulated the same way.
+3. Writes the per-frame RMSE of CL and Cm, medians by regime and by reduced frequency, CL-alpha
+   and Cm-alpha loops over the measurements, and times. Every number in the report is computed
+   by this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from rbfnet import aero  # noqa: E402
+from rbfnet import config as cfgmod  # noqa: E402
+from rbfnet.data import mcalister  # noqa: E402
+from rbfnet.training import train  # noqa: E402
+from rbfnet.validation import CYCLES, rmse, rom_cycle, simulate_cycle  # noqa: E402
+
+CONFIG = ROOT / "configs" / "mcalister_fusion.yaml"
+TARGET = {"CL": 0.08, "Cm": 0.025}
+#: label -> how its last cycle of a frame is computed
+LABELS = ("B-L", "ROM (no fusion)", "ROM (fused)")
+#: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one seed)
+SWEEP = [
+    ("config (4 ms, 256 centres)", []),
+    ("2 ms", ["data.dt_s=2e-3"]),
+    ("1 ms", ["data.dt_s=1e-3"]),
+    ("96 centres", ["model.n_centers=96"]),
+    ("n = 8 lags", ["model.n_lags=8"]),
+    ("no fusion", ["fusion.secondary=null"]),
+]
+
+
+def _cycles(model_or_rom, frames) -> dict[str, pd.DataFrame]:
+    out = {}
+    for fr in frames:
+        if isinstance(model_or_rom, aero.AeroModel):
+            out[fr.frame_id] = simulate_cycle(model_or_rom, fr)
+        else:
+            out[fr.frame_id] = rom_cycle(model_or_rom, fr)
+    return out
+
+
+def _table(frames, preds: dict[str, dict[str, pd.DataFrame]]) -> pd.DataFrame:
+    rows = []
+    for fr in frames:
+        meas = mcalister.cycle(fr)
+        row = {"frame": fr.frame_id, "regime": fr.regime, "k": fr.k, "alpha0_deg": fr.alpha0_deg, "alpha1_deg": fr.alpha1_deg,
+               "alpha_max_deg": fr.alpha0_deg + fr.alpha1_deg}
+        for label, cyc in preds.items():
+            row[f"CL {label}"] = rmse(cyc[fr.frame_id]["CL"], meas["CL"])
+            row[f"Cm {label}"] = rmse(cyc[fr.frame_id]["CM"], meas["CM"])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _train(overrides: list[str], out: Path | None, quiet: bool = True):
+    cfg = cfgmod.load(CONFIG, overrides)
+    t0 = time.perf_counter()
+    res = train(cfg, out, quiet=quiet, tensorboard=out is not None)
+    return res.rom, time.perf_counter() - t0, cfg
+
+
+def sweep(secondary_ckpt: Path) -> pd.DataFrame:
+    """Initial (ridge) fits of a few settings, scored on the held-out calibration frames."""
+    cal = mcalister.frames("calibration")
+    init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
+    rows = []
+    for label, ov in SWEEP:
+        dt = next((float(o.split("=")[1]) for o in ov if o.startswith("data.dt_s=")), None)
+        unfused = "fusion.secondary=null" in ov
+        cfg = cfgmod.load(CONFIG, ov + [init_only] + ([] if unfused or dt else [f"fusion.secondary={secondary_ckpt}"]))
+        if dt is not None and not unfused:
+            # the secondary samples y~ on the primary's grid: retrain it at that step
+            cfg["fusion"]["secondary"] = cfgmod.load(ROOT / "configs" / "mcalister_secondary.yaml", [f"data.dt_s={dt}"])
+        t0 = time.perf_counter()
+        rom = train(cfg, None, quiet=True, tensorboard=False).rom
+        ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
+        tune = [f for f in cal if f.frame_id in ids]
+        tab = _table(tune, {"ROM": _cycles(rom, tune)})
+        rows.append({"setting": label, "median CL": tab["CL ROM"].median(), "median Cm": tab["Cm ROM"].median(),
+                     "mean CL": tab["CL ROM"].mean(), "mean Cm": tab["Cm ROM"].mean(), "time_s": time.perf_counter() - t0})
+        print(f"  sweep {label:28s} median CL {rows[-1]['median CL']:.4f} Cm {rows[-1]['median Cm']:.4f}", flush=True)
+    return pd.DataFrame(rows)
+
+
+def _loops(frames, preds, meas, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rbfnet import atomic
+
+    styles = {"B-L": dict(color="0.5", ls="--", lw=1.0), "ROM (no fusion)": dict(color="tab:blue", lw=1.0),
+              "ROM (fused)": dict(color="tab:red", lw=1.4)}
+    fig, axes = plt.subplots(len(frames), 2, figsize=(9, 2.1 * len(frames)), squeeze=False)
+    for i, fr in enumerate(frames):
+        m = meas[fr.frame_id]
+        for j, ch in enumerate(("CL", "CM")):
+            ax = axes[i, j]
+            ax.plot(np.r_[m["alpha_deg"], m["alpha_deg"][:1]], np.r_[m[ch], m[ch][:1]], "k.", ms=2.0, label="measured")
+            for label, cyc in preds.items():
+                c = cyc[fr.frame_id]
+                ax.plot(np.r_[c["alpha_deg"], c["alpha_deg"][:1]], np.r_[c[ch], c[ch][:1]], label=label, **styles[label])
+            ax.set_ylabel(ch if ch == "CL" else "Cm (c/4)")
+            ax.set_title(f"{fr.frame_id}: {fr.alpha0_deg:g} + {fr.alpha1_deg:g} sin wt, k = {fr.k:g} ({fr.regime})", fontsize=8)
+            ax.tick_params(labelsize=7)
+        if i == len(frames) - 1:
+            axes[i, 0].set_xlabel("alpha (deg)")
+            axes[i, 1].set_xlabel("alpha (deg)")
+    axes[0, 0].legend(fontsize=7, loc="upper left")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    atomic.replace(path, lambda f: fig.savefig(f, dpi=90, format="png"), binary=True)
+    plt.close(fig)
+
+
+def _md(df: pd.DataFrame, floatfmt: str = "%.4f") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        cells = [(floatfmt % v) if isinstance(v, float) else str(v) for v in r]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=str(ROOT / "runs" / "mcalister_study"), help="run folders of the two ROMs")
+    ap.add_argument("--report", default=str(ROOT / "reports" / "mcalister.md"))
+    ap.add_argument("--sweep", action="store_true", help="also compare settings on the held-out calibration frames")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds of the fused ROM (k-means++ and batching); the report's "
+                    "tables are seed 0 (the config's), the others show the spread")
+    args = ap.parse_args(argv)
+    warnings.filterwarnings("ignore", message=".*outside the training range.*")
+    out, report = Path(args.out), Path(args.report)
+    figdir = report.with_suffix("")
+    figdir.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+
+    print("training the fused ROM (secondary first) ...", flush=True)
+    fused, t_fused, cfg = _train([], out / "fused")
+    print(f"  {t_fused:.0f} s", flush=True)
+    print("training the unfused ROM ...", flush=True)
+    direct, t_direct, _ = _train(["fusion.secondary=null"], out / "direct")
+    print(f"  {t_direct:.0f} s", flush=True)
+
+    val = mcalister.frames("validation")
+    meas = {fr.frame_id: mcalister.cycle(fr) for fr in val}
+    preds, times = {}, {}
+    for label, model in (("B-L", aero.get("beddoes-leishman")), ("ROM (no fusion)", direct), ("ROM (fused)", fused)):
+        t0 = time.perf_counter()
+        preds[label] = _cycles(model, val)
+        times[label] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    indicial = _cycles(aero.get("indicial"), val)
+    times["indicial"] = time.perf_counter() - t0
+
+    tab = _table(val, preds)
+    tab_ind = _table(val, {"indicial": indicial})
+    tab.to_csv(figdir / "mcalister_validation_rmse.csv", index=False, float_format="%.5f")
+
+    def med(df):
+        return {f"{ch} {lab}": df[f"{ch} {lab}"].median() for ch in ("CL", "Cm") for lab in LABELS}
+
+    summary = pd.DataFrame([{"frames": f"all ({len(tab)})", **med(tab)}]
+                           + [{"frames": f"{reg} ({int((tab.regime == reg).sum())})", **med(tab[tab.regime == reg])}
+                              for reg in ("attached", "light stall", "deep stall") if (tab.regime == reg).any()])
+    bands = [(0.0, 0.03, "k <= 0.025"), (0.03, 0.12, "0.05 <= k <= 0.1"), (0.12, 1.0, "k >= 0.145")]
+    by_k = pd.DataFrame([{"frames": f"{name} ({int(((tab.k > lo) & (tab.k <= hi)).sum())})",
+                          **med(tab[(tab.k > lo) & (tab.k <= hi)])} for lo, hi, name in bands])
+    m_f = {ch: tab[f"{ch} ROM (fused)"].median() for ch in ("CL", "Cm")}
+    m_bl = {ch: tab[f"{ch} B-L"].median() for ch in ("CL", "Cm")}
+    m_d = {ch: tab[f"{ch} ROM (no fusion)"].median() for ch in ("CL", "Cm")}
+    wins = {ch: int((tab[f"{ch} ROM (fused)"] < tab[f"{ch} B-L"]).sum()) for ch in ("CL", "Cm")}
+
+    seed_rows = [{"seed": 0, "median CL": m_f["CL"], "median Cm": m_f["Cm"],
+                  "frames closer than B-L (CL)": wins["CL"], "frames closer than B-L (Cm)": wins["Cm"]}]
+    for seed in range(1, args.seeds):
+        print(f"training the fused ROM with seed {seed} ...", flush=True)
+        rom_s, _, _ = _train([f"seed={seed}", f"fusion.secondary={out / 'fused' / 'secondary' / 'best.pt'}"], None)
+        t_s = _table(val, {"s": _cycles(rom_s, val)})
+        seed_rows.append({"seed": seed, "median CL": t_s["CL s"].median(), "median Cm": t_s["Cm s"].median(),
+                          "frames closer than B-L (CL)": int((t_s["CL s"] < tab["CL B-L"]).sum()),
+                          "frames closer than B-L (Cm)": int((t_s["Cm s"] < tab["Cm B-L"]).sum())})
+    seeds = pd.DataFrame(seed_rows)
+
+    sw = sweep(out / "fused" / "secondary" / "best.pt") if args.sweep else None
+
+    # figures: the 21 frames in three sheets of 7, sorted by maximum angle
+    order = sorted(val, key=lambda f: (f.alpha0_deg + f.alpha1_deg, f.k))
+    figs = []
+    for i in range(0, len(order), 7):
+        name = f"loops_{i // 7 + 1}.png"
+        _loops(order[i:i + 7], preds, meas, figdir / name, f"McAlister validation frames {i + 1}-{min(i + 7, len(order))} (held out)")
+        figs.append(name)
+
+    worst = tab.sort_values("CL ROM (fused)", ascending=False).head(5)
+    n_train = len(cfg["data"]["train"][0]["frames"])
+    n_sel = len(cfg["data"]["validation"][0]["frames"])
+    verdict = []
+    for ch in ("CL", "Cm"):
+        ok_t = m_f[ch] <= TARGET[ch]
+        ok_b = m_f[ch] < m_bl[ch]
+        verdict.append(f"- **{ch}**: fused median {m_f[ch]:.4f} (target <= {TARGET[ch]}: {'met' if ok_t else 'NOT met'}); "
+                       f"B-L {m_bl[ch]:.4f} ({'beaten' if ok_b else 'NOT beaten'}); unfused ROM {m_d[ch]:.4f}; "
+                       f"the fused ROM is closer than B-L on {wins[ch]} of {len(tab)} frames.")
+    text = f"""# McAlister (1982) NACA 0012 dynamic stall: a fused ROM on real measurements
+
+Generated by `python scripts/mcalister_study.py{' --sweep' if args.sweep else ''}` in {time.perf_counter() - t_all:.0f} s (2 CPU cores).
+Every number below is computed by that run. Data: 66 digitized frames at M ~ 0.3 (McAlister, Pucci,
+McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.md`), split by
+`SPLIT.csv` into 45 calibration and 21 validation frames.
+
+## Setup
+- **Secondary (cheap level):** a ROM of the `indicial` model (attached flow, no stall) trained on
+  four chirps and a Schroeder sweep spanning alpha -7...25 deg and k 0.005...0.25
+  (`configs/mcalister_secondary.yaml`).
+- **Primary (real data):** {n_train} calibration frames, each 3 cycles of the measured loop at a 4 ms
+  step (`rbfnet.data.mcalister.to_history`: periodic linear interpolation of the digitized points,
+  no smoothing), outputs CL and Cm (c/4), the secondary's predictions y~ as inputs (Eq. 7);
+  {n_sel} further calibration frames are the held-out set that selects ridge and epochs
+  (`configs/mcalister_fusion.yaml`). The unfused ROM is the same config without the secondary.
+- **Prediction:** every validation frame from its motion alone: the free run starts from the ROM's
+  own steady state at the minimum angle and runs {CYCLES} cycles; the last is compared with the
+  measurement on 360 phase points. `beddoes-leishman` (its published constants, nothing fitted
+  here) and `indicial` are simulated the same way.
+
+## Result on the {len(tab)} validation frames
+{chr(10).join(verdict)}
+
+Median RMSE over the validation frames (CL, Cm about c/4):
+
+{_md(summary)}
+
+Seeds of the fused ROM (same data and config; seed 0 is the one above; B-L medians CL {m_bl['CL']:.4f}, Cm {m_bl['Cm']:.4f}):
+
+{_md(seeds)}
+
+By reduced frequency:
+
+{_md(by_k)}
+
+The `indicial` level alone (no stall) has median RMSE CL {tab_ind['CL indicial'].median():.4f}, Cm {tab_ind['Cm indicial'].median():.4f}.
+
+## Where the ROM fails
+The five frames with the largest fused CL error:
+
+{_md(worst[['frame', 'regime', 'k', 'alpha0_deg', 'alpha1_deg', 'CL B-L', 'CL ROM (fused)', 'Cm B-L', 'Cm ROM (fused)']])}
+
+## Per frame
+{_md(tab.drop(columns=['alpha_max_deg']))}
+
+## Loops
+Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted by maximum angle.
+
+{chr(10).join(f'![loops]({figdir.name}/{n})' for n in figs)}
+
+## Times
+- Training (2 cores): fused {t_fused:.0f} s (secondary included), unfused {t_direct:.0f} s.
+- Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times['ROM (fused)']:.2f} s,
+  unfused {times['ROM (no fusion)']:.2f} s, B-L {times['B-L']:.2f} s (at its own step ds = 0.02).
+"""
+    if sw is not None:
+        text += f"""
+## Settings compared on the held-out calibration frames
+Initial ridge fit only, seed 0; median and mean over the {n_sel} held-out calibration frames
+(the validation frames play no part in choosing).
+
+{_md(sw, '%.4f')}
+"""
+    from rbfnet import atomic
+
+    atomic.write_text(report, text)
+    print(summary.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+    print("\n".join(verdict))
+    print(seeds.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+    print(f"wrote {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -9,8 +9,8 @@ fusion:
   secondary: mcalister_secondary.yaml
 data:
   # 4 ms = 1.3 semichord times (23 steps a cycle at k = 0.2, 4700 at k = 0.001): n = 4 lags span
-  # 5 semichords, the separation and vortex time scale; at 1 and 2 ms the held-out calibration
-  # frames came out 20-30 % worse (scripts/mcalister_study.py --sweep reruns the comparison)
+  # 5 semichords, the separation and vortex time scale; at 2 and 1 ms the held-out calibration
+  # frames' median Cm came out 13-14 % worse, CL within 5 % (scripts/mcalister_study.py --sweep)
   dt_s: 4.0e-3
   outputs: [CL, Cm]       # what the balance-free pressure integration measured (CN needs the noisy CD)
   train:

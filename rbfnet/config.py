@@ -239,6 +239,8 @@ def _check_model(cfg: dict, where: str) -> None:
         raise ConfigError(f"{where}: device must be auto, cpu or cuda, got {cfg['device']!r}")
     if not (isinstance(cfg["data"]["dt_s"], (int, float)) and cfg["data"]["dt_s"] > 0):
         raise ConfigError(f"{where}: data.dt_s must be positive, got {cfg['data']['dt_s']!r}")
+    if cfg["training"]["history_weight"] not in ("samples", "equal"):
+        raise ConfigError(f"{where}: training.history_weight must be 'samples' or 'equal', got {cfg['training']['history_weight']!r}")
 
 
 def resolve(user: dict | None, where: str = "config") -> dict:

@@ -63,3 +63,69 @@ def test_beddoes_leishman_meets_the_targets_on_held_out_frames(split):
     inv = validation.compare_frames(aero.get("indicial"), split["validation"])
     stall = tab["regime"] != "attached"
     assert tab["rmse_CL"][stall].median() < 0.5 * inv["rmse_CL"][stall].median()
+
+
+def test_history_at_a_common_step_samples_the_measured_loop_at_its_phase(split):
+    # frames at different k share one ROM step: sample i lies at omega t_i = 360 f i dt - 90 deg
+    fr = split["validation"][0]
+    dt = 4e-3
+    h = mcalister.to_history(fr, cycles=3, dt_s=dt)
+    f = fr.freq_hz()
+    assert len(h.frame) == math.floor(3 / (f * dt) + 1e-9) + 1
+    t = h.frame["t_s"].to_numpy()
+    np.testing.assert_allclose(np.diff(t), dt, rtol=1e-12)
+    wt = 360.0 * f * t - 90.0
+    np.testing.assert_allclose(h.frame["theta_deg"], fr.alpha0_deg + fr.alpha1_deg * np.sin(np.radians(wt)), atol=1e-12)
+    ref = mcalister.loads_at(fr, wt)
+    np.testing.assert_allclose(h.frame["CL"], ref["CL"])
+    np.testing.assert_allclose(h.frame["Cm"], ref["CM"])
+    # the loads are those of the measured cycle, wrapped: one period later they repeat
+    later = mcalister.loads_at(fr, wt + 360.0)
+    np.testing.assert_allclose(later["CL"], ref["CL"], atol=1e-12)
+    # and on the cycle's own grid they are the cycle's values
+    cyc = mcalister.cycle(fr, n=90)
+    np.testing.assert_allclose(mcalister.loads_at(fr, cyc.wt_deg.to_numpy())["CM"], cyc.CM)
+
+
+def test_mcalister_source_of_a_config_reads_the_chosen_frames(tmp_path):
+    from rbfnet import config
+    from rbfnet.data.source import load_sources
+
+    cfg = config.resolve({"condition": {"mach": 0.3, "chord_m": 0.61},
+                          "data": {"dt_s": 4e-3, "train": [{"mcalister": "calibration", "cycles": 2, "frames": [10022, "07019"]}]}})
+    hists = load_sources(cfg["data"]["train"], None, 4e-3)
+    assert [h.name for h in hists] == ["mcalister_07019", "mcalister_10022"]
+    assert all(h.meta["split"] == "calibration" and h.dt == pytest.approx(4e-3) for h in hists)
+    with pytest.raises(config.ConfigError, match="mcalister must be 'calibration' or 'validation'"):
+        config.resolve({"data": {"train": [{"mcalister": "test"}]}})
+    with pytest.raises(config.ConfigError, match="cycles must be a positive integer"):
+        config.resolve({"data": {"train": [{"mcalister": "validation", "cycles": 0}]}})
+    with pytest.raises(hf.DataError, match=r"frames \['07021'\] are not in the 'calibration' split"):
+        load_sources([{"mcalister": "calibration", "frames": [7021]}], None, 4e-3)
+
+
+def test_fused_rom_learns_stall_loops_from_calibration_frames_and_predicts_from_the_motion(tmp_path, split):
+    # the shipped study config, initial fit only and fewer frames (the full study is
+    # scripts/mcalister_study.py): trained on calibration frames, it predicts two held-out
+    # calibration frames from their motion alone, far closer than the attached-flow level
+    from pathlib import Path
+
+    from rbfnet import config, training
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
+    cfg = config.load(root / "mcalister_fusion.yaml", [init_only, "model.n_centers=128", "tracking.tensorboard=false"])
+    sec = config.load(root / "mcalister_secondary.yaml", [init_only])
+    cfg["fusion"]["secondary"] = sec
+    cfg["data"]["cache_dir"] = str(tmp_path / "cache")
+    cfg["data"]["validation"][0]["frames"] = [9302, 10204]
+    res = training.train(cfg, None, quiet=True, tensorboard=False)
+    rom = res.rom
+    assert rom.fused and rom.outputs == ("CL", "Cm")
+    held = [f for f in split["calibration"] if f.frame_id in ("09302", "10204")]
+    tab = validation.compare_frames(rom, held)
+    ind = validation.compare_frames(aero.get("indicial"), held)
+    # measured: CL 0.103 / 0.044, Cm 0.030 / 0.016 (indicial: CL 0.69 / 0.29)
+    assert (tab["rmse_CL"] < 0.13).all(), tab
+    assert (tab["rmse_Cm"] < 0.035).all(), tab
+    assert (tab["rmse_CL"] < 0.5 * ind["rmse_CL"]).all()

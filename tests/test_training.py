@@ -16,6 +16,7 @@ from rbfnet import maneuvers as mv
 from rbfnet.conditions import Condition
 from rbfnet.data.history import History
 from rbfnet.tracking import read_scalars
+from rbfnet.windowing import valid_mask
 
 COND = Condition(mach=0.3)
 
@@ -347,3 +348,28 @@ def test_auto_lag_order_through_train_is_logged_and_stored(tmp_path):
     assert f"lag order: auto picked n = {n} (validation score of the initial fit by n: 1: " in log
     assert config.load(tmp_path / "run" / "config.yaml")["model"]["n_lags"] == n
     assert checkpoint.load(tmp_path / "run" / "best.pt").n_lags == n
+
+
+def test_equal_history_weight_gives_every_history_the_same_total_weight():
+    # a long and a short history: by default every row weighs 1 (start rows aside); 'equal'
+    # scales each history's rows by mean(L) / L_b so that the two totals agree
+    long_ = arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1.2", "long")
+    short = arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.3", "short")
+    totals = {}
+    for mode in ("samples", "equal"):
+        cfg = small_cfg(training={"ridge": [1e-12], "start_weight": 1.0, "history_weight": mode,
+                                  "phases": [{"kind": "teacher", "epochs": 0}]})
+        tr = training.Trainer(cfg, [long_, short], [short])
+        x, _ = tr.teacher_data()
+        w = tr._row_scale[:, 0] ** 2  # (N,) row weights, history 0's rows first
+        counts = valid_mask(tr.Lt, tr.U.shape[1], tr.net.n_lags).sum(1)  # valid rows per history
+        n0 = int(counts[0])
+        totals[mode] = (float(w[:n0].sum()), float(w[n0:].sum()))
+        assert w.shape[0] == x.shape[0] == int(counts.sum())
+    a, b = totals["samples"]
+    assert a / b == pytest.approx(float(counts[0] / counts[1]))
+    assert a / b > 3.5
+    a, b = totals["equal"]
+    assert a == pytest.approx(b, rel=0.02)
+    with pytest.raises(config.ConfigError, match="history_weight"):
+        small_cfg(training={"history_weight": "uniform"})

@@ -259,7 +259,7 @@ def test_every_shipped_config_resolves():
         cfg = config.load(f)
         for split in ("train", "validation", "test"):
             for src in cfg["data"][split]:
-                if "maneuvers" in src:
+                if isinstance(src.get("maneuvers"), str):
                     assert Path(src["maneuvers"]).is_file(), (f.name, src["maneuvers"])
         sec = cfg["fusion"]["secondary"]
         if isinstance(sec, str):

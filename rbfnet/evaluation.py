@@ -314,16 +314,17 @@ def to_markdown(df: pd.DataFrame, floatfmt: str = ".3g") -> str:
 # ----------------------------------------------------------------------------------------------
 
 
-def _period_steps(meta: dict, dt: float) -> int | None:
-    """Steps per cycle of a harmonic maneuver spec in a history header, else None."""
+def _period_steps(meta: dict, dt: float, condition=None) -> int | None:
+    """Steps per cycle of a harmonic maneuver spec in a history header, else None (a spec given
+    by reduced frequency needs the ``condition``)."""
     spec = str(meta.get("maneuver", ""))
     if not spec.startswith("harmonic-") or "+" in spec:
         return None
     from . import maneuvers as mv
 
     try:
-        m = mv.parse(spec)
-    except Exception:  # a spec with k needs the condition; skip loop areas then
+        m = mv.parse(spec, condition) if condition is not None else mv.parse(spec)
+    except Exception:  # a spec with k needs the condition; skip loop areas without one
         return None
     f = getattr(m, "freq_hz", 0.0)
     return int(round(1.0 / (f * dt))) if f > 0 else None
@@ -345,7 +346,7 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
     for h, name, p, y, th in zip(histories, seqs.names, preds, seqs.y, seqs.theta):
         truth = {o: y[:, j] for j, o in enumerate(rom.outputs)}
         pred = {o: p[:, j] for j, o in enumerate(rom.outputs)}
-        period = _period_steps(h.meta, rom.dt_s)
+        period = _period_steps(h.meta, rom.dt_s, h.condition(**rom.condition.to_dict()) if h.meta else rom.condition)
         if period is not None and period > len(th):
             period = None
         rows += metrics(name, pred, truth, env, alpha=th if period else None, period_steps=period, channels=rom.outputs)

@@ -729,12 +729,16 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
     seqs = prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows = []
-    for name, p, y in zip(seqs.names, preds, seqs.y):
+    for h, name, p, y, th in zip(hists, seqs.names, preds, seqs.y, seqs.theta):
+        cond = h.condition(**rom.condition.to_dict()) if h.meta else rom.condition
+        period = ev._period_steps(h.meta, rom.dt_s, cond)
+        period = period if period is not None and period <= len(th) else None
         rows += ev.metrics(name, {o: p[:, j] for j, o in enumerate(rom.outputs)},
-                           {o: y[:, j] for j, o in enumerate(rom.outputs)}, rom.envelope, channels=rom.outputs)
+                           {o: y[:, j] for j, o in enumerate(rom.outputs)}, rom.envelope,
+                           alpha=th if period else None, period_steps=period, channels=rom.outputs)
     table = ev.table(rows)
     table.to_csv(run.path / "summary.csv", index=False)
-    text = (f"free-run errors on the {label} set (from rest), kept model (best validation score {trainer.best_score:.4g})\n"
+    text = (f"free-run errors on the {label} set (from steady flow at the first sample), kept model (best validation score {trainer.best_score:.4g})\n"
             + ev.format_table(table) + "\n\ntimes (s): " + ", ".join(f"{k} {v:.1f}" for k, v in trainer.times.items()) + "\n")
     (run.path / "summary.txt").write_text(text)
     run.log("summary:\n" + text)

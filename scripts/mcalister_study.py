@@ -63,6 +63,12 @@ def _cycles(model_or_rom, frames) -> dict[str, pd.DataFrame]:
     return out
 
 
+def _k(frame_id) -> float:
+    """Reduced frequency of a frame of SPLIT.csv, by number."""
+    table = pd.read_csv(mcalister.ROOT / "SPLIT.csv", dtype={"frame": str})
+    return float(table.set_index("frame").loc[str(frame_id).zfill(5), "k"])
+
+
 def _table(frames, preds: dict[str, dict[str, pd.DataFrame]]) -> pd.DataFrame:
     rows = []
     for fr in frames:
@@ -141,8 +147,8 @@ def _loops(frames, preds, meas, path: Path, title: str) -> None:
 def _md(df: pd.DataFrame, floatfmt: str = "%.4f") -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        cells = [(floatfmt % v) if isinstance(v, float) else str(v) for v in r]
+    for r in df.itertuples(index=False):
+        cells = [(floatfmt % v) if isinstance(v, (float, np.floating)) else str(v) for v in r]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -219,6 +225,15 @@ def main(argv=None) -> int:
         figs.append(name)
 
     worst = tab.sort_values("CL ROM (fused)", ascending=False).head(5)
+    # the stall events: peak lift (the dynamic-stall vortex) and the moment break, measured - fused
+    peaks = pd.DataFrame([{"frame": fr.frame_id, "regime": fr.regime, "k": fr.k,
+                           "CL max measured": meas[fr.frame_id]["CL"].max(), "CL max fused": preds["ROM (fused)"][fr.frame_id]["CL"].max(),
+                           "Cm min measured": meas[fr.frame_id]["CM"].min(), "Cm min fused": preds["ROM (fused)"][fr.frame_id]["CM"].min()}
+                          for fr in val])
+    deep = peaks[peaks.regime == "deep stall"]
+    under_cl = float((deep["CL max measured"] - deep["CL max fused"]).median())
+    hi_k = tab[tab.k > 0.12]
+    lo_k = tab[tab.k <= 0.12]
     n_train = len(cfg["data"]["train"][0]["frames"])
     n_sel = len(cfg["data"]["validation"][0]["frames"])
     verdict = []
@@ -237,7 +252,7 @@ McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.
 
 ## Setup
 - **Secondary (cheap level):** a ROM of the `indicial` model (attached flow, no stall) trained on
-  four chirps and a Schroeder sweep spanning alpha -7...25 deg and k 0.005...0.25
+  three chirps and a Schroeder sweep spanning alpha -7...25 deg and k 0.005...0.25
   (`configs/mcalister_secondary.yaml`).
 - **Primary (real data):** {n_train} calibration frames, each 3 cycles of the measured loop at a 4 ms
   step (`rbfnet.data.mcalister.to_history`: periodic linear interpolation of the digitized points,
@@ -270,6 +285,22 @@ The `indicial` level alone (no stall) has median RMSE CL {tab_ind['CL indicial']
 The five frames with the largest fused CL error:
 
 {_md(worst[['frame', 'regime', 'k', 'alpha0_deg', 'alpha1_deg', 'CL B-L', 'CL ROM (fused)', 'Cm B-L', 'Cm ROM (fused)']])}
+
+Why, as measured here:
+- **High k.** The {len(hi_k)} frames at k >= 0.145 have median fused CL error {hi_k['CL ROM (fused)'].median():.4f}
+  against {lo_k['CL ROM (fused)'].median():.4f} for the {len(lo_k)} slower ones; B-L's error grows the same way
+  ({lo_k['CL B-L'].median():.4f} to {hi_k['CL B-L'].median():.4f}), so these loops are harder, not only for the ROM.
+  At k = 0.2 a cycle is 23 steps of 4 ms and the stall events (vortex lift, moment break) last a
+  few steps; {sum(1 for i in cfg['data']['train'][0]['frames'] if _k(i) > 0.14)} of the {n_train} training frames are at k >= 0.145.
+- **Deep stall.** On the {len(deep)} deep-stall frames the ROM's peak CL falls short of the measured
+  one by a median of {under_cl:.3f}: the leading-edge vortex's lift overshoot is a short, sharp
+  event that the ROM smooths over (see the loops). The moment minimum (the moment stall) is
+  {deep['Cm min fused'].median():.3f} for the ROM against {deep['Cm min measured'].median():.3f} measured (medians):
+  {'too deep' if deep['Cm min fused'].median() < deep['Cm min measured'].median() else 'too shallow'}, and it comes as a broader dip. The fused ROM is still closer than B-L there
+  (median CL {tab[tab.regime == 'deep stall']['CL ROM (fused)'].median():.4f} against {tab[tab.regime == 'deep stall']['CL B-L'].median():.4f}).
+- **Secondary vs none.** The cheap level carries the attached-flow lag and rate response, so
+  that the primary only has to learn the separation: without it the same ROM's median CL error
+  is {m_d['CL']:.4f} instead of {m_f['CL']:.4f}.
 
 ## Per frame
 {_md(tab.drop(columns=['alpha_max_deg']))}

@@ -1,0 +1,20 @@
+# Shortcuts for the studies that write reports/ (each prints its figures). Run from a shell with
+# the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
+PYTHON ?= python
+
+.PHONY: test paper mcalister hierarchy bench
+
+test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
+	$(PYTHON) -m pytest -q
+
+paper:         ## reports/paper.md: the paper's studies side by side with ours (about 5 minutes)
+	$(PYTHON) scripts/reproduce_paper.py
+
+mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 5 minutes)
+	$(PYTHON) scripts/mcalister_study.py --sweep
+
+hierarchy:     ## reports/hierarchy/: the built-in levels against Theodorsen and the measurements
+	$(PYTHON) scripts/validate_hierarchy.py
+
+bench:         ## rollout speed against a plain loop, printed and kept in reports/bench_rollout.txt
+	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt

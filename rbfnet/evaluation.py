@@ -330,6 +330,15 @@ def _period_steps(meta: dict, dt: float, condition=None) -> int | None:
     return int(round(1.0 / (f * dt))) if f > 0 else None
 
 
+def loop_period(h, rom, length: int) -> int | None:
+    """Steps per cycle of history ``h`` at the ROM step for its loop-area error (its header's
+    condition, the ROM's where the header has none), or None (not harmonic, or longer than
+    ``length`` samples)."""
+    cond = h.condition(**rom.condition.to_dict()) if h.meta else rom.condition
+    period = _period_steps(h.meta, rom.dt_s, cond)
+    return period if period is not None and period <= length else None
+
+
 def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, dict, dict]]]:
     """Free runs of ``rom`` on histories (from steady flow with the histories' initial loads).
 
@@ -346,9 +355,7 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
     for h, name, p, y, th in zip(histories, seqs.names, preds, seqs.y, seqs.theta):
         truth = {o: y[:, j] for j, o in enumerate(rom.outputs)}
         pred = {o: p[:, j] for j, o in enumerate(rom.outputs)}
-        period = _period_steps(h.meta, rom.dt_s, h.condition(**rom.condition.to_dict()) if h.meta else rom.condition)
-        if period is not None and period > len(th):
-            period = None
+        period = loop_period(h, rom, len(th))
         rows += metrics(name, pred, truth, env, alpha=th if period else None, period_steps=period, channels=rom.outputs)
         curves.append((name, h.frame["t_s"].to_numpy(), truth, pred, th))
     return table(rows), curves

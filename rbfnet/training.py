@@ -730,9 +730,7 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows = []
     for h, name, p, y, th in zip(hists, seqs.names, preds, seqs.y, seqs.theta):
-        cond = h.condition(**rom.condition.to_dict()) if h.meta else rom.condition
-        period = ev._period_steps(h.meta, rom.dt_s, cond)
-        period = period if period is not None and period <= len(th) else None
+        period = ev.loop_period(h, rom, len(th))
         rows += ev.metrics(name, {o: p[:, j] for j, o in enumerate(rom.outputs)},
                            {o: y[:, j] for j, o in enumerate(rom.outputs)}, rom.envelope,
                            alpha=th if period else None, period_steps=period, channels=rom.outputs)

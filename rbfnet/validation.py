@@ -13,7 +13,7 @@ from . import maneuvers as mv
 from .aero.model import AeroModel
 from .data import mcalister
 
-__all__ = ["simulate_cycle", "rom_cycle", "compare_frames", "rmse", "CYCLES", "DS"]
+__all__ = ["simulate_cycle", "rom_cycle", "last_cycle", "compare_frames", "rmse", "CYCLES", "DS"]
 
 #: cycles simulated from steady flow; the last one is compared (start transients have decayed:
 #: the slowest attached-flow lag, 1/(b1 beta^2) ~ 8 semichords, is short of one cycle even at k = 0.2)
@@ -67,13 +67,18 @@ def rom_cycle(rom, frame: "mcalister.Frame", n: int = 360, cycles: int = CYCLES)
     return pd.DataFrame(out)
 
 
+def last_cycle(model, frame: "mcalister.Frame") -> pd.DataFrame:
+    """The last cycle of an aerodynamic model (:func:`simulate_cycle`) or a ROM (:func:`rom_cycle`)."""
+    return simulate_cycle(model, frame) if isinstance(model, AeroModel) else rom_cycle(model, frame)
+
+
 def compare_frames(model, frames: "list[mcalister.Frame]") -> pd.DataFrame:
     """Per-frame RMSE of CL and Cm (c/4) over the last cycle, against the measurement: ``model``
     is an aerodynamic model (:class:`AeroModel`) or a trained ROM with outputs CL and Cm."""
     rows = []
     for fr in frames:
         meas = mcalister.cycle(fr)
-        sim = simulate_cycle(model, fr) if isinstance(model, AeroModel) else rom_cycle(model, fr)
+        sim = last_cycle(model, fr)
         rows.append({
             "frame": fr.frame_id, "split": fr.split, "regime": fr.regime, "M": fr.mach, "k": fr.k,
             "alpha0_deg": fr.alpha0_deg, "alpha1_deg": fr.alpha1_deg,

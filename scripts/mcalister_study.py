@@ -36,7 +36,7 @@ from rbfnet import aero  # noqa: E402
 from rbfnet import config as cfgmod  # noqa: E402
 from rbfnet.data import mcalister  # noqa: E402
 from rbfnet.training import train  # noqa: E402
-from rbfnet.validation import CYCLES, rmse, rom_cycle, simulate_cycle  # noqa: E402
+from rbfnet.validation import CYCLES, last_cycle, rmse  # noqa: E402
 
 CONFIG = ROOT / "configs" / "mcalister_fusion.yaml"
 TARGET = {"CL": 0.08, "Cm": 0.025}
@@ -54,19 +54,7 @@ SWEEP = [
 
 
 def _cycles(model_or_rom, frames) -> dict[str, pd.DataFrame]:
-    out = {}
-    for fr in frames:
-        if isinstance(model_or_rom, aero.AeroModel):
-            out[fr.frame_id] = simulate_cycle(model_or_rom, fr)
-        else:
-            out[fr.frame_id] = rom_cycle(model_or_rom, fr)
-    return out
-
-
-def _k(frame_id) -> float:
-    """Reduced frequency of a frame of SPLIT.csv, by number."""
-    table = pd.read_csv(mcalister.ROOT / "SPLIT.csv", dtype={"frame": str})
-    return float(table.set_index("frame").loc[str(frame_id).zfill(5), "k"])
+    return {fr.frame_id: last_cycle(model_or_rom, fr) for fr in frames}
 
 
 def _table(frames, preds: dict[str, dict[str, pd.DataFrame]]) -> pd.DataFrame:
@@ -235,6 +223,8 @@ def main(argv=None) -> int:
     hi_k = tab[tab.k > 0.12]
     lo_k = tab[tab.k <= 0.12]
     n_train = len(cfg["data"]["train"][0]["frames"])
+    train_ids = {str(i).zfill(5) for i in cfg["data"]["train"][0]["frames"]}
+    n_fast_train = sum(1 for fr in mcalister.frames("calibration") if fr.frame_id in train_ids and fr.k > 0.14)
     n_sel = len(cfg["data"]["validation"][0]["frames"])
     verdict = []
     for ch in ("CL", "Cm"):
@@ -291,7 +281,7 @@ Why, as measured here:
   against {lo_k['CL ROM (fused)'].median():.4f} for the {len(lo_k)} slower ones; B-L's error grows the same way
   ({lo_k['CL B-L'].median():.4f} to {hi_k['CL B-L'].median():.4f}), so these loops are harder, not only for the ROM.
   At k = 0.2 a cycle is 23 steps of 4 ms and the stall events (vortex lift, moment break) last a
-  few steps; {sum(1 for i in cfg['data']['train'][0]['frames'] if _k(i) > 0.14)} of the {n_train} training frames are at k >= 0.145.
+  few steps; {n_fast_train} of the {n_train} training frames are at k >= 0.145.
 - **Deep stall.** On the {len(deep)} deep-stall frames the ROM's peak CL falls short of the measured
   one by a median of {under_cl:.3f}: the leading-edge vortex's lift overshoot is a short, sharp
   event that the ROM smooths over (see the loops). The moment minimum (the moment stall) is

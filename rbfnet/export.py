@@ -21,7 +21,7 @@ then ``forward`` once per step equals :meth:`rbfnet.rom.ROM.predict` from steady
 
 TorchScript (``torch.jit.script``) keeps both methods in one file. ONNX has one graph per file:
 ``to_onnx`` writes ``NAME.onnx`` (the step) and ``NAME.start.onnx`` (the steady start, a fixed
-number of fixed-point iterations unrolled). Neither export checks for divergence: the caller
+number of Newton steps). Neither export checks for divergence: the caller
 should stop when the loads stop being finite or leave the training range (``ROM.divergence_bound``).
 """
 
@@ -47,11 +47,12 @@ class StepModule(nn.Module):
 
     Args:
         rom: a trained ROM (plain or fused); its network is copied.
-        start_iterations: fixed-point iterations of the steady start (the loaded ROM stops at a
-            1e-10 change; a stable map converges geometrically, 200 is ample at the paper's step).
+        start_iterations: Newton steps of the steady start, after 10 plain fixed-point iterations
+            (the loaded ROM solves the same fixed point, :meth:`rbfnet.narx.NumpyMap.steady_state`;
+            Newton converges quadratically, 8 steps are ample).
     """
 
-    def __init__(self, rom: ROM, start_iterations: int = 200):
+    def __init__(self, rom: ROM, start_iterations: int = 8):
         super().__init__()
         import copy
 
@@ -117,13 +118,31 @@ class StepModule(nn.Module):
         us = self._inputs(motion, low_y)                      # (B, m)
         u_hist = us.repeat(1, self.n + self.lead)             # (B, (n + lead) m), all u[0]
         if loads is None:
-            y = motion.new_zeros(B, self.p)
-            for _ in range(self.iterations):                  # fixed point y* = step([y*...], [u0...])
-                y = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1))
+            y = self._steady(u_hist)
         else:
             y = (loads - self.y_mean) / self.y_std
         state = torch.cat([y.repeat(1, self.n), u_hist, low_state], dim=-1)
         return y * self.y_std + self.y_mean, state
+
+    def _steady(self, u_hist: torch.Tensor) -> torch.Tensor:
+        """The fixed point y* = F(y*), F(y) = step([y, ..., y], u_hist), for u_hist (B, (n + lead) m):
+        10 plain iterations from 0, then Newton with a central-difference Jacobian."""
+        B, p = u_hist.shape[0], self.p
+        y = u_hist.new_zeros(B, p)
+        for _ in range(10):
+            y = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1))
+        # central differences: h ~ eps^(1/3) of the dtype keeps the Jacobian's error near eps^(2/3)
+        h = 1e-6 if u_hist.dtype == torch.float64 else 3e-3
+        eye = torch.eye(p, dtype=u_hist.dtype, device=u_hist.device)
+        u_probe = u_hist.unsqueeze(1).expand(B, 2 * p, u_hist.shape[1]).reshape(B * 2 * p, -1)  # (2 B p, nu)
+        for _ in range(self.iterations):
+            g = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1)) - y                 # (B, p)
+            probe = (y.unsqueeze(1) + h * torch.cat([eye, -eye], dim=0).unsqueeze(0)).reshape(B * 2 * p, p)
+            fp = self.net(torch.cat([probe.repeat(1, self.n), u_probe], dim=-1)).reshape(B, 2 * p, p)
+            jac = ((fp[:, :p] - fp[:, p:]) / (2 * h)).transpose(1, 2) - eye                     # (B, p, p): dg_i/dy_q
+            dy = _solve(jac, g)
+            y = torch.where(torch.isfinite(dy), y - dy, y)      # a singular Jacobian leaves the iterate
+        return y
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
@@ -173,6 +192,23 @@ class _NoSecondary(nn.Module):
         return motion.new_zeros(motion.shape[0], 0), state
 
 
+def _solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x (B, p) with a x = b for a (B, p, p), b (B, p): Gauss-Jordan elimination with partial
+    pivoting in elementwise ops and gathers (ONNX has no linear solve)."""
+    B, p = b.shape[0], b.shape[1]
+    m = torch.cat([a, b.unsqueeze(-1)], dim=-1)                              # (B, p, p + 1)
+    rows = torch.arange(p, device=b.device).unsqueeze(0).expand(B, p)         # (B, p)
+    for k in range(p):
+        piv = torch.argmax(m[:, k:, k].abs(), dim=1).unsqueeze(1) + k        # (B, 1): the pivot row
+        kk = torch.full_like(rows, k)
+        perm = torch.where(rows == kk, piv.expand(B, p), torch.where(rows == piv, kk, rows))  # swap rows k, piv
+        m = torch.gather(m, 1, perm.unsqueeze(-1).expand(B, p, p + 1))
+        pivot_row = m[:, k: k + 1, :] / m[:, k: k + 1, k: k + 1]             # (B, 1, p + 1)
+        m = m - m[:, :, k: k + 1] * pivot_row                                # clears column k, row k too
+        m = torch.where((rows == kk).unsqueeze(-1), pivot_row.expand(B, p, p + 1), m)
+    return m[:, :, p]
+
+
 class _Start(nn.Module):
     """``StepModule.start`` as a forward method (one ONNX graph per method)."""
 
@@ -189,7 +225,7 @@ def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
             "rbfnet_state_size": str(module.state_size), "rbfnet_motion": STATE_DOC}
 
 
-def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 200) -> Path:
+def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Path:
     """Write ``rom`` as a TorchScript module (``torch.jit.load(path)``; methods ``start`` and
     ``forward``); the time step and outputs ride along as extra files. Written atomically."""
     from .atomic import replace
@@ -199,7 +235,7 @@ def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 200) -> P
     return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)
 
 
-def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 200, opset: int = 17) -> tuple[Path, Path]:
+def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 17) -> tuple[Path, Path]:
     """Write the step as ``path`` and the steady start as ``path`` with ``.start.onnx``; batch
     size is dynamic. Needs the ``onnx`` extra (``pip install rbfnet[onnx]``)."""
     try:

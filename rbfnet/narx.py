@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from . import kernel
 from .rbf import RBFLayer
 from .windowing import regressor_dim, regressors
 
@@ -208,15 +209,18 @@ class NARX(nn.Module):
         """
         B, T, m = u.shape
         n, p = self.n_lags, self.n_out
-        dev, dt = self.rbf.centers.device, self.rbf.centers.dtype
         u_t = torch.as_tensor(u, dtype=torch.float64)
         if y0 is not None:
             start = torch.as_tensor(np.asarray(y0, dtype=float))
-        elif B < TORCH_BATCH:  # the same fixed-point iteration, without torch's per-call overhead
-            start = torch.as_tensor(self.numpy_map().steady_state(u_t[:, 0].numpy()))
         else:
-            start = self.steady_state(u_t[:, 0].to(dev, dt)).cpu().double()
+            start = torch.as_tensor(self.numpy_map().steady_state(u_t[:, 0].numpy()))
         u_t = torch.cat([u_t[:, :1].expand(B, n - 1, m), u_t], dim=1)  # the steady past: n - 1 copies of u[0]
+        if kernel.available():
+            out, _ = kernel.rollout(u_t.numpy(), start.numpy(), n=n, lead=self.lead, ry=self._ry, ru=self._ru,
+                                    bound=bound, threads=torch.get_num_threads(), **self._kernel_arrays())
+            if bound is not None:  # the kernel stops a maneuver beyond the bound; NaN is found here
+                _check(out[:, 1:], 1, T, bound)
+            return out
         # windows[:, r] = u_pad[r ... r + n + lead - 1] (a view): step r + 1 predicts y[r + 1] from
         # the input lags u[r + lead], ..., u[r - n + 1] (unpadded indices) = windows[:, r] newest first
         lags = n + self.lead
@@ -254,6 +258,15 @@ class NARX(nn.Module):
             if bound is not None:
                 _check(out[:, r0 + 1: r0 + 1 + b], r0 + 1, T, bound)
         return out.numpy() if use_torch else out
+
+    def _kernel_arrays(self) -> dict[str, np.ndarray]:
+        """The weights as :func:`rbfnet.kernel.rollout` takes them, float64."""
+        c = self.rbf.centers.detach().cpu().double()                                  # (K, D_rbf)
+        w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf): 1 / beta^2
+        lin = (self.lin.weight.detach().cpu().double() if self.lin is not None
+               else torch.zeros(self.n_out, self.dim, dtype=torch.float64))           # (p, D)
+        return {"c": c.T.numpy(), "w": w.T.numpy(), "W": self.head.weight.detach().cpu().double().numpy(),
+                "L": lin.numpy(), "bias": self.head.bias.detach().cpu().double().numpy()}
 
     def _quadratic(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``G`` and the head ``wh`` (K, p) of the fast rollout, float64 on the CPU.
@@ -299,22 +312,14 @@ class NARX(nn.Module):
         return self(x)
 
     @torch.no_grad()
-    def steady_state(self, u0: torch.Tensor, iterations: int = 200, tol: float = 1e-10) -> torch.Tensor:
+    def steady_state(self, u0: torch.Tensor, iterations: int = 50, tol: float = 1e-12) -> torch.Tensor:
         """Fixed point y* = step([y*, ..., y*, u0, ..., u0]) for each row of u0 (B, m) -> (B, p).
 
-        Found by iterating the map from y = 0; for a stable map this converges geometrically.
+        Solved by Newton's method in float64 (:meth:`NumpyMap.steady_state`), returned on u0's
+        device and dtype.
         """
-        B = u0.shape[0]
-        n, p = self.n_lags, self.n_out
-        u_part = u0.unsqueeze(1).expand(B, n + self.lead, self.n_in).reshape(B, -1)
-        y = u0.new_zeros(B, p)
-        for _ in range(iterations):
-            x = torch.cat([y.repeat(1, n), u_part], dim=-1)
-            y_new = self(x)
-            if float((y_new - y).abs().max()) < tol:
-                return y_new
-            y = y_new
-        return y
+        y = self.numpy_map().steady_state(u0.detach().cpu().double().numpy(), iterations, tol)
+        return torch.as_tensor(y, dtype=u0.dtype, device=u0.device)
 
 
 TORCH_BATCH = 32  # rollout_fast: batches this large run in torch (multithreaded kernels), smaller in NumPy
@@ -391,17 +396,47 @@ class NumpyMap:
         self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
         self._one = np.ones(1)
 
-    def steady_state(self, u0: np.ndarray, iterations: int = 200, tol: float = 1e-10) -> np.ndarray:
-        """:meth:`NARX.steady_state` in NumPy: u0 (B, m) -> (B, p), the same iteration and stop."""
-        B = u0.shape[0]
+    def steady_state(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:
+        """Steady outputs: the fixed point y* = F(y*) of F(y) = map([y, ..., y], [u0, ..., u0]).
+
+        Newton's method on g(y) = F(y) - y, with g's (p, p) Jacobian by central differences
+        (h = 1e-6, so its error is ~1e-12 and convergence stays quadratic), from y = 0 after
+        10 plain iterations y <- F(y). The plain iteration alone contracts by the sum of the lag
+        coefficients, close to 1 for a slowly varying system: after 200 iterations a trained ROM
+        can still be 3e-3 standard deviations from its fixed point.
+
+        Args:
+            u0: (B, m) standardised inputs.
+            iterations: Newton steps at most; the iterate is returned if |g| stays above ``tol``.
+            tol: max |F(y) - y| (standardised) to stop at.
+
+        Returns:
+            (B, p) standardised outputs; rows whose iteration runs off are not finite (an
+            unstable map: the rollout's bound reports it).
+        """
+        B, p, h = u0.shape[0], self.p, 1e-6
         u_part = np.tile(u0, (1, self.n_lags + self.lead))                  # (B, (n + lead) m)
-        y = np.zeros((B, self.p))
-        with np.errstate(all="ignore"):  # an unstable map runs off; the rollout's bound reports it
+
+        def F(y):                                                             # (..., B, p) -> (..., B, p)
+            lags = np.tile(y, (1,) * (y.ndim - 1) + (self.n_lags,))           # (..., B, n p)
+            return self(np.concatenate([lags, np.broadcast_to(u_part, y.shape[:-1] + u_part.shape[1:])], axis=-1))
+
+        eye = np.eye(p)
+        y = np.zeros((B, p))
+        with np.errstate(all="ignore"):
+            for _ in range(10):
+                y = F(y)
             for _ in range(iterations):
-                y_new = self(np.concatenate([np.tile(y, (1, self.n_lags)), u_part], axis=1))   # (B, p)
-                if not np.isfinite(y_new).all() or float(np.abs(y_new - y).max()) < tol:
-                    return y_new
-                y = y_new
+                g = F(y) - y                                                  # (B, p)
+                if not np.isfinite(g).all() or float(np.abs(g).max()) < tol:
+                    break
+                probe = y + h * np.concatenate([eye, -eye])[:, None, :]       # (2 p, B, p): y +- h e_q
+                Fp = F(probe)
+                J = ((Fp[:p] - Fp[p:]) / (2 * h)).transpose(1, 2, 0) - eye   # (B, p, p): dg_i / dy_q
+                try:
+                    y = y - np.linalg.solve(J, g[..., None])[..., 0]
+                except np.linalg.LinAlgError:                                 # a singular Jacobian: plain step
+                    y = y + g
         return y
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

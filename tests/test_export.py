@@ -120,3 +120,13 @@ def test_cli_export_writes_a_loadable_module(roms, tmp_path, capsys):
     assert y.shape == (1, 2) and torch.isfinite(y).all()
     assert cli.main(["export", "--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path / "x.ts")]) == 2
     assert not (tmp_path / "x.ts").exists()
+
+
+def test_exported_linear_solve_pivots_and_matches_linalg():
+    from rbfnet.export import _solve
+
+    a = torch.randn(6, 3, 3)
+    a[:, 0, 0] = 0.0  # without row exchanges the first pivot is zero
+    b = torch.randn(6, 3)
+    torch.testing.assert_close(_solve(a, b), torch.linalg.solve(a, b), rtol=1e-10, atol=1e-10)
+    torch.testing.assert_close(torch.jit.script(_solve)(a, b), torch.linalg.solve(a, b), rtol=1e-10, atol=1e-10)

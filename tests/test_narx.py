@@ -142,9 +142,21 @@ def test_diverging_rollout_is_stopped():
         net.rollout(torch.randn(1, 200, 2), torch.ones(1, net.n_lags, 2), bound=1e3)
 
 
+@pytest.fixture(params=["kernel", "python"])
+def fast_path(request, monkeypatch):
+    """rollout_fast through the compiled kernel, and through its NumPy / torch fallback."""
+    from rbfnet import kernel
+
+    if request.param == "python":
+        monkeypatch.setenv("RBFNET_KERNEL", "0")
+    elif not kernel.available():
+        pytest.skip(f"no rollout kernel: {kernel.why_unavailable()}")
+    return request.param
+
+
 @pytest.mark.parametrize("width,rbf_lags,lead,linear", [("center", None, 1, True), ("dim", 1, 1, True),
                                                         ("center", 2, 0, True), ("center", 1, 1, False)])
-def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead, linear):
+def test_fast_rollout_equals_the_torch_rollout(width, rbf_lags, lead, linear, fast_path):
     net = _random_narx(width, linear, lead, rbf_lags=rbf_lags)
     u = torch.randn(3, 40, 2)
     y0 = torch.randn(3, 2) * 0.3
@@ -156,17 +168,17 @@ def test_fast_numpy_rollout_equals_the_torch_rollout(width, rbf_lags, lead, line
 
 
 @pytest.mark.parametrize("width", ["center", "dim"])
-def test_fast_rollout_of_a_large_batch_runs_in_torch_and_equals_the_rollout(width):
+def test_fast_rollout_of_a_large_batch_equals_the_rollout(width, fast_path):
     from rbfnet import narx
 
     net = _random_narx(width, True, 1, rbf_lags=1)
-    u = torch.randn(narx.TORCH_BATCH + 3, 30, 2)
+    u = torch.randn(narx.TORCH_BATCH + 3, 30, 2)  # the fallback runs this in torch, the kernel on 2 threads
     ref = net.rollout(u).detach().numpy()
     np.testing.assert_allclose(net.rollout_fast(u.numpy()), ref, rtol=1e-10, atol=1e-11)
 
 
 @pytest.mark.parametrize("batch", [1, 40])
-def test_fast_rollout_stops_at_the_first_diverging_step(batch):
+def test_fast_rollout_stops_at_the_first_diverging_step(batch, fast_path):
     net = _random_narx()
     with torch.no_grad():
         net.lin.weight.zero_()
@@ -178,3 +190,51 @@ def test_fast_rollout_stops_at_the_first_diverging_step(batch):
     with pytest.raises(RolloutDiverged) as slow:
         net.rollout(u, None, bound=1e3, y0=torch.ones(batch, 2))
     assert fast.value.step == slow.value.step
+
+
+def test_fast_rollout_reports_nan_at_its_step(fast_path):
+    net = _random_narx()
+    u = torch.randn(2, 50, 2).numpy()
+    u[1, 20:] = np.nan  # y[k+1] reads u[k+1]: the first NaN output is y[20]
+    with pytest.raises(RolloutDiverged) as exc:
+        net.rollout_fast(u, np.zeros((2, 2)), bound=1e3)
+    assert exc.value.step == 20
+
+
+def test_steady_state_solves_a_slowly_contracting_map():
+    # y[k+1] = 0.999 y[k] + ...: the plain iteration y <- F(y) closes 0.1 % of the gap per step,
+    # Newton's method solves the fixed point to rounding
+    net = _random_narx()
+    with torch.no_grad():
+        net.lin.weight[:, : 2 * net.n_lags] = 0.0
+        net.lin.weight[0, 0] = net.lin.weight[1, 1] = 0.999
+    u0 = torch.randn(3, 2)
+    ys = net.steady_state(u0)
+    x = torch.cat([ys.repeat(1, net.n_lags), u0.repeat(1, net.n_lags + net.lead)], dim=-1)
+    torch.testing.assert_close(net(x), ys, atol=1e-11, rtol=0)
+    assert float(ys.abs().max()) > 1.0  # the fixed point lies far from the start y = 0
+
+
+def test_kernel_builds_where_a_compiler_exists():
+    import shutil
+
+    from rbfnet import kernel
+
+    if not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler")
+    assert kernel.available(), kernel.why_unavailable()
+
+
+def test_kernel_falls_back_with_its_reason_when_the_build_fails(monkeypatch, tmp_path):
+    from rbfnet import kernel
+
+    monkeypatch.setattr(kernel, "_tried", False)
+    monkeypatch.setattr(kernel, "_lib", None)
+    monkeypatch.setenv("RBFNET_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    assert not kernel.available()
+    assert "false failed" in kernel.why_unavailable()
+    assert list(tmp_path.iterdir()) == []  # nothing half-written left in the cache
+    net = _random_narx()
+    u = torch.randn(2, 30, 2)
+    np.testing.assert_allclose(net.rollout_fast(u.numpy()), net.rollout(u).detach().numpy(), rtol=1e-10, atol=1e-11)

@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test paper mcalister hierarchy bench
+.PHONY: test paper mcalister hierarchy bench peers
 
 test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -18,3 +18,6 @@ hierarchy:     ## reports/hierarchy/: the built-in levels against Theodorsen and
 
 bench:         ## rollout speed against a plain loop, printed and kept in reports/bench_rollout.txt
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt
+
+peers:         ## reports/peers.md: rbfnet beside RBFInterpolator, SysIdentPy, an LSTM, deepSI (about 12 minutes; the bench extra)
+	$(PYTHON) benchmarks/peers.py

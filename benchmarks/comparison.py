@@ -1,10 +1,57 @@
-"""The side-by-side table the peer benchmarks print: a peer's free-run RMSE beside rbfnet's."""
+"""What the peer benchmarks share: the same data as rbfnet, and the side-by-side table they print."""
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
+
+
+@dataclass
+class PeerData:
+    """A config's training, validation and test sets, seen through rbfnet's inputs and normalisers.
+
+    ``trainer`` is rbfnet's :class:`rbfnet.training.Trainer` (its ROM's ``u_norm``/``y_norm``
+    standardise); ``seqs[split]`` holds physical inputs and outputs per maneuver, ``U``/``Y`` the same
+    standardised, for split in train / val / test.
+    """
+
+    cfg: dict
+    trainer: object
+    seqs: dict
+    U: dict = field(default_factory=dict)
+    Y: dict = field(default_factory=dict)
+
+    @property
+    def rom(self):
+        return self.trainer.rom
+
+
+def load(config_path: str, overrides: list[str] | None = None) -> PeerData:
+    """Load a config's data sets the way ``rbfnet train`` does (cached levels)."""
+    from rbfnet import config, training
+    from rbfnet.conditions import Condition
+    from rbfnet.data.source import load_sources
+
+    cfg = config.load(config_path, overrides or [])
+    cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
+    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test"))
+    trainer = training.Trainer(cfg, tr, va)
+    rom = trainer.rom
+    seqs = {k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+            for k, h in (("train", tr), ("val", va), ("test", te))}
+    data = PeerData(cfg, trainer, seqs)
+    data.U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
+    data.Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
+    return data
+
+
+def result(peer: str, seqs, preds: list[np.ndarray], fit_s: float, predict_s: float, **extra) -> dict:
+    """What a peer's main() returns (and benchmarks/peers.py tabulates): RMSE per test motion (p,)."""
+    with np.errstate(all="ignore"):
+        rmse = {name: np.sqrt(np.mean((p - y) ** 2, axis=0)) for name, p, y in zip(seqs.names, preds, seqs.y)}
+    return {"peer": peer, "fit_s": fit_s, "predict_s": predict_s, "rmse": rmse, **extra}
 
 
 def rbfnet_runs(checkpoint: str | None, seqs) -> tuple[list[np.ndarray] | None, float]:

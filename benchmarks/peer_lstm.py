@@ -21,12 +21,8 @@ import time
 
 import numpy as np
 import torch
-from comparison import print_table, rbfnet_runs
+from comparison import load, print_table, rbfnet_runs, result
 from torch import nn
-
-from rbfnet import config, training
-from rbfnet.conditions import Condition
-from rbfnet.data.source import load_sources
 
 
 class LSTMPeer(nn.Module):
@@ -56,7 +52,7 @@ def _score(preds, ys) -> float:
     return float(np.mean([np.sqrt(np.mean((p - y) ** 2)) for p, y in zip(preds, ys)]))
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/quickstart.yaml")
     ap.add_argument("--hidden", type=int, default=14)
@@ -70,16 +66,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
-    cfg = config.load(args.config, args.overrides)
-    cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
-    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test"))
-    # rbfnet's own inputs and normalisers, so that the two models see the same numbers
-    trainer = training.Trainer(cfg, tr, va)
-    rom = trainer.rom
-    seqs = {k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition) for k, h in
-            (("train", tr), ("val", va), ("test", te))}
-    U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
-    Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
+    data = load(args.config, args.overrides)
+    rom, seqs, U, Y = data.rom, data.seqs, data.U, data.Y
     model = LSTMPeer(U["train"][0].shape[1], len(rom.outputs), args.hidden).double()
     n_params = sum(p.numel() for p in model.parameters())
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)
@@ -119,8 +107,8 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"\nLSTM: hidden {args.hidden}, {n_params} weights; fit {fit_s:.0f} s ({args.iterations} iterations), "
           f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
           + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    rows = print_table("LSTM", seqs["test"], preds, ours)
-    return rows
+    print_table("LSTM", seqs["test"], preds, ours)
+    return result(f"LSTM (hidden {args.hidden}, {n_params} weights)", seqs["test"], preds, fit_s, predict_s)
 
 
 if __name__ == "__main__":

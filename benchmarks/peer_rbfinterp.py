@@ -17,11 +17,8 @@ import time
 
 import numpy as np
 import torch
+from comparison import load, print_table, rbfnet_runs, result
 from scipy.interpolate import RBFInterpolator
-
-from rbfnet import config, training
-from rbfnet.conditions import Condition
-from rbfnet.data.source import load_sources
 
 
 def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) -> np.ndarray:
@@ -41,19 +38,15 @@ def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) ->
     return np.asarray(y)[n - 1:]
 
 
-def main(argv=None) -> None:
+def main(argv=None) -> dict:  # see comparison.result
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/quickstart.yaml")
     ap.add_argument("--centers", type=int, default=3000, help="training regressors used as centres")
+    ap.add_argument("--checkpoint", help="an rbfnet checkpoint of the same config, for the side-by-side table")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
-    cfg = config.load(args.config, args.overrides)
-    cond = Condition(**cfg["condition"])
-    dt = cfg["data"]["dt_s"]
-    cache = cfg["data"]["cache_dir"]
-    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cache) for s in ("train", "validation", "test"))
-    # the same inputs, normalisers and regressors as rbfnet, from its trainer
-    trainer = training.Trainer(cfg, tr, va)
+    data = load(args.config, args.overrides)
+    cfg, trainer = data.cfg, data.trainer
     n, lead = cfg["model"]["n_lags"], cfg["model"]["lead"]
     x, y = trainer.teacher_data()
     x, y = x.numpy(), y.numpy()
@@ -68,8 +61,7 @@ def main(argv=None) -> None:
             out.append(rom.y_norm.inverse(ys))
         return out
 
-    seq_va = training.prepare(va, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
-    seq_te = training.prepare(te, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seq_va, seq_te = data.seqs["val"], data.seqs["test"]
     env = rom.envelope
     best = (np.inf, None)
     t0 = time.perf_counter()
@@ -92,10 +84,9 @@ def main(argv=None) -> None:
     pred_time = time.perf_counter() - t0
     print(f"\nRBFInterpolator NARX: {len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g} "
           f"(selection {fit_time:.1f} s, test free runs {pred_time:.1f} s)")
-    print(f"{'maneuver':14s} {'RMSE CN':>10s} {'RMSE Cm':>10s}")
-    for name, p, t in zip(seq_te.names, preds, seq_te.y):
-        r = np.sqrt(np.mean((p - t) ** 2, axis=0))
-        print(f"{name:14s} {r[0]:10.3e} {r[1]:10.3e}")
+    ours, _ = rbfnet_runs(args.checkpoint, seq_te)
+    print_table("RBFI", seq_te, preds, ours)
+    return result(f"scipy RBFInterpolator NARX ({len(xc)} fixed centres)", seq_te, preds, fit_time, pred_time)
 
 
 if __name__ == "__main__":

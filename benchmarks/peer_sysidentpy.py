@@ -18,11 +18,7 @@ import argparse
 import time
 
 import numpy as np
-from comparison import print_table, rbfnet_runs
-
-from rbfnet import config, training
-from rbfnet.conditions import Condition
-from rbfnet.data.source import load_sources
+from comparison import load, print_table, rbfnet_runs, result
 
 
 def _shifted(u: np.ndarray) -> np.ndarray:
@@ -45,12 +41,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--checkpoint", help="an rbfnet checkpoint of the same config, for the side-by-side table")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
-    cfg = config.load(args.config, args.overrides)
-    cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
-    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test"))
-    rom = training.Trainer(cfg, tr, va).rom  # rbfnet's inputs and normalisers
-    seqs = {k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition) for k, h in
-            (("train", tr), ("test", te))}
+    data = load(args.config, args.overrides)
+    rom, seqs = data.rom, data.seqs
     X = np.concatenate([_shifted(rom.u_norm(u)) for u in seqs["train"].u])
     Y = np.concatenate([rom.y_norm(y) for y in seqs["train"].y])
     m = X.shape[1]
@@ -74,8 +66,8 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"\nSysIdentPy polynomial NARX (degree {args.degree}, lags {args.lags}, FROLS + AIC): fit {fit_s:.1f} s, "
           f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
           + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    rows = print_table("NARX", seqs["test"], preds, ours)
-    return rows
+    print_table("NARX", seqs["test"], preds, ours)
+    return result(f"SysIdentPy polynomial NARX (degree {args.degree})", seqs["test"], preds, fit_s, predict_s)
 
 
 if __name__ == "__main__":

@@ -11,10 +11,12 @@ paper's, with figures in reports/paper/:
    maneuvers, fused, high on all six chirps) on the 10-degree pitch oscillation, with the cost of
    their training data from each level's declared relative cost (the paper: 63 % saved);
 4. Fig. 13: the same at M = 0.6, alpha = 5 deg sin(omega t), f = 0.5 Hz;
-5. beyond the paper, the stall range (configs/stall.yaml);
+5. beyond the paper, the stall range (configs/stall.yaml), and study 3 there (configs/stall_fusion.yaml:
+   the cheap level's ROM from the eight stall maneuvers, the expensive level from two short ones);
 6. time to train and to predict, beside the paper's 88 s and 17 s.
 
-Not yet here (issue 4): the peers (SysIdentPy, deepSI, an LSTM) and the fusion study in the stall range.
+The peers (RBFInterpolator, SysIdentPy, an LSTM, deepSI) have their own report: ``python benchmarks/peers.py``
+writes reports/peers.md (about 10 minutes; ``make peers``).
 
     python scripts/reproduce_paper.py [--out reports/paper.md] [--quick]
 """
@@ -61,6 +63,33 @@ def _test_histories(cfg_name: str, model: str, work: Path, dt: float | None = No
     cfg = config.load(CONFIGS / f"{cfg_name}.yaml", [f"data.cache_dir={work / 'cache'}"])
     src = [{**s, "model": model} for s in cfg["data"]["test"]]
     return load_sources(src, Condition(**cfg["condition"]), dt or cfg["data"]["dt_s"], cfg["data"]["cache_dir"], "test")
+
+
+def yaml_maneuvers(path: str) -> list[tuple[str, str]]:
+    """(name, spec) of a maneuver file."""
+    import yaml
+
+    from rbfnet import maneuvers as mv
+
+    return [(name, m) for name, m in mv.parse_list(yaml.safe_load(Path(path).read_text()))]
+
+
+def _separation(items, cond: Condition) -> dict[str, tuple[float, float]]:
+    """Per maneuver (name, spec or Maneuver): min separation point f and max |vortex CN| on beddoes-leishman."""
+    import warnings
+
+    import numpy as np
+
+    from rbfnet import maneuvers as mv
+
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the unverified-constants note at M >= 0.5 is in the report's text
+        for name, spec in items:
+            m = (mv.parse(spec, cond) if isinstance(spec, str) else spec).sample(5e-4)
+            loads = aero.get("beddoes-leishman").simulate(m, cond)
+            out[name] = (float(np.min(loads.states["f2"])), float(np.max(np.abs(loads.states["cn_v"]))))
+    return out
 
 
 def _rmse(rom, hists) -> dict[str, dict[str, float]]:
@@ -124,65 +153,85 @@ def study_lags(st: Study, lines: list[str]) -> None:
     print("study 2 done", flush=True)
 
 
-def study_fusion(st: Study, lines: list[str], mach: str, low_ckpt: Path | None, figs: Path) -> None:
-    fused_cfg, euler_cfg = f"paper_m{mach}_fusion", f"paper_m{mach}_euler"
-    chirps = str(CONFIGS / "maneuvers" / "paper_training.yaml")
+# the fusion studies: fused config, its secondary's config, what the expensive reference trains on
+FUSION = {
+    "03": {"fused": "paper_m03_fusion", "euler": "paper_m03_euler", "reference": "paper_training.yaml",
+           "what": "six chirps", "title": "## 3. Multi-fidelity at M = 0.3 (§4.3, Figs. 11-12)"},
+    "06": {"fused": "paper_m06_fusion", "euler": "paper_m06_euler", "reference": "paper_training.yaml",
+           "what": "six chirps", "title": "## 4. Multi-fidelity at M = 0.6 (Fig. 13)"},
+    "stall": {"fused": "stall_fusion", "euler": "stall_euler", "reference": "stall_training.yaml",
+              "what": "eight stall maneuvers", "title": "### 5b. Multi-fidelity in the stall range"},
+}
+
+
+def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, figs: Path) -> dict:
+    """Four ROMs (low only, high only, fused, the expensive reference) on the study's test motions;
+    RMSE averaged over the test motions. Returns the rows (label -> {channel: RMSE})."""
+    spec = FUSION[key]
+    fused_cfg, euler_cfg, what = spec["fused"], spec["euler"], spec["what"]
+    ref_train = str(CONFIGS / "maneuvers" / spec["reference"])
     if low_ckpt is None:
         _, out_low, _ = st.train(euler_cfg)
         low_ckpt = out_low / "best.pt"
     from rbfnet import checkpoint
 
     low_rom = checkpoint.load(low_ckpt)
-    variants = {
-        "high only (2 short maneuvers)": ["fusion.secondary=null"],
-        "fused (Eq. 7)": [f"fusion.secondary={low_ckpt}"],
-        "high on all six chirps": ["fusion.secondary=null", f"data.train.0.maneuvers={chirps}"],
-    }
+    labels = {"low": f"low only ({what}, indicial)", "high": "high only (2 short maneuvers)", "fused": "fused (Eq. 7)",
+              "ref": f"high on all {what}"}
+    extras = {"high": ["fusion.secondary=null"], "fused": [f"fusion.secondary={low_ckpt}"],
+              "ref": ["fusion.secondary=null", f"data.train.0.maneuvers={ref_train}"]}
     truth = _test_histories(fused_cfg, "beddoes-leishman", st.work)
-    name = truth[0].name
-    rows, preds, times = {}, {}, {}
-    rows["low only (six chirps, indicial)"] = _rmse(low_rom, truth)[name]
-    _, curves = evaluation.evaluate(low_rom, truth)
+    names = [h.name for h in truth]
+
+    def mean_rmse(rom) -> dict[str, float]:
+        err = _rmse(rom, truth)
+        return {c: float(sum(err[m][c] for m in names) / len(names)) for c in ("CN", "Cm")}
+
+    rows, preds = {"low": mean_rmse(low_rom)}, {}
+    _, curves = evaluation.evaluate(low_rom, truth[:1])
     preds["low only"] = curves[0][3]
-    for label, extra in variants.items():
-        res, out, secs = st.train(fused_cfg, extra)
-        rows[label] = _rmse(res.rom, truth)[name]
-        _, curves = evaluation.evaluate(res.rom, truth)
-        preds[label.split(" (")[0]] = curves[0][3]
-        times[label] = secs
+    for k, extra in extras.items():
+        res, _, _ = st.train(fused_cfg, extra)
+        rows[k] = mean_rmse(res.rom)
+        _, curves = evaluation.evaluate(res.rom, truth[:1])
+        preds[labels[k].split(" (")[0]] = curves[0][3]
     t, y_true = curves[0][1], curves[0][2]
-    fig = plots.fidelity_comparison(t, y_true, preds, title=f"M = 0.{mach[1]}: {name}")
-    plots.save(fig, figs / f"fusion_m{mach}.png")
+    fig = plots.fidelity_comparison(t, y_true, preds, title=f"{spec['title'].split('. ', 1)[1]}: {names[0]}")
+    plots.save(fig, figs / f"fusion_{'m' + key if key.isdigit() else key}.png")
     low_cost = _cost(euler_cfg, [], st.work)
-    costs = {"low only (six chirps, indicial)": low_cost,
-             "high only (2 short maneuvers)": _cost(fused_cfg, ["fusion.secondary=null"], st.work),
-             "high on all six chirps": _cost(fused_cfg, ["fusion.secondary=null", f"data.train.0.maneuvers={chirps}"], st.work)}
-    costs["fused (Eq. 7)"] = costs["high only (2 short maneuvers)"] + low_cost
-    ref = rows["high on all six chirps"]
-    fused = rows["fused (Eq. 7)"]
-    title = "## 3. Multi-fidelity at M = 0.3 (§4.3, Figs. 11-12)" if mach == "03" else "## 4. Multi-fidelity at M = 0.6 (Fig. 13)"
-    lines += [title, "",
-              f"Test: `{name}` on the `beddoes-leishman` level. Data cost: simulated seconds of training and validation "
+    costs = {"low": low_cost, "high": _cost(fused_cfg, extras["high"], st.work), "ref": _cost(fused_cfg, extras["ref"], st.work)}
+    costs["fused"] = costs["high"] + low_cost
+    ref, fused = rows["ref"], rows["fused"]
+    test = f"`{names[0]}`" if len(names) == 1 else f"{len(names)} motions ({', '.join(f'`{n}`' for n in names)}; RMSE averaged)"
+    lines += [spec["title"], "",
+              f"Test: {test} on the `beddoes-leishman` level. Data cost: simulated seconds of training and validation "
               "data x the level's declared relative cost (indicial 1, beddoes-leishman 5).", "",
               "| ROM | RMSE CN | RMSE Cm | data cost | vs reference cost |", "|---|---|---|---|---|"]
-    for label in ("low only (six chirps, indicial)", "high only (2 short maneuvers)", "fused (Eq. 7)", "high on all six chirps"):
-        r = rows[label]
-        lines.append(f"| {label} | {r['CN']:.2e} | {r['Cm']:.2e} | {costs[label]:.1f} | "
-                     f"{costs[label] / costs['high on all six chirps']:.0%} |")
-    singles = [rows["low only (six chirps, indicial)"], rows["high only (2 short maneuvers)"]]
-    below = all(fused[c] < min(s[c] for s in singles) for c in ("CN", "Cm"))
+    for k in ("low", "high", "fused", "ref"):
+        r = rows[k]
+        lines.append(f"| {labels[k]} | {r['CN']:.2e} | {r['Cm']:.2e} | {costs[k]:.1f} | {costs[k] / costs['ref']:.0%} |")
+    below = all(fused[c] < min(rows["low"][c], rows["high"][c]) for c in ("CN", "Cm"))
     within = all(fused[c] <= 1.5 * ref[c] for c in ("CN", "Cm"))
-    saved = 1 - costs["fused (Eq. 7)"] / costs["high on all six chirps"]
+    saved = 1 - costs["fused"] / costs["ref"]
+    png = f"fusion_{'m' + key if key.isdigit() else key}.png"
     lines += ["", f"Fused below both single-fidelity ROMs: **{'yes' if below else 'no'}**; within 1.5x of the expensive "
               f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
-              f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). "
-              f"![fusion](paper/fusion_m{mach}.png)", ""]
-    high = rows["high only (2 short maneuvers)"]
+              f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). ![fusion](paper/{png})", ""]
+    high = rows["high"]
     if ref["CN"] > high["CN"]:
-        lines += ["Caveat: the expensive reference (six chirps on the expensive level) is *worse* here than the ROM of the "
-                  "two short maneuvers, which we do not yet understand; against such a reference the 1.5x verdict means "
-                  "little.", ""]
-    if mach == "03":
+        # measured, not assumed: how far into separation the reference's data go, against the test
+        cond = Condition(**config.load(CONFIGS / f"{fused_cfg}.yaml")["condition"])
+        seen = _separation(yaml_maneuvers(ref_train), cond)
+        test_f = min(f for f, _ in _separation([(h.name, str(h.meta["maneuver"])) for h in truth], cond).values())
+        stalled = [n for n, (f, v) in seen.items() if f < 0.5 or v > 0.05]
+        lines += [f"Caveat: the expensive reference is *worse* here than the ROM of the two short maneuvers. Its training "
+                  f"data are mostly stalled flow: {len(stalled)} of its {len(seen)} maneuvers drive the "
+                  f"`beddoes-leishman` separation point below f = 0.5 or shed a vortex (min f "
+                  f"{min(f for f, _ in seen.values()):.2f}, max vortex CN {max(v for _, v in seen.values()):.2f}; "
+                  f"alpha1 and CN1 fall with Mach), while the test stays attached (min f {test_f:.2f}). The "
+                  "reference spends its centres on dynamic stall the test never reaches; against it the 1.5x verdict "
+                  "means little.", ""]
+    if key == "03":
         # what else the fused ROM can be, on the same data: measured here, not assumed
         lines += ["Variants of the fused ROM on the same data (free-run RMSE on the same test):", "",
                   "| fused variant | RMSE CN | RMSE Cm | validation score |", "|---|---|---|---|"]
@@ -190,15 +239,16 @@ def study_fusion(st: Study, lines: list[str], mach: str, low_ckpt: Path | None, 
         for extra in (["model.n_centers=16"], ["model.n_centers=32"], ["model.n_centers=192"], ["model.n_lags=2"],
                       ["model.rbf_lags=2"], ["model.width=dim"], ["model.lead=0"], ["training.phases.1.epochs=0"]):
             res, _, _ = st.train(fused_cfg, [f"fusion.secondary={low_ckpt}"] + extra)
-            r = _rmse(res.rom, truth)[name]
+            r = mean_rmse(res.rom)
             lines.append(f"| {' '.join(extra)} | {r['CN']:.2e} | {r['Cm']:.2e} | {res.best_score:.3g} |")
             if all(r[c] <= 1.5 * ref[c] for c in ("CN", "Cm")):
                 close.append(" ".join(extra))
         lines += ["", (f"Within 1.5x of the reference: {', '.join(close)}." if close else
-                       "None of them comes within 1.5x of the reference: three seconds of expensive data leave the "
+                       "None of them comes within 1.5x of the reference. Our reading (not tested here): three seconds of expensive data leave the "
                        "correction to the cheap ROM under-determined; more or longer expensive maneuvers is the next "
                        "thing to try."), ""]
-    print(f"study {3 if mach == '03' else 4} done", flush=True)
+    print(f"fusion study {key} done", flush=True)
+    return rows
 
 
 def study_stall(st: Study, lines: list[str]) -> None:
@@ -212,7 +262,7 @@ def study_stall(st: Study, lines: list[str]) -> None:
     lines += ["", f"Training: {secs:.0f} s. Errors are 2-5 % of the training envelope, an order of magnitude above attached "
               "flow. Free-running fine-tuning lowers the validation score by about 30 % and the test NRMSE by about 16 % "
               "against teacher forcing alone, but makes the plunge motion worse (`python scripts/free_vs_teacher.py`, "
-              "reports/free_vs_teacher_stall.txt). The fusion study in the stall range is not done yet.", ""]
+              "reports/free_vs_teacher_stall.txt).", ""]
     print("study 5 done", flush=True)
 
 
@@ -257,6 +307,7 @@ def main(argv: list[str] | None = None) -> Path:
         study_fusion(st, lines, "03", ckpt, figs)
         study_fusion(st, lines, "06", None, figs)
         study_stall(st, lines)
+        study_fusion(st, lines, "stall", None, figs)
         study_times(lines, ckpt, t_e)
     lines += [f"Whole report: {time.perf_counter() - t0:.0f} s.", ""]
     text = "\n".join(lines)

@@ -251,7 +251,7 @@ def test_chain_kernels_agree_exactly(monkeypatch):
     assert vec.CN[3].min() < -1.5
 
 
-@pytest.mark.parametrize("name", list(aero.REGISTRY))
+@pytest.mark.parametrize("name", list(aero.BUILTIN))
 def test_batch_equals_one_by_one(name):
     cond = Condition(mach=0.3)
     ms = [
@@ -270,7 +270,7 @@ def test_every_level_outputs_cn_cm_cl_and_declares_its_cost():
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:amp_deg=5,freq_hz=1,cycles=1").sample(1e-3)
     costs = []
-    for name, cls in aero.REGISTRY.items():
+    for name, cls in aero.BUILTIN.items():
         lo = aero.get(name).simulate(m, cond, start="steady")
         assert {"CN", "Cm", "CL"} <= set(lo.channels())
         assert all(np.isfinite(v).all() for v in lo.channels().values())
@@ -291,7 +291,7 @@ def test_registry_and_mach_limits_give_clear_errors():
         beddoes.params_at(0.9)
 
 
-@pytest.mark.parametrize("name", list(aero.REGISTRY))
+@pytest.mark.parametrize("name", list(aero.BUILTIN))
 def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:alpha0_deg=3,amp_deg=4,freq_hz=3,cycles=1").sample(1e-4)

@@ -7,6 +7,8 @@ One interface for every level, cheapest first (``relative_cost`` per simulated s
     theodorsen        incompressible unsteady thin-airfoil theory, state space (exact oracle)
     indicial          Leishman compressible attached-flow indicial model      (plays Euler)
     beddoes-leishman  Leishman-Beddoes dynamic stall, NACA 0012 constants     (plays RANS)
+    openfoam-euler    OpenFOAM, slip wall (real CFD, the cheap level)         (rbfnet.aero.openfoam)
+    openfoam-rans     OpenFOAM, Spalart-Allmaras RANS (real CFD)
 
 >>> from rbfnet import aero, maneuvers, Condition
 >>> cond = Condition(mach=0.3)
@@ -27,15 +29,16 @@ import difflib
 from .beddoes import BeddoesLeishman
 from .indicial import Indicial
 from .model import START_MODES, AeroModel, Loads
+from .openfoam import OpenFOAMEuler, OpenFOAMRANS
 from .quasisteady import QuasiSteady
 from .theodorsen import Theodorsen
 
-__all__ = ["AeroModel", "Loads", "REGISTRY", "get", "START_MODES"]
+__all__ = ["AeroModel", "Loads", "BUILTIN", "REGISTRY", "get", "START_MODES"]
 
-#: level name -> model class, cheapest first
-REGISTRY: dict[str, type[AeroModel]] = {
-    cls.name: cls for cls in (QuasiSteady, Theodorsen, Indicial, BeddoesLeishman)
-}
+#: the built-in levels (seconds or less), cheapest first
+BUILTIN: dict[str, type[AeroModel]] = {cls.name: cls for cls in (QuasiSteady, Theodorsen, Indicial, BeddoesLeishman)}
+#: every level by name: the built-in ones, then external solvers (CFD runs of minutes to hours)
+REGISTRY: dict[str, type[AeroModel]] = {**BUILTIN, **{cls.name: cls for cls in (OpenFOAMEuler, OpenFOAMRANS)}}
 
 
 def get(name: str, **options) -> AeroModel:

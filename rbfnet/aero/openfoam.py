@@ -1,0 +1,598 @@
+"""Real CFD in the hierarchy: OpenFOAM levels ``openfoam-euler`` and ``openfoam-rans``.
+
+Behind the one ``simulate(motions, condition)`` interface, each motion becomes an OpenFOAM case:
+a 2-D NACA 0012 O-grid (:mod:`rbfnet.aero.ogrid`), incompressible ``pimpleFoam`` on a mesh that
+moves as a rigid body (``dynamicMotionSolverFvMesh``, ``solidBody`` with a
+``tabulated6DoFMotion`` table of the maneuver), ``forceCoeffs`` at every step, read back by
+:func:`rbfnet.data.openfoam.read_force_coeffs` into CN, Cm (about the moment reference, moving
+with the body), CL, CD.
+
+* ``openfoam-euler``: slip wall, no turbulence model (laminar solver, viscosity 1e-3 of the
+  RANS value so that the momentum equation is numerically inviscid): the cheap level;
+* ``openfoam-rans``: no-slip (moving) wall, Spalart-Allmaras with the Spalding wall function.
+
+Units are SI: free stream ``condition.velocity_mps`` along +x, chord ``condition.chord_m``, the
+leading edge at the origin at rest, kinematic viscosity V c / Re. The flow is incompressible:
+loads are scaled by the Prandtl-Glauert factor 1 / sqrt(1 - M^2) (1.048 at M = 0.3;
+``Settings.prandtl_glauert``), a first-order compressibility correction valid in attached
+subsonic flow. Each run first holds the initial pose for ``spinup_cv`` convective times c/V
+(settling the flow) and then moves; the history starts when the motion does, as an
+``impulsive`` start of the built-in levels.
+
+Runs are long (15-20 s of one core per c/V on the default 18k-cell mesh), so:
+
+* every case folder is self-contained (mesh, dictionaries, motion table, ``Allrun``, ``case.json``
+  with provenance) and restartable (``startFrom latestTime``; ``Allrun`` again continues);
+  ``NP=4 ./Allrun`` decomposes and runs under ``mpirun`` for larger meshes and clusters;
+* results are cached under ``cache_dir/openfoam/<hash>/`` by a hash of (level, sampled motion,
+  condition, mesh, settings); a finished case is never run again;
+* ``jobs`` cases run side by side (one per core is what pays on 18k cells);
+* progress shows simulated time against the target.
+
+OpenFOAM itself is found through its ``etc/bashrc``: ``$RBFNET_OPENFOAM_BASHRC``, else
+``$WM_PROJECT_DIR/etc/bashrc``, else the usual install places (Debian's ``openfoam`` package:
+``/usr/share/openfoam/etc/bashrc``). Without one, :class:`OpenFOAMMissing` says how to install it.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import math
+import os
+import shutil
+import subprocess
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from ..conditions import Condition
+from ..maneuvers import Kinematics, Motion
+from .model import AeroModel, Loads
+from .ogrid import OGrid, write_polymesh
+
+__all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "write_case", "run_case", "read_case",
+           "OpenFOAMEuler", "OpenFOAMRANS"]
+
+BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/etc/bashrc",
+                 "/opt/openfoam*/etc/bashrc", "/opt/OpenFOAM-*/etc/bashrc", "/usr/local/openfoam*/etc/bashrc")
+FORCE_FILE = "postProcessing/forceCoeffs1"
+#: CPU seconds of one core per convective time c/V on the default 18k-cell mesh at dt 0.04 c/V
+#: (the project's OpenFOAM probe, ../shared/reference/openfoam-probe/REPORT.md §4, with the other
+#: core idle). ``relative_cost`` of the levels is this times V/c at M = 0.3 (c = 1 m): CPU-seconds
+#: per simulated second, a unit the built-in levels' declared costs do not share. Cost accounting
+#: between the two CFD levels uses each run's measured CPU seconds (``DONE`` in its folder).
+CPU_S_PER_CV = {"euler": 14.0, "rans": 15.0}
+
+
+class OpenFOAMMissing(RuntimeError):
+    """No OpenFOAM installation was found."""
+
+
+class OpenFOAMFailed(RuntimeError):
+    """A case stopped before its end time; the message names the case and its log."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Solver settings of the OpenFOAM levels (times in convective units c/V).
+
+    Args:
+        dt_cv: time step (c/V). The probe's 0.04 gives 785 steps a cycle at k = 0.1.
+        reynolds: V c / nu.
+        spinup_cv: convective times at the initial pose before the motion starts.
+        n_outer, n_correctors: PIMPLE outer and pressure correctors. Plain PIMPLE (one outer
+            corrector, no relaxation) diverged on this mesh in the probe; 4 under-relaxed outer
+            correctors (U 0.8, p 0.5, none on the final pass) were stable.
+        relax_u, relax_p: under-relaxation of the non-final outer correctors.
+        write_cv: fields are written (restart points) every this many c/V; the last 2 are kept.
+        prandtl_glauert: scale the loads by 1 / sqrt(1 - M^2).
+        nu_tilda_ratio: far-field nuTilda / nu (SA); 3 is the usual fully turbulent choice.
+    """
+
+    dt_cv: float = 0.04
+    reynolds: float = 6.0e6
+    spinup_cv: float = 10.0
+    n_outer: int = 4
+    n_correctors: int = 2
+    relax_u: float = 0.8
+    relax_p: float = 0.5
+    write_cv: float = 2.0
+    prandtl_glauert: bool = True
+    nu_tilda_ratio: float = 3.0
+
+    def __post_init__(self):
+        if not (self.dt_cv > 0 and self.reynolds > 0 and self.spinup_cv >= 0 and self.write_cv > 0):
+            raise ValueError(f"Settings: dt_cv, reynolds, write_cv must be > 0 and spinup_cv >= 0, got {self}")
+        if self.n_outer < 1 or self.n_correctors < 1:
+            raise ValueError("Settings: n_outer and n_correctors must be >= 1")
+
+
+def bashrc() -> Path:
+    """OpenFOAM's ``etc/bashrc`` (see the module docstring), or :class:`OpenFOAMMissing`."""
+    for var in ("RBFNET_OPENFOAM_BASHRC",):
+        if os.environ.get(var):
+            p = Path(os.environ[var])
+            if not p.is_file():
+                raise OpenFOAMMissing(f"${var} = {p}: no such file")
+            return p
+    if os.environ.get("WM_PROJECT_DIR") and (Path(os.environ["WM_PROJECT_DIR"]) / "etc" / "bashrc").is_file():
+        return Path(os.environ["WM_PROJECT_DIR"]) / "etc" / "bashrc"
+    for pattern in BASHRC_PLACES:
+        hits = sorted(glob.glob(pattern))
+        if hits:
+            return Path(hits[-1])
+    raise OpenFOAMMissing(
+        "OpenFOAM was not found (no etc/bashrc in $RBFNET_OPENFOAM_BASHRC, $WM_PROJECT_DIR or "
+        f"{', '.join(BASHRC_PLACES)}). Install it, e.g. on Debian/Ubuntu: apt-get install openfoam "
+        "(or point RBFNET_OPENFOAM_BASHRC at your installation's etc/bashrc)")
+
+
+def foam(command: str, case: Path, log: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run an OpenFOAM tool in ``case`` with the environment sourced, output to ``case/log``."""
+    script = f'source "{bashrc()}" > /dev/null 2>&1; cd "{case}" && {command} > "{log}" 2>&1'
+    proc = subprocess.run(["bash", "-c", script], capture_output=True, text=True)
+    if check and proc.returncode != 0:
+        tail = (case / log).read_text(errors="replace")[-1500:] if (case / log).is_file() else proc.stderr
+        raise OpenFOAMFailed(f"{case}: {command.split()[0]} failed (exit {proc.returncode}); {case / log}:\n{tail}")
+    return proc
+
+
+# -- the case -----------------------------------------------------------------------------------
+def _header(cls: str, obj: str, location: str = "") -> str:
+    loc = f'    location "{location}";\n' if location else ""
+    return f"FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {cls};\n{loc}    object {obj};\n}}\n"
+
+
+def _vec(v) -> str:
+    return "(" + " ".join(f"{float(x):.12g}" for x in v) + ")"
+
+
+@dataclass
+class CasePlan:
+    """What a case folder will run: the level, the motion on the CFD clock and its times."""
+
+    fidelity: str                  # "euler" | "rans"
+    motion: Motion                 # on the CFD clock: t = 0 is the start of the spin-up
+    t_start_s: float               # CFD time at which the maneuver starts (= the spin-up)
+    end_s: float                   # CFD end time
+    dt_s: float                    # CFD step
+    condition: Condition
+    grid: OGrid
+    settings: Settings
+    provenance: dict = field(default_factory=dict)
+
+
+def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, settings: Settings) -> CasePlan:
+    """The CFD clock for ``motion``: ``spinup_cv`` at the initial pose, then the maneuver, sampled
+    at the CFD step for the motion table (cubic interpolation of the motion's samples)."""
+    from scipy.interpolate import CubicSpline
+
+    if fidelity not in ("euler", "rans"):
+        raise ValueError(f"fidelity must be 'euler' or 'rans', got {fidelity!r}")
+    tc = condition.chord_m / condition.velocity_mps       # one convective time (s)
+    dt = settings.dt_cv * tc
+    t_spin = math.ceil(settings.spinup_cv / settings.dt_cv - 1e-9) * dt
+    dur = float(motion.t[-1] - motion.t[0])
+    n_move = int(math.ceil(dur / dt - 1e-9))              # CFD steps of the maneuver: it ends at or past dur
+    # the table runs one step past the end time (OpenFOAM may evaluate the motion there); the
+    # motion is extended by its spline over that last fraction of a step
+    tm = np.arange(n_move + 2) * dt                       # maneuver time at the CFD steps
+    if len(motion) >= 4:
+        th = CubicSpline(motion.t - motion.t[0], motion.theta)(tm)
+        h = CubicSpline(motion.t - motion.t[0], motion.h)(tm)
+    else:
+        th = np.interp(tm, motion.t - motion.t[0], motion.theta)
+        h = np.interp(tm, motion.t - motion.t[0], motion.h)
+    n_spin = int(round(t_spin / dt))
+    t_all = np.concatenate([np.arange(n_spin) * dt, t_spin + tm])
+    th_all = np.concatenate([np.full(n_spin, th[0]), th])
+    h_all = np.concatenate([np.full(n_spin, h[0]), h])
+    m = Motion.from_samples(t_all, th_all, h_all, name=motion.name, spec=motion.spec)
+    return CasePlan(fidelity, m, t_spin, float(t_spin + n_move * dt), dt, condition, grid, settings)
+
+
+def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
+    """Write a complete, restartable case for the plan into ``folder`` (created)."""
+    from ..data.openfoam import write_tabulated6dof
+
+    case = Path(folder)
+    for d in ("0", "constant", "system"):
+        (case / d).mkdir(parents=True, exist_ok=True)
+    c, V = p.condition.chord_m, p.condition.velocity_mps
+    s = p.settings
+    rans = p.fidelity == "rans"
+    nu = V * c / s.reynolds * (1.0 if rans else 1e-3)
+    span = p.grid.span * c
+    quality = write_polymesh(p.grid, case, c)
+    U = _vec((V, 0.0, 0.0))
+
+    def W(rel: str, text: str) -> None:
+        (case / rel).write_text(text)
+
+    W("constant/transportProperties", _header("dictionary", "transportProperties", "constant")
+      + f"transportModel Newtonian;\nnu {nu:.10g};\n")
+    W("constant/turbulenceProperties", _header("dictionary", "turbulenceProperties", "constant")
+      + ("simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
+         if rans else "simulationType laminar;\n"))
+    wall_u = "type movingWallVelocity; value uniform (0 0 0);" if rans else "type slip;"
+    W("0/U", _header("volVectorField", "U", "0") + f"""dimensions [0 1 -1 0 0 0 0];
+internalField uniform {U};
+boundaryField
+{{
+    wall {{ {wall_u} }}
+    farfield {{ type freestreamVelocity; freestreamValue uniform {U}; value uniform {U}; }}
+    frontAndBack {{ type empty; }}
+}}
+""")
+    W("0/p", _header("volScalarField", "p", "0") + """dimensions [0 2 -2 0 0 0 0];
+internalField uniform 0;
+boundaryField
+{
+    wall { type zeroGradient; }
+    farfield { type freestreamPressure; freestreamValue uniform 0; value uniform 0; }
+    frontAndBack { type empty; }
+}
+""")
+    if rans:
+        nt = s.nu_tilda_ratio * nu
+        W("0/nuTilda", _header("volScalarField", "nuTilda", "0") + f"""dimensions [0 2 -1 0 0 0 0];
+internalField uniform {nt:.10g};
+boundaryField
+{{
+    wall {{ type fixedValue; value uniform 0; }}
+    farfield {{ type freestream; freestreamValue uniform {nt:.10g}; value uniform {nt:.10g}; }}
+    frontAndBack {{ type empty; }}
+}}
+""")
+        W("0/nut", _header("volScalarField", "nut", "0") + """dimensions [0 2 -1 0 0 0 0];
+internalField uniform 0;
+boundaryField
+{
+    wall { type nutUSpaldingWallFunction; value uniform 0; }
+    farfield { type calculated; value uniform 0; }
+    frontAndBack { type empty; }
+}
+""")
+    write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
+    pivot = p.condition.pivot_xc * c
+    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + f"""dynamicFvMesh dynamicMotionSolverFvMesh;
+motionSolver solidBody;
+solidBodyCoeffs
+{{
+    solidBodyMotionFunction tabulated6DoFMotion;
+    tabulated6DoFMotionCoeffs
+    {{
+        CofG ({pivot:.12g} 0 0);
+        timeDataFileName "<constant>/motion.dat";
+    }}
+}}
+""")
+    write_every = max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
+    W("system/controlDict", _header("dictionary", "controlDict", "system") + f"""application pimpleFoam;
+startFrom latestTime;
+startTime 0;
+stopAt endTime;
+endTime {p.end_s:.12g};
+deltaT {p.dt_s:.12g};
+writeControl runTime;
+writeInterval {write_every:.12g};
+purgeWrite 2;
+writeFormat binary;
+writePrecision 12;
+writeCompression off;
+timeFormat general;
+timePrecision 12;
+runTimeModifiable false;
+adjustTimeStep no;
+functions
+{{
+    forceCoeffs1
+    {{
+        type forceCoeffs;
+        libs ("libforces.so");
+        writeControl timeStep;
+        writeInterval 1;
+        log false;
+        patches (wall);
+        rho rhoInf;
+        rhoInf 1;
+        CofR ({p.condition.moment_ref_xc * c:.12g} 0 0);
+        liftDir (0 1 0);
+        dragDir (1 0 0);
+        pitchAxis (0 0 -1);
+        magUInf {V:.12g};
+        lRef {c:.12g};
+        Aref {c * span:.12g};
+    }}
+}}
+""")
+    nut_div = "    div(phi,nuTilda) Gauss linearUpwind grad(nuTilda);\n" if rans else ""
+    W("system/fvSchemes", _header("dictionary", "fvSchemes", "system") + f"""ddtSchemes {{ default Euler; }}
+gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}
+divSchemes
+{{
+    default none;
+    div(phi,U) Gauss linearUpwind grad(U);
+{nut_div}    div((nuEff*dev2(T(grad(U))))) Gauss linear;
+}}
+laplacianSchemes {{ default Gauss linear corrected; }}
+interpolationSchemes {{ default linear; }}
+snGradSchemes {{ default corrected; }}
+wallDist {{ method meshWave; }}
+""")
+    W("system/fvSolution", _header("dictionary", "fvSolution", "system") + f"""solvers
+{{
+    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol 0.01; }}
+    pFinal {{ $p; relTol 0; tolerance 1e-6; }}
+    pcorr {{ $pFinal; }}
+    "(U|nuTilda)" {{ solver smoothSolver; smoother symGaussSeidel; nSweeps 1; tolerance 1e-9; relTol 0.1; }}
+    "(U|nuTilda)Final" {{ $U; relTol 0; tolerance 1e-7; }}
+}}
+PIMPLE
+{{
+    nOuterCorrectors {s.n_outer};
+    nCorrectors {s.n_correctors};
+    nNonOrthogonalCorrectors 0;
+    correctPhi no;
+    moveMeshOuterCorrectors no;
+}}
+relaxationFactors
+{{
+    equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }}
+    fields {{ p {s.relax_p}; pFinal 1; }}
+}}
+""")
+    # scotch and metis are stubs in some distribution builds: simple decomposition always works
+    W("system/decomposeParDict", _header("dictionary", "decomposeParDict", "system")
+      + "numberOfSubdomains 2;\nmethod simple;\nsimpleCoeffs { n (2 1 1); delta 0.001; }\n")
+    allrun = case / "Allrun"
+    allrun.write_text(f"""#!/bin/bash
+# Run (or continue: startFrom latestTime) this rbfnet OpenFOAM case. NP=4 ./Allrun runs it on 4
+# ranks (decomposePar, mpirun, reconstructPar); submit this script to a cluster scheduler as it is.
+set -e
+cd "$(dirname "$0")"
+source "${{FOAM_BASHRC:-{bashrc_or_default()}}}" > /dev/null 2>&1 || true
+NP=${{NP:-1}}
+if [ "$NP" -gt 1 ]; then
+    foamDictionary -entry numberOfSubdomains -set "$NP" system/decomposeParDict > /dev/null
+    foamDictionary -entry simpleCoeffs.n -set "($NP 1 1)" system/decomposeParDict > /dev/null
+    [ -d processor0 ] || decomposePar -force > log.decomposePar 2>&1
+    mpirun --allow-run-as-root -np "$NP" pimpleFoam -parallel >> log.pimpleFoam 2>&1
+    reconstructPar -latestTime > log.reconstructPar 2>&1
+else
+    pimpleFoam >> log.pimpleFoam 2>&1
+fi
+""")
+    allrun.chmod(0o755)
+    info = {"level": f"openfoam-{p.fidelity}", "maneuver": p.motion.spec, "name": p.motion.name,
+            "condition": p.condition.to_dict(), "mesh": p.grid.key(), "mesh_quality": quality,
+            "settings": asdict(p.settings), "dt_s": p.dt_s, "t_start_s": p.t_start_s, "end_s": p.end_s,
+            "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **p.provenance}
+    from .. import __version__
+
+    info["rbfnet"] = __version__
+    (case / "case.json").write_text(json.dumps(info, indent=1) + "\n")
+    return case
+
+
+def bashrc_or_default() -> str:
+    try:
+        return str(bashrc())
+    except OpenFOAMMissing:
+        return "/usr/share/openfoam/etc/bashrc"
+
+
+def simulated_time(case: Path) -> float:
+    """The last time in the case's forceCoeffs output (s), or 0 before the first step."""
+    files = sorted(glob.glob(str(case / FORCE_FILE / "*" / "coefficient.dat")) +
+                   glob.glob(str(case / FORCE_FILE / "*" / "forceCoeffs.dat")))
+    last = 0.0
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                fh.seek(0, os.SEEK_END)
+                fh.seek(max(0, fh.tell() - 4096))
+                lines = [ln for ln in fh.read().decode(errors="replace").splitlines() if ln and not ln.startswith("#")]
+            if lines:
+                last = max(last, float(lines[-1].split()[0]))
+        except (OSError, ValueError, IndexError):
+            continue
+    return last
+
+
+def finished(case: Path) -> bool:
+    info = json.loads((case / "case.json").read_text()) if (case / "case.json").is_file() else None
+    return info is not None and (case / "DONE").is_file()
+
+
+def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
+    """Run (or continue) a case to its end time; returns the CPU seconds it took (children of this
+    process, so side-by-side runs each count their own). ``progress(t_done_s)`` is called about
+    once a second while it runs. :class:`OpenFOAMFailed` if the solver stops short of the end."""
+    case = Path(case)
+    info = json.loads((case / "case.json").read_text())
+    end = float(info["end_s"])
+    env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    while proc.poll() is None:
+        if progress is not None:
+            progress(simulated_time(case))
+        time.sleep(1.0)
+    wall = time.perf_counter() - t0
+    reached = simulated_time(case)
+    if progress is not None:
+        progress(reached)
+    if proc.returncode != 0 or reached < end - 0.5 * float(info["dt_s"]):
+        log = case / "log.pimpleFoam"
+        tail = log.read_text(errors="replace")[-1500:] if log.is_file() else proc.stderr.read()
+        raise OpenFOAMFailed(f"{case}: pimpleFoam stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
+                             f"see {log}:\n{tail}")
+    cpu = wall * max(1, np_ranks)
+    (case / "DONE").write_text(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks}) + "\n")
+    return cpu
+
+
+def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
+    """The case's loads from its forceCoeffs output: a History on the maneuver's clock (t = 0 when
+    the motion starts), Prandtl-Glauert scaled if the case says so, optionally interpolated to
+    ``times_s``."""
+    from ..data.openfoam import read_force_coeffs
+
+    case = Path(case)
+    info = json.loads((case / "case.json").read_text())
+    cond = Condition(**info["condition"])
+    from ..data.openfoam import read_tabulated6dof
+
+    motion = read_tabulated6dof(case / "constant" / "motion.dat", cond)
+    hist = read_force_coeffs(case / FORCE_FILE, motion, cond, pitch_axis=(0, 0, -1), name=info["name"],
+                             fidelity=info["level"])
+    df = hist.frame.copy()
+    df = df[df["t_s"] >= float(info["t_start_s"]) - 1e-9].reset_index(drop=True)
+    df["t_s"] = df["t_s"] - float(info["t_start_s"])
+    if info["settings"].get("prandtl_glauert", True):
+        k = 1.0 / math.sqrt(1.0 - cond.mach ** 2)
+        for col in ("CN", "Cm", "CL", "CD", "CC"):
+            if col in df:
+                df[col] = df[col] * k
+    if times_s is not None:
+        out = {"t_s": np.asarray(times_s, dtype=float)}
+        for col in df.columns:
+            if col != "t_s":
+                out[col] = np.interp(out["t_s"], df["t_s"].to_numpy(), df[col].to_numpy(float))
+        import pandas as pd
+
+        df = pd.DataFrame(out)
+    from ..data.history import History
+
+    meta = dict(hist.meta)
+    meta.update({"model": info["level"], "source": f"OpenFOAM case {case}", "start": "impulsive"})
+    return History(df, meta, str(case))
+
+
+# -- the levels ---------------------------------------------------------------------------------
+def _motion_key(kin: Kinematics, b: int) -> dict:
+    n = int(kin.lengths[b])
+    arr = np.stack([kin.t[b, :n], kin.theta[b, :n], kin.h[b, :n]])
+    return {"samples": hashlib.sha256(np.round(arr, 12).tobytes()).hexdigest()[:20], "n": n, "dt": kin.dt}
+
+
+class _OpenFOAMLevel(AeroModel):
+    """An OpenFOAM level (see the module docstring).
+
+    Args:
+        grid: the mesh (default :class:`OGrid` ()).
+        settings: solver settings (default :class:`Settings` ()).
+        cache_dir: where case folders live (default ``$RBFNET_CACHE``, else ``~/.cache/rbfnet``,
+            then ``openfoam/``).
+        jobs: cases run side by side.
+        ranks: MPI ranks per case (1: serial; more only pays on larger meshes).
+        progress: show a tqdm bar of simulated time.
+    """
+
+    fidelity_kind: ClassVar[str] = "rans"
+    min_mach = 0.0
+    max_mach = 0.5
+
+    def __init__(self, grid: OGrid | None = None, settings: Settings | None = None, cache_dir: str | None = None,
+                 jobs: int = 1, ranks: int = 1, progress: bool = True):
+        self.grid = grid or OGrid()
+        self.settings = settings or Settings()
+        base = cache_dir or os.environ.get("RBFNET_CACHE") or (Path.home() / ".cache" / "rbfnet")
+        self.cache_dir = Path(base) / "openfoam"
+        self.jobs, self.ranks, self.show_progress = int(jobs), int(ranks), progress
+        self.cpu_s: dict[str, float] = {}
+
+    def cache_key(self) -> dict:
+        return {**super().cache_key(), "mesh": self.grid.key(), "settings": asdict(self.settings)}
+
+    def case_dir(self, kin: Kinematics, b: int, cond: Condition) -> Path:
+        key = {**self.cache_key(), "motion": _motion_key(kin, b), "condition": cond.to_dict()}
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+        name = (kin.names[b] if b < len(kin.names) else "motion").replace("/", "_")
+        return self.cache_dir / f"{self.name}-{name}-{digest}"
+
+    def run(self, kin: Kinematics, cond: Condition) -> Loads:
+        bashrc()  # one clear message before any case is written
+        cases = []
+        for b in range(kin.batch):
+            n = int(kin.lengths[b])
+            motion = Motion(t=kin.t[b, :n] - kin.t[b, 0], theta=kin.theta[b, :n], theta_dot=kin.theta_dot[b, :n],
+                            theta_ddot=kin.theta_ddot[b, :n], h=kin.h[b, :n], h_dot=kin.h_dot[b, :n],
+                            h_ddot=kin.h_ddot[b, :n], name=kin.names[b] if b < len(kin.names) else "motion")
+            folder = self.case_dir(kin, b, cond)
+            if not finished(folder):
+                if folder.exists() and not (folder / "case.json").is_file():
+                    shutil.rmtree(folder)  # a case whose writing was interrupted
+                if not folder.exists():
+                    tmp = folder.with_name(folder.name + ".writing")
+                    shutil.rmtree(tmp, ignore_errors=True)
+                    write_case(tmp, plan(motion, cond, self.fidelity_kind, self.grid, self.settings))
+                    tmp.rename(folder)  # a half-written case is never taken for a case
+            cases.append((folder, motion))
+        self._run_all([f for f, _ in cases if not finished(f)])
+        n_max = kin.steps
+        out = {k: np.zeros((kin.batch, n_max)) for k in ("CN", "Cm", "CL", "CD", "CC")}
+        for b, (folder, motion) in enumerate(cases):
+            h = read_case(folder, motion.t)
+            n = len(motion.t)
+            for k in out:
+                out[k][b, :n] = h.frame[k].to_numpy(float)
+                out[k][b, n:] = out[k][b, n - 1]
+            done = json.loads((folder / "DONE").read_text())
+            self.cpu_s[folder.name] = float(done["cpu_s"])
+        return Loads(CN=out["CN"], Cm=out["Cm"], CL=out["CL"], CD=out["CD"], CC=out["CC"], lengths=kin.lengths.copy())
+
+    def _run_all(self, folders: list[Path]) -> None:
+        if not folders:
+            return
+        ends = {f: float(json.loads((f / "case.json").read_text())["end_s"]) for f in folders}
+        done = {f: 0.0 for f in folders}
+        bar = None
+        if self.show_progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=sum(ends.values()), unit="s sim", desc=f"{self.name}: {len(folders)} case(s)",
+                       bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]")
+
+        def one(folder: Path) -> float:
+            def progress(t):
+                done[folder] = min(t, ends[folder])
+                if bar is not None:
+                    bar.n = sum(done.values())
+                    bar.refresh()
+            return run_case(folder, progress, self.ranks)
+
+        try:
+            with ThreadPoolExecutor(max(1, self.jobs)) as pool:
+                list(pool.map(one, folders))
+        finally:
+            if bar is not None:
+                bar.close()
+
+
+class OpenFOAMEuler(_OpenFOAMLevel):
+    """OpenFOAM, slip wall, no turbulence model: the cheap CFD level."""
+
+    name = "openfoam-euler"
+    relative_cost = CPU_S_PER_CV["euler"] * 102.09  # CPU-s per simulated second at M = 0.3, c = 1 m
+    fidelity = "low"
+    fidelity_kind = "euler"
+    description = "OpenFOAM pimpleFoam, slip wall (inviscid), NACA 0012 O-grid, Prandtl-Glauert scaled"
+
+
+class OpenFOAMRANS(_OpenFOAMLevel):
+    """OpenFOAM, Spalart-Allmaras RANS with wall functions: the expensive CFD level."""
+
+    name = "openfoam-rans"
+    relative_cost = CPU_S_PER_CV["rans"] * 102.09
+    fidelity = "high"
+    fidelity_kind = "rans"
+    description = "OpenFOAM pimpleFoam, Spalart-Allmaras RANS, NACA 0012 O-grid, Prandtl-Glauert scaled"

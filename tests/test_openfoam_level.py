@@ -1,0 +1,160 @@
+"""The OpenFOAM levels: the O-grid's geometry and quality, the case folder, and a smoke run.
+
+The smoke run (a coarse RANS case of a few dozen steps, forceCoeffs parsed back) needs OpenFOAM;
+it is skipped without one, except where ``RBFNET_REQUIRE_OPENFOAM=1`` (CI installs Debian's
+``openfoam`` package and sets it), where a missing installation fails.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from rbfnet import aero
+from rbfnet import maneuvers as mv
+from rbfnet.aero import openfoam as of
+from rbfnet.aero.ogrid import OGrid, _half_thickness, grid_points, polymesh, quality, surface, write_polymesh
+from rbfnet.conditions import Condition
+
+COARSE = OGrid(n_around=80, n_radial=30, first_cell=1e-3, radius=15.0)
+
+
+def _openfoam_or_skip():
+    try:
+        return of.bashrc()
+    except of.OpenFOAMMissing as exc:
+        if os.environ.get("RBFNET_REQUIRE_OPENFOAM") == "1":
+            pytest.fail(f"RBFNET_REQUIRE_OPENFOAM=1 but {exc}")
+        pytest.skip(str(exc))
+
+
+def test_surface_lies_on_the_naca_section_and_closes_at_the_trailing_edge():
+    g = OGrid(n_around=120)
+    p = surface(g)
+    assert p.shape == (120, 2)
+    np.testing.assert_allclose(np.abs(p[:, 1]), _half_thickness(p[:, 0], 0.12), atol=1e-6)
+    np.testing.assert_allclose(p[0], [1.0, 0.0], atol=1e-12)              # TE, closed (y = 0 there)
+    assert abs(_half_thickness(np.array([1.0]), 0.12)[0]) < 2e-5
+    assert np.isclose(p[:, 0].min(), 0.0, atol=1e-12)                      # the LE is a grid point
+    # counter-clockwise: positive enclosed area, the closed-TE NACA 0012 value
+    # 2 x 0.6 (0.2969 x 2/3 - 0.1260/2 - 0.3516/3 + 0.2843/4 - 0.1036/5) = 0.081706 c^2
+    area = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+    assert area == pytest.approx(0.081706, rel=2e-3)
+
+
+def test_ogrid_cells_are_closed_positive_and_near_orthogonal():
+    g = OGrid()  # the default 18k-cell mesh of the levels
+    m = polymesh(g)
+    q = quality(m, g.cells)
+    assert q["cells"] == 18000
+    assert q["min_volume"] > 0
+    assert q["max_open"] < 1e-12                                           # every cell is closed
+    assert q["max_non_orthogonality_deg"] < 62                             # the probe's mesh: 61
+    # the wall patch is the airfoil: its area is the perimeter x span (perimeter 2.0394 c for 0012)
+    name, _, start, count = m["patches"][0]
+    assert name == "wall" and count == g.n_around
+    f = m["faces"][start: start + count]
+    pts = m["points"][f]
+    area = np.linalg.norm(np.cross(pts[:, 1] - pts[:, 0], pts[:, 3] - pts[:, 0]), axis=1).sum()
+    assert area == pytest.approx(2.0394 * g.span, rel=2e-3)
+    # the far field reaches the requested radius about mid-chord
+    r = np.hypot(grid_points(g)[-1, :, 0] - 0.5, grid_points(g)[-1, :, 1])
+    assert r.min() > 0.9 * g.radius and r.max() < 1.1 * g.radius
+    # internal faces in OpenFOAM's order: owner < neighbour, sorted by owner then neighbour
+    own, nb = m["owner"][: len(m["neighbour"])], m["neighbour"]
+    assert (own < nb).all()
+    assert np.all(np.diff(own * g.cells + nb) > 0)
+
+
+def test_bad_grid_parameters_are_refused():
+    with pytest.raises(ValueError, match="even"):
+        OGrid(n_around=81)
+    with pytest.raises(ValueError, match="cannot reach"):
+        OGrid(n_radial=10, first_cell=3.0, radius=20)
+
+
+def test_a_missing_installation_gets_one_clear_message(monkeypatch, tmp_path):
+    monkeypatch.setenv("RBFNET_OPENFOAM_BASHRC", str(tmp_path / "nowhere" / "bashrc"))
+    with pytest.raises(of.OpenFOAMMissing, match="no such file"):
+        of.bashrc()
+    m = mv.parse("harmonic-pitch:amp_deg=2,freq_hz=5,duration_s=0.01").sample(1e-3)
+    with pytest.raises(of.OpenFOAMMissing):
+        aero.get("openfoam-rans", cache_dir=str(tmp_path), progress=False).simulate([m], Condition(mach=0.3))
+    assert not (tmp_path / "openfoam").exists()  # nothing written before the check
+
+
+def test_case_plan_spins_up_then_moves_on_whole_steps(tmp_path):
+    cond = Condition(mach=0.3)
+    m = mv.parse("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=5,duration_s=0.0311").sample(1e-3)
+    s = of.Settings(spinup_cv=1.0)
+    p = of.plan(m, cond, "euler", COARSE, s)
+    tc = cond.chord_m / cond.velocity_mps
+    assert p.dt_s == pytest.approx(0.04 * tc)
+    assert p.t_start_s == pytest.approx(25 * p.dt_s)                      # 1 c/V = 25 steps of 0.04
+    steps = (p.end_s - p.t_start_s) / p.dt_s
+    assert steps == pytest.approx(round(steps)) and p.end_s - p.t_start_s >= 0.0311 - 1e-12
+    assert p.motion.t[-1] > p.end_s                                        # the table covers the last step
+    held = p.motion.t < p.t_start_s
+    np.testing.assert_allclose(p.motion.theta[held], m.theta[0])          # the initial pose, held
+    k = np.searchsorted(p.motion.t, p.t_start_s + 0.02)                   # the maneuver, shifted by the spin-up
+    assert p.motion.theta[k] == pytest.approx(np.interp(p.motion.t[k] - p.t_start_s, m.t, m.theta), abs=1e-4)
+    case = of.write_case(tmp_path / "case", p)
+    for rel in ("constant/polyMesh/faces", "constant/motion.dat", "constant/dynamicMeshDict", "0/U", "0/p",
+                "system/controlDict", "system/fvSchemes", "system/fvSolution", "Allrun", "case.json"):
+        assert (case / rel).is_file(), rel
+    assert not (case / "0" / "nuTilda").exists()                           # the inviscid level has no SA
+    info = json.loads((case / "case.json").read_text())
+    assert info["level"] == "openfoam-euler" and info["mesh"]["n_around"] == 80
+    assert "slip" in (case / "0" / "U").read_text()
+    assert os.access(case / "Allrun", os.X_OK)
+
+
+def test_smoke_case_runs_and_its_force_coefficients_come_back(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    tc = cond.chord_m / cond.velocity_mps
+    # alpha = 4 deg held: 1.6 c/V of impulsively started RANS flow on a coarse mesh (40 steps)
+    m = mv.parse(f"ramp-pitch:alpha0_deg=4,rate_deg_per_s=0,duration_s={1.6 * tc:.8f}").sample(0.04 * tc)
+    level = aero.get("openfoam-rans", grid=COARSE, settings=of.Settings(spinup_cv=0.0), cache_dir=str(tmp_path),
+                     progress=False)
+    loads = level.simulate([m], cond, start="steady")
+    cn, cm = loads.CN[0], loads.Cm[0]
+    assert np.isfinite(cn).all() and np.isfinite(cm).all() and len(cn) == len(m)
+    # lift builds up towards the steady value (thin-airfoil 2 pi alpha = 0.44, x 1.048 Prandtl-Glauert)
+    assert 0.1 < cn[-1] < 0.6 and cn[-1] > cn[len(cn) // 4]
+    assert abs(cm[-1]) < 0.05
+    (case,) = list((tmp_path / "openfoam").iterdir())
+    done = json.loads((case / "DONE").read_text())
+    assert done["cpu_s"] > 0 and (case / "postProcessing" / "forceCoeffs1").is_dir()
+    # cached: the second call reads the finished case instead of running it again
+    stamp = (case / "DONE").stat().st_mtime
+    again = level.simulate([m], cond, start="steady")
+    np.testing.assert_array_equal(again.CN, loads.CN)
+    assert (case / "DONE").stat().st_mtime == stamp
+    # the Prandtl-Glauert factor is applied once
+    raw = of.read_case(case)
+    assert math.isclose(raw.frame["CN"].iloc[-1], cn[-1], rel_tol=1e-6)
+
+
+def test_checkmesh_passes_the_default_mesh(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    m = mv.parse("harmonic-pitch:amp_deg=2,freq_hz=5,duration_s=0.01").sample(1e-3)
+    case = of.write_case(tmp_path / "case", of.plan(m, cond, "rans", OGrid(), of.Settings()))
+    of.foam("checkMesh", case, "log.checkMesh")
+    log = (case / "log.checkMesh").read_text()
+    assert "cells:            18000" in log
+    for ok in ("Boundary definition OK", "Cell to face addressing OK", "Upper triangular ordering OK",
+               "Cell volumes OK", "Non-orthogonality check OK", "Face pyramids OK"):
+        assert ok in log, ok
+    nonortho = float(log.split("Mesh non-orthogonality Max:")[1].split()[0])
+    assert nonortho < 62
+    # what checkMesh does flag, as in the project's probe: a few skewed faces in the trailing-edge
+    # fan, where the wall normals of the two surfaces meet (known; they did not stop the solver)
+    if "Failed" in log:
+        assert "Failed 1 mesh checks" in log and "highly skew faces" in log
+        assert int(log.split("highly skew faces")[0].split()[-1]) <= 12

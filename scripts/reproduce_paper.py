@@ -1,6 +1,6 @@
 """Reproduce the studies of Ghoreyshi, Jirasek & Cummings (2013) with rbfnet, and write reports/paper.md.
 
-One command runs them all (about 6 minutes on 2 CPU cores) and writes our numbers beside the
+One command runs them all (about 5 minutes on 2 CPU cores) and writes our numbers beside the
 paper's, with figures in reports/paper/:
 
 1. sections 4.1-4.2: a ROM from the six chirps of the Euler-level stand-in (``indicial``), on the

@@ -31,6 +31,7 @@ class _Parser(argparse.ArgumentParser):
 def _user_errors() -> tuple[type[BaseException], ...]:
     import yaml
 
+    from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing
     from .checkpoint import CheckpointError
     from .config import ConfigError
     from .data.history import DataError
@@ -38,7 +39,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from .rom import PredictionDiverged
 
     return (UsageError, DataError, ManeuverError, ConfigError, CheckpointError, PredictionDiverged, yaml.YAMLError,
-            ValueError, KeyError, FileNotFoundError, FileExistsError)
+            ValueError, KeyError, FileNotFoundError, FileExistsError, OpenFOAMMissing, OpenFOAMFailed)
 
 
 def _message(exc: BaseException) -> str:
@@ -133,7 +134,9 @@ def cmd_simulate(args) -> int:
     named = _named_maneuvers(args, cond)
     dt = _step(args, cond)
     motions = [m.sample(dt, name=n) for n, m in named]
-    model = aero.get(args.model)
+    # external solvers (CFD) run cases in folders: where, and how many side by side
+    options = {"jobs": args.jobs, "cache_dir": args.cache} if aero.REGISTRY[args.model].external else {}
+    model = aero.get(args.model, **options)
     # simulate everything in memory first: nothing is written unless all of it succeeds
     by_len: dict = {}
     for i, m in enumerate(motions):
@@ -440,6 +443,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="steady (default): from steady flow at the initial state, no start-up transient; impulsive: "
                    "at rest until t = 0 as a CFD run started from a steady solution (files get a rest sample at t = -dt)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    s.add_argument("--jobs", type=int, default=1, help="CFD levels: cases run side by side (one per core pays)")
+    s.add_argument("--cache", metavar="DIR", default=None,
+                   help="CFD levels: case folders and results (default: $RBFNET_CACHE or ~/.cache/rbfnet)")
     s.add_argument("--quiet", action="store_true", help="print nothing on success")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.set_defaults(func=cmd_simulate)

@@ -158,3 +158,52 @@ def test_checkmesh_passes_the_default_mesh(tmp_path):
     if "Failed" in log:
         assert "Failed 1 mesh checks" in log and "highly skew faces" in log
         assert int(log.split("highly skew faces")[0].split()[-1]) <= 12
+
+
+def test_steady_case_turns_the_free_stream_and_the_force_directions(tmp_path):
+    cond = Condition(mach=0.15)
+    p = of.steady_plan(math.radians(6.0), cond, "rans", COARSE, of.Settings(), iterations=200)
+    case = of.write_case(tmp_path / "s", p)
+    ctl = (case / "system" / "controlDict").read_text()
+    assert "application simpleFoam;" in ctl
+    a = math.radians(6.0)
+    assert f"liftDir ({-math.sin(a):.12g} {math.cos(a):.12g} 0)" in ctl
+    assert "steadyState" in (case / "system" / "fvSchemes").read_text()
+    assert "staticFvMesh" in (case / "constant" / "dynamicMeshDict").read_text()
+    assert not (case / "constant" / "motion.dat").exists()
+    assert "type noSlip;" in (case / "0" / "U").read_text()
+    assert "simpleFoam" in (case / "Allrun").read_text()
+
+
+def test_steady_inviscid_lift_follows_thin_airfoil_theory_on_a_coarse_mesh(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.15)
+    grid = OGrid(n_around=100, n_radial=40, first_cell=5e-4, radius=15.0)
+    (r,) = of.polar([4.0], "euler", cond, grid, of.Settings(), tmp_path, iterations=1500)
+    thin = 2 * math.pi * math.radians(4.0) / math.sqrt(1 - 0.15**2)
+    assert r["converged"]
+    assert 0.85 * thin < r["CL"] < 1.2 * thin  # a coarse mesh loses some lift at the trailing edge
+    assert abs(r["Cm"]) < 0.02                # about the quarter chord: near zero in attached flow
+
+
+def test_tmr_reader_finds_ladsons_three_zones():
+    from rbfnet.data.tmr import MEASUREMENTS, read_zones
+
+    names, zones = read_zones(MEASUREMENTS / "CLCD_Ladson_expdata.dat")
+    assert names == ["alpha, deg", "cl", "cd"]
+    assert list(zones) == ["80 grit", "120 grit", "180 grit"]
+    z = zones["80 grit"]
+    assert z.shape[1] == 3 and z[:, 0].min() < -4 and z[:, 0].max() > 19
+    # the lift slope of the attached range: about 0.105-0.11 per degree at Re = 6e6
+    small = np.abs(z[:, 0]) < 7
+    assert 0.100 < np.polyfit(z[small, 0], z[small, 1], 1)[0] < 0.115
+
+
+def test_tmr_reader_names_file_and_line_of_a_bad_row(tmp_path):
+    from rbfnet.data.history import DataError
+    from rbfnet.data.tmr import read_zones
+
+    f = tmp_path / "bad.dat"
+    f.write_text('variables="a","b"\n1 2\n3 x\n')
+    with pytest.raises(DataError, match="line 3"):
+        read_zones(f)

@@ -108,6 +108,8 @@ class AeroModel:
     max_mach: ClassVar[float] = 1.0
     #: bump when a change of the model changes its results (invalidates cached simulations)
     revision: ClassVar[str] = "1"
+    #: an external solver that runs cases in folders (takes ``jobs`` and ``cache_dir`` options)
+    external: ClassVar[bool] = False
 
     def cache_key(self) -> dict:
         """What identifies this model's results (with the maneuver, condition and step)."""

@@ -7,8 +7,9 @@ moves as a rigid body (``dynamicMotionSolverFvMesh``, ``solidBody`` with a
 :func:`rbfnet.data.openfoam.read_force_coeffs` into CN, Cm (about the moment reference, moving
 with the body), CL, CD.
 
-* ``openfoam-euler``: slip wall, no turbulence model (laminar solver, viscosity 1e-3 of the
-  RANS value so that the momentum equation is numerically inviscid): the cheap level;
+* ``openfoam-euler``: slip wall, no turbulence model (laminar momentum equation at the RANS
+  level's Reynolds number: with no boundary layer to resolve, viscosity is negligible): the cheap
+  level;
 * ``openfoam-rans``: no-slip (moving) wall, Spalart-Allmaras with the Spalding wall function.
 
 Units are SI: free stream ``condition.velocity_mps`` along +x, chord ``condition.chord_m``, the
@@ -56,7 +57,8 @@ from ..maneuvers import Kinematics, Motion
 from .model import AeroModel, Loads
 from .ogrid import OGrid, write_polymesh
 
-__all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "write_case", "run_case", "read_case",
+__all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "plan", "steady_plan", "write_case", "run_case",
+           "read_case", "read_steady", "polar",
            "OpenFOAMEuler", "OpenFOAMRANS"]
 
 BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/etc/bashrc",
@@ -166,6 +168,18 @@ class CasePlan:
     grid: OGrid
     settings: Settings
     provenance: dict = field(default_factory=dict)
+    steady_alpha: float | None = None   # a steady simpleFoam case at this angle (rad) instead of a motion
+    iterations: int = 0                 # (steady) SIMPLE iterations at most
+
+
+def steady_plan(alpha_rad: float, condition: Condition, fidelity: str, grid: OGrid, settings: Settings,
+                iterations: int = 3000) -> CasePlan:
+    """A steady case: the airfoil at rest on the mesh's x axis, the free stream turned by alpha."""
+    if fidelity not in ("euler", "rans"):
+        raise ValueError(f"fidelity must be 'euler' or 'rans', got {fidelity!r}")
+    m = Motion.from_samples(np.array([0.0, 1.0, 2.0]), np.full(3, alpha_rad), np.zeros(3), name=f"steady_{math.degrees(alpha_rad):g}deg")
+    return CasePlan(fidelity, m, 0.0, float(iterations), 1.0, condition, grid, settings, steady_alpha=float(alpha_rad),
+                    iterations=int(iterations))
 
 
 def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, settings: Settings) -> CasePlan:
@@ -207,10 +221,13 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     c, V = p.condition.chord_m, p.condition.velocity_mps
     s = p.settings
     rans = p.fidelity == "rans"
-    nu = V * c / s.reynolds * (1.0 if rans else 1e-3)
+    nu = V * c / s.reynolds  # the inviscid level keeps it: with a slip wall it only damps the far field
     span = p.grid.span * c
     quality = write_polymesh(p.grid, case, c)
-    U = _vec((V, 0.0, 0.0))
+    steady = p.steady_alpha is not None
+    a = p.steady_alpha or 0.0                    # steady: the free stream turns; unsteady: the mesh moves
+    U = _vec((V * math.cos(a), V * math.sin(a), 0.0))
+    lift_dir, drag_dir = _vec((-math.sin(a), math.cos(a), 0.0)), _vec((math.cos(a), math.sin(a), 0.0))
 
     def W(rel: str, text: str) -> None:
         (case / rel).write_text(text)
@@ -220,7 +237,7 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     W("constant/turbulenceProperties", _header("dictionary", "turbulenceProperties", "constant")
       + ("simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
          if rans else "simulationType laminar;\n"))
-    wall_u = "type movingWallVelocity; value uniform (0 0 0);" if rans else "type slip;"
+    wall_u = ("type noSlip;" if steady else "type movingWallVelocity; value uniform (0 0 0);") if rans else "type slip;"
     W("0/U", _header("volVectorField", "U", "0") + f"""dimensions [0 1 -1 0 0 0 0];
 internalField uniform {U};
 boundaryField
@@ -259,9 +276,10 @@ boundaryField
     frontAndBack { type empty; }
 }
 """)
-    write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
     pivot = p.condition.pivot_xc * c
-    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + f"""dynamicFvMesh dynamicMotionSolverFvMesh;
+    if not steady:
+        write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
+    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + "dynamicFvMesh staticFvMesh;\n") if steady else W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + f"""dynamicFvMesh dynamicMotionSolverFvMesh;
 motionSolver solidBody;
 solidBodyCoeffs
 {{
@@ -273,14 +291,14 @@ solidBodyCoeffs
     }}
 }}
 """)
-    write_every = max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
-    W("system/controlDict", _header("dictionary", "controlDict", "system") + f"""application pimpleFoam;
+    write_every = p.iterations if steady else max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
+    W("system/controlDict", _header("dictionary", "controlDict", "system") + f"""application {"simpleFoam" if steady else "pimpleFoam"};
 startFrom latestTime;
 startTime 0;
 stopAt endTime;
 endTime {p.end_s:.12g};
 deltaT {p.dt_s:.12g};
-writeControl runTime;
+writeControl {"timeStep" if steady else "runTime"};
 writeInterval {write_every:.12g};
 purgeWrite 2;
 writeFormat binary;
@@ -303,8 +321,8 @@ functions
         rho rhoInf;
         rhoInf 1;
         CofR ({p.condition.moment_ref_xc * c:.12g} 0 0);
-        liftDir (0 1 0);
-        dragDir (1 0 0);
+        liftDir {lift_dir};
+        dragDir {drag_dir};
         pitchAxis (0 0 -1);
         magUInf {V:.12g};
         lRef {c:.12g};
@@ -312,13 +330,14 @@ functions
     }}
 }}
 """)
-    nut_div = "    div(phi,nuTilda) Gauss linearUpwind grad(nuTilda);\n" if rans else ""
-    W("system/fvSchemes", _header("dictionary", "fvSchemes", "system") + f"""ddtSchemes {{ default Euler; }}
+    bounded = "bounded " if steady else ""       # steady SIMPLE: the bounded form of the convection terms
+    nut_div = f"    div(phi,nuTilda) {bounded}Gauss linearUpwind grad(nuTilda);\n" if rans else ""
+    W("system/fvSchemes", _header("dictionary", "fvSchemes", "system") + f"""ddtSchemes {{ default {"steadyState" if steady else "Euler"}; }}
 gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}
 divSchemes
 {{
     default none;
-    div(phi,U) Gauss linearUpwind grad(U);
+    div(phi,U) {bounded}Gauss linearUpwind grad(U);
 {nut_div}    div((nuEff*dev2(T(grad(U))))) Gauss linear;
 }}
 laplacianSchemes {{ default Gauss linear corrected; }}
@@ -328,11 +347,17 @@ wallDist {{ method meshWave; }}
 """)
     W("system/fvSolution", _header("dictionary", "fvSolution", "system") + f"""solvers
 {{
-    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol 0.01; }}
+    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol {0.05 if steady else 0.01}; }}
     pFinal {{ $p; relTol 0; tolerance 1e-6; }}
     pcorr {{ $pFinal; }}
     "(U|nuTilda)" {{ solver smoothSolver; smoother symGaussSeidel; nSweeps 1; tolerance 1e-9; relTol 0.1; }}
     "(U|nuTilda)Final" {{ $U; relTol 0; tolerance 1e-7; }}
+}}
+SIMPLE
+{{
+    nNonOrthogonalCorrectors 0;
+    consistent yes;
+    residualControl {{ p 1e-5; U 1e-6; nuTilda 1e-6; }}
 }}
 PIMPLE
 {{
@@ -344,14 +369,15 @@ PIMPLE
 }}
 relaxationFactors
 {{
-    equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }}
-    fields {{ p {s.relax_p}; pFinal 1; }}
+    {"equations { U 0.9; nuTilda 0.9; }" if steady else
+     f'equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }} fields {{ p {s.relax_p}; pFinal 1; }}'}
 }}
 """)
     # scotch and metis are stubs in some distribution builds: simple decomposition always works
     W("system/decomposeParDict", _header("dictionary", "decomposeParDict", "system")
       + "numberOfSubdomains 2;\nmethod simple;\nsimpleCoeffs { n (2 1 1); delta 0.001; }\n")
     allrun = case / "Allrun"
+    solver = "simpleFoam" if steady else "pimpleFoam"
     allrun.write_text(f"""#!/bin/bash
 # Run (or continue: startFrom latestTime) this rbfnet OpenFOAM case. NP=4 ./Allrun runs it on 4
 # ranks (decomposePar, mpirun, reconstructPar); submit this script to a cluster scheduler as it is.
@@ -363,16 +389,17 @@ if [ "$NP" -gt 1 ]; then
     foamDictionary -entry numberOfSubdomains -set "$NP" system/decomposeParDict > /dev/null
     foamDictionary -entry simpleCoeffs.n -set "($NP 1 1)" system/decomposeParDict > /dev/null
     [ -d processor0 ] || decomposePar -force > log.decomposePar 2>&1
-    mpirun --allow-run-as-root -np "$NP" pimpleFoam -parallel >> log.pimpleFoam 2>&1
+    mpirun --allow-run-as-root -np "$NP" {solver} -parallel >> log.{solver} 2>&1
     reconstructPar -latestTime > log.reconstructPar 2>&1
 else
-    pimpleFoam >> log.pimpleFoam 2>&1
+    {solver} >> log.{solver} 2>&1
 fi
 """)
     allrun.chmod(0o755)
     info = {"level": f"openfoam-{p.fidelity}", "maneuver": p.motion.spec, "name": p.motion.name,
             "condition": p.condition.to_dict(), "mesh": p.grid.key(), "mesh_quality": quality,
             "settings": asdict(p.settings), "dt_s": p.dt_s, "t_start_s": p.t_start_s, "end_s": p.end_s,
+            "solver": solver, "steady_alpha_deg": None if not steady else math.degrees(a),
             "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **p.provenance}
     from .. import __version__
 
@@ -412,17 +439,26 @@ def finished(case: Path) -> bool:
 
 
 def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
-    """Run (or continue) a case to its end time; returns the CPU seconds it took (children of this
-    process, so side-by-side runs each count their own). ``progress(t_done_s)`` is called about
+    """Run (or continue) a case to its end time; returns the CPU seconds it took (user + system of
+    the case's own processes, from wait4, so side-by-side runs each count their own; a continued
+    run counts only its last part). ``progress(t_done_s)`` is called about
     once a second while it runs. :class:`OpenFOAMFailed` if the solver stops short of the end."""
     case = Path(case)
     info = json.loads((case / "case.json").read_text())
     end = float(info["end_s"])
     env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
     t0 = time.perf_counter()
-    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
-    while proc.poll() is None:
+    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cpu = None
+    while True:
+        if hasattr(os, "wait4"):  # the child's own CPU time, with the solver it waited for
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                proc.returncode = os.waitstatus_to_exitcode(status)
+                cpu = usage.ru_utime + usage.ru_stime
+                break
+        elif proc.poll() is not None:
+            break
         if progress is not None:
             progress(simulated_time(case))
         time.sleep(1.0)
@@ -430,12 +466,16 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
     reached = simulated_time(case)
     if progress is not None:
         progress(reached)
-    if proc.returncode != 0 or reached < end - 0.5 * float(info["dt_s"]):
-        log = case / "log.pimpleFoam"
-        tail = log.read_text(errors="replace")[-1500:] if log.is_file() else proc.stderr.read()
-        raise OpenFOAMFailed(f"{case}: pimpleFoam stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
-                             f"see {log}:\n{tail}")
-    cpu = wall * max(1, np_ranks)
+    solver = info.get("solver", "pimpleFoam")
+    log = case / f"log.{solver}"
+    text = log.read_text(errors="replace") if log.is_file() else ""
+    # a steady case may stop early, converged (residualControl); a transient one must reach its end
+    complete = reached >= end - 0.5 * float(info["dt_s"]) or (solver == "simpleFoam" and "solution converged" in text)
+    if proc.returncode != 0 or not complete:
+        raise OpenFOAMFailed(f"{case}: {solver} stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
+                             f"see {log}:\n{text[-1500:]}")
+    if cpu is None:  # no wait4 on this platform: wall time x ranks
+        cpu = wall * max(1, np_ranks)
     (case / "DONE").write_text(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks}) + "\n")
     return cpu
 
@@ -477,6 +517,84 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
     return History(df, meta, str(case))
 
 
+def read_steady(case: str | os.PathLike) -> dict:
+    """The converged loads of a steady case: CL, CD (wind axes), CN, Cm (about the moment reference),
+    Prandtl-Glauert scaled as the case says; ``iterations`` run and whether SIMPLE converged."""
+    case = Path(case)
+    info = json.loads((case / "case.json").read_text())
+    rows, cols = [], None
+    for f in sorted(glob.glob(str(case / FORCE_FILE / "*" / "coefficient.dat"))):
+        for ln in Path(f).read_text().splitlines():
+            if ln.startswith("#"):
+                words = ln.lstrip("#").split()
+                if words and words[0] == "Time":
+                    cols = words
+            elif ln.strip():
+                rows.append([float(v) for v in ln.split()])
+    if cols is None or not rows:
+        raise OpenFOAMFailed(f"{case}: no forceCoeffs output")
+    # the loads are the mean over the last fifth of the iterations: SIMPLE often ends in a small
+    # two-iteration oscillation (1e-4 of CL on this mesh) rather than a fixed point
+    arr = np.asarray(rows)
+    tail = arr[arr[:, 0] >= 0.8 * arr[-1, 0]]
+    mean = dict(zip(cols, tail.mean(axis=0)))
+    a = math.radians(float(info["steady_alpha_deg"]))
+    cond = Condition(**info["condition"])
+    k = 1.0 / math.sqrt(1.0 - cond.mach ** 2) if info["settings"].get("prandtl_glauert", True) else 1.0
+    cl, cd, cm = k * mean["Cl"], k * mean["Cd"], k * mean["CmPitch"]
+    log = case / "log.simpleFoam"
+    # converged: SIMPLE's residual control, or the lift within 0.1 % over the last fifth of the run
+    spread = float(np.ptp(tail[:, cols.index("Cl")]))
+    steady_cl = spread <= 1e-3 * max(abs(mean["Cl"]), 0.05)
+    return {"alpha_deg": math.degrees(a), "CL": cl, "CD": cd, "Cm": cm, "CN": cl * math.cos(a) + cd * math.sin(a),
+            "iterations": int(arr[-1, 0]), "cl_spread": k * spread,
+            "converged": bool(steady_cl or (log.is_file() and "solution converged" in log.read_text()))}
+
+
+def polar(alphas_deg, fidelity: str, condition: Condition, grid: OGrid | None = None, settings: Settings | None = None,
+          cache_dir: str | os.PathLike | None = None, jobs: int = 1, iterations: int = 1000) -> list[dict]:
+    """Steady loads at each angle (deg): :func:`read_steady` rows plus ``cpu_s`` and ``case``.
+    Cases are cached like the unsteady ones; ``jobs`` run side by side."""
+    grid, settings = grid or OGrid(), settings or Settings()
+    root = _cache_root(cache_dir)
+    folders = []
+    for a in alphas_deg:
+        p = steady_plan(math.radians(float(a)), condition, fidelity, grid, settings, iterations)
+        key = {"level": f"openfoam-{fidelity}", "steady_alpha_deg": float(a), "condition": condition.to_dict(),
+               "mesh": grid.key(), "settings": asdict(settings), "iterations": iterations}
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+        folder = root / f"steady-{fidelity}-{float(a):g}deg-{digest}"
+        if not finished(folder):
+            _fresh(folder, p)
+        folders.append(folder)
+    todo = [f for f in folders if not finished(f)]
+    with ThreadPoolExecutor(max(1, jobs)) as pool:
+        list(pool.map(run_case, todo))
+    out = []
+    for f in folders:
+        row = read_steady(f)
+        row.update(cpu_s=float(json.loads((f / "DONE").read_text())["cpu_s"]), case=str(f))
+        out.append(row)
+    return out
+
+
+def _cache_root(cache_dir) -> Path:
+    base = cache_dir or os.environ.get("RBFNET_CACHE") or (Path.home() / ".cache" / "rbfnet")
+    return Path(base) / "openfoam"
+
+
+def _fresh(folder: Path, p: CasePlan) -> None:
+    """Write the case beside ``folder`` and rename it into place: a half-written case is never
+    taken for a case; an unfinished one is continued (startFrom latestTime), not rewritten."""
+    if folder.exists() and not (folder / "case.json").is_file():
+        shutil.rmtree(folder)
+    if not folder.exists():
+        tmp = folder.with_name(folder.name + ".writing")
+        shutil.rmtree(tmp, ignore_errors=True)
+        write_case(tmp, p)
+        tmp.rename(folder)
+
+
 # -- the levels ---------------------------------------------------------------------------------
 def _motion_key(kin: Kinematics, b: int) -> dict:
     n = int(kin.lengths[b])
@@ -498,6 +616,7 @@ class _OpenFOAMLevel(AeroModel):
     """
 
     fidelity_kind: ClassVar[str] = "rans"
+    external = True
     min_mach = 0.0
     max_mach = 0.5
 
@@ -505,8 +624,7 @@ class _OpenFOAMLevel(AeroModel):
                  jobs: int = 1, ranks: int = 1, progress: bool = True):
         self.grid = grid or OGrid()
         self.settings = settings or Settings()
-        base = cache_dir or os.environ.get("RBFNET_CACHE") or (Path.home() / ".cache" / "rbfnet")
-        self.cache_dir = Path(base) / "openfoam"
+        self.cache_dir = _cache_root(cache_dir)
         self.jobs, self.ranks, self.show_progress = int(jobs), int(ranks), progress
         self.cpu_s: dict[str, float] = {}
 
@@ -529,13 +647,7 @@ class _OpenFOAMLevel(AeroModel):
                             h_ddot=kin.h_ddot[b, :n], name=kin.names[b] if b < len(kin.names) else "motion")
             folder = self.case_dir(kin, b, cond)
             if not finished(folder):
-                if folder.exists() and not (folder / "case.json").is_file():
-                    shutil.rmtree(folder)  # a case whose writing was interrupted
-                if not folder.exists():
-                    tmp = folder.with_name(folder.name + ".writing")
-                    shutil.rmtree(tmp, ignore_errors=True)
-                    write_case(tmp, plan(motion, cond, self.fidelity_kind, self.grid, self.settings))
-                    tmp.rename(folder)  # a half-written case is never taken for a case
+                _fresh(folder, plan(motion, cond, self.fidelity_kind, self.grid, self.settings))
             cases.append((folder, motion))
         self._run_all([f for f, _ in cases if not finished(f)])
         n_max = kin.steps

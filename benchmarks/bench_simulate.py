@@ -36,7 +36,7 @@ def main() -> None:
     print(f"{args.batch} maneuvers x {len(motions[0])} steps (dt = {args.dt:g} s), cpus = {os.cpu_count()}")
     print(f"  sampling the maneuvers: {t_sample:.3f} s")
     print(f"  {'level':18s} {'best [s]':>9s} {'us/step':>9s}")
-    for name in aero.REGISTRY:
+    for name in aero.BUILTIN:  # the CFD levels take hours on this set
         model = aero.get(name)
         best = float("inf")
         for _ in range(args.repeat):

@@ -5,7 +5,8 @@ Trains rbfnet's quickstart ROM (the six chirps of the ``beddoes-leishman`` level
 checkpoint beside it:
 
 * ``peer_rbfinterp.py``: scipy ``RBFInterpolator``, the paper's fixed-centre RBF NARX;
-* ``peer_sysidentpy.py``: SysIdentPy's polynomial NARX, degree 1 and 2 (FROLS + AIC);
+* ``peer_sysidentpy.py``: SysIdentPy's polynomial NARX, degree 1 and 2 (FROLS + AIC), and its
+  neural NARX; one model per channel, Cm fed CN's prediction;
 * ``peer_lstm.py``: an LSTM of rbfnet's size;
 * ``peer_deepsi.py``: deepSI's SUBNET.
 
@@ -33,6 +34,7 @@ PEERS = {
     "rbfinterp": ("peer_rbfinterp", []),
     "sysidentpy-1": ("peer_sysidentpy", ["--degree", "1"]),
     "sysidentpy-2": ("peer_sysidentpy", ["--degree", "2"]),
+    "sysidentpy-nn": ("peer_sysidentpy", ["--kind", "neural"]),
     "lstm": ("peer_lstm", ["--iterations", "1200"]),
     "deepsi": ("peer_deepsi", ["--iterations", "1500"]),
 }

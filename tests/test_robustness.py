@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import rbfnet
@@ -212,6 +212,8 @@ def _corrupt(text: str, edits) -> str:
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(edits=st.lists(_EDIT, min_size=1, max_size=4), kind=st.sampled_from(["loads", "motion"]))
+# found by this test: a quote before the header joins lines into one field (pandas then sees fewer columns)
+@example(edits=[("insert", 27, 0, '"'), ("insert", 0, 0, '"')], kind="loads")
 def test_random_corruptions_load_correctly_or_raise_data_error(tmp_path, edits, kind):
     p = tmp_path / "fuzz.csv"
     p.write_bytes(_corrupt(GOOD_TEXT, edits).encode("utf-8", "surrogatepass"))

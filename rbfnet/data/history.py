@@ -250,6 +250,9 @@ def read(
     if len(set(cols)) != len(cols):
         dup = next(c for c in cols if cols.count(c) > 1)
         raise DataError(path, "column appears twice", dup, header_line)
+    if len(df.columns) != len(cols):  # an unbalanced quote joins lines into one field
+        raise DataError(path, f"malformed CSV: the column header has {len(cols)} names but the file parses into "
+                        f"{len(df.columns)} columns (an unbalanced quote?)", line=header_line)
     df.columns = cols
     # a row with fewer (or more) fields than the header is a broken file, not missing values
     for i, row in enumerate(csv.reader(body[1:])):

@@ -207,3 +207,24 @@ def test_tmr_reader_names_file_and_line_of_a_bad_row(tmp_path):
     f.write_text('variables="a","b"\n1 2\n3 x\n')
     with pytest.raises(DataError, match="line 3"):
         read_zones(f)
+
+
+def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    tc = cond.chord_m / cond.velocity_mps
+    m = mv.parse(f"harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.2,duration_s={1.6 * tc:.8f}", cond).sample(0.04 * tc)
+    p = of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4))  # a write every 10 steps
+    whole = of.write_case(tmp_path / "whole", p)
+    of.run_case(whole)
+    part = of.write_case(tmp_path / "part", p)
+    ctl = part / "system" / "controlDict"
+    full = ctl.read_text()
+    ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {20 * p.dt_s:.12g};"))
+    of.foam("pimpleFoam", part, "log.pimpleFoam")              # stopped half-way, at a write
+    ctl.write_text(full)
+    of.run_case(part)                                          # Allrun again: startFrom latestTime
+    a, b = of.read_case(whole).frame, of.read_case(part).frame
+    assert len(a) == len(b) and np.all(np.diff(b["t_s"]) > 0)  # the restart blocks merge without overlap
+    np.testing.assert_allclose(b["CN"], a["CN"], atol=1e-6)
+    np.testing.assert_allclose(b["Cm"], a["Cm"], atol=1e-6)

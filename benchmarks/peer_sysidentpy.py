@@ -47,7 +47,7 @@ def _model(kind: str, lags: int, m_in: int, args):
     torch.manual_seed(args.seed)
     # degree-1 basis: the regressors are the lags themselves, lags (1 + m_in) of them
     net = nn.Sequential(nn.Linear(lags * (1 + m_in), args.hidden), nn.Tanh(), nn.Linear(args.hidden, args.hidden),
-                        nn.Tanh(), nn.Linear(args.hidden, 1))  # float32: NARXNN feeds it float32 tensors
+                        nn.Tanh(), nn.Linear(args.hidden, 1)).float()  # NARXNN feeds it float32 tensors
     model = NARXNN(net=net, ylag=lags, xlag=lags, basis_function=Polynomial(degree=1), model_type="NARMAX",
                    epochs=args.epochs, batch_size=args.batch, learning_rate=args.lr, loss_func="mse_loss",
                    optimizer="Adam", random_state=args.seed)

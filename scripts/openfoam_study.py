@@ -150,8 +150,8 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
               f"`{spec}` about c/4, {cycles} cycles after 10 c/V at the initial pose; the last cycle of CL fitted as "
               "c0 + A sin(omega t + phi) (phi: the lead over alpha). Theodorsen (the `theodorsen` level) is scaled to "
               "each level's steady lift slope from section 2 (x 1/beta, as the CFD loads are).", "",
-              "| level | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s |",
-              "|---|---|---|---|---|---|---|"]
+              "| level | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s | CPU s per c/V |",
+              "|---|---|---|---|---|---|---|---|"]
     beta = math.sqrt(1 - cond.mach ** 2)
     # the long dt = 0.02 run first: it runs beside the other two, one after the other
     runs = ([] if args.quick else [("rans", 0.02)]) + [("rans", 0.04), ("euler", 0.04)]
@@ -167,6 +167,7 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
 
     with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # one case per core
         results = list(pool.map(simulate, runs))
+    fits = {}
     for (fid, dtc), (m, level, loads) in zip(runs, results):
         t = m.t
         last = t >= t[-1] - 2 * math.pi / omega
@@ -176,8 +177,24 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
         _, At, pt = _harmonic(t[last], ref.CL[0][last], omega)
         At *= slopes[fid] / (2 * math.pi) / beta   # theodorsen is incompressible with slope 2 pi
         cpu = sum(level.cpu_s.values())
-        lines.append(f"| {fid} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} |")
+        simulated_cv = (t[-1] + 10.0 * cond.chord_m / cond.velocity_mps) * cond.velocity_mps / cond.chord_m  # spin-up too
+        lines.append(f"| {fid} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | {cpu / simulated_cv:.1f} |")
         print(fid, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
+        fits[(fid, dtc)] = (A, ph, At, pt)
+    lines.append("")
+    for (fid, dtc), (A, ph, At, pt) in fits.items():
+        lines.append(f"- {fid} at dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
+                     f"{pt - ph:+.1f} deg more lag.")
+    if ("rans", 0.02) in fits:
+        a1, p1 = fits[("rans", 0.04)][:2]
+        a2, p2 = fits[("rans", 0.02)][:2]
+        lines.append(f"- Time step: halving dt changes the RANS amplitude by {100 * (a2 / a1 - 1):+.2f} % and the phase by "
+                     f"{p2 - p1:+.1f} deg; dt = 0.04 c/V is kept.")
+    ea, ep, eat, ept = fits[("euler", 0.04)]
+    if abs(ep - ept) > 3:
+        lines.append(f"- The inviscid level lags {ept - ep:.1f} deg more than Theodorsen, although its amplitude agrees. "
+                     "The project's probe saw the same on its coarse-wall mesh (-12.8 deg). Not explained yet: until it "
+                     "is, the Euler level's unsteady loads are not trustworthy as data.")
     lines.append("")
 
 

@@ -64,12 +64,12 @@ __all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "plan", "s
 BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/etc/bashrc",
                  "/opt/openfoam*/etc/bashrc", "/opt/OpenFOAM-*/etc/bashrc", "/usr/local/openfoam*/etc/bashrc")
 FORCE_FILE = "postProcessing/forceCoeffs1"
-#: CPU seconds of one core per convective time c/V on the default 18k-cell mesh at dt 0.04 c/V
-#: (the project's OpenFOAM probe, ../shared/reference/openfoam-probe/REPORT.md §4, with the other
-#: core idle). ``relative_cost`` of the levels is this times V/c at M = 0.3 (c = 1 m): CPU-seconds
-#: per simulated second, a unit the built-in levels' declared costs do not share. Cost accounting
-#: between the two CFD levels uses each run's measured CPU seconds (``DONE`` in its folder).
-CPU_S_PER_CV = {"euler": 14.0, "rans": 15.0}
+#: CPU seconds of one core per convective time c/V on the default 18k-cell mesh at dt 0.04 c/V,
+#: measured by scripts/openfoam_study.py §3 (pitching at k = 0.1, two cases side by side, one per
+#: core; reports/openfoam.md). ``relative_cost`` of the levels is this times V/c at M = 0.3
+#: (c = 1 m): CPU-seconds per simulated second, a unit the built-in levels' declared costs do not
+#: share. Cost accounting between the two CFD levels uses each run's measured CPU seconds (``DONE``).
+CPU_S_PER_CV = {"euler": 14.1, "rans": 18.7}
 
 
 class OpenFOAMMissing(RuntimeError):
@@ -279,7 +279,7 @@ boundaryField
     pivot = p.condition.pivot_xc * c
     if not steady:
         write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
-    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + "dynamicFvMesh staticFvMesh;\n") if steady else W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + f"""dynamicFvMesh dynamicMotionSolverFvMesh;
+    motion_dict = "dynamicFvMesh staticFvMesh;\n" if steady else f"""dynamicFvMesh dynamicMotionSolverFvMesh;
 motionSolver solidBody;
 solidBodyCoeffs
 {{
@@ -290,7 +290,8 @@ solidBodyCoeffs
         timeDataFileName "<constant>/motion.dat";
     }}
 }}
-""")
+"""
+    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + motion_dict)
     write_every = p.iterations if steady else max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
     W("system/controlDict", _header("dictionary", "controlDict", "system") + f"""application {"simpleFoam" if steady else "pimpleFoam"};
 startFrom latestTime;

@@ -81,3 +81,14 @@ def print_table(label: str, seqs, preds: list[np.ndarray], ours: list[np.ndarray
         rows[name] = e
         print(line)
     return rows
+
+
+def report(peer: str, column: str, seqs, preds: list[np.ndarray], fit_s: float, predict_s: float,
+           checkpoint: str | None, detail: str = "") -> dict:
+    """What every peer's main() ends with: one summary line (fit and predict times, rbfnet's beside),
+    the side-by-side table (``column`` heads the peer's columns) and the :func:`result`."""
+    ours, ours_s = rbfnet_runs(checkpoint, seqs)
+    print(f"\n{peer}{detail}: fit {fit_s:.1f} s, predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
+          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
+    print_table(column, seqs, preds, ours)
+    return result(peer, seqs, preds, fit_s, predict_s)

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 import torch
-from comparison import load, print_table, rbfnet_runs, result
+from comparison import load, report
 
 
 def _steady_past(u: np.ndarray, y: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -72,12 +72,8 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
         sim = model.simulate(dsi.Input_output_data(u=up.astype(np.float32), y=yp.astype(np.float32), sampling_time=dt))
         preds.append(rom.y_norm.inverse(np.asarray(sim.y, dtype=float)[k:]))
     predict_s = time.perf_counter() - t1
-    ours, ours_s = rbfnet_runs(args.checkpoint, seqs["test"])
-    print(f"\ndeepSI SUBNET: nx {args.nx}, na = nb = {k}, {n_params} weights; fit {fit_s:.0f} s "
-          f"({args.iterations} iterations, T = {args.T}), predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
-          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    print_table("SUBNET", seqs["test"], preds, ours)
-    return result(f"deepSI SUBNET (nx {args.nx}, {n_params} weights)", seqs["test"], preds, fit_s, predict_s)
+    return report(f"deepSI SUBNET (nx {args.nx}, {n_params} weights)", "SUBNET", seqs["test"], preds, fit_s, predict_s,
+                  args.checkpoint, f", na = nb = {k}, {args.iterations} iterations, T = {args.T}")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 import torch
-from comparison import load, print_table, rbfnet_runs, result
+from comparison import load, report
 from torch import nn
 
 
@@ -103,12 +103,8 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     t1 = time.perf_counter()
     preds = [rom.y_norm.inverse(p) for p in _predict(model, U["test"], args.warmup)]
     predict_s = time.perf_counter() - t1
-    ours, ours_s = rbfnet_runs(args.checkpoint, seqs["test"])
-    print(f"\nLSTM: hidden {args.hidden}, {n_params} weights; fit {fit_s:.0f} s ({args.iterations} iterations), "
-          f"predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
-          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    print_table("LSTM", seqs["test"], preds, ours)
-    return result(f"LSTM (hidden {args.hidden}, {n_params} weights)", seqs["test"], preds, fit_s, predict_s)
+    return report(f"LSTM (hidden {args.hidden}, {n_params} weights)", "LSTM", seqs["test"], preds, fit_s, predict_s,
+                  args.checkpoint, f", {args.iterations} iterations")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import torch
-from comparison import load, print_table, rbfnet_runs, result
+from comparison import load, report
 from scipy.interpolate import RBFInterpolator
 
 
@@ -84,9 +84,8 @@ def main(argv=None) -> dict:  # see comparison.result
     pred_time = time.perf_counter() - t0
     print(f"\nRBFInterpolator NARX: {len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g} "
           f"(selection {fit_time:.1f} s, test free runs {pred_time:.1f} s)")
-    ours, _ = rbfnet_runs(args.checkpoint, seq_te)
-    print_table("RBFI", seq_te, preds, ours)
-    return result(f"scipy RBFInterpolator NARX ({len(xc)} fixed centres)", seq_te, preds, fit_time, pred_time)
+    return report(f"scipy RBFInterpolator NARX ({len(xc)} fixed centres)", "RBFI", seq_te, preds, fit_time, pred_time,
+                  args.checkpoint)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import argparse
 import time
 
 import numpy as np
-from comparison import load, print_table, rbfnet_runs, result
+from comparison import load, report
 
 
 def _shifted(u: np.ndarray) -> np.ndarray:
@@ -105,14 +105,10 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
                 cols.append(mdl.predict(X=xj, y=ys[: mdl.max_lag, j: j + 1])[: len(y), 0])
         preds.append(rom.y_norm.inverse(np.stack(cols, axis=-1)))
     predict_s = time.perf_counter() - t1
-    ours, ours_s = rbfnet_runs(args.checkpoint, seqs["test"])
     what = (f"polynomial NARX (degree {args.degree}, FROLS + AIC)" if args.kind == "polynomial"
             else f"neural NARX (2 x {args.hidden} tanh, {args.epochs} epochs)")
-    label = f"SysIdentPy {what}{', Cm fed CN' if cascade else ''}"
-    print(f"\n{label}, lags {args.lags}: fit {fit_s:.1f} s, predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
-          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
-    print_table("NARX", seqs["test"], preds, ours)
-    return result(label, seqs["test"], preds, fit_s, predict_s)
+    return report(f"SysIdentPy {what}{', Cm fed CN' if cascade else ''}", "NARX", seqs["test"], preds, fit_s,
+                  predict_s, args.checkpoint, f", lags {args.lags}")
 
 
 if __name__ == "__main__":

@@ -435,8 +435,8 @@ def simulated_time(case: Path) -> float:
 
 
 def finished(case: Path) -> bool:
-    info = json.loads((case / "case.json").read_text()) if (case / "case.json").is_file() else None
-    return info is not None and (case / "DONE").is_file()
+    """A case written completely and run to its end (``run_case`` writes DONE last)."""
+    return (case / "case.json").is_file() and (case / "DONE").is_file()
 
 
 def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
@@ -485,12 +485,11 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
     """The case's loads from its forceCoeffs output: a History on the maneuver's clock (t = 0 when
     the motion starts), Prandtl-Glauert scaled if the case says so, optionally interpolated to
     ``times_s``."""
-    from ..data.openfoam import read_force_coeffs
+    from ..data.openfoam import read_force_coeffs, read_tabulated6dof
 
     case = Path(case)
     info = json.loads((case / "case.json").read_text())
     cond = Condition(**info["condition"])
-    from ..data.openfoam import read_tabulated6dof
 
     motion = read_tabulated6dof(case / "constant" / "motion.dat", cond)
     hist = read_force_coeffs(case / FORCE_FILE, motion, cond, pitch_axis=(0, 0, -1), name=info["name"],

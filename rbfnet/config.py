@@ -12,6 +12,7 @@ Data sources (``data.train`` / ``data.validation`` / ``data.test`` are lists of 
       sim_dt_s: 5.0e-5                   # its simulation step (default: rbfnet simulate's)
       start: steady
     - folder: data/rans                  # or a folder of time-history CSV files
+      files: [chirp_*.csv]               # (optional) only the files matching these patterns
     - mcalister: calibration             # or the shipped McAlister (1982) wind-tunnel frames of a
       cycles: 3                          # split (calibration | validation), each repeated cycles times
       frames: [10022, 10113]             # (optional) only these frames of the split
@@ -106,7 +107,7 @@ tracking:
 
 SOURCE_KEYS = {
     "model": {"model", "maneuvers", "sim_dt_s", "start", "name"},
-    "folder": {"folder", "name", "resample"},
+    "folder": {"folder", "files", "name", "resample"},
     "mcalister": {"mcalister", "frames", "cycles", "name"},
 }
 PHASE_KEYS = {
@@ -174,6 +175,10 @@ def _check_sources(cfg: dict, where: str) -> None:
             for key in src:
                 if key not in allowed:
                     raise ConfigError(f"{label}: unknown key {key!r}{_hint(key, allowed)}")
+            if kinds[0] == "folder" and "files" in src:
+                pats = src["files"]
+                if not (isinstance(pats, list) and pats and all(isinstance(x, str) and x for x in pats)):
+                    raise ConfigError(f"{label}: files must be a non-empty list of file-name patterns, got {pats!r}")
             if kinds[0] == "model" and "maneuvers" not in src:
                 raise ConfigError(f"{label}: a 'model' source needs 'maneuvers' (a list or a YAML file)")
             if kinds[0] == "mcalister":

@@ -1,18 +1,22 @@
-"""The OpenFOAM levels validated: mesh convergence and steady polars, written to reports/openfoam.md.
+"""The OpenFOAM levels validated, and the paper's multi-fidelity study on them: reports/openfoam.md.
 
 1. Mesh convergence: steady alpha = 5 deg at both fidelities on three O-grids (coarse 140 x 64,
-   the default 200 x 90, fine 280 x 126); the levels' mesh is chosen from it.
+   the default 200 x 90, fine 280 x 126).
 2. Steady polars, alpha = -10 ... 16 deg, M = 0.15, Re = 6e6 (Ladson's conditions): RANS (SA)
    against Ladson (1988, three trip grits) and CFL3D's SA on a 897 x 257 grid (NASA TMR); Euler
    against thin-airfoil theory, 2 pi alpha / beta.
+3. Pitching, alpha = 5 deg sin(omega t) at k = 0.1, M = 0.3, the last cycle's CL against
+   Theodorsen: both fidelities on two meshes at dt = 0.04 c/V, and each level's own mesh at
+   0.02 c/V (the time-step study). The levels' meshes are chosen from it.
+4. The real-CFD dataset committed in data/openfoam (``scripts/openfoam_dataset.py`` writes it):
+   what each run is and what it cost.
+5. Ghoreyshi et al. section 4.3 on it: low only, high only, fused and the expensive reference,
+   on a held-out RANS harmonic, with the data cost from the runs' measured CPU seconds.
 
 Cases are cached (``--cache``, default ``~/.cache/rbfnet``): a rerun reads finished cases and only
-runs what is missing. Sections 1-2 take about 10 minutes on 2 cores from nothing (``--jobs 2``, one case per core), section 3 about
-40 minutes of CPU (``--no-pitch`` skips it).
-3. Pitching, alpha = 5 deg sin(omega t) at k = 0.1, M = 0.3: both fidelities at dt = 0.04 c/V and
-   RANS at 0.02 c/V (the time-step study), the last cycle's CL against Theodorsen.
-
-Not yet here (issue 8): the CFD dataset and the multi-fidelity study on it.
+runs what is missing. From nothing, sections 1-2 take about 10 minutes on 2 cores (``--jobs 2``,
+one case per core), section 3 about 1.5 CPU-hours (``--no-pitch`` skips it); section 5 trains
+four ROMs from the committed files (a few minutes; ``--no-fusion`` skips it).
 
     python scripts/openfoam_study.py [--jobs 2] [--out reports/openfoam.md] [--quick]
 """
@@ -20,6 +24,7 @@ Not yet here (issue 8): the CFD dataset and the multi-fidelity study on it.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import time
 from pathlib import Path
@@ -35,6 +40,9 @@ ROOT = Path(__file__).resolve().parents[1]
 MESHES = {"coarse 140 x 64": OGrid(n_around=140, n_radial=64), "default 200 x 90": OGrid(),
           "fine 280 x 126": OGrid(n_around=280, n_radial=126, first_cell=1.4e-4)}
 ITERATIONS = {"rans": 1000, "euler": 1500}
+#: each level's own mesh (``default_grid``): the inviscid one needs no boundary-layer resolution
+LEVEL_MESH = {fid: next(k for k, g in MESHES.items() if g == lvl.default_grid)
+              for fid, lvl in (("rans", of.OpenFOAMRANS), ("euler", of.OpenFOAMEuler))}
 
 
 def _ladson() -> dict[str, np.ndarray]:
@@ -137,7 +145,7 @@ def _harmonic(t: np.ndarray, y: np.ndarray, omega: float) -> tuple[float, float,
 
 def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     """alpha = 5 deg sin(omega t), k = 0.1, M = 0.3, pitch about c/4: the last cycle's CL against
-    Theodorsen scaled to each level's own steady lift slope; RANS at two time steps."""
+    Theodorsen scaled to each level's own steady lift slope; two meshes and two time steps."""
     from rbfnet import aero
     from rbfnet import maneuvers as mv
 
@@ -150,17 +158,23 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
               f"`{spec}` about c/4, {cycles} cycles after 10 c/V at the initial pose; the last cycle of CL fitted as "
               "c0 + A sin(omega t + phi) (phi: the lead over alpha). Theodorsen (the `theodorsen` level) is scaled to "
               "each level's steady lift slope from section 2 (x 1/beta, as the CFD loads are).", "",
-              "| level | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s | CPU s per c/V |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| level | mesh | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s | "
+              "CPU s per c/V |",
+              "|---|---|---|---|---|---|---|---|---|"]
     beta = math.sqrt(1 - cond.mach ** 2)
-    # the long dt = 0.02 run first: it runs beside the other two, one after the other
-    runs = ([] if args.quick else [("rans", 0.02)]) + [("rans", 0.04), ("euler", 0.04)]
+    # (fidelity, dt c/V, mesh): the time-step study on the default mesh, the mesh study at dt 0.04.
+    # New cases first, so that the two cores stay busy; the long dt = 0.02 ones run beside the rest.
+    runs = [("euler", 0.04, "default 200 x 90"), ("rans", 0.04, "coarse 140 x 64"),
+            ("euler", 0.04, "coarse 140 x 64"), ("rans", 0.04, "default 200 x 90")]
+    if not args.quick:
+        runs += [("rans", 0.02, "default 200 x 90"), ("euler", 0.02, "coarse 140 x 64"), ("euler", 0.08, "coarse 140 x 64")]
 
     def simulate(run):
-        fid, dtc = run
+        fid, dtc, mesh = run
         dt = dtc * cond.chord_m / cond.velocity_mps
         m = mv.parse(spec, cond).sample(dt, name=f"pitch_k01_{fid}")
-        level = aero.get(f"openfoam-{fid}", settings=of.Settings(dt_cv=dtc), cache_dir=args.cache, progress=False)
+        level = aero.get(f"openfoam-{fid}", grid=MESHES[mesh], settings=of.Settings(dt_cv=dtc), cache_dir=args.cache,
+                         progress=False)
         return m, level, level.simulate([m], cond, start="impulsive")
 
     from concurrent.futures import ThreadPoolExecutor
@@ -168,7 +182,9 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # one case per core
         results = list(pool.map(simulate, runs))
     fits = {}
-    for (fid, dtc), (m, level, loads) in zip(runs, results):
+    order = sorted(range(len(runs)), key=lambda i: (runs[i][0] != "rans", runs[i][2] != LEVEL_MESH[runs[i][0]], -runs[i][1]))
+    for i in order:
+        (fid, dtc, mesh), (m, level, loads) = runs[i], results[i]
         t = m.t
         last = t >= t[-1] - 2 * math.pi / omega
         cl = loads.CL[0, 1:][: len(t)]  # the rest sample in front (impulsive) is dropped
@@ -178,24 +194,146 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
         At *= slopes[fid] / (2 * math.pi) / beta   # theodorsen is incompressible with slope 2 pi
         cpu = sum(level.cpu_s.values())
         simulated_cv = (t[-1] + 10.0 * cond.chord_m / cond.velocity_mps) * cond.velocity_mps / cond.chord_m  # spin-up too
-        lines.append(f"| {fid} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | {cpu / simulated_cv:.1f} |")
-        print(fid, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
-        fits[(fid, dtc)] = (A, ph, At, pt)
+        lines.append(f"| {fid} | {mesh} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | "
+                     f"{cpu / simulated_cv:.1f} |")
+        print(fid, mesh, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
+        fits[(fid, dtc, mesh)] = (A, ph, At, pt)
     lines.append("")
-    for (fid, dtc), (A, ph, At, pt) in fits.items():
-        lines.append(f"- {fid} at dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
+    for (fid, dtc, mesh), (A, ph, At, pt) in fits.items():
+        lines.append(f"- {fid}, {mesh}, dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
                      f"{pt - ph:+.1f} deg more lag.")
-    if ("rans", 0.02) in fits:
-        a1, p1 = fits[("rans", 0.04)][:2]
-        a2, p2 = fits[("rans", 0.02)][:2]
-        lines.append(f"- Time step: halving dt changes the RANS amplitude by {100 * (a2 / a1 - 1):+.2f} % and the phase by "
-                     f"{p2 - p1:+.1f} deg; dt = 0.04 c/V is kept.")
-    ea, ep, eat, ept = fits[("euler", 0.04)]
-    if abs(ep - ept) > 3:
-        lines.append(f"- The inviscid level lags {ept - ep:.1f} deg more than Theodorsen, although its amplitude agrees. "
-                     "The project's probe saw the same on its coarse-wall mesh (-12.8 deg). Not explained yet: until it "
-                     "is, the Euler level's unsteady loads are not trustworthy as data.")
+    d = "default 200 x 90"
+    for fid in ("rans", "euler"):
+        own = LEVEL_MESH[fid]
+        if (fid, 0.02, own) in fits:
+            (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, 0.02, own)][:2]
+            lines.append(f"- Time step ({fid}, {own}): halving dt changes the amplitude by {100 * (a2 / a1 - 1):+.2f} % "
+                         f"and the phase by {p2 - p1:+.1f} deg; dt = 0.04 c/V is kept.")
+        if (fid, 0.08, own) in fits:
+            (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, 0.08, own)][:2]
+            lines.append(f"- Time step ({fid}, {own}): doubling dt to 0.08 c/V changes the amplitude by "
+                         f"{100 * (a2 / a1 - 1):+.2f} % and the phase by {p2 - p1:+.1f} deg.")
+        (a1, p1), (a0, p0) = fits[(fid, 0.04, d)][:2], fits[(fid, 0.04, "coarse 140 x 64")][:2]
+        lines.append(f"- Mesh ({fid}): the coarse mesh's amplitude differs from the default one's by "
+                     f"{100 * (a0 / a1 - 1):+.2f} %, its phase by {p0 - p1:+.1f} deg. The level's mesh: {own}.")
+    (ra, rp), (ea, ep) = fits[("rans", 0.04, d)][:2], fits[("euler", 0.04, d)][:2]
+    lines.append(f"- The two levels against each other: the inviscid amplitude is {100 * (ea / ra - 1):+.1f} % above the "
+                 f"viscous one (the steady slopes differ by {100 * (slopes['euler'] / slopes['rans'] - 1):+.1f} %), with "
+                 f"{rp - ep:+.1f} deg more lag. Both lag Theodorsen by a few degrees more than the flat plate "
+                 "does; a thick section with a wake that rolls up is not Theodorsen's flat plate and flat wake.")
+    lines.append("- The inviscid wall moves with the mesh (`fixedNormalInletOutletVelocity` with a `movingWallVelocity` "
+                 "normal component, `fixedFluxPressure`): with OpenFOAM's plain `slip` (U.n = 0 in the absolute frame, "
+                 "so fluid crosses the pitching wall) this case lagged Theodorsen by 9.9 deg more, amplitude unchanged.")
+
+DATA = ROOT / "data" / "openfoam"
+
+
+def _cpu_s(h) -> float:
+    return float(h.meta["cpu_s"])
+
+
+def study_dataset(lines: list[str], data: Path) -> dict[str, dict]:
+    """The committed dataset (scripts/openfoam_dataset.py): what each file is and what it cost."""
+    from rbfnet.data.history import read_dataset
+
+    hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans")}
+    lines += ["## 4. The real-CFD dataset", "",
+              "`data/openfoam/{euler,rans}/*.csv`, written by `python scripts/openfoam_dataset.py` (each file's header "
+              "holds the command, the solver, mesh, settings, case hash and the CPU seconds of its run). M = 0.3, "
+              "c = 1 m, Re = 6e6, 10 c/V at the initial pose before each motion (counted in the cost).", "",
+              "| fidelity | file | maneuver | c/V | CPU s | CPU s per c/V |", "|---|---|---|---|---|---|"]
+    for fid, by_name in hists.items():
+        for name, h in by_name.items():
+            tc = float(h.meta["chord_m"]) / float(h.meta["velocity_mps"])
+            cv = (h.frame["t_s"].iloc[-1] - h.frame["t_s"].iloc[0]) / tc + json.loads(h.meta["settings"])["spinup_cv"]
+            lines.append(f"| {fid} | `{name}.csv` | `{h.meta.get('maneuver', '')}` | {cv:.1f} | {_cpu_s(h):.0f} | "
+                         f"{_cpu_s(h) / cv:.1f} |")
     lines.append("")
+    return hists
+
+
+def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
+    """Ghoreyshi et al. section 4.3 on the OpenFOAM levels: low only, high only, fused, reference."""
+    import tempfile
+
+    from rbfnet import checkpoint, config, evaluation, plots, training
+
+    data = Path(args.data)
+
+    def train(name: str, extra: list[str], work: Path):
+        fid = "euler" if name == "openfoam_euler" else "rans"
+        where = [f"data.{split}.0.folder={data / fid}" for split in ("train", "validation", "test")]
+        cfg = config.load(ROOT / "configs" / f"{name}.yaml", where + extra + ["tracking.tensorboard=false"])
+        t0 = time.perf_counter()
+        res = training.train(cfg, work, quiet=True)
+        return res, time.perf_counter() - t0
+
+    def rmse(rom, hs) -> dict[str, dict[str, float]]:
+        df, _ = evaluation.evaluate(rom, hs)
+        return {m: {r.channel: r.rmse for r in g.itertuples()} for m, g in df.groupby("maneuver")}
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        low, t_low = train("openfoam_euler", [], work / "low")
+        low_ckpt = work / "low" / "best.pt"
+        low_rom = checkpoint.load(low_ckpt)
+        from rbfnet.data.history import resample_to
+
+        rans = {n: resample_to(h, low_rom.dt_s) for n, h in hists["rans"].items()}
+        euler = {n: resample_to(h, low_rom.dt_s) for n, h in hists["euler"].items()}
+        test_names, val_names = ["test_pitch_k015"], ["test_plunge_k018"]
+        variants = {
+            "high": ("high only (2 short RANS maneuvers)", ["fusion.secondary=null"]),
+            "fused": ("fused (Eq. 7)", [f"fusion.secondary={low_ckpt}"]),
+            "ref": ("high on the 2 RANS chirps (reference)", ["fusion.secondary=null", "data.train.0.files=[chirp_*.csv]"]),
+        }
+        roms, secs = {"low": low.rom}, {"low": t_low}
+        for key, (_, extra) in variants.items():
+            res, sec = train("openfoam_fusion", extra, work / key)
+            roms[key], secs[key] = res.rom, sec
+        errs = {k: rmse(r, [rans[n] for n in test_names + val_names]) for k, r in roms.items()}
+        own = rmse(low.rom, [euler[n] for n in test_names])
+        # data cost: the measured CPU seconds of every training and validation file of each ROM
+        cpu = {fid: {n: _cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
+        low_cost = cpu["euler"]["chirp_pitch"] + cpu["euler"]["chirp_plunge"] + cpu["euler"]["test_plunge_k018"]
+        val_cost = cpu["rans"]["test_plunge_k018"]
+        costs = {"low": low_cost, "high": cpu["rans"]["short_pitch"] + cpu["rans"]["short_plunge"] + val_cost,
+                 "ref": cpu["rans"]["chirp_pitch"] + cpu["rans"]["chirp_plunge"] + val_cost}
+        costs["fused"] = costs["high"] + low_cost
+        labels = {"low": "low only (Euler ROM of the 2 Euler chirps)", **{k: v[0] for k, v in variants.items()}}
+        lines += ["## 5. Multi-fidelity on real CFD (Ghoreyshi et al. section 4.3)", "",
+                  "The secondary ROM learns the `openfoam-euler` chirps (`configs/openfoam_euler.yaml`); the primary "
+                  "learns `openfoam-rans` from the two short maneuvers only, with the secondary's predictions as extra "
+                  "inputs (`configs/openfoam_fusion.yaml`). Model selection on the RANS plunge harmonic; the test is "
+                  "the held-out RANS pitch harmonic `test_pitch_k015` (4 deg, k = 0.15). Free-run RMSE from the first "
+                  "sample. Cost: the measured CPU seconds of each ROM's training and validation runs "
+                  "(the fused ROM pays for the Euler runs too).", "",
+                  "| ROM | test CN | test Cm | validation CN | validation Cm | CPU s of data | vs reference | train s |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for k in ("low", "high", "fused", "ref"):
+            te, va = errs[k][test_names[0]], errs[k][val_names[0]]
+            lines.append(f"| {labels[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
+                         f"{costs[k]:.0f} | {costs[k] / costs['ref']:.0%} | {secs[k]:.0f} |")
+        f, r = errs["fused"][test_names[0]], errs["ref"][test_names[0]]
+        below = all(f[c] < min(errs["low"][test_names[0]][c], errs["high"][test_names[0]][c]) for c in ("CN", "Cm"))
+        lines += ["",
+                  f"- The Euler ROM on its own Euler test harmonic: CN {own[test_names[0]]['CN']:.2e}, "
+                  f"Cm {own[test_names[0]]['Cm']:.2e}.",
+                  f"- Fused below both single-fidelity ROMs on the test: **{'yes' if below else 'no'}**; fused over the "
+                  f"reference: CN {f['CN'] / r['CN']:.2f}x, Cm {f['Cm'] / r['Cm']:.2f}x.",
+                  f"- Data cost saved against the reference: **{1 - costs['fused'] / costs['ref']:.0%}** (the paper: "
+                  f"63 %). The Euler runs cost {cpu['euler']['chirp_pitch'] / cpu['rans']['chirp_pitch']:.0%} of the "
+                  "RANS runs of the same chirp.", ""]
+        # the test motion, CFD against the four ROMs
+        preds = {}
+        for k in ("low", "high", "fused", "ref"):
+            _, curves = evaluation.evaluate(roms[k], [rans[test_names[0]]])
+            preds[labels[k].split(" (")[0]] = curves[0][3]
+        t, y = curves[0][1], curves[0][2]
+        fig = plots.fidelity_comparison(t, y, preds, title=f"OpenFOAM RANS, {test_names[0]}")
+        png = Path(args.out).parent / "openfoam" / "fusion.png"
+        plots.save(fig, png)
+        lines += [f"![fusion on real CFD](openfoam/{png.name})", ""]
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -205,6 +343,8 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="five polar angles, no dt study (a smoke run; not for the report)")
     ap.add_argument("--no-pitch", action="store_true", help="skip the pitching cases (about 40 minutes of CPU)")
+    ap.add_argument("--no-fusion", action="store_true", help="skip the ROMs trained on the dataset (section 5)")
+    ap.add_argument("--data", default=str(DATA), help="the dataset folder (default data/openfoam)")
     args = ap.parse_args(argv)
     of.bashrc()
     t0 = time.perf_counter()
@@ -217,9 +357,15 @@ def main(argv: list[str] | None = None) -> Path:
     slopes = study_polar(lines, cond, args)
     if not args.no_pitch:
         study_pitch(lines, args, slopes)
-    lines += ["Not yet here: the CFD dataset of chirps and harmonics at both fidelities, and the multi-fidelity "
-              "study on it.", "",
-              f"Whole study: {time.perf_counter() - t0:.0f} s (cached cases are read, not rerun)."]
+    data = Path(args.data)
+    if (data / "rans").is_dir() and (data / "euler").is_dir():
+        hists = study_dataset(lines, data)
+        if not args.no_fusion:
+            study_fusion(lines, hists, args)
+    else:
+        lines += [f"No dataset in {data} (`python scripts/openfoam_dataset.py` writes it): sections 4-5 "
+                  "skipped.", ""]
+    lines += [f"Whole study: {time.perf_counter() - t0:.0f} s (cached cases are read, not rerun)."]
     from rbfnet.atomic import write_text
 
     out = write_text(args.out, "\n".join(lines) + "\n")

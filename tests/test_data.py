@@ -134,6 +134,16 @@ def test_dataset_refuses_mixed_mach(tmp_path, sim_history):
         hf.read_dataset(empty)
 
 
+def test_dataset_files_select_by_pattern(tmp_path, sim_history):
+    _, h = sim_history
+    for name in ("chirp_a", "chirp_b", "test_c"):
+        hf.write(tmp_path / f"{name}.csv", hf.History(h.frame.copy(), {**h.meta, "name": name}))
+    assert [x.name for x in hf.read_dataset(tmp_path, files=["chirp_*.csv"])] == ["chirp_a", "chirp_b"]
+    assert [x.name for x in hf.read_dataset(tmp_path, files=["test_c.csv", "chirp_b.csv"])] == ["chirp_b", "test_c"]
+    with pytest.raises(hf.DataError, match="'chrip_\\*.csv' matches no .csv file"):
+        hf.read_dataset(tmp_path, files=["chrip_*.csv"])
+
+
 def test_header_velocity_must_agree_with_mach(tmp_path, sim_history):
     _, h = sim_history
     h.meta["velocity_mps"] = 50.0

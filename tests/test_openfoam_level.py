@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +19,14 @@ import pytest
 from rbfnet import aero
 from rbfnet import maneuvers as mv
 from rbfnet.aero import openfoam as of
-from rbfnet.aero.ogrid import OGrid, _half_thickness, grid_points, polymesh, quality, surface, write_polymesh
+from rbfnet.aero.ogrid import (
+    OGrid,
+    _half_thickness,
+    grid_points,
+    polymesh,
+    quality,
+    surface,
+)
 from rbfnet.conditions import Condition
 
 COARSE = OGrid(n_around=80, n_radial=30, first_cell=1e-3, radius=15.0)
@@ -47,7 +56,7 @@ def test_surface_lies_on_the_naca_section_and_closes_at_the_trailing_edge():
 
 
 def test_ogrid_cells_are_closed_positive_and_near_orthogonal():
-    g = OGrid()  # the default 18k-cell mesh of the levels
+    g = OGrid()  # the default 18k-cell mesh (the RANS level's)
     m = polymesh(g)
     q = quality(m, g.cells)
     assert q["cells"] == 18000
@@ -228,3 +237,38 @@ def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp
     assert len(a) == len(b) and np.all(np.diff(b["t_s"]) > 0)  # the restart blocks merge without overlap
     np.testing.assert_allclose(b["CN"], a["CN"], atol=1e-6)
     np.testing.assert_allclose(b["Cm"], a["Cm"], atol=1e-6)
+
+
+def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    tc = cond.chord_m / cond.velocity_mps
+    m = mv.parse(f"harmonic-pitch:amp_deg=2,k=0.2,duration_s={2.0 * tc:.8f}", cond).sample(0.04 * tc)
+    case = of.write_case(tmp_path / "c", of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4)))
+    t0 = time.perf_counter()
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_2_s(t_done):
+        if time.perf_counter() - t0 > 2.0:
+            raise Stop
+
+    with pytest.raises(Stop):
+        of.run_case(case, stop_after_2_s)
+    (first,) = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
+    assert first["cpu_s"] > 0.5 and not (case / "DONE").exists()
+    if Path("/proc").is_dir():  # no solver left running in the case folder
+        cwds = []
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                cwds.append(os.path.realpath(f"/proc/{pid}/cwd"))
+            except OSError:
+                pass
+        assert str(case.resolve()) not in cwds
+    total = of.run_case(case)
+    runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
+    done = json.loads((case / "DONE").read_text())
+    assert len(runs) == 2 and done["runs"] == 2
+    assert total == pytest.approx(sum(r["cpu_s"] for r in runs)) == pytest.approx(done["cpu_s"])
+    assert runs[1]["reached_s"] == pytest.approx(float(json.loads((case / "case.json").read_text())["end_s"]), rel=1e-6)

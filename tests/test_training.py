@@ -234,6 +234,10 @@ def test_config_errors_name_the_key_with_a_suggestion(tmp_path):
         config.resolve({"training": {"phases": [{"kind": "teacher", "epoch": 3}]}})
     cfg = config.load(None, ["model.n_centers=7", "training.phases.1.lr=1e-4"])
     assert cfg["model"]["n_centers"] == 7 and cfg["training"]["phases"][1]["lr"] == 1e-4
+    with pytest.raises(config.ConfigError, match=r"data.train\[0\]: files must be a non-empty list"):
+        config.resolve({"data": {"train": [{"folder": "d", "files": "chirp_*.csv"}]}})
+    with pytest.raises(config.ConfigError, match="unknown key 'file'"):
+        config.resolve({"data": {"train": [{"folder": "d", "file": ["a.csv"]}]}})
     with pytest.raises(config.ConfigError, match="unknown key 'model.n_center'"):
         config.load(None, ["model.n_center=7"])
     p = tmp_path / "bad.yaml"

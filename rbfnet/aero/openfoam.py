@@ -7,10 +7,11 @@ moves as a rigid body (``dynamicMotionSolverFvMesh``, ``solidBody`` with a
 :func:`rbfnet.data.openfoam.read_force_coeffs` into CN, Cm (about the moment reference, moving
 with the body), CL, CD.
 
-* ``openfoam-euler``: slip wall, no turbulence model (laminar momentum equation at the RANS
-  level's Reynolds number: with no boundary layer to resolve, viscosity is negligible): the cheap
-  level;
-* ``openfoam-rans``: no-slip (moving) wall, Spalart-Allmaras with the Spalding wall function.
+* ``openfoam-euler``: slip wall moving with the mesh (see :func:`_wall_u`), no turbulence model
+  (laminar momentum equation at the RANS level's Reynolds number: with no boundary layer to
+  resolve, viscosity is negligible), on the 140 x 64 O-grid: the cheap level;
+* ``openfoam-rans``: no-slip (moving) wall, Spalart-Allmaras with the Spalding wall function, on
+  the 200 x 90 O-grid.
 
 Units are SI: free stream ``condition.velocity_mps`` along +x, chord ``condition.chord_m``, the
 leading edge at the origin at rest, kinematic viscosity V c / Re. The flow is incompressible:
@@ -20,7 +21,7 @@ subsonic flow. Each run first holds the initial pose for ``spinup_cv`` convectiv
 (settling the flow) and then moves; the history starts when the motion does, as an
 ``impulsive`` start of the built-in levels.
 
-Runs are long (15-20 s of one core per c/V on the default 18k-cell mesh), so:
+Runs are long (19 s of one core per c/V for RANS on its 18k-cell mesh, 8.5 s for Euler on 9k), so:
 
 * every case folder is self-contained (mesh, dictionaries, motion table, ``Allrun``, ``case.json``
   with provenance) and restartable (``startFrom latestTime``; ``Allrun`` again continues);
@@ -43,6 +44,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -64,12 +66,12 @@ __all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "plan", "s
 BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/etc/bashrc",
                  "/opt/openfoam*/etc/bashrc", "/opt/OpenFOAM-*/etc/bashrc", "/usr/local/openfoam*/etc/bashrc")
 FORCE_FILE = "postProcessing/forceCoeffs1"
-#: CPU seconds of one core per convective time c/V on the default 18k-cell mesh at dt 0.04 c/V,
-#: measured by scripts/openfoam_study.py §3 (pitching at k = 0.1, two cases side by side, one per
-#: core; reports/openfoam.md). ``relative_cost`` of the levels is this times V/c at M = 0.3
+#: CPU seconds of one core per convective time c/V on each level's own mesh (RANS 200 x 90, 18k
+#: cells; Euler 140 x 64, 9k cells) at dt 0.04 c/V, measured by scripts/openfoam_study.py §3
+#: (pitching at k = 0.1, two cases side by side, one per core; reports/openfoam.md). ``relative_cost`` of the levels is this times V/c at M = 0.3
 #: (c = 1 m): CPU-seconds per simulated second, a unit the built-in levels' declared costs do not
 #: share. Cost accounting between the two CFD levels uses each run's measured CPU seconds (``DONE``).
-CPU_S_PER_CV = {"euler": 14.1, "rans": 18.7}
+CPU_S_PER_CV = {"euler": 8.5, "rans": 18.7}
 
 
 class OpenFOAMMissing(RuntimeError):
@@ -211,6 +213,22 @@ def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, setti
     return CasePlan(fidelity, m, t_spin, float(t_spin + n_move * dt), dt, condition, grid, settings)
 
 
+def _wall_u(rans: bool, steady: bool) -> str:
+    """The wall's velocity condition. A moving wall must move the fluid with it: the flux through
+    it relative to the mesh is zero, so U.n = meshPhi / |Sf| (``movingWallVelocity``). OpenFOAM's
+    ``slip`` sets U.n = 0 in the absolute frame, which on a pitching mesh lets fluid through the
+    wall and removes the pitch-rate and added-mass effects: v1912 has no moving slip wall, so the
+    inviscid level builds one from ``fixedNormalInletOutletVelocity`` (a directionMixed condition:
+    the normal component from the nested ``movingWallVelocity``, the tangential one zero-gradient).
+    """
+    if steady:
+        return "type noSlip;" if rans else "type slip;"
+    if rans:
+        return "type movingWallVelocity; value uniform (0 0 0);"
+    return ("type fixedNormalInletOutletVelocity; fixTangentialInflow false; "
+            "normalVelocity { type movingWallVelocity; value uniform (0 0 0); } value uniform (0 0 0);")
+
+
 def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     """Write a complete, restartable case for the plan into ``folder`` (created)."""
     from ..data.openfoam import write_tabulated6dof
@@ -237,7 +255,7 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     W("constant/turbulenceProperties", _header("dictionary", "turbulenceProperties", "constant")
       + ("simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
          if rans else "simulationType laminar;\n"))
-    wall_u = ("type noSlip;" if steady else "type movingWallVelocity; value uniform (0 0 0);") if rans else "type slip;"
+    wall_u = _wall_u(rans, steady)
     W("0/U", _header("volVectorField", "U", "0") + f"""dimensions [0 1 -1 0 0 0 0];
 internalField uniform {U};
 boundaryField
@@ -247,14 +265,17 @@ boundaryField
     frontAndBack {{ type empty; }}
 }}
 """)
-    W("0/p", _header("volScalarField", "p", "0") + """dimensions [0 2 -2 0 0 0 0];
+    # the moving slip wall is a directionMixed condition, which pimpleFoam does not hold to its flux:
+    # fixedFluxPressure makes the pressure gradient carry the wall flux (with zeroGradient it diverged)
+    wall_p = "type fixedFluxPressure; value uniform 0;" if not (rans or steady) else "type zeroGradient;"
+    W("0/p", _header("volScalarField", "p", "0") + f"""dimensions [0 2 -2 0 0 0 0];
 internalField uniform 0;
 boundaryField
-{
-    wall { type zeroGradient; }
-    farfield { type freestreamPressure; freestreamValue uniform 0; value uniform 0; }
-    frontAndBack { type empty; }
-}
+{{
+    wall {{ {wall_p} }}
+    farfield {{ type freestreamPressure; freestreamValue uniform 0; value uniform 0; }}
+    frontAndBack {{ type empty; }}
+}}
 """)
     if rans:
         nt = s.nu_tilda_ratio * nu
@@ -441,29 +462,50 @@ def finished(case: Path) -> bool:
 
 def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
     """Run (or continue) a case to its end time; returns the CPU seconds it took (user + system of
-    the case's own processes, from wait4, so side-by-side runs each count their own; a continued
-    run counts only its last part). ``progress(t_done_s)`` is called about
-    once a second while it runs. :class:`OpenFOAMFailed` if the solver stops short of the end."""
+    the case's own processes, from wait4, so side-by-side runs each count their own), summed over
+    every run of the case: an interrupted run records its part in ``cpu.jsonl`` and the run that
+    finishes adds them up. ``progress(t_done_s)`` is called about once a second while it runs.
+    :class:`OpenFOAMFailed` if the solver stops short of the end.
+
+    The solver runs in its own process group: when this process is interrupted (Ctrl-C, an
+    exception in ``progress``), the solver is stopped with it rather than left running."""
     case = Path(case)
     info = json.loads((case / "case.json").read_text())
     end = float(info["end_s"])
     env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
     t0 = time.perf_counter()
-    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
     cpu = None
-    while True:
-        if hasattr(os, "wait4"):  # the child's own CPU time, with the solver it waited for
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                proc.returncode = os.waitstatus_to_exitcode(status)
-                cpu = usage.ru_utime + usage.ru_stime
+    try:
+        while True:
+            if hasattr(os, "wait4"):  # the child's own CPU time, with the solver it waited for
+                pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+                if pid:
+                    proc.returncode = os.waitstatus_to_exitcode(status)
+                    cpu = usage.ru_utime + usage.ru_stime
+                    break
+            elif proc.poll() is not None:
                 break
-        elif proc.poll() is not None:
-            break
-        if progress is not None:
-            progress(simulated_time(case))
-        time.sleep(1.0)
-    wall = time.perf_counter() - t0
+            if progress is not None:
+                progress(simulated_time(case))
+            time.sleep(1.0)
+    finally:
+        if cpu is None and proc.returncode is None:  # interrupted: stop the solver, keep its CPU time
+            try:
+                os.killpg(proc.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            if hasattr(os, "wait4"):
+                _, _, usage = os.wait4(proc.pid, 0)
+                cpu = usage.ru_utime + usage.ru_stime
+            else:
+                proc.wait()
+        wall = time.perf_counter() - t0
+        if cpu is None:  # no wait4 on this platform: wall time x ranks
+            cpu = wall * max(1, np_ranks)
+        with open(case / "cpu.jsonl", "a") as f:
+            f.write(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks, "reached_s": simulated_time(case)}) + "\n")
     reached = simulated_time(case)
     if progress is not None:
         progress(reached)
@@ -475,10 +517,11 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
     if proc.returncode != 0 or not complete:
         raise OpenFOAMFailed(f"{case}: {solver} stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
                              f"see {log}:\n{text[-1500:]}")
-    if cpu is None:  # no wait4 on this platform: wall time x ranks
-        cpu = wall * max(1, np_ranks)
-    (case / "DONE").write_text(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks}) + "\n")
-    return cpu
+    runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines() if line.strip()]
+    total_cpu, total_wall = sum(r["cpu_s"] for r in runs), sum(r["wall_s"] for r in runs)
+    (case / "DONE").write_text(json.dumps({"wall_s": total_wall, "cpu_s": total_cpu, "ranks": np_ranks,
+                                           "runs": len(runs)}) + "\n")
+    return total_cpu
 
 
 def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
@@ -606,7 +649,7 @@ class _OpenFOAMLevel(AeroModel):
     """An OpenFOAM level (see the module docstring).
 
     Args:
-        grid: the mesh (default :class:`OGrid` ()).
+        grid: the mesh (default: the level's ``default_grid``).
         settings: solver settings (default :class:`Settings` ()).
         cache_dir: where case folders live (default ``$RBFNET_CACHE``, else ``~/.cache/rbfnet``,
             then ``openfoam/``).
@@ -616,13 +659,14 @@ class _OpenFOAMLevel(AeroModel):
     """
 
     fidelity_kind: ClassVar[str] = "rans"
+    default_grid: ClassVar[OGrid] = OGrid()
     external = True
     min_mach = 0.0
     max_mach = 0.5
 
     def __init__(self, grid: OGrid | None = None, settings: Settings | None = None, cache_dir: str | None = None,
                  jobs: int = 1, ranks: int = 1, progress: bool = True):
-        self.grid = grid or OGrid()
+        self.grid = grid or self.default_grid
         self.settings = settings or Settings()
         self.cache_dir = _cache_root(cache_dir)
         self.jobs, self.ranks, self.show_progress = int(jobs), int(ranks), progress
@@ -691,13 +735,20 @@ class _OpenFOAMLevel(AeroModel):
 
 
 class OpenFOAMEuler(_OpenFOAMLevel):
-    """OpenFOAM, slip wall, no turbulence model: the cheap CFD level."""
+    """OpenFOAM, slip wall moving with the mesh, no turbulence model: the cheap CFD level."""
 
     name = "openfoam-euler"
     relative_cost = CPU_S_PER_CV["euler"] * 102.09  # CPU-s per simulated second at M = 0.3, c = 1 m
     fidelity = "low"
     fidelity_kind = "euler"
-    description = "OpenFOAM pimpleFoam, slip wall (inviscid), NACA 0012 O-grid, Prandtl-Glauert scaled"
+    # no boundary layer to resolve: on the 140 x 64 mesh the k = 0.1 pitching loads are those of the
+    # 200 x 90 one to 0.1 % (reports/openfoam.md section 3), at half the cost
+    default_grid = OGrid(n_around=140, n_radial=64)
+    description = "OpenFOAM pimpleFoam, moving slip wall (inviscid), NACA 0012 O-grid, Prandtl-Glauert scaled"
+
+    def cache_key(self) -> dict:
+        # the wall was a plain slip wall (fluid crossing the moving wall) before it moved: new hash
+        return {**super().cache_key(), "wall": "moving-slip"}
 
 
 class OpenFOAMRANS(_OpenFOAMLevel):

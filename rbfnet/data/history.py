@@ -395,16 +395,30 @@ def _check_degrees(hist: History, line_of: np.ndarray) -> None:
                 )
 
 
-def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: float | None = None) -> list[History]:
+def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: float | None = None,
+                 files: Iterable[str] | None = None) -> list[History]:
     """Every ``*.csv`` of a folder, validated, sorted by name; one Mach number and chord for all.
+    ``files``: only those matching one of these patterns (``fnmatch``, e.g. ``chirp_*.csv``);
+    a pattern that matches nothing is an error (a typo must not silently drop data).
 
     Raises:
-        DataError: a bad file, an empty folder, or mixed flight conditions.
+        DataError: a bad file, an empty folder, a pattern matching no file, or mixed flight conditions.
     """
+    import fnmatch
+
     folder = Path(folder)
     if not folder.is_dir():
         raise DataError(folder, "no such folder" if not folder.exists() else "not a folder")
-    files = sorted(folder.glob("*.csv"))
+    found = sorted(folder.glob("*.csv"))
+    if files is None:
+        files = found
+    else:
+        pats = list(files)
+        for pat in pats:
+            if not any(fnmatch.fnmatch(p.name, pat) for p in found):
+                raise DataError(folder, f"files: {pat!r} matches no .csv file here "
+                                f"(there are: {', '.join(p.name for p in found) or 'none'})")
+        files = [p for p in found if any(fnmatch.fnmatch(p.name, pat) for pat in pats)]
     if not files:
         raise DataError(folder, "no .csv time-history files in this folder")
     out = [read(p, kind, resample_dt) for p in files]

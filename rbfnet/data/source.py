@@ -113,7 +113,8 @@ def load_source(src: dict, condition: Condition, dt_s: float, cache_dir: str | P
 
         return mcalister.histories(src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames"))
     if "folder" in src:
-        hists = read_dataset(src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s)
+        hists = read_dataset(src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s,
+                             files=src.get("files"))
         return [resample_to(h, dt_s) for h in hists]
     return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
 

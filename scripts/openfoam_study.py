@@ -226,6 +226,7 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
                  "so fluid crosses the pitching wall) this case lagged Theodorsen by 9.9 deg more, amplitude unchanged.")
 
 DATA = ROOT / "data" / "openfoam"
+CENTRES = (8, 16, 32, 96)  # the candidates each ROM of section 5 picks from by validation
 
 
 def _cpu_s(h) -> float:
@@ -268,16 +269,29 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         res = training.train(cfg, work, quiet=True)
         return res, time.perf_counter() - t0
 
+    def select(name: str, extra: list[str], work: Path):
+        """Each ROM picks its number of centres by its validation score (the RANS ROMs have 400 to
+        1200 samples; 96 centres over-fit the 400): the best run, its n_centers and the time for all."""
+        t0, best = time.perf_counter(), None
+        for nc in CENTRES:
+            res, _ = train(name, extra + [f"model.n_centers={nc}"], work / f"n{nc}")
+            if best is None or res.best_score < best[0].best_score:
+                best = (res, nc, work / f"n{nc}")
+        return best[0], best[1], best[2], time.perf_counter() - t0
+
     def rmse(rom, hs) -> dict[str, dict[str, float]]:
         df, _ = evaluation.evaluate(rom, hs)
         return {m: {r.channel: r.rmse for r in g.itertuples()} for m, g in df.groupby("maneuver")}
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        # the secondary keeps its config's 96 centres: picked by its Euler validation, 8 of them
+        # diverge on the short RANS maneuvers' impulsive start, which it must predict for the primary
         low, t_low = train("openfoam_euler", [], work / "low")
+        nc_low = low.rom.net.n_centers
         low_ckpt = work / "low" / "best.pt"
         low_rom = checkpoint.load(low_ckpt)
-        from rbfnet.data.history import resample_to
+        from rbfnet.data.source import resample_to
 
         rans = {n: resample_to(h, low_rom.dt_s) for n, h in hists["rans"].items()}
         euler = {n: resample_to(h, low_rom.dt_s) for n, h in hists["euler"].items()}
@@ -287,43 +301,50 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             "fused": ("fused (Eq. 7)", [f"fusion.secondary={low_ckpt}"]),
             "ref": ("high on the 2 RANS chirps (reference)", ["fusion.secondary=null", "data.train.0.files=[chirp_*.csv]"]),
         }
-        roms, secs = {"low": low.rom}, {"low": t_low}
+        roms, secs, chosen = {"low": low.rom}, {"low": t_low}, {"low": nc_low}
         for key, (_, extra) in variants.items():
-            res, sec = train("openfoam_fusion", extra, work / key)
-            roms[key], secs[key] = res.rom, sec
+            res, chosen[key], _, secs[key] = select("openfoam_fusion", extra, work / key)
+            roms[key] = res.rom
         errs = {k: rmse(r, [rans[n] for n in test_names + val_names]) for k, r in roms.items()}
         own = rmse(low.rom, [euler[n] for n in test_names])
         # data cost: the measured CPU seconds of every training and validation file of each ROM
         cpu = {fid: {n: _cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
-        low_cost = cpu["euler"]["chirp_pitch"] + cpu["euler"]["chirp_plunge"] + cpu["euler"]["test_plunge_k018"]
-        val_cost = cpu["rans"]["test_plunge_k018"]
-        costs = {"low": low_cost, "high": cpu["rans"]["short_pitch"] + cpu["rans"]["short_plunge"] + val_cost,
-                 "ref": cpu["rans"]["chirp_pitch"] + cpu["rans"]["chirp_plunge"] + val_cost}
-        costs["fused"] = costs["high"] + low_cost
+        e, rr = cpu["euler"], cpu["rans"]
+        train_cost = {"low": e["chirp_pitch"] + e["chirp_plunge"], "high": rr["short_pitch"] + rr["short_plunge"],
+                      "ref": rr["chirp_pitch"] + rr["chirp_plunge"]}
+        train_cost["fused"] = train_cost["high"] + train_cost["low"]
+        val_cost = {"low": e["test_plunge_k018"], "high": rr["test_plunge_k018"], "ref": rr["test_plunge_k018"]}
+        val_cost["fused"] = val_cost["high"] + val_cost["low"]
+        costs = {k: train_cost[k] + val_cost[k] for k in train_cost}
         labels = {"low": "low only (Euler ROM of the 2 Euler chirps)", **{k: v[0] for k, v in variants.items()}}
         lines += ["## 5. Multi-fidelity on real CFD (Ghoreyshi et al. section 4.3)", "",
                   "The secondary ROM learns the `openfoam-euler` chirps (`configs/openfoam_euler.yaml`); the primary "
                   "learns `openfoam-rans` from the two short maneuvers only, with the secondary's predictions as extra "
-                  "inputs (`configs/openfoam_fusion.yaml`). Model selection on the RANS plunge harmonic; the test is "
-                  "the held-out RANS pitch harmonic `test_pitch_k015` (4 deg, k = 0.15). Free-run RMSE from the first "
-                  "sample. Cost: the measured CPU seconds of each ROM's training and validation runs "
-                  "(the fused ROM pays for the Euler runs too).", "",
-                  "| ROM | test CN | test Cm | validation CN | validation Cm | CPU s of data | vs reference | train s |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "inputs (`configs/openfoam_fusion.yaml`). Each RANS ROM picks its number of centres from "
+                  f"{', '.join(map(str, CENTRES))} by its validation score on the RANS plunge harmonic (the secondary "
+                  "keeps its config's, validated on the Euler one); the test is the held-out RANS pitch harmonic `test_pitch_k015` "
+                  "(4 deg, k = 0.15). Free-run RMSE from the first sample. Cost: the measured CPU seconds of each "
+                  "ROM's training runs, and with its validation runs (the fused ROM pays for the Euler runs too).", "",
+                  "| ROM | centres | test CN | test Cm | validation CN | validation Cm | CPU s, training data | "
+                  "+ validation | vs reference (with validation) | train s |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for k in ("low", "high", "fused", "ref"):
             te, va = errs[k][test_names[0]], errs[k][val_names[0]]
-            lines.append(f"| {labels[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
-                         f"{costs[k]:.0f} | {costs[k] / costs['ref']:.0%} | {secs[k]:.0f} |")
-        f, r = errs["fused"][test_names[0]], errs["ref"][test_names[0]]
-        below = all(f[c] < min(errs["low"][test_names[0]][c], errs["high"][test_names[0]][c]) for c in ("CN", "Cm"))
+            lines.append(f"| {labels[k]} | {chosen[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
+                         f"{train_cost[k]:.0f} | {costs[k]:.0f} | {train_cost[k] / train_cost['ref']:.0%} "
+                         f"({costs[k] / costs['ref']:.0%}) | {secs[k]:.0f} |")
+        f, r, hi = errs["fused"][test_names[0]], errs["ref"][test_names[0]], errs["high"][test_names[0]]
+        below = all(f[c] < min(errs["low"][test_names[0]][c], hi[c]) for c in ("CN", "Cm"))
         lines += ["",
                   f"- The Euler ROM on its own Euler test harmonic: CN {own[test_names[0]]['CN']:.2e}, "
                   f"Cm {own[test_names[0]]['Cm']:.2e}.",
-                  f"- Fused below both single-fidelity ROMs on the test: **{'yes' if below else 'no'}**; fused over the "
-                  f"reference: CN {f['CN'] / r['CN']:.2f}x, Cm {f['Cm'] / r['Cm']:.2f}x.",
-                  f"- Data cost saved against the reference: **{1 - costs['fused'] / costs['ref']:.0%}** (the paper: "
-                  f"63 %). The Euler runs cost {cpu['euler']['chirp_pitch'] / cpu['rans']['chirp_pitch']:.0%} of the "
-                  "RANS runs of the same chirp.", ""]
+                  f"- Fused below both single-fidelity ROMs on the test: **{'yes' if below else 'no'}** (fused over high "
+                  f"only: CN {f['CN'] / hi['CN']:.2f}x, Cm {f['Cm'] / hi['Cm']:.2f}x); fused over the reference: "
+                  f"CN {f['CN'] / r['CN']:.2f}x, Cm {f['Cm'] / r['Cm']:.2f}x.",
+                  f"- Data cost saved against the reference: **{1 - train_cost['fused'] / train_cost['ref']:.0%}** of the "
+                  f"training runs, {1 - costs['fused'] / costs['ref']:.0%} with the validation runs (the paper: 63 %). "
+                  f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
+                  "here: the saving is bounded by that ratio, and the 10 c/V spin-up is a third of each short run.", ""]
         # the test motion, CFD against the four ROMs
         preds = {}
         for k in ("low", "high", "fused", "ref"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,9 +15,7 @@ from rbfnet import maneuvers as mv
 from rbfnet.conditions import Condition
 from rbfnet.data.history import read_dataset
 
-from .conftest import ROOT
-
-DATA = ROOT / "data" / "openfoam"
+DATA = Path(__file__).resolve().parents[1] / "data" / "openfoam"
 FIDELITIES = {"euler": "openfoam-euler", "rans": "openfoam-rans"}
 EXPECTED = {"euler": {"chirp_pitch", "chirp_plunge", "test_pitch_k015", "test_plunge_k018"},
             "rans": {"chirp_pitch", "chirp_plunge", "short_pitch", "short_plunge", "test_pitch_k015", "test_plunge_k018"}}

@@ -118,7 +118,10 @@ def test_case_plan_spins_up_then_moves_on_whole_steps(tmp_path):
     assert not (case / "0" / "nuTilda").exists()                           # the inviscid level has no SA
     info = json.loads((case / "case.json").read_text())
     assert info["level"] == "openfoam-euler" and info["mesh"]["n_around"] == 80
-    assert "slip" in (case / "0" / "U").read_text()
+    # the wall moves with the mesh: its normal velocity from the mesh flux, tangential free
+    u_wall = next(line for line in (case / "0" / "U").read_text().splitlines() if line.strip().startswith("wall"))
+    assert "fixedNormalInletOutletVelocity" in u_wall and "movingWallVelocity" in u_wall
+    assert "fixedFluxPressure" in (case / "0" / "p").read_text()
     assert os.access(case / "Allrun", os.X_OK)
 
 
@@ -250,14 +253,14 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
     class Stop(Exception):
         pass
 
-    def stop_after_2_s(t_done):
-        if time.perf_counter() - t0 > 2.0:
+    def stop_once_running(t_done):  # a few steps in, or after 20 s
+        if t_done > 5 * 0.04 * tc or time.perf_counter() - t0 > 20.0:
             raise Stop
 
     with pytest.raises(Stop):
-        of.run_case(case, stop_after_2_s)
+        of.run_case(case, stop_once_running)
     (first,) = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
-    assert first["cpu_s"] > 0.5 and not (case / "DONE").exists()
+    assert first["cpu_s"] > 0.2 and first["reached_s"] > 0 and not (case / "DONE").exists()
     if Path("/proc").is_dir():  # no solver left running in the case folder
         cwds = []
         for pid in filter(str.isdigit, os.listdir("/proc")):

@@ -404,6 +404,9 @@ relaxationFactors
 # Run (or continue: startFrom latestTime) this rbfnet OpenFOAM case. NP=4 ./Allrun runs it on 4
 # ranks (decomposePar, mpirun, reconstructPar); submit this script to a cluster scheduler as it is.
 set -e
+# stopped (SIGTERM to the process group): the solver gets the signal too; this shell first reaps
+# it, so the solver's CPU time reaches whoever waits for this script, then exits
+trap 'exit 143' TERM
 cd "$(dirname "$0")"
 source "${{FOAM_BASHRC:-{bashrc_or_default()}}}" > /dev/null 2>&1 || true
 NP=${{NP:-1}}

@@ -68,9 +68,9 @@ BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/
 FORCE_FILE = "postProcessing/forceCoeffs1"
 #: CPU seconds of one core per convective time c/V on each level's own mesh (RANS 200 x 90, 18k
 #: cells; Euler 140 x 64, 9k cells) at dt 0.04 c/V, measured by scripts/openfoam_study.py §3
-#: (pitching at k = 0.1, two cases side by side, one per core; reports/openfoam.md). ``relative_cost`` of the levels is this times V/c at M = 0.3
-#: (c = 1 m): CPU-seconds per simulated second, a unit the built-in levels' declared costs do not
-#: share. Cost accounting between the two CFD levels uses each run's measured CPU seconds (``DONE``).
+#: (pitching at k = 0.1, two cases side by side, one per core; reports/openfoam.md).
+#: ``relative_cost`` of the levels is this times V/c at M = 0.3 (c = 1 m): CPU-seconds per
+#: simulated second, a unit the built-in levels' declared costs do not share. Cost accounting between the two CFD levels uses each run's measured CPU seconds (``DONE``).
 CPU_S_PER_CV = {"euler": 8.5, "rans": 18.7}
 
 

@@ -193,7 +193,7 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
         _, At, pt = _harmonic(t[last], ref.CL[0][last], omega)
         At *= slopes[fid] / (2 * math.pi) / beta   # theodorsen is incompressible with slope 2 pi
         cpu = sum(level.cpu_s.values())
-        simulated_cv = (t[-1] + 10.0 * cond.chord_m / cond.velocity_mps) * cond.velocity_mps / cond.chord_m  # spin-up too
+        simulated_cv = t[-1] * cond.velocity_mps / cond.chord_m + level.settings.spinup_cv  # spin-up too
         lines.append(f"| {fid} | {mesh} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | "
                      f"{cpu / simulated_cv:.1f} |")
         print(fid, mesh, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
@@ -205,14 +205,11 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     d = "default 200 x 90"
     for fid in ("rans", "euler"):
         own = LEVEL_MESH[fid]
-        if (fid, 0.02, own) in fits:
-            (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, 0.02, own)][:2]
-            lines.append(f"- Time step ({fid}, {own}): halving dt changes the amplitude by {100 * (a2 / a1 - 1):+.2f} % "
-                         f"and the phase by {p2 - p1:+.1f} deg; dt = 0.04 c/V is kept.")
-        if (fid, 0.08, own) in fits:
-            (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, 0.08, own)][:2]
-            lines.append(f"- Time step ({fid}, {own}): doubling dt to 0.08 c/V changes the amplitude by "
-                         f"{100 * (a2 / a1 - 1):+.2f} % and the phase by {p2 - p1:+.1f} deg.")
+        for dtc, what in ((0.02, "halving dt"), (0.08, "doubling dt to 0.08 c/V")):
+            if (fid, dtc, own) in fits:
+                (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, dtc, own)][:2]
+                lines.append(f"- Time step ({fid}, {own}): {what} changes the amplitude by {100 * (a2 / a1 - 1):+.2f} % "
+                             f"and the phase by {p2 - p1:+.1f} deg" + ("; dt = 0.04 c/V is kept." if dtc < 0.04 else "."))
         (a1, p1), (a0, p0) = fits[(fid, 0.04, d)][:2], fits[(fid, 0.04, "coarse 140 x 64")][:2]
         lines.append(f"- Mesh ({fid}): the coarse mesh's amplitude differs from the default one's by "
                      f"{100 * (a0 / a1 - 1):+.2f} %, its phase by {p0 - p1:+.1f} deg. The level's mesh: {own}.")
@@ -257,7 +254,7 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
     """Ghoreyshi et al. section 4.3 on the OpenFOAM levels: low only, high only, fused, reference."""
     import tempfile
 
-    from rbfnet import checkpoint, config, evaluation, plots, training
+    from rbfnet import config, evaluation, plots, training
 
     data = Path(args.data)
 
@@ -276,12 +273,13 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         for nc in CENTRES:
             res, _ = train(name, extra + [f"model.n_centers={nc}"], work / f"n{nc}")
             if best is None or res.best_score < best[0].best_score:
-                best = (res, nc, work / f"n{nc}")
-        return best[0], best[1], best[2], time.perf_counter() - t0
+                best = (res, nc)
+        return best[0], best[1], time.perf_counter() - t0
 
-    def rmse(rom, hs) -> dict[str, dict[str, float]]:
-        df, _ = evaluation.evaluate(rom, hs)
-        return {m: {r.channel: r.rmse for r in g.itertuples()} for m, g in df.groupby("maneuver")}
+    def rmse(rom, hs):
+        """RMSE by maneuver and channel, and the (name, t, truth, prediction) curves."""
+        df, curves = evaluation.evaluate(rom, hs)
+        return {m: {r.channel: r.rmse for r in g.itertuples()} for m, g in df.groupby("maneuver")}, curves
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -290,11 +288,10 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         low, t_low = train("openfoam_euler", [], work / "low")
         nc_low = low.rom.net.n_centers
         low_ckpt = work / "low" / "best.pt"
-        low_rom = checkpoint.load(low_ckpt)
         from rbfnet.data.source import resample_to
 
-        rans = {n: resample_to(h, low_rom.dt_s) for n, h in hists["rans"].items()}
-        euler = {n: resample_to(h, low_rom.dt_s) for n, h in hists["euler"].items()}
+        rans = {n: resample_to(h, low.rom.dt_s) for n, h in hists["rans"].items()}
+        euler = {n: resample_to(h, low.rom.dt_s) for n, h in hists["euler"].items()}
         test_names, val_names = ["test_pitch_k015"], ["test_plunge_k018"]
         variants = {
             "high": ("high only (2 short RANS maneuvers)", ["fusion.secondary=null"]),
@@ -303,10 +300,12 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         }
         roms, secs, chosen = {"low": low.rom}, {"low": t_low}, {"low": nc_low}
         for key, (_, extra) in variants.items():
-            res, chosen[key], _, secs[key] = select("openfoam_fusion", extra, work / key)
+            res, chosen[key], secs[key] = select("openfoam_fusion", extra, work / key)
             roms[key] = res.rom
-        errs = {k: rmse(r, [rans[n] for n in test_names + val_names]) for k, r in roms.items()}
-        own = rmse(low.rom, [euler[n] for n in test_names])
+        errs, curves = {}, {}
+        for k, r in roms.items():  # curves[k][0]: the test motion (first in the list)
+            errs[k], curves[k] = rmse(r, [rans[n] for n in test_names + val_names])
+        own, _ = rmse(low.rom, [euler[n] for n in test_names])
         # data cost: the measured CPU seconds of every training and validation file of each ROM
         cpu = {fid: {n: _cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
         e, rr = cpu["euler"], cpu["rans"]
@@ -346,11 +345,8 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
                   f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
                   "here: the saving is bounded by that ratio, and the 10 c/V spin-up is a third of each short run.", ""]
         # the test motion, CFD against the four ROMs
-        preds = {}
-        for k in ("low", "high", "fused", "ref"):
-            _, curves = evaluation.evaluate(roms[k], [rans[test_names[0]]])
-            preds[labels[k].split(" (")[0]] = curves[0][3]
-        t, y = curves[0][1], curves[0][2]
+        preds = {labels[k].split(" (")[0]: curves[k][0][3] for k in ("low", "high", "fused", "ref")}
+        t, y = curves["ref"][0][1], curves["ref"][0][2]
         fig = plots.fidelity_comparison(t, y, preds, title=f"OpenFOAM RANS, {test_names[0]}")
         png = Path(args.out).parent / "openfoam" / "fusion.png"
         plots.save(fig, png)

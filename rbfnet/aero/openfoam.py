@@ -7,7 +7,7 @@ moves as a rigid body (``dynamicMotionSolverFvMesh``, ``solidBody`` with a
 :func:`rbfnet.data.openfoam.read_force_coeffs` into CN, Cm (about the moment reference, moving
 with the body), CL, CD.
 
-* ``openfoam-euler``: slip wall moving with the mesh (see :func:`_wall_u`), no turbulence model
+* ``openfoam-euler``: slip wall moving with the mesh (see :func:`_wall`), no turbulence model
   (laminar momentum equation at the RANS level's Reynolds number: with no boundary layer to
   resolve, viscosity is negligible), on the 140 x 64 O-grid: the cheap level;
 * ``openfoam-rans``: no-slip (moving) wall, Spalart-Allmaras with the Spalding wall function, on
@@ -213,20 +213,23 @@ def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, setti
     return CasePlan(fidelity, m, t_spin, float(t_spin + n_move * dt), dt, condition, grid, settings)
 
 
-def _wall_u(rans: bool, steady: bool) -> str:
-    """The wall's velocity condition. A moving wall must move the fluid with it: the flux through
+def _wall(rans: bool, steady: bool) -> tuple[str, str]:
+    """The wall's velocity and pressure conditions. A moving wall must move the fluid with it: the flux through
     it relative to the mesh is zero, so U.n = meshPhi / |Sf| (``movingWallVelocity``). OpenFOAM's
     ``slip`` sets U.n = 0 in the absolute frame, which on a pitching mesh lets fluid through the
     wall and removes the pitch-rate and added-mass effects: v1912 has no moving slip wall, so the
     inviscid level builds one from ``fixedNormalInletOutletVelocity`` (a directionMixed condition:
     the normal component from the nested ``movingWallVelocity``, the tangential one zero-gradient).
+    pimpleFoam does not hold that directionMixed condition to its flux, so its pressure is
+    ``fixedFluxPressure``, whose gradient carries the wall flux (with zeroGradient it diverged).
     """
     if steady:
-        return "type noSlip;" if rans else "type slip;"
+        return ("type noSlip;" if rans else "type slip;"), "type zeroGradient;"
     if rans:
-        return "type movingWallVelocity; value uniform (0 0 0);"
+        return "type movingWallVelocity; value uniform (0 0 0);", "type zeroGradient;"
     return ("type fixedNormalInletOutletVelocity; fixTangentialInflow false; "
-            "normalVelocity { type movingWallVelocity; value uniform (0 0 0); } value uniform (0 0 0);")
+            "normalVelocity { type movingWallVelocity; value uniform (0 0 0); } value uniform (0 0 0);",
+            "type fixedFluxPressure; value uniform 0;")
 
 
 def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
@@ -255,7 +258,7 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     W("constant/turbulenceProperties", _header("dictionary", "turbulenceProperties", "constant")
       + ("simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
          if rans else "simulationType laminar;\n"))
-    wall_u = _wall_u(rans, steady)
+    wall_u, wall_p = _wall(rans, steady)
     W("0/U", _header("volVectorField", "U", "0") + f"""dimensions [0 1 -1 0 0 0 0];
 internalField uniform {U};
 boundaryField
@@ -265,9 +268,6 @@ boundaryField
     frontAndBack {{ type empty; }}
 }}
 """)
-    # the moving slip wall is a directionMixed condition, which pimpleFoam does not hold to its flux:
-    # fixedFluxPressure makes the pressure gradient carry the wall flux (with zeroGradient it diverged)
-    wall_p = "type fixedFluxPressure; value uniform 0;" if not (rans or steady) else "type zeroGradient;"
     W("0/p", _header("volScalarField", "p", "0") + f"""dimensions [0 2 -2 0 0 0 0];
 internalField uniform 0;
 boundaryField

@@ -21,6 +21,7 @@ message names the file, the column and the line.
 
 from __future__ import annotations
 
+import fnmatch
 import io
 import math
 import os
@@ -404,8 +405,6 @@ def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: fl
     Raises:
         DataError: a bad file, an empty folder, a pattern matching no file, or mixed flight conditions.
     """
-    import fnmatch
-
     folder = Path(folder)
     if not folder.is_dir():
         raise DataError(folder, "no such folder" if not folder.exists() else "not a folder")

@@ -1,6 +1,6 @@
 """Evaluate a trained ROM. Thin wrapper over ``rbfnet evaluate``:
 
-    python evaluate.py --checkpoint RUN_DIR/best.pt [--data DIR] [--out DIR]
+python evaluate.py --checkpoint RUN_DIR/best.pt [--data DIR] [--out DIR]
 """
 
 import sys

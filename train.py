@@ -1,7 +1,7 @@
 """Train a ROM. Thin wrapper over ``rbfnet train``:
 
-    python train.py                                     # the quickstart (configs/quickstart.yaml)
-    python train.py --config configs/NAME.yaml [--out RUN_DIR] [--resume] [key.sub=value ...]
+python train.py                                     # the quickstart (configs/quickstart.yaml)
+python train.py --config configs/NAME.yaml [--out RUN_DIR] [--resume] [key.sub=value ...]
 """
 
 import sys

@@ -36,8 +36,10 @@ def _rom(path: str | None):
     if path:
         return rbfnet.load(path)
     root = Path(__file__).resolve().parents[1]
-    cfg = config.load(root / "configs" / "quickstart.yaml",
-                      ["training.phases.0.epochs=8", "training.phases.1.epochs=0", "tracking.tensorboard=false"])
+    cfg = config.load(
+        root / "configs" / "quickstart.yaml",
+        ["training.phases.0.epochs=8", "training.phases.1.epochs=0", "tracking.tensorboard=false"],
+    )
     with tempfile.TemporaryDirectory() as tmp:
         cfg["data"]["cache_dir"] = str(Path(tmp) / "cache")
         return training.train(cfg, quiet=True).rom
@@ -49,11 +51,15 @@ def _inputs(rom, batch: int, steps: int, seed: int = 0) -> list[np.ndarray]:
     duration = (steps - 1) * rom.dt_s
     for b in range(batch):
         if b % 2:
-            spec = (f"harmonic-plunge:alpha0_deg={rng.uniform(-3, 3):.2f},amp_m={rng.uniform(0.05, 0.4):.3f},"
-                    f"freq_hz={rng.uniform(1, 5):.2f},duration_s={duration:.6f}")
+            spec = (
+                f"harmonic-plunge:alpha0_deg={rng.uniform(-3, 3):.2f},amp_m={rng.uniform(0.05, 0.4):.3f},"
+                f"freq_hz={rng.uniform(1, 5):.2f},duration_s={duration:.6f}"
+            )
         else:
-            spec = (f"harmonic-pitch:alpha0_deg={rng.uniform(-3, 3):.2f},amp_deg={rng.uniform(1, 5):.2f},"
-                    f"freq_hz={rng.uniform(0.5, 5):.2f},duration_s={duration:.6f}")
+            spec = (
+                f"harmonic-pitch:alpha0_deg={rng.uniform(-3, 3):.2f},amp_deg={rng.uniform(1, 5):.2f},"
+                f"freq_hz={rng.uniform(0.5, 5):.2f},duration_s={duration:.6f}"
+            )
         m = mv.parse(spec, rom.condition).sample(rom.dt_s)
         out.append(rom.base_inputs(m, rom.condition)[:steps])
     return out
@@ -73,14 +79,14 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
     """The obvious per-step loop: y[k+1] = net([y[k], ..., y[k-n+1], u[k+lead], ..., u[k-n+1]])."""
     B, T, m = u.shape
     n, lead = net.n_lags, net.lead
-    ys = [y0] * n                                       # steady past: n copies of y0, newest last
-    us = [u[:, 0]] * (n - 1)                            # and of u[0]
+    ys = [y0] * n  # steady past: n copies of y0, newest last
+    us = [u[:, 0]] * (n - 1)  # and of u[0]
     out = [y0]
     for k in range(T - 1):
         us = us + [u[:, k]]
-        u_lags = us[::-1][:n]                           # u[k], ..., u[k-n+1]
+        u_lags = us[::-1][:n]  # u[k], ..., u[k-n+1]
         if lead:
-            u_lags = [u[:, k + 1]] + u_lags             # u[k+1] first
+            u_lags = [u[:, k + 1]] + u_lags  # u[k+1] first
         x = torch.cat(ys[::-1][:n] + u_lags, dim=-1)
         y = net(x)
         ys.append(y)
@@ -100,19 +106,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rom = _rom(args.checkpoint)
     dev = torch.device(args.device)
     net = rom.net.to(dev)
-    print(f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs, lead {net.lead}; "
-          f"{args.steps} steps of {rom.dt_s:g} s; torch on {dev}, {torch.get_num_threads()} threads")
+    print(
+        f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs, lead {net.lead}; "
+        f"{args.steps} steps of {rom.dt_s:g} s; torch on {dev}, {torch.get_num_threads()} threads"
+    )
     print(f"{'batch':>6} {'path':>14} {'seconds':>9} {'us/step':>9} {'maneuvers/s':>12} {'plain/this':>10}")
     rows = []
     for B in args.batches:
         u = _inputs(rom, B, args.steps)
-        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)   # (B, T, m)
+        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
         y0 = net.steady_state(ub[:, 0])
-        times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}
+        times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}  # noqa: B023 (timed here, now)
         with torch.no_grad():
-            times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)
+            times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)  # noqa: B023
         if B <= args.plain_max_batch:
-            times["plain loop"] = _best(lambda: _plain_loop(net, ub, y0), max(1, args.repeat - 1))
+            times["plain loop"] = _best(lambda: _plain_loop(net, ub, y0), max(1, args.repeat - 1))  # noqa: B023
         for path, s in times.items():
             ratio = times.get("plain loop", float("nan")) / s
             print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {ratio:10.1f}")
@@ -124,7 +132,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     a = rom.y_norm(np.stack(rom.predict_inputs(u)))
     b = net.rollout(ub, y0=y0).detach().cpu().numpy()
     c = _plain_loop(net, ub, y0).cpu().numpy()
-    print(f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, plain {np.abs(a - c).max():.1e}")
+    print(
+        f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, plain {np.abs(a - c).max():.1e}"
+    )
     return rows
 
 

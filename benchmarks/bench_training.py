@@ -36,35 +36,49 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--free-epochs", type=int, default=4)
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     args = ap.parse_args(argv)
-    big = 10 ** 6  # validate only when a phase ends
-    cfg = config.load(args.config, [f"training.phases.0.epochs={args.teacher_epochs}",
-                                    f"training.phases.1.epochs={args.free_epochs}", f"training.validate_every={big}",
-                                    f"training.patience={big}", "tracking.tensorboard=false", f"device={args.device}"])
+    big = 10**6  # validate only when a phase ends
+    cfg = config.load(
+        args.config,
+        [
+            f"training.phases.0.epochs={args.teacher_epochs}",
+            f"training.phases.1.epochs={args.free_epochs}",
+            f"training.validate_every={big}",
+            f"training.patience={big}",
+            "tracking.tensorboard=false",
+            f"device={args.device}",
+        ],
+    )
     with tempfile.TemporaryDirectory() as tmp:
         cfg["data"]["cache_dir"] = str(Path(tmp) / "cache")
         cond = Condition(**cfg["condition"])
         # the levels' data into the cache first, not part of the timing; the trainer counts the rows
-        hist, val = (load_sources(cfg["data"][s], cond, cfg["data"]["dt_s"], cfg["data"]["cache_dir"])
-                     for s in ("train", "validation"))
+        hist, val = (
+            load_sources(cfg["data"][s], cond, cfg["data"]["dt_s"], cfg["data"]["cache_dir"])
+            for s in ("train", "validation")
+        )
         trainer = training.Trainer(cfg, hist, val)
         t0 = time.perf_counter()
         res = training.train(cfg, quiet=True)
         total = time.perf_counter() - t0
     n = cfg["model"]["n_lags"]
-    rows = int(sum(int(L) - n for L in trainer.len_tr))        # one-step regressors per teacher epoch
+    rows = int(sum(int(L) - n for L in trainer.len_tr))  # one-step regressors per teacher epoch
     free = cfg["training"]["phases"][1]
     horizons = list(free.get("horizons", [0])) or [0]
     mean_h = sum(h or max(trainer.len_tr) for h in horizons) / len(horizons)
-    steps_per_iter = int(free["windows"]) * mean_h               # predicted steps per optimiser iteration
+    steps_per_iter = int(free["windows"]) * mean_h  # predicted steps per optimiser iteration
     t_teacher, t_free = res.times.get("teacher_0", float("nan")), res.times.get("free_1", float("nan"))
     teacher_rate = rows * args.teacher_epochs / t_teacher
     free_rate = steps_per_iter * int(free["steps_per_epoch"]) * args.free_epochs / t_free
-    print(f"quickstart on {args.device}, {torch.get_num_threads()} threads: {rows} training rows, "
-          f"{cfg['model']['n_centers']} centres; whole run {total:.1f} s (initial fit {res.times.get('init', 0):.1f} s)")
+    print(
+        f"quickstart on {args.device}, {torch.get_num_threads()} threads: {rows} training rows, "
+        f"{cfg['model']['n_centers']} centres; whole run {total:.1f} s (initial fit {res.times.get('init', 0):.1f} s)"
+    )
     print(f"teacher forcing: {args.teacher_epochs} epochs in {t_teacher:.1f} s = {teacher_rate:,.0f} samples/s")
-    print(f"free running:    {args.free_epochs} epochs x {free['steps_per_epoch']} {free['optimizer']} iterations x "
-          f"{free['windows']} windows of {mean_h:.0f} steps (mean of {horizons}) in {t_free:.1f} s = "
-          f"{free_rate:,.0f} rollout steps/s (line-search evaluations not counted)")
+    print(
+        f"free running:    {args.free_epochs} epochs x {free['steps_per_epoch']} {free['optimizer']} iterations x "
+        f"{free['windows']} windows of {mean_h:.0f} steps (mean of {horizons}) in {t_free:.1f} s = "
+        f"{free_rate:,.0f} rollout steps/s (line-search evaluations not counted)"
+    )
     return {"teacher_samples_per_s": teacher_rate, "free_steps_per_s": free_rate}
 
 

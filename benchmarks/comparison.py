@@ -36,11 +36,15 @@ def load(config_path: str, overrides: list[str] | None = None) -> PeerData:
 
     cfg = config.load(config_path, overrides or [])
     cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
-    tr, va, te = (load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test"))
+    tr, va, te = (
+        load_sources(cfg["data"][s], cond, dt, cfg["data"]["cache_dir"]) for s in ("train", "validation", "test")
+    )
     trainer = training.Trainer(cfg, tr, va)
     rom = trainer.rom
-    seqs = {k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
-            for k, h in (("train", tr), ("val", va), ("test", te))}
+    seqs = {
+        k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+        for k, h in (("train", tr), ("val", va), ("test", te))
+    }
     data = PeerData(cfg, trainer, seqs)
     data.U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
     data.Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
@@ -69,7 +73,10 @@ def rbfnet_runs(checkpoint: str | None, seqs) -> tuple[list[np.ndarray] | None, 
 
 def print_table(label: str, seqs, preds: list[np.ndarray], ours: list[np.ndarray] | None) -> dict[str, np.ndarray]:
     """Print RMSE per test motion and channel (CN, Cm), the peer's and rbfnet's; returns the peer's."""
-    print(f"{'test motion':14s} {label + ' CN':>9s} {label + ' Cm':>9s}" + ("  rbfnet CN  rbfnet Cm" if ours is not None else ""))
+    print(
+        f"{'test motion':14s} {label + ' CN':>9s} {label + ' Cm':>9s}"
+        + ("  rbfnet CN  rbfnet Cm" if ours is not None else "")
+    )
     rows = {}
     for i, name in enumerate(seqs.names):
         with np.errstate(all="ignore"):  # a diverged peer prints inf / nan
@@ -83,12 +90,22 @@ def print_table(label: str, seqs, preds: list[np.ndarray], ours: list[np.ndarray
     return rows
 
 
-def report(peer: str, column: str, seqs, preds: list[np.ndarray], fit_s: float, predict_s: float,
-           checkpoint: str | None, detail: str = "") -> dict:
+def report(
+    peer: str,
+    column: str,
+    seqs,
+    preds: list[np.ndarray],
+    fit_s: float,
+    predict_s: float,
+    checkpoint: str | None,
+    detail: str = "",
+) -> dict:
     """What every peer's main() ends with: one summary line (fit and predict times, rbfnet's beside),
     the side-by-side table (``column`` heads the peer's columns) and the :func:`result`."""
     ours, ours_s = rbfnet_runs(checkpoint, seqs)
-    print(f"\n{peer}{detail}: fit {fit_s:.1f} s, predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
-          + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else ""))
+    print(
+        f"\n{peer}{detail}: fit {fit_s:.1f} s, predict the {len(preds)} test motions in {1e3 * predict_s:.0f} ms"
+        + (f"; rbfnet predicts them in {1e3 * ours_s:.0f} ms" if ours is not None else "")
+    )
     print_table(column, seqs, preds, ours)
     return result(peer, seqs, preds, fit_s, predict_s)

@@ -62,8 +62,15 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     model = dsi.SUBNET(nu, ny, norm, nx=args.nx, nb=k, na=k, feedthrough=True)
     n_params = sum(p.numel() for p in model.parameters())
     t0 = time.perf_counter()
-    dsi.fit(model, train, val, n_its=args.iterations, T=args.T, batch_size=args.batch,
-            val_freq=max(1, args.iterations // 20))
+    dsi.fit(
+        model,
+        train,
+        val,
+        n_its=args.iterations,
+        T=args.T,
+        batch_size=args.batch,
+        val_freq=max(1, args.iterations // 20),
+    )
     fit_s = time.perf_counter() - t0
     t1 = time.perf_counter()
     preds = []
@@ -72,8 +79,16 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
         sim = model.simulate(dsi.Input_output_data(u=up.astype(np.float32), y=yp.astype(np.float32), sampling_time=dt))
         preds.append(rom.y_norm.inverse(np.asarray(sim.y, dtype=float)[k:]))
     predict_s = time.perf_counter() - t1
-    return report(f"deepSI SUBNET (nx {args.nx}, {n_params} weights)", "SUBNET", seqs["test"], preds, fit_s, predict_s,
-                  args.checkpoint, f", na = nb = {k}, {args.iterations} iterations, T = {args.T}")
+    return report(
+        f"deepSI SUBNET (nx {args.nx}, {n_params} weights)",
+        "SUBNET",
+        seqs["test"],
+        preds,
+        fit_s,
+        predict_s,
+        args.checkpoint,
+        f", na = nb = {k}, {args.iterations} iterations, T = {args.T}",
+    )
 
 
 if __name__ == "__main__":

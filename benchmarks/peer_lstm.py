@@ -81,13 +81,13 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
             s = int(rng.integers(0, max(1, len(u) - args.window)))
             if rng.random() < 0.3:
                 s = 0  # starts from steady flow are what the test motions do
-            seg_u, seg_y = u[s: s + args.window], y[s: s + args.window]
+            seg_u, seg_y = u[s : s + args.window], y[s : s + args.window]
             xs.append(_with_warmup(seg_u, args.warmup))
             ys.append(np.concatenate([np.repeat(seg_y[:1], args.warmup, 0), seg_y]))
         L = min(len(x) for x in xs)
         x = torch.as_tensor(np.stack([a[:L] for a in xs]))
         y = torch.as_tensor(np.stack([a[:L] for a in ys]))
-        loss = ((model(x)[:, args.warmup:] - y[:, args.warmup:]) ** 2).mean()
+        loss = ((model(x)[:, args.warmup :] - y[:, args.warmup :]) ** 2).mean()
         opt.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -103,8 +103,16 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     t1 = time.perf_counter()
     preds = [rom.y_norm.inverse(p) for p in _predict(model, U["test"], args.warmup)]
     predict_s = time.perf_counter() - t1
-    return report(f"LSTM (hidden {args.hidden}, {n_params} weights)", "LSTM", seqs["test"], preds, fit_s, predict_s,
-                  args.checkpoint, f", {args.iterations} iterations")
+    return report(
+        f"LSTM (hidden {args.hidden}, {n_params} weights)",
+        "LSTM",
+        seqs["test"],
+        preds,
+        fit_s,
+        predict_s,
+        args.checkpoint,
+        f", {args.iterations} iterations",
+    )
 
 
 if __name__ == "__main__":

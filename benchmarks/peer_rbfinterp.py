@@ -28,14 +28,15 @@ def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) ->
     u = np.concatenate([np.repeat(u_std[:1], n - 1, 0), u_std])  # steady past
     y = [y0_std.copy() for _ in range(n)]
     for k in range(n - 1, len(u) - 1):
-        x = np.concatenate([np.concatenate([y[k - j] for j in range(n)]),
-                            np.concatenate([u[k + lead - j] for j in range(n + lead)])])
+        x = np.concatenate(
+            [np.concatenate([y[k - j] for j in range(n)]), np.concatenate([u[k + lead - j] for j in range(n + lead)])]
+        )
         y.append(model(x[None])[0])
         if not np.isfinite(y[-1]).all() or np.abs(y[-1]).max() > 1e3:
             y[-1] = np.full(p, np.nan)
             y += [np.full(p, np.nan)] * (len(u) - len(y))
             break
-    return np.asarray(y)[n - 1:]
+    return np.asarray(y)[n - 1 :]
 
 
 def main(argv=None) -> dict:  # see comparison.result
@@ -71,8 +72,15 @@ def main(argv=None) -> dict:  # see comparison.result
         except np.linalg.LinAlgError:
             continue
         preds = run_set(model, seq_va)
-        score = float(np.mean([np.sqrt(np.mean((p[:, j] - t[:, j]) ** 2)) / env[o]
-                               for p, t in zip(preds, seq_va.y) for j, o in enumerate(rom.outputs)]))
+        score = float(
+            np.mean(
+                [
+                    np.sqrt(np.mean((p[:, j] - t[:, j]) ** 2)) / env[o]
+                    for p, t in zip(preds, seq_va.y)
+                    for j, o in enumerate(rom.outputs)
+                ]
+            )
+        )
         score = score if np.isfinite(score) else np.inf
         print(f"  epsilon {eps:g}, smoothing {smooth:g}: validation score {score:.4g}", flush=True)
         if score < best[0]:
@@ -82,10 +90,19 @@ def main(argv=None) -> dict:  # see comparison.result
     t0 = time.perf_counter()
     preds = run_set(model, seq_te)
     pred_time = time.perf_counter() - t0
-    print(f"\nRBFInterpolator NARX: {len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g} "
-          f"(selection {fit_time:.1f} s, test free runs {pred_time:.1f} s)")
-    return report(f"scipy RBFInterpolator NARX ({len(xc)} fixed centres)", "RBFI", seq_te, preds, fit_time, pred_time,
-                  args.checkpoint)
+    print(
+        f"\nRBFInterpolator NARX: {len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g} "
+        f"(selection {fit_time:.1f} s, test free runs {pred_time:.1f} s)"
+    )
+    return report(
+        f"scipy RBFInterpolator NARX ({len(xc)} fixed centres)",
+        "RBFI",
+        seq_te,
+        preds,
+        fit_time,
+        pred_time,
+        args.checkpoint,
+    )
 
 
 if __name__ == "__main__":

@@ -38,19 +38,42 @@ def _model(kind: str, lags: int, m_in: int, args):
         from sysidentpy.model_structure_selection import FROLS
         from sysidentpy.parameter_estimation import LeastSquares
 
-        return FROLS(order_selection=True, n_info_values=args.info_values, ylag=lags, xlag=xlag, info_criteria="aic",
-                     estimator=LeastSquares(), basis_function=Polynomial(degree=args.degree), model_type="NARMAX")
+        return FROLS(
+            order_selection=True,
+            n_info_values=args.info_values,
+            ylag=lags,
+            xlag=xlag,
+            info_criteria="aic",
+            estimator=LeastSquares(),
+            basis_function=Polynomial(degree=args.degree),
+            model_type="NARMAX",
+        )
     import torch
     from sysidentpy.neural_network import NARXNN
     from torch import nn
 
     torch.manual_seed(args.seed)
     # degree-1 basis: the regressors are the lags themselves, lags (1 + m_in) of them
-    net = nn.Sequential(nn.Linear(lags * (1 + m_in), args.hidden), nn.Tanh(), nn.Linear(args.hidden, args.hidden),
-                        nn.Tanh(), nn.Linear(args.hidden, 1)).float()  # NARXNN feeds it float32 tensors
-    model = NARXNN(net=net, ylag=lags, xlag=lags, basis_function=Polynomial(degree=1), model_type="NARMAX",
-                   epochs=args.epochs, batch_size=args.batch, learning_rate=args.lr, loss_func="mse_loss",
-                   optimizer="Adam", random_state=args.seed)
+    net = nn.Sequential(
+        nn.Linear(lags * (1 + m_in), args.hidden),
+        nn.Tanh(),
+        nn.Linear(args.hidden, args.hidden),
+        nn.Tanh(),
+        nn.Linear(args.hidden, 1),
+    ).float()  # NARXNN feeds it float32 tensors
+    model = NARXNN(
+        net=net,
+        ylag=lags,
+        xlag=lags,
+        basis_function=Polynomial(degree=1),
+        model_type="NARMAX",
+        epochs=args.epochs,
+        batch_size=args.batch,
+        learning_rate=args.lr,
+        loss_func="mse_loss",
+        optimizer="Adam",
+        random_state=args.seed,
+    )
     # sysidentpy 0.9: NARXNN's constructor accepts only an int or a flat list for xlag, while its
     # regressor builder wants the nested per-input list for several inputs; set it after the check
     model.xlag = xlag
@@ -67,14 +90,19 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     ap.add_argument("--kind", choices=("polynomial", "neural"), default="polynomial")
     ap.add_argument("--lags", type=int, default=4)
     ap.add_argument("--degree", type=int, default=2, help="(polynomial) degree of the basis")
-    ap.add_argument("--info-values", type=int, default=40, help="(polynomial) terms FROLS considers (AIC picks among them)")
+    ap.add_argument(
+        "--info-values", type=int, default=40, help="(polynomial) terms FROLS considers (AIC picks among them)"
+    )
     ap.add_argument("--hidden", type=int, default=16, help="(neural) width of the two tanh layers")
     ap.add_argument("--epochs", type=int, default=30, help="(neural)")
     ap.add_argument("--batch", type=int, default=256, help="(neural)")
     ap.add_argument("--lr", type=float, default=3e-3, help="(neural)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--no-cascade", action="store_true",
-                    help="predict every channel from the inputs alone (default: channel 2 on gets channel 1's prediction)")
+    ap.add_argument(
+        "--no-cascade",
+        action="store_true",
+        help="predict every channel from the inputs alone (default: channel 2 on gets channel 1's prediction)",
+    )
     ap.add_argument("--checkpoint", help="an rbfnet checkpoint of the same config, for the side-by-side table")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
@@ -90,7 +118,7 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
         extra = Y[:, :1] if cascade and j > 0 else np.zeros((len(X), 0))
         model = _model(args.kind, args.lags, m + extra.shape[1], args)
         t0 = time.perf_counter()
-        model.fit(X=np.concatenate([X, extra], axis=1), y=Y[:, j: j + 1])
+        model.fit(X=np.concatenate([X, extra], axis=1), y=Y[:, j : j + 1])
         fit_s += time.perf_counter() - t0
         models.append(model)
         if args.kind == "polynomial":
@@ -102,13 +130,24 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
         for j, mdl in enumerate(models):
             xj = np.concatenate([x, cols[0][:, None]], axis=1) if cascade and j > 0 else x
             with np.errstate(all="ignore"):  # a diverging free run shows as inf / nan in the table
-                cols.append(mdl.predict(X=xj, y=ys[: mdl.max_lag, j: j + 1])[: len(y), 0])
+                cols.append(mdl.predict(X=xj, y=ys[: mdl.max_lag, j : j + 1])[: len(y), 0])
         preds.append(rom.y_norm.inverse(np.stack(cols, axis=-1)))
     predict_s = time.perf_counter() - t1
-    what = (f"polynomial NARX (degree {args.degree}, FROLS + AIC)" if args.kind == "polynomial"
-            else f"neural NARX (2 x {args.hidden} tanh, {args.epochs} epochs)")
-    return report(f"SysIdentPy {what}{', Cm fed CN' if cascade else ''}", "NARX", seqs["test"], preds, fit_s,
-                  predict_s, args.checkpoint, f", lags {args.lags}")
+    what = (
+        f"polynomial NARX (degree {args.degree}, FROLS + AIC)"
+        if args.kind == "polynomial"
+        else f"neural NARX (2 x {args.hidden} tanh, {args.epochs} epochs)"
+    )
+    return report(
+        f"SysIdentPy {what}{', Cm fed CN' if cascade else ''}",
+        "NARX",
+        seqs["test"],
+        preds,
+        fit_s,
+        predict_s,
+        args.checkpoint,
+        f", lags {args.lags}",
+    )
 
 
 if __name__ == "__main__":

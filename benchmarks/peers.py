@@ -60,12 +60,17 @@ def _rbfnet(config_path: str, ckpt: Path) -> dict:
 def _markdown(rows: list[dict], skipped: dict[str, str], config_path: str, total_s: float) -> str:
     motions = list(rows[0]["rmse"])
     head = "| model | fit s | predict ms | " + " | ".join(f"{m} CN | {m} Cm" for m in motions) + " |"
-    lines = ["# rbfnet beside its peers", "",
-             f"Written by `python benchmarks/peers.py` ({total_s:.0f} s on this machine). Data: `{config_path}` "
-             "(six chirps of the `beddoes-leishman` level; validation and test motions as in the paper's "
-             "§4.1-4.2). Every model predicts in free run from steady flow with the initial loads. "
-             "RMSE of CN and Cm; fit includes each peer's own model selection; predict is the four test motions.",
-             "", head, "|" + "---|" * (3 + 2 * len(motions))]
+    lines = [
+        "# rbfnet beside its peers",
+        "",
+        f"Written by `python benchmarks/peers.py` ({total_s:.0f} s on this machine). Data: `{config_path}` "
+        "(six chirps of the `beddoes-leishman` level; validation and test motions as in the paper's "
+        "§4.1-4.2). Every model predicts in free run from steady flow with the initial loads. "
+        "RMSE of CN and Cm; fit includes each peer's own model selection; predict is the four test motions.",
+        "",
+        head,
+        "|" + "---|" * (3 + 2 * len(motions)),
+    ]
     for r in rows:
         cells = [f"{r['rmse'][m][j]:.2e}" for m in motions for j in range(2)]
         lines.append(f"| {r['peer']} | {r['fit_s']:.1f} | {1e3 * r['predict_s']:.0f} | " + " | ".join(cells) + " |")
@@ -104,13 +109,19 @@ def main(argv: list[str] | None = None) -> str:
             print(f"\n== {name}", flush=True)
             torch.set_default_dtype(torch.float64)  # as each peer's __main__ has it (deepSI sets its own)
             try:
-                rows.append(importlib.import_module(module).main(["--config", args.config, "--checkpoint", str(ckpt), *extra]))
+                rows.append(
+                    importlib.import_module(module).main(["--config", args.config, "--checkpoint", str(ckpt), *extra])
+                )
             except SystemExit as exc:
                 if not isinstance(exc.code, str):  # argparse or a crash: not a missing package
                     raise
                 skipped[name] = exc.code  # a peer that is not installed says so and exits
-    text = _markdown(rows, skipped, Path(args.config).relative_to(ROOT).as_posix() if Path(args.config).is_relative_to(ROOT)
-                     else args.config, time.perf_counter() - t0)
+    text = _markdown(
+        rows,
+        skipped,
+        Path(args.config).relative_to(ROOT).as_posix() if Path(args.config).is_relative_to(ROOT) else args.config,
+        time.perf_counter() - t0,
+    )
     write_text(args.out, text)
     print("\n" + text)
     return text

@@ -41,13 +41,13 @@ def main(argv: list[str] | None = None) -> dict:
 
     rom = rbfnet.load(args.checkpoint)
     dt, c, V = rom.dt_s, rom.condition.chord_m, rom.condition.velocity_mps
-    q = 0.5 * 1.225 * V * V                            # dynamic pressure (Pa), sea-level density
-    m, S, inertia = 200.0, 5.0, 15.0                   # kg/m, kg m/m (static unbalance), kg m^2/m
+    q = 0.5 * 1.225 * V * V  # dynamic pressure (Pa), sea-level density
+    m, S, inertia = 200.0, 5.0, 15.0  # kg/m, kg m/m (static unbalance), kg m^2/m
     k_h, k_t = m * (2 * math.pi * 2.0) ** 2, inertia * (2 * math.pi * 5.0) ** 2  # 2 Hz plunge, 5 Hz pitch
     mass = np.array([[m, S], [S, inertia]])
 
     th, th_dot, h, h_dot = math.radians(args.theta0_deg), 0.0, 0.0, 0.0
-    acc = np.zeros(2)                                  # (h_ddot, th_ddot)
+    acc = np.zeros(2)  # (h_ddot, th_ddot)
     if args.module:
         module = torch.jit.load(args.module)
         motion = torch.tensor([[th, th_dot, h, h_dot, 0.0, 0.0]], dtype=torch.float64)
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> dict:
     else:
         sim = rom.stepper()
         cn, cm = sim.step(th, th_dot, h, h_dot)
-    history = np.zeros((args.steps, 4))                # t, theta, h, CN
+    history = np.zeros((args.steps, 4))  # t, theta, h, CN
     calls = 0.0
     for k in range(args.steps):
         force = np.array([q * c * cn - k_h * h, q * c * c * cm - k_t * th])
@@ -78,13 +78,17 @@ def main(argv: list[str] | None = None) -> dict:
         history[k] = ((k + 1) * dt, th, h, cn)
 
     per = max(1, int(round(0.5 / dt)))
-    print(f"typical section at V = {V:.1f} m/s, released from {args.theta0_deg:g} deg; "
-          f"{args.steps} steps of {dt:g} s ({'TorchScript module' if args.module else 'rom.stepper()'})")
+    print(
+        f"typical section at V = {V:.1f} m/s, released from {args.theta0_deg:g} deg; "
+        f"{args.steps} steps of {dt:g} s ({'TorchScript module' if args.module else 'rom.stepper()'})"
+    )
     print("  window (s)     peak |theta| (deg)   peak |h| (mm)   peak |CN|")
     for i in range(0, args.steps, per):
-        w = history[i: i + per]
-        print(f"  {w[0, 0]:5.2f}-{w[-1, 0]:5.2f}   {np.degrees(np.abs(w[:, 1]).max()):12.3f}"
-              f"   {1e3 * np.abs(w[:, 2]).max():13.3f}   {np.abs(w[:, 3]).max():9.4f}")
+        w = history[i : i + per]
+        print(
+            f"  {w[0, 0]:5.2f}-{w[-1, 0]:5.2f}   {np.degrees(np.abs(w[:, 1]).max()):12.3f}"
+            f"   {1e3 * np.abs(w[:, 2]).max():13.3f}   {np.abs(w[:, 3]).max():9.4f}"
+        )
     us = 1e6 * calls / args.steps
     print(f"ROM calls: {us:.1f} us per step ({args.steps / max(calls, 1e-12):.0f} steps/s)")
     return {"history": history, "us_per_step": us}

@@ -32,8 +32,16 @@ class CheckpointError(ValueError):
 
 def _net_dict(net: NARX) -> dict:
     return {
-        "hyper": {"n_out": net.n_out, "n_in": net.n_in, "n_lags": net.n_lags, "n_centers": net.n_centers,
-                  "width": net.width, "linear": net.linear, "lead": net.lead, "rbf_lags": net.rbf_lags},
+        "hyper": {
+            "n_out": net.n_out,
+            "n_in": net.n_in,
+            "n_lags": net.n_lags,
+            "n_centers": net.n_centers,
+            "width": net.width,
+            "linear": net.linear,
+            "lead": net.lead,
+            "rbf_lags": net.rbf_lags,
+        },
         "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }
 
@@ -61,10 +69,14 @@ def to_dict(rom: ROM) -> dict:
 def from_dict(d: dict, where: str = "checkpoint") -> ROM:
     """Rebuild a ROM (on the CPU, in the stored dtype)."""
     if not isinstance(d, dict) or d.get("format") != FORMAT:
-        raise CheckpointError(f"{where}: not an rbfnet checkpoint (format {d.get('format') if isinstance(d, dict) else type(d).__name__!r})")
+        raise CheckpointError(
+            f"{where}: not an rbfnet checkpoint (format {d.get('format') if isinstance(d, dict) else type(d).__name__!r})"
+        )
     v = d.get("version")
     if not isinstance(v, int) or v > VERSION:
-        raise CheckpointError(f"{where}: checkpoint format version {v} is newer than this rbfnet understands ({VERSION}); upgrade rbfnet")
+        raise CheckpointError(
+            f"{where}: checkpoint format version {v} is newer than this rbfnet understands ({VERSION}); upgrade rbfnet"
+        )
     try:
         hyper = d["net"]["hyper"]
         net = NARX(**hyper)
@@ -126,8 +138,10 @@ def _unreadable(exc: Exception) -> str:
     text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
     unsafe = re.search(r"Unsupported global: GLOBAL ([\w.]+)", text)
     if unsafe:
-        return (f"refused: the file holds a Python object ({unsafe.group(1)}) besides tensors and plain types, "
-                "and loading it could run code; rbfnet loads checkpoints with weights_only=True only")
+        return (
+            f"refused: the file holds a Python object ({unsafe.group(1)}) besides tensors and plain types, "
+            "and loading it could run code; rbfnet loads checkpoints with weights_only=True only"
+        )
     if "zip archive" in text or "central directory" in text:
         return "not a complete checkpoint: its zip archive is unreadable (truncated or corrupted)"
     return "not an rbfnet checkpoint (not a PyTorch file that loads with weights_only=True)"

@@ -38,8 +38,21 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from .maneuvers import ManeuverError
     from .rom import PredictionDiverged
 
-    return (UsageError, DataError, ManeuverError, ConfigError, CheckpointError, PredictionDiverged, yaml.YAMLError,
-            ValueError, KeyError, FileNotFoundError, FileExistsError, OpenFOAMMissing, OpenFOAMFailed)
+    return (
+        UsageError,
+        DataError,
+        ManeuverError,
+        ConfigError,
+        CheckpointError,
+        PredictionDiverged,
+        yaml.YAMLError,
+        ValueError,
+        KeyError,
+        FileNotFoundError,
+        FileExistsError,
+        OpenFOAMMissing,
+        OpenFOAMFailed,
+    )
 
 
 def _message(exc: BaseException) -> str:
@@ -90,14 +103,21 @@ def _add_condition_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chord-m", type=float, default=1.0, help="chord (m), default 1")
     p.add_argument("--speed-of-sound-mps", type=float, default=340.3, help="speed of sound (m/s), default 340.3")
     p.add_argument("--pivot-xc", type=float, default=0.25, help="pitch axis, fraction of chord, default 0.25")
-    p.add_argument("--moment-ref-xc", type=float, default=0.25, help="moment reference, fraction of chord, default 0.25")
+    p.add_argument(
+        "--moment-ref-xc", type=float, default=0.25, help="moment reference, fraction of chord, default 0.25"
+    )
 
 
 def _condition(args):
     from .conditions import Condition
 
-    return Condition(mach=args.mach, speed_of_sound_mps=args.speed_of_sound_mps, chord_m=args.chord_m,
-                     pivot_xc=args.pivot_xc, moment_ref_xc=args.moment_ref_xc)
+    return Condition(
+        mach=args.mach,
+        speed_of_sound_mps=args.speed_of_sound_mps,
+        chord_m=args.chord_m,
+        pivot_xc=args.pivot_xc,
+        moment_ref_xc=args.moment_ref_xc,
+    )
 
 
 def _named_maneuvers(args, cond) -> list:
@@ -146,8 +166,13 @@ def cmd_simulate(args) -> int:
         loads = model.simulate([motions[i] for i in idx], cond, start=args.start)
         for j, i in enumerate(idx):
             results[i] = loads.item(j)
-    meta = {"fidelity": model.fidelity, "model": model.name, "relative_cost": model.relative_cost,
-            "start": args.start, "source": f"rbfnet {__version__} simulate --model {model.name}"}
+    meta = {
+        "fidelity": model.fidelity,
+        "model": model.name,
+        "relative_cost": model.relative_cost,
+        "start": args.start,
+        "source": f"rbfnet {__version__} simulate --model {model.name}",
+    }
     if args.start == "impulsive":
         motions = [m.with_rest() for m in motions]  # the loads carry the rest sample at t = -dt
     hists = [history.from_simulation(m, results[i], cond, meta) for i, m in enumerate(motions)]
@@ -202,21 +227,38 @@ def cmd_convert(args) -> int:
     if args.su2:
         from .data.su2 import read_history
 
-        h = read_history(args.su2, motion, cond, moment_origin=args.moment_origin, origin_xc=args.origin_xc,
-                         dt_s=args.dt_s, name=args.name, fidelity=args.fidelity)
+        h = read_history(
+            args.su2,
+            motion,
+            cond,
+            moment_origin=args.moment_origin,
+            origin_xc=args.origin_xc,
+            dt_s=args.dt_s,
+            name=args.name,
+            fidelity=args.fidelity,
+        )
     else:
         from .data.openfoam import read_force_coeffs
 
-        h = read_force_coeffs(args.openfoam, motion, cond, lift_dir=_vector3(args.lift_dir, "--lift-dir"),
-                              drag_dir=_vector3(args.drag_dir, "--drag-dir"),
-                              pitch_axis=_vector3(args.pitch_axis, "--pitch-axis"), cofr_xc=args.origin_xc,
-                              name=args.name, fidelity=args.fidelity)
+        h = read_force_coeffs(
+            args.openfoam,
+            motion,
+            cond,
+            lift_dir=_vector3(args.lift_dir, "--lift-dir"),
+            drag_dir=_vector3(args.drag_dir, "--drag-dir"),
+            pitch_axis=_vector3(args.pitch_axis, "--pitch-axis"),
+            cofr_xc=args.origin_xc,
+            name=args.name,
+            fidelity=args.fidelity,
+        )
     out = Path(args.out)
     path = history.write(out / f"{h.name}.csv" if out.is_dir() or not out.suffix else out, h)
     if not args.quiet:
         t = h.frame["t_s"].to_numpy()
-        print(f"wrote {path}: {len(t)} samples, t = {t[0]:g} ... {t[-1]:g} s, CN in "
-              f"[{h.frame['CN'].min():.3g}, {h.frame['CN'].max():.3g}]")
+        print(
+            f"wrote {path}: {len(t)} samples, t = {t[0]:g} ... {t[-1]:g} s, CN in "
+            f"[{h.frame['CN'].min():.3g}, {h.frame['CN'].max():.3g}]"
+        )
     return 0
 
 
@@ -289,7 +331,9 @@ def cmd_train(args) -> int:
     if args.device:
         overrides.append(f"device={args.device}")
     cfg = cfgmod.load(path, overrides)
-    out = Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
+    out = (
+        Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
+    )
     if args.resume and not (out / "last.pt").is_file():
         raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
     if not args.resume and out.exists() and any(out.iterdir()):
@@ -299,8 +343,11 @@ def cmd_train(args) -> int:
     except KeyboardInterrupt:
         last = out / "last.pt"
         if last.is_file():
-            print(f"rbfnet train: interrupted; {last} holds the last completed epoch. Continue with:\n"
-                  f"  rbfnet train --config {out / 'config.yaml'} --out {out} --resume", file=sys.stderr)
+            print(
+                f"rbfnet train: interrupted; {last} holds the last completed epoch. Continue with:\n"
+                f"  rbfnet train --config {out / 'config.yaml'} --out {out} --resume",
+                file=sys.stderr,
+            )
         else:
             print("rbfnet train: interrupted before the first checkpoint; nothing was kept", file=sys.stderr)
         return 130
@@ -356,8 +403,13 @@ def cmd_predict(args) -> int:
     hists = []
     for (name, it), df in zip(items, frames):
         cond = it.condition() if isinstance(it, history.History) and "mach" in it.meta else rom.condition
-        meta = {"name": name, **cond.metadata(), "dt_s": rom.dt_s, "fidelity": "rom",
-                "source": f"rbfnet {__version__} predict --checkpoint {args.checkpoint}"}
+        meta = {
+            "name": name,
+            **cond.metadata(),
+            "dt_s": rom.dt_s,
+            "fidelity": "rom",
+            "source": f"rbfnet {__version__} predict --checkpoint {args.checkpoint}",
+        }
         if isinstance(it, mv.Maneuver):
             meta["maneuver"] = it.spec
         hists.append(history.History(df, meta))
@@ -395,8 +447,10 @@ def cmd_export(args) -> int:
         except ImportError as exc:
             raise UsageError(str(exc)) from None
     if not args.quiet:
-        print(f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
-              f"one step = {rom.dt_s:g} s; {export.STATE_DOC})")
+        print(
+            f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
+            f"one step = {rom.dt_s:g} s; {export.STATE_DOC})"
+        )
     return 0
 
 
@@ -431,7 +485,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulate maneuvers with a level of the aerodynamic model hierarchy, one CSV per maneuver",
         description="Simulate maneuvers with a built-in aerodynamic model; writes one time-history CSV per maneuver.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=SIMULATE_EXAMPLES + mv.describe() + "\n\nmodels (relative cost per simulated second):\n"
+        epilog=SIMULATE_EXAMPLES
+        + mv.describe()
+        + "\n\nmodels (relative cost per simulated second):\n"
         + "\n".join(f"  {n:17s} {c.relative_cost:<5g} {c.description}" for n, c in aero.REGISTRY.items()),
     )
     s.add_argument("--model", required=True, metavar="NAME", help=f"one of: {', '.join(aero.REGISTRY)}")
@@ -439,20 +495,32 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
     _add_condition_args(s)
     s.add_argument("--dt-s", type=float, default=None, help="time step (s); default: 1/2/5e-j s below 0.01 c/V")
-    s.add_argument("--start", choices=("steady", "impulsive"), default="steady",
-                   help="steady (default): from steady flow at the initial state, no start-up transient; impulsive: "
-                   "at rest until t = 0 as a CFD run started from a steady solution (files get a rest sample at t = -dt)")
+    s.add_argument(
+        "--start",
+        choices=("steady", "impulsive"),
+        default="steady",
+        help="steady (default): from steady flow at the initial state, no start-up transient; impulsive: "
+        "at rest until t = 0 as a CFD run started from a steady solution (files get a rest sample at t = -dt)",
+    )
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     s.add_argument("--jobs", type=int, default=1, help="CFD levels: cases run side by side (one per core pays)")
-    s.add_argument("--cache", metavar="DIR", default=None,
-                   help="CFD levels: case folders and results (default: $RBFNET_CACHE or ~/.cache/rbfnet)")
+    s.add_argument(
+        "--cache",
+        metavar="DIR",
+        default=None,
+        help="CFD levels: case folders and results (default: $RBFNET_CACHE or ~/.cache/rbfnet)",
+    )
     s.add_argument("--quiet", action="store_true", help="print nothing on success")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.set_defaults(func=cmd_simulate)
 
-    t = sub.add_parser("train", help="train a ROM from a YAML config (writes a run folder)",
-                       description="Train a ROM: teacher forcing, then free-running fine-tuning.",
-                       formatter_class=argparse.RawDescriptionHelpFormatter, epilog=TRAIN_EXAMPLES)
+    t = sub.add_parser(
+        "train",
+        help="train a ROM from a YAML config (writes a run folder)",
+        description="Train a ROM: teacher forcing, then free-running fine-tuning.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=TRAIN_EXAMPLES,
+    )
     t.add_argument("--config", metavar="FILE.yaml", help="run config (default: configs/quickstart.yaml)")
     t.add_argument("--out", metavar="RUN_DIR", help="run folder (default: runs/NAME, numbered if taken)")
     t.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
@@ -463,29 +531,39 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")
     t.set_defaults(func=cmd_train)
 
-    pr = sub.add_parser("predict", help="predict loads of motions with a trained ROM (one CSV each)",
-                        description="Free-run predictions of a trained ROM, one time-history CSV per motion.",
-                        formatter_class=argparse.RawDescriptionHelpFormatter,
-                        epilog="examples:\n  rbfnet predict --checkpoint runs/quickstart/best.pt --out pred "
-                        "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n"
-                        "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n")
+    pr = sub.add_parser(
+        "predict",
+        help="predict loads of motions with a trained ROM (one CSV each)",
+        description="Free-run predictions of a trained ROM, one time-history CSV per motion.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  rbfnet predict --checkpoint runs/quickstart/best.pt --out pred "
+        "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n"
+        "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n",
+    )
     pr.add_argument("--checkpoint", required=True, metavar="CKPT")
     pr.add_argument("--motion", action="append", metavar="FILE.csv", help="a motion file (repeatable)")
     pr.add_argument("--maneuver", action="append", metavar="SPEC", help="a maneuver spec (repeatable)")
     pr.add_argument("--out", required=True, metavar="DIR")
     pr.add_argument("--y0", metavar="CN,Cm", help="initial steady loads (default: the ROM's own steady state)")
-    pr.add_argument("--start", choices=("steady", "rest"), default="steady",
-                    help="steady (default): from steady flow at the initial state; rest: at rest until t = 0")
+    pr.add_argument(
+        "--start",
+        choices=("steady", "rest"),
+        default="steady",
+        help="steady (default): from steady flow at the initial state; rest: at rest until t = 0",
+    )
     pr.add_argument("--device", choices=("cpu", "cuda"), default=None)
     pr.add_argument("--quiet", action="store_true")
     pr.add_argument("--debug", action="store_true")
     pr.set_defaults(func=cmd_predict)
 
-    ev = sub.add_parser("evaluate", help="free-run errors of a ROM on held-out histories (table, CSV, plots)",
-                        description="Free-run RMSE / NRMSE per maneuver and channel, with time-history plots.",
-                        formatter_class=argparse.RawDescriptionHelpFormatter,
-                        epilog="examples:\n  python evaluate.py --checkpoint runs/quickstart/best.pt\n"
-                        "  rbfnet evaluate --checkpoint runs/quickstart/best.pt --data data/rans_test --out eval\n")
+    ev = sub.add_parser(
+        "evaluate",
+        help="free-run errors of a ROM on held-out histories (table, CSV, plots)",
+        description="Free-run RMSE / NRMSE per maneuver and channel, with time-history plots.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  python evaluate.py --checkpoint runs/quickstart/best.pt\n"
+        "  rbfnet evaluate --checkpoint runs/quickstart/best.pt --data data/rans_test --out eval\n",
+    )
     ev.add_argument("--checkpoint", required=True, metavar="CKPT")
     ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
     ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
@@ -494,22 +572,34 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--debug", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
 
-    cv = sub.add_parser("convert", help="convert SU2 or OpenFOAM force output to a time-history CSV",
-                        description="Read SU2's history.csv or OpenFOAM's forceCoeffs output (coefficient.dat / "
-                        "forceCoeffs.dat) with the run's prescribed motion, and write the project's time-history "
-                        "CSV (CN, Cm about the moving moment reference; CL, CD, CC). Frame: free stream along +x, "
-                        "lift along +y; nose-up pitch is a rotation about -z.",
-                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=CONVERT_EXAMPLES)
+    cv = sub.add_parser(
+        "convert",
+        help="convert SU2 or OpenFOAM force output to a time-history CSV",
+        description="Read SU2's history.csv or OpenFOAM's forceCoeffs output (coefficient.dat / "
+        "forceCoeffs.dat) with the run's prescribed motion, and write the project's time-history "
+        "CSV (CN, Cm about the moving moment reference; CL, CD, CC). Frame: free stream along +x, "
+        "lift along +y; nose-up pitch is a rotation about -z.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=CONVERT_EXAMPLES,
+    )
     src = cv.add_mutually_exclusive_group(required=True)
     src.add_argument("--su2", metavar="history.csv")
     src.add_argument("--openfoam", metavar="PATH", help="coefficient.dat, forceCoeffs.dat or a postProcessing folder")
     cv.add_argument("--maneuver", metavar="SPEC", help="the run's motion as a maneuver spec")
     cv.add_argument("--motion", metavar="FILE", help="the run's motion: a motion CSV or a tabulated6DoFMotion table")
     _add_condition_args(cv)
-    cv.add_argument("--moment-origin", choices=("moving", "fixed"), default="moving",
-                    help="SU2: REF_ORIGIN_MOMENT moves with the body (default) or stays at its rest position")
-    cv.add_argument("--origin-xc", type=float, default=None,
-                    help="chord fraction of SU2's moment origin / OpenFOAM's CofR at rest (default: --moment-ref-xc)")
+    cv.add_argument(
+        "--moment-origin",
+        choices=("moving", "fixed"),
+        default="moving",
+        help="SU2: REF_ORIGIN_MOMENT moves with the body (default) or stays at its rest position",
+    )
+    cv.add_argument(
+        "--origin-xc",
+        type=float,
+        default=None,
+        help="chord fraction of SU2's moment origin / OpenFOAM's CofR at rest (default: --moment-ref-xc)",
+    )
     cv.add_argument("--dt-s", type=float, default=None, help="SU2 time step, only when the file has no Cur_Time")
     cv.add_argument("--lift-dir", default="0,1,0", help="OpenFOAM liftDir (default 0,1,0)")
     cv.add_argument("--drag-dir", default="1,0,0", help="OpenFOAM dragDir (default 1,0,0)")
@@ -521,11 +611,15 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--debug", action="store_true")
     cv.set_defaults(func=cmd_convert)
 
-    mo = sub.add_parser("motion", help="write maneuvers as motion files for a CFD solver (CSV or OpenFOAM table)",
-                        description="Sample maneuvers and write one motion file each: the project's motion CSV (t_s, "
-                        "theta_deg, h_m and rates) or an OpenFOAM tabulated6DoFMotion table (NAME.dat; its header "
-                        "states the CofG and frame for dynamicMeshDict).",
-                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=MOTION_EXAMPLES)
+    mo = sub.add_parser(
+        "motion",
+        help="write maneuvers as motion files for a CFD solver (CSV or OpenFOAM table)",
+        description="Sample maneuvers and write one motion file each: the project's motion CSV (t_s, "
+        "theta_deg, h_m and rates) or an OpenFOAM tabulated6DoFMotion table (NAME.dat; its header "
+        "states the CofG and frame for dynamicMeshDict).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=MOTION_EXAMPLES,
+    )
     mo.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
     mo.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
     _add_condition_args(mo)
@@ -536,13 +630,16 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--debug", action="store_true")
     mo.set_defaults(func=cmd_motion)
 
-    ex = sub.add_parser("export", help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
-                        description="Export a trained ROM as a module with start(motion) and forward(motion, state) "
-                        "(see rbfnet.export). ONNX writes FILE (the step) and FILE.start.onnx (the steady start).",
-                        formatter_class=argparse.RawDescriptionHelpFormatter,
-                        epilog="examples:\n  rbfnet export --checkpoint runs/quickstart/best.pt --format torchscript --out rom.ts\n"
-                        "  rbfnet export --checkpoint runs/quickstart/best.pt --format onnx --out rom.onnx   # pip install 'rbfnet[onnx]'\n"
-                        "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n")
+    ex = sub.add_parser(
+        "export",
+        help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
+        description="Export a trained ROM as a module with start(motion) and forward(motion, state) "
+        "(see rbfnet.export). ONNX writes FILE (the step) and FILE.start.onnx (the steady start).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  rbfnet export --checkpoint runs/quickstart/best.pt --format torchscript --out rom.ts\n"
+        "  rbfnet export --checkpoint runs/quickstart/best.pt --format onnx --out rom.onnx   # pip install 'rbfnet[onnx]'\n"
+        "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n",
+    )
     ex.add_argument("--checkpoint", required=True, metavar="CKPT")
     ex.add_argument("--format", choices=("torchscript", "onnx"), default="torchscript")
     ex.add_argument("--out", required=True, metavar="FILE")

@@ -27,7 +27,17 @@ from typing import Any
 
 import yaml
 
-__all__ = ["ConfigError", "DEFAULTS_YAML", "defaults", "load", "resolve", "apply_overrides", "dump", "SOURCE_KEYS", "PHASE_KEYS"]
+__all__ = [
+    "ConfigError",
+    "DEFAULTS_YAML",
+    "defaults",
+    "load",
+    "resolve",
+    "apply_overrides",
+    "dump",
+    "SOURCE_KEYS",
+    "PHASE_KEYS",
+]
 
 
 class ConfigError(ValueError):
@@ -152,8 +162,11 @@ def _merge(base: dict, over: dict, where: str, path: tuple = ()) -> dict:
         else:
             value = copy.deepcopy(value)
             default = base[key]
-            if isinstance(default, (int, float)) and not isinstance(default, bool) or (
-                    isinstance(default, list) and default and all(isinstance(v, (int, float)) for v in default)):
+            if (
+                isinstance(default, (int, float))
+                and not isinstance(default, bool)
+                or (isinstance(default, list) and default and all(isinstance(v, (int, float)) for v in default))
+            ):
                 value = _number(value)
             out[key] = value
     return out
@@ -183,7 +196,9 @@ def _check_sources(cfg: dict, where: str) -> None:
                 raise ConfigError(f"{label}: a 'model' source needs 'maneuvers' (a list or a YAML file)")
             if kinds[0] == "mcalister":
                 if src["mcalister"] not in ("calibration", "validation"):
-                    raise ConfigError(f"{label}: mcalister must be 'calibration' or 'validation', got {src['mcalister']!r}")
+                    raise ConfigError(
+                        f"{label}: mcalister must be 'calibration' or 'validation', got {src['mcalister']!r}"
+                    )
                 cyc = src.get("cycles", 3)
                 if not isinstance(cyc, int) or isinstance(cyc, bool) or cyc < 1:
                     raise ConfigError(f"{label}: cycles must be a positive integer, got {cyc!r}")
@@ -245,7 +260,9 @@ def _check_model(cfg: dict, where: str) -> None:
     if not (isinstance(cfg["data"]["dt_s"], (int, float)) and cfg["data"]["dt_s"] > 0):
         raise ConfigError(f"{where}: data.dt_s must be positive, got {cfg['data']['dt_s']!r}")
     if cfg["training"]["history_weight"] not in ("samples", "equal"):
-        raise ConfigError(f"{where}: training.history_weight must be 'samples' or 'equal', got {cfg['training']['history_weight']!r}")
+        raise ConfigError(
+            f"{where}: training.history_weight must be 'samples' or 'equal', got {cfg['training']['history_weight']!r}"
+        )
 
 
 def resolve(user: dict | None, where: str = "config") -> dict:

@@ -248,7 +248,9 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
             key = pd.to_numeric(g["rmse"], errors="coerce")
         row["worst_maneuver"] = g["maneuver"].loc[key.idxmax()] if key.notna().any() else ""
         out.append(row)
-    cols = ["channel", "n_maneuvers"] + [f"{m}_{s}" for m in _SUMMARY_METRICS for s in _SUMMARY_STATS] + ["worst_maneuver"]
+    cols = (
+        ["channel", "n_maneuvers"] + [f"{m}_{s}" for m in _SUMMARY_METRICS for s in _SUMMARY_STATS] + ["worst_maneuver"]
+    )
     return pd.DataFrame(out, columns=cols)
 
 
@@ -378,7 +380,9 @@ def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
         cfg = rom.config
         if not cfg or not cfg.get("data", {}).get("test"):
             raise ValueError("the checkpoint's config has no test set; give --data DIR")
-        hists = load_sources(cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test")
+        hists = load_sources(
+            cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test"
+        )
     df, curves = evaluate(rom, hists)
     atomic_write_text(out / "metrics.csv", df.to_csv(index=False))
     atomic_write_text(out / "metrics.md", to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
@@ -386,6 +390,8 @@ def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
 
     matplotlib.use("Agg")
     for name, t, truth, pred, th in curves:
-        plots.save(plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_time.png")
+        plots.save(
+            plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_time.png"
+        )
         plots.save(plots.loops(th, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_loops.png")
     return df

@@ -28,7 +28,6 @@ should stop when the loads stop being finite or leave the training range (``ROM.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import torch
 from torch import nn
@@ -109,14 +108,14 @@ class StepModule(nn.Module):
         :meth:`rbfnet.rom.ROM.predict`: loads (B, p), state (B, S)."""
         return self._start(motion, loads)
 
-    def _start(self, motion: torch.Tensor, loads: Optional[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    def _start(self, motion: torch.Tensor, loads: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
         B = motion.shape[0]
         low_state = motion.new_zeros(B, 0)
         low_y = motion.new_zeros(B, 0)
         if self.fused:
             low_y, low_state = self.low.start(motion)
-        us = self._inputs(motion, low_y)                      # (B, m)
-        u_hist = us.repeat(1, self.n + self.lead)             # (B, (n + lead) m), all u[0]
+        us = self._inputs(motion, low_y)  # (B, m)
+        u_hist = us.repeat(1, self.n + self.lead)  # (B, (n + lead) m), all u[0]
         if loads is None:
             y = self._steady(u_hist)
         else:
@@ -136,20 +135,20 @@ class StepModule(nn.Module):
         eye = torch.eye(p, dtype=u_hist.dtype, device=u_hist.device)
         u_probe = u_hist.unsqueeze(1).expand(B, 2 * p, u_hist.shape[1]).reshape(B * 2 * p, -1)  # (2 B p, nu)
         for _ in range(self.iterations):
-            g = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1)) - y                 # (B, p)
+            g = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1)) - y  # (B, p)
             probe = (y.unsqueeze(1) + h * torch.cat([eye, -eye], dim=0).unsqueeze(0)).reshape(B * 2 * p, p)
             fp = self.net(torch.cat([probe.repeat(1, self.n), u_probe], dim=-1)).reshape(B, 2 * p, p)
-            jac = ((fp[:, :p] - fp[:, p:]) / (2 * h)).transpose(1, 2) - eye                     # (B, p, p): dg_i/dy_q
+            jac = ((fp[:, :p] - fp[:, p:]) / (2 * h)).transpose(1, 2) - eye  # (B, p, p): dg_i/dy_q
             dy = _solve(jac, g)
-            y = torch.where(torch.isfinite(dy), y - dy, y)      # a singular Jacobian leaves the iterate
+            y = torch.where(torch.isfinite(dy), y - dy, y)  # a singular Jacobian leaves the iterate
         return y
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
         ny = self.n * self.p
-        y_hist = state[:, :ny]                                # y[k-1], ..., y[k-n]
-        u_hist = state[:, ny: self.own]                       # u[k-1+lead], ..., u[k-n]
-        low_state = state[:, self.own:]
+        y_hist = state[:, :ny]  # y[k-1], ..., y[k-n]
+        u_hist = state[:, ny : self.own]  # u[k-1+lead], ..., u[k-n]
+        low_state = state[:, self.own :]
         low_y = motion.new_zeros(motion.shape[0], 0)
         if self.fused:
             low_y, low_state = self.low.forward(motion, low_state)
@@ -196,15 +195,15 @@ def _solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """x (B, p) with a x = b for a (B, p, p), b (B, p): Gauss-Jordan elimination with partial
     pivoting in elementwise ops and gathers (ONNX has no linear solve)."""
     B, p = b.shape[0], b.shape[1]
-    m = torch.cat([a, b.unsqueeze(-1)], dim=-1)                              # (B, p, p + 1)
-    rows = torch.arange(p, device=b.device).unsqueeze(0).expand(B, p)         # (B, p)
+    m = torch.cat([a, b.unsqueeze(-1)], dim=-1)  # (B, p, p + 1)
+    rows = torch.arange(p, device=b.device).unsqueeze(0).expand(B, p)  # (B, p)
     for k in range(p):
-        piv = torch.argmax(m[:, k:, k].abs(), dim=1).unsqueeze(1) + k        # (B, 1): the pivot row
+        piv = torch.argmax(m[:, k:, k].abs(), dim=1).unsqueeze(1) + k  # (B, 1): the pivot row
         kk = torch.full_like(rows, k)
         perm = torch.where(rows == kk, piv.expand(B, p), torch.where(rows == piv, kk, rows))  # swap rows k, piv
         m = torch.gather(m, 1, perm.unsqueeze(-1).expand(B, p, p + 1))
-        pivot_row = m[:, k: k + 1, :] / m[:, k: k + 1, k: k + 1]             # (B, 1, p + 1)
-        m = m - m[:, :, k: k + 1] * pivot_row                                # clears column k, row k too
+        pivot_row = m[:, k : k + 1, :] / m[:, k : k + 1, k : k + 1]  # (B, 1, p + 1)
+        m = m - m[:, :, k : k + 1] * pivot_row  # clears column k, row k too
         m = torch.where((rows == kk).unsqueeze(-1), pivot_row.expand(B, p, p + 1), m)
     return m[:, :, p]
 
@@ -221,8 +220,12 @@ class _Start(nn.Module):
 
 
 def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
-    return {"rbfnet_outputs": ",".join(rom.outputs), "rbfnet_dt_s": repr(rom.dt_s),
-            "rbfnet_state_size": str(module.state_size), "rbfnet_motion": STATE_DOC}
+    return {
+        "rbfnet_outputs": ",".join(rom.outputs),
+        "rbfnet_dt_s": repr(rom.dt_s),
+        "rbfnet_state_size": str(module.state_size),
+        "rbfnet_motion": STATE_DOC,
+    }
 
 
 def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Path:
@@ -250,11 +253,27 @@ def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 
     state = torch.zeros(2, module.state_size, dtype=dt)
 
     batch = {0: "batch"}
-    _export(module, (motion, state), path, ["motion", "state"], ["loads", "next_state"],
-            {"motion": batch, "state": batch, "loads": batch, "next_state": batch}, opset, _metadata(rom, module))
+    _export(
+        module,
+        (motion, state),
+        path,
+        ["motion", "state"],
+        ["loads", "next_state"],
+        {"motion": batch, "state": batch, "loads": batch, "next_state": batch},
+        opset,
+        _metadata(rom, module),
+    )
     # scripted, so that the fixed-point loop becomes one ONNX Loop instead of being unrolled
-    _export(torch.jit.script(_Start(module)), (motion,), start_path, ["motion"], ["loads", "state"],
-            {"motion": batch, "loads": batch, "state": batch}, opset, _metadata(rom, module))
+    _export(
+        torch.jit.script(_Start(module)),
+        (motion,),
+        start_path,
+        ["motion"],
+        ["loads", "state"],
+        {"motion": batch, "loads": batch, "state": batch},
+        opset,
+        _metadata(rom, module),
+    )
     return path, start_path
 
 
@@ -269,8 +288,16 @@ def _export(module, args, path: Path, names_in, names_out, axes, opset: int, met
     buf = io.BytesIO()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # tracer notes on the unrolled start loop
-        torch.onnx.export(module, args, buf, input_names=names_in, output_names=names_out, dynamic_axes=axes,
-                          opset_version=opset, dynamo=False)
+        torch.onnx.export(
+            module,
+            args,
+            buf,
+            input_names=names_in,
+            output_names=names_out,
+            dynamic_axes=axes,
+            opset_version=opset,
+            dynamo=False,
+        )
     model = onnx.load_from_string(buf.getvalue())
     for k, v in meta.items():
         entry = model.metadata_props.add()
@@ -278,8 +305,14 @@ def _export(module, args, path: Path, names_in, names_out, axes, opset: int, met
     write_bytes(path, model.SerializeToString())
 
 
-def motion_row(theta: float, theta_dot: float, h: float = 0.0, h_dot: float = 0.0, theta_ddot: float = 0.0,
-               h_ddot: float = 0.0, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+def motion_row(
+    theta: float,
+    theta_dot: float,
+    h: float = 0.0,
+    h_dot: float = 0.0,
+    theta_ddot: float = 0.0,
+    h_ddot: float = 0.0,
+    dtype: torch.dtype = torch.float64,
+) -> torch.Tensor:
     """One motion state as the (1, 6) tensor the exported modules take (SI units, radians)."""
     return torch.tensor([[theta, theta_dot, h, h_dot, theta_ddot, h_ddot]], dtype=dtype)
-

@@ -17,7 +17,9 @@ import numpy as np
 __all__ = ["low_fidelity", "augment", "input_names", "secondary_from_config"]
 
 
-def low_fidelity(secondary, u_base: list[np.ndarray], y_low: list[np.ndarray] | None = None, check: bool = True) -> list[np.ndarray]:
+def low_fidelity(
+    secondary, u_base: list[np.ndarray], y_low: list[np.ndarray] | None = None, check: bool = True
+) -> list[np.ndarray]:
     """y~ per motion, (time, p_low): the secondary's free runs, or the given histories."""
     if y_low is not None:
         if len(y_low) != len(u_base):

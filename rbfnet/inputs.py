@@ -73,4 +73,3 @@ def compute(name: str, motion: Motion, condition: Condition, with_mach: bool = F
     if not np.isfinite(u).all():
         raise ValueError(f"motion {motion.name!r}: non-finite inputs")
     return u
-

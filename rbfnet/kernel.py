@@ -118,9 +118,22 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
-def rollout(u_pad: np.ndarray, y0: np.ndarray, *, n: int, lead: int, ry: int, ru: int,
-            c: np.ndarray, w: np.ndarray, W: np.ndarray, L: np.ndarray, bias: np.ndarray,
-            bound: float | None, threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def rollout(
+    u_pad: np.ndarray,
+    y0: np.ndarray,
+    *,
+    n: int,
+    lead: int,
+    ry: int,
+    ru: int,
+    c: np.ndarray,
+    w: np.ndarray,
+    W: np.ndarray,
+    L: np.ndarray,
+    bias: np.ndarray,
+    bound: float | None,
+    threads: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
     """Free runs of the map described in ``kernel.c``.
 
     Args:
@@ -143,15 +156,33 @@ def rollout(u_pad: np.ndarray, y0: np.ndarray, *, n: int, lead: int, ry: int, ru
     c, w, W, L, bias = (np.ascontiguousarray(a, f64) for a in (c, w, W, L, bias))
     B, T_pad, m = u_pad.shape
     p, K = W.shape
-    S = T_pad - n                          # steps: T - 1 predictions after the start
+    S = T_pad - n  # steps: T - 1 predictions after the start
     out = np.empty((B, S + 1, p))
     bad = np.empty(B, dtype=np.dtype(ctypes.c_long))
     lim = float("inf") if bound is None else float(bound)
 
     def run(lo: int, hi: int) -> int:
-        return lib.rbfnet_rollout(hi - lo, S, m, p, n, lead, ry, ru, K, _ptr(u_pad[lo:hi]), _ptr(y0[lo:hi]),
-                                  _ptr(c), _ptr(w), _ptr(W), _ptr(L), _ptr(bias), lim, _ptr(out[lo:hi]),
-                                  bad[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+        return lib.rbfnet_rollout(
+            hi - lo,
+            S,
+            m,
+            p,
+            n,
+            lead,
+            ry,
+            ru,
+            K,
+            _ptr(u_pad[lo:hi]),
+            _ptr(y0[lo:hi]),
+            _ptr(c),
+            _ptr(w),
+            _ptr(W),
+            _ptr(L),
+            _ptr(bias),
+            lim,
+            _ptr(out[lo:hi]),
+            bad[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_long)),
+        )
 
     threads = max(1, min(threads, B))
     if threads == 1:

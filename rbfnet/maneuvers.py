@@ -23,8 +23,9 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 import numpy as np
 
@@ -87,7 +88,7 @@ class Motion:
         """Time step (s)."""
         return float(self.t[1] - self.t[0]) if len(self) > 1 else 0.0
 
-    def with_rest(self) -> "Motion":
+    def with_rest(self) -> Motion:
         """The motion with a rest sample in front, at t[0] - dt: same angle and plunge, zero rates
         (the airfoil at rest before the motion starts)."""
         dt = self.dt
@@ -108,7 +109,7 @@ class Motion:
         h_dot: np.ndarray | None = None,
         name: str = "motion",
         spec: str = "",
-    ) -> "Motion":
+    ) -> Motion:
         """A motion from sampled angle and plunge (e.g. a motion file); missing rates and all
         accelerations come from second-order finite differences (``np.gradient``)."""
         t = np.asarray(t, dtype=float)
@@ -150,7 +151,7 @@ class Kinematics:
     def steps(self) -> int:
         return int(self.t.shape[1])
 
-    def with_rest(self) -> "Kinematics":
+    def with_rest(self) -> Kinematics:
         """Every motion with a rest sample in front (see :meth:`Motion.with_rest`)."""
         out = {"t": np.concatenate([self.t[:, :1] - self.dt, self.t], axis=1)}
         for ch in Motion.CHANNELS:
@@ -160,7 +161,7 @@ class Kinematics:
         return Kinematics(**out, lengths=self.lengths + 1, dt=self.dt, names=list(self.names))
 
     @classmethod
-    def stack(cls, motions: "list[Motion] | Motion") -> "Kinematics":
+    def stack(cls, motions: list[Motion] | Motion) -> Kinematics:
         """Pad a list of motions with a common time step into one batch."""
         if isinstance(motions, Motion):
             motions = [motions]
@@ -184,9 +185,9 @@ class Kinematics:
                 x = getattr(m, ch)
                 arr[b, : len(x)] = x
                 if ch == "t":  # keep time uniform past the end
-                    arr[b, len(x):] = x[-1] + dt * np.arange(1, n - len(x) + 1)
+                    arr[b, len(x) :] = x[-1] + dt * np.arange(1, n - len(x) + 1)
                 else:
-                    arr[b, len(x):] = x[-1]
+                    arr[b, len(x) :] = x[-1]
             out[ch] = arr
         lengths = np.array([len(m) for m in motions], dtype=int)
         return cls(**out, lengths=lengths, dt=dt, names=[m.name for m in motions])
@@ -313,7 +314,7 @@ class Maneuver:
         t = np.arange(n) * dt_s
         return Motion(t, *self.evaluate(t), name=name or self.kind, spec=self.spec)
 
-    def __add__(self, other: "Maneuver") -> "Maneuver":
+    def __add__(self, other: Maneuver) -> Maneuver:
         return Sum([self, other])
 
     def __repr__(self) -> str:
@@ -426,7 +427,11 @@ _CHIRP_FREQ = {
 class ChirpPitch(_Chirp):
     kind = "chirp-pitch"
     summary = "theta = alpha0 + A sin(2 pi (f0 t + (f1 - f0) t^2 / 2T))"
-    PARAMS = {"alpha0_deg": Param(0.0, "starting angle (deg)"), "amp_deg": Param(_REQUIRED, "amplitude (deg)"), **_CHIRP_FREQ}
+    PARAMS = {
+        "alpha0_deg": Param(0.0, "starting angle (deg)"),
+        "amp_deg": Param(_REQUIRED, "amplitude (deg)"),
+        **_CHIRP_FREQ,
+    }
 
     def _resolve(self, p, condition):
         self.alpha0 = p["alpha0_deg"] * _DEG
@@ -442,7 +447,11 @@ class ChirpPitch(_Chirp):
 class ChirpPlunge(_Chirp):
     kind = "chirp-plunge"
     summary = "h = H sin(2 pi (f0 t + (f1 - f0) t^2 / 2T)) at pitch alpha0"
-    PARAMS = {"alpha0_deg": Param(0.0, "pitch angle held (deg)"), "amp_m": Param(_REQUIRED, "plunge amplitude (m)"), **_CHIRP_FREQ}
+    PARAMS = {
+        "alpha0_deg": Param(0.0, "pitch angle held (deg)"),
+        "amp_m": Param(_REQUIRED, "plunge amplitude (m)"),
+        **_CHIRP_FREQ,
+    }
 
     def _resolve(self, p, condition):
         self.alpha0 = p["alpha0_deg"] * _DEG
@@ -753,7 +762,9 @@ def describe() -> str:
     for kind, cls in REGISTRY.items():
         keys = []
         for key, par in cls.PARAMS.items():
-            keys.append(key if par.default is _REQUIRED else f"{key}={_fmt(par.default) if par.default is not None else 'auto'}")
+            keys.append(
+                key if par.default is _REQUIRED else f"{key}={_fmt(par.default) if par.default is not None else 'auto'}"
+            )
         lines.append(f"  {kind}: {cls.summary}\n      keys: {', '.join(keys)}")
     return "\n".join(lines)
 

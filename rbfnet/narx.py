@@ -52,8 +52,17 @@ class NARX(nn.Module):
         rbf_lags: lags the RBF layer sees (1 ... n_lags; None = n_lags).
     """
 
-    def __init__(self, n_out: int, n_in: int, n_lags: int = 4, n_centers: int = 32, width: str = "center",
-                 linear: bool = True, lead: int = 1, rbf_lags: int | None = None):
+    def __init__(
+        self,
+        n_out: int,
+        n_in: int,
+        n_lags: int = 4,
+        n_centers: int = 32,
+        width: str = "center",
+        linear: bool = True,
+        lead: int = 1,
+        rbf_lags: int | None = None,
+    ):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
         self.n_centers, self.width, self.linear = n_centers, width, linear
@@ -79,7 +88,7 @@ class NARX(nn.Module):
         if self.rbf_lags == self.n_lags:
             return x
         ny = self.n_lags * self.n_out
-        return torch.cat([x[..., : self._ry], x[..., ny: ny + self._ru]], dim=-1)
+        return torch.cat([x[..., : self._ry], x[..., ny : ny + self._ru]], dim=-1)
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., K [+ D] + 1): what the head combines linearly (for ridge fits)."""
@@ -102,7 +111,7 @@ class NARX(nn.Module):
         k = self.n_centers
         self.head.weight.copy_(coef[:k].T)
         if self.linear:
-            self.lin.weight.copy_(coef[k: k + self.dim].T)
+            self.lin.weight.copy_(coef[k : k + self.dim].T)
         self.head.bias.copy_(coef[-1])
 
     # -- closed loop --------------------------------------------------------------------------
@@ -111,7 +120,7 @@ class NARX(nn.Module):
         B, T, _ = u.shape
         dummy = u.new_zeros(B, T, self.n_out)
         x, _ = regressors(dummy, u, self.n_lags, self.lead)
-        return x[..., self.n_lags * self.n_out:]
+        return x[..., self.n_lags * self.n_out :]
 
     def rollout(
         self,
@@ -144,7 +153,7 @@ class NARX(nn.Module):
             start = self.steady_state(u[:, 0]) if y0 is None else y0
             ys = start.unsqueeze(1).expand(B, n, p)
             try:
-                return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1:]
+                return self.rollout(torch.cat([pad, u], dim=1), ys, bound)[:, n - 1 :]
             except RolloutDiverged as exc:  # report the step of the caller's sequence, not of the padded one
                 k = exc.step - (n - 1)
                 raise RolloutDiverged(k, f"free run diverged at step {k} of {T}: |y| > {bound:g} or NaN") from None
@@ -166,7 +175,9 @@ class NARX(nn.Module):
             cy, cu = c[:, :ry], c[:, ry:]
             du = (ur * ur) @ w2u.T - 2.0 * ur @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
             c2y = (cy * cy * w2y).sum(-1)
-        base = self.head.bias + (ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p))  # (B, T - n, p)
+        base = self.head.bias + (
+            ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p)
+        )  # (B, T - n, p)
         ly = self.lin.weight[:, :d_y] if self.linear else None  # (p, n p)
         wh = self.head.weight  # (p, K)
         # y_hist[:, j] = y[k - j]: newest first
@@ -216,15 +227,24 @@ class NARX(nn.Module):
             start = torch.as_tensor(self.numpy_map().steady_state(u_t[:, 0].numpy()))
         u_t = torch.cat([u_t[:, :1].expand(B, n - 1, m), u_t], dim=1)  # the steady past: n - 1 copies of u[0]
         if kernel.available():
-            out, _ = kernel.rollout(u_t.numpy(), start.numpy(), n=n, lead=self.lead, ry=self._ry, ru=self._ru,
-                                    bound=bound, threads=torch.get_num_threads(), **self._kernel_arrays())
+            out, _ = kernel.rollout(
+                u_t.numpy(),
+                start.numpy(),
+                n=n,
+                lead=self.lead,
+                ry=self._ry,
+                ru=self._ru,
+                bound=bound,
+                threads=torch.get_num_threads(),
+                **self._kernel_arrays(),
+            )
             if bound is not None:  # the kernel stops a maneuver beyond the bound; NaN is found here
                 _check(out[:, 1:], 1, T, bound)
             return out
         # windows[:, r] = u_pad[r ... r + n + lead - 1] (a view): step r + 1 predicts y[r + 1] from
         # the input lags u[r + lead], ..., u[r - n + 1] (unpadded indices) = windows[:, r] newest first
         lags = n + self.lead
-        windows = u_t.unfold(1, lags, 1)                              # (B, T - lead, m, n + lead)
+        windows = u_t.unfold(1, lags, 1)  # (B, T - lead, m, n + lead)
         S = T - 1
         G, wh = self._quadratic()
         use_torch = B >= TORCH_BATCH
@@ -237,36 +257,50 @@ class NARX(nn.Module):
         y_hist = start.repeat(1, n) if use_torch else np.tile(start.numpy(), (1, n))  # (B, n p), newest first
         ones = torch.ones(B, 1, 1, dtype=torch.float64) if use_torch else np.ones((B, 1, 1))
         ny = n * p
-        block = max(1, min(S, int(2**23 // max(B * (K + p), 1))))              # bounds the (B, b, K + p) buffer
+        block = max(1, min(S, int(2**23 // max(B * (K + p), 1))))  # bounds the (B, b, K + p) buffer
         for r0 in range(0, S, block):
             # (B, b, (n + lead) m): the input part of the regressors of steps r0 + 1 ... r0 + b
-            blk = windows[:, r0: r0 + block].flip(-1).transpose(2, 3).reshape(B, -1, lags * m)
+            blk = windows[:, r0 : r0 + block].flip(-1).transpose(2, 3).reshape(B, -1, lags * m)
             if not use_torch:
                 blk = blk.numpy()
             b = blk.shape[1]
-            f_u = xp_cat([blk[..., :ru] * blk[..., :ru], blk, ones.repeat(1, b, 1) if use_torch
-                          else np.broadcast_to(ones, (B, b, 1))], 2)            # (B, b, ru + (n + lead) m + 1)
+            f_u = xp_cat(
+                [
+                    blk[..., :ru] * blk[..., :ru],
+                    blk,
+                    ones.repeat(1, b, 1) if use_torch else np.broadcast_to(ones, (B, b, 1)),
+                ],
+                2,
+            )  # (B, b, ru + (n + lead) m + 1)
             if use_torch:
                 # time-major (b, B, .), the distances apart from the linear term: every step then
                 # reads and exps contiguous memory
                 f_t = f_u.transpose(0, 1)
-                z_d, z_l = f_t @ G[ry + ny:, :K], f_t @ G[ry + ny:, K:]      # (b, B, K), (b, B, p)
-                y_hist = _steps_torch(y_hist, z_d, z_l, G[:ry], G[ry: ry + ny], wh, out, r0 + 1, ry, K)
+                z_d, z_l = f_t @ G[ry + ny :, :K], f_t @ G[ry + ny :, K:]  # (b, B, K), (b, B, p)
+                y_hist = _steps_torch(y_hist, z_d, z_l, G[:ry], G[ry : ry + ny], wh, out, r0 + 1, ry, K)
             else:
-                z_u = f_u @ G[ry + ny:]                                          # (B, b, K + p): the inputs' share
-                y_hist = _steps_numpy(y_hist, z_u, G[:ry], G[ry: ry + ny], wh, out, r0 + 1, ry, K)
+                z_u = f_u @ G[ry + ny :]  # (B, b, K + p): the inputs' share
+                y_hist = _steps_numpy(y_hist, z_u, G[:ry], G[ry : ry + ny], wh, out, r0 + 1, ry, K)
             if bound is not None:
-                _check(out[:, r0 + 1: r0 + 1 + b], r0 + 1, T, bound)
+                _check(out[:, r0 + 1 : r0 + 1 + b], r0 + 1, T, bound)
         return out.numpy() if use_torch else out
 
     def _kernel_arrays(self) -> dict[str, np.ndarray]:
         """The weights as :func:`rbfnet.kernel.rollout` takes them, float64."""
-        c = self.rbf.centers.detach().cpu().double()                                  # (K, D_rbf)
+        c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
         w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf): 1 / beta^2
-        lin = (self.lin.weight.detach().cpu().double() if self.lin is not None
-               else torch.zeros(self.n_out, self.dim, dtype=torch.float64))           # (p, D)
-        return {"c": c.T.numpy(), "w": w.T.numpy(), "W": self.head.weight.detach().cpu().double().numpy(),
-                "L": lin.numpy(), "bias": self.head.bias.detach().cpu().double().numpy()}
+        lin = (
+            self.lin.weight.detach().cpu().double()
+            if self.lin is not None
+            else torch.zeros(self.n_out, self.dim, dtype=torch.float64)
+        )  # (p, D)
+        return {
+            "c": c.T.numpy(),
+            "w": w.T.numpy(),
+            "W": self.head.weight.detach().cpu().double().numpy(),
+            "L": lin.numpy(),
+            "bias": self.head.bias.detach().cpu().double().numpy(),
+        }
 
     def _quadratic(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``G`` and the head ``wh`` (K, p) of the fast rollout, float64 on the CPU.
@@ -280,29 +314,32 @@ class NARX(nn.Module):
         u_lags, 1]`` to ``(-d_1, ..., -d_K, L x + b)``: y_hist and u_lags begin with y_r and u_r.
         """
         n, p, ry, ru = self.n_lags, self.n_out, self._ry, self._ru
-        c = self.rbf.centers.detach().cpu().double()                                  # (K, D_rbf)
+        c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
         w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf)
         K, ny = c.shape[0], n * p
-        nu = self.dim - ny                                                            # (n + lead) m
-        lin = (self.lin.weight.detach().cpu().double() if self.lin is not None
-               else torch.zeros(p, self.dim, dtype=torch.float64))
+        nu = self.dim - ny  # (n + lead) m
+        lin = (
+            self.lin.weight.detach().cpu().double()
+            if self.lin is not None
+            else torch.zeros(p, self.dim, dtype=torch.float64)
+        )
         G = torch.zeros(ry + ny + ru + nu + 1, K + p, dtype=torch.float64)
         o = 0
-        G[o: o + ry, :K] = -w[:, :ry].T                                              # y_r^2
+        G[o : o + ry, :K] = -w[:, :ry].T  # y_r^2
         o += ry
-        G[o: o + ry, :K] = 2.0 * (w[:, :ry] * c[:, :ry]).T                           # y_hist (y_r first)
-        G[o: o + ny, K:] = lin[:, :ny].T
+        G[o : o + ry, :K] = 2.0 * (w[:, :ry] * c[:, :ry]).T  # y_hist (y_r first)
+        G[o : o + ny, K:] = lin[:, :ny].T
         o += ny
-        G[o: o + ru, :K] = -w[:, ry:].T                                              # u_r^2
+        G[o : o + ru, :K] = -w[:, ry:].T  # u_r^2
         o += ru
-        G[o: o + ru, :K] = 2.0 * (w[:, ry:] * c[:, ry:]).T                           # u_lags (u_r first)
-        G[o: o + nu, K:] = lin[:, ny:].T
+        G[o : o + ru, :K] = 2.0 * (w[:, ry:] * c[:, ry:]).T  # u_lags (u_r first)
+        G[o : o + nu, K:] = lin[:, ny:].T
         o += nu
-        G[o, :K] = -(w * c * c).sum(-1)                                              # 1
+        G[o, :K] = -(w * c * c).sum(-1)  # 1
         G[o, K:] = self.head.bias.detach().cpu().double()
         return G, self.head.weight.detach().cpu().double().T.contiguous()
 
-    def numpy_map(self) -> "NumpyMap":
+    def numpy_map(self) -> NumpyMap:
         """The one-step map as float64 NumPy arrays (for step-by-step inference; see NumpyMap)."""
         return NumpyMap(self)
 
@@ -335,8 +372,8 @@ def _steps_numpy(y_hist, z_u, g_sq, g_hist, wh, out, first: int, ry: int, K: int
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is caught by the bound check
         for i in range(z_u.shape[1]):
             yr = y_hist[:, :ry]
-            z = (yr * yr) @ g_sq + y_hist @ g_hist + z_u[:, i]               # (B, K + p)
-            y = np.exp(z[:, :K]) @ wh + z[:, K:]                            # (B, p)
+            z = (yr * yr) @ g_sq + y_hist @ g_hist + z_u[:, i]  # (B, K + p)
+            y = np.exp(z[:, :K]) @ wh + z[:, K:]  # (B, p)
             out[:, first + i] = y
             y_hist = np.concatenate((y, y_hist[:, :-p]), axis=1)
     return y_hist
@@ -353,8 +390,8 @@ def _steps_torch(y_hist, z_d, z_l, g_sq, g_hist, wh, out, first: int, ry: int, K
     for i in range(z_d.shape[0]):
         yr = y_hist[:, :ry]
         torch.addmm(z_d[i], yr * yr, gd_sq, out=d)
-        d.addmm_(y_hist, gd_hist).exp_()                          # (B, K): phi = exp(-distance)
-        torch.addmm(z_l[i], y_hist, gl_hist, out=lin)             # (B, p): L x + b
+        d.addmm_(y_hist, gd_hist).exp_()  # (B, K): phi = exp(-distance)
+        torch.addmm(z_l[i], y_hist, gl_hist, out=lin)  # (B, p): L x + b
         y = torch.addmm(lin, d, wh)
         out[:, first + i] = y
         y_hist = torch.cat([y, y_hist[:, :-p]], dim=1)
@@ -386,10 +423,10 @@ class NumpyMap:
         G, wh = G.numpy(), wh.numpy()
         ry, ru, ny = net._ry, net._ru, net.n_lags * net.n_out
         # rows of G: [y_r^2, y_hist, u_r^2, u_lags, 1] -> [s^2 = (y_r^2, u_r^2), x = (y_hist, u_lags), 1]
-        sq = np.r_[0:ry, ry + ny: ry + ny + ru]
-        lin = np.r_[ry: ry + ny, ry + ny + ru: G.shape[0] - 1]
-        self.G = np.concatenate([G[sq], G[lin], G[-1:]])       # (D_rbf + D + 1, K + p)
-        self.w_head = wh                                        # (K, p)
+        sq = np.r_[0:ry, ry + ny : ry + ny + ru]
+        lin = np.r_[ry : ry + ny, ry + ny + ru : G.shape[0] - 1]
+        self.G = np.concatenate([G[sq], G[lin], G[-1:]])  # (D_rbf + D + 1, K + p)
+        self.w_head = wh  # (K, p)
         self.K = wh.shape[0]
         self.ny, self.ry, self.ru = ny, ry, ru
         self.full = net.rbf_lags == net.n_lags
@@ -415,10 +452,10 @@ class NumpyMap:
             unstable map: the rollout's bound reports it).
         """
         B, p, h = u0.shape[0], self.p, 1e-6
-        u_part = np.tile(u0, (1, self.n_lags + self.lead))                  # (B, (n + lead) m)
+        u_part = np.tile(u0, (1, self.n_lags + self.lead))  # (B, (n + lead) m)
 
-        def F(y):                                                             # (..., B, p) -> (..., B, p)
-            lags = np.tile(y, (1,) * (y.ndim - 1) + (self.n_lags,))           # (..., B, n p)
+        def F(y):  # (..., B, p) -> (..., B, p)
+            lags = np.tile(y, (1,) * (y.ndim - 1) + (self.n_lags,))  # (..., B, n p)
             return self(np.concatenate([lags, np.broadcast_to(u_part, y.shape[:-1] + u_part.shape[1:])], axis=-1))
 
         eye = np.eye(p)
@@ -427,21 +464,21 @@ class NumpyMap:
             for _ in range(10):
                 y = F(y)
             for _ in range(iterations):
-                g = F(y) - y                                                  # (B, p)
+                g = F(y) - y  # (B, p)
                 if not np.isfinite(g).all() or float(np.abs(g).max()) < tol:
                     break
-                probe = y + h * np.concatenate([eye, -eye])[:, None, :]       # (2 p, B, p): y +- h e_q
+                probe = y + h * np.concatenate([eye, -eye])[:, None, :]  # (2 p, B, p): y +- h e_q
                 Fp = F(probe)
-                J = ((Fp[:p] - Fp[p:]) / (2 * h)).transpose(1, 2, 0) - eye   # (B, p, p): dg_i / dy_q
+                J = ((Fp[:p] - Fp[p:]) / (2 * h)).transpose(1, 2, 0) - eye  # (B, p, p): dg_i / dy_q
                 try:
                     y = y - np.linalg.solve(J, g[..., None])[..., 0]
-                except np.linalg.LinAlgError:                                 # a singular Jacobian: plain step
+                except np.linalg.LinAlgError:  # a singular Jacobian: plain step
                     y = y + g
         return y
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""
-        s = x if self.full else np.concatenate((x[..., : self.ry], x[..., self.ny: self.ny + self.ru]), axis=-1)
+        s = x if self.full else np.concatenate((x[..., : self.ry], x[..., self.ny : self.ny + self.ru]), axis=-1)
         one = self._one if x.ndim == 1 else np.ones(x.shape[:-1] + (1,))
-        z = np.concatenate((s * s, x, one), axis=-1) @ self.G   # (..., K + p): (-d, L x + b)
-        return np.exp(z[..., : self.K]) @ self.w_head + z[..., self.K:]
+        z = np.concatenate((s * s, x, one), axis=-1) @ self.G  # (..., K + p): (-d, L x + b)
+        return np.exp(z[..., : self.K]) @ self.w_head + z[..., self.K :]

@@ -52,7 +52,7 @@ def _series(h: Mapping[str, np.ndarray], c: str, n: int, what: str) -> np.ndarra
     return a
 
 
-def _time_panels(t, truth, preds, channels, title, truth_label, label_of) -> "Figure":
+def _time_panels(t, truth, preds, channels, title, truth_label, label_of) -> Figure:
     """Shared body of :func:`time_history` and :func:`fidelity_comparison`."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1:
@@ -81,7 +81,7 @@ def time_history(
     preds: Mapping[str, Mapping[str, np.ndarray]],
     channels: Iterable[str] = CHANNELS,
     title: str = "",
-) -> "Figure":
+) -> Figure:
     """One subplot per channel: truth (black) and each named prediction vs time.
 
     Parameters: ``t`` — (time,) time (s); ``truth`` — ``channel -> (time,)`` (-); ``preds`` —
@@ -97,7 +97,7 @@ def fidelity_comparison(
     preds: Mapping[str, Mapping[str, np.ndarray]],
     channels: Iterable[str] = CHANNELS,
     title: str = "",
-) -> "Figure":
+) -> Figure:
     """Truth ('time-marching') and several ROMs vs time, each ROM's RMSE in its legend label.
 
     The style of Ghoreyshi et al.'s Fig. 12, comparing e.g. ``'low only'``, ``'high only'`` and
@@ -115,7 +115,7 @@ def loops(
     preds: Mapping[str, Mapping[str, np.ndarray]],
     channels: Iterable[str] = CHANNELS,
     title: str = "",
-) -> "Figure":
+) -> Figure:
     """Hysteresis loops, load vs angle of attack (CN-alpha, Cm-alpha), side by side.
 
     Parameters: ``alpha`` — (time,) angle of attack (rad, plotted in deg); ``truth`` —
@@ -132,7 +132,9 @@ def loops(
     for ax, c in zip(axes[0], channels):
         ax.plot(deg, _series(truth, c, a.size, "truth"), color="k", lw=1.6, label="truth")
         for i, (name, p) in enumerate(preds.items()):
-            ax.plot(deg, _series(p, c, a.size, f"prediction {name!r}"), ls=_STYLES[i % len(_STYLES)], lw=1.3, label=name)
+            ax.plot(
+                deg, _series(p, c, a.size, f"prediction {name!r}"), ls=_STYLES[i % len(_STYLES)], lw=1.3, label=name
+            )
         ax.set_xlabel("alpha (deg)")
         ax.set_ylabel(_label(c))
         ax.grid(True, alpha=0.3)
@@ -143,7 +145,7 @@ def loops(
     return fig
 
 
-def training_curves(history: Mapping[str, Sequence[tuple[int, float]]], title: str = "") -> "Figure":
+def training_curves(history: Mapping[str, Sequence[tuple[int, float]]], title: str = "") -> Figure:
     """Loss/error curves vs optimisation step on a log y axis.
 
     Parameters: ``history`` — series name -> [(step, value)], e.g. ``"teacher/loss"``,
@@ -183,7 +185,7 @@ def _finite(x) -> bool:
         return False
 
 
-def save(fig: "Figure", path: str | Path) -> Path:
+def save(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` to ``path`` (format from the suffix, dpi 100, tight box), then close it.
 
     The parent folder is created if missing; the file is replaced atomically (a reader never sees

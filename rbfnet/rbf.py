@@ -65,7 +65,9 @@ class RBFLayer(nn.Module):
         return torch.exp(-d2)
 
     @torch.no_grad()
-    def initialise(self, x: np.ndarray | torch.Tensor, seed: int = 0, width_scale: float = 1.0, neighbours: int = 3) -> None:
+    def initialise(
+        self, x: np.ndarray | torch.Tensor, seed: int = 0, width_scale: float = 1.0, neighbours: int = 3
+    ) -> None:
         """Centres by k-means++ seeding plus a few Lloyd steps on ``x`` (N, D); widths from the
         mean distance to the ``neighbours`` nearest other centres, times ``width_scale``."""
         xs = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x, dtype=float)

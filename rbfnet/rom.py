@@ -56,9 +56,21 @@ class ROM:
         config: the resolved training config (plain dict).
     """
 
-    def __init__(self, net: NARX, u_norm: Normalizer, y_norm: Normalizer, inputs: str, outputs, dt_s: float,
-                 condition: Condition, with_mach: bool = False, secondary: "ROM | None" = None,
-                 envelope: dict | None = None, input_range: dict | None = None, config: dict | None = None):
+    def __init__(
+        self,
+        net: NARX,
+        u_norm: Normalizer,
+        y_norm: Normalizer,
+        inputs: str,
+        outputs,
+        dt_s: float,
+        condition: Condition,
+        with_mach: bool = False,
+        secondary: ROM | None = None,
+        envelope: dict | None = None,
+        input_range: dict | None = None,
+        config: dict | None = None,
+    ):
         self.net = net
         self.u_norm, self.y_norm = u_norm, y_norm
         self.inputs, self.with_mach = inputs, with_mach
@@ -92,7 +104,7 @@ class ROM:
 
         return input_names(inp.names(self.inputs, self.with_mach), self.secondary)
 
-    def to(self, device) -> "ROM":
+    def to(self, device) -> ROM:
         self.net.to(device)
         if self.secondary is not None:
             self.secondary.to(device)
@@ -121,7 +133,9 @@ class ROM:
                 h = CubicSpline(item.t, item.h)(tn)
                 return mv.Motion.from_samples(tn, th, h, name=item.name, spec=item.spec)
             return item
-        raise TypeError(f"cannot predict from {type(item).__name__}; give a spec, Maneuver, Motion, History or DataFrame")
+        raise TypeError(
+            f"cannot predict from {type(item).__name__}; give a spec, Maneuver, Motion, History or DataFrame"
+        )
 
     def base_inputs(self, motion: mv.Motion, condition: Condition) -> np.ndarray:
         """(time, m0) physical inputs of the input set (without y~)."""
@@ -132,8 +146,11 @@ class ROM:
         if n_samples < self.n_lags + 1:
             from .data.history import DataError
 
-            raise DataError(where, f"{n_samples} samples at the ROM step {self.dt_s:g} s, fewer than the lag order + 1 "
-                            f"({self.n_lags + 1}) that a prediction needs")
+            raise DataError(
+                where,
+                f"{n_samples} samples at the ROM step {self.dt_s:g} s, fewer than the lag order + 1 "
+                f"({self.n_lags + 1}) that a prediction needs",
+            )
 
     def range_report(self, u: np.ndarray, name: str = "motion") -> str | None:
         """One message naming the input channels that leave the training range, and by how much
@@ -150,14 +167,21 @@ class ROM:
             if worst > 0.05 * span:
                 side = "below" if below >= above else "above"
                 k, unit = (math.degrees(1.0), " deg") if ch in _ANGLES else (1.0, "")
-                parts.append(f"{ch} goes {k * worst:.3g}{unit} {side} [{k * lo:.3g}, {k * hi:.3g}]{unit} "
-                             f"({100 * worst / span:.0f}% of its span)")
+                parts.append(
+                    f"{ch} goes {k * worst:.3g}{unit} {side} [{k * lo:.3g}, {k * hi:.3g}]{unit} "
+                    f"({100 * worst / span:.0f}% of its span)"
+                )
         return f"{name}: outside the training range: " + "; ".join(parts) if parts else None
 
     # -- prediction ---------------------------------------------------------------------------
     @torch.no_grad()
-    def predict_inputs(self, u_base: list[np.ndarray], y0: list[np.ndarray] | None = None,
-                       y_low: list[np.ndarray] | None = None, check: bool = True) -> list[np.ndarray]:
+    def predict_inputs(
+        self,
+        u_base: list[np.ndarray],
+        y0: list[np.ndarray] | None = None,
+        y_low: list[np.ndarray] | None = None,
+        check: bool = True,
+    ) -> list[np.ndarray]:
         """Free runs from physical base inputs.
 
         Args:
@@ -184,7 +208,7 @@ class ROM:
         ub = np.empty((B, T, m))
         for b, u in enumerate(u_full):
             ub[b, : len(u)] = u
-            ub[b, len(u):] = u[-1]  # hold the last input past the end (cut below)
+            ub[b, len(u) :] = u[-1]  # hold the last input past the end (cut below)
         start = None
         if y0 is not None:
             start = self.y_norm(np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0]))
@@ -270,10 +294,15 @@ class ROM:
         ys = self.predict_inputs(u, y0)
         frames = []
         for m, y, flag in zip(ms, ys, flags):
-            df = pd.DataFrame({
-                "t_s": m.t, "theta_deg": np.degrees(m.theta), "h_m": m.h,
-                "theta_dot_degps": np.degrees(m.theta_dot), "h_dot_mps": m.h_dot,
-            })
+            df = pd.DataFrame(
+                {
+                    "t_s": m.t,
+                    "theta_deg": np.degrees(m.theta),
+                    "h_m": m.h,
+                    "theta_dot_degps": np.degrees(m.theta_dot),
+                    "h_dot_mps": m.h_dot,
+                }
+            )
             for j, o in enumerate(self.outputs):
                 df[o] = y[:, j]
             df["out_of_range"] = int(flag)
@@ -281,7 +310,7 @@ class ROM:
             frames.append(df)
         return frames[0] if single else frames
 
-    def stepper(self, condition: Condition | None = None, y0: np.ndarray | None = None) -> "Stepper":
+    def stepper(self, condition: Condition | None = None, y0: np.ndarray | None = None) -> Stepper:
         """A step-by-step predictor for use inside a simulator (see :class:`Stepper`)."""
         return Stepper(self, condition or self.condition, y0)
 
@@ -315,8 +344,15 @@ class Stepper:
         u = np.asarray(self._formula(state, self.condition), dtype=float)
         return np.append(u, self.condition.mach) if self.rom.with_mach else u
 
-    def step(self, theta: float, theta_dot: float, h: float = 0.0, h_dot: float = 0.0,
-             theta_ddot: float = 0.0, h_ddot: float = 0.0) -> np.ndarray:
+    def step(
+        self,
+        theta: float,
+        theta_dot: float,
+        h: float = 0.0,
+        h_dot: float = 0.0,
+        theta_ddot: float = 0.0,
+        h_ddot: float = 0.0,
+    ) -> np.ndarray:
         """Loads (p,) at the new instant from the motion there (SI units, radians).
 
         Raises:
@@ -335,8 +371,9 @@ class Stepper:
             else:
                 y0 = (np.asarray(self._y0, dtype=float) - self._y_mean) / self._y_std
             if not np.isfinite(y0).all():
-                raise PredictionDiverged("prediction diverged at step 0: the ROM has no finite steady state at "
-                                         "this motion state")
+                raise PredictionDiverged(
+                    "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
+                )
             self._y_hist = np.tile(y0, (n, 1))
             return self._y_hist[0] * self._y_std + self._y_mean
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
@@ -352,7 +389,8 @@ class Stepper:
             # the same guard as ROM.predict: a simulator must not fly on runaway loads
             raise PredictionDiverged(
                 f"prediction diverged at step {self.k} (t = {self.k * self.rom.dt_s:.4g} s): the free run left "
-                f"{self._bound:g} standard deviations of the training loads")
+                f"{self._bound:g} standard deviations of the training loads"
+            )
         self._y_hist = np.concatenate([y[None], self._y_hist[:-1]])
         return y * self._y_std + self._y_mean
 

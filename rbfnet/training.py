@@ -89,9 +89,11 @@ def check_lengths(histories: list[History], model: dict, where: str) -> None:
         if len(h.frame) < need:
             from .data.history import DataError
 
-            raise DataError(h.path or f"{where}: {h.name}",
-                            f"{len(h.frame)} samples at the ROM step, fewer than the lag order needs "
-                            f"(n_lags + lead + 1 = {need}); use a longer history or a smaller data.dt_s")
+            raise DataError(
+                h.path or f"{where}: {h.name}",
+                f"{len(h.frame)} samples at the ROM step, fewer than the lag order needs "
+                f"(n_lags + lead + 1 = {need}); use a longer history or a smaller data.dt_s",
+            )
 
 
 def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -101,7 +103,7 @@ def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     out = np.empty((len(arrays), T, arrays[0].shape[1]))
     for b, a in enumerate(arrays):
         out[b, : len(a)] = a
-        out[b, len(a):] = a[-1]
+        out[b, len(a) :] = a[-1]
     return out, lengths
 
 
@@ -125,8 +127,16 @@ class Trainer:
         train_low, val_low: real low-fidelity outputs per history instead of the secondary's rollout.
     """
 
-    def __init__(self, cfg: dict, train: list[History], val: list[History], run=None, secondary: ROM | None = None,
-                 train_low: list[np.ndarray] | None = None, val_low: list[np.ndarray] | None = None):
+    def __init__(
+        self,
+        cfg: dict,
+        train: list[History],
+        val: list[History],
+        run=None,
+        secondary: ROM | None = None,
+        train_low: list[np.ndarray] | None = None,
+        val_low: list[np.ndarray] | None = None,
+    ):
         self.cfg = cfg
         self.run = run
         mc, tc = cfg["model"], cfg["training"]
@@ -142,20 +152,25 @@ class Trainer:
         if not train:
             raise cfgmod.ConfigError("data.train: no training histories")
         if not val:
-            raise cfgmod.ConfigError("data.validation: no validation histories (validation is free-running on held-out maneuvers)")
+            raise cfgmod.ConfigError(
+                "data.validation: no validation histories (validation is free-running on held-out maneuvers)"
+            )
         check_lengths(train, mc, "data.train")
         check_lengths(val, mc, "data.validation")
         tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition)
         va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition)
         base_names = inp.names(mc["inputs"], mc["with_mach"])
-        input_range = {ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
-                       for j, ch in enumerate(base_names)}
+        input_range = {
+            ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
+            for j, ch in enumerate(base_names)
+        }
         from . import fusion
 
         if secondary is not None and (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"]):
             raise cfgmod.ConfigError(
                 f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}), "
-                f"the primary {mc['inputs']!r} (with_mach {mc['with_mach']}); they must match")
+                f"the primary {mc['inputs']!r} (with_mach {mc['with_mach']}); they must match"
+            )
         if secondary is not None:
             tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low))
             va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low))
@@ -163,18 +178,42 @@ class Trainer:
         self.tr, self.va = tr, va
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
-        envelope = {o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)}
-        net = NARX(len(outputs), len(names), mc["n_lags"], mc["n_centers"], mc["width"], mc["linear"], mc["lead"],
-                   mc["rbf_lags"])
+        envelope = {
+            o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)
+        }
+        net = NARX(
+            len(outputs),
+            len(names),
+            mc["n_lags"],
+            mc["n_centers"],
+            mc["width"],
+            mc["linear"],
+            mc["lead"],
+            mc["rbf_lags"],
+        )
         net.to(device=self.device, dtype=self.dtype)
-        self.rom = ROM(net, u_norm, y_norm, mc["inputs"], outputs, cfg["data"]["dt_s"], self.condition, mc["with_mach"],
-                       secondary, envelope, input_range, cfg)
+        self.rom = ROM(
+            net,
+            u_norm,
+            y_norm,
+            mc["inputs"],
+            outputs,
+            cfg["data"]["dt_s"],
+            self.condition,
+            mc["with_mach"],
+            secondary,
+            envelope,
+            input_range,
+            cfg,
+        )
         self.net = net
         n = mc["n_lags"]
         for s, label in ((tr, "training"), (va, "validation")):
             short = [nm for nm, u in zip(s.names, s.u) if len(u) <= n + 1]
             if short:
-                raise cfgmod.ConfigError(f"{label} history {short[0]!r} is shorter than the lag order n = {n} (+2 samples)")
+                raise cfgmod.ConfigError(
+                    f"{label} history {short[0]!r} is shorter than the lag order n = {n} (+2 samples)"
+                )
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
         # every history starts from steady flow: n copies of its first sample in front teach the map
         # that y[0] is its fixed point at u[0], which is how a free run from rest starts
@@ -267,8 +306,10 @@ class Trainer:
         every = self.cfg["tracking"]["figure_every"]
         if self.run is not None and preds is not None and every and self.step % every == 0:
             self._figure(preds)
-        self.log(f"{tag}: validation score {score:.4g} ({', '.join(f'RMSE {o} {v:.3g}' for o, v in per.items())})"
-                 + (" *" if improved else ""))
+        self.log(
+            f"{tag}: validation score {score:.4g} ({', '.join(f'RMSE {o} {v:.3g}' for o, v in per.items())})"
+            + (" *" if improved else "")
+        )
         return improved
 
     def _figure(self, preds) -> None:
@@ -290,7 +331,9 @@ class Trainer:
     def initialise(self) -> None:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
-        self.net.rbf.initialise(self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"])
+        self.net.rbf.initialise(
+            self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"]
+        )
         phi, yw = self._weighted(self.net.features(x), y)  # (N, F), (N, p)
         gram = phi.T @ phi
         rhs = phi.T @ yw
@@ -310,8 +353,10 @@ class Trainer:
         # the same shrinkage per sample, for losses that are means: lam * mean(diag(Phi^T Phi)) / N
         self.penalty = float(self.ridge * scale / phi.shape[0])
         self.times["init"] = time.perf_counter() - t0
-        self.log(f"init: k-means++ centres ({self.net.n_centers}), ridge {self.ridge:.0e} chosen on validation "
-                 f"({self.times['init']:.2f} s)")
+        self.log(
+            f"init: k-means++ centres ({self.net.n_centers}), ridge {self.ridge:.0e} chosen on validation "
+            f"({self.times['init']:.2f} s)"
+        )
         self._record_validation("init")
         self._histograms()
         self.phase_scores.append({"phase": "init", "best_score": self.best_score})
@@ -363,7 +408,7 @@ class Trainer:
         perm = torch.randperm(len(x), generator=self.gen).to(self.device)
         total, count = 0.0, 0
         for i in range(0, len(x), batch):
-            idx = perm[i: i + batch]
+            idx = perm[i : i + batch]
             opt.zero_grad(set_to_none=True)
             loss = torch.mean((self.net(x[idx]) - y[idx]) ** 2)
             if not torch.isfinite(loss):
@@ -502,7 +547,9 @@ class Trainer:
             if save and self._unsaved is not None:
                 save("last", self._unsaved)
                 st = self._unsaved
-                self.log(f"interrupted: saved last.pt at phase {st['phase']}, epoch {st['epoch']}; continue with --resume")
+                self.log(
+                    f"interrupted: saved last.pt at phase {st['phase']}, epoch {st['epoch']}; continue with --resume"
+                )
             elif self.checkpointed:
                 self.log("interrupted: last.pt holds the last completed epoch; continue with --resume")
             raise
@@ -528,8 +575,9 @@ class Trainer:
             lbfgs = kind == "free" and ph.get("optimizer", "lbfgs") == "lbfgs"
             params = self.net.rbf.parameters() if projection else self.net.parameters()
             if lbfgs:
-                opt = torch.optim.LBFGS(params, lr=1.0, max_iter=int(ph["steps_per_epoch"]), history_size=20,
-                                        line_search_fn="strong_wolfe")
+                opt = torch.optim.LBFGS(
+                    params, lr=1.0, max_iter=int(ph["steps_per_epoch"]), history_size=20, line_search_fn="strong_wolfe"
+                )
             else:
                 opt = torch.optim.Adam(params, lr=float(ph["lr"]))
             if pi == start_phase and opt_state is not None:
@@ -540,7 +588,11 @@ class Trainer:
             epochs = int(ph["epochs"])
             horizons = list(ph.get("horizons", [0]))
             first = start_epoch if pi == start_phase else 0
-            bar = self.run.progress(range(first, epochs), total=epochs - first, desc=f"{kind}") if self.run else range(first, epochs)
+            bar = (
+                self.run.progress(range(first, epochs), total=epochs - first, desc=f"{kind}")
+                if self.run
+                else range(first, epochs)
+            )
             for ep in bar:
                 lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
                 if projection:
@@ -577,15 +629,21 @@ class Trainer:
                         break
             self._refresh_head()
             self.times[f"{kind}_{pi}"] = time.perf_counter() - t0
-            self.phase_scores.append({"phase": f"{kind}_{pi}", "best_score": self.best_score,
-                                      "seconds": self.times[f"{kind}_{pi}"]})
-            self.log(f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}")
+            self.phase_scores.append(
+                {"phase": f"{kind}_{pi}", "best_score": self.best_score, "seconds": self.times[f"{kind}_{pi}"]}
+            )
+            self.log(
+                f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}"
+            )
             bad = 0
 
     # -- resumable state ----------------------------------------------------------------------
     def _state(self, phase: int, epoch: int, opt, bad: int) -> dict:
         return {
-            "phase": phase, "epoch": epoch, "bad": bad, "step": self.step,
+            "phase": phase,
+            "epoch": epoch,
+            "bad": bad,
+            "step": self.step,
             # a copy: Adam and L-BFGS update their buffers in place after this epoch
             "optimizer": copy.deepcopy(opt.state_dict()) if opt is not None else None,
             "generator": self.gen.get_state(),
@@ -618,8 +676,13 @@ class Trainer:
         self.history = {k: [(int(s), float(v)) for s, v in vals] for k, vals in (st.get("history") or {}).items()}
 
 
-def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, quiet: bool | None = None,
-          tensorboard: bool | None = None) -> TrainingResult:
+def train(
+    cfg: dict,
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    quiet: bool | None = None,
+    tensorboard: bool | None = None,
+) -> TrainingResult:
     """Train a ROM from a resolved config; with ``out_dir``, write a run folder.
 
     The run folder holds ``config.yaml`` (resolved), ``train.log``, ``tb/`` (TensorBoard),
@@ -650,8 +713,10 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
         val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation")
         test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test")
         if run:
-            run.log(f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
-                    f"at dt = {dt:g} s ({time.perf_counter() - t0:.1f} s)")
+            run.log(
+                f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
+                f"at dt = {dt:g} s ({time.perf_counter() - t0:.1f} s)"
+            )
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
             check_lengths(hs, cfg["model"], where)
         secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
@@ -683,9 +748,15 @@ def train(cfg: dict, out_dir: str | Path | None = None, resume: bool = False, qu
         if run is not None:
             _summarise(result.rom, test_h or val_h, "test" if test_h else "validation", run, trainer)
             run.hparams(
-                {"inputs": cfg["model"]["inputs"], "n_lags": cfg["model"]["n_lags"], "n_centers": cfg["model"]["n_centers"],
-                 "width": cfg["model"]["width"], "linear": cfg["model"]["linear"], "lead": cfg["model"]["lead"],
-                 "fused": secondary is not None},
+                {
+                    "inputs": cfg["model"]["inputs"],
+                    "n_lags": cfg["model"]["n_lags"],
+                    "n_centers": cfg["model"]["n_centers"],
+                    "width": cfg["model"]["width"],
+                    "linear": cfg["model"]["linear"],
+                    "lead": cfg["model"]["lead"],
+                    "fused": secondary is not None,
+                },
                 {"best_val_score": result.best_score},
             )
         return result
@@ -717,8 +788,11 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
     out = copy.deepcopy(cfg)
     out["model"]["n_lags"] = best
     if run is not None:
-        run.log("lag order: auto picked n = {} (validation score of the initial fit by n: {})".format(
-            best, ", ".join(f"{n}: {v:.4g}" for n, v in scores.items())))
+        run.log(
+            "lag order: auto picked n = {} (validation score of the initial fit by n: {})".format(
+                best, ", ".join(f"{n}: {v:.4g}" for n, v in scores.items())
+            )
+        )
     return out
 
 
@@ -731,12 +805,23 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
     rows = []
     for h, name, p, y, th in zip(hists, seqs.names, preds, seqs.y, seqs.theta):
         period = ev.loop_period(h, rom, len(th))
-        rows += ev.metrics(name, {o: p[:, j] for j, o in enumerate(rom.outputs)},
-                           {o: y[:, j] for j, o in enumerate(rom.outputs)}, rom.envelope,
-                           alpha=th if period else None, period_steps=period, channels=rom.outputs)
+        rows += ev.metrics(
+            name,
+            {o: p[:, j] for j, o in enumerate(rom.outputs)},
+            {o: y[:, j] for j, o in enumerate(rom.outputs)},
+            rom.envelope,
+            alpha=th if period else None,
+            period_steps=period,
+            channels=rom.outputs,
+        )
     table = ev.table(rows)
     table.to_csv(run.path / "summary.csv", index=False)
-    text = (f"free-run errors on the {label} set (from steady flow at the first sample), kept model (best validation score {trainer.best_score:.4g})\n"
-            + ev.format_table(table) + "\n\ntimes (s): " + ", ".join(f"{k} {v:.1f}" for k, v in trainer.times.items()) + "\n")
+    text = (
+        f"free-run errors on the {label} set (from steady flow at the first sample), kept model (best validation score {trainer.best_score:.4g})\n"
+        + ev.format_table(table)
+        + "\n\ntimes (s): "
+        + ", ".join(f"{k} {v:.1f}" for k, v in trainer.times.items())
+        + "\n"
+    )
     (run.path / "summary.txt").write_text(text)
     run.log("summary:\n" + text)

@@ -27,7 +27,9 @@ def rmse(a, b) -> float:
     return float(np.sqrt(np.mean((np.asarray(a, float) - np.asarray(b, float)) ** 2)))
 
 
-def simulate_cycle(model: AeroModel, frame: "mcalister.Frame", n: int = 360, cycles: int = CYCLES, ds: float = DS) -> pd.DataFrame:
+def simulate_cycle(
+    model: AeroModel, frame: mcalister.Frame, n: int = 360, cycles: int = CYCLES, ds: float = DS
+) -> pd.DataFrame:
     """The model's last cycle of the frame's motion, on the phase grid of :func:`mcalister.cycle`.
 
     Returns columns ``wt_deg, alpha_deg, CL, CM, CN`` (+ ``CD`` where the model has drag).
@@ -47,7 +49,7 @@ def simulate_cycle(model: AeroModel, frame: "mcalister.Frame", n: int = 360, cyc
     return pd.DataFrame(out)
 
 
-def rom_cycle(rom, frame: "mcalister.Frame", n: int = 360, cycles: int = CYCLES) -> pd.DataFrame:
+def rom_cycle(rom, frame: mcalister.Frame, n: int = 360, cycles: int = CYCLES) -> pd.DataFrame:
     """A ROM's last cycle of the frame's motion, from the motion alone, on the phase grid of
     :func:`mcalister.cycle`.
 
@@ -67,21 +69,29 @@ def rom_cycle(rom, frame: "mcalister.Frame", n: int = 360, cycles: int = CYCLES)
     return pd.DataFrame(out)
 
 
-def last_cycle(model, frame: "mcalister.Frame") -> pd.DataFrame:
+def last_cycle(model, frame: mcalister.Frame) -> pd.DataFrame:
     """The last cycle of an aerodynamic model (:func:`simulate_cycle`) or a ROM (:func:`rom_cycle`)."""
     return simulate_cycle(model, frame) if isinstance(model, AeroModel) else rom_cycle(model, frame)
 
 
-def compare_frames(model, frames: "list[mcalister.Frame]") -> pd.DataFrame:
+def compare_frames(model, frames: list[mcalister.Frame]) -> pd.DataFrame:
     """Per-frame RMSE of CL and Cm (c/4) over the last cycle, against the measurement: ``model``
     is an aerodynamic model (:class:`AeroModel`) or a trained ROM with outputs CL and Cm."""
     rows = []
     for fr in frames:
         meas = mcalister.cycle(fr)
         sim = last_cycle(model, fr)
-        rows.append({
-            "frame": fr.frame_id, "split": fr.split, "regime": fr.regime, "M": fr.mach, "k": fr.k,
-            "alpha0_deg": fr.alpha0_deg, "alpha1_deg": fr.alpha1_deg,
-            "rmse_CL": rmse(sim["CL"], meas["CL"]), "rmse_Cm": rmse(sim["CM"], meas["CM"]),
-        })
+        rows.append(
+            {
+                "frame": fr.frame_id,
+                "split": fr.split,
+                "regime": fr.regime,
+                "M": fr.mach,
+                "k": fr.k,
+                "alpha0_deg": fr.alpha0_deg,
+                "alpha1_deg": fr.alpha1_deg,
+                "rmse_CL": rmse(sim["CL"], meas["CL"]),
+                "rmse_Cm": rmse(sim["CM"], meas["CM"]),
+            }
+        )
     return pd.DataFrame(rows)

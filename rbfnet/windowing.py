@@ -49,11 +49,11 @@ def regressors(y: torch.Tensor, u: torch.Tensor, n_lags: int, lead: int = 1) -> 
     parts = []
     # y[k - j] for k = n-1 .. T-2 is the slice [n-1-j, T-1-j)
     for j in range(n):
-        parts.append(y[:, n - 1 - j: T - 1 - j])
+        parts.append(y[:, n - 1 - j : T - 1 - j])
     # u[k + lead - j] for j = 0 .. n - 1 + lead
     for j in range(n + lead):
         s = n - 1 + lead - j
-        parts.append(u[:, s: s + T - n])
+        parts.append(u[:, s : s + T - n])
     return torch.cat(parts, dim=-1), y[:, n:]  # (B, T-n, D), (B, T-n, p)
 
 

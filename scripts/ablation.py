@@ -20,8 +20,12 @@ import pandas as pd
 
 from rbfnet import config, training
 
-PAPER = {"plunge_1hz": (0.0027, 0.0045), "ramp_10dps": (0.004, 0.0045),
-         "pitch_0p5hz": (0.0069, 0.0042), "pitch_2p5hz": (0.012, 0.0159)}
+PAPER = {
+    "plunge_1hz": (0.0027, 0.0045),
+    "ramp_10dps": (0.004, 0.0045),
+    "pitch_0p5hz": (0.0069, 0.0042),
+    "pitch_2p5hz": (0.012, 0.0159),
+}
 
 STUDIES = {
     "default": [[]],
@@ -30,8 +34,11 @@ STUDIES = {
     "linear": [["model.linear=false"], ["model.linear=false", "model.n_centers=192"]],
     "rbf_lags": [["model.rbf_lags=2"], ["model.rbf_lags=null"]],
     "inputs": [["model.inputs=paper"]],
-    "phases": [["training.phases.0.epochs=0", "training.phases.1.epochs=0"], ["training.phases.1.epochs=0"],
-               ["training.phases.0.epochs=0"]],
+    "phases": [
+        ["training.phases.0.epochs=0", "training.phases.1.epochs=0"],
+        ["training.phases.1.epochs=0"],
+        ["training.phases.0.epochs=0"],
+    ],
 }
 
 
@@ -42,8 +49,12 @@ def run(cfg_path: str, overrides: list[str]) -> dict:
         res = training.train(cfg, Path(tmp) / "run", quiet=True)
         seconds = time.perf_counter() - t0
         table = pd.read_csv(Path(tmp) / "run" / "summary.csv")
-    row = {"variant": " ".join(overrides) or "(defaults)", "val_score": res.best_score, "train_s": seconds,
-           "n_params": sum(p.numel() for p in res.rom.net.parameters())}
+    row = {
+        "variant": " ".join(overrides) or "(defaults)",
+        "val_score": res.best_score,
+        "train_s": seconds,
+        "n_params": sum(p.numel() for p in res.rom.net.parameters()),
+    }
     for r in table.itertuples():
         row[f"{r.maneuver}/{r.channel}"] = r.rmse
     for ph in res.phase_scores:
@@ -74,8 +85,10 @@ def main(argv=None) -> int:
         print(df[["study", "variant", "n_params", "train_s", "val_score"] + rmse_cols].to_string(index=False))
         names = {c.split("/")[0] for c in rmse_cols}
         if names <= set(PAPER):
-            print("\npaper (Ghoreyshi et al. 2013, Euler ROM): " + ", ".join(
-                f"{m} CN {PAPER[m][0]:g} Cm {PAPER[m][1]:g}" for m in PAPER))
+            print(
+                "\npaper (Ghoreyshi et al. 2013, Euler ROM): "
+                + ", ".join(f"{m} CN {PAPER[m][0]:g} Cm {PAPER[m][1]:g}" for m in PAPER)
+            )
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         df.to_csv(args.out, index=False)

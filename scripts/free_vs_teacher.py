@@ -46,25 +46,38 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         for variant, extra in (("teacher only", off), ("teacher + free", [])):
             score, table, seconds = _train(args.config, args.overrides + [f"seed={seed}"] + extra)
             print(f"seed {seed}, {variant:14s}: validation score {score:.4g} ({seconds:.0f} s)", flush=True)
-            rows.append({"seed": seed, "variant": variant, "maneuver": "(validation score)", "channel": "",
-                         "value": score})
+            rows.append(
+                {"seed": seed, "variant": variant, "maneuver": "(validation score)", "channel": "", "value": score}
+            )
             for r in table.itertuples():
-                rows.append({"seed": seed, "variant": variant, "maneuver": r.maneuver, "channel": r.channel,
-                             "value": r.nrmse_envelope})
+                rows.append(
+                    {
+                        "seed": seed,
+                        "variant": variant,
+                        "maneuver": r.maneuver,
+                        "channel": r.channel,
+                        "value": r.nrmse_envelope,
+                    }
+                )
     df = pd.DataFrame(rows)
     wide = df.pivot_table(index=["maneuver", "channel"], columns=["variant", "seed"], values="value")
     mean = df.groupby(["maneuver", "channel", "variant"])["value"].mean().unstack("variant")
     mean["change"] = mean["teacher + free"] / mean["teacher only"] - 1.0
     tests = mean.drop(index="(validation score)", level=0)
-    lines = [f"free-running fine-tuning vs teacher forcing alone: {args.config}, seeds {args.seeds}",
-             "values: free-run validation score, and test NRMSE (RMSE / training envelope) of each maneuver",
-             "", "per seed:", wide.to_string(float_format=lambda v: f"{v:.4f}"), "",
-             "mean over seeds (change = teacher + free vs teacher only):",
-             mean.assign(change=mean["change"].map(lambda v: f"{v:+.1%}")).to_string(float_format=lambda v: f"{v:.4f}"),
-             "",
-             f"test NRMSE, mean over maneuvers, channels and seeds: teacher only {tests['teacher only'].mean():.4f}, "
-             f"teacher + free {tests['teacher + free'].mean():.4f} ({tests['teacher + free'].mean() / tests['teacher only'].mean() - 1:+.1%}); "
-             f"better on {(tests['change'] < 0).sum()} of {len(tests)} maneuver-channels"]
+    lines = [
+        f"free-running fine-tuning vs teacher forcing alone: {args.config}, seeds {args.seeds}",
+        "values: free-run validation score, and test NRMSE (RMSE / training envelope) of each maneuver",
+        "",
+        "per seed:",
+        wide.to_string(float_format=lambda v: f"{v:.4f}"),
+        "",
+        "mean over seeds (change = teacher + free vs teacher only):",
+        mean.assign(change=mean["change"].map(lambda v: f"{v:+.1%}")).to_string(float_format=lambda v: f"{v:.4f}"),
+        "",
+        f"test NRMSE, mean over maneuvers, channels and seeds: teacher only {tests['teacher only'].mean():.4f}, "
+        f"teacher + free {tests['teacher + free'].mean():.4f} ({tests['teacher + free'].mean() / tests['teacher only'].mean() - 1:+.1%}); "
+        f"better on {(tests['change'] < 0).sum()} of {len(tests)} maneuver-channels",
+    ]
     text = "\n".join(lines)
     print("\n" + text)
     if args.out:

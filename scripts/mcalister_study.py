@@ -61,8 +61,14 @@ def _table(frames, preds: dict[str, dict[str, pd.DataFrame]]) -> pd.DataFrame:
     rows = []
     for fr in frames:
         meas = mcalister.cycle(fr)
-        row = {"frame": fr.frame_id, "regime": fr.regime, "k": fr.k, "alpha0_deg": fr.alpha0_deg, "alpha1_deg": fr.alpha1_deg,
-               "alpha_max_deg": fr.alpha0_deg + fr.alpha1_deg}
+        row = {
+            "frame": fr.frame_id,
+            "regime": fr.regime,
+            "k": fr.k,
+            "alpha0_deg": fr.alpha0_deg,
+            "alpha1_deg": fr.alpha1_deg,
+            "alpha_max_deg": fr.alpha0_deg + fr.alpha1_deg,
+        }
         for label, cyc in preds.items():
             row[f"CL {label}"] = rmse(cyc[fr.frame_id]["CL"], meas["CL"])
             row[f"Cm {label}"] = rmse(cyc[fr.frame_id]["CM"], meas["CM"])
@@ -94,8 +100,16 @@ def sweep(secondary_ckpt: Path) -> pd.DataFrame:
         ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
         tune = [f for f in cal if f.frame_id in ids]
         tab = _table(tune, {"ROM": _cycles(rom, tune)})
-        rows.append({"setting": label, "median CL": tab["CL ROM"].median(), "median Cm": tab["Cm ROM"].median(),
-                     "mean CL": tab["CL ROM"].mean(), "mean Cm": tab["Cm ROM"].mean(), "time_s": time.perf_counter() - t0})
+        rows.append(
+            {
+                "setting": label,
+                "median CL": tab["CL ROM"].median(),
+                "median Cm": tab["Cm ROM"].median(),
+                "mean CL": tab["CL ROM"].mean(),
+                "mean Cm": tab["Cm ROM"].mean(),
+                "time_s": time.perf_counter() - t0,
+            }
+        )
         print(f"  sweep {label:28s} median CL {rows[-1]['median CL']:.4f} Cm {rows[-1]['median Cm']:.4f}", flush=True)
     return pd.DataFrame(rows)
 
@@ -108,8 +122,11 @@ def _loops(frames, preds, meas, path: Path, title: str) -> None:
 
     from rbfnet import atomic
 
-    styles = {"B-L": dict(color="0.5", ls="--", lw=1.0), "ROM (no fusion)": dict(color="tab:blue", lw=1.0),
-              "ROM (fused)": dict(color="tab:red", lw=1.4)}
+    styles = {
+        "B-L": dict(color="0.5", ls="--", lw=1.0),
+        "ROM (no fusion)": dict(color="tab:blue", lw=1.0),
+        "ROM (fused)": dict(color="tab:red", lw=1.4),
+    }
     fig, axes = plt.subplots(len(frames), 2, figsize=(9, 2.1 * len(frames)), squeeze=False)
     for i, fr in enumerate(frames):
         m = meas[fr.frame_id]
@@ -118,9 +135,13 @@ def _loops(frames, preds, meas, path: Path, title: str) -> None:
             ax.plot(np.r_[m["alpha_deg"], m["alpha_deg"][:1]], np.r_[m[ch], m[ch][:1]], "k.", ms=2.0, label="measured")
             for label, cyc in preds.items():
                 c = cyc[fr.frame_id]
-                ax.plot(np.r_[c["alpha_deg"], c["alpha_deg"][:1]], np.r_[c[ch], c[ch][:1]], label=label, **styles[label])
+                ax.plot(
+                    np.r_[c["alpha_deg"], c["alpha_deg"][:1]], np.r_[c[ch], c[ch][:1]], label=label, **styles[label]
+                )
             ax.set_ylabel(ch if ch == "CL" else "Cm (c/4)")
-            ax.set_title(f"{fr.frame_id}: {fr.alpha0_deg:g} + {fr.alpha1_deg:g} sin wt, k = {fr.k:g} ({fr.regime})", fontsize=8)
+            ax.set_title(
+                f"{fr.frame_id}: {fr.alpha0_deg:g} + {fr.alpha1_deg:g} sin wt, k = {fr.k:g} ({fr.regime})", fontsize=8
+            )
             ax.tick_params(labelsize=7)
         if i == len(frames) - 1:
             axes[i, 0].set_xlabel("alpha (deg)")
@@ -142,12 +163,19 @@ def _md(df: pd.DataFrame, floatfmt: str = "%.4f") -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--out", default=str(ROOT / "runs" / "mcalister_study"), help="run folders of the two ROMs")
     ap.add_argument("--report", default=str(ROOT / "reports" / "mcalister.md"))
     ap.add_argument("--sweep", action="store_true", help="also compare settings on the held-out calibration frames")
-    ap.add_argument("--seeds", type=int, default=3, help="seeds of the fused ROM (k-means++ and batching); the report's "
-                    "tables are seed 0 (the config's), the others show the spread")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=3,
+        help="seeds of the fused ROM (k-means++ and batching); the report's "
+        "tables are seed 0 (the config's), the others show the spread",
+    )
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore", message=".*outside the training range.*")
     out, report = Path(args.out), Path(args.report)
@@ -180,26 +208,51 @@ def main(argv=None) -> int:
     def med(df):
         return {f"{ch} {lab}": df[f"{ch} {lab}"].median() for ch in ("CL", "Cm") for lab in LABELS}
 
-    summary = pd.DataFrame([{"frames": f"all ({len(tab)})", **med(tab)}]
-                           + [{"frames": f"{reg} ({int((tab.regime == reg).sum())})", **med(tab[tab.regime == reg])}
-                              for reg in ("attached", "light stall", "deep stall") if (tab.regime == reg).any()])
+    summary = pd.DataFrame(
+        [{"frames": f"all ({len(tab)})", **med(tab)}]
+        + [
+            {"frames": f"{reg} ({int((tab.regime == reg).sum())})", **med(tab[tab.regime == reg])}
+            for reg in ("attached", "light stall", "deep stall")
+            if (tab.regime == reg).any()
+        ]
+    )
     bands = [(0.0, 0.03, "k <= 0.025"), (0.03, 0.12, "0.05 <= k <= 0.1"), (0.12, 1.0, "k >= 0.145")]
-    by_k = pd.DataFrame([{"frames": f"{name} ({int(((tab.k > lo) & (tab.k <= hi)).sum())})",
-                          **med(tab[(tab.k > lo) & (tab.k <= hi)])} for lo, hi, name in bands])
+    by_k = pd.DataFrame(
+        [
+            {
+                "frames": f"{name} ({int(((tab.k > lo) & (tab.k <= hi)).sum())})",
+                **med(tab[(tab.k > lo) & (tab.k <= hi)]),
+            }
+            for lo, hi, name in bands
+        ]
+    )
     m_f = {ch: tab[f"{ch} ROM (fused)"].median() for ch in ("CL", "Cm")}
     m_bl = {ch: tab[f"{ch} B-L"].median() for ch in ("CL", "Cm")}
     m_d = {ch: tab[f"{ch} ROM (no fusion)"].median() for ch in ("CL", "Cm")}
     wins = {ch: int((tab[f"{ch} ROM (fused)"] < tab[f"{ch} B-L"]).sum()) for ch in ("CL", "Cm")}
 
-    seed_rows = [{"seed": 0, "median CL": m_f["CL"], "median Cm": m_f["Cm"],
-                  "frames closer than B-L (CL)": wins["CL"], "frames closer than B-L (Cm)": wins["Cm"]}]
+    seed_rows = [
+        {
+            "seed": 0,
+            "median CL": m_f["CL"],
+            "median Cm": m_f["Cm"],
+            "frames closer than B-L (CL)": wins["CL"],
+            "frames closer than B-L (Cm)": wins["Cm"],
+        }
+    ]
     for seed in range(1, args.seeds):
         print(f"training the fused ROM with seed {seed} ...", flush=True)
         rom_s, _, _ = _train([f"seed={seed}", f"fusion.secondary={out / 'fused' / 'secondary' / 'best.pt'}"], None)
         t_s = _table(val, {"s": _cycles(rom_s, val)})
-        seed_rows.append({"seed": seed, "median CL": t_s["CL s"].median(), "median Cm": t_s["Cm s"].median(),
-                          "frames closer than B-L (CL)": int((t_s["CL s"] < tab["CL B-L"]).sum()),
-                          "frames closer than B-L (Cm)": int((t_s["Cm s"] < tab["Cm B-L"]).sum())})
+        seed_rows.append(
+            {
+                "seed": seed,
+                "median CL": t_s["CL s"].median(),
+                "median Cm": t_s["Cm s"].median(),
+                "frames closer than B-L (CL)": int((t_s["CL s"] < tab["CL B-L"]).sum()),
+                "frames closer than B-L (Cm)": int((t_s["Cm s"] < tab["Cm B-L"]).sum()),
+            }
+        )
     seeds = pd.DataFrame(seed_rows)
 
     sw = sweep(out / "fused" / "secondary" / "best.pt") if args.sweep else None
@@ -209,15 +262,31 @@ def main(argv=None) -> int:
     figs = []
     for i in range(0, len(order), 7):
         name = f"loops_{i // 7 + 1}.png"
-        _loops(order[i:i + 7], preds, meas, figdir / name, f"McAlister validation frames {i + 1}-{min(i + 7, len(order))} (held out)")
+        _loops(
+            order[i : i + 7],
+            preds,
+            meas,
+            figdir / name,
+            f"McAlister validation frames {i + 1}-{min(i + 7, len(order))} (held out)",
+        )
         figs.append(name)
 
     worst = tab.sort_values("CL ROM (fused)", ascending=False).head(5)
     # the stall events: peak lift (the dynamic-stall vortex) and the moment break, measured - fused
-    peaks = pd.DataFrame([{"frame": fr.frame_id, "regime": fr.regime, "k": fr.k,
-                           "CL max measured": meas[fr.frame_id]["CL"].max(), "CL max fused": preds["ROM (fused)"][fr.frame_id]["CL"].max(),
-                           "Cm min measured": meas[fr.frame_id]["CM"].min(), "Cm min fused": preds["ROM (fused)"][fr.frame_id]["CM"].min()}
-                          for fr in val])
+    peaks = pd.DataFrame(
+        [
+            {
+                "frame": fr.frame_id,
+                "regime": fr.regime,
+                "k": fr.k,
+                "CL max measured": meas[fr.frame_id]["CL"].max(),
+                "CL max fused": preds["ROM (fused)"][fr.frame_id]["CL"].max(),
+                "Cm min measured": meas[fr.frame_id]["CM"].min(),
+                "Cm min fused": preds["ROM (fused)"][fr.frame_id]["CM"].min(),
+            }
+            for fr in val
+        ]
+    )
     deep = peaks[peaks.regime == "deep stall"]
     under_cl = float((deep["CL max measured"] - deep["CL max fused"]).median())
     hi_k = tab[tab.k > 0.12]
@@ -230,12 +299,14 @@ def main(argv=None) -> int:
     for ch in ("CL", "Cm"):
         ok_t = m_f[ch] <= TARGET[ch]
         ok_b = m_f[ch] < m_bl[ch]
-        verdict.append(f"- **{ch}**: fused median {m_f[ch]:.4f} (target <= {TARGET[ch]}: {'met' if ok_t else 'NOT met'}); "
-                       f"B-L {m_bl[ch]:.4f} ({'beaten' if ok_b else 'NOT beaten'}); unfused ROM {m_d[ch]:.4f}; "
-                       f"the fused ROM is closer than B-L on {wins[ch]} of {len(tab)} frames.")
+        verdict.append(
+            f"- **{ch}**: fused median {m_f[ch]:.4f} (target <= {TARGET[ch]}: {'met' if ok_t else 'NOT met'}); "
+            f"B-L {m_bl[ch]:.4f} ({'beaten' if ok_b else 'NOT beaten'}); unfused ROM {m_d[ch]:.4f}; "
+            f"the fused ROM is closer than B-L on {wins[ch]} of {len(tab)} frames."
+        )
     text = f"""# McAlister (1982) NACA 0012 dynamic stall: a fused ROM on real measurements
 
-Generated by `python scripts/mcalister_study.py{' --sweep' if args.sweep else ''}` in {time.perf_counter() - t_all:.0f} s (2 CPU cores).
+Generated by `python scripts/mcalister_study.py{" --sweep" if args.sweep else ""}` in {time.perf_counter() - t_all:.0f} s (2 CPU cores).
 Every number below is computed by that run. Data: 66 digitized frames at M ~ 0.3 (McAlister, Pucci,
 McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.md`), split by
 `SPLIT.csv` into 45 calibration and 21 validation frames.
@@ -261,7 +332,7 @@ Median RMSE over the validation frames (CL, Cm about c/4):
 
 {_md(summary)}
 
-Seeds of the fused ROM (same data and config; seed 0 is the one above; B-L medians CL {m_bl['CL']:.4f}, Cm {m_bl['Cm']:.4f}):
+Seeds of the fused ROM (same data and config; seed 0 is the one above; B-L medians CL {m_bl["CL"]:.4f}, Cm {m_bl["Cm"]:.4f}):
 
 {_md(seeds)}
 
@@ -269,41 +340,41 @@ By reduced frequency:
 
 {_md(by_k)}
 
-The `indicial` level alone (no stall) has median RMSE CL {tab_ind['CL indicial'].median():.4f}, Cm {tab_ind['Cm indicial'].median():.4f}.
+The `indicial` level alone (no stall) has median RMSE CL {tab_ind["CL indicial"].median():.4f}, Cm {tab_ind["Cm indicial"].median():.4f}.
 
 ## Where the ROM fails
 The five frames with the largest fused CL error:
 
-{_md(worst[['frame', 'regime', 'k', 'alpha0_deg', 'alpha1_deg', 'CL B-L', 'CL ROM (fused)', 'Cm B-L', 'Cm ROM (fused)']])}
+{_md(worst[["frame", "regime", "k", "alpha0_deg", "alpha1_deg", "CL B-L", "CL ROM (fused)", "Cm B-L", "Cm ROM (fused)"]])}
 
 Why, as measured here:
-- **High k.** The {len(hi_k)} frames at k >= 0.145 have median fused CL error {hi_k['CL ROM (fused)'].median():.4f}
-  against {lo_k['CL ROM (fused)'].median():.4f} for the {len(lo_k)} slower ones; B-L's error grows the same way
-  ({lo_k['CL B-L'].median():.4f} to {hi_k['CL B-L'].median():.4f}), so these loops are harder, not only for the ROM.
+- **High k.** The {len(hi_k)} frames at k >= 0.145 have median fused CL error {hi_k["CL ROM (fused)"].median():.4f}
+  against {lo_k["CL ROM (fused)"].median():.4f} for the {len(lo_k)} slower ones; B-L's error grows the same way
+  ({lo_k["CL B-L"].median():.4f} to {hi_k["CL B-L"].median():.4f}), so these loops are harder, not only for the ROM.
   At k = 0.2 a cycle is 23 steps of 4 ms and the stall events (vortex lift, moment break) last a
   few steps; {n_fast_train} of the {n_train} training frames are at k >= 0.145.
 - **Deep stall.** On the {len(deep)} deep-stall frames the ROM's peak CL falls short of the measured
   one by a median of {under_cl:.3f}: the leading-edge vortex's lift overshoot is a short, sharp
   event that the ROM smooths over (see the loops). The moment minimum (the moment stall) is
-  {deep['Cm min fused'].median():.3f} for the ROM against {deep['Cm min measured'].median():.3f} measured (medians):
-  {'too deep' if deep['Cm min fused'].median() < deep['Cm min measured'].median() else 'too shallow'}, and it comes as a broader dip. The fused ROM is still closer than B-L there
-  (median CL {tab[tab.regime == 'deep stall']['CL ROM (fused)'].median():.4f} against {tab[tab.regime == 'deep stall']['CL B-L'].median():.4f}).
+  {deep["Cm min fused"].median():.3f} for the ROM against {deep["Cm min measured"].median():.3f} measured (medians):
+  {"too deep" if deep["Cm min fused"].median() < deep["Cm min measured"].median() else "too shallow"}, and it comes as a broader dip. The fused ROM is still closer than B-L there
+  (median CL {tab[tab.regime == "deep stall"]["CL ROM (fused)"].median():.4f} against {tab[tab.regime == "deep stall"]["CL B-L"].median():.4f}).
 - **Secondary vs none.** The cheap level carries the attached-flow lag and rate response, so
   that the primary only has to learn the separation: without it the same ROM's median CL error
-  is {m_d['CL']:.4f} instead of {m_f['CL']:.4f}.
+  is {m_d["CL"]:.4f} instead of {m_f["CL"]:.4f}.
 
 ## Per frame
-{_md(tab.drop(columns=['alpha_max_deg']))}
+{_md(tab.drop(columns=["alpha_max_deg"]))}
 
 ## Loops
 Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted by maximum angle.
 
-{chr(10).join(f'![loops]({figdir.name}/{n})' for n in figs)}
+{chr(10).join(f"![loops]({figdir.name}/{n})" for n in figs)}
 
 ## Times
 - Training (2 cores): fused {t_fused:.0f} s (secondary included), unfused {t_direct:.0f} s.
-- Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times['ROM (fused)']:.2f} s,
-  unfused {times['ROM (no fusion)']:.2f} s, B-L {times['B-L']:.2f} s (at its own step ds = 0.02).
+- Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times["ROM (fused)"]:.2f} s,
+  unfused {times["ROM (no fusion)"]:.2f} s, B-L {times["B-L"]:.2f} s (at its own step ds = 0.02).
 """
     if sw is not None:
         text += f"""
@@ -311,7 +382,7 @@ Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted 
 Initial ridge fit only, seed 0; median and mean over the {n_sel} held-out calibration frames
 (the validation frames play no part in choosing).
 
-{_md(sw, '%.4f')}
+{_md(sw, "%.4f")}
 """
     from rbfnet import atomic
 

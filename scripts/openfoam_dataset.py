@@ -53,10 +53,18 @@ DT_S = 5.0e-4  # the files' sampling step (0.051 c/V); the CFD step is 0.04 c/V,
 #: fidelity -> (level, maneuver files, mesh, settings): the levels' own defaults, chosen in
 #: reports/openfoam.md sections 1 and 3 (the Euler level's mesh is the coarse 140 x 64 one)
 SETS = {
-    "euler": ("openfoam-euler", ("openfoam_chirps.yaml", "openfoam_tests.yaml"), of.OpenFOAMEuler.default_grid,
-              of.Settings()),
-    "rans": ("openfoam-rans", ("openfoam_chirps.yaml", "openfoam_rans_short.yaml", "openfoam_tests.yaml"),
-             of.OpenFOAMRANS.default_grid, of.Settings()),
+    "euler": (
+        "openfoam-euler",
+        ("openfoam_chirps.yaml", "openfoam_tests.yaml"),
+        of.OpenFOAMEuler.default_grid,
+        of.Settings(),
+    ),
+    "rans": (
+        "openfoam-rans",
+        ("openfoam_chirps.yaml", "openfoam_rans_short.yaml", "openfoam_tests.yaml"),
+        of.OpenFOAMRANS.default_grid,
+        of.Settings(),
+    ),
 }
 
 
@@ -82,8 +90,11 @@ def estimate_cpu_s(fid: str, motion: mv.Motion) -> float:
 
 def foam_version() -> str:
     """``OpenFOAM <version>`` of the installation the cases run with."""
-    out = subprocess.run(["bash", "-c", f'source "{of.bashrc()}" > /dev/null 2>&1; echo "$WM_PROJECT_VERSION"'],
-                         capture_output=True, text=True).stdout.strip()
+    out = subprocess.run(
+        ["bash", "-c", f'source "{of.bashrc()}" > /dev/null 2>&1; echo "$WM_PROJECT_VERSION"'],
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     return f"OpenFOAM {out or '(unknown version)'} ({of.bashrc()})"
 
 
@@ -93,18 +104,25 @@ def write_manifest(out: Path) -> Path:
     from rbfnet.atomic import write_text
     from rbfnet.data.history import read_dataset
 
-    lines = ["# Real-CFD dataset: OpenFOAM Euler and RANS time histories of a NACA 0012", "",
-             "Written by `python scripts/openfoam_dataset.py` (this file too). M = 0.3, c = 1 m, V = 102.09 m/s, "
-             "Re = 6e6, pitch about c/4, incompressible `pimpleFoam` on a moving 2-D O-grid, loads scaled by "
-             "Prandtl-Glauert (1/beta = 1.048). Each run holds the initial pose for 10 c/V, then moves; the file "
-             "starts with one rest sample at t = -dt (an impulsive start). The CFD step is 0.04 c/V; the files are "
-             f"sampled every {DT_S:g} s. Validation of the levels: `reports/openfoam.md`.", "",
-             "- `euler/`: `openfoam-euler`, slip wall moving with the mesh, no turbulence model, 140 x 64 O-grid.",
-             "- `rans/`: `openfoam-rans`, Spalart-Allmaras with Spalding's wall function, 200 x 90 O-grid "
-             "(first cell 2e-4 c, y+ about 30).", "",
-             "Every file's header holds the maneuver spec, the solver version, mesh and settings (JSON), the case's "
-             "hash folder and `cpu_s`, the CPU seconds of the run measured with wait4 (spin-up included).", "",
-             "| folder | file | maneuver | CPU s |", "|---|---|---|---|"]
+    lines = [
+        "# Real-CFD dataset: OpenFOAM Euler and RANS time histories of a NACA 0012",
+        "",
+        "Written by `python scripts/openfoam_dataset.py` (this file too). M = 0.3, c = 1 m, V = 102.09 m/s, "
+        "Re = 6e6, pitch about c/4, incompressible `pimpleFoam` on a moving 2-D O-grid, loads scaled by "
+        "Prandtl-Glauert (1/beta = 1.048). Each run holds the initial pose for 10 c/V, then moves; the file "
+        "starts with one rest sample at t = -dt (an impulsive start). The CFD step is 0.04 c/V; the files are "
+        f"sampled every {DT_S:g} s. Validation of the levels: `reports/openfoam.md`.",
+        "",
+        "- `euler/`: `openfoam-euler`, slip wall moving with the mesh, no turbulence model, 140 x 64 O-grid.",
+        "- `rans/`: `openfoam-rans`, Spalart-Allmaras with Spalding's wall function, 200 x 90 O-grid "
+        "(first cell 2e-4 c, y+ about 30).",
+        "",
+        "Every file's header holds the maneuver spec, the solver version, mesh and settings (JSON), the case's "
+        "hash folder and `cpu_s`, the CPU seconds of the run measured with wait4 (spin-up included).",
+        "",
+        "| folder | file | maneuver | CPU s |",
+        "|---|---|---|---|",
+    ]
     total = 0.0
     for fid in SETS:
         if not (out / fid).is_dir():
@@ -112,7 +130,10 @@ def write_manifest(out: Path) -> Path:
         for h in read_dataset(out / fid):
             total += float(h.meta["cpu_s"])
             lines.append(f"| {fid} | `{h.name}.csv` | `{h.meta.get('maneuver', '')}` | {float(h.meta['cpu_s']):.0f} |")
-    lines += ["", f"Total: {total / 3600:.2f} CPU-hours ({platform.machine()}, one core per case, two cases side by side)."]
+    lines += [
+        "",
+        f"Total: {total / 3600:.2f} CPU-hours ({platform.machine()}, one core per case, two cases side by side).",
+    ]
     path = out / "README.md"
     write_text(path, "\n".join(lines) + "\n")
     return path
@@ -120,7 +141,9 @@ def write_manifest(out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(ROOT / "data" / "openfoam"), help="dataset folder (one sub-folder per fidelity)")
+    ap.add_argument(
+        "--out", default=str(ROOT / "data" / "openfoam"), help="dataset folder (one sub-folder per fidelity)"
+    )
     ap.add_argument("--cache", default=None, help="case folders (default: $RBFNET_CACHE or ~/.cache/rbfnet)")
     ap.add_argument("--jobs", type=int, default=2, help="cases side by side (one per core)")
     ap.add_argument("--only", action="append", choices=sorted(SETS), help="one fidelity (repeatable)")
@@ -134,14 +157,21 @@ def main(argv: list[str] | None = None) -> int:
     total = sum(estimate_cpu_s(f, m) for f, _, m in todo)
     for fid, f, m in todo:
         print(f"{fid:5s} {m.name:18s} {f:26s} {len(m):5d} samples  ~{estimate_cpu_s(fid, m) / 60:5.1f} CPU-min")
-    print(f"{len(todo)} cases, about {total / 3600:.1f} CPU-hours ({total / 3600 / max(1, args.jobs):.1f} h on "
-          f"{args.jobs} cores)", flush=True)
+    print(
+        f"{len(todo)} cases, about {total / 3600:.1f} CPU-hours ({total / 3600 / max(1, args.jobs):.1f} h on "
+        f"{args.jobs} cores)",
+        flush=True,
+    )
     if args.list:
         return 0
     of.bashrc()
-    command = "python " + " ".join(shlex.quote(a) for a in [str(Path(sys.argv[0]).relative_to(ROOT)
-                                                             if Path(sys.argv[0]).is_absolute() else sys.argv[0]),
-                                                            *(argv if argv is not None else sys.argv[1:])])
+    command = "python " + " ".join(
+        shlex.quote(a)
+        for a in [
+            str(Path(sys.argv[0]).relative_to(ROOT) if Path(sys.argv[0]).is_absolute() else sys.argv[0]),
+            *(argv if argv is not None else sys.argv[1:]),
+        ]
+    )
     version = foam_version()
     lock = threading.Lock()
 
@@ -152,12 +182,22 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         loads = level.simulate([m], CONDITION, start="impulsive")
         (folder,) = level.cpu_s  # one case per level object
-        meta = {"fidelity": level.fidelity, "model": level.name, "relative_cost": level.relative_cost,
-                "start": "impulsive", "source": f"rbfnet {__version__} scripts/openfoam_dataset.py",
-                "command": command, "maneuvers_file": f"configs/maneuvers/{f}", "solver": version,
-                "mesh": json.dumps(grid.key()), "settings": json.dumps(asdict(settings)), "case": folder, "cpu_s": round(level.cpu_s[folder], 1),
-                "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-                "written": datetime.date.today().isoformat()}
+        meta = {
+            "fidelity": level.fidelity,
+            "model": level.name,
+            "relative_cost": level.relative_cost,
+            "start": "impulsive",
+            "source": f"rbfnet {__version__} scripts/openfoam_dataset.py",
+            "command": command,
+            "maneuvers_file": f"configs/maneuvers/{f}",
+            "solver": version,
+            "mesh": json.dumps(grid.key()),
+            "settings": json.dumps(asdict(settings)),
+            "case": folder,
+            "cpu_s": round(level.cpu_s[folder], 1),
+            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+            "written": datetime.date.today().isoformat(),
+        }
         hist = history.from_simulation(m.with_rest(), loads.item(0), CONDITION, meta)
         with lock:
             path = history.write(Path(args.out) / fid / f"{m.name}.csv", hist)
@@ -168,8 +208,11 @@ def main(argv: list[str] | None = None) -> int:
         futures = [pool.submit(one, c) for c in todo]
         for fut in as_completed(futures):
             (fid, _, m), path, cpu, wall = fut.result()
-            print(f"[{time.perf_counter() - t0:6.0f} s] {fid} {m.name}: {cpu:.0f} CPU-s ({wall:.0f} s here) -> "
-                  f"{path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}", flush=True)
+            print(
+                f"[{time.perf_counter() - t0:6.0f} s] {fid} {m.name}: {cpu:.0f} CPU-s ({wall:.0f} s here) -> "
+                f"{path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}",
+                flush=True,
+            )
     print(f"wrote {write_manifest(Path(args.out))}")
     return 0
 

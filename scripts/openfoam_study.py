@@ -37,12 +37,17 @@ from rbfnet.conditions import Condition
 from rbfnet.data.tmr import MEASUREMENTS, read_zones
 
 ROOT = Path(__file__).resolve().parents[1]
-MESHES = {"coarse 140 x 64": OGrid(n_around=140, n_radial=64), "default 200 x 90": OGrid(),
-          "fine 280 x 126": OGrid(n_around=280, n_radial=126, first_cell=1.4e-4)}
+MESHES = {
+    "coarse 140 x 64": OGrid(n_around=140, n_radial=64),
+    "default 200 x 90": OGrid(),
+    "fine 280 x 126": OGrid(n_around=280, n_radial=126, first_cell=1.4e-4),
+}
 ITERATIONS = {"rans": 1000, "euler": 1500}
 #: each level's own mesh (``default_grid``): the inviscid one needs no boundary-layer resolution
-LEVEL_MESH = {fid: next(k for k, g in MESHES.items() if g == lvl.default_grid)
-              for fid, lvl in (("rans", of.OpenFOAMRANS), ("euler", of.OpenFOAMEuler))}
+LEVEL_MESH = {
+    fid: next(k for k, g in MESHES.items() if g == lvl.default_grid)
+    for fid, lvl in (("rans", of.OpenFOAMRANS), ("euler", of.OpenFOAMEuler))
+}
 
 
 def _ladson() -> dict[str, np.ndarray]:
@@ -56,58 +61,77 @@ def _cfl3d() -> np.ndarray:
 
 
 def study_mesh(lines: list[str], cond: Condition, args) -> None:
-    lines += ["## 1. Mesh convergence (steady, alpha = 5 deg)", "",
-              f"M = {cond.mach}, Re = 6e6, simpleFoam; loads averaged over the last fifth of the iterations, converged "
-              "when CL stays within 0.1 % there (or SIMPLE's residual control stops the run). Max non-orthogonality "
-              "from the mesh generator.", "",
-              "| mesh | cells | max non-orth. deg | fidelity | CL | CD | Cm c/4 | iterations | CPU s |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "## 1. Mesh convergence (steady, alpha = 5 deg)",
+        "",
+        f"M = {cond.mach}, Re = 6e6, simpleFoam; loads averaged over the last fifth of the iterations, converged "
+        "when CL stays within 0.1 % there (or SIMPLE's residual control stops the run). Max non-orthogonality "
+        "from the mesh generator.",
+        "",
+        "| mesh | cells | max non-orth. deg | fidelity | CL | CD | Cm c/4 | iterations | CPU s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     res = {}
     for label, grid in MESHES.items():
         q = quality(polymesh(grid), grid.cells)
         for fid in ("rans", "euler"):
             (r,) = of.polar([5.0], fid, cond, grid, of.Settings(), args.cache, 1, ITERATIONS[fid])
             res[(label, fid)] = r
-            lines.append(f"| {label} | {grid.cells} | {q['max_non_orthogonality_deg']:.1f} | {fid} | {r['CL']:.4f} | "
-                         f"{r['CD']:.5f} | {r['Cm']:.4f} | {r['iterations']}{'' if r['converged'] else ' (not converged)'} "
-                         f"| {r['cpu_s']:.0f} |")
+            lines.append(
+                f"| {label} | {grid.cells} | {q['max_non_orthogonality_deg']:.1f} | {fid} | {r['CL']:.4f} | "
+                f"{r['CD']:.5f} | {r['Cm']:.4f} | {r['iterations']}{'' if r['converged'] else ' (not converged)'} "
+                f"| {r['cpu_s']:.0f} |"
+            )
             print(label, fid, f"CL {r['CL']:.4f}", flush=True)
     keys = list(MESHES)
     for fid in ("rans", "euler"):
         d_def = abs(res[(keys[1], fid)]["CL"] - res[(keys[2], fid)]["CL"]) / abs(res[(keys[2], fid)]["CL"])
         d_coarse = abs(res[(keys[0], fid)]["CL"] - res[(keys[2], fid)]["CL"]) / abs(res[(keys[2], fid)]["CL"])
         lines.append("")
-        lines.append(f"{fid}: CL of the default mesh differs from the fine one by {100 * d_def:.2f} % (coarse: "
-                     f"{100 * d_coarse:.2f} %).")
+        lines.append(
+            f"{fid}: CL of the default mesh differs from the fine one by {100 * d_def:.2f} % (coarse: "
+            f"{100 * d_coarse:.2f} %)."
+        )
     lines.append("")
 
 
 def study_polar(lines: list[str], cond: Condition, args) -> dict[str, float]:
     alphas = np.arange(-10, 17, 2 if not args.quick else 6)
-    rows = {fid: of.polar(alphas, fid, cond, OGrid(), of.Settings(), args.cache, args.jobs, ITERATIONS[fid])
-            for fid in ("rans", "euler")}
+    rows = {
+        fid: of.polar(alphas, fid, cond, OGrid(), of.Settings(), args.cache, args.jobs, ITERATIONS[fid])
+        for fid in ("rans", "euler")
+    }
     lad = _ladson()
     cfl = _cfl3d()
-    beta = math.sqrt(1 - cond.mach ** 2)
-    lines += ["## 2. Steady polars (M = 0.15, Re = 6e6)", "",
-              "RANS against Ladson (1988; the three grit zones interpolated at each angle, mean and spread) and "
-              "CFL3D's SA solution on a 897 x 257 grid (NASA TMR, at 0, 10, 15 deg); Euler against thin-airfoil "
-              f"theory 2 pi alpha / beta (beta = {beta:.4f}). Loads are Prandtl-Glauert scaled, as the levels do.", "",
-              "| alpha deg | RANS CL | Ladson CL | RANS CD | Ladson CD | RANS Cm | Euler CL | thin-airfoil CL | Euler Cm |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    beta = math.sqrt(1 - cond.mach**2)
+    lines += [
+        "## 2. Steady polars (M = 0.15, Re = 6e6)",
+        "",
+        "RANS against Ladson (1988; the three grit zones interpolated at each angle, mean and spread) and "
+        "CFL3D's SA solution on a 897 x 257 grid (NASA TMR, at 0, 10, 15 deg); Euler against thin-airfoil "
+        f"theory 2 pi alpha / beta (beta = {beta:.4f}). Loads are Prandtl-Glauert scaled, as the levels do.",
+        "",
+        "| alpha deg | RANS CL | Ladson CL | RANS CD | Ladson CD | RANS Cm | Euler CL | thin-airfoil CL | Euler Cm |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     errs_cl, errs_cd = [], []
     for i, a in enumerate(alphas):
         r, e = rows["rans"][i], rows["euler"][i]
         lcl = [np.interp(a, z[:, 0], z[:, 1], left=np.nan, right=np.nan) for z in lad.values()]
         lcd = [np.interp(a, z[:, 0], z[:, 2], left=np.nan, right=np.nan) for z in lad.values()]
-        lcl, lcd = np.nanmean(lcl) if np.isfinite(lcl).any() else np.nan, np.nanmean(lcd) if np.isfinite(lcd).any() else np.nan
+        lcl, lcd = (
+            np.nanmean(lcl) if np.isfinite(lcl).any() else np.nan,
+            np.nanmean(lcd) if np.isfinite(lcd).any() else np.nan,
+        )
         thin = 2 * math.pi * math.radians(a) / beta
         if np.isfinite(lcl):
             errs_cl.append(r["CL"] - lcl)
             errs_cd.append(r["CD"] - lcd)
         flag = lambda x: "" if x["converged"] else "*"  # noqa: E731
-        lines.append(f"| {a:g} | {r['CL']:.4f}{flag(r)} | {lcl:.4f} | {r['CD']:.5f} | {lcd:.5f} | {r['Cm']:.4f} | "
-                     f"{e['CL']:.4f}{flag(e)} | {thin:.4f} | {e['Cm']:.4f} |")
+        lines.append(
+            f"| {a:g} | {r['CL']:.4f}{flag(r)} | {lcl:.4f} | {r['CD']:.5f} | {lcd:.5f} | {r['Cm']:.4f} | "
+            f"{e['CL']:.4f}{flag(e)} | {thin:.4f} | {e['Cm']:.4f} |"
+        )
     errs_cl, errs_cd = np.array(errs_cl), np.array(errs_cd)
     small = np.abs(alphas) <= 4
     a_rad = np.radians(alphas[small])
@@ -120,18 +144,23 @@ def study_polar(lines: list[str], cond: Condition, args) -> dict[str, float]:
     bad = [f"{a:g}" for a, e in zip(alphas, rows["euler"]) if not e["converged"]]
     lines += ["", "`*`: not converged in the iteration budget (CL moving by more than 0.1 % over the last fifth).", ""]
     if bad:
-        lines += [f"The inviscid level finds no steady solution at {', '.join(bad)} deg on this mesh: SIMPLE does not "
-                  "settle (most likely numerical separation at the leading-edge suction peak; not investigated). "
-                  "Those rows are not data; use the Euler level in attached flow.", ""]
+        lines += [
+            f"The inviscid level finds no steady solution at {', '.join(bad)} deg on this mesh: SIMPLE does not "
+            "settle (most likely numerical separation at the leading-edge suction peak; not investigated). "
+            "Those rows are not data; use the Euler level in attached flow.",
+            "",
+        ]
     lines += [
-              f"- RANS against Ladson over {len(errs_cl)} angles inside its range: CL mean difference "
-              f"{errs_cl.mean():+.4f} (RMS {np.sqrt(np.mean(errs_cl ** 2)):.4f}), CD mean difference {errs_cd.mean():+.5f}.",
-              f"- Against CFL3D SA: {'; '.join(cfl_lines) or 'no common angle'}.",
-              f"- Lift slope over |alpha| <= 4 deg: RANS {slope['rans']:.3f} /rad, Euler {slope['euler']:.3f} /rad; "
-              f"thin airfoil / beta {2 * math.pi / beta:.3f} /rad (thickness raises the inviscid slope by about "
-              "(1 + 0.8 t/c): 6.9 /rad).",
-              f"- CPU per case: RANS median {np.median([r['cpu_s'] for r in rows['rans']]):.0f} s, Euler "
-              f"{np.median([r['cpu_s'] for r in rows['euler']]):.0f} s.", ""]
+        f"- RANS against Ladson over {len(errs_cl)} angles inside its range: CL mean difference "
+        f"{errs_cl.mean():+.4f} (RMS {np.sqrt(np.mean(errs_cl**2)):.4f}), CD mean difference {errs_cd.mean():+.5f}.",
+        f"- Against CFL3D SA: {'; '.join(cfl_lines) or 'no common angle'}.",
+        f"- Lift slope over |alpha| <= 4 deg: RANS {slope['rans']:.3f} /rad, Euler {slope['euler']:.3f} /rad; "
+        f"thin airfoil / beta {2 * math.pi / beta:.3f} /rad (thickness raises the inviscid slope by about "
+        "(1 + 0.8 t/c): 6.9 /rad).",
+        f"- CPU per case: RANS median {np.median([r['cpu_s'] for r in rows['rans']]):.0f} s, Euler "
+        f"{np.median([r['cpu_s'] for r in rows['euler']]):.0f} s.",
+        "",
+    ]
     # the slopes without the Prandtl-Glauert factor of this Mach number: the pitching study rescales
     return {fid: v * beta for fid, v in slope.items()}
 
@@ -154,27 +183,40 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     omega = 2 * k * cond.velocity_mps / cond.chord_m
     spec = f"harmonic-pitch:amp_deg=5,k={k},cycles={cycles}"
     th_lvl = aero.get("theodorsen")
-    lines += ["## 3. Pitching against Theodorsen (alpha = 5 deg sin(omega t), k = 0.1, M = 0.3)", "",
-              f"`{spec}` about c/4, {cycles} cycles after 10 c/V at the initial pose; the last cycle of CL fitted as "
-              "c0 + A sin(omega t + phi) (phi: the lead over alpha). Theodorsen (the `theodorsen` level) is scaled to "
-              "each level's steady lift slope from section 2 (x 1/beta, as the CFD loads are).", "",
-              "| level | mesh | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s | "
-              "CPU s per c/V |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    beta = math.sqrt(1 - cond.mach ** 2)
+    lines += [
+        "## 3. Pitching against Theodorsen (alpha = 5 deg sin(omega t), k = 0.1, M = 0.3)",
+        "",
+        f"`{spec}` about c/4, {cycles} cycles after 10 c/V at the initial pose; the last cycle of CL fitted as "
+        "c0 + A sin(omega t + phi) (phi: the lead over alpha). Theodorsen (the `theodorsen` level) is scaled to "
+        "each level's steady lift slope from section 2 (x 1/beta, as the CFD loads are).",
+        "",
+        "| level | mesh | dt (c/V) | CL amplitude | phase deg | Theodorsen amplitude | Theodorsen phase deg | CPU s | "
+        "CPU s per c/V |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    beta = math.sqrt(1 - cond.mach**2)
     # (fidelity, dt c/V, mesh): the time-step study on the default mesh, the mesh study at dt 0.04.
     # New cases first, so that the two cores stay busy; the long dt = 0.02 ones run beside the rest.
-    runs = [("euler", 0.04, "default 200 x 90"), ("rans", 0.04, "coarse 140 x 64"),
-            ("euler", 0.04, "coarse 140 x 64"), ("rans", 0.04, "default 200 x 90")]
+    runs = [
+        ("euler", 0.04, "default 200 x 90"),
+        ("rans", 0.04, "coarse 140 x 64"),
+        ("euler", 0.04, "coarse 140 x 64"),
+        ("rans", 0.04, "default 200 x 90"),
+    ]
     if not args.quick:
-        runs += [("rans", 0.02, "default 200 x 90"), ("euler", 0.02, "coarse 140 x 64"), ("euler", 0.08, "coarse 140 x 64")]
+        runs += [
+            ("rans", 0.02, "default 200 x 90"),
+            ("euler", 0.02, "coarse 140 x 64"),
+            ("euler", 0.08, "coarse 140 x 64"),
+        ]
 
     def simulate(run):
         fid, dtc, mesh = run
         dt = dtc * cond.chord_m / cond.velocity_mps
         m = mv.parse(spec, cond).sample(dt, name=f"pitch_k01_{fid}")
-        level = aero.get(f"openfoam-{fid}", grid=MESHES[mesh], settings=of.Settings(dt_cv=dtc), cache_dir=args.cache,
-                         progress=False)
+        level = aero.get(
+            f"openfoam-{fid}", grid=MESHES[mesh], settings=of.Settings(dt_cv=dtc), cache_dir=args.cache, progress=False
+        )
         return m, level, level.simulate([m], cond, start="impulsive")
 
     from concurrent.futures import ThreadPoolExecutor
@@ -182,7 +224,9 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # one case per core
         results = list(pool.map(simulate, runs))
     fits = {}
-    order = sorted(range(len(runs)), key=lambda i: (runs[i][0] != "rans", runs[i][2] != LEVEL_MESH[runs[i][0]], -runs[i][1]))
+    order = sorted(
+        range(len(runs)), key=lambda i: (runs[i][0] != "rans", runs[i][2] != LEVEL_MESH[runs[i][0]], -runs[i][1])
+    )
     for i in order:
         (fid, dtc, mesh), (m, level, loads) = runs[i], results[i]
         t = m.t
@@ -191,36 +235,49 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
         _, A, ph = _harmonic(t[last], cl[last], omega)
         ref = th_lvl.simulate([m], cond, start="steady")
         _, At, pt = _harmonic(t[last], ref.CL[0][last], omega)
-        At *= slopes[fid] / (2 * math.pi) / beta   # theodorsen is incompressible with slope 2 pi
+        At *= slopes[fid] / (2 * math.pi) / beta  # theodorsen is incompressible with slope 2 pi
         cpu = sum(level.cpu_s.values())
         simulated_cv = t[-1] * cond.velocity_mps / cond.chord_m + level.settings.spinup_cv  # spin-up too
-        lines.append(f"| {fid} | {mesh} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | "
-                     f"{cpu / simulated_cv:.1f} |")
+        lines.append(
+            f"| {fid} | {mesh} | {dtc:g} | {A:.4f} | {ph:+.1f} | {At:.4f} | {pt:+.1f} | {cpu:.0f} | "
+            f"{cpu / simulated_cv:.1f} |"
+        )
         print(fid, mesh, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
         fits[(fid, dtc, mesh)] = (A, ph, At, pt)
     lines.append("")
     for (fid, dtc, mesh), (A, ph, At, pt) in fits.items():
-        lines.append(f"- {fid}, {mesh}, dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
-                     f"{pt - ph:+.1f} deg more lag.")
+        lines.append(
+            f"- {fid}, {mesh}, dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
+            f"{pt - ph:+.1f} deg more lag."
+        )
     d = "default 200 x 90"
     for fid in ("rans", "euler"):
         own = LEVEL_MESH[fid]
         for dtc, what in ((0.02, "halving dt"), (0.08, "doubling dt to 0.08 c/V")):
             if (fid, dtc, own) in fits:
                 (a1, p1), (a2, p2) = fits[(fid, 0.04, own)][:2], fits[(fid, dtc, own)][:2]
-                lines.append(f"- Time step ({fid}, {own}): {what} changes the amplitude by {100 * (a2 / a1 - 1):+.2f} % "
-                             f"and the phase by {p2 - p1:+.1f} deg" + ("; dt = 0.04 c/V is kept." if dtc < 0.04 else "."))
+                lines.append(
+                    f"- Time step ({fid}, {own}): {what} changes the amplitude by {100 * (a2 / a1 - 1):+.2f} % "
+                    f"and the phase by {p2 - p1:+.1f} deg" + ("; dt = 0.04 c/V is kept." if dtc < 0.04 else ".")
+                )
         (a1, p1), (a0, p0) = fits[(fid, 0.04, d)][:2], fits[(fid, 0.04, "coarse 140 x 64")][:2]
-        lines.append(f"- Mesh ({fid}): the coarse mesh's amplitude differs from the default one's by "
-                     f"{100 * (a0 / a1 - 1):+.2f} %, its phase by {p0 - p1:+.1f} deg. The level's mesh: {own}.")
+        lines.append(
+            f"- Mesh ({fid}): the coarse mesh's amplitude differs from the default one's by "
+            f"{100 * (a0 / a1 - 1):+.2f} %, its phase by {p0 - p1:+.1f} deg. The level's mesh: {own}."
+        )
     (ra, rp), (ea, ep) = fits[("rans", 0.04, d)][:2], fits[("euler", 0.04, d)][:2]
-    lines.append(f"- The two levels against each other: the inviscid amplitude is {100 * (ea / ra - 1):+.1f} % above the "
-                 f"viscous one (the steady slopes differ by {100 * (slopes['euler'] / slopes['rans'] - 1):+.1f} %), with "
-                 f"{rp - ep:+.1f} deg more lag. Both lag Theodorsen by a few degrees more than the flat plate "
-                 "does; a thick section with a wake that rolls up is not Theodorsen's flat plate and flat wake.")
-    lines.append("- The inviscid wall moves with the mesh (`fixedNormalInletOutletVelocity` with a `movingWallVelocity` "
-                 "normal component, `fixedFluxPressure`): with OpenFOAM's plain `slip` (U.n = 0 in the absolute frame, "
-                 "so fluid crosses the pitching wall) this case lagged Theodorsen by 9.9 deg more, amplitude unchanged.")
+    lines.append(
+        f"- The two levels against each other: the inviscid amplitude is {100 * (ea / ra - 1):+.1f} % above the "
+        f"viscous one (the steady slopes differ by {100 * (slopes['euler'] / slopes['rans'] - 1):+.1f} %), with "
+        f"{rp - ep:+.1f} deg more lag. Both lag Theodorsen by a few degrees more than the flat plate "
+        "does; a thick section with a wake that rolls up is not Theodorsen's flat plate and flat wake."
+    )
+    lines.append(
+        "- The inviscid wall moves with the mesh (`fixedNormalInletOutletVelocity` with a `movingWallVelocity` "
+        "normal component, `fixedFluxPressure`): with OpenFOAM's plain `slip` (U.n = 0 in the absolute frame, "
+        "so fluid crosses the pitching wall) this case lagged Theodorsen by 9.9 deg more, amplitude unchanged."
+    )
+
 
 DATA = ROOT / "data" / "openfoam"
 CENTRES = (8, 16, 32, 96)  # the candidates each ROM of section 5 picks from by validation
@@ -235,17 +292,24 @@ def study_dataset(lines: list[str], data: Path) -> dict[str, dict]:
     from rbfnet.data.history import read_dataset
 
     hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans")}
-    lines += ["## 4. The real-CFD dataset", "",
-              "`data/openfoam/{euler,rans}/*.csv`, written by `python scripts/openfoam_dataset.py` (each file's header "
-              "holds the command, the solver, mesh, settings, case hash and the CPU seconds of its run). M = 0.3, "
-              "c = 1 m, Re = 6e6, 10 c/V at the initial pose before each motion (counted in the cost).", "",
-              "| fidelity | file | maneuver | c/V | CPU s | CPU s per c/V |", "|---|---|---|---|---|---|"]
+    lines += [
+        "## 4. The real-CFD dataset",
+        "",
+        "`data/openfoam/{euler,rans}/*.csv`, written by `python scripts/openfoam_dataset.py` (each file's header "
+        "holds the command, the solver, mesh, settings, case hash and the CPU seconds of its run). M = 0.3, "
+        "c = 1 m, Re = 6e6, 10 c/V at the initial pose before each motion (counted in the cost).",
+        "",
+        "| fidelity | file | maneuver | c/V | CPU s | CPU s per c/V |",
+        "|---|---|---|---|---|---|",
+    ]
     for fid, by_name in hists.items():
         for name, h in by_name.items():
             tc = float(h.meta["chord_m"]) / float(h.meta["velocity_mps"])
             cv = (h.frame["t_s"].iloc[-1] - h.frame["t_s"].iloc[0]) / tc + json.loads(h.meta["settings"])["spinup_cv"]
-            lines.append(f"| {fid} | `{name}.csv` | `{h.meta.get('maneuver', '')}` | {cv:.1f} | {_cpu_s(h):.0f} | "
-                         f"{_cpu_s(h) / cv:.1f} |")
+            lines.append(
+                f"| {fid} | `{name}.csv` | `{h.meta.get('maneuver', '')}` | {cv:.1f} | {_cpu_s(h):.0f} | "
+                f"{_cpu_s(h) / cv:.1f} |"
+            )
     lines.append("")
     return hists
 
@@ -296,7 +360,10 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         variants = {
             "high": ("high only (2 short RANS maneuvers)", ["fusion.secondary=null"]),
             "fused": ("fused (Eq. 7)", [f"fusion.secondary={low_ckpt}"]),
-            "ref": ("high on the 2 RANS chirps (reference)", ["fusion.secondary=null", "data.train.0.files=[chirp_*.csv]"]),
+            "ref": (
+                "high on the 2 RANS chirps (reference)",
+                ["fusion.secondary=null", "data.train.0.files=[chirp_*.csv]"],
+            ),
         }
         roms, secs, chosen = {"low": low.rom}, {"low": t_low}, {"low": nc_low}
         for key, (_, extra) in variants.items():
@@ -309,41 +376,53 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         # data cost: the measured CPU seconds of every training and validation file of each ROM
         cpu = {fid: {n: _cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
         e, rr = cpu["euler"], cpu["rans"]
-        train_cost = {"low": e["chirp_pitch"] + e["chirp_plunge"], "high": rr["short_pitch"] + rr["short_plunge"],
-                      "ref": rr["chirp_pitch"] + rr["chirp_plunge"]}
+        train_cost = {
+            "low": e["chirp_pitch"] + e["chirp_plunge"],
+            "high": rr["short_pitch"] + rr["short_plunge"],
+            "ref": rr["chirp_pitch"] + rr["chirp_plunge"],
+        }
         train_cost["fused"] = train_cost["high"] + train_cost["low"]
         val_cost = {"low": e["test_plunge_k018"], "high": rr["test_plunge_k018"], "ref": rr["test_plunge_k018"]}
         val_cost["fused"] = val_cost["high"] + val_cost["low"]
         costs = {k: train_cost[k] + val_cost[k] for k in train_cost}
         labels = {"low": "low only (Euler ROM of the 2 Euler chirps)", **{k: v[0] for k, v in variants.items()}}
-        lines += ["## 5. Multi-fidelity on real CFD (Ghoreyshi et al. section 4.3)", "",
-                  "The secondary ROM learns the `openfoam-euler` chirps (`configs/openfoam_euler.yaml`); the primary "
-                  "learns `openfoam-rans` from the two short maneuvers only, with the secondary's predictions as extra "
-                  "inputs (`configs/openfoam_fusion.yaml`). Each RANS ROM picks its number of centres from "
-                  f"{', '.join(map(str, CENTRES))} by its validation score on the RANS plunge harmonic (the secondary "
-                  "keeps its config's, validated on the Euler one); the test is the held-out RANS pitch harmonic `test_pitch_k015` "
-                  "(4 deg, k = 0.15). Free-run RMSE from the first sample. Cost: the measured CPU seconds of each "
-                  "ROM's training runs, and with its validation runs (the fused ROM pays for the Euler runs too).", "",
-                  "| ROM | centres | test CN | test Cm | validation CN | validation Cm | CPU s, training data | "
-                  "+ validation | vs reference (with validation) | train s |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            "## 5. Multi-fidelity on real CFD (Ghoreyshi et al. section 4.3)",
+            "",
+            "The secondary ROM learns the `openfoam-euler` chirps (`configs/openfoam_euler.yaml`); the primary "
+            "learns `openfoam-rans` from the two short maneuvers only, with the secondary's predictions as extra "
+            "inputs (`configs/openfoam_fusion.yaml`). Each RANS ROM picks its number of centres from "
+            f"{', '.join(map(str, CENTRES))} by its validation score on the RANS plunge harmonic (the secondary "
+            "keeps its config's, validated on the Euler one); the test is the held-out RANS pitch harmonic `test_pitch_k015` "
+            "(4 deg, k = 0.15). Free-run RMSE from the first sample. Cost: the measured CPU seconds of each "
+            "ROM's training runs, and with its validation runs (the fused ROM pays for the Euler runs too).",
+            "",
+            "| ROM | centres | test CN | test Cm | validation CN | validation Cm | CPU s, training data | "
+            "+ validation | vs reference (with validation) | train s |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for k in ("low", "high", "fused", "ref"):
             te, va = errs[k][test_names[0]], errs[k][val_names[0]]
-            lines.append(f"| {labels[k]} | {chosen[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
-                         f"{train_cost[k]:.0f} | {costs[k]:.0f} | {train_cost[k] / train_cost['ref']:.0%} "
-                         f"({costs[k] / costs['ref']:.0%}) | {secs[k]:.0f} |")
+            lines.append(
+                f"| {labels[k]} | {chosen[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
+                f"{train_cost[k]:.0f} | {costs[k]:.0f} | {train_cost[k] / train_cost['ref']:.0%} "
+                f"({costs[k] / costs['ref']:.0%}) | {secs[k]:.0f} |"
+            )
         f, r, hi = errs["fused"][test_names[0]], errs["ref"][test_names[0]], errs["high"][test_names[0]]
         below = all(f[c] < min(errs["low"][test_names[0]][c], hi[c]) for c in ("CN", "Cm"))
-        lines += ["",
-                  f"- The Euler ROM on its own Euler test harmonic: CN {own[test_names[0]]['CN']:.2e}, "
-                  f"Cm {own[test_names[0]]['Cm']:.2e}.",
-                  f"- Fused below both single-fidelity ROMs on the test: **{'yes' if below else 'no'}** (fused over high "
-                  f"only: CN {f['CN'] / hi['CN']:.2f}x, Cm {f['Cm'] / hi['Cm']:.2f}x); fused over the reference: "
-                  f"CN {f['CN'] / r['CN']:.2f}x, Cm {f['Cm'] / r['Cm']:.2f}x.",
-                  f"- Data cost saved against the reference: **{1 - train_cost['fused'] / train_cost['ref']:.0%}** of the "
-                  f"training runs, {1 - costs['fused'] / costs['ref']:.0%} with the validation runs (the paper: 63 %). "
-                  f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
-                  "here: the saving is bounded by that ratio, and the 10 c/V spin-up is a third of each short run.", ""]
+        lines += [
+            "",
+            f"- The Euler ROM on its own Euler test harmonic: CN {own[test_names[0]]['CN']:.2e}, "
+            f"Cm {own[test_names[0]]['Cm']:.2e}.",
+            f"- Fused below both single-fidelity ROMs on the test: **{'yes' if below else 'no'}** (fused over high "
+            f"only: CN {f['CN'] / hi['CN']:.2f}x, Cm {f['Cm'] / hi['Cm']:.2f}x); fused over the reference: "
+            f"CN {f['CN'] / r['CN']:.2f}x, Cm {f['Cm'] / r['Cm']:.2f}x.",
+            f"- Data cost saved against the reference: **{1 - train_cost['fused'] / train_cost['ref']:.0%}** of the "
+            f"training runs, {1 - costs['fused'] / costs['ref']:.0%} with the validation runs (the paper: 63 %). "
+            f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
+            "here: the saving is bounded by that ratio, and the 10 c/V spin-up is a third of each short run.",
+            "",
+        ]
         # the test motion, CFD against the four ROMs
         preds = {labels[k].split(" (")[0]: curves[k][0][3] for k in ("low", "high", "fused", "ref")}
         t, y = curves["ref"][0][1], curves["ref"][0][2]
@@ -358,7 +437,9 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--out", default=str(ROOT / "reports" / "openfoam.md"))
     ap.add_argument("--cache", help="case cache (default: $RBFNET_CACHE or ~/.cache/rbfnet)")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--quick", action="store_true", help="five polar angles, no dt study (a smoke run; not for the report)")
+    ap.add_argument(
+        "--quick", action="store_true", help="five polar angles, no dt study (a smoke run; not for the report)"
+    )
     ap.add_argument("--no-pitch", action="store_true", help="skip the pitching cases (about 40 minutes of CPU)")
     ap.add_argument("--no-fusion", action="store_true", help="skip the ROMs trained on the dataset (section 5)")
     ap.add_argument("--data", default=str(DATA), help="the dataset folder (default data/openfoam)")
@@ -366,10 +447,14 @@ def main(argv: list[str] | None = None) -> Path:
     of.bashrc()
     t0 = time.perf_counter()
     cond = Condition(mach=0.15)
-    lines = ["# rbfnet's OpenFOAM levels: validation", "",
-             "Written by `python scripts/openfoam_study.py`" + (" --quick" if args.quick else "") + f". OpenFOAM from "
-             f"`{of.bashrc()}`; NACA 0012 O-grid (`rbfnet.aero.ogrid`), incompressible simpleFoam for these steady "
-             "cases (the unsteady levels use pimpleFoam with the same schemes).", ""]
+    lines = [
+        "# rbfnet's OpenFOAM levels: validation",
+        "",
+        "Written by `python scripts/openfoam_study.py`" + (" --quick" if args.quick else "") + f". OpenFOAM from "
+        f"`{of.bashrc()}`; NACA 0012 O-grid (`rbfnet.aero.ogrid`), incompressible simpleFoam for these steady "
+        "cases (the unsteady levels use pimpleFoam with the same schemes).",
+        "",
+    ]
     study_mesh(lines, cond, args)
     slopes = study_polar(lines, cond, args)
     if not args.no_pitch:
@@ -380,8 +465,7 @@ def main(argv: list[str] | None = None) -> Path:
         if not args.no_fusion:
             study_fusion(lines, hists, args)
     else:
-        lines += [f"No dataset in {data} (`python scripts/openfoam_dataset.py` writes it): sections 4-5 "
-                  "skipped.", ""]
+        lines += [f"No dataset in {data} (`python scripts/openfoam_dataset.py` writes it): sections 4-5 skipped.", ""]
     lines += [f"Whole study: {time.perf_counter() - t0:.0f} s (cached cases are read, not rerun)."]
     from rbfnet.atomic import write_text
 

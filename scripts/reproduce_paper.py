@@ -34,8 +34,12 @@ from rbfnet.data.source import load_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
-PAPER_TABLE = {"plunge_1hz": (0.0027, 0.0045), "ramp_10dps": (0.004, 0.0045),
-               "pitch_0p5hz": (0.0069, 0.0042), "pitch_2p5hz": (0.012, 0.0159)}
+PAPER_TABLE = {
+    "plunge_1hz": (0.0027, 0.0045),
+    "ramp_10dps": (0.004, 0.0045),
+    "pitch_0p5hz": (0.0069, 0.0042),
+    "pitch_2p5hz": (0.012, 0.0159),
+}
 PAPER_TIMES = "the paper: 88 s to train, 17 s to predict the test motions (its Euler ROM, §4.2)"
 
 
@@ -110,21 +114,31 @@ def _cost(cfg_name: str, extra: list[str], work: Path) -> float:
 
 
 def study_table(st: Study, lines: list[str]) -> tuple[Path, float]:
-    lines += ["## 1. The paper's table (§4.1-4.2): six chirps, four test motions", "",
-              "Free-run RMSE from steady flow with the initial loads. Paper: its Euler ROM (Cobalt). Ours: a 96-centre ROM "
-              "of the `indicial` level (the Euler stand-in) and of the `beddoes-leishman` level (the RANS stand-in).", "",
-              "| test motion | paper CN | paper Cm | indicial CN | indicial Cm | beddoes-leishman CN | beddoes-leishman Cm |",
-              "|---|---|---|---|---|---|---|"]
+    lines += [
+        "## 1. The paper's table (§4.1-4.2): six chirps, four test motions",
+        "",
+        "Free-run RMSE from steady flow with the initial loads. Paper: its Euler ROM (Cobalt). Ours: a 96-centre ROM "
+        "of the `indicial` level (the Euler stand-in) and of the `beddoes-leishman` level (the RANS stand-in).",
+        "",
+        "| test motion | paper CN | paper Cm | indicial CN | indicial Cm | beddoes-leishman CN | beddoes-leishman Cm |",
+        "|---|---|---|---|---|---|---|",
+    ]
     res_e, out_e, t_e = st.train("paper_m03_euler")
     res_b, _, t_b = st.train("quickstart")
     err_e = _rmse(res_e.rom, _test_histories("paper_m03_euler", "indicial", st.work))
     err_b = _rmse(res_b.rom, _test_histories("quickstart", "beddoes-leishman", st.work))
     for name, (pc, pm) in PAPER_TABLE.items():
-        lines.append(f"| {name} | {pc:.2g} | {pm:.2g} | {err_e[name]['CN']:.2e} | {err_e[name]['Cm']:.2e} | "
-                     f"{err_b[name]['CN']:.2e} | {err_b[name]['Cm']:.2e} |")
+        lines.append(
+            f"| {name} | {pc:.2g} | {pm:.2g} | {err_e[name]['CN']:.2e} | {err_e[name]['Cm']:.2e} | "
+            f"{err_b[name]['CN']:.2e} | {err_b[name]['Cm']:.2e} |"
+        )
     beats = all(err_e[k]["CN"] < pc and err_e[k]["Cm"] < pm for k, (pc, pm) in PAPER_TABLE.items())
-    lines += ["", f"The indicial ROM {'beats' if beats else 'does not beat'} every row of the paper's table. "
-              f"Training: {t_e:.0f} s (indicial), {t_b:.0f} s (beddoes-leishman).", ""]
+    lines += [
+        "",
+        f"The indicial ROM {'beats' if beats else 'does not beat'} every row of the paper's table. "
+        f"Training: {t_e:.0f} s (indicial), {t_b:.0f} s (beddoes-leishman).",
+        "",
+    ]
     print(f"study 1 done ({t_e + t_b:.0f} s)", flush=True)
     return out_e / "best.pt", t_e
 
@@ -143,24 +157,46 @@ def study_lags(st: Study, lines: list[str]) -> None:
     t0 = time.perf_counter()
     picked = training.pick_lags(cfg, tr, va, _Log())["model"]["n_lags"]
     scores = dict(part.split(": ") for part in log[0].split("by n: ")[1].rstrip(")").split(", "))
-    lines += ["## 2. Lag order", "",
-              "The paper chose n = 4 by trial. `model.n_lags=auto` fits the initial model (k-means++ centres, ridge head) "
-              "for each n and keeps the best free-run validation score (quickstart data, `beddoes-leishman`):", "",
-              "| n | " + " | ".join(scores) + " |", "|---|" + "---|" * len(scores),
-              "| validation score | " + " | ".join(f"{float(v):.3g}" for v in scores.values()) + " |", "",
-              f"It picks **n = {picked}** ({time.perf_counter() - t0:.0f} s for all eight). Fully trained, "
-              "`python scripts/ablation.py --only lags` ranks the orders the same way (reports/ablation_quickstart.txt).", ""]
+    lines += [
+        "## 2. Lag order",
+        "",
+        "The paper chose n = 4 by trial. `model.n_lags=auto` fits the initial model (k-means++ centres, ridge head) "
+        "for each n and keeps the best free-run validation score (quickstart data, `beddoes-leishman`):",
+        "",
+        "| n | " + " | ".join(scores) + " |",
+        "|---|" + "---|" * len(scores),
+        "| validation score | " + " | ".join(f"{float(v):.3g}" for v in scores.values()) + " |",
+        "",
+        f"It picks **n = {picked}** ({time.perf_counter() - t0:.0f} s for all eight). Fully trained, "
+        "`python scripts/ablation.py --only lags` ranks the orders the same way (reports/ablation_quickstart.txt).",
+        "",
+    ]
     print("study 2 done", flush=True)
 
 
 # the fusion studies: fused config, its secondary's config, what the expensive reference trains on
 FUSION = {
-    "03": {"fused": "paper_m03_fusion", "euler": "paper_m03_euler", "reference": "paper_training.yaml",
-           "what": "six chirps", "title": "## 3. Multi-fidelity at M = 0.3 (§4.3, Figs. 11-12)"},
-    "06": {"fused": "paper_m06_fusion", "euler": "paper_m06_euler", "reference": "paper_training.yaml",
-           "what": "six chirps", "title": "## 4. Multi-fidelity at M = 0.6 (Fig. 13)"},
-    "stall": {"fused": "stall_fusion", "euler": "stall_euler", "reference": "stall_training.yaml",
-              "what": "eight stall maneuvers", "title": "### 5b. Multi-fidelity in the stall range"},
+    "03": {
+        "fused": "paper_m03_fusion",
+        "euler": "paper_m03_euler",
+        "reference": "paper_training.yaml",
+        "what": "six chirps",
+        "title": "## 3. Multi-fidelity at M = 0.3 (§4.3, Figs. 11-12)",
+    },
+    "06": {
+        "fused": "paper_m06_fusion",
+        "euler": "paper_m06_euler",
+        "reference": "paper_training.yaml",
+        "what": "six chirps",
+        "title": "## 4. Multi-fidelity at M = 0.6 (Fig. 13)",
+    },
+    "stall": {
+        "fused": "stall_fusion",
+        "euler": "stall_euler",
+        "reference": "stall_training.yaml",
+        "what": "eight stall maneuvers",
+        "title": "### 5b. Multi-fidelity in the stall range",
+    },
 }
 
 
@@ -176,10 +212,17 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
     from rbfnet import checkpoint
 
     low_rom = checkpoint.load(low_ckpt)
-    labels = {"low": f"low only ({what}, indicial)", "high": "high only (2 short maneuvers)", "fused": "fused (Eq. 7)",
-              "ref": f"high on all {what}"}
-    extras = {"high": ["fusion.secondary=null"], "fused": [f"fusion.secondary={low_ckpt}"],
-              "ref": ["fusion.secondary=null", f"data.train.0.maneuvers={ref_train}"]}
+    labels = {
+        "low": f"low only ({what}, indicial)",
+        "high": "high only (2 short maneuvers)",
+        "fused": "fused (Eq. 7)",
+        "ref": f"high on all {what}",
+    }
+    extras = {
+        "high": ["fusion.secondary=null"],
+        "fused": [f"fusion.secondary={low_ckpt}"],
+        "ref": ["fusion.secondary=null", f"data.train.0.maneuvers={ref_train}"],
+    }
     truth = _test_histories(fused_cfg, "beddoes-leishman", st.work)
     names = [h.name for h in truth]
 
@@ -199,24 +242,43 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
     fig = plots.fidelity_comparison(t, y_true, preds, title=f"{spec['title'].split('. ', 1)[1]}: {names[0]}")
     plots.save(fig, figs / f"fusion_{'m' + key if key.isdigit() else key}.png")
     low_cost = _cost(euler_cfg, [], st.work)
-    costs = {"low": low_cost, "high": _cost(fused_cfg, extras["high"], st.work), "ref": _cost(fused_cfg, extras["ref"], st.work)}
+    costs = {
+        "low": low_cost,
+        "high": _cost(fused_cfg, extras["high"], st.work),
+        "ref": _cost(fused_cfg, extras["ref"], st.work),
+    }
     costs["fused"] = costs["high"] + low_cost
     ref, fused = rows["ref"], rows["fused"]
-    test = f"`{names[0]}`" if len(names) == 1 else f"{len(names)} motions ({', '.join(f'`{n}`' for n in names)}; RMSE averaged)"
-    lines += [spec["title"], "",
-              f"Test: {test} on the `beddoes-leishman` level. Data cost: simulated seconds of training and validation "
-              "data x the level's declared relative cost (indicial 1, beddoes-leishman 5).", "",
-              "| ROM | RMSE CN | RMSE Cm | data cost | vs reference cost |", "|---|---|---|---|---|"]
+    test = (
+        f"`{names[0]}`"
+        if len(names) == 1
+        else f"{len(names)} motions ({', '.join(f'`{n}`' for n in names)}; RMSE averaged)"
+    )
+    lines += [
+        spec["title"],
+        "",
+        f"Test: {test} on the `beddoes-leishman` level. Data cost: simulated seconds of training and validation "
+        "data x the level's declared relative cost (indicial 1, beddoes-leishman 5).",
+        "",
+        "| ROM | RMSE CN | RMSE Cm | data cost | vs reference cost |",
+        "|---|---|---|---|---|",
+    ]
     for k in ("low", "high", "fused", "ref"):
         r = rows[k]
-        lines.append(f"| {labels[k]} | {r['CN']:.2e} | {r['Cm']:.2e} | {costs[k]:.1f} | {costs[k] / costs['ref']:.0%} |")
+        lines.append(
+            f"| {labels[k]} | {r['CN']:.2e} | {r['Cm']:.2e} | {costs[k]:.1f} | {costs[k] / costs['ref']:.0%} |"
+        )
     below = all(fused[c] < min(rows["low"][c], rows["high"][c]) for c in ("CN", "Cm"))
     within = all(fused[c] <= 1.5 * ref[c] for c in ("CN", "Cm"))
     saved = 1 - costs["fused"] / costs["ref"]
     png = f"fusion_{'m' + key if key.isdigit() else key}.png"
-    lines += ["", f"Fused below both single-fidelity ROMs: **{'yes' if below else 'no'}**; within 1.5x of the expensive "
-              f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
-              f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). ![fusion](paper/{png})", ""]
+    lines += [
+        "",
+        f"Fused below both single-fidelity ROMs: **{'yes' if below else 'no'}**; within 1.5x of the expensive "
+        f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
+        f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). ![fusion](paper/{png})",
+        "",
+    ]
     high = rows["high"]
     if ref["CN"] > high["CN"]:
         # measured, not assumed: how far into separation the reference's data go, against the test
@@ -224,29 +286,51 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         seen = _separation(yaml_maneuvers(ref_train), cond)
         test_f = min(f for f, _ in _separation([(h.name, str(h.meta["maneuver"])) for h in truth], cond).values())
         stalled = [n for n, (f, v) in seen.items() if f < 0.5 or v > 0.05]
-        lines += [f"Caveat: the expensive reference is *worse* here than the ROM of the two short maneuvers. Its training "
-                  f"data are mostly stalled flow: {len(stalled)} of its {len(seen)} maneuvers drive the "
-                  f"`beddoes-leishman` separation point below f = 0.5 or shed a vortex (min f "
-                  f"{min(f for f, _ in seen.values()):.2f}, max vortex CN {max(v for _, v in seen.values()):.2f}; "
-                  f"alpha1 and CN1 fall with Mach), while the test stays attached (min f {test_f:.2f}). The "
-                  "reference spends its centres on dynamic stall the test never reaches; against it the 1.5x verdict "
-                  "means little.", ""]
+        lines += [
+            f"Caveat: the expensive reference is *worse* here than the ROM of the two short maneuvers. Its training "
+            f"data are mostly stalled flow: {len(stalled)} of its {len(seen)} maneuvers drive the "
+            f"`beddoes-leishman` separation point below f = 0.5 or shed a vortex (min f "
+            f"{min(f for f, _ in seen.values()):.2f}, max vortex CN {max(v for _, v in seen.values()):.2f}; "
+            f"alpha1 and CN1 fall with Mach), while the test stays attached (min f {test_f:.2f}). The "
+            "reference spends its centres on dynamic stall the test never reaches; against it the 1.5x verdict "
+            "means little.",
+            "",
+        ]
     if key == "03":
         # what else the fused ROM can be, on the same data: measured here, not assumed
-        lines += ["Variants of the fused ROM on the same data (free-run RMSE on the same test):", "",
-                  "| fused variant | RMSE CN | RMSE Cm | validation score |", "|---|---|---|---|"]
+        lines += [
+            "Variants of the fused ROM on the same data (free-run RMSE on the same test):",
+            "",
+            "| fused variant | RMSE CN | RMSE Cm | validation score |",
+            "|---|---|---|---|",
+        ]
         close = []
-        for extra in (["model.n_centers=16"], ["model.n_centers=32"], ["model.n_centers=192"], ["model.n_lags=2"],
-                      ["model.rbf_lags=2"], ["model.width=dim"], ["model.lead=0"], ["training.phases.1.epochs=0"]):
+        for extra in (
+            ["model.n_centers=16"],
+            ["model.n_centers=32"],
+            ["model.n_centers=192"],
+            ["model.n_lags=2"],
+            ["model.rbf_lags=2"],
+            ["model.width=dim"],
+            ["model.lead=0"],
+            ["training.phases.1.epochs=0"],
+        ):
             res, _, _ = st.train(fused_cfg, [f"fusion.secondary={low_ckpt}"] + extra)
             r = mean_rmse(res.rom)
             lines.append(f"| {' '.join(extra)} | {r['CN']:.2e} | {r['Cm']:.2e} | {res.best_score:.3g} |")
             if all(r[c] <= 1.5 * ref[c] for c in ("CN", "Cm")):
                 close.append(" ".join(extra))
-        lines += ["", (f"Within 1.5x of the reference: {', '.join(close)}." if close else
-                       "None of them comes within 1.5x of the reference. Our reading (not tested here): three seconds of expensive data leave the "
-                       "correction to the cheap ROM under-determined; more or longer expensive maneuvers is the next "
-                       "thing to try."), ""]
+        lines += [
+            "",
+            (
+                f"Within 1.5x of the reference: {', '.join(close)}."
+                if close
+                else "None of them comes within 1.5x of the reference. Our reading (not tested here): three seconds of expensive data leave the "
+                "correction to the cheap ROM under-determined; more or longer expensive maneuvers is the next "
+                "thing to try."
+            ),
+            "",
+        ]
     print(f"fusion study {key} done", flush=True)
     return rows
 
@@ -254,15 +338,24 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
 def study_stall(st: Study, lines: list[str]) -> None:
     res, _, secs = st.train("stall")
     err = _rmse(res.rom, _test_histories("stall", "beddoes-leishman", st.work))
-    lines += ["## 5. Beyond the paper: the stall range", "",
-              "`configs/stall.yaml`: eight training maneuvers reaching 19-20 deg on `beddoes-leishman` (trailing-edge "
-              "separation, vortex shedding), 4 ms step. Free-run RMSE on three held-out motions:", "",
-              "| test motion | RMSE CN | RMSE Cm |", "|---|---|---|"]
+    lines += [
+        "## 5. Beyond the paper: the stall range",
+        "",
+        "`configs/stall.yaml`: eight training maneuvers reaching 19-20 deg on `beddoes-leishman` (trailing-edge "
+        "separation, vortex shedding), 4 ms step. Free-run RMSE on three held-out motions:",
+        "",
+        "| test motion | RMSE CN | RMSE Cm |",
+        "|---|---|---|",
+    ]
     lines += [f"| {m} | {e['CN']:.3g} | {e['Cm']:.3g} |" for m, e in err.items()]
-    lines += ["", f"Training: {secs:.0f} s. Errors are 2-5 % of the training envelope, an order of magnitude above attached "
-              "flow. Free-running fine-tuning lowers the validation score by about 30 % and the test NRMSE by about 16 % "
-              "against teacher forcing alone, but makes the plunge motion worse (`python scripts/free_vs_teacher.py`, "
-              "reports/free_vs_teacher_stall.txt).", ""]
+    lines += [
+        "",
+        f"Training: {secs:.0f} s. Errors are 2-5 % of the training envelope, an order of magnitude above attached "
+        "flow. Free-running fine-tuning lowers the validation score by about 30 % and the test NRMSE by about 16 % "
+        "against teacher forcing alone, but makes the plunge motion worse (`python scripts/free_vs_teacher.py`, "
+        "reports/free_vs_teacher_stall.txt).",
+        "",
+    ]
     print("study 5 done", flush=True)
 
 
@@ -275,10 +368,14 @@ def study_times(lines: list[str], ckpt: Path, train_s: float) -> None:
     seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
     best = min(_timed(lambda: rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])) for _ in range(3))
     steps = sum(len(u) for u in seqs.u)
-    lines += ["## 6. Time to train and to predict", "",
-              f"Indicial ROM of study 1 on 2 CPU cores: **{train_s:.0f} s** to train (data generation included), "
-              f"**{1e3 * best:.0f} ms** to predict the four test motions ({steps} steps, "
-              f"{1e6 * best / steps:.1f} us per step); {PAPER_TIMES}. Rollout benchmarks: `python benchmarks/bench_rollout.py`.", ""]
+    lines += [
+        "## 6. Time to train and to predict",
+        "",
+        f"Indicial ROM of study 1 on 2 CPU cores: **{train_s:.0f} s** to train (data generation included), "
+        f"**{1e3 * best:.0f} ms** to predict the four test motions ({steps} steps, "
+        f"{1e6 * best / steps:.1f} us per step); {PAPER_TIMES}. Rollout benchmarks: `python benchmarks/bench_rollout.py`.",
+        "",
+    ]
 
 
 def _timed(fn) -> float:
@@ -298,10 +395,15 @@ def main(argv: list[str] | None = None) -> Path:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         st = Study(Path(args.work) if args.work else Path(tmp), args.quick)
-        lines = ["# rbfnet beside Ghoreyshi, Jirasek & Cummings (2013)", "",
-                 "Written by `python scripts/reproduce_paper.py`" + (" --quick (smoke run)" if args.quick else "") +
-                 ". The paper's CFD levels are stood in for by the built-in hierarchy: `indicial` for Euler, "
-                 "`beddoes-leishman` (semi-empirical, not a RANS solution) for RANS.", ""]
+        lines = [
+            "# rbfnet beside Ghoreyshi, Jirasek & Cummings (2013)",
+            "",
+            "Written by `python scripts/reproduce_paper.py`"
+            + (" --quick (smoke run)" if args.quick else "")
+            + ". The paper's CFD levels are stood in for by the built-in hierarchy: `indicial` for Euler, "
+            "`beddoes-leishman` (semi-empirical, not a RANS solution) for RANS.",
+            "",
+        ]
         ckpt, t_e = study_table(st, lines)
         study_lags(st, lines)
         study_fusion(st, lines, "03", ckpt, figs)

@@ -43,7 +43,7 @@ def plot_loops(models: dict, frames, out: Path) -> list[Path]:
         sel = [f for f in frames if f.split == split]
         ncol = 4
         for page in range(0, len(sel), 12):
-            chunk = sel[page: page + 12]
+            chunk = sel[page : page + 12]
             nrow = math.ceil(len(chunk) / ncol)
             fig, axes = plt.subplots(2 * nrow, ncol, figsize=(4 * ncol, 3.2 * 2 * nrow), squeeze=False)
             for i, fr in enumerate(chunk):

@@ -129,7 +129,9 @@ def test_quasi_steady_is_theodorsen_without_the_wake():
 def test_indicial_recovers_prandtl_glauert_slope():
     cond = Condition(mach=0.3)
     ts = cond.semichord_time_s
-    m = mv.parse(f"step-pitch:alpha0_deg=0,amp_deg=2,duration_s={400 * ts!r},t_step_s={ts!r},rise_s={5 * ts!r}").sample(0.02 * ts)
+    m = mv.parse(f"step-pitch:alpha0_deg=0,amp_deg=2,duration_s={400 * ts!r},t_step_s={ts!r},rise_s={5 * ts!r}").sample(
+        0.02 * ts
+    )
     cn = aero.get("indicial").simulate([m], cond, start="steady").CN[0, -1]
     slope = cn / math.radians(2)
     assert slope == pytest.approx(2 * math.pi / cond.beta, rel=1e-3)  # issue asks 1 %
@@ -162,14 +164,19 @@ def test_indicial_impulsive_start_is_piston_theory():
     s = (t[later] - 2.5 * rise) * 2 * V / cond.chord_m
     b2 = cond.beta**2
     circ = 2 * math.pi / cond.beta * da * (1 - 0.3 * math.exp(-0.14 * b2 * s) - 0.7 * math.exp(-0.53 * b2 * s))
-    assert cn[later] - circ == pytest.approx(4 / cond.mach * da * math.exp(-(t[later] - 2.5 * rise) / tc["T_alpha"]), rel=0.02)
+    assert cn[later] - circ == pytest.approx(
+        4 / cond.mach * da * math.exp(-(t[later] - 2.5 * rise) / tc["T_alpha"]), rel=0.02
+    )
 
 
 @pytest.mark.parametrize("name", ["indicial", "beddoes-leishman"])
 def test_results_converge_as_dt_shrinks(name):
     cond = Condition(mach=0.3)
-    spec = "harmonic-pitch:alpha0_deg=12,amp_deg=8,k=0.1,cycles=2" if name != "indicial" else \
-        "chirp-pitch:alpha0_deg=0,amp_deg=5,f0_hz=1,f1_hz=6,duration_s=1"
+    spec = (
+        "harmonic-pitch:alpha0_deg=12,amp_deg=8,k=0.1,cycles=2"
+        if name != "indicial"
+        else "chirp-pitch:alpha0_deg=0,amp_deg=5,f0_hz=1,f1_hz=6,duration_s=1"
+    )
     man = mv.parse(spec, cond)
     model = aero.get(name)
     dts = [4e-4, 2e-4, 1e-4, 5e-5, 2.5e-5]
@@ -181,7 +188,10 @@ def test_results_converge_as_dt_shrinks(name):
     errs = []
     for dt in dts[:-1]:
         t, lo = runs[dt]
-        err = max(np.sqrt(np.mean((np.interp(t_ref, t, getattr(lo, ch)[0]) - getattr(ref, ch)[0]) ** 2)) for ch in ("CN", "Cm"))
+        err = max(
+            np.sqrt(np.mean((np.interp(t_ref, t, getattr(lo, ch)[0]) - getattr(ref, ch)[0]) ** 2))
+            for ch in ("CN", "Cm")
+        )
         errs.append(err)
     assert all(b < a for a, b in zip(errs, errs[1:])), errs
     assert errs[-1] < (2e-4 if name == "indicial" else 5e-3), errs
@@ -239,8 +249,10 @@ def test_beddoes_leishman_deep_stall_has_overshoot_hysteresis_and_moment_stall()
 
 def test_chain_kernels_agree_exactly(monkeypatch):
     cond = Condition(mach=0.3)
-    ms = [mv.parse(f"harmonic-pitch:alpha0_deg={a},amp_deg=10,k={k},cycles=2", cond).sample(2e-4)
-          for a, k in ((5, 0.05), (12, 0.1), (15, 0.15), (-14, 0.1))]
+    ms = [
+        mv.parse(f"harmonic-pitch:alpha0_deg={a},amp_deg=10,k={k},cycles=2", cond).sample(2e-4)
+        for a, k in ((5, 0.05), (12, 0.1), (15, 0.15), (-14, 0.1))
+    ]
     model = aero.get("beddoes-leishman")
     py = model.simulate(ms, cond, start="steady")
     monkeypatch.setattr(beddoes, "PYTHON_CHAIN_MAX_BATCH", 0)
@@ -298,7 +310,9 @@ def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
     model = aero.get(name)
     imp = model.simulate([m], cond, start="impulsive")  # at rest until t = 0
     assert imp.CN.shape[1] == len(m) + 1
-    rest = model.simulate([mv.parse("ramp-pitch:alpha0_deg=3,rate_deg_per_s=0,duration_s=0.01").sample(1e-4)], cond, start="steady")
+    rest = model.simulate(
+        [mv.parse("ramp-pitch:alpha0_deg=3,rate_deg_per_s=0,duration_s=0.01").sample(1e-4)], cond, start="steady"
+    )
     np.testing.assert_allclose(imp.CN[0, 0], rest.CN[0, 0], rtol=1e-12)  # the rest sample: static loads at theta(0)
     same = model.simulate([m.with_rest()], cond, start="steady")
     np.testing.assert_array_equal(imp.CN, same.CN)

@@ -40,7 +40,7 @@ NOSE_UP = np.array([0.0, 0.0, -1.0])  # flow +x, lift +y: lifting the nose is a 
 TOL = 1e-9
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def truth(case: str, cond: Condition = COND):
     """(motion, loads) of the indicial model; loads CN, Cm (nose-up about the moving reference), CL, CD, CC."""
     m = mv.parse(SPECS[case], cond).sample(DT, name=case)
@@ -70,8 +70,25 @@ def rest_xy(xc, cond=COND):
 # file writers in the solvers' layouts
 # ----------------------------------------------------------------------------------------------
 
-SU2_COLS = ["Time_Iter", "Outer_Iter", "Inner_Iter", "Cur_Time", "Time_Step", "rms[Rho]", "rms[RhoU]",
-            "CD", "CL", "CSF", "CMx", "CMy", "CMz", "CFx", "CFy", "CFz", "CEff"]
+SU2_COLS = [
+    "Time_Iter",
+    "Outer_Iter",
+    "Inner_Iter",
+    "Cur_Time",
+    "Time_Step",
+    "rms[Rho]",
+    "rms[RhoU]",
+    "CD",
+    "CL",
+    "CSF",
+    "CMx",
+    "CMy",
+    "CMz",
+    "CFx",
+    "CFy",
+    "CFz",
+    "CEff",
+]
 
 
 def su2_text(t, cl, cd, cmz, inner=3, cur_time=True):
@@ -83,10 +100,25 @@ def su2_text(t, cl, cd, cmz, inner=3, cur_time=True):
         for k in range(inner):
             last = k == inner - 1
             junk = 1.0 if last else 1.0 + 0.3 * (inner - k)  # earlier inner iterations: not converged
-            val = {"Time_Iter": n, "Outer_Iter": 0, "Inner_Iter": k, "Cur_Time": t[n], "Time_Step": DT,
-                   "rms[Rho]": -3.0 - k, "rms[RhoU]": -2.5 - k, "CD": cd[n] * junk, "CL": cl[n] * junk, "CSF": 0.0,
-                   "CMx": 0.0, "CMy": 0.0, "CMz": cmz[n] * junk, "CFx": cd[n] * junk, "CFy": cl[n] * junk,
-                   "CFz": 0.0, "CEff": cl[n] / cd[n] if cd[n] else 0.0}
+            val = {
+                "Time_Iter": n,
+                "Outer_Iter": 0,
+                "Inner_Iter": k,
+                "Cur_Time": t[n],
+                "Time_Step": DT,
+                "rms[Rho]": -3.0 - k,
+                "rms[RhoU]": -2.5 - k,
+                "CD": cd[n] * junk,
+                "CL": cl[n] * junk,
+                "CSF": 0.0,
+                "CMx": 0.0,
+                "CMy": 0.0,
+                "CMz": cmz[n] * junk,
+                "CFx": cd[n] * junk,
+                "CFy": cl[n] * junk,
+                "CFz": 0.0,
+                "CEff": cl[n] / cd[n] if cd[n] else 0.0,
+            }
             out.append(",".join(f"{val[c]:>12d}" if c in SU2_COLS[:3] else f"{val[c]:>24.15e}" for c in cols))
     return "\n".join(out) + "\n"
 
@@ -94,9 +126,17 @@ def su2_text(t, cl, cd, cmz, inner=3, cur_time=True):
 def foam_header(layout, pitch_axis=(0, 0, 1), cofr=None):
     lines = ["# Force coefficients"]
     if layout != "old":
-        lines += ["# dragDir     : (1 0 0)", "# sideDir     : (0 0 1)", "# liftDir     : (0 1 0)",
-                  "# rollAxis    : (1 0 0)", f"# pitchAxis   : ({' '.join(str(x) for x in pitch_axis)})",
-                  "# yawAxis     : (0 1 0)", "# magUInf     : 102.09", "# lRef        : 0.6", "# Aref        : 0.06"]
+        lines += [
+            "# dragDir     : (1 0 0)",
+            "# sideDir     : (0 0 1)",
+            "# liftDir     : (0 1 0)",
+            "# rollAxis    : (1 0 0)",
+            f"# pitchAxis   : ({' '.join(str(x) for x in pitch_axis)})",
+            "# yawAxis     : (0 1 0)",
+            "# magUInf     : 102.09",
+            "# lRef        : 0.6",
+            "# Aref        : 0.06",
+        ]
     if cofr is not None:
         lines.append(f"# CofR        : ({cofr[0]:.10g} {cofr[1]:.10g} 0.03)")
     cols = {
@@ -111,9 +151,22 @@ def foam_header(layout, pitch_axis=(0, 0, 1), cofr=None):
 def foam_rows(cols, sep, t, cl, cd, cm):
     out = []
     for i in range(len(t)):
-        v = {"Time": t[i], "Cd": cd[i], "Cl": cl[i], "CmPitch": cm[i], "Cm": cm[i], "Cd(f)": 0.5 * cd[i], "Cd(r)": 0.5 * cd[i],
-             "Cl(f)": 0.5 * cl[i] + cm[i], "Cl(r)": 0.5 * cl[i] - cm[i], "CmRoll": 1e-3, "CmYaw": -1e-3, "Cs": 0.0,
-             "Cs(f)": 0.0, "Cs(r)": 0.0}
+        v = {
+            "Time": t[i],
+            "Cd": cd[i],
+            "Cl": cl[i],
+            "CmPitch": cm[i],
+            "Cm": cm[i],
+            "Cd(f)": 0.5 * cd[i],
+            "Cd(r)": 0.5 * cd[i],
+            "Cl(f)": 0.5 * cl[i] + cm[i],
+            "Cl(r)": 0.5 * cl[i] - cm[i],
+            "CmRoll": 1e-3,
+            "CmYaw": -1e-3,
+            "Cs": 0.0,
+            "Cs(f)": 0.0,
+            "Cs(r)": 0.0,
+        }
         out.append(sep.join(f"{v[c]:.15e}" if c != "Time" else f"{v[c]:.10g}" for c in cols))
     return out
 
@@ -267,8 +320,13 @@ def test_force_coeffs_restart_block_overrides_the_overlap(tmp_path):
     assert h.name == "case"
     # a time past the motion is reported in the file (and line) that holds it
     short = PITCH.replace("duration_s=0.5", "duration_s=0.3")
-    _raises(lambda: read_force_coeffs(root, short, COND), root / "0.2" / "coefficient.dat", "Time",
-            len(head) + 1 + 51, ["outside the maneuver"])
+    _raises(
+        lambda: read_force_coeffs(root, short, COND),
+        root / "0.2" / "coefficient.dat",
+        "Time",
+        len(head) + 1 + 51,
+        ["outside the maneuver"],
+    )
 
 
 def test_force_coeffs_header_must_agree_with_the_arguments(tmp_path):
@@ -520,7 +578,11 @@ def test_tabulated6dof_bad_files(tmp_path):
         ls[i] = ls[i].replace(old, new, 1)
         p.write_text("\n".join(ls) + "\n")
 
-    put(first + 2, "((", "((x", )
+    put(
+        first + 2,
+        "((",
+        "((x",
+    )
     _raises(read, p, "dx", n1 + 2, ["not a number"])
     ls = text.splitlines()
     ls[first + 3], ls[first + 4] = ls[first + 4], ls[first + 3]
@@ -542,24 +604,66 @@ def test_tabulated6dof_bad_files(tmp_path):
 # the command line: rbfnet motion, rbfnet convert
 # ----------------------------------------------------------------------------------------------
 
-CLI_COND = ["--mach", str(COND.mach), "--chord-m", str(COND.chord_m), "--pivot-xc", str(COND.pivot_xc),
-            "--moment-ref-xc", str(COND.moment_ref_xc)]
+CLI_COND = [
+    "--mach",
+    str(COND.mach),
+    "--chord-m",
+    str(COND.chord_m),
+    "--pivot-xc",
+    str(COND.pivot_xc),
+    "--moment-ref-xc",
+    str(COND.moment_ref_xc),
+]
 
 
 def test_cli_motion_then_convert_round_trip(tmp_path, capsys):
     from rbfnet import cli
 
     # the solver's motion file, written by rbfnet motion
-    assert cli.main(["motion", "--maneuver", SPECS["both"], *CLI_COND, "--dt-s", str(DT), "--format", "openfoam",
-                     "--out", str(tmp_path / "motions"), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "motion",
+                "--maneuver",
+                SPECS["both"],
+                *CLI_COND,
+                "--dt-s",
+                str(DT),
+                "--format",
+                "openfoam",
+                "--out",
+                str(tmp_path / "motions"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     table = next((tmp_path / "motions").glob("*.dat"))
     # what OpenFOAM would report for that motion (CofR fixed at the reference's rest position)
     m, loads, mom = solver_view("both", COND.moment_ref_xc, False)
     p = tmp_path / "coefficient.dat"
     p.write_text(foam_text("esi", m.t, loads["CL"], loads["CD"], mom @ NOSE_UP, pitch_axis=(0, 0, -1)))
     out = tmp_path / "data"
-    assert cli.main(["convert", "--openfoam", str(p), "--motion", str(table), *CLI_COND, "--pitch-axis", "0,0,-1",
-                     "--fidelity", "high", "--out", str(out), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "convert",
+                "--openfoam",
+                str(p),
+                "--motion",
+                str(table),
+                *CLI_COND,
+                "--pitch-axis",
+                "0,0,-1",
+                "--fidelity",
+                "high",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     h = hf.read(next(out.glob("*.csv")))  # a valid project file, ready as training data
     np.testing.assert_allclose(h.frame["CN"], loads["CN"], atol=1e-8)
     np.testing.assert_allclose(h.frame["Cm"], loads["Cm"], atol=1e-8)
@@ -568,14 +672,43 @@ def test_cli_motion_then_convert_round_trip(tmp_path, capsys):
     m, loads, mom = solver_view("pitch", COND.moment_ref_xc, True)
     s = tmp_path / "history.csv"
     s.write_text(su2_text(m.t, loads["CL"], loads["CD"], mom[:, 2]))
-    assert cli.main(["convert", "--su2", str(s), "--maneuver", SPECS["pitch"], *CLI_COND,
-                     "--out", str(tmp_path / "su2.csv"), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "convert",
+                "--su2",
+                str(s),
+                "--maneuver",
+                SPECS["pitch"],
+                *CLI_COND,
+                "--out",
+                str(tmp_path / "su2.csv"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     np.testing.assert_allclose(hf.read(tmp_path / "su2.csv").frame["Cm"], loads["Cm"], atol=1e-8)
     # bad input: one line, exit 2, nothing written
     capsys.readouterr()
     p.write_text(p.read_text().replace("Cl", "Cx", 1))
-    assert cli.main(["convert", "--openfoam", str(p), "--motion", str(table), *CLI_COND, "--pitch-axis", "0,0,-1",
-                     "--out", str(tmp_path / "bad.csv")]) == 2
+    assert (
+        cli.main(
+            [
+                "convert",
+                "--openfoam",
+                str(p),
+                "--motion",
+                str(table),
+                *CLI_COND,
+                "--pitch-axis",
+                "0,0,-1",
+                "--out",
+                str(tmp_path / "bad.csv"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "coefficient.dat" in err[0] and not (tmp_path / "bad.csv").exists()
     assert cli.main(["convert", "--openfoam", str(p), *CLI_COND, "--out", str(tmp_path / "bad.csv")]) == 2

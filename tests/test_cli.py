@@ -16,11 +16,23 @@ from rbfnet.data import history as hf
 
 def test_simulate_writes_one_valid_file_per_maneuver(tmp_path, capsys):
     out = tmp_path / "sim"
-    rc = cli.main([
-        "simulate", "--model", "beddoes-leishman", "--mach", "0.3", "--dt-s", "1e-4", "--out", str(out),
-        "--maneuver", "chirp-pitch:alpha0_deg=5,amp_deg=5,f0_hz=1,f1_hz=6,duration_s=0.5",
-        "--maneuver", "harmonic-plunge:amp_m=0.2,k=0.1,cycles=1",
-    ])
+    rc = cli.main(
+        [
+            "simulate",
+            "--model",
+            "beddoes-leishman",
+            "--mach",
+            "0.3",
+            "--dt-s",
+            "1e-4",
+            "--out",
+            str(out),
+            "--maneuver",
+            "chirp-pitch:alpha0_deg=5,amp_deg=5,f0_hz=1,f1_hz=6,duration_s=0.5",
+            "--maneuver",
+            "harmonic-plunge:amp_m=0.2,k=0.1,cycles=1",
+        ]
+    )
     assert rc == 0
     files = sorted(out.glob("*.csv"))
     assert [f.name for f in files] == ["01_chirp-pitch.csv", "02_harmonic-plunge.csv"]
@@ -36,9 +48,24 @@ def test_simulate_writes_one_valid_file_per_maneuver(tmp_path, capsys):
 
 def test_simulate_reads_a_yaml_maneuver_list(tmp_path):
     y = tmp_path / "m.yaml"
-    y.write_text("maneuvers:\n  - name: a\n    spec: ramp-pitch:rate_deg_per_s=10,duration_s=0.2\n"
-                 "  - {name: b, kind: harmonic-pitch, amp_deg: 2, freq_hz: 2, cycles: 1}\n")
-    rc = cli.main(["simulate", "--model", "indicial", "--mach", "0.3", "--maneuvers", str(y), "--out", str(tmp_path / "o"), "--quiet"])
+    y.write_text(
+        "maneuvers:\n  - name: a\n    spec: ramp-pitch:rate_deg_per_s=10,duration_s=0.2\n"
+        "  - {name: b, kind: harmonic-pitch, amp_deg: 2, freq_hz: 2, cycles: 1}\n"
+    )
+    rc = cli.main(
+        [
+            "simulate",
+            "--model",
+            "indicial",
+            "--mach",
+            "0.3",
+            "--maneuvers",
+            str(y),
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["a.csv", "b.csv"]
 
@@ -48,8 +75,17 @@ def test_simulate_reads_a_yaml_maneuver_list(tmp_path):
     [
         (["--model", "indicail", "--maneuver", "ramp-pitch:rate_deg_per_s=1,duration_s=1"], "did you mean 'indicial'"),
         (["--model", "indicial", "--maneuver", "ramp-pich:rate_deg_per_s=1,duration_s=1"], "did you mean 'ramp-pitch'"),
-        (["--model", "indicial", "--maneuver", "ramp-pitch:rate_deg_per_s=1,duration_s=1",
-          "--maneuver", "ramp-pitch:rat=1,duration_s=1"], "item 2"),
+        (
+            [
+                "--model",
+                "indicial",
+                "--maneuver",
+                "ramp-pitch:rate_deg_per_s=1,duration_s=1",
+                "--maneuver",
+                "ramp-pitch:rat=1,duration_s=1",
+            ],
+            "item 2",
+        ),
         (["--model", "indicial"], "at least one"),
         (["--model", "indicial", "--maneuver", "ramp-pitch:rate_deg_per_s=1,duration_s=1", "--dt-s", "-1"], "positive"),
     ],
@@ -66,7 +102,9 @@ def test_simulate_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, extra, 
 def test_bad_yaml_names_the_file_and_line(tmp_path, capsys):
     y = tmp_path / "bad.yaml"
     y.write_text("maneuvers:\n  - spec: [unclosed\n")
-    rc = cli.main(["simulate", "--model", "indicial", "--mach", "0.3", "--maneuvers", str(y), "--out", str(tmp_path / "o")])
+    rc = cli.main(
+        ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuvers", str(y), "--out", str(tmp_path / "o")]
+    )
     assert rc == 2
     err = capsys.readouterr().err
     assert str(y) in err and "line" in err

@@ -109,8 +109,9 @@ def test_motion_file_is_not_a_load_file(tmp_path):
 
 def test_resample_on_request_recovers_a_smooth_signal(tmp_path):
     t = np.sort(np.concatenate([np.linspace(0, 1, 200), [0.5013]]))
-    df = pd.DataFrame({"t_s": t, "theta_deg": 5 * np.sin(2 * np.pi * t), "h_m": 0.0,
-                       "CN": 0.5 * np.sin(2 * np.pi * t), "Cm": 0.0})
+    df = pd.DataFrame(
+        {"t_s": t, "theta_deg": 5 * np.sin(2 * np.pi * t), "h_m": 0.0, "CN": 0.5 * np.sin(2 * np.pi * t), "Cm": 0.0}
+    )
     p = tmp_path / "nu.csv"
     p.write_text(df.to_csv(index=False))
     with pytest.raises(hf.DataError, match="non-uniform"):
@@ -160,7 +161,9 @@ def test_atomic_write_leaves_no_temp_files(tmp_path, sim_history):
 
 
 def test_condition_from_header_defaults(tmp_path):
-    p = _write(tmp_path, "# mach = 0.3\n# chord_m = 0.61\nt_s,theta_deg,h_m,CN,Cm\n0,0,0,0,0\n0.1,0,0,0,0\n0.2,0,0,0,0\n")
+    p = _write(
+        tmp_path, "# mach = 0.3\n# chord_m = 0.61\nt_s,theta_deg,h_m,CN,Cm\n0,0,0,0,0\n0.1,0,0,0,0\n0.2,0,0,0,0\n"
+    )
     c = hf.read(p).condition()
     assert c.chord_m == 0.61 and c.pivot_xc == 0.25 and math.isclose(c.velocity_mps, 0.3 * 340.3)
     p2 = _write(tmp_path, "t_s,theta_deg,h_m,CN,Cm\n0,0,0,0,0\n0.1,0,0,0,0\n0.2,0,0,0,0\n", "g.csv")

@@ -11,23 +11,35 @@ import torch
 from rbfnet import cli, export, training
 from rbfnet import maneuvers as mv
 
-SPECS = ["harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=3,duration_s=0.3",
-         "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3+harmonic-plunge:amp_m=0.05,freq_hz=4,duration_s=0.3"]
-TRAIN = [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6",
-                                              "chirp-plunge:amp_m=0.1,f0_hz=1,f1_hz=6,duration_s=0.6"]}]
+SPECS = [
+    "harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=3,duration_s=0.3",
+    "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3+harmonic-plunge:amp_m=0.05,freq_hz=4,duration_s=0.3",
+]
+TRAIN = [
+    {
+        "model": "indicial",
+        "maneuvers": [
+            "chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6",
+            "chirp-plunge:amp_m=0.1,f0_hz=1,f1_hz=6,duration_s=0.6",
+        ],
+    }
+]
 VAL = [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]
 
 
 def _cfg(tmp, model: dict, secondary=None, level="indicial") -> dict:
     train = [{**TRAIN[0], "model": level}]
     val = [{**VAL[0], "model": level}]
-    return training.cfgmod.resolve({
-        "name": "x", "data": {"dt_s": 2e-3, "cache_dir": str(tmp / "cache"), "train": train, "validation": val},
-        "model": {"n_lags": 3, "n_centers": 6, **model},
-        "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
-        "fusion": {"secondary": secondary},
-        "tracking": {"tensorboard": False},
-    })
+    return training.cfgmod.resolve(
+        {
+            "name": "x",
+            "data": {"dt_s": 2e-3, "cache_dir": str(tmp / "cache"), "train": train, "validation": val},
+            "model": {"n_lags": 3, "n_centers": 6, **model},
+            "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
+            "fusion": {"secondary": secondary},
+            "tracking": {"tensorboard": False},
+        }
+    )
 
 
 @pytest.fixture(scope="module")
@@ -66,8 +78,9 @@ def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
     path = export.to_torchscript(rom, tmp_path / "rom.ts")
     ts = torch.jit.load(str(path))
     Mt = torch.as_tensor(M)
-    got = _free_run(lambda m: tuple(x.detach() for x in ts.start(m)),
-                    lambda m, s: tuple(x.detach() for x in ts(m, s)), Mt)
+    got = _free_run(
+        lambda m: tuple(x.detach() for x in ts.start(m)), lambda m, s: tuple(x.detach() for x in ts(m, s)), Mt
+    )
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
     assert np.abs(got - ref).max() < 1e-8  # in float64 it is the same arithmetic
 
@@ -79,8 +92,7 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     M, ref = _motions(rom)
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
-    got = _free_run(lambda m: start.run(None, {"motion": m}),
-                    lambda m, s: step.run(None, {"motion": m, "state": s}), M)
+    got = _free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
     meta = step.get_modelmeta().custom_metadata_map
     assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
@@ -99,7 +111,7 @@ def test_state_layout_is_the_documented_lag_buffer(roms):
     # with known trim loads the buffers hold them instead
     y1, state1 = mod.start_from(export.motion_row(0.02, 0.0), torch.tensor([[0.3, -0.01]], dtype=torch.float64))
     np.testing.assert_allclose(y1[0].numpy(), [0.3, -0.01], rtol=1e-12)
-    np.testing.assert_allclose(state1[0, n * p:].numpy(), state[0, n * p:].numpy(), rtol=1e-12)
+    np.testing.assert_allclose(state1[0, n * p :].numpy(), state[0, n * p :].numpy(), rtol=1e-12)
     fused = export.StepModule(roms["fused"])
     assert fused.state_size == fused.own + export.StepModule(roms["fused"].secondary).state_size
 
@@ -113,7 +125,9 @@ def test_cli_export_writes_a_loadable_module(roms, tmp_path, capsys):
     from rbfnet import checkpoint
 
     ck = checkpoint.save(roms["plain"], tmp_path / "best.pt")
-    assert cli.main(["export", "--checkpoint", str(ck), "--format", "torchscript", "--out", str(tmp_path / "rom.ts")]) == 0
+    assert (
+        cli.main(["export", "--checkpoint", str(ck), "--format", "torchscript", "--out", str(tmp_path / "rom.ts")]) == 0
+    )
     assert "state of" in capsys.readouterr().out
     ts = torch.jit.load(str(tmp_path / "rom.ts"))
     y, _ = ts.start(export.motion_row(0.01, 0.0))

@@ -30,18 +30,40 @@ CFG = {
     "seed": 3,
     "data": {
         "dt_s": 2e-3,
-        "train": [{"model": "beddoes-leishman", "maneuvers": [
-            "chirp-pitch:alpha0_deg=2,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=1.0",
-            "chirp-plunge:amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=1.0"]}],
-        "validation": [{"model": "beddoes-leishman",
-                        "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.5"}]}],
+        "train": [
+            {
+                "model": "beddoes-leishman",
+                "maneuvers": [
+                    "chirp-pitch:alpha0_deg=2,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=1.0",
+                    "chirp-plunge:amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=1.0",
+                ],
+            }
+        ],
+        "validation": [
+            {
+                "model": "beddoes-leishman",
+                "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.5"}],
+            }
+        ],
     },
     "model": {"n_lags": 2, "n_centers": 12},
     # a checkpoint every epoch, about 0.1 s an epoch: a kill can land between any two of them
-    "training": {"validate_every": 1, "patience": 100, "phases": [
-        {"kind": "teacher", "epochs": 25},
-        {"kind": "free", "optimizer": "adam", "lr": 3.0e-3, "epochs": 25, "horizons": [16, 64], "windows": 16,
-         "steps_per_epoch": 3}]},
+    "training": {
+        "validate_every": 1,
+        "patience": 100,
+        "phases": [
+            {"kind": "teacher", "epochs": 25},
+            {
+                "kind": "free",
+                "optimizer": "adam",
+                "lr": 3.0e-3,
+                "epochs": 25,
+                "horizons": [16, 64],
+                "windows": 16,
+                "steps_per_epoch": 3,
+            },
+        ],
+    },
     "tracking": {"tensorboard": True},
 }
 SPEC = "harmonic-pitch:amp_deg=3,freq_hz=3,duration_s=0.5"
@@ -50,8 +72,9 @@ ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBU
 
 def _start(config: Path, out: Path, resume: bool) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "rbfnet.cli", "train", "--config", str(config), "--out", str(out), "--quiet"]
-    return subprocess.Popen(cmd + (["--resume"] if resume else []), env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        cmd + (["--resume"] if resume else []), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def _wait_for(path: Path, proc: subprocess.Popen, newer_than: float = 0.0, timeout: float = 120.0) -> bool:
@@ -145,7 +168,8 @@ def test_ctrl_c_saves_last_pt_and_the_printed_resume_command_finishes_the_run(se
     # the command it prints continues from the run folder's own config
     cmd = next(line.strip() for line in err.splitlines() if line.strip().startswith("rbfnet train --config"))
     args = cmd.split()[2:] + ["--quiet"]
-    proc = subprocess.run([sys.executable, "-m", "rbfnet.cli", "train", *args], env=ENV, capture_output=True,
-                          text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rbfnet.cli", "train", *args], env=ENV, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == 0, proc.stderr
     _assert_same_model(out / "best.pt", ref / "best.pt")

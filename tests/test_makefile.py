@@ -18,7 +18,9 @@ def test_every_make_target_runs_a_script_of_the_repo_with_accepted_options():
     targets = re.findall(r"^([a-z]+):", (ROOT / "Makefile").read_text(), flags=re.M)
     assert {"test", "paper", "mcalister", "hierarchy", "bench"} <= set(targets)
     for target in targets:
-        out = subprocess.run(["make", "-n", target, f"PYTHON={sys.executable}"], cwd=ROOT, capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            ["make", "-n", target, f"PYTHON={sys.executable}"], cwd=ROOT, capture_output=True, text=True, check=True
+        )
         cmd = out.stdout.strip().split("|")[0].split()
         assert cmd[0] == sys.executable, out.stdout
         if cmd[1] == "-m":

@@ -48,7 +48,7 @@ def test_frame_history_is_a_valid_periodic_time_history(tmp_path, split):
     cond = back.condition()
     assert cond.chord_m == mcalister.CHORD_M and cond.mach == pytest.approx(fr.mach)
     n = 360
-    np.testing.assert_allclose(back.frame["CN"][:n].to_numpy(), back.frame["CN"][n: 2 * n].to_numpy())
+    np.testing.assert_allclose(back.frame["CN"][:n].to_numpy(), back.frame["CN"][n : 2 * n].to_numpy())
     theta = back.motion().theta
     assert math.degrees(theta[0]) == pytest.approx(fr.alpha0_deg - fr.alpha1_deg)
     k = back.motion().theta_dot.max() / math.radians(fr.alpha1_deg) * cond.chord_m / (2 * cond.velocity_mps)
@@ -91,8 +91,12 @@ def test_mcalister_source_of_a_config_reads_the_chosen_frames(tmp_path):
     from rbfnet import config
     from rbfnet.data.source import load_sources
 
-    cfg = config.resolve({"condition": {"mach": 0.3, "chord_m": 0.61},
-                          "data": {"dt_s": 4e-3, "train": [{"mcalister": "calibration", "cycles": 2, "frames": [10022, "07019"]}]}})
+    cfg = config.resolve(
+        {
+            "condition": {"mach": 0.3, "chord_m": 0.61},
+            "data": {"dt_s": 4e-3, "train": [{"mcalister": "calibration", "cycles": 2, "frames": [10022, "07019"]}]},
+        }
+    )
     hists = load_sources(cfg["data"]["train"], None, 4e-3)
     assert [h.name for h in hists] == ["mcalister_07019", "mcalister_10022"]
     assert all(h.meta["split"] == "calibration" and h.dt == pytest.approx(4e-3) for h in hists)

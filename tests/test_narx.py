@@ -28,8 +28,11 @@ def test_rbf_matches_the_definition_and_passes_gradcheck(width):
 def _phi(layer, x, c, lb):
     layer.centers.data, layer.log_beta.data = c.data, lb.data
     inv2 = torch.exp(-2 * lb)
-    return torch.exp(-(((x[:, None, :] - c[None]) ** 2) * inv2[None]).sum(-1)) if layer.width == "dim" else \
-        torch.exp(-(((x[:, None, :] - c[None]) ** 2).sum(-1)) * inv2[:, 0][None])
+    return (
+        torch.exp(-(((x[:, None, :] - c[None]) ** 2) * inv2[None]).sum(-1))
+        if layer.width == "dim"
+        else torch.exp(-(((x[:, None, :] - c[None]) ** 2).sum(-1)) * inv2[:, 0][None])
+    )
 
 
 def test_rbf_layer_gradcheck_through_module():
@@ -91,8 +94,16 @@ def _random_narx(width="center", linear=True, lead=1, n=3, rbf_lags=None):
     return net
 
 
-@pytest.mark.parametrize("width,linear,lead,rbf_lags", [("center", True, 1, None), ("dim", True, 0, None),
-                                                        ("center", False, 1, None), ("center", True, 1, 1), ("dim", True, 1, 2)])
+@pytest.mark.parametrize(
+    "width,linear,lead,rbf_lags",
+    [
+        ("center", True, 1, None),
+        ("dim", True, 0, None),
+        ("center", False, 1, None),
+        ("center", True, 1, 1),
+        ("dim", True, 1, 2),
+    ],
+)
 def test_rollout_equals_repeated_one_step_map(width, linear, lead, rbf_lags):
     net = _random_narx(width, linear, lead, rbf_lags=rbf_lags)
     B, T, n = 3, 25, net.n_lags
@@ -154,8 +165,10 @@ def fast_path(request, monkeypatch):
     return request.param
 
 
-@pytest.mark.parametrize("width,rbf_lags,lead,linear", [("center", None, 1, True), ("dim", 1, 1, True),
-                                                        ("center", 2, 0, True), ("center", 1, 1, False)])
+@pytest.mark.parametrize(
+    "width,rbf_lags,lead,linear",
+    [("center", None, 1, True), ("dim", 1, 1, True), ("center", 2, 0, True), ("center", 1, 1, False)],
+)
 def test_fast_rollout_equals_the_torch_rollout(width, rbf_lags, lead, linear, fast_path):
     net = _random_narx(width, linear, lead, rbf_lags=rbf_lags)
     u = torch.randn(3, 40, 2)

@@ -17,8 +17,10 @@ from rbfnet.data.history import read_dataset
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "openfoam"
 FIDELITIES = {"euler": "openfoam-euler", "rans": "openfoam-rans"}
-EXPECTED = {"euler": {"chirp_pitch", "chirp_plunge", "test_pitch_k015", "test_plunge_k018"},
-            "rans": {"chirp_pitch", "chirp_plunge", "short_pitch", "short_plunge", "test_pitch_k015", "test_plunge_k018"}}
+EXPECTED = {
+    "euler": {"chirp_pitch", "chirp_plunge", "test_pitch_k015", "test_plunge_k018"},
+    "rans": {"chirp_pitch", "chirp_plunge", "short_pitch", "short_plunge", "test_pitch_k015", "test_plunge_k018"},
+}
 
 
 @pytest.fixture(scope="module")
@@ -28,8 +30,13 @@ def data():
 
 def _condition(h) -> Condition:
     m = h.meta
-    return Condition(mach=float(m["mach"]), chord_m=float(m["chord_m"]), speed_of_sound_mps=float(m["speed_of_sound_mps"]),
-                     pivot_xc=float(m["pivot_xc"]), moment_ref_xc=float(m["moment_ref_xc"]))
+    return Condition(
+        mach=float(m["mach"]),
+        chord_m=float(m["chord_m"]),
+        speed_of_sound_mps=float(m["speed_of_sound_mps"]),
+        pivot_xc=float(m["pivot_xc"]),
+        moment_ref_xc=float(m["moment_ref_xc"]),
+    )
 
 
 def test_every_file_is_there_with_its_provenance(data):
@@ -90,7 +97,7 @@ def test_the_test_harmonics_follow_theodorsen(data, name):
         A, ph = _harmonic(t[last], h.frame["CL"].to_numpy()[1:][last], omega)
         m = mv.parse(spec, cond).sample(float(h.meta["dt_s"]))
         ref = aero.get("theodorsen").simulate([m], cond, start="steady")
-        At, pt = _harmonic(t[last], ref.CL[0][last] / math.sqrt(1 - cond.mach ** 2), omega)
+        At, pt = _harmonic(t[last], ref.CL[0][last] / math.sqrt(1 - cond.mach**2), omega)
         assert A == pytest.approx(At, rel=0.08), (fid, A, At)
         assert abs(ph - pt) < 6.0, (fid, ph, pt)
         amps[fid] = A

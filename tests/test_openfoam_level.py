@@ -46,9 +46,9 @@ def test_surface_lies_on_the_naca_section_and_closes_at_the_trailing_edge():
     p = surface(g)
     assert p.shape == (120, 2)
     np.testing.assert_allclose(np.abs(p[:, 1]), _half_thickness(p[:, 0], 0.12), atol=1e-6)
-    np.testing.assert_allclose(p[0], [1.0, 0.0], atol=1e-12)              # TE, closed (y = 0 there)
+    np.testing.assert_allclose(p[0], [1.0, 0.0], atol=1e-12)  # TE, closed (y = 0 there)
     assert abs(_half_thickness(np.array([1.0]), 0.12)[0]) < 2e-5
-    assert np.isclose(p[:, 0].min(), 0.0, atol=1e-12)                      # the LE is a grid point
+    assert np.isclose(p[:, 0].min(), 0.0, atol=1e-12)  # the LE is a grid point
     # counter-clockwise: positive enclosed area, the closed-TE NACA 0012 value
     # 2 x 0.6 (0.2969 x 2/3 - 0.1260/2 - 0.3516/3 + 0.2843/4 - 0.1036/5) = 0.081706 c^2
     area = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
@@ -61,12 +61,12 @@ def test_ogrid_cells_are_closed_positive_and_near_orthogonal():
     q = quality(m, g.cells)
     assert q["cells"] == 18000
     assert q["min_volume"] > 0
-    assert q["max_open"] < 1e-12                                           # every cell is closed
-    assert q["max_non_orthogonality_deg"] < 62                             # the probe's mesh: 61
+    assert q["max_open"] < 1e-12  # every cell is closed
+    assert q["max_non_orthogonality_deg"] < 62  # the probe's mesh: 61
     # the wall patch is the airfoil: its area is the perimeter x span (perimeter 2.0394 c for 0012)
     name, _, start, count = m["patches"][0]
     assert name == "wall" and count == g.n_around
-    f = m["faces"][start: start + count]
+    f = m["faces"][start : start + count]
     pts = m["points"][f]
     area = np.linalg.norm(np.cross(pts[:, 1] - pts[:, 0], pts[:, 3] - pts[:, 0]), axis=1).sum()
     assert area == pytest.approx(2.0394 * g.span, rel=2e-3)
@@ -103,19 +103,29 @@ def test_case_plan_spins_up_then_moves_on_whole_steps(tmp_path):
     p = of.plan(m, cond, "euler", COARSE, s)
     tc = cond.chord_m / cond.velocity_mps
     assert p.dt_s == pytest.approx(0.04 * tc)
-    assert p.t_start_s == pytest.approx(25 * p.dt_s)                      # 1 c/V = 25 steps of 0.04
+    assert p.t_start_s == pytest.approx(25 * p.dt_s)  # 1 c/V = 25 steps of 0.04
     steps = (p.end_s - p.t_start_s) / p.dt_s
     assert steps == pytest.approx(round(steps)) and p.end_s - p.t_start_s >= 0.0311 - 1e-12
-    assert p.motion.t[-1] > p.end_s                                        # the table covers the last step
+    assert p.motion.t[-1] > p.end_s  # the table covers the last step
     held = p.motion.t < p.t_start_s
-    np.testing.assert_allclose(p.motion.theta[held], m.theta[0])          # the initial pose, held
-    k = np.searchsorted(p.motion.t, p.t_start_s + 0.02)                   # the maneuver, shifted by the spin-up
+    np.testing.assert_allclose(p.motion.theta[held], m.theta[0])  # the initial pose, held
+    k = np.searchsorted(p.motion.t, p.t_start_s + 0.02)  # the maneuver, shifted by the spin-up
     assert p.motion.theta[k] == pytest.approx(np.interp(p.motion.t[k] - p.t_start_s, m.t, m.theta), abs=1e-4)
     case = of.write_case(tmp_path / "case", p)
-    for rel in ("constant/polyMesh/faces", "constant/motion.dat", "constant/dynamicMeshDict", "0/U", "0/p",
-                "system/controlDict", "system/fvSchemes", "system/fvSolution", "Allrun", "case.json"):
+    for rel in (
+        "constant/polyMesh/faces",
+        "constant/motion.dat",
+        "constant/dynamicMeshDict",
+        "0/U",
+        "0/p",
+        "system/controlDict",
+        "system/fvSchemes",
+        "system/fvSolution",
+        "Allrun",
+        "case.json",
+    ):
         assert (case / rel).is_file(), rel
-    assert not (case / "0" / "nuTilda").exists()                           # the inviscid level has no SA
+    assert not (case / "0" / "nuTilda").exists()  # the inviscid level has no SA
     info = json.loads((case / "case.json").read_text())
     assert info["level"] == "openfoam-euler" and info["mesh"]["n_around"] == 80
     # the wall moves with the mesh: its normal velocity from the mesh flux, tangential free
@@ -131,8 +141,9 @@ def test_smoke_case_runs_and_its_force_coefficients_come_back(tmp_path):
     tc = cond.chord_m / cond.velocity_mps
     # alpha = 4 deg held: 1.6 c/V of impulsively started RANS flow on a coarse mesh (40 steps)
     m = mv.parse(f"ramp-pitch:alpha0_deg=4,rate_deg_per_s=0,duration_s={1.6 * tc:.8f}").sample(0.04 * tc)
-    level = aero.get("openfoam-rans", grid=COARSE, settings=of.Settings(spinup_cv=0.0), cache_dir=str(tmp_path),
-                     progress=False)
+    level = aero.get(
+        "openfoam-rans", grid=COARSE, settings=of.Settings(spinup_cv=0.0), cache_dir=str(tmp_path), progress=False
+    )
     loads = level.simulate([m], cond, start="steady")
     cn, cm = loads.CN[0], loads.Cm[0]
     assert np.isfinite(cn).all() and np.isfinite(cm).all() and len(cn) == len(m)
@@ -160,8 +171,14 @@ def test_checkmesh_passes_the_default_mesh(tmp_path):
     of.foam("checkMesh", case, "log.checkMesh")
     log = (case / "log.checkMesh").read_text()
     assert "cells:            18000" in log
-    for ok in ("Boundary definition OK", "Cell to face addressing OK", "Upper triangular ordering OK",
-               "Cell volumes OK", "Non-orthogonality check OK", "Face pyramids OK"):
+    for ok in (
+        "Boundary definition OK",
+        "Cell to face addressing OK",
+        "Upper triangular ordering OK",
+        "Cell volumes OK",
+        "Non-orthogonality check OK",
+        "Face pyramids OK",
+    ):
         assert ok in log, ok
     nonortho = float(log.split("Mesh non-orthogonality Max:")[1].split()[0])
     assert nonortho < 62
@@ -195,7 +212,7 @@ def test_steady_inviscid_lift_follows_thin_airfoil_theory_on_a_coarse_mesh(tmp_p
     thin = 2 * math.pi * math.radians(4.0) / math.sqrt(1 - 0.15**2)
     assert r["converged"]
     assert 0.85 * thin < r["CL"] < 1.2 * thin  # a coarse mesh loses some lift at the trailing edge
-    assert abs(r["Cm"]) < 0.02                # about the quarter chord: near zero in attached flow
+    assert abs(r["Cm"]) < 0.02  # about the quarter chord: near zero in attached flow
 
 
 def test_tmr_reader_finds_ladsons_three_zones():
@@ -233,9 +250,9 @@ def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp
     ctl = part / "system" / "controlDict"
     full = ctl.read_text()
     ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {20 * p.dt_s:.12g};"))
-    of.foam("pimpleFoam", part, "log.pimpleFoam")              # stopped half-way, at a write
+    of.foam("pimpleFoam", part, "log.pimpleFoam")  # stopped half-way, at a write
     ctl.write_text(full)
-    of.run_case(part)                                          # Allrun again: startFrom latestTime
+    of.run_case(part)  # Allrun again: startFrom latestTime
     a, b = of.read_case(whole).frame, of.read_case(part).frame
     assert len(a) == len(b) and np.all(np.diff(b["t_s"]) > 0)  # the restart blocks merge without overlap
     np.testing.assert_allclose(b["CN"], a["CN"], atol=1e-6)

@@ -18,8 +18,12 @@ from rbfnet.data.source import load_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Ghoreyshi et al. (2013), §4.2: RMSE of CN and Cm on the test motions
-PAPER = {"plunge_1hz": (0.0027, 0.0045), "ramp_10dps": (0.004, 0.0045),
-         "pitch_0p5hz": (0.0069, 0.0042), "pitch_2p5hz": (0.012, 0.0159)}
+PAPER = {
+    "plunge_1hz": (0.0027, 0.0045),
+    "ramp_10dps": (0.004, 0.0045),
+    "pitch_0p5hz": (0.0069, 0.0042),
+    "pitch_2p5hz": (0.012, 0.0159),
+}
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +46,12 @@ def test_quickstart_beats_every_row_of_the_papers_table(quickstart):
 def test_quickstart_generalises_to_motions_it_never_saw(quickstart):
     tmp, res = quickstart
     rom = res.rom
-    hists = load_sources([{"model": "beddoes-leishman", "maneuvers": str(ROOT / "configs" / "maneuvers" / "generalisation.yaml")}],
-                         rom.condition, rom.dt_s, tmp / "cache")
+    hists = load_sources(
+        [{"model": "beddoes-leishman", "maneuvers": str(ROOT / "configs" / "maneuvers" / "generalisation.yaml")}],
+        rom.condition,
+        rom.dt_s,
+        tmp / "cache",
+    )
     assert len(hists) == 8
     df, _ = evaluation.evaluate(rom, hists)
     worst = df.sort_values("nrmse_envelope").iloc[-1]

@@ -27,7 +27,9 @@ from rbfnet.data import history as hf
 
 CORPUS = Path(__file__).parent / "corpus"
 CASES = yaml.safe_load((CORPUS / "cases.yaml").read_text())
-VALIDATION = [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]
+VALIDATION = [
+    {"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}
+]
 GOOD_SPEC = "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2"
 
 
@@ -103,26 +105,48 @@ def _invocations(case: dict, tmp: Path, good_ckpt: Path):
     for kind in case["as"]:
         if kind == "loads":
             data = target if target.is_dir() else inp
-            yield "evaluate --data", ["evaluate", "--checkpoint", str(good_ckpt), "--data", str(data), "--out", str(out)], out
+            yield (
+                "evaluate --data",
+                ["evaluate", "--checkpoint", str(good_ckpt), "--data", str(data), "--out", str(out)],
+                out,
+            )
             cfg = tmp / "run.yaml"
             cfg.write_text(yaml.safe_dump(_tiny_cfg(tmp, [{"folder": str(data)}])))
             yield "train (folder)", ["train", "--config", str(cfg), "--out", str(out), "--quiet"], out
         elif kind == "motion":
-            yield "predict --motion", ["predict", "--checkpoint", str(good_ckpt), "--motion", str(target), "--out", str(out)], out
+            yield (
+                "predict --motion",
+                ["predict", "--checkpoint", str(good_ckpt), "--motion", str(target), "--out", str(out)],
+                out,
+            )
         elif kind == "spec":
-            yield "simulate --maneuver", ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", case["spec"],
-                                          "--out", str(out)], out
-            yield "predict --maneuver", ["predict", "--checkpoint", str(good_ckpt), "--maneuver", case["spec"], "--out", str(out)], out
+            yield (
+                "simulate --maneuver",
+                ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", case["spec"], "--out", str(out)],
+                out,
+            )
+            yield (
+                "predict --maneuver",
+                ["predict", "--checkpoint", str(good_ckpt), "--maneuver", case["spec"], "--out", str(out)],
+                out,
+            )
         elif kind == "maneuvers":
-            yield "simulate --maneuvers", ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuvers", str(target),
-                                           "--out", str(out)], out
+            yield (
+                "simulate --maneuvers",
+                ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuvers", str(target), "--out", str(out)],
+                out,
+            )
             cfg = tmp / "run.yaml"
             cfg.write_text(yaml.safe_dump(_tiny_cfg(tmp, [{"model": "indicial", "maneuvers": str(target)}])))
             yield "train (maneuvers)", ["train", "--config", str(cfg), "--out", str(out), "--quiet"], out
         elif kind == "config":
             yield "train --config", ["train", "--config", str(target), "--out", str(out), "--quiet"], out
         elif kind == "checkpoint":
-            yield "predict --checkpoint", ["predict", "--checkpoint", str(target), "--maneuver", GOOD_SPEC, "--out", str(out)], out
+            yield (
+                "predict --checkpoint",
+                ["predict", "--checkpoint", str(target), "--maneuver", GOOD_SPEC, "--out", str(out)],
+                out,
+            )
             yield "evaluate --checkpoint", ["evaluate", "--checkpoint", str(target), "--out", str(out)], out
             cfg = tmp / "run.yaml"
             src = [{"model": "indicial", "maneuvers": [GOOD_SPEC]}]
@@ -168,6 +192,7 @@ def test_every_command_refuses_the_case_with_one_line(case, ckpt, tmp_path, caps
 
 # -- random corruptions of the CSV reader (hypothesis) ----------------------------------------------
 
+
 def _good_text() -> str:
     t = np.arange(30) * 2e-3
     th = 3.0 * np.sin(2 * np.pi * 2 * t)
@@ -176,11 +201,41 @@ def _good_text() -> str:
 
 
 GOOD_TEXT = _good_text()
-_PIECES = st.sampled_from([",", "\n", "nan", "inf", "-", "e", "E+400", "#", "=", " ", "\t", "\r", '"', "0", "9.5",
-                           "1e-300", "x", "CN", "t_s", "\x00", "é", ",,", "\n\n", "theta_deg", "# mach = 2"])
-_EDIT = st.tuples(st.sampled_from(["insert", "delete", "replace_line", "duplicate_line", "drop_line", "swap_lines",
-                                   "truncate"]),
-                  st.integers(0, 10_000), st.integers(0, 10_000), _PIECES)
+_PIECES = st.sampled_from(
+    [
+        ",",
+        "\n",
+        "nan",
+        "inf",
+        "-",
+        "e",
+        "E+400",
+        "#",
+        "=",
+        " ",
+        "\t",
+        "\r",
+        '"',
+        "0",
+        "9.5",
+        "1e-300",
+        "x",
+        "CN",
+        "t_s",
+        "\x00",
+        "é",
+        ",,",
+        "\n\n",
+        "theta_deg",
+        "# mach = 2",
+    ]
+)
+_EDIT = st.tuples(
+    st.sampled_from(["insert", "delete", "replace_line", "duplicate_line", "drop_line", "swap_lines", "truncate"]),
+    st.integers(0, 10_000),
+    st.integers(0, 10_000),
+    _PIECES,
+)
 
 
 def _corrupt(text: str, edits) -> str:
@@ -191,13 +246,13 @@ def _corrupt(text: str, edits) -> str:
             text = text[:k] + piece + text[k:]
         elif op == "delete" and text:
             k = i % len(text)
-            text = text[:k] + text[k + 1 + j % 8:]
+            text = text[:k] + text[k + 1 + j % 8 :]
         elif op == "replace_line":
             lines[i % len(lines)] = piece
             text = "\n".join(lines)
         elif op == "duplicate_line":
             k = i % len(lines)
-            text = "\n".join(lines[:k + 1] + lines[k:])
+            text = "\n".join(lines[: k + 1] + lines[k:])
         elif op == "drop_line":
             del lines[i % len(lines)]
             text = "\n".join(lines)
@@ -233,6 +288,7 @@ def test_random_corruptions_load_correctly_or_raise_data_error(tmp_path, edits, 
 
 # -- untrusted checkpoints -------------------------------------------------------------------------
 
+
 def test_a_checkpoint_that_would_run_code_is_refused_without_running_it(ckpt, tmp_path):
     marker = tmp_path / "PWNED"
     evil = _make_checkpoint("pickle-code", ckpt, tmp_path)
@@ -250,8 +306,23 @@ def test_a_checkpoint_that_would_run_code_is_refused_without_running_it(ckpt, tm
     with pytest.raises(checkpoint.CheckpointError, match=r"\(io.open\)"):
         checkpoint.read(hidden)
     # and from a separate process through the CLI: refused, no traceback, nothing ran
-    proc = subprocess.run([sys.executable, "-m", "rbfnet.cli", "predict", "--checkpoint", str(hidden), "--maneuver",
-                           GOOD_SPEC, "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rbfnet.cli",
+            "predict",
+            "--checkpoint",
+            str(hidden),
+            "--maneuver",
+            GOOD_SPEC,
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and "refused" in proc.stderr and "Traceback" not in proc.stderr
     assert not marker.exists() and not (tmp_path / "out").exists()
 
@@ -272,11 +343,14 @@ def test_the_checkpoint_loader_never_unpickles_without_weights_only(monkeypatch,
 
 # -- inputs outside the training range; diverging predictions ------------------------------------
 
+
 def test_inputs_beyond_the_training_range_warn_by_how_much_and_are_flagged(ckpt, tmp_path, capsys):
     rom = rbfnet.load(ckpt)
     lo, hi = rom.input_range["alpha_e"]
     spec = "harmonic-pitch:amp_deg=12,freq_hz=2,duration_s=0.4"
-    with pytest.warns(UserWarning, match=r"outside the training range: alpha_e goes ([0-9.]+) deg (above|below)") as rec:
+    with pytest.warns(
+        UserWarning, match=r"outside the training range: alpha_e goes ([0-9.]+) deg (above|below)"
+    ) as rec:
         df = rom.predict(spec)
     assert len(rec) == 1 and (df["out_of_range"] == 1).all()
     # by how much: the motion's excursion beyond the range, in degrees (to the 3 digits shown)
@@ -286,8 +360,19 @@ def test_inputs_beyond_the_training_range_warn_by_how_much_and_are_flagged(ckpt,
     assert shown == pytest.approx(beyond, rel=5e-3)
     inside = rom.predict(GOOD_SPEC, warn=False)
     assert (inside["out_of_range"] == 0).all()
-    rc = cli.main(["predict", "--checkpoint", str(ckpt), "--maneuver", spec, "--maneuver", GOOD_SPEC,
-                   "--out", str(tmp_path / "pred")])
+    rc = cli.main(
+        [
+            "predict",
+            "--checkpoint",
+            str(ckpt),
+            "--maneuver",
+            spec,
+            "--maneuver",
+            GOOD_SPEC,
+            "--out",
+            str(tmp_path / "pred"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc == 0 and err.count("warning:") == 1 and "outside the training range" in err
     flags = sorted(pd.read_csv(p, comment="#")["out_of_range"].max() for p in (tmp_path / "pred").glob("*.csv"))
@@ -320,22 +405,63 @@ def test_a_diverging_prediction_is_stopped_and_reported_not_returned(ckpt, tmp_p
 
 # -- nothing written outside what the user named -----------------------------------------------------
 
+
 def test_commands_write_only_inside_their_out_folders(ckpt, tmp_path, monkeypatch, capsys):
     work = tmp_path / "cwd"
     work.mkdir()
     monkeypatch.chdir(work)
     cfg = tmp_path / "run.yaml"
-    c = _tiny_cfg(tmp_path, [{"model": "indicial", "maneuvers": ["chirp-pitch:amp_deg=3,f0_hz=1,f1_hz=5,duration_s=0.4"]}])
+    c = _tiny_cfg(
+        tmp_path, [{"model": "indicial", "maneuvers": ["chirp-pitch:amp_deg=3,f0_hz=1,f1_hz=5,duration_s=0.4"]}]
+    )
     del c["data"]["cache_dir"]  # the default: the run folder's own cache
     cfg.write_text(yaml.safe_dump(c))
-    outs = {"simulate": tmp_path / "sim", "train": tmp_path / "run", "predict": tmp_path / "pred", "evaluate": tmp_path / "ev"}
+    outs = {
+        "simulate": tmp_path / "sim",
+        "train": tmp_path / "run",
+        "predict": tmp_path / "pred",
+        "evaluate": tmp_path / "ev",
+    }
     before = _files(tmp_path)
-    assert cli.main(["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", GOOD_SPEC, "--out", str(outs["simulate"]),
-                     "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "simulate",
+                "--model",
+                "indicial",
+                "--mach",
+                "0.3",
+                "--maneuver",
+                GOOD_SPEC,
+                "--out",
+                str(outs["simulate"]),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert cli.main(["train", "--config", str(cfg), "--out", str(outs["train"]), "--quiet"]) == 0
-    assert cli.main(["predict", "--checkpoint", str(ckpt), "--maneuver", GOOD_SPEC, "--out", str(outs["predict"]), "--quiet"]) == 0
-    assert cli.main(["evaluate", "--checkpoint", str(outs["train"] / "best.pt"), "--data", str(outs["simulate"]),
-                     "--out", str(outs["evaluate"]), "--quiet"]) == 0
+    assert (
+        cli.main(
+            ["predict", "--checkpoint", str(ckpt), "--maneuver", GOOD_SPEC, "--out", str(outs["predict"]), "--quiet"]
+        )
+        == 0
+    )
+    assert (
+        cli.main(
+            [
+                "evaluate",
+                "--checkpoint",
+                str(outs["train"] / "best.pt"),
+                "--data",
+                str(outs["simulate"]),
+                "--out",
+                str(outs["evaluate"]),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     new = _files(tmp_path) - before
     assert new and all(any(o in p.parents for o in outs.values()) for p in new), sorted(new)

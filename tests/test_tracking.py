@@ -142,7 +142,7 @@ def test_resume_appends(tmp_path):
 
 
 def test_write_config_is_atomic_and_exact(tmp_path):
-    text = "model:\n  n_centers: 40\n  width: dim\nname: \"m\u00e4ch 0.3\"\n"
+    text = 'model:\n  n_centers: 40\n  width: dim\nname: "m\u00e4ch 0.3"\n'
     with Run(tmp_path / "run", quiet=True, tensorboard=False) as run:
         path = run.write_config("old: 1\n")
         assert path == tmp_path / "run" / "config.yaml"

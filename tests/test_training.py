@@ -36,8 +36,17 @@ def arx_history(spec: str, name: str, dt: float = 2e-3) -> History:
     for k in range(1, len(u)):
         y.append(A1 @ y[-1] + A2 @ y[-2] + B0 @ u[k] + B1 @ u[k - 1] + c)
     y = np.array(y[1:])
-    df = pd.DataFrame({"t_s": m.t, "theta_deg": np.degrees(m.theta), "h_m": m.h,
-                       "theta_dot_degps": np.degrees(m.theta_dot), "h_dot_mps": m.h_dot, "CN": y[:, 0], "Cm": y[:, 1]})
+    df = pd.DataFrame(
+        {
+            "t_s": m.t,
+            "theta_deg": np.degrees(m.theta),
+            "h_m": m.h,
+            "theta_dot_degps": np.degrees(m.theta_dot),
+            "h_dot_mps": m.h_dot,
+            "CN": y[:, 0],
+            "Cm": y[:, 1],
+        }
+    )
     return History(df, {"name": name, **COND.metadata()})
 
 
@@ -54,9 +63,16 @@ def small_cfg(**over) -> dict:
 
 
 def test_recovers_a_known_linear_arx_system_exactly():
-    train = [arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
-             arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b")]
-    val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6", "v")]
+    train = [
+        arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
+        arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b"),
+    ]
+    val = [
+        arx_history(
+            "harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6",
+            "v",
+        )
+    ]
     tr = training.Trainer(small_cfg(), train, val)
     res = tr.fit()
     seqs = training.prepare(val, "paper", False, ("CN", "Cm"), COND)
@@ -69,23 +85,52 @@ def test_recovers_a_known_linear_arx_system_exactly():
 def trained(tmp_path_factory):
     """A small but real ROM of the indicial level, trained through the public train() with a run folder."""
     out = tmp_path_factory.mktemp("run") / "r"
-    cfg = config.resolve({
-        "name": "tiny",
-        "data": {
-            "dt_s": 2e-3,
-            "cache_dir": str(out.parent / "cache"),
-            "train": [{"model": "indicial", "maneuvers": [
-                "chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.8",
-                "chirp-plunge:alpha0_deg=2,amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=0.8"]}],
-            "validation": [{"model": "indicial", "maneuvers": [{"name": "val", "spec": "harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=2,duration_s=0.6"}]}],
-            "test": [{"model": "indicial", "maneuvers": [{"name": "test_pitch", "spec": "harmonic-pitch:alpha0_deg=0,amp_deg=3,freq_hz=2.5,duration_s=0.8"}]}],
-        },
-        "model": {"n_lags": 3, "n_centers": 6},
-        "training": {"validate_every": 2, "phases": [
-            {"kind": "teacher", "epochs": 4, "batch_size": 256},
-            {"kind": "free", "epochs": 2, "horizons": [16, 0], "windows": 4, "steps_per_epoch": 1}]},
-        "tracking": {"figure_every": 2},
-    })
+    cfg = config.resolve(
+        {
+            "name": "tiny",
+            "data": {
+                "dt_s": 2e-3,
+                "cache_dir": str(out.parent / "cache"),
+                "train": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": [
+                            "chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.8",
+                            "chirp-plunge:alpha0_deg=2,amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=0.8",
+                        ],
+                    }
+                ],
+                "validation": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": [
+                            {"name": "val", "spec": "harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=2,duration_s=0.6"}
+                        ],
+                    }
+                ],
+                "test": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": [
+                            {
+                                "name": "test_pitch",
+                                "spec": "harmonic-pitch:alpha0_deg=0,amp_deg=3,freq_hz=2.5,duration_s=0.8",
+                            }
+                        ],
+                    }
+                ],
+            },
+            "model": {"n_lags": 3, "n_centers": 6},
+            "training": {
+                "validate_every": 2,
+                "phases": [
+                    {"kind": "teacher", "epochs": 4, "batch_size": 256},
+                    {"kind": "free", "epochs": 2, "horizons": [16, 0], "windows": 4, "steps_per_epoch": 1},
+                ],
+            },
+            "tracking": {"figure_every": 2},
+        }
+    )
     res = training.train(cfg, out, quiet=True)
     return out, res
 
@@ -130,28 +175,39 @@ def test_checkpoint_round_trip_gives_identical_predictions(trained, tmp_path):
 def test_predict_tensor_batches_motions_of_different_lengths(trained):
     out, _ = trained
     rom = checkpoint.load(out / "best.pt")
-    ms = [mv.parse(s).sample(rom.dt_s) for s in ("harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.4",
-                                                 "harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.2")]
+    ms = [
+        mv.parse(s).sample(rom.dt_s)
+        for s in (
+            "harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.4",
+            "harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.2",
+        )
+    ]
     us = [rom.base_inputs(m, rom.condition) for m in ms]
     T = max(len(u) for u in us)
     batch = torch.zeros(2, T, us[0].shape[1])
     for b, u in enumerate(us):
         batch[b, : len(u)] = torch.as_tensor(u)
-        batch[b, len(u):] = torch.as_tensor(u[-1])
+        batch[b, len(u) :] = torch.as_tensor(u[-1])
     y = rom.predict_tensor(batch, lengths=[len(u) for u in us])
     assert y.shape == (2, T, 2)
     for b, m in enumerate(ms):
-        np.testing.assert_allclose(y[b, : len(m)].numpy(), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(
+            y[b, : len(m)].numpy(), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-12, atol=1e-14
+        )
 
 
 def test_stepper_equals_free_run(trained):
     out, _ = trained
     rom = checkpoint.load(out / "best.pt")
-    m = mv.parse("harmonic-pitch:alpha0_deg=1,amp_deg=2,freq_hz=3,duration_s=0.4+harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.4").sample(rom.dt_s)
+    m = mv.parse(
+        "harmonic-pitch:alpha0_deg=1,amp_deg=2,freq_hz=3,duration_s=0.4+harmonic-plunge:amp_m=0.1,freq_hz=2,duration_s=0.4"
+    ).sample(rom.dt_s)
     y0 = np.array([0.1, -0.001])
     full = rom.predict(m, y0=y0)
     sim = rom.stepper(y0=y0)
-    steps = np.array([sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))])
+    steps = np.array(
+        [sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    )
     np.testing.assert_allclose(steps, full[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-12)
 
 
@@ -190,18 +246,27 @@ def test_cli_train_then_predict_then_evaluate(tmp_path, capsys):
     man = tmp_path / "m.yaml"
     man.write_text(yaml.safe_dump({"maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}))
     val = tmp_path / "v.yaml"
-    val.write_text(yaml.safe_dump({"maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.5"}]}))
+    val.write_text(
+        yaml.safe_dump({"maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.5"}]})
+    )
     cfg = tmp_path / "c.yaml"
-    cfg.write_text(yaml.safe_dump({
-        "name": "cli",
-        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
-                 "train": [{"model": "quasi-steady", "maneuvers": "m.yaml"}],
-                 "validation": [{"model": "quasi-steady", "maneuvers": "v.yaml"}],
-                 "test": [{"model": "quasi-steady", "maneuvers": "v.yaml"}]},
-        "model": {"n_lags": 2, "n_centers": 3},
-        "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
-        "tracking": {"tensorboard": False},
-    }))
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                "name": "cli",
+                "data": {
+                    "dt_s": 2e-3,
+                    "cache_dir": str(tmp_path / "cache"),
+                    "train": [{"model": "quasi-steady", "maneuvers": "m.yaml"}],
+                    "validation": [{"model": "quasi-steady", "maneuvers": "v.yaml"}],
+                    "test": [{"model": "quasi-steady", "maneuvers": "v.yaml"}],
+                },
+                "model": {"n_lags": 2, "n_centers": 3},
+                "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
+                "tracking": {"tensorboard": False},
+            }
+        )
+    )
     run = tmp_path / "run"
     assert cli.main(["train", "--config", str(cfg), "--out", str(run), "--quiet"]) == 0
     assert (run / "best.pt").is_file()
@@ -209,8 +274,21 @@ def test_cli_train_then_predict_then_evaluate(tmp_path, capsys):
     assert cli.main(["train", "--config", str(cfg), "--out", str(run), "--quiet"]) == 2
     assert "--resume" in capsys.readouterr().err
     pred = tmp_path / "pred"
-    assert cli.main(["predict", "--checkpoint", str(run / "best.pt"), "--out", str(pred), "--quiet",
-                     "--maneuver", "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3"]) == 0
+    assert (
+        cli.main(
+            [
+                "predict",
+                "--checkpoint",
+                str(run / "best.pt"),
+                "--out",
+                str(pred),
+                "--quiet",
+                "--maneuver",
+                "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.3",
+            ]
+        )
+        == 0
+    )
     files = list(pred.glob("*.csv"))
     assert len(files) == 1
     df = pd.read_csv(files[0], comment="#")
@@ -221,7 +299,20 @@ def test_cli_train_then_predict_then_evaluate(tmp_path, capsys):
     # bad checkpoint: one line, exit 2
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    assert cli.main(["predict", "--checkpoint", str(bad), "--out", str(tmp_path / "x"), "--maneuver", "ramp-pitch:rate_deg_per_s=1,duration_s=1"]) == 2
+    assert (
+        cli.main(
+            [
+                "predict",
+                "--checkpoint",
+                str(bad),
+                "--out",
+                str(tmp_path / "x"),
+                "--maneuver",
+                "ramp-pitch:rate_deg_per_s=1,duration_s=1",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "bad.pt" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
@@ -258,7 +349,9 @@ def test_every_shipped_config_resolves():
 
     root = Path(__file__).resolve().parents[1] / "configs"
     files = sorted(root.glob("*.yaml"))
-    assert {"quickstart.yaml", "paper_m03_euler.yaml", "paper_m03_fusion.yaml", "paper_m06_fusion.yaml"} <= {f.name for f in files}
+    assert {"quickstart.yaml", "paper_m03_euler.yaml", "paper_m03_fusion.yaml", "paper_m06_fusion.yaml"} <= {
+        f.name for f in files
+    }
     for f in files:
         cfg = config.load(f)
         for split in ("train", "validation", "test"):
@@ -271,30 +364,63 @@ def test_every_shipped_config_resolves():
 
 
 def _tiny_cfg(tmp_path, phases, **model):
-    return config.resolve({
-        "name": "t",
-        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
-                 "train": [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}],
-                 "validation": [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]},
-        "model": {"n_lags": 2, "n_centers": 4, **model},
-        "training": {"validate_every": 1, "phases": phases},
-        "tracking": {"tensorboard": False},
-    })
+    return config.resolve(
+        {
+            "name": "t",
+            "data": {
+                "dt_s": 2e-3,
+                "cache_dir": str(tmp_path / "cache"),
+                "train": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"],
+                    }
+                ],
+                "validation": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}],
+                    }
+                ],
+            },
+            "model": {"n_lags": 2, "n_centers": 4, **model},
+            "training": {"validate_every": 1, "phases": phases},
+            "tracking": {"tensorboard": False},
+        }
+    )
 
 
 def test_a_diverging_learning_rate_restores_the_last_good_state(tmp_path):
-    cfg = _tiny_cfg(tmp_path, [{"kind": "free", "optimizer": "adam", "lr": 1.0e3, "epochs": 3, "horizons": [32],
-                                "windows": 4, "steps_per_epoch": 2, "clip": 1.0e9}])
+    cfg = _tiny_cfg(
+        tmp_path,
+        [
+            {
+                "kind": "free",
+                "optimizer": "adam",
+                "lr": 1.0e3,
+                "epochs": 3,
+                "horizons": [32],
+                "windows": 4,
+                "steps_per_epoch": 2,
+                "clip": 1.0e9,
+            }
+        ],
+    )
     res = training.train(cfg, tmp_path / "run", quiet=True)
     log = (tmp_path / "run" / "train.log").read_text()
     assert "restored the last good state and halved the learning rate" in log
     # the kept model is still the initial, validated one, and it predicts finite loads
     assert res.best_score == pytest.approx(res.phase_scores[0]["best_score"])
-    assert np.isfinite(res.rom.predict("harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2")[["CN", "Cm"]].to_numpy()).all()
+    assert np.isfinite(
+        res.rom.predict("harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2")[["CN", "Cm"]].to_numpy()
+    ).all()
 
 
 def test_resume_continues_to_the_same_final_model(tmp_path, monkeypatch):
-    phases = [{"kind": "teacher", "epochs": 4}, {"kind": "free", "epochs": 2, "horizons": [16], "windows": 4, "steps_per_epoch": 2}]
+    phases = [
+        {"kind": "teacher", "epochs": 4},
+        {"kind": "free", "epochs": 2, "horizons": [16], "windows": 4, "steps_per_epoch": 2},
+    ]
     cfg = _tiny_cfg(tmp_path, phases)
     ref = training.train(cfg, tmp_path / "a", quiet=True).rom
     # interrupt a second run after its third epoch's checkpoint, then resume it
@@ -315,15 +441,24 @@ def test_resume_continues_to_the_same_final_model(tmp_path, monkeypatch):
     assert (tmp_path / "b" / "last.pt").is_file()
     again = training.train(cfg, tmp_path / "b", resume=True, quiet=True).rom
     spec = "harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.3"
-    np.testing.assert_array_equal(again.predict(spec)[["CN", "Cm"]].to_numpy(), ref.predict(spec)[["CN", "Cm"]].to_numpy())
+    np.testing.assert_array_equal(
+        again.predict(spec)[["CN", "Cm"]].to_numpy(), ref.predict(spec)[["CN", "Cm"]].to_numpy()
+    )
 
 
 def test_auto_lag_order_finds_the_order_of_a_known_system():
     """Data from a known ARX of order 2: with n = 1 the initial fit cannot reproduce it, with n >= 2
     it can (up to the ridge and the RBF units); auto must not pick 1."""
-    train = [arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
-             arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b")]
-    val = [arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6", "v")]
+    train = [
+        arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1", "a"),
+        arx_history("chirp-plunge:alpha0_deg=-2,amp_m=0.3,f0_hz=1,f1_hz=8,duration_s=1", "b"),
+    ]
+    val = [
+        arx_history(
+            "harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.6+harmonic-plunge:amp_m=0.2,freq_hz=5,duration_s=0.6",
+            "v",
+        )
+    ]
     cfg = small_cfg(model={"n_lags": "auto", "lag_candidates": [1, 2, 3], "rbf_lags": 1})
     picked = training.pick_lags(cfg, train, val)
     assert picked["model"]["n_lags"] in (2, 3)
@@ -337,15 +472,30 @@ def test_auto_lag_order_finds_the_order_of_a_known_system():
 
 
 def test_auto_lag_order_through_train_is_logged_and_stored(tmp_path):
-    cfg = config.resolve({
-        "name": "auto",
-        "data": {"dt_s": 2e-3, "cache_dir": str(tmp_path / "cache"),
-                 "train": [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}],
-                 "validation": [{"model": "indicial", "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}]}]},
-        "model": {"n_lags": "auto", "lag_candidates": [1, 3], "n_centers": 4},
-        "training": {"phases": [{"kind": "teacher", "epochs": 1}]},
-        "tracking": {"tensorboard": False},
-    })
+    cfg = config.resolve(
+        {
+            "name": "auto",
+            "data": {
+                "dt_s": 2e-3,
+                "cache_dir": str(tmp_path / "cache"),
+                "train": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"],
+                    }
+                ],
+                "validation": [
+                    {
+                        "model": "indicial",
+                        "maneuvers": [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.4"}],
+                    }
+                ],
+            },
+            "model": {"n_lags": "auto", "lag_candidates": [1, 3], "n_centers": 4},
+            "training": {"phases": [{"kind": "teacher", "epochs": 1}]},
+            "tracking": {"tensorboard": False},
+        }
+    )
     res = training.train(cfg, tmp_path / "run", quiet=True)
     log = (tmp_path / "run" / "train.log").read_text()
     n = res.rom.n_lags
@@ -361,8 +511,14 @@ def test_equal_history_weight_gives_every_history_the_same_total_weight():
     short = arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.3", "short")
     totals = {}
     for mode in ("samples", "equal"):
-        cfg = small_cfg(training={"ridge": [1e-12], "start_weight": 1.0, "history_weight": mode,
-                                  "phases": [{"kind": "teacher", "epochs": 0}]})
+        cfg = small_cfg(
+            training={
+                "ridge": [1e-12],
+                "start_weight": 1.0,
+                "history_weight": mode,
+                "phases": [{"kind": "teacher", "epochs": 0}],
+            }
+        )
         tr = training.Trainer(cfg, [long_, short], [short])
         x, _ = tr.teacher_data()
         w = tr._row_scale[:, 0] ** 2  # (N,) row weights, history 0's rows first

@@ -75,10 +75,36 @@ NACA0012_TABLE = {
 #: (``python scripts/validate_hierarchy.py --tune``: coordinate descent of the median RMSE of CL
 #: and Cm; the 21 validation frames were never used). Table units; x_v is not a table column.
 #: Median calibration RMSE CL / Cm: published row 0.115 / 0.0269, calibrated 0.099 / 0.0208.
-CALIBRATED_M03 = {"tvl": 5.95, "tf": 2.1, "tp": 1.445, "tv": 6.9, "s1": 3.9, "s2": 1.61,
-                  "k1": -0.11475, "k2": 0.034, "x_v": 0.119}
+CALIBRATED_M03 = {
+    "tvl": 5.95,
+    "tf": 2.1,
+    "tp": 1.445,
+    "tv": 6.9,
+    "s1": 3.9,
+    "s2": 1.61,
+    "k1": -0.11475,
+    "k2": 0.034,
+    "x_v": 0.119,
+}
 CONSTANT_SETS = ("calibrated", "published")
-_COLUMNS = ("cna", "alpha0", "cm0", "alpha1", "dalpha1", "s1", "s2", "k0", "k1", "k2", "tp", "tf", "eta", "cn1", "tv", "tvl")
+_COLUMNS = (
+    "cna",
+    "alpha0",
+    "cm0",
+    "alpha1",
+    "dalpha1",
+    "s1",
+    "s2",
+    "k0",
+    "k1",
+    "k2",
+    "tp",
+    "tf",
+    "eta",
+    "cn1",
+    "tv",
+    "tvl",
+)
 _ANGLES = {"alpha0", "alpha1", "dalpha1", "s1", "s2"}
 VERIFIED_MAX_MACH = 0.45
 
@@ -278,8 +304,11 @@ def _chain_numpy(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
     da1, dal, s1, s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
 
     def f_of(d, a1):
-        return np.where(d <= a1, 1.0 - 0.3 * np.exp(np.minimum(d - a1, 0.0) / s1),
-                        0.04 + 0.66 * np.exp(np.minimum(a1 - d, 0.0) / s2))
+        return np.where(
+            d <= a1,
+            1.0 - 0.3 * np.exp(np.minimum(d - a1, 0.0) / s1),
+            0.04 + 0.66 * np.exp(np.minimum(a1 - d, 0.0) / s2),
+        )
 
     sgn = np.sign(cn_circ)
     f_prev = f_of(d_f_arr[:, 0], da1)
@@ -328,8 +357,13 @@ class BeddoesLeishman(AeroModel):
     max_mach = 0.8
     revision = "2"  # 2: the downstroke delay (dalpha1) applies only once the flow has separated
 
-    def __init__(self, params: Params | dict | None = None, rules: Rules | dict | None = None, rule: str = "exact",
-                 constants: str = "calibrated"):
+    def __init__(
+        self,
+        params: Params | dict | None = None,
+        rules: Rules | dict | None = None,
+        rule: str = "exact",
+        constants: str = "calibrated",
+    ):
         if constants not in CONSTANT_SETS:
             raise ValueError(f"beddoes-leishman: constants must be one of {CONSTANT_SETS}, got {constants!r}")
         self.constants = constants
@@ -342,8 +376,11 @@ class BeddoesLeishman(AeroModel):
 
     def cache_key(self) -> dict:
         key = super().cache_key()
-        key.update(constants=self.constants, rules=self.rules.to_dict(),
-                   params=self._params.to_dict() if self._params is not None else dict(sorted(self._overrides.items())))
+        key.update(
+            constants=self.constants,
+            rules=self.rules.to_dict(),
+            params=self._params.to_dict() if self._params is not None else dict(sorted(self._overrides.items())),
+        )
         return key
 
     def params(self, cond: Condition) -> Params:
@@ -377,8 +414,9 @@ class BeddoesLeishman(AeroModel):
 
         # steps 5 and 7: the state-dependent lags, one step at a time
         # sigma1 and sigma3 take a few values: tabulate their (E, G) once and index them per step
-        s1_vals = np.array([r.sep, r.sep_le_separated, r.sep_le_attached, r.sep_toward,
-                            r.reattach_vortex, r.reattach, r.reattach_away])
+        s1_vals = np.array(
+            [r.sep, r.sep_le_separated, r.sep_le_attached, r.sep_toward, r.reattach_vortex, r.reattach, r.reattach_away]
+        )
         s3_vals = np.array([r.vortex_on_chord, r.vortex_on_chord_toward, r.vortex_wake, r.vortex_wake_toward])
         tables = ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
         chain = _chain_python if B <= PYTHON_CHAIN_MAX_BATCH else _chain_numpy
@@ -397,11 +435,16 @@ class BeddoesLeishman(AeroModel):
         cd = cd + p.cd0
         cm = transfer_moment(cm_c4, cn, 0.25, cond.moment_ref_xc)
         return Loads(
-            CN=cn, Cm=cm, CL=cl, CD=cd, CC=cc, lengths=kin.lengths.copy(),
+            CN=cn,
+            Cm=cm,
+            CL=cl,
+            CD=cd,
+            CC=cc,
+            lengths=kin.lengths.copy(),
             states={"f2": fpp, "f1": f_prime, "tau_v": tau, "cn_v": cnv, "cn_prime": cn_prime, "alpha_e": att.alpha_e},
         )
 
-    def with_params(self, **changes) -> "BeddoesLeishman":
+    def with_params(self, **changes) -> BeddoesLeishman:
         """A copy with some constants replaced (for tuning on calibration data)."""
         if self._params is not None:
             return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule, self.constants)

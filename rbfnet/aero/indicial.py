@@ -143,6 +143,11 @@ class Indicial(AeroModel):
         cl, cd = body_to_wind(cn, cc, kin.theta)
         cm = transfer_moment(cm_c4, cn, 0.25, cond.moment_ref_xc)
         return Loads(
-            CN=cn, Cm=cm, CL=cl, CD=cd, CC=cc, lengths=kin.lengths.copy(),
+            CN=cn,
+            Cm=cm,
+            CL=cl,
+            CD=cd,
+            CC=cc,
+            lengths=kin.lengths.copy(),
             states={"alpha_e": att.alpha_e, "cn_c": att.cn_c, "cn_nc": att.cn_nc},
         )

@@ -85,7 +85,7 @@ class Frame:
     dt: float
 
     @classmethod
-    def build(cls, kin: Kinematics, cond: Condition, linear: bool = False) -> "Frame":
+    def build(cls, kin: Kinematics, cond: Condition, linear: bool = False) -> Frame:
         V, c = cond.velocity_mps, cond.chord_m
         plunge = -(kin.h_dot / V if linear else np.arctan(kin.h_dot / V))
         alpha_c4 = kin.theta + plunge + kin.theta_dot * c * (0.25 - cond.pivot_xc) / V
@@ -117,7 +117,7 @@ class AeroModel:
 
     def simulate(
         self,
-        motions: "Kinematics | Motion | list[Motion]",
+        motions: Kinematics | Motion | list[Motion],
         condition: Condition,
         start: str = "steady",
     ) -> Loads:

@@ -62,7 +62,9 @@ class OGrid:
         if self.n_radial < 2:
             raise ValueError(f"OGrid: n_radial must be >= 2, got {self.n_radial}")
         if not 0 < self.first_cell * self.n_radial < self.radius:
-            raise ValueError(f"OGrid: first_cell {self.first_cell} x {self.n_radial} cells cannot reach radius {self.radius}")
+            raise ValueError(
+                f"OGrid: first_cell {self.first_cell} x {self.n_radial} cells cannot reach radius {self.radius}"
+            )
         if not 0 <= self.clustering < 1:
             raise ValueError(f"OGrid: clustering must lie in [0, 1), got {self.clustering}")
 
@@ -84,7 +86,7 @@ def surface(grid: OGrid) -> np.ndarray:
     """(n_around, 2) surface points (chords), counter-clockwise from the trailing edge (1, 0)."""
     half = grid.n_around // 2
     beta = np.linspace(0.0, math.pi, 4001)
-    xd = 0.5 * (1.0 - np.cos(beta))                     # dense LE -> TE, clustered at both ends
+    xd = 0.5 * (1.0 - np.cos(beta))  # dense LE -> TE, clustered at both ends
     yd = _half_thickness(xd, grid.thickness)
     sd = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xd), np.diff(yd)))])
     u = np.linspace(0.0, 1.0, half + 1)
@@ -120,7 +122,7 @@ def _smooth_periodic(angle: np.ndarray, sigma: float) -> np.ndarray:
     k = np.arange(-int(4 * sigma) - 1, int(4 * sigma) + 2)
     w = np.exp(-0.5 * (k / sigma) ** 2)
     w /= w.sum()
-    idx = (np.arange(n)[:, None] + k[None, :]) % n      # (n, taps), periodic
+    idx = (np.arange(n)[:, None] + k[None, :]) % n  # (n, taps), periodic
     return (rest[idx] * w).sum(axis=1) + trend
 
 
@@ -134,9 +136,9 @@ def grid_points(grid: OGrid) -> np.ndarray:
     P = surface(grid)
     n, N = grid.n_radial, grid.n_around
     r = _growth(grid.first_cell, n, grid.radius - 0.5)
-    d = np.concatenate([[0.0], grid.first_cell * np.cumsum(r ** np.arange(n))])   # (n + 1,) wall distance
+    d = np.concatenate([[0.0], grid.first_cell * np.cumsum(r ** np.arange(n))])  # (n + 1,) wall distance
     tangent = np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0)
-    normal = np.unwrap(np.arctan2(-tangent[:, 0], tangent[:, 1]))                  # outward (CCW curve)
+    normal = np.unwrap(np.arctan2(-tangent[:, 0], tangent[:, 1]))  # outward (CCW curve)
     centre = np.array([0.5, 0.0])
     radial = np.unwrap(np.arctan2(P[:, 1] - centre[1], P[:, 0] - centre[0]))
     radial += 2 * math.pi * np.round((normal.mean() - radial.mean()) / (2 * math.pi))
@@ -147,7 +149,7 @@ def grid_points(grid: OGrid) -> np.ndarray:
         dm = 0.5 * (d[j] + d[j + 1])
         b = min(dm / blend_length, 1.0)
         sigma = 1.0 + 40.0 * math.sqrt(b)
-        b = b * b * (3 - 2 * b)                                                     # smoothstep
+        b = b * b * (3 - 2 * b)  # smoothstep
         psi = (1 - b) * _smooth_periodic(normal, sigma) + b * radial
         pts[j + 1] = pts[j] + (d[j + 1] - d[j]) * np.stack([np.cos(psi), np.sin(psi)], axis=1)
     return pts
@@ -159,10 +161,10 @@ def polymesh(grid: OGrid, chord_m: float = 1.0) -> dict:
     then neighbour; each face's normal points out of its owner)."""
     N, n = grid.n_around, grid.n_radial
     xy = grid_points(grid).reshape(-1, 2) * chord_m
-    n2 = xy.shape[0]                                                                # points per plane
+    n2 = xy.shape[0]  # points per plane
     span = grid.span * chord_m
     points = np.concatenate([np.c_[xy, np.zeros(n2)], np.c_[xy, np.full(n2, span)]])
-    i, j = np.meshgrid(np.arange(N), np.arange(n), indexing="xy")                  # (n, N) cell indices
+    i, j = np.meshgrid(np.arange(N), np.arange(n), indexing="xy")  # (n, N) cell indices
     i, j = i.ravel(), j.ravel()
 
     def pid(ii, jj, kk):
@@ -202,24 +204,40 @@ def polymesh(grid: OGrid, chord_m: float = 1.0) -> dict:
     def add(name, kind, f, o):
         nonlocal start
         fc = points[f].mean(axis=1)
-        all_faces.append(oriented(f, o, 2 * fc - centres[o]))      # outwards: away from the owner
+        all_faces.append(oriented(f, o, 2 * fc - centres[o]))  # outwards: away from the owner
         all_owner.append(o)
         patches.append((name, kind, start, len(f)))
         start += len(f)
 
     i0 = np.arange(N)
-    add("wall", "wall", np.stack([pid(i0, 0, 0), pid(i0 + 1, 0, 0), pid(i0 + 1, 0, 1), pid(i0, 0, 1)], axis=1), cid(i0, 0))
-    add("farfield", "patch", np.stack([pid(i0, n, 0), pid(i0 + 1, n, 0), pid(i0 + 1, n, 1), pid(i0, n, 1)], axis=1),
-        cid(i0, n - 1))
-    fb = np.concatenate([corners, corners + n2])                                     # k = 0 then k = 1 planes
+    add(
+        "wall",
+        "wall",
+        np.stack([pid(i0, 0, 0), pid(i0 + 1, 0, 0), pid(i0 + 1, 0, 1), pid(i0, 0, 1)], axis=1),
+        cid(i0, 0),
+    )
+    add(
+        "farfield",
+        "patch",
+        np.stack([pid(i0, n, 0), pid(i0 + 1, n, 0), pid(i0 + 1, n, 1), pid(i0, n, 1)], axis=1),
+        cid(i0, n - 1),
+    )
+    fb = np.concatenate([corners, corners + n2])  # k = 0 then k = 1 planes
     add("frontAndBack", "empty", fb, np.concatenate([cid(i, j), cid(i, j)]))
-    return {"points": points, "faces": np.concatenate(all_faces), "owner": np.concatenate(all_owner),
-            "neighbour": nb, "patches": patches}
+    return {
+        "points": points,
+        "faces": np.concatenate(all_faces),
+        "owner": np.concatenate(all_owner),
+        "neighbour": nb,
+        "patches": patches,
+    }
 
 
 def _header(cls: str, obj: str, note: str = "") -> str:
-    return ("FoamFile\n{\n    version 2.0;\n    format ascii;\n    class %s;\n    location \"constant/polyMesh\";\n"
-            "    object %s;\n%s}\n" % (cls, obj, f"    note \"{note}\";\n" if note else ""))
+    return (
+        'FoamFile\n{\n    version 2.0;\n    format ascii;\n    class %s;\n    location "constant/polyMesh";\n'
+        "    object %s;\n%s}\n" % (cls, obj, f'    note "{note}";\n' if note else "")
+    )
 
 
 def write_polymesh(grid: OGrid, case_dir: str | os.PathLike, chord_m: float = 1.0) -> dict:
@@ -244,7 +262,9 @@ def write_polymesh(grid: OGrid, case_dir: str | os.PathLike, chord_m: float = 1.
     lines = [f"{len(m['patches'])}\n("]
     for name, kind, start, count in m["patches"]:
         group = "        inGroups 1(wall);\n" if kind == "wall" else ""
-        lines.append(f"    {name}\n    {{\n        type {kind};\n{group}        nFaces {count};\n        startFace {start};\n    }}")
+        lines.append(
+            f"    {name}\n    {{\n        type {kind};\n{group}        nFaces {count};\n        startFace {start};\n    }}"
+        )
     lines.append(")")
     (out / "boundary").write_text(_header("polyBoundaryMesh", "boundary") + "\n".join(lines) + "\n")
     return quality(m, n_cells)
@@ -263,15 +283,22 @@ def quality(mesh: dict, n_cells: int) -> dict:
     closure = np.zeros((n_cells, 3))
     for d in range(3):
         closure[:, d] = np.bincount(own, area[:, d], n_cells) - np.bincount(nb, area[: len(nb), d], n_cells)
-    surf = np.bincount(own, np.linalg.norm(area, axis=1), n_cells) + np.bincount(nb, np.linalg.norm(area[: len(nb)], axis=1), n_cells)
+    surf = np.bincount(own, np.linalg.norm(area, axis=1), n_cells) + np.bincount(
+        nb, np.linalg.norm(area[: len(nb)], axis=1), n_cells
+    )
     centre = np.zeros((n_cells, 3))
     for d in range(3):  # volume-weighted centres are not needed for the angle: face-averaged ones do
-        centre[:, d] = (np.bincount(own, fc[:, d], n_cells) + np.bincount(nb, fc[: len(nb), d], n_cells))
+        centre[:, d] = np.bincount(own, fc[:, d], n_cells) + np.bincount(nb, fc[: len(nb), d], n_cells)
     count = np.bincount(own, minlength=n_cells) + np.bincount(nb, minlength=n_cells)
     centre /= count[:, None]
     dvec = centre[nb] - centre[own[: len(nb)]]
     s = area[: len(nb)]
     cosang = np.einsum("ij,ij->i", dvec, s) / (np.linalg.norm(dvec, axis=1) * np.linalg.norm(s, axis=1))
     nonortho = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))
-    return {"cells": int(n_cells), "min_volume": float(vol.min()), "max_open": float((np.linalg.norm(closure, axis=1) / surf).max()),
-            "max_non_orthogonality_deg": float(nonortho.max()), "mean_non_orthogonality_deg": float(nonortho.mean())}
+    return {
+        "cells": int(n_cells),
+        "min_volume": float(vol.min()),
+        "max_open": float((np.linalg.norm(closure, axis=1) / surf).max()),
+        "max_non_orthogonality_deg": float(nonortho.max()),
+        "mean_non_orthogonality_deg": float(nonortho.mean()),
+    }

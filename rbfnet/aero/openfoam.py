@@ -59,12 +59,29 @@ from ..maneuvers import Kinematics, Motion
 from .model import AeroModel, Loads
 from .ogrid import OGrid, write_polymesh
 
-__all__ = ["OpenFOAMMissing", "OpenFOAMFailed", "Settings", "bashrc", "plan", "steady_plan", "write_case", "run_case",
-           "read_case", "read_steady", "polar",
-           "OpenFOAMEuler", "OpenFOAMRANS"]
+__all__ = [
+    "OpenFOAMMissing",
+    "OpenFOAMFailed",
+    "Settings",
+    "bashrc",
+    "plan",
+    "steady_plan",
+    "write_case",
+    "run_case",
+    "read_case",
+    "read_steady",
+    "polar",
+    "OpenFOAMEuler",
+    "OpenFOAMRANS",
+]
 
-BASHRC_PLACES = ("/usr/share/openfoam/etc/bashrc", "/usr/lib/openfoam/openfoam*/etc/bashrc",
-                 "/opt/openfoam*/etc/bashrc", "/opt/OpenFOAM-*/etc/bashrc", "/usr/local/openfoam*/etc/bashrc")
+BASHRC_PLACES = (
+    "/usr/share/openfoam/etc/bashrc",
+    "/usr/lib/openfoam/openfoam*/etc/bashrc",
+    "/opt/openfoam*/etc/bashrc",
+    "/opt/OpenFOAM-*/etc/bashrc",
+    "/usr/local/openfoam*/etc/bashrc",
+)
 FORCE_FILE = "postProcessing/forceCoeffs1"
 #: CPU seconds of one core per convective time c/V on each level's own mesh (RANS 200 x 90, 18k
 #: cells; Euler 140 x 64, 9k cells) at dt 0.04 c/V, measured by scripts/openfoam_study.py §3
@@ -134,7 +151,8 @@ def bashrc() -> Path:
     raise OpenFOAMMissing(
         "OpenFOAM was not found (no etc/bashrc in $RBFNET_OPENFOAM_BASHRC, $WM_PROJECT_DIR or "
         f"{', '.join(BASHRC_PLACES)}). Install it, e.g. on Debian/Ubuntu: apt-get install openfoam "
-        "(or point RBFNET_OPENFOAM_BASHRC at your installation's etc/bashrc)")
+        "(or point RBFNET_OPENFOAM_BASHRC at your installation's etc/bashrc)"
+    )
 
 
 def foam(command: str, case: Path, log: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -161,27 +179,40 @@ def _vec(v) -> str:
 class CasePlan:
     """What a case folder will run: the level, the motion on the CFD clock and its times."""
 
-    fidelity: str                  # "euler" | "rans"
-    motion: Motion                 # on the CFD clock: t = 0 is the start of the spin-up
-    t_start_s: float               # CFD time at which the maneuver starts (= the spin-up)
-    end_s: float                   # CFD end time
-    dt_s: float                    # CFD step
+    fidelity: str  # "euler" | "rans"
+    motion: Motion  # on the CFD clock: t = 0 is the start of the spin-up
+    t_start_s: float  # CFD time at which the maneuver starts (= the spin-up)
+    end_s: float  # CFD end time
+    dt_s: float  # CFD step
     condition: Condition
     grid: OGrid
     settings: Settings
     provenance: dict = field(default_factory=dict)
-    steady_alpha: float | None = None   # a steady simpleFoam case at this angle (rad) instead of a motion
-    iterations: int = 0                 # (steady) SIMPLE iterations at most
+    steady_alpha: float | None = None  # a steady simpleFoam case at this angle (rad) instead of a motion
+    iterations: int = 0  # (steady) SIMPLE iterations at most
 
 
-def steady_plan(alpha_rad: float, condition: Condition, fidelity: str, grid: OGrid, settings: Settings,
-                iterations: int = 3000) -> CasePlan:
+def steady_plan(
+    alpha_rad: float, condition: Condition, fidelity: str, grid: OGrid, settings: Settings, iterations: int = 3000
+) -> CasePlan:
     """A steady case: the airfoil at rest on the mesh's x axis, the free stream turned by alpha."""
     if fidelity not in ("euler", "rans"):
         raise ValueError(f"fidelity must be 'euler' or 'rans', got {fidelity!r}")
-    m = Motion.from_samples(np.array([0.0, 1.0, 2.0]), np.full(3, alpha_rad), np.zeros(3), name=f"steady_{math.degrees(alpha_rad):g}deg")
-    return CasePlan(fidelity, m, 0.0, float(iterations), 1.0, condition, grid, settings, steady_alpha=float(alpha_rad),
-                    iterations=int(iterations))
+    m = Motion.from_samples(
+        np.array([0.0, 1.0, 2.0]), np.full(3, alpha_rad), np.zeros(3), name=f"steady_{math.degrees(alpha_rad):g}deg"
+    )
+    return CasePlan(
+        fidelity,
+        m,
+        0.0,
+        float(iterations),
+        1.0,
+        condition,
+        grid,
+        settings,
+        steady_alpha=float(alpha_rad),
+        iterations=int(iterations),
+    )
 
 
 def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, settings: Settings) -> CasePlan:
@@ -191,14 +222,14 @@ def plan(motion: Motion, condition: Condition, fidelity: str, grid: OGrid, setti
 
     if fidelity not in ("euler", "rans"):
         raise ValueError(f"fidelity must be 'euler' or 'rans', got {fidelity!r}")
-    tc = condition.chord_m / condition.velocity_mps       # one convective time (s)
+    tc = condition.chord_m / condition.velocity_mps  # one convective time (s)
     dt = settings.dt_cv * tc
     t_spin = math.ceil(settings.spinup_cv / settings.dt_cv - 1e-9) * dt
     dur = float(motion.t[-1] - motion.t[0])
-    n_move = int(math.ceil(dur / dt - 1e-9))              # CFD steps of the maneuver: it ends at or past dur
+    n_move = int(math.ceil(dur / dt - 1e-9))  # CFD steps of the maneuver: it ends at or past dur
     # the table runs one step past the end time (OpenFOAM may evaluate the motion there); the
     # motion is extended by its spline over that last fraction of a step
-    tm = np.arange(n_move + 2) * dt                       # maneuver time at the CFD steps
+    tm = np.arange(n_move + 2) * dt  # maneuver time at the CFD steps
     if len(motion) >= 4:
         th = CubicSpline(motion.t - motion.t[0], motion.theta)(tm)
         h = CubicSpline(motion.t - motion.t[0], motion.h)(tm)
@@ -227,9 +258,11 @@ def _wall(rans: bool, steady: bool) -> tuple[str, str]:
         return ("type noSlip;" if rans else "type slip;"), "type zeroGradient;"
     if rans:
         return "type movingWallVelocity; value uniform (0 0 0);", "type zeroGradient;"
-    return ("type fixedNormalInletOutletVelocity; fixTangentialInflow false; "
-            "normalVelocity { type movingWallVelocity; value uniform (0 0 0); } value uniform (0 0 0);",
-            "type fixedFluxPressure; value uniform 0;")
+    return (
+        "type fixedNormalInletOutletVelocity; fixTangentialInflow false; "
+        "normalVelocity { type movingWallVelocity; value uniform (0 0 0); } value uniform (0 0 0);",
+        "type fixedFluxPressure; value uniform 0;",
+    )
 
 
 def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
@@ -246,20 +279,31 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     span = p.grid.span * c
     quality = write_polymesh(p.grid, case, c)
     steady = p.steady_alpha is not None
-    a = p.steady_alpha or 0.0                    # steady: the free stream turns; unsteady: the mesh moves
+    a = p.steady_alpha or 0.0  # steady: the free stream turns; unsteady: the mesh moves
     U = _vec((V * math.cos(a), V * math.sin(a), 0.0))
     lift_dir, drag_dir = _vec((-math.sin(a), math.cos(a), 0.0)), _vec((math.cos(a), math.sin(a), 0.0))
 
     def W(rel: str, text: str) -> None:
         (case / rel).write_text(text)
 
-    W("constant/transportProperties", _header("dictionary", "transportProperties", "constant")
-      + f"transportModel Newtonian;\nnu {nu:.10g};\n")
-    W("constant/turbulenceProperties", _header("dictionary", "turbulenceProperties", "constant")
-      + ("simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
-         if rans else "simulationType laminar;\n"))
+    W(
+        "constant/transportProperties",
+        _header("dictionary", "transportProperties", "constant") + f"transportModel Newtonian;\nnu {nu:.10g};\n",
+    )
+    W(
+        "constant/turbulenceProperties",
+        _header("dictionary", "turbulenceProperties", "constant")
+        + (
+            "simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
+            if rans
+            else "simulationType laminar;\n"
+        ),
+    )
     wall_u, wall_p = _wall(rans, steady)
-    W("0/U", _header("volVectorField", "U", "0") + f"""dimensions [0 1 -1 0 0 0 0];
+    W(
+        "0/U",
+        _header("volVectorField", "U", "0")
+        + f"""dimensions [0 1 -1 0 0 0 0];
 internalField uniform {U};
 boundaryField
 {{
@@ -267,8 +311,12 @@ boundaryField
     farfield {{ type freestreamVelocity; freestreamValue uniform {U}; value uniform {U}; }}
     frontAndBack {{ type empty; }}
 }}
-""")
-    W("0/p", _header("volScalarField", "p", "0") + f"""dimensions [0 2 -2 0 0 0 0];
+""",
+    )
+    W(
+        "0/p",
+        _header("volScalarField", "p", "0")
+        + f"""dimensions [0 2 -2 0 0 0 0];
 internalField uniform 0;
 boundaryField
 {{
@@ -276,10 +324,14 @@ boundaryField
     farfield {{ type freestreamPressure; freestreamValue uniform 0; value uniform 0; }}
     frontAndBack {{ type empty; }}
 }}
-""")
+""",
+    )
     if rans:
         nt = s.nu_tilda_ratio * nu
-        W("0/nuTilda", _header("volScalarField", "nuTilda", "0") + f"""dimensions [0 2 -1 0 0 0 0];
+        W(
+            "0/nuTilda",
+            _header("volScalarField", "nuTilda", "0")
+            + f"""dimensions [0 2 -1 0 0 0 0];
 internalField uniform {nt:.10g};
 boundaryField
 {{
@@ -287,8 +339,12 @@ boundaryField
     farfield {{ type freestream; freestreamValue uniform {nt:.10g}; value uniform {nt:.10g}; }}
     frontAndBack {{ type empty; }}
 }}
-""")
-        W("0/nut", _header("volScalarField", "nut", "0") + """dimensions [0 2 -1 0 0 0 0];
+""",
+        )
+        W(
+            "0/nut",
+            _header("volScalarField", "nut", "0")
+            + """dimensions [0 2 -1 0 0 0 0];
 internalField uniform 0;
 boundaryField
 {
@@ -296,11 +352,15 @@ boundaryField
     farfield { type calculated; value uniform 0; }
     frontAndBack { type empty; }
 }
-""")
+""",
+        )
     pivot = p.condition.pivot_xc * c
     if not steady:
         write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
-    motion_dict = "dynamicFvMesh staticFvMesh;\n" if steady else f"""dynamicFvMesh dynamicMotionSolverFvMesh;
+    motion_dict = (
+        "dynamicFvMesh staticFvMesh;\n"
+        if steady
+        else f"""dynamicFvMesh dynamicMotionSolverFvMesh;
 motionSolver solidBody;
 solidBodyCoeffs
 {{
@@ -312,9 +372,13 @@ solidBodyCoeffs
     }}
 }}
 """
+    )
     W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + motion_dict)
     write_every = p.iterations if steady else max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
-    W("system/controlDict", _header("dictionary", "controlDict", "system") + f"""application {"simpleFoam" if steady else "pimpleFoam"};
+    W(
+        "system/controlDict",
+        _header("dictionary", "controlDict", "system")
+        + f"""application {"simpleFoam" if steady else "pimpleFoam"};
 startFrom latestTime;
 startTime 0;
 stopAt endTime;
@@ -351,10 +415,14 @@ functions
         Aref {c * span:.12g};
     }}
 }}
-""")
-    bounded = "bounded " if steady else ""       # steady SIMPLE: the bounded form of the convection terms
+""",
+    )
+    bounded = "bounded " if steady else ""  # steady SIMPLE: the bounded form of the convection terms
     nut_div = f"    div(phi,nuTilda) {bounded}Gauss linearUpwind grad(nuTilda);\n" if rans else ""
-    W("system/fvSchemes", _header("dictionary", "fvSchemes", "system") + f"""ddtSchemes {{ default {"steadyState" if steady else "Euler"}; }}
+    W(
+        "system/fvSchemes",
+        _header("dictionary", "fvSchemes", "system")
+        + f"""ddtSchemes {{ default {"steadyState" if steady else "Euler"}; }}
 gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}
 divSchemes
 {{
@@ -366,8 +434,12 @@ laplacianSchemes {{ default Gauss linear corrected; }}
 interpolationSchemes {{ default linear; }}
 snGradSchemes {{ default corrected; }}
 wallDist {{ method meshWave; }}
-""")
-    W("system/fvSolution", _header("dictionary", "fvSolution", "system") + f"""solvers
+""",
+    )
+    W(
+        "system/fvSolution",
+        _header("dictionary", "fvSolution", "system")
+        + f"""solvers
 {{
     p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol {0.05 if steady else 0.01}; }}
     pFinal {{ $p; relTol 0; tolerance 1e-6; }}
@@ -391,13 +463,20 @@ PIMPLE
 }}
 relaxationFactors
 {{
-    {"equations { U 0.9; nuTilda 0.9; }" if steady else
-     f'equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }} fields {{ p {s.relax_p}; pFinal 1; }}'}
+    {
+            "equations { U 0.9; nuTilda 0.9; }"
+            if steady
+            else f'equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }} fields {{ p {s.relax_p}; pFinal 1; }}'
+        }
 }}
-""")
+""",
+    )
     # scotch and metis are stubs in some distribution builds: simple decomposition always works
-    W("system/decomposeParDict", _header("dictionary", "decomposeParDict", "system")
-      + "numberOfSubdomains 2;\nmethod simple;\nsimpleCoeffs { n (2 1 1); delta 0.001; }\n")
+    W(
+        "system/decomposeParDict",
+        _header("dictionary", "decomposeParDict", "system")
+        + "numberOfSubdomains 2;\nmethod simple;\nsimpleCoeffs { n (2 1 1); delta 0.001; }\n",
+    )
     allrun = case / "Allrun"
     solver = "simpleFoam" if steady else "pimpleFoam"
     allrun.write_text(f"""#!/bin/bash
@@ -421,11 +500,22 @@ else
 fi
 """)
     allrun.chmod(0o755)
-    info = {"level": f"openfoam-{p.fidelity}", "maneuver": p.motion.spec, "name": p.motion.name,
-            "condition": p.condition.to_dict(), "mesh": p.grid.key(), "mesh_quality": quality,
-            "settings": asdict(p.settings), "dt_s": p.dt_s, "t_start_s": p.t_start_s, "end_s": p.end_s,
-            "solver": solver, "steady_alpha_deg": None if not steady else math.degrees(a),
-            "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **p.provenance}
+    info = {
+        "level": f"openfoam-{p.fidelity}",
+        "maneuver": p.motion.spec,
+        "name": p.motion.name,
+        "condition": p.condition.to_dict(),
+        "mesh": p.grid.key(),
+        "mesh_quality": quality,
+        "settings": asdict(p.settings),
+        "dt_s": p.dt_s,
+        "t_start_s": p.t_start_s,
+        "end_s": p.end_s,
+        "solver": solver,
+        "steady_alpha_deg": None if not steady else math.degrees(a),
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        **p.provenance,
+    }
     from .. import __version__
 
     info["rbfnet"] = __version__
@@ -442,8 +532,10 @@ def bashrc_or_default() -> str:
 
 def simulated_time(case: Path) -> float:
     """The last time in the case's forceCoeffs output (s), or 0 before the first step."""
-    files = sorted(glob.glob(str(case / FORCE_FILE / "*" / "coefficient.dat")) +
-                   glob.glob(str(case / FORCE_FILE / "*" / "forceCoeffs.dat")))
+    files = sorted(
+        glob.glob(str(case / FORCE_FILE / "*" / "coefficient.dat"))
+        + glob.glob(str(case / FORCE_FILE / "*" / "forceCoeffs.dat"))
+    )
     last = 0.0
     for f in files:
         try:
@@ -477,8 +569,13 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
     end = float(info["end_s"])
     env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
     t0 = time.perf_counter()
-    proc = subprocess.Popen(["bash", str(case / "Allrun")], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        ["bash", str(case / "Allrun")],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     cpu = None
     try:
         while True:
@@ -508,7 +605,9 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
         if cpu is None:  # no wait4 on this platform: wall time x ranks
             cpu = wall * max(1, np_ranks)
         with open(case / "cpu.jsonl", "a") as f:
-            f.write(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks, "reached_s": simulated_time(case)}) + "\n")
+            f.write(
+                json.dumps({"wall_s": wall, "cpu_s": cpu, "ranks": np_ranks, "reached_s": simulated_time(case)}) + "\n"
+            )
     reached = simulated_time(case)
     if progress is not None:
         progress(reached)
@@ -518,12 +617,15 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
     # a steady case may stop early, converged (residualControl); a transient one must reach its end
     complete = reached >= end - 0.5 * float(info["dt_s"]) or (solver == "simpleFoam" and "solution converged" in text)
     if proc.returncode != 0 or not complete:
-        raise OpenFOAMFailed(f"{case}: {solver} stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
-                             f"see {log}:\n{text[-1500:]}")
+        raise OpenFOAMFailed(
+            f"{case}: {solver} stopped at t = {reached:.6g} s of {end:.6g} s (exit {proc.returncode}); "
+            f"see {log}:\n{text[-1500:]}"
+        )
     runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines() if line.strip()]
     total_cpu, total_wall = sum(r["cpu_s"] for r in runs), sum(r["wall_s"] for r in runs)
-    (case / "DONE").write_text(json.dumps({"wall_s": total_wall, "cpu_s": total_cpu, "ranks": np_ranks,
-                                           "runs": len(runs)}) + "\n")
+    (case / "DONE").write_text(
+        json.dumps({"wall_s": total_wall, "cpu_s": total_cpu, "ranks": np_ranks, "runs": len(runs)}) + "\n"
+    )
     return total_cpu
 
 
@@ -538,13 +640,14 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
     cond = Condition(**info["condition"])
 
     motion = read_tabulated6dof(case / "constant" / "motion.dat", cond)
-    hist = read_force_coeffs(case / FORCE_FILE, motion, cond, pitch_axis=(0, 0, -1), name=info["name"],
-                             fidelity=info["level"])
+    hist = read_force_coeffs(
+        case / FORCE_FILE, motion, cond, pitch_axis=(0, 0, -1), name=info["name"], fidelity=info["level"]
+    )
     df = hist.frame.copy()
     df = df[df["t_s"] >= float(info["t_start_s"]) - 1e-9].reset_index(drop=True)
     df["t_s"] = df["t_s"] - float(info["t_start_s"])
     if info["settings"].get("prandtl_glauert", True):
-        k = 1.0 / math.sqrt(1.0 - cond.mach ** 2)
+        k = 1.0 / math.sqrt(1.0 - cond.mach**2)
         for col in ("CN", "Cm", "CL", "CD", "CC"):
             if col in df:
                 df[col] = df[col] * k
@@ -586,19 +689,34 @@ def read_steady(case: str | os.PathLike) -> dict:
     mean = dict(zip(cols, tail.mean(axis=0)))
     a = math.radians(float(info["steady_alpha_deg"]))
     cond = Condition(**info["condition"])
-    k = 1.0 / math.sqrt(1.0 - cond.mach ** 2) if info["settings"].get("prandtl_glauert", True) else 1.0
+    k = 1.0 / math.sqrt(1.0 - cond.mach**2) if info["settings"].get("prandtl_glauert", True) else 1.0
     cl, cd, cm = k * mean["Cl"], k * mean["Cd"], k * mean["CmPitch"]
     log = case / "log.simpleFoam"
     # converged: SIMPLE's residual control, or the lift within 0.1 % over the last fifth of the run
     spread = float(np.ptp(tail[:, cols.index("Cl")]))
     steady_cl = spread <= 1e-3 * max(abs(mean["Cl"]), 0.05)
-    return {"alpha_deg": math.degrees(a), "CL": cl, "CD": cd, "Cm": cm, "CN": cl * math.cos(a) + cd * math.sin(a),
-            "iterations": int(arr[-1, 0]), "cl_spread": k * spread,
-            "converged": bool(steady_cl or (log.is_file() and "solution converged" in log.read_text()))}
+    return {
+        "alpha_deg": math.degrees(a),
+        "CL": cl,
+        "CD": cd,
+        "Cm": cm,
+        "CN": cl * math.cos(a) + cd * math.sin(a),
+        "iterations": int(arr[-1, 0]),
+        "cl_spread": k * spread,
+        "converged": bool(steady_cl or (log.is_file() and "solution converged" in log.read_text())),
+    }
 
 
-def polar(alphas_deg, fidelity: str, condition: Condition, grid: OGrid | None = None, settings: Settings | None = None,
-          cache_dir: str | os.PathLike | None = None, jobs: int = 1, iterations: int = 1000) -> list[dict]:
+def polar(
+    alphas_deg,
+    fidelity: str,
+    condition: Condition,
+    grid: OGrid | None = None,
+    settings: Settings | None = None,
+    cache_dir: str | os.PathLike | None = None,
+    jobs: int = 1,
+    iterations: int = 1000,
+) -> list[dict]:
     """Steady loads at each angle (deg): :func:`read_steady` rows plus ``cpu_s`` and ``case``.
     Cases are cached like the unsteady ones; ``jobs`` run side by side."""
     grid, settings = grid or OGrid(), settings or Settings()
@@ -606,8 +724,14 @@ def polar(alphas_deg, fidelity: str, condition: Condition, grid: OGrid | None = 
     folders = []
     for a in alphas_deg:
         p = steady_plan(math.radians(float(a)), condition, fidelity, grid, settings, iterations)
-        key = {"level": f"openfoam-{fidelity}", "steady_alpha_deg": float(a), "condition": condition.to_dict(),
-               "mesh": grid.key(), "settings": asdict(settings), "iterations": iterations}
+        key = {
+            "level": f"openfoam-{fidelity}",
+            "steady_alpha_deg": float(a),
+            "condition": condition.to_dict(),
+            "mesh": grid.key(),
+            "settings": asdict(settings),
+            "iterations": iterations,
+        }
         digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
         folder = root / f"steady-{fidelity}-{float(a):g}deg-{digest}"
         if not finished(folder):
@@ -667,8 +791,15 @@ class _OpenFOAMLevel(AeroModel):
     min_mach = 0.0
     max_mach = 0.5
 
-    def __init__(self, grid: OGrid | None = None, settings: Settings | None = None, cache_dir: str | None = None,
-                 jobs: int = 1, ranks: int = 1, progress: bool = True):
+    def __init__(
+        self,
+        grid: OGrid | None = None,
+        settings: Settings | None = None,
+        cache_dir: str | None = None,
+        jobs: int = 1,
+        ranks: int = 1,
+        progress: bool = True,
+    ):
         self.grid = grid or self.default_grid
         self.settings = settings or Settings()
         self.cache_dir = _cache_root(cache_dir)
@@ -689,9 +820,16 @@ class _OpenFOAMLevel(AeroModel):
         cases = []
         for b in range(kin.batch):
             n = int(kin.lengths[b])
-            motion = Motion(t=kin.t[b, :n] - kin.t[b, 0], theta=kin.theta[b, :n], theta_dot=kin.theta_dot[b, :n],
-                            theta_ddot=kin.theta_ddot[b, :n], h=kin.h[b, :n], h_dot=kin.h_dot[b, :n],
-                            h_ddot=kin.h_ddot[b, :n], name=kin.names[b] if b < len(kin.names) else "motion")
+            motion = Motion(
+                t=kin.t[b, :n] - kin.t[b, 0],
+                theta=kin.theta[b, :n],
+                theta_dot=kin.theta_dot[b, :n],
+                theta_ddot=kin.theta_ddot[b, :n],
+                h=kin.h[b, :n],
+                h_dot=kin.h_dot[b, :n],
+                h_ddot=kin.h_ddot[b, :n],
+                name=kin.names[b] if b < len(kin.names) else "motion",
+            )
             folder = self.case_dir(kin, b, cond)
             if not finished(folder):
                 _fresh(folder, plan(motion, cond, self.fidelity_kind, self.grid, self.settings))
@@ -718,8 +856,12 @@ class _OpenFOAMLevel(AeroModel):
         if self.show_progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=sum(ends.values()), unit="s sim", desc=f"{self.name}: {len(folders)} case(s)",
-                       bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]")
+            bar = tqdm(
+                total=sum(ends.values()),
+                unit="s sim",
+                desc=f"{self.name}: {len(folders)} case(s)",
+                bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]",
+            )
 
         def one(folder: Path) -> float:
             def progress(t):
@@ -727,6 +869,7 @@ class _OpenFOAMLevel(AeroModel):
                 if bar is not None:
                     bar.n = sum(done.values())
                     bar.refresh()
+
             return run_case(folder, progress, self.ranks)
 
         try:

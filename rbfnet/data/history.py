@@ -25,9 +25,9 @@ import fnmatch
 import io
 import math
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 import pandas as pd
@@ -141,15 +141,20 @@ class History:
         td = np.radians(f["theta_dot_degps"].to_numpy()) if "theta_dot_degps" in f else None
         hd = f["h_dot_mps"].to_numpy() if "h_dot_mps" in f else None
         return Motion.from_samples(
-            f["t_s"].to_numpy(), np.radians(f["theta_deg"].to_numpy()), f["h_m"].to_numpy(), td, hd,
-            name=self.name, spec=str(self.meta.get("maneuver", "")),
+            f["t_s"].to_numpy(),
+            np.radians(f["theta_deg"].to_numpy()),
+            f["h_m"].to_numpy(),
+            td,
+            hd,
+            name=self.name,
+            spec=str(self.meta.get("maneuver", "")),
         )
 
     def loads(self) -> dict[str, np.ndarray]:
         """Load columns present, name -> (time,) array."""
         return {c: self.frame[c].to_numpy() for c in LOAD_COLUMNS + ("CL", "CD", "CC") if c in self.frame}
 
-    def resample(self, dt_s: float) -> "History":
+    def resample(self, dt_s: float) -> History:
         """The history on a uniform grid t0, t0 + dt, ... (cubic spline through every column)."""
         from scipy.interpolate import CubicSpline
 
@@ -239,7 +244,9 @@ def read(
     meta, first = _parse_header(path, lines)
     body = [ln for ln in lines[first:]]
     if not any(ln.strip() for ln in body):
-        raise DataError(path, "empty file: no header row and no data" if not meta else "no column header row after the metadata")
+        raise DataError(
+            path, "empty file: no header row and no data" if not meta else "no column header row after the metadata"
+        )
     header_line = first + 1  # 1-based line of the column names
     try:
         df = pd.read_csv(io.StringIO("\n".join(body)), skip_blank_lines=False, dtype=str, keep_default_na=False)
@@ -252,13 +259,19 @@ def read(
         dup = next(c for c in cols if cols.count(c) > 1)
         raise DataError(path, "column appears twice", dup, header_line)
     if len(df.columns) != len(cols):  # an unbalanced quote joins lines into one field
-        raise DataError(path, f"malformed CSV: the column header has {len(cols)} names but the file parses into "
-                        f"{len(df.columns)} columns (an unbalanced quote?)", line=header_line)
+        raise DataError(
+            path,
+            f"malformed CSV: the column header has {len(cols)} names but the file parses into "
+            f"{len(df.columns)} columns (an unbalanced quote?)",
+            line=header_line,
+        )
     df.columns = cols
     # a row with fewer (or more) fields than the header is a broken file, not missing values
     for i, row in enumerate(csv.reader(body[1:])):
         if row and any(c.strip() for c in row) and len(row) != len(cols):
-            raise DataError(path, f"{len(row)} values where the header has {len(cols)} columns", line=header_line + 1 + i)
+            raise DataError(
+                path, f"{len(row)} values where the header has {len(cols)} columns", line=header_line + 1 + i
+            )
     required = MOTION_COLUMNS + (LOAD_COLUMNS if kind == "loads" else ())
     for c in required:
         if c not in cols:
@@ -323,7 +336,12 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
         raise DataError(path, f"duplicate time {float(t[i]):g} s", "t_s", int(line_of[i]))
     if (dt < 0).any():
         i = int(np.nonzero(dt < 0)[0][0]) + 1
-        raise DataError(path, f"time decreases ({float(t[i - 1]):g} s -> {float(t[i]):g} s); time must increase strictly", "t_s", int(line_of[i]))
+        raise DataError(
+            path,
+            f"time decreases ({float(t[i - 1]):g} s -> {float(t[i]):g} s); time must increase strictly",
+            "t_s",
+            int(line_of[i]),
+        )
     step = float(np.median(dt))
     off = np.abs(dt - step) > STEP_TOLERANCE * step + 1e-12
     if off.any() and resample_dt is None:
@@ -339,14 +357,21 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
     big = np.abs(th) > MAX_ABS_THETA_DEG
     if big.any():
         i = int(np.nonzero(big)[0][0])
-        raise DataError(path, f"|theta| = {abs(th[i]):.4g} deg exceeds {MAX_ABS_THETA_DEG:g} deg", "theta_deg", int(line_of[i]))
+        raise DataError(
+            path, f"|theta| = {abs(th[i]):.4g} deg exceeds {MAX_ABS_THETA_DEG:g} deg", "theta_deg", int(line_of[i])
+        )
     for c, lim in MAX_ABS_LOAD.items():
         if c in f:
             v = f[c].to_numpy()
             bad = np.abs(v) > lim
             if bad.any():
                 i = int(np.nonzero(bad)[0][0])
-                raise DataError(path, f"|{c}| = {abs(v[i]):.4g} is not an airfoil load coefficient (limit {lim:g})", c, int(line_of[i]))
+                raise DataError(
+                    path,
+                    f"|{c}| = {abs(v[i]):.4g} is not an airfoil load coefficient (limit {lim:g})",
+                    c,
+                    int(line_of[i]),
+                )
     if "chord_m" in hist.meta:
         h = f["h_m"].to_numpy()
         lim = 1000.0 * float(hist.meta["chord_m"])
@@ -396,8 +421,9 @@ def _check_degrees(hist: History, line_of: np.ndarray) -> None:
                 )
 
 
-def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: float | None = None,
-                 files: Iterable[str] | None = None) -> list[History]:
+def read_dataset(
+    folder: str | os.PathLike, kind: str = "loads", resample_dt: float | None = None, files: Iterable[str] | None = None
+) -> list[History]:
     """Every ``*.csv`` of a folder, validated, sorted by name; one Mach number and chord for all.
     ``files``: only those matching one of these patterns (``fnmatch``, e.g. ``chirp_*.csv``);
     a pattern that matches nothing is an error (a typo must not silently drop data).
@@ -415,8 +441,11 @@ def read_dataset(folder: str | os.PathLike, kind: str = "loads", resample_dt: fl
         pats = list(files)
         for pat in pats:
             if not any(fnmatch.fnmatch(p.name, pat) for p in found):
-                raise DataError(folder, f"files: {pat!r} matches no .csv file here "
-                                f"(there are: {', '.join(p.name for p in found) or 'none'})")
+                raise DataError(
+                    folder,
+                    f"files: {pat!r} matches no .csv file here "
+                    f"(there are: {', '.join(p.name for p in found) or 'none'})",
+                )
         files = [p for p in found if any(fnmatch.fnmatch(p.name, pat) for pat in pats)]
     if not files:
         raise DataError(folder, "no .csv time-history files in this folder")

@@ -154,8 +154,13 @@ def cycle(frame: Frame, n: int = 360) -> pd.DataFrame:
     return pd.DataFrame({**out, **loads_at(frame, wt)})
 
 
-def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condition: Condition | None = None,
-               dt_s: float | None = None) -> History:
+def to_history(
+    frame: Frame,
+    cycles: int = 3,
+    points_per_cycle: int = 360,
+    condition: Condition | None = None,
+    dt_s: float | None = None,
+) -> History:
     """The frame as a periodic time history in the project's format.
 
     The measured cycle repeats ``cycles`` times; t = 0 at omega t = -90 deg (the minimum angle),
@@ -203,7 +208,9 @@ def to_history(frame: Frame, cycles: int = 3, points_per_cycle: int = 360, condi
     return History(pd.DataFrame(data), meta)
 
 
-def histories(split: str, dt_s: float, cycles: int = 3, frame_ids=None, root: str | Path | None = None) -> list[History]:
+def histories(
+    split: str, dt_s: float, cycles: int = 3, frame_ids=None, root: str | Path | None = None
+) -> list[History]:
     """The frames of one split as histories at the ROM step ``dt_s`` (s), ``cycles`` cycles each;
     ``frame_ids`` picks frames of the split by number (all by default)."""
     chosen = frames(split, root)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Union
 
 import numpy as np
 
@@ -25,7 +24,7 @@ from .history import DataError, History, from_simulation
 __all__ = ["MotionLike", "motion_history", "resolve_motion", "motion_at"]
 
 #: what the CFD readers accept as the motion of a run
-MotionLike = Union[str, os.PathLike, Maneuver, Motion, History]
+MotionLike = str | os.PathLike | Maneuver | Motion | History
 
 _FILE_SUFFIXES = (".csv", ".dat", ".txt", ".table")
 
@@ -74,7 +73,9 @@ def resolve_motion(motion: MotionLike, condition: Condition) -> Maneuver | Motio
         return read_tabulated6dof(p, condition)
     if isinstance(motion, str):
         return parse(motion, condition)
-    raise TypeError(f"motion must be a maneuver spec, Maneuver, Motion, History or file path, got {type(motion).__name__}")
+    raise TypeError(
+        f"motion must be a maneuver spec, Maneuver, Motion, History or file path, got {type(motion).__name__}"
+    )
 
 
 def motion_at(

@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 import torch
@@ -26,7 +26,7 @@ class Normalizer:
     names: tuple[str, ...] = ()
 
     @classmethod
-    def fit(cls, arrays: Iterable[np.ndarray], names: Iterable[str] = ()) -> "Normalizer":
+    def fit(cls, arrays: Iterable[np.ndarray], names: Iterable[str] = ()) -> Normalizer:
         """Statistics over every row of a list of (time, channels) arrays."""
         x = np.concatenate([np.asarray(a, dtype=float) for a in arrays], axis=0)
         mean = x.mean(0)
@@ -49,9 +49,12 @@ class Normalizer:
 
     def to_dict(self) -> dict:
         """Plain types and tensors only (checkpoint-safe)."""
-        return {"mean": torch.tensor(self.mean, dtype=torch.float64), "std": torch.tensor(self.std, dtype=torch.float64),
-                "names": list(self.names)}
+        return {
+            "mean": torch.tensor(self.mean, dtype=torch.float64),
+            "std": torch.tensor(self.std, dtype=torch.float64),
+            "names": list(self.names),
+        }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Normalizer":
+    def from_dict(cls, d: dict) -> Normalizer:
         return cls(np.asarray(d["mean"], dtype=float), np.asarray(d["std"], dtype=float), tuple(d.get("names", ())))

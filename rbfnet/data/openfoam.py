@@ -139,7 +139,12 @@ def _parse_force_file(path: Path, blocks: list[dict], allow_empty: bool = False)
                     kind, cm_col = "forceCoeffs.dat", "Cm"
                 else:
                     hint = _suggest("CmPitch", cols) or _suggest("Cm", cols) or f" (columns: {' '.join(cols)})"
-                    raise DataError(path, f"missing column: no 'CmPitch' (coefficient.dat) or 'Cm' (forceCoeffs.dat){hint}", "CmPitch", n)
+                    raise DataError(
+                        path,
+                        f"missing column: no 'CmPitch' (coefficient.dat) or 'Cm' (forceCoeffs.dat){hint}",
+                        "CmPitch",
+                        n,
+                    )
                 for c in ("Cd", "Cl"):
                     if c not in cols:
                         raise DataError(path, f"missing column{_suggest(c, cols)}", c, n)
@@ -147,10 +152,18 @@ def _parse_force_file(path: Path, blocks: list[dict], allow_empty: bool = False)
                 if dup:
                     raise DataError(path, "column appears twice", dup[0], n)
                 block = {
-                    "kind": kind, "cols": cols, "header_line": n, "path": path,
+                    "kind": kind,
+                    "cols": cols,
+                    "header_line": n,
+                    "path": path,
                     "idx": {"t": 0, "cd": cols.index("Cd"), "cl": cols.index("Cl"), "cm": cols.index(cm_col)},
                     "names": {"t": "Time", "cd": "Cd", "cl": "Cl", "cm": cm_col},
-                    "t": [], "cd": [], "cl": [], "cm": [], "lines": [], "meta": dict(meta),
+                    "t": [],
+                    "cd": [],
+                    "cl": [],
+                    "cm": [],
+                    "lines": [],
+                    "meta": dict(meta),
                 }
                 blocks.append(block)
                 meta = {}
@@ -162,7 +175,11 @@ def _parse_force_file(path: Path, blocks: list[dict], allow_empty: bool = False)
             raise DataError(path, "data before the '# Time ...' column header", line=n)
         f = s.split()
         if len(f) != len(block["cols"]):
-            raise DataError(path, f"{len(f)} values where the header (line {block['header_line']}) has {len(block['cols'])} columns", line=n)
+            raise DataError(
+                path,
+                f"{len(f)} values where the header (line {block['header_line']}) has {len(block['cols'])} columns",
+                line=n,
+            )
         for key, j in block["idx"].items():
             try:
                 v = float(f[j])
@@ -289,7 +306,9 @@ def read_force_coeffs(
         cut = 1e-9 * max(1.0, abs(t0))
         keep = [i for i, ti in enumerate(t) if ti < t0 - cut]
         t = [t[i] for i in keep] + list(b["t"])
-        rows = [rows[i] for i in keep] + [(cd, cl, cm, b["path"], n) for cd, cl, cm, n in zip(b["cd"], b["cl"], b["cm"], b["lines"])]
+        rows = [rows[i] for i in keep] + [
+            (cd, cl, cm, b["path"], n) for cd, cl, cm, n in zip(b["cd"], b["cl"], b["cm"], b["lines"])
+        ]
     if not rows:
         raise DataError(path, f"no data rows in any of {len(files)} forceCoeffs files")
     tt = np.asarray(t)
@@ -407,7 +426,7 @@ def write_tabulated6dof(
         "// rows: (t ((dx dy dz) (rx ry rz))): time (s), translation of CofG (m), rotation about CofG (deg)",
         "// frame: free stream along +x, lift along +y, airfoil at rest on the x axis with its leading edge at the origin;",
         "// nose-up pitch is a rotation about -z, so rz = -theta_deg; h is the plunge of the pivot, positive up",
-        f"// dynamicMeshDict: tabulated6DoFMotionCoeffs {{ CofG ({g} 0 0); timeDataFileName \"<constant>/{Path(path).name}\"; }}",
+        f'// dynamicMeshDict: tabulated6DoFMotionCoeffs {{ CofG ({g} 0 0); timeDataFileName "<constant>/{Path(path).name}"; }}',
         f"// name = {m.name}",
         f"// chord_m = {_NUM % c}",
         f"// pivot_xc = {_NUM % xp}",
@@ -441,7 +460,7 @@ def _tokens(path: Path, text: str) -> tuple[list[tuple[str, int]], dict[str, tup
                 if end < 0:
                     rest = ""
                     break
-                rest, in_block = rest[end + 2:], False
+                rest, in_block = rest[end + 2 :], False
                 continue
             i, j = rest.find("//"), rest.find("/*")
             if i >= 0 and (j < 0 or i < j):
@@ -452,7 +471,7 @@ def _tokens(path: Path, text: str) -> tuple[list[tuple[str, int]], dict[str, tup
                 break
             if j >= 0:
                 code += rest[:j] + " "
-                rest, in_block = rest[j + 2:], True
+                rest, in_block = rest[j + 2 :], True
                 continue
             code += rest
             break
@@ -495,7 +514,9 @@ def read_tabulated6dof(path: str | os.PathLike, condition: Condition, *, cofg_xc
             except ValueError:
                 raise DataError(path, f"header: {key} = {value!r} is not a number", line=n) from None
             if not math.isclose(v, want, rel_tol=1e-9, abs_tol=1e-12):
-                raise DataError(path, f"header: the table was written for {key} = {v:g}, the condition has {want:g}", line=n)
+                raise DataError(
+                    path, f"header: the table was written for {key} = {v:g}, the condition has {want:g}", line=n
+                )
     if cofg_xc is None and "cofg_xc" in meta:
         value, n = meta["cofg_xc"]
         try:
@@ -567,7 +588,9 @@ def read_tabulated6dof(path: str | os.PathLike, condition: Condition, *, cofg_xc
     if count is not None and count != len(rows):
         raise DataError(path, f"the table says {count} rows but has {len(rows)}", line=toks[0][1])
     if len(rows) < 3:
-        raise DataError(path, f"only {len(rows)} rows; a motion needs at least 3", line=lines[-1] if lines else open_line)
+        raise DataError(
+            path, f"only {len(rows)} rows; a motion needs at least 3", line=lines[-1] if lines else open_line
+        )
     a = np.asarray(rows)
     ln = np.asarray(lines)
     t = a[:, 0]
@@ -579,7 +602,12 @@ def read_tabulated6dof(path: str | os.PathLike, condition: Condition, *, cofg_xc
         off = np.nonzero(np.abs(a[:, k]) > 1e-12 * max(1.0, c))[0]
         if off.size:
             i = int(off[0])
-            raise DataError(path, f"{names[k]} = {a[i, k]:g}: not a 2-D pitch/plunge motion (only dx, dy and rz may move)", names[k], int(ln[i]))
+            raise DataError(
+                path,
+                f"{names[k]} = {a[i, k]:g}: not a 2-D pitch/plunge motion (only dx, dy and rz may move)",
+                names[k],
+                int(ln[i]),
+            )
     theta = -np.radians(a[:, 6])
     arm = (xg - xp) * c
     h = a[:, 2] + arm * np.sin(theta)

@@ -80,8 +80,15 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
     out: list[History] = []
     todo: list[tuple[int, str, object, Path | None]] = []
     for i, (name, man) in enumerate(named):
-        key = {"v": __version__, **model.cache_key(), "spec": man.spec, "condition": condition.to_dict(),
-               "sim_dt_s": sim_dt, "dt_s": dt_s, "start": start}
+        key = {
+            "v": __version__,
+            **model.cache_key(),
+            "spec": man.spec,
+            "condition": condition.to_dict(),
+            "sim_dt_s": sim_dt,
+            "dt_s": dt_s,
+            "start": start,
+        }
         digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
         path = cache_dir / f"{model.name}-{name}-{digest}.csv" if cache_dir else None
         if path is not None and path.is_file():
@@ -96,8 +103,12 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
         loads = model.simulate([m], condition, start=start)
         if start == "impulsive":
             m = m.with_rest()
-        meta = {"fidelity": model.fidelity, "model": model.name, "start": start,
-                "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s"}
+        meta = {
+            "fidelity": model.fidelity,
+            "model": model.name,
+            "start": start,
+            "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s",
+        }
         h = resample_to(from_simulation(m, loads.item(0), condition, meta), dt_s)
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -106,20 +117,27 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
     return out
 
 
-def load_source(src: dict, condition: Condition, dt_s: float, cache_dir: str | Path | None = None, where: str = "source") -> list[History]:
+def load_source(
+    src: dict, condition: Condition, dt_s: float, cache_dir: str | Path | None = None, where: str = "source"
+) -> list[History]:
     """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``."""
     if "mcalister" in src:
         from . import mcalister
 
-        return mcalister.histories(src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames"))
+        return mcalister.histories(
+            src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames")
+        )
     if "folder" in src:
-        hists = read_dataset(src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s,
-                             files=src.get("files"))
+        hists = read_dataset(
+            src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s, files=src.get("files")
+        )
         return [resample_to(h, dt_s) for h in hists]
     return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
 
 
-def load_sources(sources: list[dict], condition: Condition, dt_s: float, cache_dir=None, where: str = "data") -> list[History]:
+def load_sources(
+    sources: list[dict], condition: Condition, dt_s: float, cache_dir=None, where: str = "data"
+) -> list[History]:
     """All histories of a list of sources; names must be unique."""
     out: list[History] = []
     for i, src in enumerate(sources):

@@ -123,7 +123,9 @@ def read_history(
     elif "Time_Iter" in cols:
         raise DataError(path, "no 'Cur_Time' column: pass dt_s (t = Time_Iter * dt_s)", "Cur_Time", header_line)
     else:
-        raise _missing(path, "Cur_Time", cols, header_line, " (an unsteady history needs Cur_Time, or Time_Iter with dt_s)")
+        raise _missing(
+            path, "Cur_Time", cols, header_line, " (an unsteady history needs Cur_Time, or Time_Iter with dt_s)"
+        )
     parse = list(dict.fromkeys(need + [time_col] + (["Time_Iter"] if "Time_Iter" in cols else [])))
     idx = {c: cols.index(c) for c in parse}
 
@@ -152,7 +154,10 @@ def read_history(
     if back.size:
         i = int(back[0]) + 1
         raise DataError(
-            path, f"time goes back ({step[i - 1]:.10g} -> {step[i]:.10g}); {step_col} must not decrease", step_col, int(line_of[i])
+            path,
+            f"time goes back ({step[i - 1]:.10g} -> {step[i]:.10g}); {step_col} must not decrease",
+            step_col,
+            int(line_of[i]),
         )
     last = np.nonzero(np.r_[np.diff(step) != 0, True])[0]
     t = values[time_col][last] * (dt_s if time_col == "Time_Iter" else 1.0)
@@ -161,10 +166,15 @@ def read_history(
     if bad.size:
         i = int(bad[0]) + 1
         raise DataError(
-            path, f"time does not increase ({t[i - 1]:.10g} s -> {t[i]:.10g} s) from one time step to the next", time_col, int(lines_kept[i])
+            path,
+            f"time does not increase ({t[i - 1]:.10g} s -> {t[i]:.10g} s) from one time step to the next",
+            time_col,
+            int(lines_kept[i]),
         )
     if len(t) < 3:
-        raise DataError(path, f"only {len(t)} physical time steps; a time history needs at least 3", time_col, int(lines_kept[-1]))
+        raise DataError(
+            path, f"only {len(t)} physical time steps; a time history needs at least 3", time_col, int(lines_kept[-1])
+        )
 
     label = name or (source.name if hasattr(source, "name") and source.name != "motion" else Path(path).stem)
     mot = motion_at(source, t, path=path, column=time_col, lines=lines_kept, name=label)

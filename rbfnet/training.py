@@ -11,7 +11,8 @@
      the head off its optimum; ``solver: adam`` trains everything by minibatch Adam instead;
    - ``free``: closed-loop rollouts over windows with a horizon curriculum up to whole maneuvers,
      backpropagation through time, gradient clipping, cosine learning rate.
-3. Validation is a free run from rest on held-out maneuvers (split by maneuver, never by time);
+3. Validation is a free run from steady flow with the initial loads on held-out maneuvers
+   (split by maneuver, never by time);
    the score is the mean over maneuvers and channels of RMSE / training envelope. The best state
    over the whole run (initialisation included) is kept, so fine-tuning can never make the kept
    model worse on validation. Early stopping after ``patience`` validations without improvement.
@@ -216,7 +217,7 @@ class Trainer:
                 )
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
         # every history starts from steady flow: n copies of its first sample in front teach the map
-        # that y[0] is its fixed point at u[0], which is how a free run from rest starts
+        # that y[0] is its fixed point at u[0], which is how a free run from steady flow starts
         front = lambda a: np.concatenate([np.repeat(a[:1], n, axis=0), a], axis=0)  # noqa: E731
         ut, self.len_tr = pad([front(u_norm(u)) for u in tr.u])
         yt, _ = pad([front(y_norm(y)) for y in tr.y])
@@ -265,14 +266,25 @@ class Trainer:
         return x[mask], y[mask]
 
     def _weighted(self, phi: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        s = getattr(self, "_row_scale", None)
-        if s is None or s.shape[0] != phi.shape[0]:
-            return phi, y
+        """Rows of the teacher data scaled by the square root of their weight (``teacher_data``)."""
+        s = self._scale_for(phi.shape[0])
         return phi * s, y * s
+
+    def _scale_for(self, rows: int) -> torch.Tensor:
+        """The (N, 1) row scale of the last ``teacher_data()``; refused for data of another length
+        (its weights would be dropped or misaligned)."""
+        s = getattr(self, "_row_scale", None)
+        if s is None or s.shape[0] != rows:
+            raise ValueError(
+                f"row weights are for {'no teacher data' if s is None else f'{s.shape[0]} rows'}, got {rows} rows: "
+                "weight only the rows of the last teacher_data()"
+            )
+        return s
 
     @torch.no_grad()
     def validate(self) -> tuple[float, dict[str, float], list[np.ndarray] | None]:
-        """Free run from rest on the validation maneuvers: (score, mean RMSE per channel, predictions)."""
+        """Free run from steady flow with the initial loads on the validation maneuvers: (score, mean
+        RMSE per channel, predictions)."""
         try:
             if self.device.type == "cpu":
                 y = self.net.rollout_fast(self.Uv.numpy(), self.Y0v.numpy(), bound=self.bound)
@@ -405,12 +417,13 @@ class Trainer:
     def _teacher_epoch(self, opt, x, y, batch: int, sched_lr: float) -> float:
         for g in opt.param_groups:
             g["lr"] = sched_lr * self.lr_scale
+        scale = self._scale_for(len(x))  # start_weight and history_weight, as in the ridge solves
         perm = torch.randperm(len(x), generator=self.gen).to(self.device)
         total, count = 0.0, 0
         for i in range(0, len(x), batch):
             idx = perm[i : i + batch]
             opt.zero_grad(set_to_none=True)
-            loss = torch.mean((self.net(x[idx]) - y[idx]) ** 2)
+            loss = torch.mean(((self.net(x[idx]) - y[idx]) * scale[idx]) ** 2)
             if not torch.isfinite(loss):
                 self._restore_good(opt, "teacher: non-finite loss")
                 return math.nan

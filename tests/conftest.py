@@ -32,3 +32,43 @@ def m03():
     from rbfnet.conditions import Condition
 
     return Condition(mach=0.3)
+
+
+def revalidate_best(run_dir: Path) -> float:
+    """The validation score of ``run_dir/best.pt``, computed again from the run's config and data
+    alone: each validation maneuver free-run from steady flow with its initial loads, the score the
+    mean over maneuvers and channels of RMSE / training envelope (max - min over the training
+    histories). Then the score must be the one the run logged for its kept model: the best of the
+    TensorBoard ``val/score`` series, the last improvement (``*``) in ``train.log`` and the
+    summary's "kept model" line."""
+    import re
+
+    from rbfnet import checkpoint, config, training
+    from rbfnet.conditions import Condition
+    from rbfnet.data.source import load_sources
+    from rbfnet.tracking import read_scalars
+
+    cfg = config.load(run_dir / "config.yaml")
+    rom = checkpoint.load(run_dir / "best.pt")
+    cond, dt, cache = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"]), cfg["data"]["cache_dir"]
+    train_h = load_sources(cfg["data"]["train"], cond, dt, cache)
+    val_h = load_sources(cfg["data"]["validation"], cond, dt, cache)
+    seqs = training.prepare(val_h, rom.inputs, rom.with_mach, rom.outputs, cond)
+    preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
+    ratios = []
+    for o in rom.outputs:
+        env = max(h.frame[o].max() for h in train_h) - min(h.frame[o].min() for h in train_h)
+        assert env == pytest.approx(rom.envelope[o], rel=1e-12), (o, env, rom.envelope)
+        for p, y in zip(preds, seqs.y):
+            j = rom.outputs.index(o)
+            ratios.append(np.sqrt(np.mean((p[:, j] - y[:, j]) ** 2)) / env)
+    score = float(np.mean(ratios))
+    log = (run_dir / "train.log").read_text()
+    logged = re.findall(r"validation score (\S+) \(.*\)( \*)?$", log, flags=re.M)
+    assert logged, "no validation in train.log"
+    assert [v for v, star in logged if star][-1] == f"{score:.4g}", (score, logged)
+    assert f"kept model (best validation score {score:.4g})" in log
+    tb = read_scalars(run_dir).get("val/score") if (run_dir / "tb").is_dir() else None
+    if tb:  # float32-rounded
+        assert min(v for _, v in tb) == pytest.approx(score, rel=1e-6), (score, tb)
+    return score

@@ -247,7 +247,7 @@ def test_beddoes_leishman_deep_stall_has_overshoot_hysteresis_and_moment_stall()
     assert abs(np.median(cm[alpha < 7])) < 0.05
 
 
-def test_chain_kernels_agree_exactly(monkeypatch):
+def test_chain_kernels_agree_to_a_few_ulps(monkeypatch):
     cond = Condition(mach=0.3)
     ms = [
         mv.parse(f"harmonic-pitch:alpha0_deg={a},amp_deg=10,k={k},cycles=2", cond).sample(2e-4)
@@ -257,8 +257,10 @@ def test_chain_kernels_agree_exactly(monkeypatch):
     py = model.simulate(ms, cond, start="steady")
     monkeypatch.setattr(beddoes, "PYTHON_CHAIN_MAX_BATCH", 0)
     vec = model.simulate(ms, cond, start="steady")
+    # two floating-point paths (per-sample Python chain, vectorised numpy): equal to a few ulps, not
+    # bit-for-bit (that depends on the CPU's SIMD paths and the numpy build)
     for ch in ("CN", "Cm", "CL", "CD"):
-        np.testing.assert_array_equal(getattr(py, ch), getattr(vec, ch))
+        np.testing.assert_allclose(getattr(py, ch), getattr(vec, ch), rtol=1e-13, atol=1e-15)
     # negative stall mirrors positive stall (symmetric section, alpha0 small)
     assert vec.CN[3].min() < -1.5
 
@@ -315,7 +317,8 @@ def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
     )
     np.testing.assert_allclose(imp.CN[0, 0], rest.CN[0, 0], rtol=1e-12)  # the rest sample: static loads at theta(0)
     same = model.simulate([m.with_rest()], cond, start="steady")
-    np.testing.assert_array_equal(imp.CN, same.CN)
+    # the same model code, but Motion.with_rest and Kinematics.with_rest build the inputs (and dt) apart
+    np.testing.assert_allclose(imp.CN, same.CN, rtol=1e-13, atol=1e-15)
     # the start differs from the equilibrium start only by a decaying transient
     st = model.simulate([m], cond, start="steady")
     diff = np.abs(imp.CN[0, 1:] - st.CN[0])

@@ -1,6 +1,7 @@
 """Exports for simulators (issue 7): a free run through the TorchScript and the ONNX export, one
-``forward`` call per ROM step after ``start``, equals the PyTorch rollout (ROM.predict) to 1e-6,
-for a plain ROM, a ROM with the paper's inputs, Mach and no lead, and a fused ROM."""
+``forward`` call per ROM step after ``start``, equals the PyTorch rollout (ROM.predict) to 1e-8, as
+the README promises (float64 throughout; measured: at most 3.2e-13, with the paper's inputs, 4e-15
+for the others), for a plain ROM, a ROM with the paper's inputs, Mach and no lead, and a fused ROM."""
 
 from __future__ import annotations
 
@@ -81,8 +82,7 @@ def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
     got = _free_run(
         lambda m: tuple(x.detach() for x in ts.start(m)), lambda m, s: tuple(x.detach() for x in ts(m, s)), Mt
     )
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
-    assert np.abs(got - ref).max() < 1e-8  # in float64 it is the same arithmetic
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
 
 
 @pytest.mark.parametrize("name", ["plain", "paper-inputs-mach-lead0", "fused"])
@@ -93,7 +93,8 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
     got = _free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
     meta = step.get_modelmeta().custom_metadata_map
     assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
 

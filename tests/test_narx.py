@@ -135,6 +135,67 @@ def test_rollout_is_differentiable():
     assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in net.parameters())
 
 
+class _DetachedFeedback:
+    """``torch`` as rbfnet.narx sees it, except that ``cat`` detaches its first tensor: inside
+    :meth:`NARX.rollout` (with its first outputs given) the only ``cat`` is the one that shifts the
+    newest prediction into the lag buffer, so this is the rollout with ``y_next.detach()`` fed back."""
+
+    def __getattr__(self, name):
+        return getattr(torch, name)
+
+    @staticmethod
+    def cat(tensors, dim=0):
+        return torch.cat([tensors[0].detach(), *tensors[1:]], dim=dim)
+
+
+@pytest.mark.parametrize("width", ["center", "dim"])
+def test_free_run_loss_passes_a_closed_loop_gradcheck_and_a_detached_feedback_fails_it(width, monkeypatch):
+    """The free phase's loss (rbfnet.training: MSE of rollout(u, y[:, :n])[:, n:] against y) in
+    float64 on a tiny network: its backpropagation through time equals finite differences with
+    respect to every parameter and the initial outputs; the same rollout with the fed-back
+    prediction detached has other gradients, and gradcheck catches it."""
+    import rbfnet.narx
+
+    torch.manual_seed(5)
+    net = NARX(2, 1, n_lags=2, n_centers=3, width=width, linear=True, lead=1)
+    with torch.no_grad():
+        net.rbf.centers.normal_()
+        net.rbf.log_beta.uniform_(-0.2, 0.4)
+        net.head.weight.normal_(0, 0.5)
+        net.head.bias.normal_(0, 0.1)
+        net.lin.weight.normal_(0, 0.3)
+    B, T, n = 2, 10, net.n_lags
+    u, y = torch.randn(B, T, 1), torch.randn(B, T, 2)
+
+    class Rollout(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.net = net
+
+        def forward(self, u, y_init):
+            return self.net.rollout(u, y_init)
+
+    module = Rollout()
+    names = [k for k, _ in module.named_parameters()]
+
+    def loss(y_init, *params):
+        pred = torch.func.functional_call(module, dict(zip(names, params)), (u, y_init), strict=True)
+        return ((pred[:, n:] - y[:, n:]) ** 2).mean()
+
+    inputs = (y[:, :n].clone().requires_grad_(), *(p.detach().clone().requires_grad_() for p in net.parameters()))
+    assert torch.autograd.gradcheck(loss, inputs, eps=1e-6, atol=1e-7, rtol=1e-6)
+    value = loss(*inputs)
+    real = torch.autograd.grad(value, inputs)
+
+    monkeypatch.setattr(rbfnet.narx, "torch", _DetachedFeedback())
+    detached_value = loss(*inputs)
+    assert float(detached_value) == float(value)  # the same free run, only its gradient cut
+    detached = torch.autograd.grad(detached_value, inputs)
+    differs = [not torch.allclose(a, b, rtol=1e-3, atol=1e-6) for a, b in zip(real, detached)]
+    assert all(differs), dict(zip(["y_init", *names], differs))
+    assert not torch.autograd.gradcheck(loss, inputs, eps=1e-6, atol=1e-7, rtol=1e-6, raise_exception=False)
+
+
 def test_steady_state_is_a_fixed_point():
     net = _random_narx()
     u0 = torch.randn(4, 2)

@@ -82,9 +82,11 @@ def _harmonic(t, y, omega):
 
 @pytest.mark.parametrize("name", ["test_pitch_k015", "test_plunge_k018"])
 def test_the_test_harmonics_follow_theodorsen(data, name):
-    """The last cycle of CL against Theodorsen's (thin airfoil, flat wake, x 1/beta as the files
-    are): the amplitude within 8 % and the phase within 6 deg at both fidelities, and the inviscid
-    level above the viscous one (its lift slope is higher)."""
+    """The last cycle of CL against the ``theodorsen`` level (thin airfoil, flat wake, Jones's fit of
+    Wagner's function, x 1/beta as the files are): the amplitude within the README's 4 % at both
+    fidelities (measured: pitch Euler +3.3 %, RANS -2.6 %; plunge +1.9 %, -3.5 %), a phase lag of
+    2-5 deg behind it (measured: Euler 4.1 deg on both, RANS 3.4 and 3.0 deg), and the inviscid level above
+    the viscous one (its lift slope is higher)."""
     amps = {}
     for fid in FIDELITIES:
         h = data[fid][name]
@@ -98,7 +100,7 @@ def test_the_test_harmonics_follow_theodorsen(data, name):
         m = mv.parse(spec, cond).sample(float(h.meta["dt_s"]))
         ref = aero.get("theodorsen").simulate([m], cond, start="steady")
         At, pt = _harmonic(t[last], ref.CL[0][last] / math.sqrt(1 - cond.mach**2), omega)
-        assert A == pytest.approx(At, rel=0.08), (fid, A, At)
-        assert abs(ph - pt) < 6.0, (fid, ph, pt)
+        assert A == pytest.approx(At, rel=0.04), (fid, A, At)
+        assert 2.0 < pt - ph < 5.0, (fid, ph, pt)
         amps[fid] = A
     assert amps["euler"] > amps["rans"]

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
+from conftest import revalidate_best
 
 from rbfnet import checkpoint, cli, config, training
 from rbfnet import inputs as inp
@@ -151,12 +152,11 @@ def test_run_folder_has_config_log_events_checkpoints_and_summary(trained):
 
 
 def test_kept_model_is_the_best_validated_one(trained):
+    """best.pt validated again from scratch (its own free runs from steady flow with the initial
+    loads) gives the best score the run logged, and the one train() returned."""
     out, res = trained
-    scores = [v for _, v in read_scalars(out)["val/score"]]
-    assert res.best_score == pytest.approx(min(scores), rel=1e-5)
-    # phase by phase the kept score never gets worse
-    kept = [p["best_score"] for p in res.phase_scores]
-    assert kept == sorted(kept, reverse=True)
+    score = revalidate_best(out)
+    assert score == pytest.approx(res.best_score, rel=1e-12)
 
 
 def test_checkpoint_round_trip_gives_identical_predictions(trained, tmp_path):
@@ -533,3 +533,43 @@ def test_equal_history_weight_gives_every_history_the_same_total_weight():
     assert a == pytest.approx(b, rel=0.02)
     with pytest.raises(config.ConfigError, match="history_weight"):
         small_cfg(training={"history_weight": "uniform"})
+
+
+@pytest.mark.parametrize("mode", ["samples", "equal"])
+def test_adam_teacher_loss_weights_its_rows_as_the_ridge_solves_do(mode):
+    """solver: adam minimises the same weighted one-step loss as the ridge head: the rows of every
+    minibatch scaled by start_weight and history_weight (it used to ignore both)."""
+    long_ = arx_history("chirp-pitch:alpha0_deg=1,amp_deg=4,f0_hz=1,f1_hz=8,duration_s=1.2", "long")
+    short = arx_history("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=3,duration_s=0.3", "short")
+    phase = {"kind": "teacher", "solver": "adam", "epochs": 1, "batch_size": 64}
+    cfg = small_cfg(training={"ridge": [1e-12], "start_weight": 30.0, "history_weight": mode, "phases": [phase]})
+    tr = training.Trainer(cfg, [long_, short], [short])
+    tr.initialise()
+    with torch.no_grad():
+        tr.net.head.bias.add_(0.1)  # a residual on every row, so that the weights matter
+    x, y = tr.teacher_data()
+    w = tr._row_scale**2  # (N, 1)
+    with torch.no_grad():
+        r2 = (tr.net(x) - y) ** 2
+    opt = torch.optim.Adam(tr.net.parameters(), lr=0.0)
+    tr.lr_scale = 1.0  # as fit() sets it
+    got = tr._teacher_epoch(opt, x, y, len(x), 0.0)  # one batch of all rows, no step
+    assert got == pytest.approx(float((w * r2).mean()), rel=1e-12)
+    assert got > 2 * float(r2.mean())  # the start rows weigh 30
+    # minibatches: the mean of the batches' weighted losses, the same total
+    assert tr._teacher_epoch(opt, x, y, 64, 0.0) == pytest.approx(got, rel=1e-10)
+
+
+def test_row_weights_are_refused_for_rows_they_are_not_for():
+    """Trainer._weighted scales the rows of teacher_data(); for other rows (or before any) it raises
+    instead of silently dropping the weights."""
+    h = arx_history("chirp-pitch:amp_deg=4,f0_hz=1,f1_hz=8,duration_s=0.5", "a")
+    tr = training.Trainer(small_cfg(), [h], [h])
+    x0 = torch.zeros(5, tr.net.dim)
+    with pytest.raises(ValueError, match="no teacher data"):
+        tr._weighted(tr.net.features(x0), torch.zeros(5, 2))
+    x, y = tr.teacher_data()
+    phi, yw = tr._weighted(tr.net.features(x), y)
+    torch.testing.assert_close(yw, y * tr._row_scale)
+    with pytest.raises(ValueError, match=f"for {len(x)} rows, got {len(x) - 1} rows"):
+        tr._weighted(tr.net.features(x[1:]), y[1:])

@@ -2,15 +2,18 @@
 Ctrl-C (SIGINT), always leave a ``last.pt`` that loads, and ``--resume`` finishes with the same
 final model as an uninterrupted run, to the last bit (same seed, CPU, float64, one thread).
 
-Each run is a real ``rbfnet train`` process; the test waits until the run has written its first
-``last.pt``, then waits a random time (seeded) before the signal, so the kill lands anywhere: inside
-an epoch, inside a checkpoint write, between phases or after training.
+Each run is a real ``rbfnet train`` process. The tests synchronise on what the process has done,
+never on elapsed time: they read its ``train.log`` and signal once it reports a chosen epoch (seeded
+random points over both phases and the boundary between them), at a random moment (seeded) inside
+the epoch or checkpoint write that follows. Every chosen point leaves at least ten epochs to run, so
+the signal lands mid-run on a fast machine and on one with every core busy.
 """
 
 from __future__ import annotations
 
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -67,6 +70,11 @@ CFG = {
     "tracking": {"tensorboard": True},
 }
 SPEC = "harmonic-pitch:amp_deg=3,freq_hz=3,duration_s=0.5"
+# epochs before each phase, counted over the run (the phases' kinds are distinct)
+PHASES = CFG["training"]["phases"]
+OFFSET = {p["kind"]: sum(q["epochs"] for q in PHASES[:i]) for i, p in enumerate(PHASES)}
+TOTAL = sum(p["epochs"] for p in PHASES)
+EPOCH_LINE = re.compile(r"  (\w+) epoch (\d+)/\d+: validation score")
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
 
 
@@ -77,16 +85,33 @@ def _start(config: Path, out: Path, resume: bool) -> subprocess.Popen:
     )
 
 
-def _wait_for(path: Path, proc: subprocess.Popen, newer_than: float = 0.0, timeout: float = 120.0) -> bool:
-    """True once ``path`` exists (modified after ``newer_than``); False if the process ended first."""
+def _epochs_done(log: Path, since: int) -> int:
+    """The run's progress (epochs done over all phases) by the last epoch line written to ``log``
+    after byte ``since`` (what this process wrote; a resumed run appends to the killed run's log)."""
+    if not log.is_file():
+        return 0
+    with open(log, "rb") as f:
+        f.seek(since)
+        text = f.read().decode(errors="replace")
+    done = 0
+    for m in EPOCH_LINE.finditer(text):
+        done = OFFSET[m[1]] + int(m[2])
+    return done
+
+
+def _wait_for_epoch(log: Path, since: int, epoch: int, proc: subprocess.Popen, timeout: float = 300.0) -> None:
+    """Return once the process has logged epoch ``epoch`` (counted over all phases) or later."""
     t0 = time.time()
-    while time.time() - t0 < timeout:
-        if path.is_file() and path.stat().st_mtime > newer_than:
-            return True
-        if proc.poll() is not None:
-            return False
-        time.sleep(0.02)
-    raise TimeoutError(f"{path} did not appear")
+    while _epochs_done(log, since) < epoch:
+        assert proc.poll() is None, f"the run ended (exit {proc.returncode}) before epoch {epoch}: {proc.stderr.read()}"
+        if time.time() - t0 > timeout:
+            raise TimeoutError(f"epoch {epoch} not reached in {timeout} s")
+        time.sleep(0.01)
+
+
+def _log_size(out: Path) -> int:
+    log = out / "train.log"
+    return log.stat().st_size if log.is_file() else 0
 
 
 def _weights(path: Path) -> dict:
@@ -120,18 +145,26 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_model(setup, tmp_pa
     config, ref = setup
     out = tmp_path / "killed"
     rng = random.Random(20261212)
+    # four kill points: in the teacher phase, late in it, at the boundary between the phases (after
+    # the teacher's last epoch or the free phase's first), in the free phase at least ten epochs before the end
+    edge = OFFSET["free"]
+    points = [
+        rng.randint(1, 9),
+        rng.randint(10, edge - 1),
+        rng.randint(edge, edge + 1),
+        rng.randint(edge + 2, TOTAL - 10),
+    ]
     kills, loaded = 0, 0
     resume = False
-    for _ in range(4):
+    last = out / "last.pt"
+    for point in points:
+        since = _log_size(out)
         proc = _start(config, out, resume)
-        last = out / "last.pt"
-        since = last.stat().st_mtime if last.is_file() else 0.0
-        if not _wait_for(last, proc, since):
-            break  # finished before it could be killed
-        time.sleep(rng.uniform(0.0, 1.2))
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGKILL)
-            kills += 1
+        _wait_for_epoch(out / "train.log", since, point, proc)
+        time.sleep(rng.uniform(0.0, 0.05))  # somewhere in the next epoch or its checkpoint write
+        assert proc.poll() is None, f"the run ended before its kill after epoch {point}"
+        proc.send_signal(signal.SIGKILL)
+        kills += 1
         proc.wait(timeout=60)
         # whatever the moment of the kill, last.pt is a whole checkpoint
         d = checkpoint.read(last)
@@ -139,7 +172,7 @@ def test_sigkill_at_random_points_then_resume_gives_the_same_model(setup, tmp_pa
         rbfnet.load(last)
         loaded += 1
         resume = True
-    assert kills >= 3, f"only {kills} kills landed; the run is too short for this test"
+    assert kills == len(points)
     proc = _start(config, out, resume=True)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
@@ -153,8 +186,8 @@ def test_ctrl_c_saves_last_pt_and_the_printed_resume_command_finishes_the_run(se
     config, ref = setup
     out = tmp_path / "interrupted"
     proc = _start(config, out, resume=False)
-    assert _wait_for(out / "last.pt", proc)
-    time.sleep(0.5)
+    # inside training: the log reports the first epoch, 49 epochs are left (seconds, more on a busy machine)
+    _wait_for_epoch(out / "train.log", 0, 1, proc)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     # 130, or killed by SIGINT (what a shell reports as 130 too): CPython re-raises SIGINT at exit

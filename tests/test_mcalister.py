@@ -1,5 +1,9 @@
-"""McAlister (1982) frames: reading, the periodic cycle, the history round trip, and the
-validation targets of the built-in viscous level on the held-out frames."""
+"""McAlister (1982) frames: reading, the periodic cycle, the history round trip, and the built-in
+viscous level on the calibration frames (a regression pin, and the physics of stall).
+
+The 21 held-out validation frames are no CI gate: their scores are reported by
+``python scripts/validate_hierarchy.py`` (``reports/hierarchy/mcalister_summary.csv``), not asserted
+here, so that no test turns them into a tuning target."""
 
 from __future__ import annotations
 
@@ -55,13 +59,18 @@ def test_frame_history_is_a_valid_periodic_time_history(tmp_path, split):
     assert k == pytest.approx(fr.k, rel=1e-6)
 
 
-def test_beddoes_leishman_meets_the_targets_on_held_out_frames(split):
-    tab = validation.compare_frames(aero.get("beddoes-leishman"), split["validation"])
-    assert tab["rmse_CL"].median() <= 0.10
-    assert tab["rmse_Cm"].median() <= 0.03
-    # the viscous level must beat the inviscid one where the flow separates
-    inv = validation.compare_frames(aero.get("indicial"), split["validation"])
+def test_beddoes_leishman_on_the_calibration_frames(split):
+    tab = validation.compare_frames(aero.get("beddoes-leishman"), split["calibration"])
+    # regression pin of the calibrated M = 0.3 constants (their tuning target): the median RMSE over
+    # the 45 calibration frames as the code gives them now. A change to the model that moves them is
+    # either a regression or, if intended, a new pin (and new numbers in the README and reports)
+    assert tab["rmse_CL"].median() == pytest.approx(0.0992261576, rel=1e-6)
+    assert tab["rmse_Cm"].median() == pytest.approx(0.0206818544, rel=1e-6)
+    # physics, not a tuning target: the viscous level beats the inviscid one where the flow
+    # separates (measured: median CL RMSE 0.102 against 0.435 over the 43 stall frames)
+    inv = validation.compare_frames(aero.get("indicial"), split["calibration"])
     stall = tab["regime"] != "attached"
+    assert stall.sum() == 43
     assert tab["rmse_CL"][stall].median() < 0.5 * inv["rmse_CL"][stall].median()
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -263,21 +262,24 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
     _openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
-    m = mv.parse(f"harmonic-pitch:amp_deg=2,k=0.2,duration_s={2.0 * tc:.8f}", cond).sample(0.04 * tc)
+    # 150 steps: run_case reports progress about once a second, the stop comes at the first report
+    # past step 5, and the rest of the run (seconds here, longer on a busy machine) cannot fit in between
+    m = mv.parse(f"harmonic-pitch:amp_deg=2,k=0.2,duration_s={6.0 * tc:.8f}", cond).sample(0.04 * tc)
     case = of.write_case(tmp_path / "c", of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4)))
-    t0 = time.perf_counter()
+    end = float(json.loads((case / "case.json").read_text())["end_s"])
 
     class Stop(Exception):
         pass
 
-    def stop_once_running(t_done):  # a few steps in, or after 20 s
-        if t_done > 5 * 0.04 * tc or time.perf_counter() - t0 > 20.0:
+    def stop_once_running(t_done):  # on what the solver has done, never on elapsed time
+        if t_done > 5 * 0.04 * tc:
             raise Stop
 
     with pytest.raises(Stop):
         of.run_case(case, stop_once_running)
     (first,) = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
-    assert first["cpu_s"] > 0.2 and first["reached_s"] > 0 and not (case / "DONE").exists()
+    assert first["cpu_s"] > 0.2 and not (case / "DONE").exists()
+    assert 5 * 0.04 * tc < first["reached_s"] < 0.9 * end, "the solver was not stopped mid-run"
     if Path("/proc").is_dir():  # no solver left running in the case folder
         cwds = []
         for pid in filter(str.isdigit, os.listdir("/proc")):
@@ -291,4 +293,4 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
     done = json.loads((case / "DONE").read_text())
     assert len(runs) == 2 and done["runs"] == 2
     assert total == pytest.approx(sum(r["cpu_s"] for r in runs)) == pytest.approx(done["cpu_s"])
-    assert runs[1]["reached_s"] == pytest.approx(float(json.loads((case / "case.json").read_text())["end_s"]), rel=1e-6)
+    assert runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)

@@ -1,0 +1,471 @@
+"""The stall range, measured: where and why the ROM's free runs miss, and what each change does.
+
+Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/variants.csv``):
+
+1. The ROM of ``configs/stall.yaml``, free-run from steady flow with the initial loads, on the
+   config's test motions and on the stall generalisation set
+   (``configs/maneuvers/stall_generalisation.yaml``): envelope NRMSE (RMSE / training range) and the
+   peak CN error per motion, against the targets of issue 15.
+2. Where the error lives. The truth's own state (the B-L vortex clock tau_v and separation point
+   f'', re-simulated at the data's simulation step and decimated to the ROM step, checked against
+   the loads) splits every sample into attached / trailing-edge flow (tau_v = 0), a leading-edge
+   vortex on the chord (0 < tau_v <= T_vl) and after it (tau_v > T_vl); the table gives each
+   class's share of the samples and of the squared one-step (teacher-forced) and free-run error.
+3. What the sampled data allow. A fixed-centre Gaussian RBF of 600 centres plus a linear term,
+   fitted by ridge least squares to the one-step map with every lag in the RBF, for several lag
+   orders and with the truth's hidden states (f'', tau_v, the vortex lift) added as if they were
+   measurable: the one-step error floor on the training and the held-out motions.
+4. The variants tried (model, training and data changes), each trained on the same data:
+   validation score (what the choice is made on) and the held-out means.
+
+    python scripts/stall_study.py [--config configs/stall.yaml] [--out reports/stall.md]
+                                  [--only baseline lags8 ...] [--skip-info]
+
+About 5 minutes on 2 idle cores (most of it the variants).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from rbfnet import aero, config, evaluation, training
+from rbfnet import maneuvers as mv
+from rbfnet.conditions import Condition
+from rbfnet.data.source import load_sources
+from rbfnet.rbf import kmeans_pp
+from rbfnet.windowing import regressors
+
+ROOT = Path(__file__).resolve().parents[1]
+GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
+#: issue 15's targets (envelope NRMSE, free run from steady flow)
+TARGET = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "peak_CN": 0.10}
+
+#: name -> (what it changes, config file (None: --config), overrides); each variant is trained on
+#: the same validation motions and scored on the same held-out ones
+VARIANTS = {
+    "baseline": ("configs/stall.yaml as it is", None, []),
+    "lags8": ("n = 8 lags (32 ms of memory)", None, ["model.n_lags=8"]),
+    "lags8-192": ("n = 8, 192 centres", None, ["model.n_lags=8", "model.n_centers=192"]),
+    "rbf-lags2": ("n = 8, the RBF sees 2 lags", None, ["model.n_lags=8", "model.rbf_lags=2"]),
+    "width-dim": ("anisotropic widths (one per centre and input)", None, ["model.width=dim"]),
+    "dt8ms": ("an 8 ms step (the same 4 lags span 32 ms)", None, ["data.dt_s=8.0e-3"]),
+    "free-long": (
+        "free run: 40 epochs, horizons 128 and 512, 32 windows",
+        None,
+        [
+            "training.phases.1.epochs=40",
+            "training.phases.1.horizons=[128,512]",
+            "training.phases.1.windows=32",
+            "training.patience=40",
+        ],
+    ),
+    "wide": ("14 training maneuvers (configs/stall_wide.yaml)", "configs/stall_wide.yaml", []),
+    "wide-192": ("14 training maneuvers, 192 centres", "configs/stall_wide.yaml", ["model.n_centers=192"]),
+    "wide-lags8": ("14 training maneuvers, n = 8", "configs/stall_wide.yaml", ["model.n_lags=8"]),
+    "wide-free-long": (
+        "14 training maneuvers, the longer free run",
+        "configs/stall_wide.yaml",
+        [
+            "training.phases.1.epochs=40",
+            "training.phases.1.horizons=[128,512]",
+            "training.phases.1.windows=32",
+            "training.patience=40",
+        ],
+    ),
+}
+
+
+def _histories(cfg: dict) -> tuple[list, list]:
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    cache = cfg["data"]["cache_dir"]
+    test = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test")
+    gen = load_sources([{"model": "beddoes-leishman", "maneuvers": str(GENERALISATION)}], cond, dt, cache, "gen")
+    return test, gen
+
+
+def _specs(cfg: dict) -> dict[str, str]:
+    """name -> maneuver spec of the test and generalisation motions."""
+    import yaml
+
+    out = {}
+    for path in [ROOT / "configs" / s["maneuvers"] for s in cfg["data"]["test"]] + [GENERALISATION]:
+        for m in yaml.safe_load(path.read_text())["maneuvers"]:
+            out[m["name"]] = m["spec"]
+    return out
+
+
+def free_run_errors(rom, hists) -> pd.DataFrame:
+    """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, from steady flow with the initial loads."""
+    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    try:
+        preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
+    except Exception:  # a diverging free run scores as infinitely wrong
+        preds = [np.full_like(y, np.inf) for y in seqs.y]
+    rows = []
+    for name, p, y in zip(seqs.names, preds, seqs.y):
+        r = {"motion": name}
+        for j, o in enumerate(rom.outputs):
+            r[f"nrmse_{o}"] = evaluation.rmse(p[:, j], y[:, j]) / rom.envelope[o]
+        r["peak_CN"] = float(np.abs(p[:, 0] - y[:, 0]).max())
+        rows.append(r)
+    return pd.DataFrame(rows)
+
+
+def bl_states(spec: str, cond: Condition, sim_dt: float, dt: float) -> dict[str, np.ndarray]:
+    """The B-L truth's CN and hidden states at the ROM step (decimated, as the data are)."""
+    r = round(dt / sim_dt)
+    if not math.isclose(dt / sim_dt, r, rel_tol=1e-9):
+        raise SystemExit(f"the ROM step {dt:g} s is not a multiple of the simulation step {sim_dt:g} s")
+    m = mv.parse(spec, cond).sample(sim_dt)
+    loads = aero.get("beddoes-leishman").simulate([m], cond)
+    out = {k: loads.states[k][0, ::r] for k in ("f2", "tau_v", "cn_v")}
+    out["CN"] = loads.CN[0, ::r]
+    return out
+
+
+def _classes(tau: np.ndarray, tvl: float) -> dict[str, np.ndarray]:
+    return {
+        "no LE vortex (tau_v = 0)": tau <= 0,
+        "vortex on the chord (0 < tau_v <= T_vl)": (tau > 0) & (tau <= tvl),
+        "vortex past the trailing edge (tau_v > T_vl)": tau > tvl,
+    }
+
+
+def where_the_error_lives(rom, hists, specs: dict, cond: Condition, sim_dt: float) -> pd.DataFrame:
+    """Share of samples and of squared one-step and free-run CN and Cm error per vortex-state class."""
+    net, dt = rom.net, rom.dt_s
+    tvl = aero.get("beddoes-leishman").params(cond).tvl
+    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
+    cls_all, one_all, free_all = [], [], []
+    for name, u, y, p in zip(seqs.names, seqs.u, seqs.y, preds):
+        st = bl_states(specs[name], cond, sim_dt, dt)
+        T = min(len(y), len(st["CN"]))
+        if not np.allclose(st["CN"][:T], y[:T, 0], atol=1e-9):
+            raise SystemExit(f"{name}: the re-simulated truth does not match the data; cannot align the states")
+        U = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype)[None]
+        Y = torch.as_tensor(rom.y_norm(y), dtype=rom.dtype)[None]
+        x, target = regressors(Y, U, net.n_lags, net.lead)  # row r predicts y[r + n]
+        with torch.no_grad():
+            one = (net(x) - target)[0].numpy() * rom.y_norm.std  # (T - n, p) physical
+        n = net.n_lags
+        # the state at the predicting instant k = r + n - 1 classifies the step k -> k + 1
+        cls_all.append(st["tau_v"][n - 1 : T - 1])
+        one_all.append(one[: T - n])
+        free_all.append((p - y)[n:T])
+    tau = np.concatenate(cls_all)
+    one, free = np.concatenate(one_all), np.concatenate(free_all)
+    env = np.array([rom.envelope[o] for o in rom.outputs])
+    rows = []
+    for label, mask in _classes(tau, tvl).items():
+        r = {"flow state of the truth": label, "share of samples": mask.mean()}
+        for j, o in enumerate(rom.outputs):
+            r[f"one-step RMSE {o} (% env)"] = 100 * np.sqrt(np.mean(one[mask, j] ** 2)) / env[j] if mask.any() else 0
+            r[f"share of one-step SSE {o}"] = (one[mask, j] ** 2).sum() / (one[:, j] ** 2).sum()
+            r[f"share of free-run SSE {o}"] = (free[mask, j] ** 2).sum() / (free[:, j] ** 2).sum()
+        rows.append(r)
+    return pd.DataFrame(rows)
+
+
+def _info_rows(train_specs, held_specs, cond, sim_dt, dt, seed: int) -> pd.DataFrame:
+    """One-step error floor of a 600-centre fixed RBF + linear term, by regressor set."""
+    from rbfnet import inputs as inp
+
+    def data(spec):
+        st = bl_states(spec, cond, sim_dt, dt)
+        m = mv.parse(spec, cond).sample(dt)
+        T = min(len(m), len(st["CN"]))
+        u = inp.compute("effective", m, cond)[:T]
+        loads = aero.get("beddoes-leishman").simulate([mv.parse(spec, cond).sample(sim_dt)], cond)
+        r = round(dt / sim_dt)
+        y = np.stack([loads.CN[0, ::r][:T], loads.Cm[0, ::r][:T]], -1)
+        hidden = np.stack([st["f2"][:T], np.minimum(st["tau_v"][:T], 15.0), st["cn_v"][:T]], -1)
+        return u, y, hidden
+
+    def rows(u, y, hidden, n, oracle):
+        X = []
+        for k in range(n - 1, len(u) - 1):  # x_k = [y[k .. k-n+1], u[k+1 .. k-n+1], (hidden[k])]
+            parts = [y[k - j] for j in range(n)] + [u[k + 1 - j] for j in range(n + 1)]
+            if oracle:
+                parts.append(hidden[k])
+            X.append(np.concatenate(parts))
+        return np.array(X), y[n:]
+
+    tr = [data(s) for s in train_specs]
+    te = [data(s) for s in held_specs]
+    ytr = np.concatenate([t[1] for t in tr])
+    env = ytr.max(0) - ytr.min(0)
+    out = []
+    for label, n, oracle in (
+        ("lags n = 4", 4, False),
+        ("lags n = 8", 8, False),
+        ("lags n = 16", 16, False),
+        ("n = 4 + the truth's f'', tau_v, CN_v", 4, True),
+    ):
+        Xtr, Ytr = map(np.concatenate, zip(*[rows(*t, n, oracle) for t in tr]))
+        mu, sd = Xtr.mean(0), Xtr.std(0) + 1e-12
+        Z = (Xtr - mu) / sd
+        c = kmeans_pp(Z, 600, seed=seed)
+        d2 = ((c[:, None] - c[None]) ** 2).sum(-1)
+        np.fill_diagonal(d2, np.inf)
+        w = 2.0 * np.sqrt(np.sort(d2, 1)[:, :3].mean(1))
+
+        def feats(Zs, c=c, w=w):
+            D = (Zs * Zs).sum(1)[:, None] - 2 * Zs @ c.T + (c * c).sum(1)
+            return np.concatenate([np.exp(-np.maximum(D, 0) / w**2), Zs, np.ones((len(Zs), 1))], 1)
+
+        P = feats(Z)
+        G = P.T @ P
+        W = np.linalg.solve(G + 1e-8 * np.trace(G) / len(G) * np.eye(len(G)), P.T @ Ytr)
+        e_tr = np.sqrt(((P @ W - Ytr) ** 2).mean(0)) / env
+        e_te = np.array(
+            [np.sqrt(((feats((X - mu) / sd) @ W - Y) ** 2).mean(0)) / env for X, Y in (rows(*t, n, oracle) for t in te)]
+        )
+        out.append(
+            {
+                "regressor": label,
+                "dimension": Z.shape[1],
+                "train CN (% env)": 100 * e_tr[0],
+                "train Cm (% env)": 100 * e_tr[1],
+                "held-out mean CN (% env)": 100 * e_te[:, 0].mean(),
+                "held-out mean Cm (% env)": 100 * e_te[:, 1].mean(),
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def _figure(rom, hists, specs, cond, sim_dt, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
+    k = len(seqs.names)
+    fig, axes = plt.subplots((k + 1) // 2, 2, figsize=(13, 2.6 * ((k + 1) // 2)), squeeze=False)
+    for ax, name, y, p in zip(axes.flat, seqs.names, seqs.y, preds):
+        st = bl_states(specs[name], cond, sim_dt, rom.dt_s)
+        t = np.arange(len(y)) * rom.dt_s
+        ax.plot(t, y[:, 0], "k", lw=1.2, label="CN, B-L truth")
+        ax.plot(t, p[:, 0], "r--", lw=1.0, label="CN, ROM free run")
+        ax.plot(t, p[:, 0] - y[:, 0] + y[:, 0].min() - 0.1, "r", lw=0.6, label="error (offset)")
+        ax2 = ax.twinx()
+        T = min(len(t), len(st["f2"]))
+        ax2.plot(t[:T], st["f2"][:T], "b", alpha=0.35, label="f'' (right)")
+        ax2.plot(t[:T], np.minimum(st["tau_v"][:T], 20) / 20, "g", alpha=0.35, label="tau_v / 20 (right)")
+        ax2.set_ylim(-0.05, 1.05)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("t (s)", fontsize=8)
+    axes.flat[0].legend(loc="upper right", fontsize=7)
+    for ax in list(axes.flat)[k:]:
+        ax.axis("off")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _motion_table(df: pd.DataFrame) -> list[str]:
+    rows = ["| motion | set | CN | Cm | peak CN error |", "|---|---|---|---|---|"]
+    rows += [
+        f"| {r.motion} | {r.set} | {_pct(r.nrmse_CN)} | {_pct(r.nrmse_Cm)} | {r.peak_CN:.3f} |" for r in df.itertuples()
+    ]
+    return [*rows, ""]
+
+
+def _targets_line(s: dict) -> str:
+    met = sum(s[k] <= TARGET[k] for k in TARGET)
+    return (
+        f"Mean CN {_pct(s['mean_CN'])} (target {_pct(TARGET['mean_CN'])}), Cm {_pct(s['mean_Cm'])} "
+        f"(target {_pct(TARGET['mean_Cm'])}); worst motion CN {_pct(s['max_CN'])} (target "
+        f"{_pct(TARGET['max_CN'])}), Cm {_pct(s['max_Cm'])} (target {_pct(TARGET['max_Cm'])}); peak CN error "
+        f"{s['peak_CN']:.3f} (target {TARGET['peak_CN']:.2f}). Targets met: {met} of {len(TARGET)}."
+    )
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def _summary(df: pd.DataFrame) -> dict[str, float]:
+    return {
+        "mean_CN": df["nrmse_CN"].mean(),
+        "mean_Cm": df["nrmse_Cm"].mean(),
+        "max_CN": df["nrmse_CN"].max(),
+        "max_Cm": df["nrmse_Cm"].max(),
+        "peak_CN": df["peak_CN"].max(),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="configs/stall.yaml")
+    ap.add_argument("--out", default="reports/stall.md")
+    ap.add_argument("--only", nargs="+", choices=list(VARIANTS), help="variants to train (default: all)")
+    ap.add_argument("--skip-info", action="store_true", help="leave out the one-step floor study (section 3)")
+    ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
+    args = ap.parse_args(argv)
+    t_start = time.perf_counter()
+    import tempfile
+
+    tmp = tempfile.TemporaryDirectory()
+    cache = args.cache or tmp.name
+    base = ["tracking.tensorboard=false", f"data.cache_dir={cache}"]
+    cfg = config.load(args.config, base)
+    cond = Condition(**cfg["condition"])
+    from rbfnet.aero.model import default_step
+
+    sim_dt = float(cfg["data"]["test"][0].get("sim_dt_s") or default_step(cond))
+    specs = _specs(cfg)
+    out = Path(args.out)
+    figdir = out.with_suffix("")
+
+    results = {}
+    for name in args.only or list(VARIANTS):
+        what, path, over = VARIANTS[name]
+        vcfg = config.load(str(ROOT / path) if path else args.config, base + over)
+        t0 = time.perf_counter()
+        res = training.train(vcfg, quiet=True)
+        fit_s = time.perf_counter() - t0
+        test, gen = _histories(vcfg)
+        df = free_run_errors(res.rom, test + gen)
+        df["set"] = ["test"] * len(test) + ["generalisation"] * len(gen)
+        results[name] = (what, res, df, fit_s)
+        s = _summary(df)
+        print(
+            f"{name:10s} val {res.best_score:.4g}  mean CN {_pct(s['mean_CN'])} Cm {_pct(s['mean_Cm'])}  "
+            f"max CN {_pct(s['max_CN'])} Cm {_pct(s['max_Cm'])}  peak CN {s['peak_CN']:.3f}  ({fit_s:.0f} s)",
+            flush=True,
+        )
+
+    lines = [
+        "# The stall range: where the ROM misses, and why",
+        "",
+        f"Generated by `python scripts/stall_study.py` ({time.perf_counter() - t_start:.0f} s on this machine; "
+        f"{platform.machine()}, torch {torch.__version__}). Config `{args.config}` (B-L level, M = "
+        f"{cond.mach:g}, {cfg['data']['dt_s'] * 1e3:g} ms step); held-out motions: the config's test set and "
+        f"`{GENERALISATION.relative_to(ROOT)}`. Errors are free runs from steady flow with the initial loads, "
+        "as envelope NRMSE (RMSE / range of the training loads).",
+        "",
+    ]
+    if "baseline" in results:
+        what, res, df, fit_s = results["baseline"]
+        s = _summary(df)
+        lines += [
+            "## 1. The ROM of configs/stall.yaml",
+            "",
+            f"Trained in {fit_s:.0f} s; validation score {res.best_score:.4g}.",
+            "",
+            *_motion_table(df),
+            _targets_line(s),
+            "",
+        ]
+        test, gen = _histories(cfg)
+        fig = figdir / "free_runs.png"
+        _figure(res.rom, test + gen, specs, cond, sim_dt, fig)
+        lines += [f"![free runs]({fig.relative_to(out.parent)})", ""]
+        tab = where_the_error_lives(res.rom, test + gen, specs, cond, sim_dt)
+        on = tab.iloc[1:]
+        lines += [
+            "## 2. Where the error lives",
+            "",
+            "Every held-out sample classified by the truth's leading-edge vortex clock tau_v "
+            f"(T_vl = {aero.get('beddoes-leishman').params(cond).tvl:g} semichords):",
+            "",
+            evaluation.to_markdown(tab.set_index("flow state of the truth"), floatfmt=".3g"),
+            "",
+            f"While a leading-edge vortex is active ({_pct(on['share of samples'].sum())} of the samples) the ROM "
+            f"makes {_pct(on['share of one-step SSE CN'].sum())} of its squared one-step CN error and "
+            f"{_pct(on['share of free-run SSE CN'].sum())} of its squared free-run CN error "
+            f"(Cm: {_pct(on['share of one-step SSE Cm'].sum())} and {_pct(on['share of free-run SSE Cm'].sum())}).",
+            "",
+        ]
+    if not args.skip_info:
+        import yaml
+
+        def spec_list(path):
+            return [m["spec"] for m in yaml.safe_load(Path(path).read_text())["maneuvers"]]
+
+        train_specs = [s for src in cfg["data"]["train"] for s in spec_list(ROOT / "configs" / src["maneuvers"])]
+        info = _info_rows(train_specs, list(specs.values()), cond, sim_dt, float(cfg["data"]["dt_s"]), cfg["seed"])
+        lines += [
+            "## 3. What the sampled data allow",
+            "",
+            "A fixed-centre RBF of 600 k-means centres (every lag in the RBF) plus a linear term, fitted by ridge "
+            "to the one-step map; error of the one-step prediction from true lags:",
+            "",
+            evaluation.to_markdown(info.set_index("regressor"), floatfmt=".3g"),
+            "",
+        ]
+        best_tr = info["train CN (% env)"].min()
+        worst_tr = info["train CN (% env)"].max()
+        plain4 = info.iloc[0]
+        held = info["held-out mean CN (% env)"].to_numpy()
+        oracle = info.iloc[-1]
+        lines += [
+            f"The training one-step CN error stays between {best_tr:.3g} % and {worst_tr:.3g} % of the envelope "
+            f"whatever the memory; given the truth's hidden states as inputs it moves from {plain4['train CN (% env)']:.3g} % "
+            f"to {oracle['train CN (% env)']:.3g} %. What limits the map is not missing memory but its sharpness at the "
+            "vortex events (onset, shedding, the jump of the vortex moment when the clock restarts), which fall "
+            "between samples."
+            + (
+                " More lags add dimensions and lose on the held-out motions "
+                f"({', '.join(f'{v:.3g} %' for v in held[:3])} for n = 4, 8, 16)."
+                if all(np.diff(held[:3]) > 0)
+                else ""
+            ),
+            "",
+        ]
+    if results:
+        rows = []
+        for name, (what, res, df, fit_s) in results.items():
+            s = _summary(df)
+            rows.append(
+                {
+                    "variant": name,
+                    "change": what,
+                    "validation score": res.best_score,
+                    "mean CN": s["mean_CN"],
+                    "mean Cm": s["mean_Cm"],
+                    "max CN": s["max_CN"],
+                    "max Cm": s["max_Cm"],
+                    "peak CN": s["peak_CN"],
+                    "fit s": fit_s,
+                }
+            )
+        var = pd.DataFrame(rows)
+        figdir.mkdir(parents=True, exist_ok=True)
+        var.to_csv(figdir / "variants.csv", index=False)
+        best = var.loc[var["validation score"].idxmin()]
+        lines += [
+            "## 4. What each change does",
+            "",
+            "Same training, validation and held-out motions; the choice is made on the validation score.",
+            "",
+            evaluation.to_markdown(var.set_index("variant"), floatfmt=".3g"),
+            "",
+            f"Best on validation: `{best['variant']}` ({best['validation score']:.4g}, "
+            f"{best['fit s']:.0f} s to train). On the held-out motions:",
+            "",
+            *_motion_table(results[best["variant"]][2]),
+            _targets_line(_summary(results[best["variant"]][2])),
+            "",
+        ]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    print(f"wrote {out} ({time.perf_counter() - t_start:.0f} s)")
+    tmp.cleanup()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

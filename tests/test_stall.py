@@ -1,0 +1,58 @@
+"""The stall range's held-out motions are held out, and cover what issue 15 asks of them."""
+
+from __future__ import annotations
+
+import numpy as np
+import yaml
+from conftest import ROOT
+
+from rbfnet import maneuvers
+
+MAN = ROOT / "configs" / "maneuvers"
+TRAINING = ("stall_training.yaml", "stall_training_wide.yaml")
+
+
+def _items(name: str) -> list[dict]:
+    return yaml.safe_load((MAN / name).read_text())["maneuvers"]
+
+
+def _max_frequency_hz(spec: str) -> float:
+    """The highest frequency a spec's motion sweeps or holds (chirp ends, harmonic, Schroeder's top line)."""
+    top = 0.0
+    for part in spec.split("+"):
+        kind, _, args = part.partition(":")
+        kv = {k: float(v) for k, v in (a.split("=") for a in args.split(","))}
+        if kind.startswith("chirp"):
+            top = max(top, kv["f0_hz"], kv["f1_hz"])
+        elif kind.startswith("harmonic") or kind.startswith("spiral"):
+            top = max(top, kv["freq_hz"])
+        elif kind.startswith("schroeder"):
+            top = max(top, kv["n_freq"] / kv["period_s"])
+    return top
+
+
+def test_the_generalisation_set_is_never_trained_or_validated_on():
+    held = {m["spec"] for m in _items("stall_generalisation.yaml")} | {m["spec"] for m in _items("stall_tests.yaml")}
+    seen = {m["spec"] for f in (*TRAINING, "stall_validation.yaml") for m in _items(f)}
+    assert len(held) == len(_items("stall_generalisation.yaml")) + len(_items("stall_tests.yaml"))
+    assert not held & seen
+
+
+def test_the_generalisation_set_has_what_issue_15_asks_for():
+    gen = {m["name"]: m["spec"] for m in _items("stall_generalisation.yaml")}
+    assert len(gen) >= 6
+    kinds = {s.split(":")[0] for spec in gen.values() for s in spec.split("+")}
+    assert {"harmonic-pitch", "harmonic-plunge", "schroeder-pitch", "ramp-pitch"} <= kinds
+    assert any("+" in s for s in gen.values()), "a pitch + plunge mix"
+    ramps = [maneuvers.parse(s).sample(4e-3) for s in gen.values() if s.startswith("ramp-pitch")]
+    assert max(np.degrees(m.theta).max() for m in ramps) >= 20.0 - 1e-9
+    # one motion at a rate outside every training set's rates
+    top_train = max(_max_frequency_hz(m["spec"]) for f in TRAINING for m in _items(f))
+    assert max(_max_frequency_hz(s) for s in gen.values()) > 1.2 * top_train
+
+
+def test_the_wide_training_set_keeps_the_eight_and_adds_others():
+    narrow = [m["spec"] for m in _items("stall_training.yaml")]
+    wide = [m["spec"] for m in _items("stall_training_wide.yaml")]
+    assert wide[: len(narrow)] == narrow
+    assert len(set(wide)) == len(wide) > len(narrow)

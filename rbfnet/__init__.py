@@ -5,10 +5,9 @@ and pitching moment of a pitching and plunging airfoil from time histories compu
 of aerodynamic models (built in, or the user's own CFD).
 """
 
-__version__ = "0.1.0"
-
-from . import maneuvers  # noqa: E402
-from .conditions import Condition  # noqa: E402
+from . import maneuvers
+from ._version import __version__
+from .conditions import Condition
 
 
 def load(path, device: str = "cpu"):
@@ -17,6 +16,7 @@ def load(path, device: str = "cpu"):
     >>> rom = rbfnet.load("runs/quickstart/best.pt")
     >>> df = rom.predict("harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3")
     """
+    # imported on use: at module top it would load torch and pandas with every ``import rbfnet.X``
     from .checkpoint import load as _load
 
     return _load(path, device)

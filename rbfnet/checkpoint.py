@@ -15,6 +15,7 @@ from pathlib import Path
 
 import torch
 
+from .atomic import replace
 from .conditions import Condition
 from .data.normalizer import Normalizer
 from .narx import NARX
@@ -106,8 +107,6 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
 
 def atomic_save(obj, path: str | os.PathLike) -> Path:
     """torch.save through :func:`rbfnet.atomic.replace`: readers never see half a checkpoint."""
-    from .atomic import replace
-
     return replace(path, lambda fh: torch.save(obj, fh), binary=True)
 
 

@@ -10,9 +10,30 @@ import argparse
 import math
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
-from . import __version__
+import numpy as np
+import yaml
+
+from . import aero, checkpoint, export
+from . import config as cfgmod
+from . import maneuvers as mv
+from ._version import __version__
+from .aero.model import default_step
+from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing
+from .checkpoint import CheckpointError
+from .conditions import Condition
+from .config import ConfigError, yaml_message
+from .data import history
+from .data.history import DataError
+from .data.motionfile import motion_history
+from .data.openfoam import read_force_coeffs, write_tabulated6dof
+from .data.su2 import read_history
+from .evaluation import format_table, report
+from .maneuvers import ManeuverError
+from .rom import PredictionDiverged
+from .training import train
 
 EXIT_USAGE = 2
 
@@ -29,15 +50,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
-    import yaml
-
-    from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing
-    from .checkpoint import CheckpointError
-    from .config import ConfigError
-    from .data.history import DataError
-    from .maneuvers import ManeuverError
-    from .rom import PredictionDiverged
-
     return (
         UsageError,
         DataError,
@@ -85,16 +97,12 @@ def _unique(names: list[str], message: str) -> None:
 
 
 def _read_yaml(path: str):
-    import yaml
-
     p = Path(path)
     if not p.is_file():
         raise UsageError(f"{path}: no such file")
     try:
         return yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
-        from .config import yaml_message
-
         raise UsageError(yaml_message(path, exc)) from None
 
 
@@ -109,8 +117,6 @@ def _add_condition_args(p: argparse.ArgumentParser) -> None:
 
 
 def _condition(args):
-    from .conditions import Condition
-
     return Condition(
         mach=args.mach,
         speed_of_sound_mps=args.speed_of_sound_mps,
@@ -122,8 +128,6 @@ def _condition(args):
 
 def _named_maneuvers(args, cond) -> list:
     """(name, Maneuver) from --maneuver SPEC and --maneuvers FILE.yaml, names unique."""
-    from . import maneuvers as mv
-
     named: list = []
     if args.maneuver:
         named += mv.parse_list(list(args.maneuver), cond, where="--maneuver")
@@ -136,8 +140,6 @@ def _named_maneuvers(args, cond) -> list:
 
 
 def _step(args, cond) -> float:
-    from .aero.model import default_step
-
     dt = args.dt_s if args.dt_s is not None else default_step(cond)
     if not (dt > 0 and math.isfinite(dt)):
         raise UsageError(f"--dt-s must be positive, got {dt}")
@@ -145,9 +147,6 @@ def _step(args, cond) -> float:
 
 
 def cmd_simulate(args) -> int:
-    from . import aero
-    from .data import history
-
     if args.model not in aero.REGISTRY:
         aero.get(args.model)  # raises with a suggestion
     cond = _condition(args)
@@ -218,15 +217,11 @@ def _vector3(text: str, flag: str):
 
 
 def cmd_convert(args) -> int:
-    from .data import history
-
     cond = _condition(args)
     motion = args.maneuver or args.motion
     if bool(args.maneuver) == bool(args.motion):
         raise UsageError("give the run's motion: --maneuver SPEC or --motion FILE (one of them)")
     if args.su2:
-        from .data.su2 import read_history
-
         h = read_history(
             args.su2,
             motion,
@@ -238,8 +233,6 @@ def cmd_convert(args) -> int:
             fidelity=args.fidelity,
         )
     else:
-        from .data.openfoam import read_force_coeffs
-
         h = read_force_coeffs(
             args.openfoam,
             motion,
@@ -263,10 +256,6 @@ def cmd_convert(args) -> int:
 
 
 def cmd_motion(args) -> int:
-    from .data import history
-    from .data.motionfile import motion_history
-    from .data.openfoam import write_tabulated6dof
-
     cond = _condition(args)
     named = _named_maneuvers(args, cond)
     dt = _step(args, cond)
@@ -318,9 +307,6 @@ def _free_run_dir(name: str) -> Path:
 
 
 def cmd_train(args) -> int:
-    from . import config as cfgmod
-    from .training import train
-
     if args.print_defaults:
         print(cfgmod.DEFAULTS_YAML, end="")
         return 0
@@ -360,8 +346,6 @@ def cmd_train(args) -> int:
 
 
 def _load_rom(path: str, device: str | None = None):
-    from . import checkpoint
-
     try:
         return checkpoint.load(path, device or "cpu")
     except checkpoint.CheckpointError as exc:
@@ -369,13 +353,6 @@ def _load_rom(path: str, device: str | None = None):
 
 
 def cmd_predict(args) -> int:
-    import warnings
-
-    import numpy as np
-
-    from . import maneuvers as mv
-    from .data import history
-
     rom = _load_rom(args.checkpoint, args.device)
     items: list = []
     for f in args.motion or []:
@@ -421,22 +398,16 @@ def cmd_predict(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .evaluation import report
-
     rom = _load_rom(args.checkpoint, args.device)
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent / "eval"
     table = report(rom, args.data, out, quiet=args.quiet)
     if not args.quiet:
-        from .evaluation import format_table
-
         print(format_table(table))
         print(f"\nwrote {out / 'metrics.csv'} and plots to {out}")
     return 0
 
 
 def cmd_export(args) -> int:
-    from . import export
-
     rom = _load_rom(args.checkpoint)
     out = Path(args.out)
     if args.format == "torchscript":
@@ -460,9 +431,6 @@ def cmd_export(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import aero
-    from . import maneuvers as mv
-
     p = _Parser(
         prog="rbfnet",
         description="Reduced-order models of unsteady airfoil loads (RBF recurrent networks).",

@@ -27,6 +27,8 @@ from typing import Any
 
 import yaml
 
+from .inputs import INPUT_SETS
+
 __all__ = [
     "ConfigError",
     "DEFAULTS_YAML",
@@ -249,8 +251,6 @@ def _check_model(cfg: dict, where: str) -> None:
         raise ConfigError(f"{where}: model.rbf_lags must be null or an integer in [1, n_lags], got {m['rbf_lags']!r}")
     if m["lead"] not in (0, 1):
         raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
-    from .inputs import INPUT_SETS
-
     if m["inputs"] not in INPUT_SETS:
         raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")
     if cfg["dtype"] not in ("float64", "float32"):

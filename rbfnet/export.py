@@ -32,6 +32,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from .atomic import replace, write_bytes
 from .rom import ROM
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "STATE_DOC"]
@@ -231,8 +232,6 @@ def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
 def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Path:
     """Write ``rom`` as a TorchScript module (``torch.jit.load(path)``; methods ``start`` and
     ``forward``); the time step and outputs ride along as extra files. Written atomically."""
-    from .atomic import replace
-
     module = torch.jit.script(StepModule(rom, start_iterations).eval())
     extra = {k: v.encode() for k, v in _metadata(rom, module).items()}
     return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)
@@ -281,9 +280,7 @@ def _export(module, args, path: Path, names_in, names_out, axes, opset: int, met
     import io
     import warnings
 
-    import onnx
-
-    from .atomic import write_bytes
+    import onnx  # optional dependency (rbfnet[onnx]): imported only when exporting to ONNX
 
     buf = io.BytesIO()
     with warnings.catch_warnings():

@@ -6,15 +6,16 @@ with ``lead = 1``). Here y~ simply joins the primary's input channels, so the la
 normalisers and the rollout treat it like any other input. At prediction the secondary rolls out
 first, so no cheap simulation is needed; real low-fidelity histories can be passed instead.
 Primary and secondary share the input set (checked when the primary is trained).
+
+Pure arrays in, arrays out: no files, no pandas. Loading or training the secondary ROM of a run is
+:func:`rbfnet.training.secondary_from_config`.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-__all__ = ["low_fidelity", "augment", "input_names", "secondary_from_config"]
+__all__ = ["low_fidelity", "augment", "input_names"]
 
 
 def low_fidelity(
@@ -39,26 +40,3 @@ def augment(u_base: list[np.ndarray], y_low: list[np.ndarray]) -> list[np.ndarra
 def input_names(base: tuple[str, ...], secondary) -> tuple[str, ...]:
     """Channel names of the primary's inputs: the base set, then ``CN_low``, ``Cm_low``, ..."""
     return base + tuple(f"{o}_low" for o in secondary.outputs) if secondary is not None else base
-
-
-def secondary_from_config(spec, out_dir: Path | None, resume: bool, quiet, tensorboard, run=None):
-    """The secondary ROM of ``fusion.secondary``: a checkpoint (``.pt``), a config file (``.yaml``)
-    or an inline config mapping; configs are trained first into ``RUN_DIR/secondary`` (reused on
-    ``--resume`` once finished)."""
-    from . import checkpoint as ckpt
-    from . import config as cfgmod
-    from .training import train
-
-    if spec is None:
-        return None
-    log = run.log if run is not None else (lambda m: None)
-    if isinstance(spec, str) and not spec.endswith((".yaml", ".yml")):
-        log(f"fusion: secondary ROM from {spec}")
-        return ckpt.load(spec)
-    sub = cfgmod.load(spec) if isinstance(spec, str) else cfgmod.resolve(spec, "fusion.secondary")
-    sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
-    if resume and sub_dir is not None and (sub_dir / "summary.csv").is_file() and (sub_dir / "best.pt").is_file():
-        log("fusion: secondary ROM already trained, loaded from secondary/best.pt")
-        return ckpt.load(sub_dir / "best.pt")
-    log("fusion: training the secondary (low-fidelity) ROM first")
-    return train(sub, sub_dir, resume=False, quiet=quiet, tensorboard=tensorboard).rom

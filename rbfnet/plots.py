@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .evaluation import CHANNELS, rmse
+from . import atomic
+from .metrics import CHANNELS, rmse
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -193,8 +194,6 @@ def save(fig: Figure, path: str | Path) -> Path:
     otherwise). Returns: the path written, as a :class:`pathlib.Path`.
     """
     import matplotlib.pyplot as plt
-
-    from . import atomic
 
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"

@@ -25,9 +25,11 @@ import numpy as np
 import pandas as pd
 import torch
 
+from . import fusion
 from . import inputs as inp
 from . import maneuvers as mv
 from .conditions import Condition
+from .data.history import DataError, History
 from .data.normalizer import Normalizer
 from .narx import NARX, RolloutDiverged
 
@@ -100,9 +102,7 @@ class ROM:
         return self.net.rbf.centers.dtype
 
     def input_names(self) -> tuple[str, ...]:
-        from .fusion import input_names
-
-        return input_names(inp.names(self.inputs, self.with_mach), self.secondary)
+        return fusion.input_names(inp.names(self.inputs, self.with_mach), self.secondary)
 
     def to(self, device) -> ROM:
         self.net.to(device)
@@ -113,8 +113,6 @@ class ROM:
     # -- inputs -------------------------------------------------------------------------------
     def _motion(self, item, condition: Condition) -> mv.Motion:
         """A Motion sampled at the ROM step from a spec, maneuver, Motion, History or DataFrame."""
-        from .data.history import History
-
         if isinstance(item, str) or isinstance(item, mv.Maneuver):
             man = mv.parse(item, condition) if isinstance(item, str) else item
             return man.sample(self.dt_s, name=getattr(man, "kind", "motion"))
@@ -144,8 +142,6 @@ class ROM:
     def check_length(self, n_samples: int, where: str) -> None:
         """Refuse a motion of fewer than ``n_lags + 1`` samples at the ROM step (DataError naming ``where``)."""
         if n_samples < self.n_lags + 1:
-            from .data.history import DataError
-
             raise DataError(
                 where,
                 f"{n_samples} samples at the ROM step {self.dt_s:g} s, fewer than the lag order + 1 "
@@ -196,9 +192,7 @@ class ROM:
             per motion a (time, p) array of outputs in physical units.
         """
         if self.fused:
-            from .fusion import augment, low_fidelity
-
-            u_full = augment(u_base, low_fidelity(self.secondary, u_base, y_low, check))
+            u_full = fusion.augment(u_base, fusion.low_fidelity(self.secondary, u_base, y_low, check))
         else:
             u_full = list(u_base)
         lengths = [len(u) for u in u_full]
@@ -264,8 +258,6 @@ class ROM:
             a DataFrame (one motion) or a list of DataFrames with t_s, theta_deg, h_m, rates, the
             outputs, and ``out_of_range``.
         """
-        from .data.history import History
-
         if start not in ("steady", "rest"):
             raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
         single = not isinstance(motions, (list, tuple))

@@ -42,6 +42,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from .atomic import write_text
+
 __all__ = ["Run", "read_scalars", "read_tags", "read_hparams", "CHECKPOINT_NAMES"]
 
 CHECKPOINT_NAMES = ("best", "last")
@@ -151,8 +153,6 @@ class Run:
         config.yaml with ``os.replace``: a reader (or a crash) sees either the old file or the whole
         new one, never a truncated config.
         """
-        from .atomic import write_text
-
         self._check_open()
         return write_text(self.config_path, text)
 

@@ -29,83 +29,28 @@ import copy
 import math
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from . import checkpoint as ckpt
 from . import config as cfgmod
+from . import evaluation as ev
+from . import fusion, plots
 from . import inputs as inp
 from .conditions import Condition
 from .data.history import History
 from .data.normalizer import Normalizer
+from .data.source import load_sources
 from .narx import NARX
 from .rom import ROM
+from .sequences import Sequences, check_lengths, pad, prepare
+from .tracking import Run
 from .windowing import regressors, valid_mask
 
-__all__ = ["Trainer", "Sequences", "train", "prepare", "TrainingResult"]
-
-
-@dataclass
-class Sequences:
-    """Physical inputs and outputs of a set of histories, one (time, channels) array each."""
-
-    names: list[str]
-    u: list[np.ndarray]
-    y: list[np.ndarray]
-    theta: list[np.ndarray] = field(default_factory=list)  # (time,) effective angle theta - atan(h_dot/V), rad
-
-    def __len__(self) -> int:
-        return len(self.names)
-
-
-def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, condition: Condition) -> Sequences:
-    """Input and output arrays of histories (each history's header condition wins)."""
-    names, us, ys, th = [], [], [], []
-    for h in histories:
-        cond = h.condition(**condition.to_dict()) if h.meta else condition
-        m = h.motion()
-        us.append(inp.compute(inputs, m, cond, with_mach))
-        missing = [o for o in outputs if o not in h.frame]
-        if missing:
-            from .data.history import DataError
-
-            raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])
-        ys.append(np.stack([h.frame[o].to_numpy(float) for o in outputs], axis=-1))
-        names.append(h.name)
-        th.append(m.theta - np.arctan(m.h_dot / cond.velocity_mps))  # the angle the air sees, for loops
-    return Sequences(names, us, ys, th)
-
-
-def check_lengths(histories: list[History], model: dict, where: str) -> None:
-    """Refuse histories too short for the lag order: a training row needs ``n + lead + 1`` samples.
-
-    Raises:
-        DataError: naming the history's file (or name) and its length.
-    """
-    n = max(model["lag_candidates"]) if model["n_lags"] == "auto" else int(model["n_lags"])
-    need = n + int(model["lead"]) + 1
-    for h in histories:
-        if len(h.frame) < need:
-            from .data.history import DataError
-
-            raise DataError(
-                h.path or f"{where}: {h.name}",
-                f"{len(h.frame)} samples at the ROM step, fewer than the lag order needs "
-                f"(n_lags + lead + 1 = {need}); use a longer history or a smaller data.dt_s",
-            )
-
-
-def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """(B, T, c) padded by holding each sequence's last row, and lengths (B,)."""
-    lengths = np.array([len(a) for a in arrays])
-    T = int(lengths.max())
-    out = np.empty((len(arrays), T, arrays[0].shape[1]))
-    for b, a in enumerate(arrays):
-        out[b, : len(a)] = a
-        out[b, len(a) :] = a[-1]
-    return out, lengths
+__all__ = ["Trainer", "Sequences", "train", "prepare", "TrainingResult", "secondary_from_config"]
 
 
 @dataclass
@@ -165,8 +110,6 @@ class Trainer:
             ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
             for j, ch in enumerate(base_names)
         }
-        from . import fusion
-
         if secondary is not None and (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"]):
             raise cfgmod.ConfigError(
                 f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}), "
@@ -325,8 +268,6 @@ class Trainer:
         return improved
 
     def _figure(self, preds) -> None:
-        from . import plots
-
         t = np.arange(len(self.va.y[0])) * self.rom.dt_s
         truth = {o: self.va.y[0][:, j] for j, o in enumerate(self.rom.outputs)}
         pred = {"ROM": {o: preds[0][:, j] for j, o in enumerate(self.rom.outputs)}}
@@ -702,10 +643,6 @@ def train(
     ``best.pt``, ``last.pt`` and ``summary.csv`` / ``summary.txt`` (test-set evaluation). A fused
     config with a nested secondary config trains the secondary first into ``secondary/``.
     """
-    from . import checkpoint as ckpt
-    from .data.source import load_sources
-    from .tracking import Run
-
     run = None
     # a fresh run that fails or is interrupted before its first checkpoint leaves no folder behind
     # (bad input writes nothing, and the same command can simply be run again)
@@ -718,8 +655,6 @@ def train(
         cond = Condition(**cfg["condition"])
         dt = float(cfg["data"]["dt_s"])
         cache = cfg["data"].get("cache_dir") or (Path(out_dir) / "cache" if out_dir is not None else None)
-        from .fusion import secondary_from_config
-
         # the primary data first: a bad file is refused before the secondary ROM is trained
         t0 = time.perf_counter()
         train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train")
@@ -785,6 +720,27 @@ def train(
             run.close()
 
 
+def secondary_from_config(spec, out_dir: Path | None, resume: bool, quiet, tensorboard, run=None) -> ROM | None:
+    """The secondary ROM of ``fusion.secondary``: a checkpoint (``.pt``), a config file (``.yaml``)
+    or an inline config mapping; configs are trained first into ``RUN_DIR/secondary`` (reused on
+    ``--resume`` once finished).
+
+    Part of a training run, not of :mod:`rbfnet.fusion` (which never touches files)."""
+    if spec is None:
+        return None
+    log = run.log if run is not None else (lambda m: None)
+    if isinstance(spec, str) and not spec.endswith((".yaml", ".yml")):
+        log(f"fusion: secondary ROM from {spec}")
+        return ckpt.load(spec)
+    sub = cfgmod.load(spec) if isinstance(spec, str) else cfgmod.resolve(spec, "fusion.secondary")
+    sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
+    if resume and sub_dir is not None and (sub_dir / "summary.csv").is_file() and (sub_dir / "best.pt").is_file():
+        log("fusion: secondary ROM already trained, loaded from secondary/best.pt")
+        return ckpt.load(sub_dir / "best.pt")
+    log("fusion: training the secondary (low-fidelity) ROM first")
+    return train(sub, sub_dir, resume=False, quiet=quiet, tensorboard=tensorboard).rom
+
+
 def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None, secondary: ROM | None = None) -> dict:
     """The config with ``model.n_lags`` set to the candidate whose initialised model (k-means++
     centres, ridge head with its strength chosen on validation) has the best free-run validation
@@ -811,8 +767,6 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
 
 def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer) -> None:
     """Free-run errors of the kept model on the test set: summary.csv and summary.txt in the run."""
-    from . import evaluation as ev
-
     seqs = prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows = []

@@ -54,7 +54,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._version import __version__
 from ..conditions import Condition
+from ..data.history import History
+from ..data.openfoam import read_force_coeffs, read_tabulated6dof, write_tabulated6dof
 from ..maneuvers import Kinematics, Motion
 from .model import AeroModel, Loads
 from .ogrid import OGrid, write_polymesh
@@ -267,8 +270,6 @@ def _wall(rans: bool, steady: bool) -> tuple[str, str]:
 
 def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     """Write a complete, restartable case for the plan into ``folder`` (created)."""
-    from ..data.openfoam import write_tabulated6dof
-
     case = Path(folder)
     for d in ("0", "constant", "system"):
         (case / d).mkdir(parents=True, exist_ok=True)
@@ -516,8 +517,6 @@ fi
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         **p.provenance,
     }
-    from .. import __version__
-
     info["rbfnet"] = __version__
     (case / "case.json").write_text(json.dumps(info, indent=1) + "\n")
     return case
@@ -633,8 +632,6 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
     """The case's loads from its forceCoeffs output: a History on the maneuver's clock (t = 0 when
     the motion starts), Prandtl-Glauert scaled if the case says so, optionally interpolated to
     ``times_s``."""
-    from ..data.openfoam import read_force_coeffs, read_tabulated6dof
-
     case = Path(case)
     info = json.loads((case / "case.json").read_text())
     cond = Condition(**info["condition"])
@@ -659,8 +656,6 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
         import pandas as pd
 
         df = pd.DataFrame(out)
-    from ..data.history import History
-
     meta = dict(hist.meta)
     meta.update({"model": info["level"], "source": f"OpenFOAM case {case}", "start": "impulsive"})
     return History(df, meta, str(case))

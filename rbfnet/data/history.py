@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..atomic import write_text
 from ..conditions import SPEED_OF_SOUND_MPS, Condition
 from ..maneuvers import Motion
 
@@ -471,8 +472,6 @@ def read_dataset(
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write a text file so that readers see the old file or the whole new one (:mod:`rbfnet.atomic`)."""
-    from ..atomic import write_text
-
     write_text(path, text)
 
 

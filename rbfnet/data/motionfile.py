@@ -19,7 +19,8 @@ import numpy as np
 
 from ..conditions import Condition
 from ..maneuvers import Maneuver, Motion, parse
-from .history import DataError, History, from_simulation
+from .history import DataError, History, from_simulation, read
+from .tabulated6dof import read_tabulated6dof
 
 __all__ = ["MotionLike", "motion_history", "resolve_motion", "motion_at"]
 
@@ -65,11 +66,7 @@ def resolve_motion(motion: MotionLike, condition: Condition) -> Maneuver | Motio
     ):
         p = Path(motion)
         if p.suffix.lower() == ".csv":
-            from .history import read
-
             return read(p, kind="motion").motion()
-        from .openfoam import read_tabulated6dof
-
         return read_tabulated6dof(p, condition)
     if isinstance(motion, str):
         return parse(motion, condition)

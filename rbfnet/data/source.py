@@ -16,9 +16,15 @@ import math
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
-from .. import __version__
+from .. import aero
+from .. import maneuvers as mv
+from .._version import __version__
+from ..aero.model import default_step
 from ..conditions import Condition
+from ..config import yaml_problem
+from . import mcalister
 from .history import DataError, History, from_simulation, read, read_dataset, write
 
 __all__ = ["load_source", "load_sources", "resample_to"]
@@ -47,8 +53,6 @@ def resample_to(hist: History, dt_s: float) -> History:
 
 
 def _maneuver_items(src: dict, where: str):
-    import yaml
-
     items = src["maneuvers"]
     if isinstance(items, str):
         p = Path(items)
@@ -57,8 +61,6 @@ def _maneuver_items(src: dict, where: str):
         try:
             items = yaml.safe_load(p.read_text())
         except yaml.YAMLError as exc:
-            from ..config import yaml_problem
-
             line, problem = yaml_problem(exc)
             raise DataError(p, problem, line=line) from None
         if isinstance(items, dict) and "maneuvers" in items:
@@ -68,10 +70,6 @@ def _maneuver_items(src: dict, where: str):
 
 
 def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | None, where: str) -> list[History]:
-    from .. import aero
-    from .. import maneuvers as mv
-    from ..aero.model import default_step
-
     model = aero.get(src["model"])
     items, where = _maneuver_items(src, where)
     named = mv.parse_list(items, condition, where=where)
@@ -122,8 +120,6 @@ def load_source(
 ) -> list[History]:
     """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``."""
     if "mcalister" in src:
-        from . import mcalister
-
         return mcalister.histories(
             src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames")
         )

@@ -1,0 +1,75 @@
+"""Histories as arrays: the input and output sequences that training and evaluation run on.
+
+:func:`prepare` computes the input set (:mod:`rbfnet.inputs`) and picks the output channels of each
+history, under the history's own flight condition; :func:`check_lengths` refuses histories too short
+for the lag order; :func:`pad` stacks sequences of different lengths into one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import inputs as inp
+from .conditions import Condition
+from .data.history import DataError, History
+
+__all__ = ["Sequences", "prepare", "check_lengths", "pad"]
+
+
+@dataclass
+class Sequences:
+    """Physical inputs and outputs of a set of histories, one (time, channels) array each."""
+
+    names: list[str]
+    u: list[np.ndarray]
+    y: list[np.ndarray]
+    theta: list[np.ndarray] = field(default_factory=list)  # (time,) effective angle theta - atan(h_dot/V), rad
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, condition: Condition) -> Sequences:
+    """Input and output arrays of histories (each history's header condition wins)."""
+    names, us, ys, th = [], [], [], []
+    for h in histories:
+        cond = h.condition(**condition.to_dict()) if h.meta else condition
+        m = h.motion()
+        us.append(inp.compute(inputs, m, cond, with_mach))
+        missing = [o for o in outputs if o not in h.frame]
+        if missing:
+            raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])
+        ys.append(np.stack([h.frame[o].to_numpy(float) for o in outputs], axis=-1))
+        names.append(h.name)
+        th.append(m.theta - np.arctan(m.h_dot / cond.velocity_mps))  # the angle the air sees, for loops
+    return Sequences(names, us, ys, th)
+
+
+def check_lengths(histories: list[History], model: dict, where: str) -> None:
+    """Refuse histories too short for the lag order: a training row needs ``n + lead + 1`` samples.
+
+    Raises:
+        DataError: naming the history's file (or name) and its length.
+    """
+    n = max(model["lag_candidates"]) if model["n_lags"] == "auto" else int(model["n_lags"])
+    need = n + int(model["lead"]) + 1
+    for h in histories:
+        if len(h.frame) < need:
+            raise DataError(
+                h.path or f"{where}: {h.name}",
+                f"{len(h.frame)} samples at the ROM step, fewer than the lag order needs "
+                f"(n_lags + lead + 1 = {need}); use a longer history or a smaller data.dt_s",
+            )
+
+
+def pad(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(B, T, c) padded by holding each sequence's last row, and lengths (B,)."""
+    lengths = np.array([len(a) for a in arrays])
+    T = int(lengths.max())
+    out = np.empty((len(arrays), T, arrays[0].shape[1]))
+    for b, a in enumerate(arrays):
+        out[b, : len(a)] = a
+        out[b, len(a) :] = a[-1]
+    return out, lengths

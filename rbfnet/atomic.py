@@ -3,13 +3,20 @@
 Everything rbfnet writes that a reader may look at while it is written (checkpoints, configs,
 time histories, reports) goes through :func:`replace`: write a temp file in the same folder,
 flush, fsync, rename over the target, fsync the folder. An interrupted write leaves no temp file.
+A Ctrl-C (SIGINT) that arrives while a file is written is held until the write is whole, then
+raised: inside a C++ writer such as ``torch.save`` it would otherwise surface as a RuntimeError
+half-way through, and the caller's Ctrl-C handling (save ``last.pt``, print the resume command)
+would never run.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
 
@@ -20,30 +27,51 @@ def replace(path: str | os.PathLike, write: Callable[[IO], None], binary: bool =
     """Write ``path`` atomically with ``write(handle)``; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        # mkstemp creates the file 0600; give it the mode a plain open() would (0666 less the umask)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
+    with _sigint_held():  # a Ctrl-C during the write lands after the rename, on a whole file
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         try:
-            os.unlink(tmp)
-        except FileNotFoundError:
+            mode = {} if binary else {"encoding": "utf-8", "newline": ""}
+            with os.fdopen(fd, "wb" if binary else "w", **mode) as fh:
+                write(fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            # mkstemp creates the file 0600; give it the mode a plain open() would (0666 less the umask)
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        try:  # make the rename itself durable
+            dfd = os.open(path.parent, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
+        except OSError:  # some file systems cannot fsync a folder
             pass
-        raise
-    try:  # make the rename itself durable
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:  # some file systems cannot fsync a folder
-        pass
     return path
+
+
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold SIGINT for the duration of the block, then deliver it as the old handler would."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread receives signals (and may set handlers)
+        return
+    caught: list = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if caught:
+            if callable(old):
+                old(signal.SIGINT, caught[0])  # default_int_handler raises KeyboardInterrupt here
+            elif old == signal.SIG_DFL:
+                os.kill(os.getpid(), signal.SIGINT)
 
 
 def _umask() -> int:

@@ -78,10 +78,22 @@ EPOCH_LINE = re.compile(r"  (\w+) epoch (\d+)/\d+: validation score")
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
 
 
+def _default_sigint() -> None:
+    # as a shell starts a foreground job: Ctrl-C at its default, so that Python turns it into
+    # KeyboardInterrupt. A suite run in the background (`pytest &`, nohup) inherits SIGINT ignored,
+    # and a child that ignores it finishes its run with exit 0
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(config: Path, out: Path, resume: bool) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "rbfnet.cli", "train", "--config", str(config), "--out", str(out), "--quiet"]
     return subprocess.Popen(
-        cmd + (["--resume"] if resume else []), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        cmd + (["--resume"] if resume else []),
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
     )
 
 

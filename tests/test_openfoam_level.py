@@ -258,12 +258,26 @@ def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp
     np.testing.assert_allclose(b["Cm"], a["Cm"], atol=1e-6)
 
 
+def _written_times(case: Path) -> list[float]:
+    """The time folders the solver has written, after the initial 0."""
+    out = []
+    for d in case.iterdir():
+        try:
+            t = float(d.name)
+        except ValueError:
+            continue
+        if d.is_dir() and t > 0:
+            out.append(t)
+    return sorted(out)
+
+
 def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(tmp_path):
     _openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
-    # 150 steps: run_case reports progress about once a second, the stop comes at the first report
-    # past step 5, and the rest of the run (seconds here, longer on a busy machine) cannot fit in between
+    # 150 steps, a write every 10: run_case reports progress about once a second, the stop comes at
+    # the first report past step 5 with a write to continue from, and the rest of the run (seconds
+    # here, longer on a busy machine) cannot fit in between
     m = mv.parse(f"harmonic-pitch:amp_deg=2,k=0.2,duration_s={6.0 * tc:.8f}", cond).sample(0.04 * tc)
     case = of.write_case(tmp_path / "c", of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4)))
     end = float(json.loads((case / "case.json").read_text())["end_s"])
@@ -272,7 +286,7 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
         pass
 
     def stop_once_running(t_done):  # on what the solver has done, never on elapsed time
-        if t_done > 5 * 0.04 * tc:
+        if t_done > 5 * 0.04 * tc and _written_times(case):
             raise Stop
 
     with pytest.raises(Stop):
@@ -294,3 +308,33 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
     assert len(runs) == 2 and done["runs"] == 2
     assert total == pytest.approx(sum(r["cpu_s"] for r in runs)) == pytest.approx(done["cpu_s"])
     assert runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=of.OpenFOAMFailed,
+    reason="known defect: a case stopped before its first write restarts from 0 and its solver writes "
+    "coefficient_0.dat beside the stopped run's coefficient.dat, which simulated_time and read_case do not read",
+)
+def test_a_run_stopped_before_its_first_write_continues_to_its_end(tmp_path):
+    _openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    tc = cond.chord_m / cond.velocity_mps
+    # 150 steps, one write at the end: the stop (first progress report past step 5) comes before it
+    m = mv.parse(f"harmonic-pitch:amp_deg=2,k=0.2,duration_s={6.0 * tc:.8f}", cond).sample(0.04 * tc)
+    case = of.write_case(tmp_path / "c", of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=6.0)))
+    end = float(json.loads((case / "case.json").read_text())["end_s"])
+
+    class Stop(Exception):
+        pass
+
+    def stop_once_running(t_done):
+        if t_done > 5 * 0.04 * tc:
+            raise Stop
+
+    with pytest.raises(Stop):
+        of.run_case(case, stop_once_running)
+    assert not _written_times(case)
+    of.run_case(case)  # OpenFOAMFailed: "pimpleFoam stopped at t = ... (exit 0)" although it ran to the end
+    runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
+    assert len(runs) == 2 and runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)

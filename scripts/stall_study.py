@@ -454,6 +454,14 @@ def main(argv: list[str] | None = None) -> None:
             "",
             evaluation.to_markdown(var.set_index("variant"), floatfmt=".3g"),
             "",
+            *(
+                [
+                    f"Not run for this report (`--only`): {', '.join(f'`{v}`' for v in VARIANTS if v not in results)}.",
+                    "",
+                ]
+                if len(results) < len(VARIANTS)
+                else []
+            ),
             f"Best on validation: `{best['variant']}` ({best['validation score']:.4g}, "
             f"{best['fit s']:.0f} s to train). On the held-out motions:",
             "",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import yaml
 from conftest import ROOT
@@ -56,3 +58,14 @@ def test_the_wide_training_set_keeps_the_eight_and_adds_others():
     wide = [m["spec"] for m in _items("stall_training_wide.yaml")]
     assert wide[: len(narrow)] == narrow
     assert len(set(wide)) == len(wide) > len(narrow)
+
+
+def test_the_readme_quotes_the_stall_study_as_the_committed_report_has_it():
+    readme = (ROOT / "README.md").read_text()
+    start = readme.index("Where the stall-range ROM misses")
+    para = readme[start:].split("\n\n")[0]
+    report = " ".join((ROOT / "reports" / "stall.md").read_text().split())
+    figures = re.findall(r"\d+\.\d+ %|\d\.\d+e-\d+|0\.\d+", para)
+    assert len(figures) >= 6
+    for fig in figures:
+        assert fig in report, f"README stall-study figure {fig!r} is not in reports/stall.md"

@@ -10,6 +10,14 @@ import pytest
 from rbfnet import atomic
 
 
+@pytest.fixture(autouse=True)
+def _sigint_default():
+    """Python's own Ctrl-C handler, whatever the suite inherited (a backgrounded run ignores SIGINT)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def _interrupting(text: str):
     def write(fh):
         os.kill(os.getpid(), signal.SIGINT)  # delivered synchronously to this (main) thread

@@ -2,19 +2,22 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test paper mcalister hierarchy bench peers
+.PHONY: test quickstart paper mcalister hierarchy bench peers
 
 test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
 
-paper:         ## reports/paper.md: the paper's studies side by side with ours (about 5 minutes)
+quickstart:    ## reports/quickstart.md: python train.py as a new user runs it, the figures of the README's results
+	$(PYTHON) scripts/quickstart_report.py
+
+paper:         ## reports/paper.md: the paper's studies side by side with ours (about 5 minutes on idle cores)
 	$(PYTHON) scripts/reproduce_paper.py
 
 mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 5 minutes)
 	$(PYTHON) scripts/mcalister_study.py --sweep
 
-hierarchy:     ## reports/hierarchy/: the built-in levels against Theodorsen and the measurements
-	$(PYTHON) scripts/validate_hierarchy.py
+hierarchy:     ## reports/hierarchy/: the built-in levels against the measurements (the table kept in validate_hierarchy.txt)
+	$(PYTHON) scripts/validate_hierarchy.py | tee reports/hierarchy/validate_hierarchy.txt
 
 bench:         ## rollout speed against a plain loop, printed and kept in reports/bench_rollout.txt
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt

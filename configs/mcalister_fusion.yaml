@@ -9,8 +9,9 @@ fusion:
   secondary: mcalister_secondary.yaml
 data:
   # 4 ms = 1.3 semichord times (23 steps a cycle at k = 0.2, 4700 at k = 0.001): n = 4 lags span
-  # 5 semichords, the separation and vortex time scale; at 2 and 1 ms the held-out calibration
-  # frames' median Cm came out 13-14 % worse, CL within 5 % (scripts/mcalister_study.py --sweep)
+  # 5 semichords, the separation and vortex time scale; against 4 ms, the held-out calibration
+  # frames' median Cm came out 3 % (2 ms) and 22 % (1 ms) worse, CL 4 % better and 13 % worse
+  # (scripts/mcalister_study.py --sweep, "Settings compared" in reports/mcalister.md)
   dt_s: 4.0e-3
   outputs: [CL, Cm]       # what the balance-free pressure integration measured (CN needs the noisy CD)
   train:

@@ -11,8 +11,9 @@ What it does:
    ``fusion.secondary=null`` gives the unfused ROM.
 2. Predicts every validation frame from its motion alone: a free run from the ROM's own steady
    state at the frame's minimum angle, ``CYCLES`` cycles, the last compared with the measurement
-   on a uniform phase grid (360 points). ``beddoes-leishman`` (its own constants, nothing fitted
-   here) and ``indicial`` are simulated the same way.
+   on a uniform phase grid (360 points). ``beddoes-leishman`` (its default constants: the M = 0.3
+   row calibrated on the calibration frames by ``scripts/validate_hierarchy.py --tune``; nothing
+   fitted here) and ``indicial`` are simulated the same way.
 3. Writes the per-frame RMSE of CL and Cm, medians by regime and by reduced frequency, CL-alpha
    and Cm-alpha loops over the measurements, and times. Every number in the report is computed
    by this run.
@@ -21,6 +22,8 @@ What it does:
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
 import time
 import warnings
@@ -36,7 +39,7 @@ from rbfnet import aero  # noqa: E402
 from rbfnet import config as cfgmod  # noqa: E402
 from rbfnet.data import mcalister  # noqa: E402
 from rbfnet.training import train  # noqa: E402
-from rbfnet.validation import CYCLES, last_cycle, rmse  # noqa: E402
+from rbfnet.validation import CYCLES, DS, last_cycle, rmse  # noqa: E402
 
 CONFIG = ROOT / "configs" / "mcalister_fusion.yaml"
 TARGET = {"CL": 0.08, "Cm": 0.025}
@@ -153,6 +156,46 @@ def _loops(frames, preds, meas, path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def _bl_constants(model) -> str:
+    """Which constants the B-L level runs with, in words (from the model, not assumed)."""
+    from rbfnet.aero.beddoes import CALIBRATED_M03
+
+    if model.constants == "published":
+        return "the published constants (Leishman & Crouse 1989, set A), nothing fitted"
+    return (
+        f"its default constants: set A with {len(CALIBRATED_M03)} of the M = 0.3 row's constants calibrated on the "
+        "calibration frames (`python scripts/validate_hierarchy.py --tune`); nothing fitted in this study"
+    )
+
+
+def _secondary() -> str:
+    """The secondary's training maneuvers, in words: kinds, angle range and reduced-frequency range."""
+    import yaml
+
+    from rbfnet import maneuvers as mv
+    from rbfnet.conditions import Condition
+
+    scfg = cfgmod.load(ROOT / "configs" / "mcalister_secondary.yaml")
+    cond = Condition(**scfg["condition"])
+    kinds, lo, hi, ks = {}, np.inf, -np.inf, []
+    for src in scfg["data"]["train"]:
+        items = src["maneuvers"]
+        if isinstance(items, str):
+            items = yaml.safe_load((ROOT / "configs" / items).read_text())
+        for name, m in mv.parse_list(items, cond):
+            spec = next(
+                i["spec"] for i in (items["maneuvers"] if isinstance(items, dict) else items) if i["name"] == name
+            )
+            kind = spec.split(":")[0]
+            kinds[kind] = kinds.get(kind, 0) + 1
+            th = np.degrees(m.sample(scfg["data"]["dt_s"]).theta)
+            lo, hi = min(lo, th.min()), max(hi, th.max())
+            ks += [float(v) for v in re.findall(r"\bk[01]?=([0-9.eE+-]+)", spec)]
+    what = " and ".join(f"{n} {k}" for k, n in kinds.items())
+    k_range = f" and k {min(ks):g}...{max(ks):g}" if ks else ""
+    return f"{what} maneuvers spanning alpha {lo:.0f}...{hi:.0f} deg{k_range}"
+
+
 def _md(df: pd.DataFrame, floatfmt: str = "%.4f") -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -216,14 +259,22 @@ def main(argv=None) -> int:
             if (tab.regime == reg).any()
         ]
     )
-    bands = [(0.0, 0.03, "k <= 0.025"), (0.03, 0.12, "0.05 <= k <= 0.1"), (0.12, 1.0, "k >= 0.145")]
+
+    def band(lo, hi):
+        """Label of the frames with lo < k <= hi, from the k values they have."""
+        ks = tab.k[(tab.k > lo) & (tab.k <= hi)]
+        if lo == 0.0:
+            return f"k <= {ks.max():g}"
+        return f"k >= {ks.min():g}" if hi >= 1.0 else f"{ks.min():g} <= k <= {ks.max():g}"
+
+    bands = [(0.0, 0.03), (0.03, 0.12), (0.12, 1.0)]
     by_k = pd.DataFrame(
         [
             {
-                "frames": f"{name} ({int(((tab.k > lo) & (tab.k <= hi)).sum())})",
+                "frames": f"{band(lo, hi)} ({int(((tab.k > lo) & (tab.k <= hi)).sum())})",
                 **med(tab[(tab.k > lo) & (tab.k <= hi)]),
             }
-            for lo, hi, name in bands
+            for lo, hi in bands
         ]
     )
     m_f = {ch: tab[f"{ch} ROM (fused)"].median() for ch in ("CL", "Cm")}
@@ -295,6 +346,17 @@ def main(argv=None) -> int:
     train_ids = {str(i).zfill(5) for i in cfg["data"]["train"][0]["frames"]}
     n_fast_train = sum(1 for fr in mcalister.frames("calibration") if fr.frame_id in train_ids and fr.k > 0.14)
     n_sel = len(cfg["data"]["validation"][0]["frames"])
+    all_frames = [f for f in mcalister.frames() if f.split in ("calibration", "validation")]
+    n_cal = sum(f.split == "calibration" for f in all_frames)
+    dt_ms = 1e3 * cfg["data"]["dt_s"]
+    k_fast = float(hi_k.k.max())
+    # steps per cycle at the fastest validation frame: period 2 pi / omega, omega = 2 k V / c
+    from rbfnet.conditions import Condition
+
+    cond = Condition(**cfg["condition"])
+    steps_fast = (np.pi * cond.chord_m / (k_fast * cond.velocity_mps)) / cfg["data"]["dt_s"]
+    cycles_train = cfg["data"]["train"][0].get("cycles", 3)
+    bl_model = aero.get("beddoes-leishman")
     verdict = []
     for ch in ("CL", "Cm"):
         ok_t = m_f[ch] <= TARGET[ch]
@@ -306,24 +368,24 @@ def main(argv=None) -> int:
         )
     text = f"""# McAlister (1982) NACA 0012 dynamic stall: a fused ROM on real measurements
 
-Generated by `python scripts/mcalister_study.py{" --sweep" if args.sweep else ""}` in {time.perf_counter() - t_all:.0f} s (2 CPU cores).
-Every number below is computed by that run. Data: 66 digitized frames at M ~ 0.3 (McAlister, Pucci,
+Generated by `python scripts/mcalister_study.py{" --sweep" if args.sweep else ""}` in {time.perf_counter() - t_all:.0f} s ({os.cpu_count()} CPU cores).
+Every number below is computed by that run. Data: {len(all_frames)} digitized frames at M ~ 0.3 (McAlister, Pucci,
 McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.md`), split by
-`SPLIT.csv` into 45 calibration and 21 validation frames.
+`SPLIT.csv` into {n_cal} calibration and {len(all_frames) - n_cal} validation frames.
 
 ## Setup
 - **Secondary (cheap level):** a ROM of the `indicial` model (attached flow, no stall) trained on
-  three chirps and a Schroeder sweep spanning alpha -7...25 deg and k 0.005...0.25
+  {_secondary()}
   (`configs/mcalister_secondary.yaml`).
-- **Primary (real data):** {n_train} calibration frames, each 3 cycles of the measured loop at a 4 ms
+- **Primary (real data):** {n_train} calibration frames, each {cycles_train} cycles of the measured loop at a {dt_ms:g} ms
   step (`rbfnet.data.mcalister.to_history`: periodic linear interpolation of the digitized points,
   no smoothing), outputs CL and Cm (c/4), the secondary's predictions y~ as inputs (Eq. 7);
   {n_sel} further calibration frames are the held-out set that selects ridge and epochs
   (`configs/mcalister_fusion.yaml`). The unfused ROM is the same config without the secondary.
 - **Prediction:** every validation frame from its motion alone: the free run starts from the ROM's
   own steady state at the minimum angle and runs {CYCLES} cycles; the last is compared with the
-  measurement on 360 phase points. `beddoes-leishman` (its published constants, nothing fitted
-  here) and `indicial` are simulated the same way.
+  measurement on 360 phase points. `beddoes-leishman` ({_bl_constants(bl_model)}) and `indicial` are
+  simulated the same way.
 
 ## Result on the {len(tab)} validation frames
 {chr(10).join(verdict)}
@@ -348,11 +410,11 @@ The five frames with the largest fused CL error:
 {_md(worst[["frame", "regime", "k", "alpha0_deg", "alpha1_deg", "CL B-L", "CL ROM (fused)", "Cm B-L", "Cm ROM (fused)"]])}
 
 Why, as measured here:
-- **High k.** The {len(hi_k)} frames at k >= 0.145 have median fused CL error {hi_k["CL ROM (fused)"].median():.4f}
+- **High k.** The {len(hi_k)} frames at k >= {hi_k.k.min():g} have median fused CL error {hi_k["CL ROM (fused)"].median():.4f}
   against {lo_k["CL ROM (fused)"].median():.4f} for the {len(lo_k)} slower ones; B-L's error grows the same way
   ({lo_k["CL B-L"].median():.4f} to {hi_k["CL B-L"].median():.4f}), so these loops are harder, not only for the ROM.
-  At k = 0.2 a cycle is 23 steps of 4 ms and the stall events (vortex lift, moment break) last a
-  few steps; {n_fast_train} of the {n_train} training frames are at k >= 0.145.
+  At k = {k_fast:g} a cycle is {steps_fast:.0f} steps of {dt_ms:g} ms and the stall events (vortex lift, moment break)
+  last a few steps; {n_fast_train} of the {n_train} training frames are at k > 0.14.
 - **Deep stall.** On the {len(deep)} deep-stall frames the ROM's peak CL falls short of the measured
   one by a median of {under_cl:.3f}: the leading-edge vortex's lift overshoot is a short, sharp
   event that the ROM smooths over (see the loops). The moment minimum (the moment stall) is
@@ -372,9 +434,9 @@ Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted 
 {chr(10).join(f"![loops]({figdir.name}/{n})" for n in figs)}
 
 ## Times
-- Training (2 cores): fused {t_fused:.0f} s (secondary included), unfused {t_direct:.0f} s.
+- Training ({os.cpu_count()} cores): fused {t_fused:.0f} s (secondary included), unfused {t_direct:.0f} s.
 - Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times["ROM (fused)"]:.2f} s,
-  unfused {times["ROM (no fusion)"]:.2f} s, B-L {times["B-L"]:.2f} s (at its own step ds = 0.02).
+  unfused {times["ROM (no fusion)"]:.2f} s, B-L {times["B-L"]:.2f} s (at its own step ds = {DS:g}).
 """
     if sw is not None:
         text += f"""

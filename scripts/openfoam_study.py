@@ -50,6 +50,12 @@ LEVEL_MESH = {
 }
 
 
+def _re(reynolds: float | None = None) -> str:
+    """The Reynolds number as the report writes it (the levels' setting unless given)."""
+    r = of.Settings().reynolds if reynolds is None else reynolds
+    return f"{r / 1e6:g}e6"
+
+
 def _ladson() -> dict[str, np.ndarray]:
     _, zones = read_zones(MEASUREMENTS / "CLCD_Ladson_expdata.dat")
     return zones
@@ -64,7 +70,7 @@ def study_mesh(lines: list[str], cond: Condition, args) -> None:
     lines += [
         "## 1. Mesh convergence (steady, alpha = 5 deg)",
         "",
-        f"M = {cond.mach}, Re = 6e6, simpleFoam; loads averaged over the last fifth of the iterations, converged "
+        f"M = {cond.mach}, Re = {_re()}, simpleFoam; loads averaged over the last fifth of the iterations, converged "
         "when CL stays within 0.1 % there (or SIMPLE's residual control stops the run). Max non-orthogonality "
         "from the mesh generator.",
         "",
@@ -105,10 +111,11 @@ def study_polar(lines: list[str], cond: Condition, args) -> dict[str, float]:
     cfl = _cfl3d()
     beta = math.sqrt(1 - cond.mach**2)
     lines += [
-        "## 2. Steady polars (M = 0.15, Re = 6e6)",
+        f"## 2. Steady polars (M = {cond.mach:g}, Re = {_re()})",
         "",
-        "RANS against Ladson (1988; the three grit zones interpolated at each angle, mean and spread) and "
-        "CFL3D's SA solution on a 897 x 257 grid (NASA TMR, at 0, 10, 15 deg); Euler against thin-airfoil "
+        f"RANS against Ladson (1988; the {len(lad)} grit zones interpolated at each angle, mean and spread) and "
+        "CFL3D's SA solution on a 897 x 257 grid (NASA TMR, at "
+        f"{', '.join(f'{a:g}' for a in cfl[:, 0])} deg); Euler against thin-airfoil "
         f"theory 2 pi alpha / beta (beta = {beta:.4f}). Loads are Prandtl-Glauert scaled, as the levels do.",
         "",
         "| alpha deg | RANS CL | Ladson CL | RANS CD | Ladson CD | RANS Cm | Euler CL | thin-airfoil CL | Euler Cm |",
@@ -156,7 +163,7 @@ def study_polar(lines: list[str], cond: Condition, args) -> dict[str, float]:
         f"- Against CFL3D SA: {'; '.join(cfl_lines) or 'no common angle'}.",
         f"- Lift slope over |alpha| <= 4 deg: RANS {slope['rans']:.3f} /rad, Euler {slope['euler']:.3f} /rad; "
         f"thin airfoil / beta {2 * math.pi / beta:.3f} /rad (thickness raises the inviscid slope by about "
-        "(1 + 0.8 t/c): 6.9 /rad).",
+        f"(1 + 0.8 t/c): {2 * math.pi / beta * (1 + 0.8 * OGrid().thickness):.2f} /rad at t/c = {OGrid().thickness:g}).",
         f"- CPU per case: RANS median {np.median([r['cpu_s'] for r in rows['rans']]):.0f} s, Euler "
         f"{np.median([r['cpu_s'] for r in rows['euler']]):.0f} s.",
         "",
@@ -179,14 +186,15 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     from rbfnet import maneuvers as mv
 
     cond = Condition(mach=0.3)
-    k, cycles = 0.1, 2
+    k, cycles, amp = 0.1, 2, 5
     omega = 2 * k * cond.velocity_mps / cond.chord_m
-    spec = f"harmonic-pitch:amp_deg=5,k={k},cycles={cycles}"
+    spec = f"harmonic-pitch:amp_deg={amp},k={k},cycles={cycles}"
     th_lvl = aero.get("theodorsen")
     lines += [
-        "## 3. Pitching against Theodorsen (alpha = 5 deg sin(omega t), k = 0.1, M = 0.3)",
+        f"## 3. Pitching against Theodorsen (alpha = {amp} deg sin(omega t), k = {k:g}, M = {cond.mach:g})",
         "",
-        f"`{spec}` about c/4, {cycles} cycles after 10 c/V at the initial pose; the last cycle of CL fitted as "
+        f"`{spec}` about c/4, {cycles} cycles after {of.Settings().spinup_cv:g} c/V at the initial pose; the last "
+        "cycle of CL fitted as "
         "c0 + A sin(omega t + phi) (phi: the lead over alpha). Theodorsen (the `theodorsen` level) is scaled to "
         "each level's steady lift slope from section 2 (x 1/beta, as the CFD loads are).",
         "",
@@ -245,10 +253,15 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
         print(fid, mesh, dtc, f"A {A:.4f} phase {ph:+.1f}, Theodorsen {At:.4f} {pt:+.1f}", flush=True)
         fits[(fid, dtc, mesh)] = (A, ph, At, pt)
     lines.append("")
+    from rbfnet.aero.theodorsen import harmonic_response
+
+    cl_exact, _ = harmonic_response(k, cond.pivot_xc, cond.moment_ref_xc, pitch_rad=math.radians(amp))
+    a_exact, p_exact = abs(cl_exact) / beta, math.degrees(np.angle(cl_exact))
     for (fid, dtc, mesh), (A, ph, At, pt) in fits.items():
         lines.append(
-            f"- {fid}, {mesh}, dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen, "
-            f"{pt - ph:+.1f} deg more lag."
+            f"- {fid}, {mesh}, dt {dtc:g}: amplitude {100 * (A / At - 1):+.1f} % against Theodorsen scaled to the "
+            f"level's slope, {pt - ph:+.1f} deg more lag; against the exact Theodorsen function (slope 2 pi, x 1/beta: "
+            f"{a_exact:.4f}, {p_exact:+.1f} deg) {100 * (A / a_exact - 1):+.1f} %, {p_exact - ph:+.1f} deg more lag."
         )
     d = "default 200 x 90"
     for fid in ("rans", "euler"):
@@ -269,13 +282,15 @@ def study_pitch(lines: list[str], args, slopes: dict[str, float]) -> None:
     lines.append(
         f"- The two levels against each other: the inviscid amplitude is {100 * (ea / ra - 1):+.1f} % above the "
         f"viscous one (the steady slopes differ by {100 * (slopes['euler'] / slopes['rans'] - 1):+.1f} %), with "
-        f"{rp - ep:+.1f} deg more lag. Both lag Theodorsen by a few degrees more than the flat plate "
-        "does; a thick section with a wake that rolls up is not Theodorsen's flat plate and flat wake."
+        f"{rp - ep:+.1f} deg more lag. They lag Theodorsen by {fits[('rans', 0.04, d)][3] - rp:.1f} (RANS) and "
+        f"{fits[('euler', 0.04, d)][3] - ep:.1f} (Euler) deg more than the flat plate does on the {d} mesh; a thick "
+        "section with a wake that rolls up is not Theodorsen's flat plate and flat wake."
     )
     lines.append(
         "- The inviscid wall moves with the mesh (`fixedNormalInletOutletVelocity` with a `movingWallVelocity` "
-        "normal component, `fixedFluxPressure`): with OpenFOAM's plain `slip` (U.n = 0 in the absolute frame, "
-        "so fluid crosses the pitching wall) this case lagged Theodorsen by 9.9 deg more, amplitude unchanged."
+        "normal component, `fixedFluxPressure`). OpenFOAM's plain `slip` holds U.n = 0 in the absolute frame, so "
+        "fluid crosses the pitching wall and the pitch-rate and added-mass effects are lost; the level no longer "
+        "runs that case (its extra lag was measured before the fix, commit 56010c9)."
     )
 
 
@@ -292,12 +307,21 @@ def study_dataset(lines: list[str], data: Path) -> dict[str, dict]:
     from rbfnet.data.history import read_dataset
 
     hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans")}
+    every = [h for by_name in hists.values() for h in by_name.values()]
+
+    def one(values) -> str:
+        vals = sorted(set(values))
+        return "/".join(f"{v:g}" for v in vals)
+
+    sets = [json.loads(h.meta["settings"]) for h in every]
     lines += [
         "## 4. The real-CFD dataset",
         "",
         "`data/openfoam/{euler,rans}/*.csv`, written by `python scripts/openfoam_dataset.py` (each file's header "
-        "holds the command, the solver, mesh, settings, case hash and the CPU seconds of its run). M = 0.3, "
-        "c = 1 m, Re = 6e6, 10 c/V at the initial pose before each motion (counted in the cost).",
+        "holds the command, the solver, mesh, settings, case hash and the CPU seconds of its run). From the "
+        f"headers: M = {one(float(h.meta['mach']) for h in every)}, c = {one(float(h.meta['chord_m']) for h in every)} m, "
+        f"Re = {'/'.join(_re(r) for r in sorted({x['reynolds'] for x in sets}))}, "
+        f"{one(x['spinup_cv'] for x in sets)} c/V at the initial pose before each motion (counted in the cost).",
         "",
         "| fidelity | file | maneuver | c/V | CPU s | CPU s per c/V |",
         "|---|---|---|---|---|---|",
@@ -310,8 +334,61 @@ def study_dataset(lines: list[str], data: Path) -> dict[str, dict]:
                 f"| {fid} | `{name}.csv` | `{h.meta.get('maneuver', '')}` | {cv:.1f} | {_cpu_s(h):.0f} | "
                 f"{_cpu_s(h) / cv:.1f} |"
             )
+    lines += [
+        "",
+        "The test harmonics against Theodorsen: the last cycle of CL fitted as c0 + A sin(omega t + phi), against "
+        "the `theodorsen` level (R.T. Jones's fit of Wagner's function, lift slope 2 pi) and the exact Theodorsen "
+        "function (Hankel functions), both x 1/beta as the files are; no rescaling to the levels' lift slopes.",
+        "",
+        "| fidelity | file | CL amplitude | vs `theodorsen` level | vs exact Theodorsen | lag behind the level, deg | "
+        "lag behind exact, deg |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for fid, by_name in hists.items():
+        for name, h in by_name.items():
+            if name.startswith("test_"):
+                A, ph, At, pt, Ae, pe = dataset_theodorsen(h)
+                lines.append(
+                    f"| {fid} | `{name}.csv` | {A:.4f} | {100 * (A / At - 1):+.1f} % | {100 * (A / Ae - 1):+.1f} % | "
+                    f"{pt - ph:.1f} | {pe - ph:.1f} |"
+                )
     lines.append("")
     return hists
+
+
+def dataset_theodorsen(h) -> tuple[float, float, float, float, float, float]:
+    """A harmonic file of the dataset against Theodorsen: (A, phase) of the last cycle of its CL, of
+    the ``theodorsen`` level on the same motion, and of the exact closed form, all x 1/beta
+    (phases in deg, the lead over the motion). tests/test_readme_numbers.py uses it too."""
+    from rbfnet import aero
+    from rbfnet import maneuvers as mv
+    from rbfnet.aero.theodorsen import harmonic_response
+
+    m = h.meta
+    cond = Condition(
+        mach=float(m["mach"]),
+        chord_m=float(m["chord_m"]),
+        speed_of_sound_mps=float(m["speed_of_sound_mps"]),
+        pivot_xc=float(m["pivot_xc"]),
+        moment_ref_xc=float(m["moment_ref_xc"]),
+    )
+    motion = mv.parse(m["maneuver"], cond)
+    keys = dict(kv.split("=") for kv in m["maneuver"].split(":", 1)[1].split(","))
+    k = float(keys["k"])
+    omega = 2 * k * cond.velocity_mps / cond.chord_m
+    beta = math.sqrt(1 - cond.mach**2)
+    t = h.frame["t_s"].to_numpy()[1:]  # the rest sample in front (impulsive) is dropped
+    last = t >= t[-1] - 2 * math.pi / omega
+    _, A, ph = _harmonic(t[last], h.frame["CL"].to_numpy()[1:][last], omega)
+    ref = aero.get("theodorsen").simulate([motion.sample(float(m["dt_s"]))], cond, start="steady")
+    _, At, pt = _harmonic(t[last], ref.CL[0][last] / beta, omega)
+    if "amp_deg" in keys:
+        cl, _ = harmonic_response(k, cond.pivot_xc, cond.moment_ref_xc, pitch_rad=math.radians(float(keys["amp_deg"])))
+    else:  # sin(omega t) in both: the phase is the lead over the motion
+        cl, _ = harmonic_response(
+            k, cond.pivot_xc, cond.moment_ref_xc, pitch_rad=0.0, plunge_over_b=float(keys["amp_m"]) / (cond.chord_m / 2)
+        )
+    return A, ph, At, pt, abs(cl) / beta, math.degrees(np.angle(cl))
 
 
 def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
@@ -385,6 +462,12 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         val_cost = {"low": e["test_plunge_k018"], "high": rr["test_plunge_k018"], "ref": rr["test_plunge_k018"]}
         val_cost["fused"] = val_cost["high"] + val_cost["low"]
         costs = {k: train_cost[k] + val_cost[k] for k in train_cost}
+        spin = json.loads(hists["rans"]["short_pitch"].meta["settings"])["spinup_cv"]
+        short_spin = []
+        for n in ("short_pitch", "short_plunge"):
+            h = hists["rans"][n]
+            tc = float(h.meta["chord_m"]) / float(h.meta["velocity_mps"])
+            short_spin.append(spin / ((h.frame["t_s"].iloc[-1] - h.frame["t_s"].iloc[0]) / tc + spin))
         labels = {"low": "low only (Euler ROM of the 2 Euler chirps)", **{k: v[0] for k, v in variants.items()}}
         lines += [
             "## 5. Multi-fidelity on real CFD (Ghoreyshi et al. section 4.3)",
@@ -393,8 +476,9 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             "learns `openfoam-rans` from the two short maneuvers only, with the secondary's predictions as extra "
             "inputs (`configs/openfoam_fusion.yaml`). Each RANS ROM picks its number of centres from "
             f"{', '.join(map(str, CENTRES))} by its validation score on the RANS plunge harmonic (the secondary "
-            "keeps its config's, validated on the Euler one); the test is the held-out RANS pitch harmonic `test_pitch_k015` "
-            "(4 deg, k = 0.15). Free-run RMSE from the first sample. Cost: the measured CPU seconds of each "
+            f"keeps its config's, validated on the Euler one); the test is the held-out RANS pitch harmonic "
+            f"`{test_names[0]}` (`{hists['rans'][test_names[0]].meta.get('maneuver', '')}`). Free-run RMSE from the "
+            "first sample. Cost: the measured CPU seconds of each "
             "ROM's training runs, and with its validation runs (the fused ROM pays for the Euler runs too).",
             "",
             "| ROM | centres | test CN | test Cm | validation CN | validation Cm | CPU s, training data | "
@@ -420,7 +504,8 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             f"- Data cost saved against the reference: **{1 - train_cost['fused'] / train_cost['ref']:.0%}** of the "
             f"training runs, {1 - costs['fused'] / costs['ref']:.0%} with the validation runs (the paper: 63 %). "
             f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
-            "here: the saving is bounded by that ratio, and the 10 c/V spin-up is a third of each short run.",
+            "here: the saving is bounded by that ratio, and the "
+            f"{spin:g} c/V spin-up is {', '.join(f'{f:.0%}' for f in short_spin)} of the short runs.",
             "",
         ]
         # the test motion, CFD against the four ROMs

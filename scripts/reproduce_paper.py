@@ -24,9 +24,11 @@ writes reports/peers.md (about 10 minutes; ``make peers``).
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
+from statistics import median
 
 from rbfnet import aero, config, evaluation, plots, training
 from rbfnet.conditions import Condition
@@ -41,6 +43,8 @@ PAPER_TABLE = {
     "pitch_2p5hz": (0.012, 0.0159),
 }
 PAPER_TIMES = "the paper: 88 s to train, 17 s to predict the test motions (its Euler ROM, §4.2)"
+PAPER_SAVED = 0.63  # the paper's data cost saved by fusion (§4.3)
+REPORTS = ROOT / "reports"
 
 
 class Study:
@@ -96,9 +100,23 @@ def _separation(items, cond: Condition) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _rmse(rom, hists) -> dict[str, dict[str, float]]:
+def _rmse(rom, hists, column: str = "rmse") -> dict[str, dict[str, float]]:
     df, _ = evaluation.evaluate(rom, hists)
-    return {m: {r.channel: r.rmse for r in g.itertuples()} for m, g in df.groupby("maneuver")}
+    return {m: {r.channel: getattr(r, column) for r in g.itertuples()} for m, g in df.groupby("maneuver")}
+
+
+def _costs_text() -> str:
+    """The levels' declared relative costs, as the report states them."""
+    return ", ".join(f"{lvl} {aero.get(lvl).relative_cost:g}" for lvl in ("indicial", "beddoes-leishman"))
+
+
+def _train_split(cfg_name: str, extra: list[str], work: Path) -> tuple[int, float]:
+    """(number of maneuvers, simulated seconds) of a config's training data."""
+    cfg = config.load(CONFIGS / f"{cfg_name}.yaml", extra + [f"data.cache_dir={work / 'cache'}"])
+    hs = load_sources(
+        cfg["data"]["train"], Condition(**cfg["condition"]), cfg["data"]["dt_s"], cfg["data"]["cache_dir"]
+    )
+    return len(hs), float(sum(h.frame["t_s"].iloc[-1] - h.frame["t_s"].iloc[0] for h in hs))
 
 
 def _cost(cfg_name: str, extra: list[str], work: Path) -> float:
@@ -113,20 +131,27 @@ def _cost(cfg_name: str, extra: list[str], work: Path) -> float:
     return total
 
 
-def study_table(st: Study, lines: list[str]) -> tuple[Path, float]:
+def study_table(st: Study, lines: list[str]) -> tuple[Path, float, dict]:
+    """Returns the indicial ROM's checkpoint, its training time, and the quickstart ROM's test NRMSE
+    (of the training envelope) for the stall study to compare with."""
+    res_e, out_e, t_e = st.train("paper_m03_euler")
+    res_b, _, t_b = st.train("quickstart")
+    test_e = _test_histories("paper_m03_euler", "indicial", st.work)
+    test_b = _test_histories("quickstart", "beddoes-leishman", st.work)
+    err_e = _rmse(res_e.rom, test_e)
+    err_b = _rmse(res_b.rom, test_b)
+    n_train, _ = _train_split("quickstart", [], st.work)
+    n_c = {res_e.rom.net.n_centers, res_b.rom.net.n_centers}
+    centres = f"a {n_c.pop()}-centre ROM" if len(n_c) == 1 else "a ROM"
     lines += [
-        "## 1. The paper's table (§4.1-4.2): six chirps, four test motions",
+        f"## 1. The paper's table (§4.1-4.2): {n_train} chirps, {len(test_b)} test motions",
         "",
-        "Free-run RMSE from steady flow with the initial loads. Paper: its Euler ROM (Cobalt). Ours: a 96-centre ROM "
+        f"Free-run RMSE from steady flow with the initial loads. Paper: its Euler ROM (Cobalt). Ours: {centres} "
         "of the `indicial` level (the Euler stand-in) and of the `beddoes-leishman` level (the RANS stand-in).",
         "",
         "| test motion | paper CN | paper Cm | indicial CN | indicial Cm | beddoes-leishman CN | beddoes-leishman Cm |",
         "|---|---|---|---|---|---|---|",
     ]
-    res_e, out_e, t_e = st.train("paper_m03_euler")
-    res_b, _, t_b = st.train("quickstart")
-    err_e = _rmse(res_e.rom, _test_histories("paper_m03_euler", "indicial", st.work))
-    err_b = _rmse(res_b.rom, _test_histories("quickstart", "beddoes-leishman", st.work))
     for name, (pc, pm) in PAPER_TABLE.items():
         lines.append(
             f"| {name} | {pc:.2g} | {pm:.2g} | {err_e[name]['CN']:.2e} | {err_e[name]['Cm']:.2e} | "
@@ -140,11 +165,28 @@ def study_table(st: Study, lines: list[str]) -> tuple[Path, float]:
         "",
     ]
     print(f"study 1 done ({t_e + t_b:.0f} s)", flush=True)
-    return out_e / "best.pt", t_e
+    return out_e / "best.pt", t_e, _rmse(res_b.rom, test_b, "nrmse_envelope")
 
 
-def study_lags(st: Study, lines: list[str]) -> None:
-    cfg = config.load(CONFIGS / "quickstart.yaml", st.overrides(["model.n_lags=auto"]))
+def _ablation_lags() -> dict[int, float] | None:
+    """Fully trained validation score by lag order from the committed ablation (scripts/ablation.py)."""
+    import pandas as pd
+
+    path = REPORTS / "ablation_quickstart.csv"
+    if not path.exists():
+        return None
+    df = pd.read_csv(path)
+    lags = df[df["study"] == "lags"]
+    return {int(v.split("=")[1]): float(s) for v, s in zip(lags["variant"], lags["val_score"])}
+
+
+def _ranking(scores: dict[int, float], among: list[int]) -> str:
+    return " < ".join(str(n) for n in sorted(among, key=scores.get))
+
+
+def _pick(cfg_name: str, st: Study) -> tuple[int, dict[int, float], float]:
+    """model.n_lags=auto on a config: the order picked, the initial-fit score by order, seconds."""
+    cfg = config.load(CONFIGS / f"{cfg_name}.yaml", st.overrides(["model.n_lags=auto"]))
     cond, dt = Condition(**cfg["condition"]), cfg["data"]["dt_s"]
     tr = load_sources(cfg["data"]["train"], cond, dt, cfg["data"]["cache_dir"])
     va = load_sources(cfg["data"]["validation"], cond, dt, cfg["data"]["cache_dir"])
@@ -157,18 +199,55 @@ def study_lags(st: Study, lines: list[str]) -> None:
     t0 = time.perf_counter()
     picked = training.pick_lags(cfg, tr, va, _Log())["model"]["n_lags"]
     scores = dict(part.split(": ") for part in log[0].split("by n: ")[1].rstrip(")").split(", "))
+    return int(picked), {int(n): float(v) for n, v in scores.items()}, time.perf_counter() - t0
+
+
+def study_lags(st: Study, lines: list[str]) -> None:
+    picked, scores, secs = _pick("quickstart", st)
     lines += [
         "## 2. Lag order",
         "",
         "The paper chose n = 4 by trial. `model.n_lags=auto` fits the initial model (k-means++ centres, ridge head) "
         "for each n and keeps the best free-run validation score (quickstart data, `beddoes-leishman`):",
         "",
-        "| n | " + " | ".join(scores) + " |",
+        "| n | " + " | ".join(map(str, scores)) + " |",
         "|---|" + "---|" * len(scores),
-        "| validation score | " + " | ".join(f"{float(v):.3g}" for v in scores.values()) + " |",
+        "| validation score | " + " | ".join(f"{v:.3g}" for v in scores.values()) + " |",
         "",
-        f"It picks **n = {picked}** ({time.perf_counter() - t0:.0f} s for all eight). Fully trained, "
-        "`python scripts/ablation.py --only lags` ranks the orders the same way (reports/ablation_quickstart.txt).",
+        f"It picks **n = {picked}** ({secs:.0f} s for all {len(scores)}, {secs / len(scores):.1f} s each).",
+    ]
+    full = _ablation_lags()
+    if full:
+        common = [n for n in full if n in scores]
+        same = sorted(common, key=full.get) == sorted(common, key=scores.get)
+        best_full = min(common, key=full.get)
+        lines[-1] += (
+            f" Fully trained (the committed reports/ablation_quickstart.csv of `python scripts/ablation.py --only "
+            f"lags`), the validation score ranks n = {', '.join(map(str, sorted(common)))} as "
+            f"{_ranking(full, common)}; the initial fit ranks them {_ranking(scores, common)}: "
+            f"{'the same order' if same else 'a different order'}. Fully trained, the best is n = {best_full}"
+            f"{'' if best_full == picked else f', not the n = {picked} the initial fit picks'}."
+        )
+    picked_s, scores_s, secs_s = _pick("stall", st)
+    diffs = [b - a for a, b in zip(list(scores_s.values()), list(scores_s.values())[1:])]
+    trend = (
+        "falls monotonically with n"
+        if all(d < 0 for d in diffs)
+        else "rises monotonically with n"
+        if all(d > 0 for d in diffs)
+        else "is not monotonic in n"
+    )
+    extreme = (
+        " (the largest candidate)"
+        if picked_s == max(scores_s)
+        else " (the smallest candidate)"
+        if picked_s == min(scores_s)
+        else ""
+    )
+    lines += [
+        "",
+        f"In the stall range (`configs/stall.yaml`) it picks **n = {picked_s}**{extreme}; the initial-fit score "
+        f"{trend} (" + ", ".join(f"{n}: {v:.3g}" for n, v in scores_s.items()) + f"; {secs_s:.0f} s).",
         "",
     ]
     print("study 2 done", flush=True)
@@ -212,16 +291,17 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
     from rbfnet import checkpoint
 
     low_rom = checkpoint.load(low_ckpt)
-    labels = {
-        "low": f"low only ({what}, indicial)",
-        "high": "high only (2 short maneuvers)",
-        "fused": "fused (Eq. 7)",
-        "ref": f"high on all {what}",
-    }
     extras = {
         "high": ["fusion.secondary=null"],
         "fused": [f"fusion.secondary={low_ckpt}"],
         "ref": ["fusion.secondary=null", f"data.train.0.maneuvers={ref_train}"],
+    }
+    n_high, s_high = _train_split(fused_cfg, extras["high"], st.work)
+    labels = {
+        "low": f"low only ({what}, indicial)",
+        "high": f"high only ({n_high} short maneuvers)",
+        "fused": "fused (Eq. 7)",
+        "ref": f"high on all {what}",
     }
     truth = _test_histories(fused_cfg, "beddoes-leishman", st.work)
     names = [h.name for h in truth]
@@ -258,7 +338,7 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         spec["title"],
         "",
         f"Test: {test} on the `beddoes-leishman` level. Data cost: simulated seconds of training and validation "
-        "data x the level's declared relative cost (indicial 1, beddoes-leishman 5).",
+        f"data x the level's declared relative cost ({_costs_text()}).",
         "",
         "| ROM | RMSE CN | RMSE Cm | data cost | vs reference cost |",
         "|---|---|---|---|---|",
@@ -276,7 +356,8 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         "",
         f"Fused below both single-fidelity ROMs: **{'yes' if below else 'no'}**; within 1.5x of the expensive "
         f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
-        f"Data cost saved against the reference: **{saved:.0%}** (the paper: 63 %). ![fusion](paper/{png})",
+        f"Data cost saved against the reference: **{saved:.0%}** (the paper: {PAPER_SAVED:.0%}). "
+        f"![fusion](paper/{png})",
         "",
     ]
     high = rows["high"]
@@ -325,7 +406,8 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
             (
                 f"Within 1.5x of the reference: {', '.join(close)}."
                 if close
-                else "None of them comes within 1.5x of the reference. Our reading (not tested here): three seconds of expensive data leave the "
+                else "None of them comes within 1.5x of the reference. Our reading (not tested here): "
+                f"{s_high:.1f} s of expensive training data ({n_high} maneuvers) leave the "
                 "correction to the cheap ROM under-determined; more or longer expensive maneuvers is the next "
                 "thing to try."
             ),
@@ -335,25 +417,80 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
     return rows
 
 
-def study_stall(st: Study, lines: list[str]) -> None:
+def _free_vs_teacher() -> str:
+    """What the committed reports/free_vs_teacher_stall.csv (scripts/free_vs_teacher.py) says, in one sentence."""
+    import pandas as pd
+
+    path = REPORTS / "free_vs_teacher_stall.csv"
+    if not path.exists():
+        return "`python scripts/free_vs_teacher.py` compares free-running fine-tuning with teacher forcing alone."
+    df = pd.read_csv(path)
+    val = df[df["maneuver"] == "(validation score)"].groupby("variant")["value"].mean()
+    test = df[df["maneuver"] != "(validation score)"]
+    mean = test.groupby("variant")["value"].mean()
+    per = test.groupby(["maneuver", "channel", "variant"])["value"].mean().unstack("variant")
+    free, teach = "teacher + free", "teacher only"
+    worse = [
+        f"{m} {c} ({per.loc[(m, c), free] / per.loc[(m, c), teach] - 1:+.0%})"
+        for m, c in per.index[per[free] > per[teach]]
+    ]
+    seeds = sorted(df["seed"].unique())
+
+    def change(a, b):
+        return f"{'lowers' if a < b else 'raises'} {{}} by {abs(a / b - 1):.0%}"
+
+    return (
+        "Free-running fine-tuning "
+        + change(val[free], val[teach]).format("the free-run validation score")
+        + " and "
+        + (
+            change(mean[free], mean[teach]).split(" ", 1)[1]
+            if (mean[free] < mean[teach]) == (val[free] < val[teach])
+            else change(mean[free], mean[teach])
+        ).format("the mean test NRMSE")
+        + f" against teacher forcing alone (means over seeds {', '.join(map(str, seeds))}); "
+        + (f"it makes {', '.join(worse)} worse" if worse else "no test motion gets worse")
+        + " (`python scripts/free_vs_teacher.py`, the committed reports/free_vs_teacher_stall.txt)."
+    )
+
+
+def study_stall(st: Study, lines: list[str], attached_nrmse: dict) -> None:
+    import numpy as np
+
     res, _, secs = st.train("stall")
-    err = _rmse(res.rom, _test_histories("stall", "beddoes-leishman", st.work))
+    truth = _test_histories("stall", "beddoes-leishman", st.work)
+    err = _rmse(res.rom, truth)
+    nrmse = _rmse(res.rom, truth, "nrmse_envelope")
+    cfg = config.load(CONFIGS / "stall.yaml", [f"data.cache_dir={st.work / 'cache'}"])
+    train_h = load_sources(
+        cfg["data"]["train"], Condition(**cfg["condition"]), cfg["data"]["dt_s"], cfg["data"]["cache_dir"]
+    )
+    # the angle of attack a maneuver reaches: pitch plus the plunge-induced angle, -atan(h_dot / V)
+    v = Condition(**cfg["condition"]).velocity_mps
+    peak = [
+        float((h.frame["theta_deg"] - np.degrees(np.arctan(h.frame["h_dot_mps"] / v))).abs().max()) for h in train_h
+    ]
+    vals = [v for e in nrmse.values() for v in e.values()]
+    att = sorted(v for e in attached_nrmse.values() for v in e.values())
     lines += [
         "## 5. Beyond the paper: the stall range",
         "",
-        "`configs/stall.yaml`: eight training maneuvers reaching 19-20 deg on `beddoes-leishman` (trailing-edge "
-        "separation, vortex shedding), 4 ms step. Free-run RMSE on three held-out motions:",
+        f"`configs/stall.yaml`: {len(train_h)} training maneuvers on `beddoes-leishman` whose angle of attack "
+        f"(pitch plus plunge-induced) peaks at {min(peak):.0f} to {max(peak):.0f} deg "
+        f"(trailing-edge separation, vortex shedding), {1e3 * cfg['data']['dt_s']:g} ms step. Free-run RMSE on "
+        f"{len(err)} held-out motions:",
         "",
-        "| test motion | RMSE CN | RMSE Cm |",
-        "|---|---|---|",
+        "| test motion | RMSE CN | RMSE Cm | NRMSE CN | NRMSE Cm |",
+        "|---|---|---|---|---|",
     ]
-    lines += [f"| {m} | {e['CN']:.3g} | {e['Cm']:.3g} |" for m, e in err.items()]
+    lines += [
+        f"| {m} | {e['CN']:.3g} | {e['Cm']:.3g} | {nrmse[m]['CN']:.1%} | {nrmse[m]['Cm']:.1%} |" for m, e in err.items()
+    ]
     lines += [
         "",
-        f"Training: {secs:.0f} s. Errors are 2-5 % of the training envelope, an order of magnitude above attached "
-        "flow. Free-running fine-tuning lowers the validation score by about 30 % and the test NRMSE by about 16 % "
-        "against teacher forcing alone, but makes the plunge motion worse (`python scripts/free_vs_teacher.py`, "
-        "reports/free_vs_teacher_stall.txt).",
+        f"NRMSE: RMSE over the training envelope. Training: {secs:.0f} s. Errors are {min(vals):.1%}-{max(vals):.1%} of "
+        f"the training envelope, a median {median(vals) / median(att):.0f} times the quickstart's in attached flow "
+        f"(study 1, {min(att):.3%}-{max(att):.3%}). " + _free_vs_teacher(),
         "",
     ]
     print("study 5 done", flush=True)
@@ -371,7 +508,7 @@ def study_times(lines: list[str], ckpt: Path, train_s: float) -> None:
     lines += [
         "## 6. Time to train and to predict",
         "",
-        f"Indicial ROM of study 1 on 2 CPU cores: **{train_s:.0f} s** to train (data generation included), "
+        f"Indicial ROM of study 1 on {os.cpu_count()} CPU cores: **{train_s:.0f} s** to train (data generation included), "
         f"**{1e3 * best:.0f} ms** to predict the four test motions ({steps} steps, "
         f"{1e6 * best / steps:.1f} us per step); {PAPER_TIMES}. Rollout benchmarks: `python benchmarks/bench_rollout.py`.",
         "",
@@ -400,15 +537,16 @@ def main(argv: list[str] | None = None) -> Path:
             "",
             "Written by `python scripts/reproduce_paper.py`"
             + (" --quick (smoke run)" if args.quick else "")
-            + ". The paper's CFD levels are stood in for by the built-in hierarchy: `indicial` for Euler, "
+            + f" on {os.cpu_count()} CPU cores, load average {os.getloadavg()[0]:.1f} at the start (the timings "
+            "depend on both). The paper's CFD levels are stood in for by the built-in hierarchy: `indicial` for Euler, "
             "`beddoes-leishman` (semi-empirical, not a RANS solution) for RANS.",
             "",
         ]
-        ckpt, t_e = study_table(st, lines)
+        ckpt, t_e, attached = study_table(st, lines)
         study_lags(st, lines)
         study_fusion(st, lines, "03", ckpt, figs)
         study_fusion(st, lines, "06", None, figs)
-        study_stall(st, lines)
+        study_stall(st, lines, attached)
         study_fusion(st, lines, "stall", None, figs)
         study_times(lines, ckpt, t_e)
     lines += [f"Whole report: {time.perf_counter() - t0:.0f} s.", ""]

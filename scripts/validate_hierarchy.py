@@ -141,9 +141,22 @@ def main(argv=None) -> int:
         .rename(columns={"rmse_CL": "median_rmse_CL", "rmse_Cm": "median_rmse_Cm"})
     )
     summary["frames"] = table.groupby(["model", "split"]).size()
+    if "beddoes-leishman" in models:
+        # the table as printed (Leishman & Crouse 1989, set A), beside the calibrated M = 0.3 row
+        pub = compare(aero.get("beddoes-leishman", constants="published"), frames)
+        pub_sum = pub.groupby("split")[["rmse_CL", "rmse_Cm"]].median()
+        pub_sum.columns = ["median_rmse_CL", "median_rmse_Cm"]
+        pub_sum["frames"] = pub.groupby("split").size()
+        pub_sum.index = pd.MultiIndex.from_product([["beddoes-leishman (published)"], pub_sum.index])
+        summary = pd.concat([summary, pub_sum])
+        summary.index.names = ["model", "split"]
     by_regime = table.groupby(["model", "split", "regime"])[["rmse_CL", "rmse_Cm"]].median()
     print("\nmedian RMSE by split:\n" + summary.round(4).to_string())
     print("\nmedian RMSE by split and regime:\n" + by_regime.round(4).to_string())
+    print(
+        "\nbeddoes-leishman (published): the same model with constants='published' (set A as printed, "
+        "no calibration); by split only"
+    )
     print("\ntarget on validation frames (beddoes-leishman): median RMSE CL <= 0.10, Cm <= 0.03")
     summary.to_csv(out / "mcalister_summary.csv", float_format="%.5f")
     if not args.no_plots:

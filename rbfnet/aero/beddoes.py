@@ -74,7 +74,8 @@ NACA0012_TABLE = {
 #: the M = 0.3 row re-tuned on the 45 *calibration* frames of McAlister et al. (1982)
 #: (``python scripts/validate_hierarchy.py --tune``: coordinate descent of the median RMSE of CL
 #: and Cm; the 21 validation frames were never used). Table units; x_v is not a table column.
-#: Median calibration RMSE CL / Cm: published row 0.115 / 0.0269, calibrated 0.099 / 0.0208.
+#: Median calibration RMSE CL / Cm: published row 0.113 / 0.0285, calibrated 0.099 / 0.0207
+#: (``python scripts/validate_hierarchy.py`` prints both; reports/hierarchy/mcalister_summary.csv).
 CALIBRATED_M03 = {
     "tvl": 5.95,
     "tf": 2.1,

@@ -1,0 +1,531 @@
+"""The README's result figures against the committed reports (issue 19: no number in the README
+that the code in the same commit does not produce).
+
+Every table and figure of the README's result paragraphs is compared with the report that the
+named script writes (reports/quickstart.md, paper.md, peers.md, mcalister.md, openfoam.md,
+hierarchy/, free_vs_teacher_stall.txt, ablation_quickstart.txt, bench_rollout.txt), to the
+precision the README writes it: "4.6e-4" must be a report value in [4.55e-4, 4.65e-4]. Timings
+depend on the machine and are only required to exist in a report, within a factor of two. The
+figures that no report states (the exact-Theodorsen comparison of the committed CFD files) are
+computed here from the committed data. Regenerate a report, and this test says which README
+figures to update.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REPORTS = ROOT / "reports"
+NUM = r"[-−+]?\d+(?:\.\d+)?(?:e[-−+]?\d+)?"
+
+
+def _readme() -> str:
+    return (ROOT / "README.md").read_text()
+
+
+def _report(name: str) -> str:
+    return (REPORTS / name).read_text()
+
+
+def _value(tok: str) -> float:
+    return float(tok.replace("−", "-"))
+
+
+def _unit(tok: str) -> float:
+    """The place value of the last digit written: "4.6e-4" -> 1e-5, "0.0996" -> 1e-4, "27" -> 1;
+    an integer's trailing zeros are rounding ("880" -> 10)."""
+    tok = tok.replace("−", "-").lstrip("+-")
+    mant, _, exp = tok.partition("e")
+    if "." in mant:
+        place = -len(mant.split(".")[1])
+    else:
+        place = len(mant) - len(mant.rstrip("0")) if mant.strip("0") else 0
+    return 10.0 ** ((int(exp) if exp else 0) + place)
+
+
+def agrees(tok: str, value: float) -> bool:
+    """The README's ``tok`` is ``value`` rounded to the digits the README writes."""
+    return abs(_value(tok) - value) <= 0.5 * _unit(tok) * (1 + 1e-9) + 1e-15
+
+
+def _check(tok: str, value: float, what: str) -> None:
+    assert agrees(tok, value), f"README says {tok} for {what}; the committed report says {value:.6g}"
+
+
+def _find(pattern: str, text: str, where: str) -> re.Match:
+    m = re.search(pattern, text, re.S)
+    assert m, f"{where}: nothing matches {pattern!r} (the text changed: update the README or this test)"
+    return m
+
+
+def _section(text: str, title: str) -> str:
+    """From the heading that starts with ``title`` to the next heading of the same or a higher level."""
+    m = re.search(rf"^(#+) {re.escape(title)}.*$", text, re.M)
+    assert m, f"no heading {title!r} in the README"
+    level = len(m.group(1))
+    rest = text[m.end() :]
+    end = re.search(rf"^#{{1,{level}}} ", rest, re.M)
+    return rest[: end.start()] if end else rest
+
+
+def _table(text: str, header_start: str) -> list[dict[str, str]]:
+    """The markdown table whose header row starts with ``header_start``: one dict per row."""
+    lines = text.splitlines()  # the header row, then |---|, then the rows
+    i = next((i for i, ln in enumerate(lines) if ln.startswith(header_start)), None)
+    assert i is not None, f"no table starting with {header_start!r}"
+    cols = [c.strip() for c in lines[i].strip("|").split("|")]
+    rows = []
+    for ln in lines[i + 2 :]:
+        if not ln.startswith("|"):
+            break
+        rows.append(dict(zip(cols, (c.strip() for c in ln.strip("|").split("|")))))
+    return rows
+
+
+def _numbers(text: str) -> list[str]:
+    """The numbers of a README passage, without code spans, links, identifiers and section signs."""
+    text = re.sub(r"`[^`]*`", " ", text)
+    text = re.sub(r"\]\([^)]*\)", "]", text)
+    return re.findall(rf"(?<![\w.§/=^-]){NUM}(?![\w.]*[_/])", text)
+
+
+def _report_numbers(*names: str) -> list[float]:
+    vals = []
+    for name in names:
+        for tok in re.findall(NUM, _report(name)):
+            vals.append(abs(_value(tok)))
+    return vals
+
+
+def _every_number_is_reported(
+    passage: str, reports: tuple[str, ...], exempt: set[str], where: str, extra: list[float] = ()
+) -> None:
+    """Each number of the passage equals a number of the reports (or ``extra``) to the README's
+    precision (percentages also as fractions), unless exempt (a setting, not a result)."""
+    vals = _report_numbers(*reports) + list(extra)
+    missing = []
+    for tok in _numbers(passage):
+        if tok in exempt or tok.lstrip("+-−") in exempt:
+            continue
+        v = abs(_value(tok))
+        unit = _unit(tok)
+        if not any(abs(r - v) <= 0.5 * unit * (1 + 1e-9) or abs(100 * r - v) <= 0.5 * unit * (1 + 1e-9) for r in vals):
+            missing.append(tok)
+    assert not missing, f"{where}: README numbers found in none of {reports}: {missing}"
+
+
+# -- the quickstart ------------------------------------------------------------------------------
+
+
+def _quickstart_report() -> dict:
+    text = _report("quickstart.md")
+    out = {"text": text}
+    m = _find(rf"`python train\.py`: \*\*({NUM}) s\*\* wall time", text, "quickstart.md")
+    out["wall"] = _value(m.group(1))
+    m = _find(
+        rf"initialisation ({NUM}) s, teacher forcing ({NUM}) s, free-running fine-tuning ({NUM}) s",
+        text,
+        "quickstart.md",
+    )
+    out["init"], out["teacher"], out["free"] = (_value(g) for g in m.groups())
+    m = _find(
+        rf"({NUM}) centres\. Kept: \*\*(\w+) epoch (\d+)\*\*, validation score \*\*({NUM})\*\*", text, "quickstart.md"
+    )
+    out["centres"], out["kept_phase"], out["kept_epoch"], out["kept_score"] = (
+        int(m.group(1)),
+        m.group(2),
+        int(m.group(3)),
+        _value(m.group(4)),
+    )
+    m = _find(rf"Best before the free phase: \w+ epoch \d+, ({NUM})", text, "quickstart.md")
+    out["teacher_score"] = _value(m.group(1))
+    out["test"] = {r["test motion"]: r for r in _table(text, "| test motion | kept CN")}
+    m = _find(rf"Worst NRMSE \(RMSE over the training envelope\): \*\*({NUM})%\*\*", text, "quickstart.md")
+    out["generalisation_worst"] = _value(m.group(1)) / 100
+    return out
+
+
+#: README row label -> the reports' maneuver name
+MOTIONS = {
+    "plunge 1 Hz": "plunge_1hz",
+    "ramp 10 °/s": "ramp_10dps",
+    "pitch 0.5 Hz": "pitch_0p5hz",
+    "pitch 2.5 Hz": "pitch_2p5hz",
+}
+
+
+def _motion(label: str) -> str:
+    return next(v for k, v in MOTIONS.items() if label.startswith(k))
+
+
+def test_quickstart_table_follows_the_committed_reports():
+    """rbfnet: reports/quickstart.md (the kept model); paper: reports/paper.md §1; RBFInterpolator:
+    reports/peers.md."""
+    qs = _quickstart_report()
+    paper = {r["test motion"]: r for r in _table(_report("paper.md"), "| test motion | paper CN")}
+    peers = _table(_report("peers.md"), "| model | fit s")
+    rbfi = next(r for r in peers if r["model"].startswith("scipy RBFInterpolator"))
+    rows = _table(_section(_readme(), "Results (quickstart"), "| test motion | rbfnet CN")
+    assert len(rows) == len(qs["test"]) == 4
+    for r in rows:
+        name = _motion(r["test motion"])
+        for ch in ("CN", "Cm"):
+            _check(r[f"rbfnet {ch}"], float(qs["test"][name][f"kept {ch}"]), f"rbfnet {name} {ch}")
+            _check(r[f"paper {ch}"], float(paper[name][f"paper {ch}"]), f"paper {name} {ch}")
+            _check(r[f"RBFInterpolator {ch}"], float(rbfi[f"{name} {ch}"]), f"RBFInterpolator {name} {ch}")
+
+
+def test_quickstart_paragraph_follows_reports_quickstart():
+    qs = _quickstart_report()
+    text = _section(_readme(), "Results (quickstart")
+    m = _find(
+        rf"trains in about ({NUM}) s \(initialisation ({NUM}) s, teacher forcing ({NUM}) s, free-running\s+"
+        rf"fine-tuning ({NUM}) s\) a ({NUM})-centre ROM",
+        text,
+        "README results",
+    )
+    # timings: machine-dependent, so only within a factor of two of the committed report's
+    for tok, key in zip(m.groups()[:4], ("wall", "init", "teacher", "free")):
+        assert 0.5 <= _value(tok) / max(qs[key], 1e-9) <= 2.0, (key, tok, qs[key])
+    assert int(m.group(5)) == qs["centres"]
+    m = _find(
+        rf"The kept model is the (\w+) phase's epoch (\d+) \(validation score ({NUM}), against\s+({NUM})", text, ""
+    )
+    assert m.group(1) == qs["kept_phase"] and int(m.group(2)) == qs["kept_epoch"]
+    _check(m.group(3), qs["kept_score"], "the kept validation score")
+    _check(m.group(4), qs["teacher_score"], "the teacher-forced validation score")
+    # every other number of the paragraph is in reports/quickstart.md
+    para = text[m.start() : text.index("Free-run RMSE on the paper's four")]
+    _every_number_is_reported(para, ("quickstart.md",), {"4", "0.5"}, "README results paragraph")  # maneuvers, a motion
+    m = _find(rf"the error stays below ({NUM}) % of the training\s+envelope \(worst ({NUM}) %", text, "")
+    assert qs["generalisation_worst"] < _value(m.group(1)) / 100
+    _check(m.group(2), 100 * qs["generalisation_worst"], "the worst generalisation NRMSE, %")
+
+
+def test_lag_order_paragraph_follows_reports_paper():
+    paper = _report("paper.md")
+    text = _readme()
+    m = _find(
+        rf"On the\s+quickstart it picks n = (\d+), with initial-fit scores of ({NUM}), ({NUM}), ({NUM}) and ({NUM}) for\s+n = 1-4",
+        text,
+        "README lag order",
+    )
+    picked = _find(r"It picks \*\*n = (\d+)\*\*", paper, "paper.md §2")
+    assert m.group(1) == picked.group(1)
+    row = _table(paper, "| n | 1 | 2")[0]
+    for n, tok in zip("1234", m.groups()[1:]):
+        _check(tok, float(row[n]), f"initial-fit score n = {n}")
+    each = _find(rf"about ({NUM}) s each\)", text, "README lag order").group(1)
+    secs = _value(_find(rf"s for all \d+, ({NUM}) s each", paper, "paper.md §2").group(1))
+    assert 0.5 <= _value(each) / secs <= 2.0, (each, secs)  # a timing
+    rank = _find(r"ranks them ([\d <]+): (the same order|a different order)", paper, "paper.md §2")
+    full = _find(r"as ([\d <]+); the initial fit", paper, "paper.md §2").group(1)
+    m = _find(r"Fully trained, the ablation ranks ([^.]+)\.", text, "README lag order")
+    said = " ".join(m.group(1).split())
+    assert said.startswith(f"n = {full.strip()}"), (said, full)
+    if rank.group(2) == "a different order":
+        assert f"differently from the initial fit ({rank.group(1).strip()})" in said, said
+    else:
+        assert "the same way" in said, said
+    stall = _find(
+        r"In the stall range \(`configs/stall\.yaml`\) it picks \*\*n = (\d+)\*\*[^;]*; the initial-fit score ([a-z ]+)",
+        paper,
+        "",
+    )
+    m = _find(r"In the\s+stall range it picks [a-z, ]*?(\d+): there the score ([a-z ]+)\.", text, "README lag order")
+    assert m.group(1) == stall.group(1) and m.group(2).split()[0] == stall.group(2).split()[0]
+
+
+# -- the model hierarchy -------------------------------------------------------------------------
+
+
+def test_hierarchy_validation_numbers_follow_reports_hierarchy():
+    s = pd.read_csv(REPORTS / "hierarchy" / "mcalister_summary.csv").set_index(["model", "split"])
+    text = _readme()
+    m = _find(
+        rf"the cycle of CL ({NUM}) and Cm ({NUM}) on the (\d+) held-out validation frames \(targets [^;]+;\s+"
+        rf"({NUM}) / ({NUM}) with the published constants",
+        text,
+        "README validation",
+    )
+    bl, pub = s.loc[("beddoes-leishman", "validation")], s.loc[("beddoes-leishman (published)", "validation")]
+    _check(m.group(1), bl.median_rmse_CL, "B-L validation CL")
+    _check(m.group(2), bl.median_rmse_Cm, "B-L validation Cm")
+    assert int(m.group(3)) == bl.frames
+    _check(m.group(4), pub.median_rmse_CL, "B-L published validation CL")
+    _check(m.group(5), pub.median_rmse_Cm, "B-L published validation Cm")
+    m = _find(rf"The inviscid `indicial` level: ({NUM}) / ({NUM})", text, "README validation")
+    ind = s.loc[("indicial", "validation")]
+    _check(m.group(1), ind.median_rmse_CL, "indicial validation CL")
+    _check(m.group(2), ind.median_rmse_Cm, "indicial validation Cm")
+    # the module docstring of the B-L constants quotes the calibration medians
+    doc = (ROOT / "rbfnet" / "aero" / "beddoes.py").read_text()
+    m = _find(rf"published row ({NUM}) / ({NUM}), calibrated ({NUM}) / ({NUM})", doc, "beddoes.py")
+    cal, pub_cal = s.loc[("beddoes-leishman", "calibration")], s.loc[("beddoes-leishman (published)", "calibration")]
+    for tok, v in zip(
+        m.groups(), (pub_cal.median_rmse_CL, pub_cal.median_rmse_Cm, cal.median_rmse_CL, cal.median_rmse_Cm)
+    ):
+        _check(tok, v, "beddoes.py calibration medians")
+
+
+# -- the McAlister study -------------------------------------------------------------------------
+
+
+def test_mcalister_table_follows_reports_mcalister():
+    rep = _report("mcalister.md")
+    allrow = next(r for r in _table(rep, "| frames | CL B-L") if r["frames"].startswith("all"))
+    seeds = {r["seed"]: r for r in _table(rep, "| seed | median CL")}
+    rows = {r[""]: r for r in _table(_section(_readme(), "Real measurements"), "| | CL")}
+    bl = next(v for k, v in rows.items() if k.startswith("`beddoes-leishman`"))
+    _check(bl["CL"], float(allrow["CL B-L"]), "B-L CL")
+    _check(bl["Cm (c/4)"], float(allrow["Cm B-L"]), "B-L Cm")
+    _check(rows["ROM without fusion"]["CL"], float(allrow["CL ROM (no fusion)"]), "unfused CL")
+    _check(rows["ROM without fusion"]["Cm (c/4)"], float(allrow["Cm ROM (no fusion)"]), "unfused Cm")
+    _check(rows["fused ROM, seed 0"]["CL"], float(seeds["0"]["median CL"]), "fused CL")
+    _check(rows["fused ROM, seed 0"]["Cm (c/4)"], float(seeds["0"]["median Cm"]), "fused Cm")
+    for ch, col in (("CL", "median CL"), ("Cm (c/4)", "median Cm")):
+        s1, s2 = rows["fused ROM, seeds 1 / 2"][ch].split(" / ")
+        _check(s1, float(seeds["1"][col]), f"seed 1 {ch}")
+        _check(s2, float(seeds["2"][col]), f"seed 2 {ch}")
+    # what the B-L row runs with is what the report says it runs with
+    label = next(k for k in rows if k.startswith("`beddoes-leishman`"))
+    calibrated = "calibrated on the calibration frames" in rep
+    assert calibrated != ("published constants" in rep), "mcalister.md: which constants B-L ran with"
+    assert ("calibrated" in label) == calibrated, label
+    m = _find(rf"under-predicts the vortex lift\s+peak, by a median of ({NUM}) in CL", _readme(), "README McAlister")
+    _check(m.group(1), _value(_find(rf"by a median of ({NUM}):", rep, "mcalister.md").group(1)), "peak CL")
+
+
+# -- the OpenFOAM levels -------------------------------------------------------------------------
+
+
+def test_openfoam_fusion_table_follows_reports_openfoam():
+    rep = _report("openfoam.md")
+    rows = _table(rep, "| ROM | centres | test CN")
+    readme = _section(_readme(), "Real CFD")
+    mine = _table(readme, "| ROM | CN | Cm | CPU s")
+    assert len(mine) == len(rows) == 4
+    for r, m in zip(rows, mine):
+        _check(m["CN"], float(r["test CN"]), f"{m['ROM']} CN")
+        _check(m["Cm"], float(r["test Cm"]), f"{m['ROM']} Cm")
+        _check(m["CPU s of training runs"], float(r["CPU s, training data"]), f"{m['ROM']} CPU s")
+    para = readme[readme.index("On real CFD, fusion") :].split("\n\n")[0]
+    _every_number_is_reported(para, ("openfoam.md",), {"63"}, "README OpenFOAM fusion")  # 63: the paper's
+
+
+def test_openfoam_section_follows_reports_openfoam_and_the_dataset():
+    """Every number of the README's OpenFOAM text (before the fusion table) is in reports/openfoam.md
+    or data/openfoam/README.md, except those the tests below compute."""
+    readme = _section(_readme(), "Real CFD")
+    text = readme[: readme.index("| ROM | CN | Cm | CPU s")]
+    exact = _find(r"Against the exact Theodorsen function, unscaled.*?theory's\.", text, "README pitching").group(0)
+    harmonics = _find(r"On the two test harmonics.*?committed files\)\.", text, "README dataset").group(0)
+    chirp = _find(rf"a\s+pitch and a plunge chirp \(({NUM}) c/V", text, "README dataset")
+    text = text.replace(exact, "").replace(harmonics, "").replace(chirp.group(0), "")
+    dataset = [abs(_value(t)) for t in re.findall(NUM, (ROOT / "data" / "openfoam" / "README.md").read_text())]
+    _every_number_is_reported(text, ("openfoam.md",), {"56010"}, "README OpenFOAM text", dataset)  # 56010: a commit
+    from rbfnet.data.history import read_dataset
+
+    for h in read_dataset(ROOT / "data" / "openfoam" / "rans"):
+        if h.name == "chirp_pitch":
+            tc = float(h.meta["chord_m"]) / float(h.meta["velocity_mps"])
+            _check(chirp.group(1), (h.frame["t_s"].iloc[-1] - h.frame["t_s"].iloc[0]) / tc, "the chirps' length in c/V")
+
+
+def _exact_pitch_amplitude(k: float, amp_deg: float, mach: float) -> tuple[float, float]:
+    from rbfnet.aero.theodorsen import harmonic_response
+
+    cl, _ = harmonic_response(k, pitch_rad=math.radians(amp_deg))
+    return abs(cl) / math.sqrt(1 - mach**2), math.degrees(np.angle(cl))
+
+
+def test_openfoam_pitching_against_exact_theodorsen_is_what_the_readme_says():
+    """reports/openfoam.md §3's amplitudes (RANS on its 200 x 90 mesh, Euler on its 140 x 64 one, dt
+    0.04 c/V) against the closed form at k = 0.1, alpha = 5 deg, M = 0.3."""
+    rep = _report("openfoam.md")
+    rows = _table(rep, "| level | mesh | dt (c/V)")
+    own = {"rans": "default 200 x 90", "euler": "coarse 140 x 64"}
+    amp = {
+        r["level"]: float(r["CL amplitude"]) for r in rows if r["dt (c/V)"] == "0.04" and r["mesh"] == own[r["level"]]
+    }
+    exact, _ = _exact_pitch_amplitude(0.1, 5.0, 0.3)
+    m = _find(
+        rf"Against the exact Theodorsen function, unscaled \(slope 2π, × 1/β\), it is ({NUM}) % \(RANS\) and ({NUM}) % \(Euler\)",
+        _readme(),
+        "README pitching",
+    )
+    _check(m.group(1), 100 * (amp["rans"] / exact - 1), "RANS against exact Theodorsen")
+    _check(m.group(2), 100 * (amp["euler"] / exact - 1), "Euler against exact Theodorsen")
+
+
+def test_openfoam_dataset_against_theodorsen_is_what_the_readme_says():
+    """The committed test harmonics (data/openfoam) against the ``theodorsen`` level and the exact
+    function, computed as scripts/openfoam_study.py §4 does."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import openfoam_study
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    from rbfnet.data.history import read_dataset
+
+    got = {}
+    for fid in ("euler", "rans"):
+        for h in read_dataset(ROOT / "data" / "openfoam" / fid):
+            if h.name.startswith("test_"):
+                A, _, At, _, Ae, _ = openfoam_study.dataset_theodorsen(h)
+                got[(fid, "pitch" if "pitch" in h.name else "plunge")] = (100 * (A / At - 1), 100 * (A / Ae - 1))
+    text = _readme()
+    m = _find(
+        rf"Euler ({NUM}) % \(pitch\) and ({NUM}) %\s+\(plunge\), RANS ({NUM}) % and ({NUM}) %\. Against the exact Theodorsen "
+        rf"function: Euler ({NUM}) % and ({NUM}) %,\s+RANS ({NUM}) % and ({NUM}) %",
+        text,
+        "README dataset",
+    )
+    level = [
+        got[("euler", "pitch")][0],
+        got[("euler", "plunge")][0],
+        got[("rans", "pitch")][0],
+        got[("rans", "plunge")][0],
+    ]
+    exact = [
+        got[("euler", "pitch")][1],
+        got[("euler", "plunge")][1],
+        got[("rans", "pitch")][1],
+        got[("rans", "plunge")][1],
+    ]
+    for tok, v in zip(m.groups(), level + exact):
+        _check(tok, v, "a test harmonic against Theodorsen")
+    bound = _value(_find(rf"within ({NUM}) % of the `theodorsen` level's", text, "README dataset").group(1))
+    assert max(abs(v) for v in level) <= bound
+
+
+# -- the stall range, the paper's studies, the peers, the benchmarks -------------------------------
+
+
+def test_stall_paragraph_follows_its_reports():
+    text = _readme()
+    para = text[text.index("Beyond the paper, in the stall range") :].split("\n\n")[0]
+    # the stall numbers: free_vs_teacher_stall.txt and paper.md §5; the attached-flow remark: quickstart.md
+    _every_number_is_reported(
+        para, ("free_vs_teacher_stall.txt", "paper.md", "quickstart.md"), set(), "README stall paragraph"
+    )
+    flat = " ".join(para.split())
+    paper = _report("paper.md")
+    lo, hi = _find(rf"Errors are ({NUM})%-({NUM})% of the training envelope", paper, "paper.md §5").groups()
+    m = _find(rf"({NUM})-({NUM}) % of the envelope", flat, "README stall paragraph")
+    _check(m.group(1), _value(lo), "the stall ROM's smallest NRMSE, %")
+    _check(m.group(2), _value(hi), "the stall ROM's largest NRMSE, %")
+    top = _find(rf"peaks at {NUM} to ({NUM}) deg", paper, "paper.md §5").group(1)
+    _check(_find(rf"up to ({NUM})°", flat, "README stall paragraph").group(1), _value(top), "the stall maneuvers' peak")
+
+
+def test_the_quickstart_remark_of_the_stall_paragraph_follows_reports_quickstart():
+    qs = _report("quickstart.md")
+    m = _find(
+        rf"In attached flow \(the quickstart\) the free phase improves the validation score by only ({NUM}) %, and the "
+        rf"model it keeps is worse than teacher forcing alone on (\d+) of the (\d+) test motion-channels",
+        " ".join(_readme().split()),
+        "README stall paragraph",
+    )
+    r = _find(rf"lowers the validation score by ({NUM})%.*?better than teacher forcing alone on (\d+) of (\d+)", qs, "")
+    _check(m.group(1), _value(r.group(1)), "the free phase's gain in attached flow, %")
+    assert int(m.group(3)) == int(r.group(3)) and int(m.group(2)) == int(r.group(3)) - int(r.group(2))
+
+
+def test_paper_studies_paragraph_follows_reports_paper():
+    text = _section(_readme(), "The paper's studies")
+    para = text[text.index("It runs the paper's table") :].split("\n\n")[0]
+    _every_number_is_reported(para, ("paper.md",), {"1.5", "0.6", "0.3", "5"}, "README paper studies")
+
+
+def test_peers_table_follows_reports_peers():
+    rep = _report("peers.md")
+    ratios = {}
+    for m in re.finditer(rf"^- (.+?): ({NUM}x|diverged) / ({NUM}x|diverged); predicts", rep, re.M):
+        ratios[m.group(1)] = (m.group(2), m.group(3))
+    times = {r["model"]: (float(r["fit s"]), float(r["predict ms"])) for r in _table(rep, "| model | fit s")}
+    rows = _table(_section(_readme(), "The paper's studies"), "| model | CN / rbfnet")
+    keys = {
+        "scipy": "scipy RBFInterpolator",
+        "SysIdentPy polynomial NARX, degree 1": "SysIdentPy polynomial NARX (degree 1",
+        "SysIdentPy polynomial NARX, degree 2": "SysIdentPy polynomial NARX (degree 2",
+        "SysIdentPy neural": "SysIdentPy neural",
+        "LSTM": "LSTM",
+        "deepSI": "deepSI",
+        "rbfnet": "rbfnet",
+    }
+    for r in rows:
+        key = next(v for k, v in keys.items() if r["model"].startswith(k))
+        fit, pred = next(t for name, t in times.items() if name.startswith(key))
+        for col, v in (("fit", fit), ("predict (4 motions)", pred / 1e3)):
+            tok = r[col].split()[0]
+            secs = _value(tok) / (1e3 if r[col].endswith(" ms") else 1)
+            assert 0.5 <= secs / v <= 2.0, (r["model"], col, r[col], v)  # timings
+        if key == "rbfnet":
+            continue
+        rc, rm = next(v for name, v in ratios.items() if name.startswith(key))
+        for cell, ratio in ((r["CN / rbfnet"], rc), (r["Cm / rbfnet"], rm)):
+            if ratio == "diverged":
+                assert cell == "diverges", (r["model"], cell)
+            else:
+                _check(cell.rstrip("x"), _value(ratio.rstrip("x")), f"{r['model']} ratio")
+
+
+@pytest.mark.parametrize(
+    "command,report,pattern",
+    [
+        ("reproduce_paper.py", "paper.md", rf"Whole report: ({NUM}) s"),
+        ("mcalister_study.py", "mcalister.md", rf"--sweep` in ({NUM}) s"),
+        ("benchmarks/peers.py", "peers.md", rf"Written by `python benchmarks/peers.py` \(({NUM}) s"),
+    ],
+)
+def test_how_long_a_study_takes_is_what_its_committed_run_took(command, report, pattern):
+    """A timing: within a factor of two of the committed run's (the machine and its load vary)."""
+    took = _value(_find(pattern, _report(report), report).group(1))
+    text = " ".join(_readme().split())
+    m = _find(rf"{re.escape(command)}\S*[^.]*?(?:about|took) ({NUM}) minutes", text, f"README, {command}")
+    assert 0.5 <= 60 * _value(m.group(1)) / took <= 2.0, (command, m.group(1), took)
+
+
+def test_rollout_benchmark_figures_follow_reports_bench_rollout():
+    rep = _report("bench_rollout.txt")
+    rows = {}
+    for ln in rep.splitlines():
+        parts = ln.split()
+        if len(parts) >= 6 and parts[0].isdigit():  # batch, path, seconds, us/step, maneuvers/s, plain/this
+            rows[(int(parts[0]), " ".join(parts[1:-4]))] = [float(x) for x in parts[-4:]]
+    text = _readme()
+    m = _find(
+        rf"One maneuver takes ({NUM}) µs a step \(({NUM}) ms in all\),\s+({NUM}) times faster than a plain per-step torch "
+        rf"loop\. 1024 maneuvers take ({NUM}) s, ({NUM}) times faster",
+        text,
+        "README rollout",
+    )
+    one, many = rows[(1, "rbfnet")], rows[(1024, "rbfnet")]
+    _check(m.group(1), one[1], "us a step")
+    _check(m.group(2), 1e3 * one[0], "ms for one maneuver")
+    _check(m.group(3), one[3], "speed-up, one maneuver")
+    _check(m.group(4), many[0], "1024 maneuvers")
+    _check(m.group(5), many[3], "speed-up, 1024 maneuvers")
+
+
+@pytest.mark.parametrize(
+    "tok,value,ok",
+    [
+        ("4.6e-4", 4.64e-4, True),
+        ("4.6e-4", 4.66e-4, False),
+        ("0.0996", 0.09964, True),
+        ("880", 882, True),
+        ("27", 28, False),
+    ],
+)
+def test_agreement_is_to_the_digits_written(tok, value, ok):
+    assert agrees(tok, value) is ok

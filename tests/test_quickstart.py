@@ -36,9 +36,9 @@ README_ROWS = {
     "pitch 2.5 Hz": "pitch_2p5hz",
 }
 #: how far the measured RMSE may lie from the README's, either way. The kept model's test errors
-#: vary between machines (other floating-point paths, another kept model: validation 1.73e-4 here
-#: against the README's 1.78e-4): a run on a second machine measured 0.72-1.14 times the README's
-#: numbers; a regression that doubles an error fails.
+#: vary between machines (other floating-point paths can keep another epoch's model): against the
+#: table of another machine's run a run here measured 0.72-1.14 times its numbers; a regression
+#: that doubles an error fails.
 CLAIM_FACTOR = 1.5
 
 

@@ -121,14 +121,14 @@ def free_run_errors(rom, hists) -> pd.DataFrame:
 
 
 def bl_states(spec: str, cond: Condition, sim_dt: float, dt: float) -> dict[str, np.ndarray]:
-    """The B-L truth's CN and hidden states at the ROM step (decimated, as the data are)."""
+    """The B-L truth's CN, Cm and hidden states at the ROM step (decimated, as the data are)."""
     r = round(dt / sim_dt)
     if not math.isclose(dt / sim_dt, r, rel_tol=1e-9):
         raise SystemExit(f"the ROM step {dt:g} s is not a multiple of the simulation step {sim_dt:g} s")
     m = mv.parse(spec, cond).sample(sim_dt)
     loads = aero.get("beddoes-leishman").simulate([m], cond)
     out = {k: loads.states[k][0, ::r] for k in ("f2", "tau_v", "cn_v")}
-    out["CN"] = loads.CN[0, ::r]
+    out["CN"], out["Cm"] = loads.CN[0, ::r], loads.Cm[0, ::r]
     return out
 
 
@@ -185,9 +185,7 @@ def _info_rows(train_specs, held_specs, cond, sim_dt, dt, seed: int) -> pd.DataF
         m = mv.parse(spec, cond).sample(dt)
         T = min(len(m), len(st["CN"]))
         u = inp.compute("effective", m, cond)[:T]
-        loads = aero.get("beddoes-leishman").simulate([mv.parse(spec, cond).sample(sim_dt)], cond)
-        r = round(dt / sim_dt)
-        y = np.stack([loads.CN[0, ::r][:T], loads.Cm[0, ::r][:T]], -1)
+        y = np.stack([st["CN"][:T], st["Cm"][:T]], -1)
         hidden = np.stack([st["f2"][:T], np.minimum(st["tau_v"][:T], 15.0), st["cn_v"][:T]], -1)
         return u, y, hidden
 

@@ -24,7 +24,7 @@ from .aero.model import default_step
 from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing
 from .checkpoint import CheckpointError
 from .conditions import Condition
-from .config import ConfigError, yaml_message
+from .config import ConfigError
 from .data import history
 from .data.history import DataError
 from .data.motionfile import motion_history
@@ -32,6 +32,7 @@ from .data.openfoam import read_force_coeffs, write_tabulated6dof
 from .data.su2 import read_history
 from .evaluation import format_table, report
 from .maneuvers import ManeuverError
+from .output import Output, file_stem
 from .rom import PredictionDiverged
 from .training import train
 
@@ -97,13 +98,7 @@ def _unique(names: list[str], message: str) -> None:
 
 
 def _read_yaml(path: str):
-    p = Path(path)
-    if not p.is_file():
-        raise UsageError(f"{path}: no such file")
-    try:
-        return yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise UsageError(yaml_message(path, exc)) from None
+    return cfgmod.read_yaml(path, "maneuver file")
 
 
 def _add_condition_args(p: argparse.ArgumentParser) -> None:
@@ -152,6 +147,9 @@ def cmd_simulate(args) -> int:
     cond = _condition(args)
     named = _named_maneuvers(args, cond)
     dt = _step(args, cond)
+    out = Output(args.out, overwrite=args.overwrite)
+    for n, _ in named:  # refused before any simulation: a bad name or a file already there
+        out.check(f"{n}.csv", f"maneuver {n!r}")
     motions = [m.sample(dt, name=n) for n, m in named]
     # external solvers (CFD) run cases in folders: where, and how many side by side
     options = {"jobs": args.jobs, "cache_dir": args.cache} if aero.REGISTRY[args.model].external else {}
@@ -175,13 +173,15 @@ def cmd_simulate(args) -> int:
     if args.start == "impulsive":
         motions = [m.with_rest() for m in motions]  # the loads carry the rest sample at t = -dt
     hists = [history.from_simulation(m, results[i], cond, meta) for i, m in enumerate(motions)]
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
-    paths = history.write_many(out, hists)
+    with out:
+        for h in hists:
+            history.write(out.path(f"{h.name}.csv", f"maneuver {h.name!r}"), h)
+    paths = out.written
     if not args.quiet:
         steps = sum(len(m) for m in motions)
-        print(f"wrote {len(paths)} file(s) to {out} ({args.model}, M = {cond.mach:g}, dt = {dt:g} s, {steps} steps)")
+        print(
+            f"wrote {len(paths)} file(s) to {out.folder} ({args.model}, M = {cond.mach:g}, dt = {dt:g} s, {steps} steps)"
+        )
         for p in paths:
             print(f"  {p}")
     return 0
@@ -244,8 +244,17 @@ def cmd_convert(args) -> int:
             name=args.name,
             fidelity=args.fidelity,
         )
-    out = Path(args.out)
-    path = history.write(out / f"{h.name}.csv" if out.is_dir() or not out.suffix else out, h)
+    dest = Path(args.out)
+    if dest.is_dir() or not dest.suffix:
+        folder, filename, where = dest, f"{h.name}.csv", "--name" if args.name else f"{motion}: the run's name"
+    else:
+        folder, filename, where = dest.parent, dest.name, "--out"
+    out = Output(
+        folder, overwrite=args.overwrite, inputs=[args.su2 or args.openfoam, motion], forbid_input_folder=False
+    )
+    with out:
+        history.write(out.path(filename, where), h)
+    path = out.written[0]
     if not args.quiet:
         t = h.frame["t_s"].to_numpy()
         print(
@@ -259,16 +268,20 @@ def cmd_motion(args) -> int:
     cond = _condition(args)
     named = _named_maneuvers(args, cond)
     dt = _step(args, cond)
+    suffix = ".csv" if args.format == "csv" else ".dat"
+    out = Output(args.out, overwrite=args.overwrite)
+    for n, _ in named:
+        out.check(f"{n}{suffix}", f"maneuver {n!r}")
     motions = [(n, m.sample(dt, name=n)) for n, m in named]  # all sampled before anything is written
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
-    if args.format == "csv":
-        paths = history.write_many(out, [motion_history(m, cond, n) for n, m in motions])
-    else:
-        paths = [write_tabulated6dof(out / f"{n}.dat", m, cond) for n, m in motions]
+    with out:
+        for n, m in motions:
+            if args.format == "csv":
+                history.write(out.path(f"{n}{suffix}", f"maneuver {n!r}"), motion_history(m, cond, n))
+            else:
+                write_tabulated6dof(out.path(f"{n}{suffix}", f"maneuver {n!r}"), m, cond)
+    paths = out.written
     if not args.quiet:
-        print(f"wrote {len(paths)} motion file(s) ({args.format}, dt = {dt:g} s) to {out}")
+        print(f"wrote {len(paths)} motion file(s) ({args.format}, dt = {dt:g} s) to {out.folder}")
         for p in paths:
             print(f"  {p}")
     return 0
@@ -317,6 +330,8 @@ def cmd_train(args) -> int:
     if args.device:
         overrides.append(f"device={args.device}")
     cfg = cfgmod.load(path, overrides)
+    if not args.out:
+        file_stem(cfg["name"], f"{path}: name (the run folder runs/NAME without --out)")
     out = (
         Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
     )
@@ -364,6 +379,10 @@ def cmd_predict(args) -> int:
     if not items:
         raise UsageError("give at least one --motion FILE.csv or --maneuver SPEC")
     _unique([n for n, _ in items], "two motions are named {!r}")
+    out = Output(args.out, overwrite=args.overwrite, inputs=args.motion or [])
+    for name, it in items:
+        src = f"{it.path}: # name" if isinstance(it, history.History) and it.path else f"maneuver {name!r}"
+        out.check(f"{name}.csv", src)
     y0 = None
     if args.y0:
         try:
@@ -390,17 +409,18 @@ def cmd_predict(args) -> int:
         if isinstance(it, mv.Maneuver):
             meta["maneuver"] = it.spec
         hists.append(history.History(df, meta))
-    out = Path(args.out)
-    paths = history.write_many(out, hists)
+    with out:
+        for h in hists:
+            history.write(out.path(f"{h.name}.csv"), h)
     if not args.quiet:
-        print(f"wrote {len(paths)} prediction(s) to {out}")
+        print(f"wrote {len(out.written)} prediction(s) to {out.folder}")
     return 0
 
 
 def cmd_evaluate(args) -> int:
     rom = _load_rom(args.checkpoint, args.device)
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent / "eval"
-    table = report(rom, args.data, out, quiet=args.quiet)
+    table = report(rom, args.data, out, quiet=args.quiet, overwrite=args.overwrite)
     if not args.quiet:
         print(format_table(table))
         print(f"\nwrote {out / 'metrics.csv'} and plots to {out}")
@@ -410,6 +430,12 @@ def cmd_evaluate(args) -> int:
 def cmd_export(args) -> int:
     rom = _load_rom(args.checkpoint)
     out = Path(args.out)
+    written = (
+        [out] if args.format == "torchscript" else [out, out.with_name(out.name.removesuffix(".onnx") + ".start.onnx")]
+    )
+    for p in written:
+        if p.exists() and not args.overwrite:
+            raise UsageError(f"{p}: exists; nothing was written (--overwrite replaces it)")
     if args.format == "torchscript":
         paths = [export.to_torchscript(rom, out)]
     else:
@@ -478,6 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="CFD levels: case folders and results (default: $RBFNET_CACHE or ~/.cache/rbfnet)",
     )
+    s.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     s.add_argument("--quiet", action="store_true", help="print nothing on success")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.set_defaults(func=cmd_simulate)
@@ -520,6 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="steady (default): from steady flow at the initial state; rest: at rest until t = 0",
     )
     pr.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    pr.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     pr.add_argument("--quiet", action="store_true")
     pr.add_argument("--debug", action="store_true")
     pr.set_defaults(func=cmd_predict)
@@ -536,6 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
     ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
     ev.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    ev.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     ev.add_argument("--quiet", action="store_true")
     ev.add_argument("--debug", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
@@ -575,6 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--name", help="the history's name (default: the motion's)")
     cv.add_argument("--fidelity", help="fidelity header key (low / high for fusion; default su2 / openfoam)")
     cv.add_argument("--out", required=True, metavar="FILE.csv|DIR")
+    cv.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     cv.add_argument("--quiet", action="store_true")
     cv.add_argument("--debug", action="store_true")
     cv.set_defaults(func=cmd_convert)
@@ -594,6 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--dt-s", type=float, default=None, help="time step (s); default: as rbfnet simulate")
     mo.add_argument("--format", choices=("csv", "openfoam"), default="csv")
     mo.add_argument("--out", required=True, metavar="DIR")
+    mo.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     mo.add_argument("--quiet", action="store_true")
     mo.add_argument("--debug", action="store_true")
     mo.set_defaults(func=cmd_motion)
@@ -611,6 +642,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--checkpoint", required=True, metavar="CKPT")
     ex.add_argument("--format", choices=("torchscript", "onnx"), default="torchscript")
     ex.add_argument("--out", required=True, metavar="FILE")
+    ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     ex.add_argument("--quiet", action="store_true")
     ex.add_argument("--debug", action="store_true")
     ex.set_defaults(func=cmd_export)
@@ -633,6 +665,12 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "debug", False):
             traceback.print_exc()
         print(f"rbfnet {args.command}: error: {_message(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # a full disk, a read-only folder, a name too long: the OS's word, one line
+        if getattr(args, "debug", False):
+            traceback.print_exc()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rbfnet {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
 
 

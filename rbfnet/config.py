@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import math
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,11 @@ __all__ = [
     "SOURCE_KEYS",
     "PHASE_KEYS",
 ]
+
+
+#: upper bounds of the model size (a typo like n_centers=1e8 is refused before anything is allocated)
+MAX_CENTERS = 20_000
+MAX_LAGS = 256
 
 
 class ConfigError(ValueError):
@@ -233,6 +239,32 @@ def _check_phases(cfg: dict, where: str) -> None:
                 raise ConfigError(f"{label}: {key} must be a non-negative integer, got {ph[key]!r}")
         if not (isinstance(ph["lr"], (int, float)) and ph["lr"] > 0):
             raise ConfigError(f"{label}: lr must be positive, got {ph['lr']!r}")
+        if ph["kind"] == "free":
+            hs = ph["horizons"]
+            if not isinstance(hs, list) or not hs or not all(isinstance(h, int) and h >= 0 for h in hs):
+                raise ConfigError(
+                    f"{label}: horizons must be a list of non-negative integers (0 = whole maneuvers), got {hs!r}"
+                )
+            for key in ("windows", "steps_per_epoch"):
+                if not isinstance(ph[key], int) or ph[key] < (0 if key == "windows" else 1):
+                    raise ConfigError(
+                        f"{label}: {key} must be a {'non-negative' if key == 'windows' else 'positive'} integer, got {ph[key]!r}"
+                    )
+            if ph["optimizer"] not in ("lbfgs", "adam"):
+                raise ConfigError(f"{label}: optimizer must be 'lbfgs' or 'adam', got {ph['optimizer']!r}")
+            if not (isinstance(ph["clip"], (int, float)) and ph["clip"] > 0):
+                raise ConfigError(f"{label}: clip must be positive, got {ph['clip']!r}")
+        elif not isinstance(ph["batch_size"], int) or ph["batch_size"] < 1:
+            raise ConfigError(f"{label}: batch_size must be a positive integer, got {ph['batch_size']!r}")
+    tc = cfg["training"]
+    for key, low in (("patience", 1), ("validate_every", 1), ("start_steps", 0)):
+        if not isinstance(tc[key], int) or isinstance(tc[key], bool) or tc[key] < low:
+            raise ConfigError(f"{where}: training.{key} must be an integer >= {low}, got {tc[key]!r}")
+    for key in ("divergence_bound", "width_scale"):
+        if not (isinstance(tc[key], (int, float)) and math.isfinite(tc[key]) and tc[key] > 0):
+            raise ConfigError(f"{where}: training.{key} must be positive, got {tc[key]!r}")
+    if not (isinstance(tc["start_weight"], (int, float)) and tc["start_weight"] >= 0):
+        raise ConfigError(f"{where}: training.start_weight must be >= 0, got {tc['start_weight']!r}")
 
 
 def _check_model(cfg: dict, where: str) -> None:
@@ -244,6 +276,12 @@ def _check_model(cfg: dict, where: str) -> None:
         raise ConfigError(f"{where}: model.n_lags must be a positive integer or auto, got {m['n_lags']!r}")
     if not isinstance(m["n_centers"], int) or m["n_centers"] < 1:
         raise ConfigError(f"{where}: model.n_centers must be a positive integer, got {m['n_centers']!r}")
+    # bounds that catch a typo before it allocates (1e8 centres are 10^8 x samples distances)
+    if m["n_centers"] > MAX_CENTERS:
+        raise ConfigError(f"{where}: model.n_centers = {m['n_centers']} is above the {MAX_CENTERS:,} rbfnet supports")
+    lags = [m["n_lags"]] if m["n_lags"] != "auto" else cands
+    if max(lags) > MAX_LAGS:
+        raise ConfigError(f"{where}: model.n_lags = {max(lags)} is above the {MAX_LAGS} rbfnet supports")
     n_min = min(cands) if m["n_lags"] == "auto" else m["n_lags"]
     if m["width"] not in ("center", "dim"):
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
@@ -289,7 +327,7 @@ def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
             raise ConfigError(f"override {item!r}: expected key.sub=value")
         key, raw = item.split("=", 1)
         try:
-            value = yaml.safe_load(raw)
+            value = parse_yaml(raw)
         except yaml.YAMLError:
             raise ConfigError(f"override {item!r}: value is not valid YAML") from None
         parts = key.strip().split(".")
@@ -343,6 +381,66 @@ def _anchor(user: dict, base: Path) -> dict:
     return out
 
 
+#: a YAML file (a config, a maneuver list) larger than this is refused before it is read
+MAX_YAML_BYTES = 4 << 20
+#: values one YAML file may expand to, aliases followed: a config has hundreds; an alias bomb
+#: (nine levels of ten aliases each) has 10^9 in a few lines, and a traversal of it or an error
+#: message that prints it would take the memory of the machine
+MAX_YAML_NODES = 1_000_000
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a document expanding to more than :data:`MAX_YAML_NODES` values."""
+
+    def compose_node(self, parent, index):
+        node = super().compose_node(parent, index)
+        sizes = self.__dict__.setdefault("_sizes", {})  # id(node) -> values under it, aliases expanded
+        if id(node) not in sizes:
+            if isinstance(node, yaml.SequenceNode):
+                n = 1 + sum(sizes.get(id(c), 1) for c in node.value)
+            elif isinstance(node, yaml.MappingNode):
+                n = 1 + sum(sizes.get(id(k), 1) + sizes.get(id(v), 1) for k, v in node.value)
+            else:
+                n = 1
+            sizes[id(node)] = n
+            if n > MAX_YAML_NODES:
+                raise yaml.composer.ComposerError(
+                    None,
+                    None,
+                    f"expands to more than {MAX_YAML_NODES:,} values through its aliases (*name); refused as an alias bomb",
+                    node.start_mark,
+                )
+        return node
+
+
+def parse_yaml(text: str):
+    """``yaml.safe_load`` of at most :data:`MAX_YAML_NODES` values, aliases expanded."""
+    return yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 (a SafeLoader subclass)
+
+
+def read_yaml(path: str | Path, what: str = "YAML file"):
+    """The parsed YAML of a regular file of at most :data:`MAX_YAML_BYTES`; ConfigError otherwise,
+    naming the file (and the line of a syntax error)."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: no such {what}")
+    if not p.is_file():
+        raise ConfigError(f"{p}: not a regular file (a folder, a pipe or a device); expected a {what}")
+    size = p.stat().st_size
+    if size > MAX_YAML_BYTES:
+        raise ConfigError(f"{p}: {size:,} bytes, larger than the {MAX_YAML_BYTES:,} a {what} may have")
+    try:
+        text = p.read_text()
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a text file (could not decode as UTF-8)") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror}") from None
+    try:
+        return parse_yaml(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(yaml_message(p, exc)) from None
+
+
 def yaml_problem(exc: Exception) -> tuple[int | None, str]:
     """(1-based line or None, one-line problem) of a ``yaml.YAMLError``."""
     mark = getattr(exc, "problem_mark", None)
@@ -367,12 +465,7 @@ def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
     if path is not None:
         p = Path(path)
         where = str(p)
-        if not p.is_file():
-            raise ConfigError(f"{p}: no such config file")
-        try:
-            user = yaml.safe_load(p.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ConfigError(yaml_message(p, exc)) from None
+        user = read_yaml(p, "config file") or {}
         if not isinstance(user, dict):
             raise ConfigError(f"{p}: the top level must be a mapping")
         user = _anchor(user, p.resolve().parent)

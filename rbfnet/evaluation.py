@@ -31,6 +31,7 @@ from .conditions import Condition
 from .data.history import atomic_write_text, read_dataset
 from .data.source import load_sources, resample_to
 from .metrics import CHANNELS, _as_1d, _pair, envelope, loop_area, loop_area_error, rmse
+from .output import Output, file_stem
 from .sequences import prepare
 
 __all__ = [
@@ -272,10 +273,15 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
     return table(rows), curves
 
 
-def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
+def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = False) -> pd.DataFrame:
     """Evaluate a ROM on a folder of histories (or its config's test set) and write
-    ``metrics.csv``, ``metrics.md`` and one time-history and one loop PNG per maneuver into ``out``."""
-    out = Path(out)  # created only once the data are read and evaluated: bad input writes nothing
+    ``metrics.csv``, ``metrics.md`` and one time-history and one loop PNG per maneuver into ``out``.
+
+    All files are written at the end, at once (:class:`rbfnet.output.Output`): bad input writes
+    nothing, an existing file is kept unless ``overwrite``, and ``out`` may not be the data folder
+    (a later evaluation would read the outputs as data)."""
+    inputs = sorted(Path(data).glob("*")) if data and Path(data).is_dir() else ([Path(data)] if data else [])
+    dest = Output(out, overwrite=overwrite, inputs=inputs)
     if data:
         hists = [resample_to(h, rom.dt_s) for h in read_dataset(data)]
     else:
@@ -285,15 +291,26 @@ def report(rom, data: str | None, out, quiet: bool = False) -> pd.DataFrame:
         hists = load_sources(
             cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test"
         )
+    names = ["metrics.csv", "metrics.md"]
+    for h in hists:
+        where = f"{h.path}: # name" if h.path else f"history {h.name!r}"
+        file_stem(h.name, where)  # the name itself, before the plot names made from it
+        names += [(f"{h.name}_time.png", where), (f"{h.name}_loops.png", where)]
+    for item in names:
+        dest.check(*(item if isinstance(item, tuple) else (item,)))
     df, curves = evaluate(rom, hists)
-    atomic_write_text(out / "metrics.csv", df.to_csv(index=False))
-    atomic_write_text(out / "metrics.md", to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
     import matplotlib
 
     matplotlib.use("Agg")
-    for name, t, truth, pred, th in curves:
-        plots.save(
-            plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_time.png"
-        )
-        plots.save(plots.loops(th, truth, {"ROM": pred}, channels=rom.outputs, title=name), out / f"{name}_loops.png")
+    with dest:
+        atomic_write_text(dest.path("metrics.csv"), df.to_csv(index=False))
+        atomic_write_text(dest.path("metrics.md"), to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
+        for name, t, truth, pred, th in curves:
+            plots.save(
+                plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name),
+                dest.path(f"{name}_time.png"),
+            )
+            plots.save(
+                plots.loops(th, truth, {"ROM": pred}, channels=rom.outputs, title=name), dest.path(f"{name}_loops.png")
+            )
     return df

@@ -47,6 +47,12 @@ _DEG = math.pi / 180.0
 _REQUIRED = object()
 
 
+#: the most samples one sampled motion (and so one history) may have: 5e6 float64 samples of the
+#: nine motion channels are 360 MB; beyond that a typo (duration_s=1e9, cycles=1e12, a tiny dt) is
+#: far likelier than a wish, and would otherwise exhaust memory minutes later
+MAX_SAMPLES = 5_000_000
+
+
 class ManeuverError(ValueError):
     """A maneuver spec that cannot be built; the message names the spec and the key."""
 
@@ -303,10 +309,17 @@ class Maneuver:
         return value
 
     def sample(self, dt_s: float, name: str | None = None) -> Motion:
-        """Sample on t = 0, dt, ..., N dt with N = round(duration / dt)."""
+        """Sample on t = 0, dt, ..., N dt with N = round(duration / dt); refused (before any
+        allocation) beyond :data:`MAX_SAMPLES` samples."""
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ManeuverError(f"time step must be positive, got {dt_s}")
-        n = int(round(self.duration_s / dt_s)) + 1
+        steps = self.duration_s / dt_s
+        if not steps < MAX_SAMPLES:
+            raise ManeuverError(
+                f"maneuver {self.spec!r}: {self.duration_s:g} s at dt = {dt_s:g} s is {steps:.3g} samples, more than "
+                f"the {MAX_SAMPLES:,} one history may hold (a shorter duration or a larger step)"
+            )
+        n = int(round(steps)) + 1
         if n < 3:
             raise ManeuverError(
                 f"maneuver {self.spec!r}: duration {self.duration_s} s with dt {dt_s} s gives {n} samples; need >= 3"
@@ -513,16 +526,30 @@ class SchroederPitch(Maneuver):
         self.period = self._positive("period_s", float(p["period_s"]))
         self.duration_s = self._positive("duration_s", float(p["duration_s"]))
 
+    def sample(self, dt_s: float, name: str | None = None) -> Motion:
+        # the top harmonic N / T must lie below the Nyquist frequency 1 / (2 dt), or the sampled
+        # sweep is aliased into lower frequencies than the spec says
+        if math.isfinite(dt_s) and dt_s > 0 and self.n / self.period >= 0.5 / dt_s:
+            raise ManeuverError(
+                f"maneuver {self.spec!r}: the top harmonic, n_freq / period_s = {self.n / self.period:g} Hz, is at or "
+                f"above the Nyquist frequency {0.5 / dt_s:g} Hz of dt = {dt_s:g} s"
+            )
+        return super().sample(dt_s, name)
+
     def evaluate(self, t):
         t = np.asarray(t, dtype=float)
-        j = np.arange(1, self.n + 1, dtype=float)[:, None]  # (N, 1)
-        w = 2 * math.pi * j / self.period  # (N, 1) rad/s
-        ph = w * t[None, :] - math.pi * j * j / self.n  # (N, time)
         g = self.amp * math.sqrt(1.0 / (2 * self.n))
         z = _zeros(t)
-        th = self.alpha0 + g * np.cos(ph).sum(0)
-        thd = -g * (w * np.sin(ph)).sum(0)
-        thdd = -g * (w * w * np.cos(ph)).sum(0)
+        th, thd, thdd = z + self.alpha0, z.copy(), z.copy()
+        # harmonics summed in blocks: an (N, time) array at once would take N x time x 8 bytes
+        block = max(1, 2_000_000 // max(len(t), 1))
+        for j0 in range(1, self.n + 1, block):
+            j = np.arange(j0, min(j0 + block, self.n + 1), dtype=float)[:, None]  # (J, 1)
+            w = 2 * math.pi * j / self.period  # (J, 1) rad/s
+            ph = w * t[None, :] - math.pi * j * j / self.n  # (J, time)
+            th += g * np.cos(ph).sum(0)
+            thd -= g * (w * np.sin(ph)).sum(0)
+            thdd -= g * (w * w * np.cos(ph)).sum(0)
         return th, thd, thdd, z, z.copy(), z.copy()
 
 

@@ -34,7 +34,7 @@ import pandas as pd
 
 from ..atomic import write_text
 from ..conditions import SPEED_OF_SOUND_MPS, Condition
-from ..maneuvers import Motion
+from ..maneuvers import MAX_SAMPLES, Motion
 
 __all__ = [
     "DataError",
@@ -165,7 +165,15 @@ class History:
         rest = len(t) > 1 and t[0] < 0 <= t[1]
         body = self.frame.iloc[1:] if rest else self.frame
         tb = body["t_s"].to_numpy()
-        n = int(math.floor((tb[-1] - tb[0]) / dt_s + 1e-9)) + 1
+        steps = (tb[-1] - tb[0]) / dt_s
+        if not steps < MAX_SAMPLES:
+            raise DataError(
+                self.path or self.name,
+                f"{tb[-1] - tb[0]:g} s resampled to dt = {dt_s:g} s is {steps:.3g} samples, more than the "
+                f"{MAX_SAMPLES:,} one history may hold",
+                "t_s",
+            )
+        n = int(math.floor(steps + 1e-9)) + 1
         if n < 3:
             raise DataError(self.path or self.name, f"resampling to dt = {dt_s} s leaves {n} samples", "t_s")
         tn = tb[0] + dt_s * np.arange(n)
@@ -208,10 +216,21 @@ def _parse_header(path: str, lines: list[str]) -> tuple[dict, int]:
     return meta, len(lines)
 
 
+#: a data file larger than this is refused before it is read (5e6 samples, the most a history may
+#: hold, take about 0.6 GB as CSV text; reading a file of several GB would take minutes and the memory)
+MAX_FILE_BYTES = 1 << 30
+
+
 def read_text(path: str | os.PathLike, expected: str) -> str:
-    """The text of a file, or a DataError that says why not (missing, a folder, not UTF-8)."""
+    """The text of a file, or a DataError that says why not (missing, a folder, a pipe or a device,
+    larger than :data:`MAX_FILE_BYTES`, not UTF-8)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir() and not p.is_file():
+        raise DataError(path, f"not a regular file (a pipe or a device), expected {expected}")
+    if p.is_file() and p.stat().st_size > MAX_FILE_BYTES:
+        raise DataError(path, f"{p.stat().st_size:,} bytes, larger than the {MAX_FILE_BYTES:,} a data file may have")
     try:
-        return Path(path).read_text()
+        return p.read_text()
     except FileNotFoundError:
         raise DataError(path, "no such file") from None
     except IsADirectoryError:

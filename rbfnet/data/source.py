@@ -16,14 +16,13 @@ import math
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from .. import aero
 from .. import maneuvers as mv
 from .._version import __version__
 from ..aero.model import default_step
 from ..conditions import Condition
-from ..config import yaml_problem
+from ..config import read_yaml
 from . import mcalister
 from .history import DataError, History, from_simulation, read, read_dataset, write
 
@@ -57,12 +56,8 @@ def _maneuver_items(src: dict, where: str):
     if isinstance(items, str):
         p = Path(items)
         if not p.is_file():
-            raise DataError(p, f"{where}: no such maneuver file")
-        try:
-            items = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as exc:
-            line, problem = yaml_problem(exc)
-            raise DataError(p, problem, line=line) from None
+            raise DataError(p, f"{where}: no such maneuver file" if not p.exists() else f"{where}: not a regular file")
+        items = read_yaml(p, "maneuver file")
         if isinstance(items, dict) and "maneuvers" in items:
             items = items["maneuvers"]
         where = str(p)

@@ -1,0 +1,272 @@
+"""Hostile and careless input (issue 22): nothing written where it should not be, nothing replaced,
+no unbounded work, one line and exit code 2.
+
+Table-driven: each case builds its inputs in a fresh folder, runs one CLI command, and checks the
+exit code, that the one line on stderr names the culprit, that no file outside the case's allowed
+set appeared and that no existing file changed, within a time bound. Every case failed on the
+code before issue 22 (a name that became a path, a silent overwrite, an allocation of gigabytes,
+a traceback).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rbfnet import cli, training
+
+GOOD_SPEC = "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2"
+
+
+def _tiny_cfg(tmp: Path, name: str = "tiny") -> dict:
+    src = [{"model": "indicial", "maneuvers": ["chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=1,f1_hz=6,duration_s=0.6"]}]
+    val = [{"model": "indicial", "maneuvers": ["harmonic-pitch:amp_deg=3,freq_hz=3,duration_s=0.3"]}]
+    return {
+        "name": name,
+        "data": {"dt_s": 2e-3, "cache_dir": str(tmp / "cache"), "train": src, "validation": val},
+        "model": {"n_lags": 3, "n_centers": 4},
+        "training": {"phases": [{"kind": "teacher", "epochs": 2}]},
+        "tracking": {"tensorboard": False},
+    }
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("rom")
+    training.train(training.cfgmod.resolve(_tiny_cfg(tmp)), tmp / "run", quiet=True)
+    return tmp / "run" / "best.pt"
+
+
+NAME = "01_harmonic-pitch"  # what the CLI calls an unnamed --maneuver of that kind
+
+
+def _simulated(folder: Path, spec: str = GOOD_SPEC) -> Path:
+    """A loads file written by the CLI itself (indicial level), returned."""
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(folder), "--quiet"]
+    assert cli.main(argv) == 0
+    return folder / f"{NAME}.csv"
+
+
+def _renamed(src: Path, dest: Path, name: str) -> Path:
+    """``src`` with its ``# name =`` header line set to ``name``."""
+    lines = src.read_text().splitlines()
+    lines = [f"# name = {name}" if ln.startswith("# name") else ln for ln in lines]
+    if not any(ln.startswith("# name") for ln in lines):
+        lines.insert(0, f"# name = {name}")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text("\n".join(lines) + "\n")
+    return dest
+
+
+def _snapshot(root: Path) -> dict[Path, bytes]:
+    return {p: p.read_bytes() for p in root.rglob("*") if p.is_file() and "cache" not in p.parts}
+
+
+# -- the cases: (id, setup(tmp, ckpt) -> (argv, allowed new paths), expected message fragments) --------
+
+
+def names_in_data_file(tmp, ckpt):
+    f = _renamed(_simulated(tmp / "sim"), tmp / "in" / "motion.csv", "../../escaped")
+    return ["predict", "--checkpoint", str(ckpt), "--motion", str(f), "--out", str(tmp / "out")], []
+
+
+def absolute_name_in_data_file(tmp, ckpt):
+    f = _renamed(_simulated(tmp / "sim"), tmp / "in" / "motion.csv", str(tmp / "abs"))
+    return ["predict", "--checkpoint", str(ckpt), "--motion", str(f), "--out", str(tmp / "out")], []
+
+
+def evaluate_plot_names(tmp, ckpt):
+    _renamed(_simulated(tmp / "sim"), tmp / "data" / "a.csv", "../x")
+    (tmp / "sim" / f"{NAME}.csv").unlink()
+    return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
+
+
+def convert_name(tmp, ckpt):
+    hist = tmp / "history.csv"
+    hist.write_text('"Time_Iter","Cur_Time","CL","CD","CMz"\n' + "".join(f"{i},{i * 1e-3:.4f},0.1,0.01,0.0\n" for i in range(50)))  # fmt: skip
+    spec = "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.049"
+    argv = ["convert", "--su2", str(hist), "--maneuver", spec, "--mach", "0.3", "--name", "../../escaped"]
+    return [*argv, "--out", str(tmp / "out")], []
+
+
+def config_name_without_out(tmp, ckpt):
+    cfg = tmp / "bad.yaml"
+    cfg.write_text(yaml.safe_dump(_tiny_cfg(tmp, name="../../escaped")))
+    os.chdir(tmp)
+    return ["train", "--config", str(cfg), "--quiet"], []
+
+
+def predict_into_the_input_folder(tmp, ckpt):
+    f = _renamed(_simulated(tmp / "sim"), tmp / "in" / "motion.csv", "other")
+    return ["predict", "--checkpoint", str(ckpt), "--motion", str(f), "--out", str(tmp / "in")], []
+
+
+def evaluate_into_the_data_folder(tmp, ckpt):
+    _simulated(tmp / "data")
+    return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "data")], []
+
+
+def simulate_over_a_dataset(tmp, ckpt):
+    _simulated(tmp / "data")
+    spec = GOOD_SPEC.replace("amp_deg=2", "amp_deg=3")
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec]
+    return [*argv, "--out", str(tmp / "data"), "--quiet"], []
+
+
+def motion_over_a_file(tmp, ckpt):
+    argv = ["motion", "--maneuver", GOOD_SPEC, "--mach", "0.3", "--out", str(tmp / "motions"), "--quiet"]
+    assert cli.main(argv) == 0
+    return [*argv[:2], GOOD_SPEC.replace("amp_deg=2", "amp_deg=4"), *argv[3:]], []
+
+
+def export_over_a_file(tmp, ckpt):
+    (tmp / "rom.ts").write_text("precious")
+    return ["export", "--checkpoint", str(ckpt), "--out", str(tmp / "rom.ts")], []
+
+
+def huge_duration(tmp, ckpt):
+    spec = "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=1e9"
+    return ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(tmp / "out")], []
+
+
+def huge_cycles(tmp, ckpt):
+    spec = "harmonic-pitch:amp_deg=2,freq_hz=2,cycles=1e12"
+    return ["predict", "--checkpoint", str(ckpt), "--maneuver", spec, "--out", str(tmp / "out")], []
+
+
+def tiny_step(tmp, ckpt):
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", GOOD_SPEC, "--dt-s", "1e-12"]
+    return [*argv, "--out", str(tmp / "out")], []
+
+
+def schroeder_harmonics(tmp, ckpt):
+    spec = "schroeder-pitch:amp_deg=2,n_freq=1000000000,period_s=1,duration_s=1"
+    return ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(tmp / "out")], []
+
+
+def three_rows_spanning_a_megasecond(tmp, ckpt):
+    f = tmp / "data" / "long.csv"
+    f.parent.mkdir()
+    f.write_text("# mach = 0.3\n# chord_m = 1\nt_s,theta_deg,h_m,CN,Cm\n0,0,0,0,0\n5e5,1,0,0.1,0\n1e6,0,0,0,0\n")
+    return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
+
+
+def centres_by_the_hundred_million(tmp, ckpt):
+    cfg = tmp / "big.yaml"
+    c = _tiny_cfg(tmp)
+    c["model"]["n_centers"] = 100_000_000
+    cfg.write_text(yaml.safe_dump(c))
+    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+
+
+def yaml_alias_bomb(tmp, ckpt):
+    lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 9)]
+    (tmp / "bomb.yaml").write_text("\n".join(lines) + "\nname: *a8\n")
+    return ["train", "--config", str(tmp / "bomb.yaml"), "--out", str(tmp / "out"), "--quiet"], []
+
+
+def a_fifo_as_motion(tmp, ckpt):
+    os.mkfifo(tmp / "pipe.csv")
+    return ["predict", "--checkpoint", str(ckpt), "--motion", str(tmp / "pipe.csv"), "--out", str(tmp / "out")], []
+
+
+def zero_validate_every(tmp, ckpt):
+    cfg = tmp / "c.yaml"
+    c = _tiny_cfg(tmp)
+    c["training"]["validate_every"] = 0
+    cfg.write_text(yaml.safe_dump(c))
+    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+
+
+def negative_horizon(tmp, ckpt):
+    cfg = tmp / "c.yaml"
+    c = _tiny_cfg(tmp)
+    c["training"]["phases"].append({"kind": "free", "epochs": 1, "horizons": [-5]})
+    cfg.write_text(yaml.safe_dump(c))
+    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+
+
+CASES = [
+    (names_in_data_file, ["motion.csv: # name", "'../../escaped'", "cannot be a file name"]),
+    (absolute_name_in_data_file, ["motion.csv: # name", "cannot be a file name"]),
+    (evaluate_plot_names, ["a.csv: # name", "'../x'", "cannot be a file name"]),
+    (convert_name, ["--name", "'../../escaped'", "cannot be a file name"]),
+    (config_name_without_out, ["bad.yaml: name", "'../../escaped'"]),
+    (predict_into_the_input_folder, ["--out", "is the folder of the input motion.csv"]),
+    (evaluate_into_the_data_folder, ["--out", f"is the folder of the input {NAME}.csv"]),
+    (simulate_over_a_dataset, [f"{NAME}.csv: exists", "--overwrite"]),
+    (motion_over_a_file, [f"{NAME}.csv: exists", "--overwrite"]),
+    (export_over_a_file, ["rom.ts: exists", "--overwrite"]),
+    (huge_duration, ["duration_s=1e9", "more than the 5,000,000"]),
+    (huge_cycles, ["cycles=1e12", "more than the 5,000,000"]),
+    (tiny_step, ["dt = 1e-12 s", "more than the 5,000,000"]),
+    (schroeder_harmonics, ["n_freq", "Nyquist"]),
+    (three_rows_spanning_a_megasecond, ["long.csv", "column 't_s'", "more than the 5,000,000"]),
+    (centres_by_the_hundred_million, ["big.yaml", "model.n_centers = 100000000"]),
+    (yaml_alias_bomb, ["bomb.yaml", "line 6", "alias bomb"]),
+    (a_fifo_as_motion, ["pipe.csv", "not a regular file"]),
+    (zero_validate_every, ["c.yaml", "training.validate_every must be an integer >= 1"]),
+    (negative_horizon, ["c.yaml", "horizons must be a list of non-negative integers"]),
+]
+
+
+@pytest.mark.parametrize("setup,expect", CASES, ids=[c[0].__name__ for c in CASES])
+def test_each_case_is_refused_in_one_line_and_changes_nothing(setup, expect, ckpt, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    case = tmp_path / "case"
+    case.mkdir()
+    argv, allowed = setup(case, ckpt)
+    capsys.readouterr()
+    before = _snapshot(tmp_path)
+    t0 = time.perf_counter()
+    rc = cli.main(argv)
+    took = time.perf_counter() - t0
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert rc == 2, f"exit {rc}: {err!r}"
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for word in expect:
+        assert word in lines[0], f"{word!r} not in {lines[0]!r}"
+    after = _snapshot(tmp_path)
+    assert {p for p in after if p not in before} <= set(allowed), sorted(set(after) - set(before))
+    assert all(after.get(p) == b for p, b in before.items()), "an existing file changed or went away"
+    assert not list(tmp_path.parent.glob("escaped*")) and not (tmp_path / "abs.csv").exists()
+    assert took < 30.0, f"took {took:.1f} s"
+
+
+def test_overwrite_replaces_and_a_failure_part_way_writes_nothing(tmp_path, monkeypatch, capsys):
+    data = tmp_path / "data"
+    first = _simulated(data).read_bytes()
+    spec = GOOD_SPEC.replace("amp_deg=2", "amp_deg=3")
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(data), "--quiet"]
+    assert cli.main([*argv, "--overwrite"]) == 0
+    assert (data / f"{NAME}.csv").read_bytes() != first
+    # the second of two files fails while it is written (a full disk): neither lands, no staging
+    # folder stays, and the error is one line with exit code 2
+    from rbfnet.data import history
+
+    real, calls = history.write, []
+
+    def failing(path, hist, *a, **k):
+        calls.append(path)
+        if len(calls) % 2 == 0:
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, hist, *a, **k)
+
+    monkeypatch.setattr(history, "write", failing)
+    two = ["--maneuver", GOOD_SPEC, "--maneuver", spec]
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "note.txt").write_text("mine")
+    capsys.readouterr()
+    for out in (tmp_path / "fresh", kept):
+        assert cli.main(["simulate", "--model", "indicial", "--mach", "0.3", *two, "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "No space left on device" in err[0], err
+    assert not (tmp_path / "fresh").exists()
+    assert sorted(p.name for p in kept.iterdir()) == ["note.txt"]

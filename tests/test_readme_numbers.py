@@ -529,3 +529,49 @@ def test_rollout_benchmark_figures_follow_reports_bench_rollout():
 )
 def test_agreement_is_to_the_digits_written(tok, value, ok):
     assert agrees(tok, value) is ok
+
+
+def _within_two(readme_tok: str, measured: float, what: str) -> None:
+    """A timing: the README's figure within a factor of two of the committed report's."""
+    assert 0.5 <= _value(readme_tok) / measured <= 2.0, (
+        f"README says {readme_tok} for {what}; the report {measured:.3g}"
+    )
+
+
+def test_simulation_speed_follows_reports_bench_simulate():
+    rep = _report("bench_simulate.txt")
+    took = _value(_find(rf"(?m)^\s*beddoes-leishman\s+({NUM})\s", rep, "bench_simulate.txt").group(1))
+    m = _find(r"take (" + NUM + r") s with `beddoes-leishman`", " ".join(_readme().split()), "README simulate")
+    _within_two(m.group(1), took, "six maneuvers with beddoes-leishman (s)")
+
+
+def test_step_call_latency_follows_reports_bench_rollout():
+    rep = _report("bench_rollout.txt")
+    stepper = _value(_find(rf"one step call, rom\.stepper\(\): ({NUM}) us", rep, "bench_rollout.txt").group(1))
+    module = _value(_find(rf"one step call, TorchScript module: ({NUM}) us", rep, "bench_rollout.txt").group(1))
+    text = " ".join(_readme().split())
+    m = _find(rf"`rom\.stepper\(\)` \(NumPy, about ({NUM}) µs a call", text, "README stepper")
+    _within_two(m.group(1), stepper, "rom.stepper() call (us)")
+    m = _find(rf"TorchScript module \(about ({NUM}) µs a call\)", text, "README TorchScript call")
+    _within_two(m.group(1), module, "TorchScript call (us)")
+
+
+def test_training_speed_follows_reports_bench_training():
+    rep = _report("bench_training.txt")
+    teacher = _value(_find(r"= ([\d,]+) samples/s", rep, "bench_training.txt").group(1).replace(",", ""))
+    free = _value(_find(r"= ([\d,]+) rollout steps/s", rep, "bench_training.txt").group(1).replace(",", ""))
+    text = " ".join(_readme().split())
+    m = _find(rf"teacher forcing runs at ({NUM})k samples/s; free running at ({NUM})k rollout steps/s", text, "README")
+    _within_two(str(1e3 * _value(m.group(1))), teacher, "teacher forcing (samples/s)")
+    _within_two(str(1e3 * _value(m.group(2))), free, "free running (rollout steps/s)")
+
+
+def test_the_independent_channel_sysidentpy_remark_follows_reports_peers():
+    rep = _report("peers.md")
+    m = _find(
+        rf"(?m)^- SysIdentPy polynomial NARX \(degree 1[^\n]*?\)(?!, Cm fed CN): ({NUM})x / ({NUM})x; predicts",
+        rep,
+        "peers.md, the independent-channel SysIdentPy row",
+    )
+    said = _find(r"--no-cascade`\), its Cm is (" + NUM + r")x rbfnet's", " ".join(_readme().split()), "README")
+    _check(said.group(1), _value(m.group(2)), "independent-channel SysIdentPy Cm ratio")

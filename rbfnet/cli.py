@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
 import traceback
 import warnings
@@ -319,6 +320,18 @@ def _free_run_dir(name: str) -> Path:
     return Path("runs") / f"{name}-{i}"
 
 
+#: what a fresh run writes before its first checkpoint (tracking.Run, the cache, a secondary's folder)
+_FRESH_RUN_ENTRIES = {"config.yaml", "train.log", "tb", "cache", "secondary"}
+
+
+def _abandoned(out: Path) -> bool:
+    """``out`` holds only what a fresh run writes before its first checkpoint, and no checkpoint."""
+    if not out.is_dir() or not (out / "train.log").is_file():
+        return False
+    entries = {e.name for e in out.iterdir()}
+    return entries <= _FRESH_RUN_ENTRIES and not any(out.rglob("*.pt"))
+
+
 def cmd_train(args) -> int:
     if args.print_defaults:
         print(cfgmod.DEFAULTS_YAML, end="")
@@ -335,6 +348,15 @@ def cmd_train(args) -> int:
     out = (
         Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
     )
+    if _abandoned(out):
+        # a fresh run killed before its first checkpoint (SIGKILL, power): nothing in it can be
+        # resumed, and it must not block the same command run again
+        print(
+            f"rbfnet train: {out} holds a run killed before its first checkpoint; starting it afresh", file=sys.stderr
+        )
+        for entry in out.iterdir():
+            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+        args.resume = False
     if args.resume and not (out / "last.pt").is_file():
         raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
     if not args.resume and out.exists() and any(out.iterdir()):
@@ -361,6 +383,11 @@ def cmd_train(args) -> int:
 
 
 def _load_rom(path: str, device: str | None = None):
+    if device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise UsageError("--device cuda: torch sees no CUDA device here (use --device cpu)")
     try:
         return checkpoint.load(path, device or "cpu")
     except checkpoint.CheckpointError as exc:
@@ -389,6 +416,8 @@ def cmd_predict(args) -> int:
             y0 = np.array([float(v) for v in args.y0.split(",")])
         except ValueError:
             raise UsageError(f"--y0 {args.y0!r}: expected numbers like 0.55,-0.01") from None
+        if not np.isfinite(y0).all():
+            raise UsageError(f"--y0 {args.y0!r}: the initial loads must be finite numbers")
         if len(y0) != len(rom.outputs):
             raise UsageError(f"--y0 needs {len(rom.outputs)} values ({', '.join(rom.outputs)}), got {len(y0)}")
     with warnings.catch_warnings(record=True) as caught:

@@ -454,6 +454,24 @@ def yaml_message(path, exc: Exception) -> str:
     return f"{path}{f', line {line}' if line else ''}: {problem}"
 
 
+def _check_secondary_chain(path: Path, user: dict) -> None:
+    """Refuse a chain of ``fusion.secondary`` config files that leads back to one of its own files
+    (training would nest secondary/secondary/... without end)."""
+    seen = [path.resolve()]
+    sec = (user.get("fusion") or {}).get("secondary")
+    while isinstance(sec, str) and sec.endswith((".yaml", ".yml")):
+        nxt = Path(sec).resolve()
+        if nxt in seen:
+            raise ConfigError(f"{path}: fusion.secondary leads back to {nxt} (a cycle of secondary configs)")
+        seen.append(nxt)
+        if not nxt.is_file() or len(seen) > 16:
+            return  # a missing file is reported when it is loaded
+        sub = read_yaml(nxt, "config file") or {}
+        if not isinstance(sub, dict):
+            return
+        sec = (_anchor(sub, nxt.parent).get("fusion") or {}).get("secondary")
+
+
 def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
     """Read a YAML config (or none: the defaults), apply overrides, resolve.
 
@@ -469,6 +487,7 @@ def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
         if not isinstance(user, dict):
             raise ConfigError(f"{p}: the top level must be a mapping")
         user = _anchor(user, p.resolve().parent)
+        _check_secondary_chain(p, user)
     if overrides:
         user = apply_overrides(user, overrides)
     return resolve(user, where)

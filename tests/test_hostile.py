@@ -191,6 +191,35 @@ def negative_horizon(tmp, ckpt):
     return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
 
 
+def cuda_without_cuda(tmp, ckpt):
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    return [
+        "predict",
+        "--checkpoint",
+        str(ckpt),
+        "--maneuver",
+        GOOD_SPEC,
+        "--device",
+        "cuda",
+        "--out",
+        str(tmp / "o"),
+    ], []
+
+
+def nan_initial_loads(tmp, ckpt):
+    return ["predict", "--checkpoint", str(ckpt), "--maneuver", GOOD_SPEC, "--y0", "nan,0", "--out", str(tmp / "o")], []
+
+
+def secondary_that_is_itself(tmp, ckpt):
+    c = _tiny_cfg(tmp)
+    c["fusion"] = {"secondary": "self.yaml"}
+    (tmp / "self.yaml").write_text(yaml.safe_dump(c))
+    return ["train", "--config", str(tmp / "self.yaml"), "--out", str(tmp / "out"), "--quiet"], []
+
+
 CASES = [
     (names_in_data_file, ["motion.csv: # name", "'../../escaped'", "cannot be a file name"]),
     (absolute_name_in_data_file, ["motion.csv: # name", "cannot be a file name"]),
@@ -212,6 +241,9 @@ CASES = [
     (a_fifo_as_motion, ["pipe.csv", "not a regular file"]),
     (zero_validate_every, ["c.yaml", "training.validate_every must be an integer >= 1"]),
     (negative_horizon, ["c.yaml", "horizons must be a list of non-negative integers"]),
+    (cuda_without_cuda, ["--device cuda", "no CUDA device"]),
+    (nan_initial_loads, ["--y0 'nan,0'", "finite"]),
+    (secondary_that_is_itself, ["self.yaml", "fusion.secondary leads back to", "cycle"]),
 ]
 
 
@@ -270,3 +302,24 @@ def test_overwrite_replaces_and_a_failure_part_way_writes_nothing(tmp_path, monk
         assert len(err) == 1 and "No space left on device" in err[0], err
     assert not (tmp_path / "fresh").exists()
     assert sorted(p.name for p in kept.iterdir()) == ["note.txt"]
+
+
+def test_a_run_killed_before_its_first_checkpoint_can_be_run_again_or_resumed(tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump(_tiny_cfg(tmp_path)))
+    for resume in ([], ["--resume"]):
+        out = tmp_path / f"run{len(resume)}"
+        out.mkdir()
+        (out / "config.yaml").write_text("name: tiny\n")  # what a SIGKILL before the first checkpoint leaves
+        (out / "train.log").write_text("data: ...\n")
+        (out / "tb").mkdir()
+        assert cli.main(["train", "--config", str(cfg), "--out", str(out), "--quiet", *resume]) == 0
+        assert "killed before its first checkpoint" in capsys.readouterr().err
+        assert (out / "best.pt").is_file()
+    # a folder with anything else in it is the user's: refused, untouched
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "train.log").write_text("x")
+    (mine / "notes.txt").write_text("mine")
+    assert cli.main(["train", "--config", str(cfg), "--out", str(mine), "--quiet"]) == 2
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt", "train.log"]

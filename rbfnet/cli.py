@@ -142,6 +142,23 @@ def _step(args, cond) -> float:
     return dt
 
 
+def _write_readable(out: Output, h: history.History, kind: str, where: str) -> None:
+    """Stage ``h`` as NAME.csv in ``out`` and read it back: a file that rbfnet's own reader would
+    refuse (an angle beyond 90 deg, a non-finite load) is not written, and the command fails."""
+    path = out.path(f"{h.name}.csv", where)
+    history.write(path, h)
+    try:
+        history.read(path, kind=kind)
+    except DataError as exc:
+        detail = ", ".join(
+            x for x in (f"column {exc.column!r}" if exc.column else "", f"line {exc.line}" if exc.line else "") if x
+        )
+        problem = str(exc).split(": ", 1 + bool(detail))[-1]
+        raise UsageError(
+            f"{out.folder / path.name}: not written, the reader would refuse it ({detail + ': ' if detail else ''}{problem})"
+        ) from None
+
+
 def cmd_simulate(args) -> int:
     if args.model not in aero.REGISTRY:
         aero.get(args.model)  # raises with a suggestion
@@ -176,7 +193,7 @@ def cmd_simulate(args) -> int:
     hists = [history.from_simulation(m, results[i], cond, meta) for i, m in enumerate(motions)]
     with out:
         for h in hists:
-            history.write(out.path(f"{h.name}.csv", f"maneuver {h.name!r}"), h)
+            _write_readable(out, h, "loads", f"maneuver {h.name!r}")
     paths = out.written
     if not args.quiet:
         steps = sum(len(m) for m in motions)
@@ -440,7 +457,7 @@ def cmd_predict(args) -> int:
         hists.append(history.History(df, meta))
     with out:
         for h in hists:
-            history.write(out.path(f"{h.name}.csv"), h)
+            _write_readable(out, h, "loads", f"motion {h.name!r}")
     if not args.quiet:
         print(f"wrote {len(out.written)} prediction(s) to {out.folder}")
     return 0

@@ -220,6 +220,11 @@ def secondary_that_is_itself(tmp, ckpt):
     return ["train", "--config", str(tmp / "self.yaml"), "--out", str(tmp / "out"), "--quiet"], []
 
 
+def simulate_what_the_reader_refuses(tmp, ckpt):
+    spec = "ramp-pitch:alpha0_deg=0,rate_deg_per_s=1000,duration_s=0.2"  # to 200 deg
+    return ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(tmp / "out")], []
+
+
 CASES = [
     (names_in_data_file, ["motion.csv: # name", "'../../escaped'", "cannot be a file name"]),
     (absolute_name_in_data_file, ["motion.csv: # name", "cannot be a file name"]),
@@ -243,6 +248,7 @@ CASES = [
     (negative_horizon, ["c.yaml", "horizons must be a list of non-negative integers"]),
     (cuda_without_cuda, ["--device cuda", "no CUDA device"]),
     (nan_initial_loads, ["--y0 'nan,0'", "finite"]),
+    (simulate_what_the_reader_refuses, ["01_ramp-pitch.csv", "not written, the reader would refuse it", "90 deg"]),
     (secondary_that_is_itself, ["self.yaml", "fusion.secondary leads back to", "cycle"]),
 ]
 

@@ -71,6 +71,19 @@ VARIANTS = {
     "wide": ("14 training maneuvers (configs/stall_wide.yaml)", "configs/stall_wide.yaml", []),
     "wide-192": ("14 training maneuvers, 192 centres", "configs/stall_wide.yaml", ["model.n_centers=192"]),
     "wide-lags8": ("14 training maneuvers, n = 8", "configs/stall_wide.yaml", ["model.n_lags=8"]),
+    "whole-lbfgs": (
+        "all lags in the RBF, 192 centres, free run on whole training maneuvers (L-BFGS, 10 x 30 iterations)",
+        None,
+        [
+            "model.rbf_lags=null",
+            "model.n_centers=192",
+            "training.phases.1.epochs=10",
+            "training.phases.1.horizons=[0]",
+            "training.phases.1.steps_per_epoch=30",
+            "training.validate_every=1",
+            "training.patience=10",
+        ],
+    ),
     "wide-free-long": (
         "14 training maneuvers, the longer free run",
         "configs/stall_wide.yaml",
@@ -291,6 +304,25 @@ def _targets_line(s: dict) -> str:
     )
 
 
+def _fit_sentence(var: pd.DataFrame) -> str:
+    """What the training-motion columns say: under-fitting or over-fitting (computed, per variant)."""
+    under = int((var["train CN"] >= 0.8 * var["mean CN"]).sum())
+    return (
+        f'"train CN/Cm" are the same free runs on the motions each model was trained on: mean CN '
+        f"{_pct(var['train CN'].min())}–{_pct(var['train CN'].max())} against {_pct(var['mean CN'].min())}–"
+        f"{_pct(var['mean CN'].max())} on the held-out motions. In {under} of {len(var)} variants the training "
+        "error is at least 80 % of the held-out one: the model does not reproduce the motions it was fitted to, so "
+        "its limit is the fit (what the map and its closed loop can represent and the optimiser finds), not the "
+        "generalisation from the data"
+        + (
+            f"; the free run optimised directly on whole training maneuvers (`whole-lbfgs`) reaches "
+            f"{_pct(float(var.set_index('variant').loc['whole-lbfgs', 'train CN']))} on them."
+            if "whole-lbfgs" in set(var["variant"])
+            else "."
+        )
+    )
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
@@ -338,10 +370,14 @@ def main(argv: list[str] | None = None) -> None:
         test, gen = _histories(vcfg)
         df = free_run_errors(res.rom, test + gen)
         df["set"] = ["test"] * len(test) + ["generalisation"] * len(gen)
-        results[name] = (what, res, df, fit_s)
+        # the same free runs on the motions it was trained on: an under-fitted model misses these too
+        train_h = load_sources(vcfg["data"]["train"], cond, float(vcfg["data"]["dt_s"]), cache, "data.train")
+        fit_df = free_run_errors(res.rom, train_h)
+        results[name] = (what, res, df, fit_s, fit_df)
         s = _summary(df)
         print(
-            f"{name:10s} val {res.best_score:.4g}  mean CN {_pct(s['mean_CN'])} Cm {_pct(s['mean_Cm'])}  "
+            f"{name:10s} val {res.best_score:.4g}  train CN {_pct(fit_df['nrmse_CN'].mean())}  "
+            f"mean CN {_pct(s['mean_CN'])} Cm {_pct(s['mean_Cm'])}  "
             f"max CN {_pct(s['max_CN'])} Cm {_pct(s['max_Cm'])}  peak CN {s['peak_CN']:.3f}  ({fit_s:.0f} s)",
             flush=True,
         )
@@ -357,7 +393,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
     ]
     if "baseline" in results:
-        what, res, df, fit_s = results["baseline"]
+        what, res, df, fit_s, _ = results["baseline"]
         s = _summary(df)
         lines += [
             "## 1. The ROM of configs/stall.yaml",
@@ -426,13 +462,15 @@ def main(argv: list[str] | None = None) -> None:
         ]
     if results:
         rows = []
-        for name, (what, res, df, fit_s) in results.items():
+        for name, (what, res, df, fit_s, fit_df) in results.items():
             s = _summary(df)
             rows.append(
                 {
                     "variant": name,
                     "change": what,
                     "validation score": res.best_score,
+                    "train CN": fit_df["nrmse_CN"].mean(),
+                    "train Cm": fit_df["nrmse_Cm"].mean(),
                     "mean CN": s["mean_CN"],
                     "mean Cm": s["mean_Cm"],
                     "max CN": s["max_CN"],
@@ -460,6 +498,8 @@ def main(argv: list[str] | None = None) -> None:
                 if len(results) < len(VARIANTS)
                 else []
             ),
+            _fit_sentence(var),
+            "",
             f"Best on validation: `{best['variant']}` ({best['validation score']:.4g}, "
             f"{best['fit s']:.0f} s to train). On the held-out motions:",
             "",

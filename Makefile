@@ -19,8 +19,10 @@ mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measureme
 hierarchy:     ## reports/hierarchy/: the built-in levels against the measurements (the table kept in validate_hierarchy.txt)
 	$(PYTHON) scripts/validate_hierarchy.py | tee reports/hierarchy/validate_hierarchy.txt
 
-bench:         ## rollout speed against a plain loop, printed and kept in reports/bench_rollout.txt
+bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's timings are checked against them)
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt
+	$(PYTHON) benchmarks/bench_simulate.py | tee reports/bench_simulate.txt
+	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 
 peers:         ## reports/peers.md: rbfnet beside RBFInterpolator, SysIdentPy, an LSTM, deepSI (about 12 minutes; the bench extra)
 	$(PYTHON) benchmarks/peers.py

@@ -10,6 +10,9 @@ frequency inside the quickstart's training range). For each batch it times, best
 
 and prints microseconds per step (wall time / steps) and maneuvers per second, with the plain
 loop's time over rbfnet's in the same run. On a GPU (``--device cuda``) the torch paths run there.
+Then the cost of one call inside a simulator's loop (``examples/flight_loop.py``), one maneuver,
+one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (NumPy) and
+the TorchScript export's ``forward(motion, state)``.
 
     python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt] [--repeat 3] [--steps 3000]
 
@@ -94,6 +97,35 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
     return torch.stack(out, dim=1)
 
 
+def _per_call(rom, calls: int) -> dict[str, float]:
+    """Median microseconds of one step call: rom.stepper() and the TorchScript module."""
+    from rbfnet import export
+
+    w, amp, dt = 2 * np.pi * 2.0, np.radians(3.0), rom.dt_s
+    motion = [(amp * np.sin(w * k * dt), amp * w * np.cos(w * k * dt)) for k in range(calls + 1)]
+    sim = rom.stepper()
+    sim.step(*motion[0])
+    t = []
+    for th, th_dot in motion[1:]:
+        t0 = time.perf_counter()
+        sim.step(th, th_dot)
+        t.append(time.perf_counter() - t0)
+    out = {"rom.stepper()": 1e6 * float(np.median(t))}
+    with tempfile.TemporaryDirectory() as tmp:
+        module = torch.jit.load(str(export.to_torchscript(rom, Path(tmp) / "rom.ts")))
+    row = lambda th, th_dot: torch.tensor([[th, th_dot, 0.0, 0.0, 0.0, 0.0]], dtype=torch.float64)  # noqa: E731
+    with torch.no_grad():
+        _, state = module.start(row(*motion[0]))
+        t = []
+        for th, th_dot in motion[1:]:
+            m = row(th, th_dot)
+            t0 = time.perf_counter()
+            _, state = module(m, state)
+            t.append(time.perf_counter() - t0)
+    out["TorchScript module"] = 1e6 * float(np.median(t))
+    return out
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint")
@@ -102,6 +134,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     ap.add_argument("--plain-max-batch", type=int, default=1024, help="skip the plain loop above this batch")
+    ap.add_argument("--calls", type=int, default=2000, help="step calls timed for the per-call latency")
     args = ap.parse_args(argv)
     rom = _rom(args.checkpoint)
     dev = torch.device(args.device)
@@ -135,6 +168,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(
         f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, plain {np.abs(a - c).max():.1e}"
     )
+    net.to("cpu")
+    for path, us in _per_call(rom, args.calls).items():
+        print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
     return rows
 
 

@@ -6,7 +6,7 @@ checkpoint beside it:
 
 * ``peer_rbfinterp.py``: scipy ``RBFInterpolator``, the paper's fixed-centre RBF NARX;
 * ``peer_sysidentpy.py``: SysIdentPy's polynomial NARX, degree 1 and 2 (FROLS + AIC), and its
-  neural NARX; one model per channel, Cm fed CN's prediction;
+  neural NARX; one model per channel, Cm fed CN's prediction (and degree 1 with independent channels);
 * ``peer_lstm.py``: an LSTM of rbfnet's size;
 * ``peer_deepsi.py``: deepSI's SUBNET.
 
@@ -37,6 +37,8 @@ PEERS = {
     "sysidentpy-nn": ("peer_sysidentpy", ["--kind", "neural"]),
     "lstm": ("peer_lstm", ["--iterations", "1200"]),
     "deepsi": ("peer_deepsi", ["--iterations", "1500"]),
+    # the README's remark on the cascade: the same linear model with the channels independent
+    "sysidentpy-1-independent": ("peer_sysidentpy", ["--degree", "1", "--no-cascade"]),
 }
 
 

@@ -552,7 +552,7 @@ def test_step_call_latency_follows_reports_bench_rollout():
     text = " ".join(_readme().split())
     m = _find(rf"`rom\.stepper\(\)` \(NumPy, about ({NUM}) µs a call", text, "README stepper")
     _within_two(m.group(1), stepper, "rom.stepper() call (us)")
-    m = _find(rf"TorchScript module \(about ({NUM}) µs a call\)", text, "README TorchScript call")
+    m = _find(rf"TorchScript module \(about ({NUM}) µs a call", text, "README TorchScript call")
     _within_two(m.group(1), module, "TorchScript call (us)")
 
 

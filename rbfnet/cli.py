@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import aero, checkpoint, export
+from . import aero, checkpoint, export, tracking
 from . import config as cfgmod
 from . import maneuvers as mv
 from ._version import __version__
@@ -338,15 +338,33 @@ def _free_run_dir(name: str) -> Path:
 
 
 #: what a fresh run writes before its first checkpoint (tracking.Run, the cache, a secondary's folder)
-_FRESH_RUN_ENTRIES = {"config.yaml", "train.log", "tb", "cache", "secondary"}
+_FRESH_RUN_ENTRIES = {"config.yaml", "train.log", "tb", "cache", "secondary", ".lock"}
 
 
 def _abandoned(out: Path) -> bool:
     """``out`` holds only what a fresh run writes before its first checkpoint, and no checkpoint."""
-    if not out.is_dir() or not (out / "train.log").is_file():
+    if not out.is_dir() or not (out / "train.log").is_file() or tracking.in_use(out):
         return False
     entries = {e.name for e in out.iterdir()}
     return entries <= _FRESH_RUN_ENTRIES and not any(out.rglob("*.pt"))
+
+
+def _same_model(cfg: dict, stored_path: Path) -> None:
+    """Refuse a --resume whose config builds another model than the run's own config.yaml (the
+    checkpoint could not be loaded into it, and the run's config would be rewritten first)."""
+    stored = cfgmod.resolve(cfgmod.read_yaml(stored_path, "config file"), str(stored_path))
+    diff = [
+        f"model.{k}: {stored['model'][k]!r} -> {cfg['model'][k]!r}"
+        for k in cfg["model"]
+        if cfg["model"][k] != stored["model"].get(k) and not (k == "n_lags" and cfg["model"][k] == "auto")
+    ]
+    if cfg["data"]["outputs"] != stored["data"]["outputs"]:
+        diff.append(f"data.outputs: {stored['data']['outputs']!r} -> {cfg['data']['outputs']!r}")
+    if diff:
+        raise UsageError(
+            f"--resume: the config builds another model than the run in {stored_path.parent} ({'; '.join(diff[:3])}); "
+            "resume with the run's own config.yaml, or start a new run"
+        )
 
 
 def cmd_train(args) -> int:
@@ -376,6 +394,10 @@ def cmd_train(args) -> int:
         args.resume = False
     if args.resume and not (out / "last.pt").is_file():
         raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
+    if args.resume and tracking.in_use(out):
+        raise UsageError(f"--resume: {out}: another rbfnet process is writing this run folder")
+    if args.resume and (out / "config.yaml").is_file():
+        _same_model(cfg, out / "config.yaml")
     if not args.resume and out.exists() and any(out.iterdir()):
         raise UsageError(f"--out {out} already holds files; use --resume to continue that run or choose another --out")
     try:

@@ -65,6 +65,35 @@ def _stderr_is_tty() -> bool:
         return False
 
 
+LOCK_NAME = ".lock"
+
+
+def _lock(folder: Path):
+    """An exclusive lock on ``folder/.lock`` held by the returned open file; FileExistsError if
+    another process holds it."""
+    import fcntl
+
+    fh = open(folder / LOCK_NAME, "a+")  # noqa: SIM115 (held for the run's lifetime)
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise FileExistsError(f"{folder}: another rbfnet process is writing this run folder") from None
+    return fh
+
+
+def in_use(folder: str | os.PathLike) -> bool:
+    """Whether a live process holds ``folder``'s run lock."""
+    path = Path(folder)
+    if not (path / LOCK_NAME).is_file():
+        return False
+    try:
+        _lock(path).close()
+    except FileExistsError:
+        return True
+    return False
+
+
 class Run:
     """A training run's folder: RUN_DIR/config.yaml, RUN_DIR/train.log, RUN_DIR/tb/ (TensorBoard events),
     RUN_DIR/best.pt, RUN_DIR/last.pt (checkpoints are written by others; Run only gives their paths).
@@ -100,6 +129,9 @@ class Run:
                     f"pass --resume to continue it or choose another --out"
                 )
         self.path.mkdir(parents=True, exist_ok=True)
+        # one writer per run folder: a second process (a second --resume, a rerun) is refused while
+        # this one lives; the OS drops the lock when the process ends, SIGKILL included
+        self._lock = _lock(self.path)
         if resume:
             # temp files of atomic writes that a killed run could not finish (rbfnet.atomic)
             for stale in self.path.rglob(".*.tmp"):
@@ -285,6 +317,7 @@ class Run:
                 self._writer.close()
         finally:
             self._log_file.close()
+            self._lock.close()  # releases the folder's lock
 
     def _check_open(self) -> None:
         if self._closed:

@@ -647,6 +647,12 @@ def train(
     # a fresh run that fails or is interrupted before its first checkpoint leaves no folder behind
     # (bad input writes nothing, and the same command can simply be run again)
     fresh = out_dir is not None and not resume and not (Path(out_dir).exists() and any(Path(out_dir).iterdir()))
+    last = Path(out_dir) / "last.pt" if out_dir is not None else None
+    if resume and last is not None and last.is_file() and ckpt.read(last).get("training") is None:
+        # refused before the run folder is touched (its config.yaml would be rewritten first)
+        raise cfgmod.ConfigError(
+            f"--resume: {last} holds a model but no training state (not written by a training run); nothing to resume"
+        )
     if out_dir is not None:
         tb = cfg["tracking"]["tensorboard"] if tensorboard is None else tensorboard
         run = Run(out_dir, tensorboard=tb, quiet=quiet, resume=resume)

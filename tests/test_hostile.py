@@ -329,3 +329,40 @@ def test_a_run_killed_before_its_first_checkpoint_can_be_run_again_or_resumed(tm
     (mine / "notes.txt").write_text("mine")
     assert cli.main(["train", "--config", str(cfg), "--out", str(mine), "--quiet"]) == 2
     assert sorted(p.name for p in mine.iterdir()) == ["notes.txt", "train.log"]
+
+
+def test_resume_refuses_another_model_a_stateless_last_pt_and_a_live_writer(tmp_path, capsys):
+    from rbfnet import tracking
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump(_tiny_cfg(tmp_path)))
+    out = tmp_path / "run"
+    assert cli.main(["train", "--config", str(cfg), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    changed = tmp_path / "changed.yaml"
+    c = _tiny_cfg(tmp_path)
+    c["model"]["n_centers"] = 9
+    changed.write_text(yaml.safe_dump(c))
+    cases = [
+        (["--config", str(changed)], ["--resume", "builds another model", "model.n_centers: 4 -> 9"], None),
+        (["--config", str(cfg)], ["last.pt holds a model but no training state"], "stateless"),
+        (["--config", str(cfg)], ["another rbfnet process is writing this run folder"], "locked"),
+    ]
+    for argv, expect, how in cases:
+        if how == "stateless":
+            (out / "last.pt").write_bytes((out / "best.pt").read_bytes())  # a model without training state
+        before = _snapshot(out)
+        holder = tracking.Run(out, tensorboard=False, quiet=True, resume=True) if how == "locked" else None
+        try:
+            rc = cli.main(["train", *argv, "--out", str(out), "--resume", "--quiet"])
+        finally:
+            if holder is not None:
+                holder.close()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1, (rc, err)
+        for word in expect:
+            assert word in err[0], (word, err[0])
+        after = _snapshot(out)
+        assert {p: b for p, b in after.items() if p.name != "train.log"} == {
+            p: b for p, b in before.items() if p.name != "train.log"
+        }, "the run folder changed"

@@ -148,7 +148,7 @@ def test_write_config_is_atomic_and_exact(tmp_path):
         assert path == tmp_path / "run" / "config.yaml"
         path = run.write_config(text)
     assert path.read_bytes() == text.encode("utf-8")
-    assert sorted(os.listdir(tmp_path / "run")) == ["config.yaml", "train.log"]
+    assert sorted(os.listdir(tmp_path / "run")) == [".lock", "config.yaml", "train.log"]  # .lock: one writer at a time
 
 
 def test_tensorboard_off_writes_no_tb_but_logs(tmp_path):

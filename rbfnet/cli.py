@@ -159,6 +159,20 @@ def _write_readable(out: Output, h: history.History, kind: str, where: str) -> N
         ) from None
 
 
+def _stop_solvers_on_sigterm() -> None:
+    """SIGTERM to this process stops the CFD solvers it runs, in every worker thread, then ends it
+    as Ctrl-C does (SIGINT already raises KeyboardInterrupt, whose clean-up stops them)."""
+    import signal
+
+    from .aero import openfoam
+
+    def stop(signum, frame):
+        openfoam.stop_all()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+
 def cmd_simulate(args) -> int:
     if args.model not in aero.REGISTRY:
         aero.get(args.model)  # raises with a suggestion
@@ -171,6 +185,8 @@ def cmd_simulate(args) -> int:
     motions = [m.sample(dt, name=n) for n, m in named]
     # external solvers (CFD) run cases in folders: where, and how many side by side
     options = {"jobs": args.jobs, "cache_dir": args.cache} if aero.REGISTRY[args.model].external else {}
+    if options:
+        _stop_solvers_on_sigterm()
     model = aero.get(args.model, **options)
     # simulate everything in memory first: nothing is written unless all of it succeeds
     by_len: dict = {}

@@ -338,3 +338,58 @@ def test_a_run_stopped_before_its_first_write_continues_to_its_end(tmp_path):
     of.run_case(case)  # OpenFOAMFailed: "pimpleFoam stopped at t = ... (exit 0)" although it ran to the end
     runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
     assert len(runs) == 2 and runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)
+
+
+def _solvers_under(folder: Path) -> list[int]:
+    """PIDs of OpenFOAM solver processes whose working folder lies under ``folder``."""
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            comm = Path(f"/proc/{pid}/comm").read_text().strip()
+            cwd = os.path.realpath(f"/proc/{pid}/cwd")
+        except OSError:
+            continue
+        if comm in ("pimpleFoam", "simpleFoam") and cwd.startswith(str(folder.resolve())):
+            out.append(int(pid))
+    return out
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGINT", "SIGKILL"])
+def test_stopping_rbfnet_simulate_stops_its_solver(tmp_path, how):
+    """SIGTERM or SIGINT to `rbfnet simulate --model openfoam-euler` stops its solver and ends the
+    command; SIGKILL (no clean-up possible) still stops the solver: its shell gets SIGTERM from the
+    kernel when its parent dies (PR_SET_PDEATHSIG) and passes it on. Synchronised on the solver's
+    own process appearing, never on elapsed time."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    _openfoam_or_skip()
+    if not Path("/proc").is_dir():
+        pytest.skip("needs /proc")
+    cache = tmp_path / "cache"
+    spec = "harmonic-pitch:amp_deg=2,k=0.1,cycles=3"  # minutes of solver time: it is stopped long before
+    argv = [sys.executable, "-c", "import sys; from rbfnet.cli import main; sys.exit(main())"]
+    argv += ["simulate", "--model", "openfoam-euler", "--mach", "0.3", "--maneuver", spec]
+    argv += ["--cache", str(cache), "--out", str(tmp_path / "out"), "--quiet"]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 240
+        while not _solvers_under(cache):
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the solver never started"
+            time.sleep(0.2)
+        proc.send_signal(getattr(signal, how))
+        rc = proc.wait(timeout=60)
+        assert rc != 0
+        deadline = time.monotonic() + 30
+        while _solvers_under(cache) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _solvers_under(cache), f"{how}: a solver outlived rbfnet"
+        assert not (tmp_path / "out").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in _solvers_under(cache):
+            os.kill(pid, signal.SIGKILL)

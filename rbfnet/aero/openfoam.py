@@ -484,9 +484,11 @@ relaxationFactors
 # Run (or continue: startFrom latestTime) this rbfnet OpenFOAM case. NP=4 ./Allrun runs it on 4
 # ranks (decomposePar, mpirun, reconstructPar); submit this script to a cluster scheduler as it is.
 set -e
-# stopped (SIGTERM to the process group): the solver gets the signal too; this shell first reaps
-# it, so the solver's CPU time reaches whoever waits for this script, then exits
-trap 'exit 143' TERM
+# stopped (SIGTERM or SIGINT, to the process group or to this shell alone, as when its caller
+# dies): the solver is stopped too and reaped first, so its CPU time reaches whoever waits for
+# this script; it runs in the background so that the trap runs at once, not after the solver
+child=
+trap '[ -n "$child" ] && kill -TERM "$child" 2>/dev/null; [ -n "$child" ] && wait "$child"; exit 143' TERM INT
 cd "$(dirname "$0")"
 source "${{FOAM_BASHRC:-{bashrc_or_default()}}}" > /dev/null 2>&1 || true
 NP=${{NP:-1}}
@@ -494,10 +496,16 @@ if [ "$NP" -gt 1 ]; then
     foamDictionary -entry numberOfSubdomains -set "$NP" system/decomposeParDict > /dev/null
     foamDictionary -entry simpleCoeffs.n -set "($NP 1 1)" system/decomposeParDict > /dev/null
     [ -d processor0 ] || decomposePar -force > log.decomposePar 2>&1
-    mpirun --allow-run-as-root -np "$NP" {solver} -parallel >> log.{solver} 2>&1
+    mpirun --allow-run-as-root -np "$NP" {solver} -parallel >> log.{solver} 2>&1 &
+    child=$!
+    wait "$child"
+    child=
     reconstructPar -latestTime > log.reconstructPar 2>&1
 else
-    {solver} >> log.{solver} 2>&1
+    {solver} >> log.{solver} 2>&1 &
+    child=$!
+    wait "$child"
+    child=
 fi
 """)
     allrun.chmod(0o755)
@@ -554,6 +562,45 @@ def finished(case: Path) -> bool:
     return (case / "case.json").is_file() and (case / "DONE").is_file()
 
 
+#: process groups of the cases running now (their Allrun shells' pids), for :func:`stop_all`
+_LIVE: set[int] = set()
+
+
+def _die_with_parent() -> None:
+    """In the case's shell, before exec: ask Linux to send it SIGTERM when its parent dies (SIGKILL
+    included), which its trap passes on to the solver. Elsewhere a no-op."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _run_side_by_side(fn, folders: list, jobs: int) -> None:
+    """``fn(folder)`` for every folder, ``jobs`` at a time in threads. Interrupted (Ctrl-C, or
+    SIGTERM through the CLI's handler), every running solver is stopped before the threads are
+    joined: they would otherwise run their cases to the end first."""
+    pool = ThreadPoolExecutor(max(1, jobs))
+    try:
+        list(pool.map(fn, folders))
+    except BaseException:
+        stop_all()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def stop_all() -> None:
+    """SIGTERM to every running case's process group (the caller is being stopped: a signal
+    handler calls this so that cases run by worker threads stop too)."""
+    for pid in list(_LIVE):
+        try:
+            os.killpg(pid, signal.SIGTERM)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
 def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
     """Run (or continue) a case to its end time; returns the CPU seconds it took (user + system of
     the case's own processes, from wait4, so side-by-side runs each count their own), summed over
@@ -574,7 +621,9 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
+        preexec_fn=_die_with_parent,
     )
+    _LIVE.add(proc.pid)
     cpu = None
     try:
         while True:
@@ -600,6 +649,7 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
                 cpu = usage.ru_utime + usage.ru_stime
             else:
                 proc.wait()
+        _LIVE.discard(proc.pid)
         wall = time.perf_counter() - t0
         if cpu is None:  # no wait4 on this platform: wall time x ranks
             cpu = wall * max(1, np_ranks)
@@ -733,8 +783,7 @@ def polar(
             _fresh(folder, p)
         folders.append(folder)
     todo = [f for f in folders if not finished(f)]
-    with ThreadPoolExecutor(max(1, jobs)) as pool:
-        list(pool.map(run_case, todo))
+    _run_side_by_side(run_case, todo, jobs)
     out = []
     for f in folders:
         row = read_steady(f)
@@ -868,8 +917,7 @@ class _OpenFOAMLevel(AeroModel):
             return run_case(folder, progress, self.ranks)
 
         try:
-            with ThreadPoolExecutor(max(1, self.jobs)) as pool:
-                list(pool.map(one, folders))
+            _run_side_by_side(one, folders, self.jobs)
         finally:
             if bar is not None:
                 bar.close()

@@ -504,7 +504,11 @@ def cmd_predict(args) -> int:
 def cmd_evaluate(args) -> int:
     rom = _load_rom(args.checkpoint, args.device)
     out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent / "eval"
-    table = report(rom, args.data, out, quiet=args.quiet, overwrite=args.overwrite)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        table = report(rom, args.data, out, quiet=args.quiet, overwrite=args.overwrite)
+    for w in caught:
+        print(f"rbfnet evaluate: warning: {w.message}", file=sys.stderr)
     if not args.quiet:
         print(format_table(table))
         print(f"\nwrote {out / 'metrics.csv'} and plots to {out}")

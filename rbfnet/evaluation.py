@@ -291,6 +291,12 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
         hists = load_sources(
             cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test"
         )
+    import warnings
+
+    for h in hists:
+        mismatch = rom.mach_mismatch(h.condition(), h.path or f"history {h.name!r}") if "mach" in h.meta else None
+        if mismatch:
+            warnings.warn(mismatch, stacklevel=2)
     names = ["metrics.csv", "metrics.md"]
     for h in hists:
         where = f"{h.path}: # name" if h.path else f"history {h.name!r}"

@@ -243,6 +243,16 @@ class ROM:
         env = np.array([self.envelope.get(o, 1.0) for o in self.outputs])
         return float(10.0 * (env / self.y_norm.std).max())
 
+    def mach_mismatch(self, condition: Condition, where: str) -> str | None:
+        """A warning text when ``condition`` is at another Mach number than this ROM knows (it was
+        trained at one Mach number and has no Mach input: its loads are that Mach number's)."""
+        if self.with_mach or abs(condition.mach - self.condition.mach) <= 0.01:
+            return None
+        return (
+            f"{where}: M = {condition.mach:g}, but the ROM was trained at M = {self.condition.mach:g} without a Mach "
+            f"input; its loads are those of M = {self.condition.mach:g}"
+        )
+
     def predict(self, motions, condition: Condition | None = None, y0=None, warn: bool = True, start: str = "steady"):
         """Loads of one or several motions, as DataFrames in the time-history format.
 
@@ -268,6 +278,9 @@ class ROM:
             if isinstance(it, History) and "mach" in it.meta:
                 c = it.condition()
             m = self._motion(it, c)
+            mismatch = self.mach_mismatch(c, it.path if isinstance(it, History) and it.path else f"motion {m.name!r}")
+            if warn and mismatch:
+                warnings.warn(mismatch, stacklevel=2)
             self.check_length(len(m), it.path if isinstance(it, History) and it.path else f"motion {m.name!r}")
             if start == "rest" and (m.theta_dot[0] != 0 or m.h_dot[0] != 0):
                 m = m.with_rest()

@@ -366,3 +366,19 @@ def test_resume_refuses_another_model_a_stateless_last_pt_and_a_live_writer(tmp_
         assert {p: b for p, b in after.items() if p.name != "train.log"} == {
             p: b for p, b in before.items() if p.name != "train.log"
         }, "the run folder changed"
+
+
+def test_data_at_another_mach_number_is_evaluated_and_predicted_with_a_warning(ckpt, tmp_path, capsys):
+    data = tmp_path / "data"
+    argv = ["simulate", "--model", "indicial", "--mach", "0.6", "--maneuver", GOOD_SPEC, "--out", str(data), "--quiet"]
+    assert cli.main(argv) == 0
+    capsys.readouterr()
+    runs = [
+        ["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--out", str(tmp_path / "ev"), "--quiet"],
+        ["predict", "--checkpoint", str(ckpt), "--motion", str(data / f"{NAME}.csv"), "--out", str(tmp_path / "pr")],
+    ]
+    for argv in runs:
+        assert cli.main(argv) == 0
+        err = capsys.readouterr().err
+        assert "M = 0.6, but the ROM was trained at M = 0.3 without a Mach input" in err, err
+        assert f"{NAME}.csv" in err

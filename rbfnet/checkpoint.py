@@ -9,10 +9,12 @@ training state that ``--resume`` continues from.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from .atomic import replace
@@ -85,7 +87,7 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
         net.to(state["rbf.centers"].dtype)
         net.load_state_dict(state)
         secondary = from_dict(d["secondary"], where + " (secondary)") if d.get("secondary") is not None else None
-        return ROM(
+        rom = ROM(
             net=net,
             u_norm=Normalizer.from_dict(d["u_norm"]),
             y_norm=Normalizer.from_dict(d["y_norm"]),
@@ -99,10 +101,38 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             input_range={k: tuple(v) for k, v in (d.get("input_range") or {}).items()},
             config=d.get("config") or {},
         )
+        _check_consistent(rom, where)
+        return rom
     except CheckpointError:
         raise
     except (KeyError, TypeError, RuntimeError, ValueError) as exc:
         raise CheckpointError(f"{where}: incomplete or inconsistent checkpoint ({type(exc).__name__}: {exc})") from None
+
+
+def _check_consistent(rom: ROM, where: str) -> None:
+    """Refuse, at load time, a checkpoint whose parts do not fit together (edited or assembled
+    from different runs): it would load and then fail in a prediction or an export with a message
+    that names no file."""
+    net = rom.net
+    n_in = len(rom.u_norm.mean)
+    problems = []
+    if len(rom.outputs) != net.n_out or len(rom.y_norm.mean) != net.n_out:
+        problems.append(
+            f"{len(rom.outputs)} outputs and a {len(rom.y_norm.mean)}-channel output scaling for a map of {net.n_out}"
+        )
+    if n_in != net.n_in or len(rom.u_norm.std) != n_in:
+        problems.append(f"a {n_in}-channel input scaling for a map of {net.n_in} inputs")
+    if not (math.isfinite(rom.dt_s) and rom.dt_s > 0):
+        problems.append(f"time step {rom.dt_s!r}")
+    if not all(np.isfinite(a).all() for a in (rom.u_norm.mean, rom.u_norm.std, rom.y_norm.mean, rom.y_norm.std)):
+        problems.append("non-finite scalings")
+    if not all(torch.isfinite(t).all() for t in net.state_dict().values()):
+        problems.append("non-finite weights")
+    missing = [o for o in rom.outputs if rom.envelope and o not in rom.envelope]
+    if missing:
+        problems.append(f"no envelope for {missing}")
+    if problems:
+        raise CheckpointError(f"{where}: inconsistent checkpoint: {'; '.join(problems)}")
 
 
 def atomic_save(obj, path: str | os.PathLike) -> Path:

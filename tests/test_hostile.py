@@ -382,3 +382,22 @@ def test_data_at_another_mach_number_is_evaluated_and_predicted_with_a_warning(c
         err = capsys.readouterr().err
         assert "M = 0.6, but the ROM was trained at M = 0.3 without a Mach input" in err, err
         assert f"{NAME}.csv" in err
+
+
+def test_an_inconsistent_checkpoint_is_refused_when_it_is_loaded(ckpt, tmp_path, capsys):
+    import torch
+
+    d = torch.load(ckpt, weights_only=True)
+    for k in ("mean", "std"):
+        d["y_norm"][k] = d["y_norm"][k][:1]  # one output channel's scaling for a two-output map
+    bad = tmp_path / "edited.pt"
+    torch.save(d, bad)
+    capsys.readouterr()
+    for argv in (
+        ["predict", "--checkpoint", str(bad), "--maneuver", GOOD_SPEC, "--out", str(tmp_path / "o")],
+        ["export", "--checkpoint", str(bad), "--out", str(tmp_path / "rom.ts")],
+    ):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "edited.pt: inconsistent checkpoint" in err[0] and "output scaling" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.pt"]

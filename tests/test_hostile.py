@@ -155,12 +155,16 @@ def three_rows_spanning_a_megasecond(tmp, ckpt):
     return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
 
 
-def centres_by_the_hundred_million(tmp, ckpt):
-    cfg = tmp / "big.yaml"
+def _train_edited(tmp: Path, edit, name: str = "c.yaml"):
+    """argv of ``train`` with the tiny config changed by ``edit(cfg)``, written to ``name``."""
     c = _tiny_cfg(tmp)
-    c["model"]["n_centers"] = 100_000_000
-    cfg.write_text(yaml.safe_dump(c))
-    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+    edit(c)
+    (tmp / name).write_text(yaml.safe_dump(c))
+    return ["train", "--config", str(tmp / name), "--out", str(tmp / "out"), "--quiet"], []
+
+
+def centres_by_the_hundred_million(tmp, ckpt):
+    return _train_edited(tmp, lambda c: c["model"].update(n_centers=100_000_000), "big.yaml")
 
 
 def yaml_alias_bomb(tmp, ckpt):
@@ -176,19 +180,11 @@ def a_fifo_as_motion(tmp, ckpt):
 
 
 def zero_validate_every(tmp, ckpt):
-    cfg = tmp / "c.yaml"
-    c = _tiny_cfg(tmp)
-    c["training"]["validate_every"] = 0
-    cfg.write_text(yaml.safe_dump(c))
-    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+    return _train_edited(tmp, lambda c: c["training"].update(validate_every=0))
 
 
 def negative_horizon(tmp, ckpt):
-    cfg = tmp / "c.yaml"
-    c = _tiny_cfg(tmp)
-    c["training"]["phases"].append({"kind": "free", "epochs": 1, "horizons": [-5]})
-    cfg.write_text(yaml.safe_dump(c))
-    return ["train", "--config", str(cfg), "--out", str(tmp / "out"), "--quiet"], []
+    return _train_edited(tmp, lambda c: c["training"]["phases"].append({"kind": "free", "epochs": 1, "horizons": [-5]}))
 
 
 def cuda_without_cuda(tmp, ckpt):
@@ -214,10 +210,7 @@ def nan_initial_loads(tmp, ckpt):
 
 
 def secondary_that_is_itself(tmp, ckpt):
-    c = _tiny_cfg(tmp)
-    c["fusion"] = {"secondary": "self.yaml"}
-    (tmp / "self.yaml").write_text(yaml.safe_dump(c))
-    return ["train", "--config", str(tmp / "self.yaml"), "--out", str(tmp / "out"), "--quiet"], []
+    return _train_edited(tmp, lambda c: c.update(fusion={"secondary": "self.yaml"}), "self.yaml")
 
 
 def simulate_what_the_reader_refuses(tmp, ckpt):

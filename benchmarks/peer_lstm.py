@@ -6,9 +6,11 @@ linear layer maps its state to (CN, Cm). It never sees the loads it predicts (an
 model), so every prediction is a free run. Each sequence starts with ``--warmup`` steps of the
 first input held constant, so the state starts from steady flow as rbfnet's does. Trained by
 Adam with full backpropagation through time on random windows of the six training chirps;
-the kept model is the best on the validation maneuvers. Then the paper's four test motions.
+the kept model is the best on the validation maneuvers. With several ``--hidden`` sizes, one LSTM
+is trained per size and the best on validation is kept (the fit time counts them all). Then the
+paper's four test motions.
 
-    python benchmarks/peer_lstm.py [--config configs/quickstart.yaml] [--hidden 14] [--iterations 400]
+    python benchmarks/peer_lstm.py [--config configs/quickstart.yaml] [--hidden 14 [32 ...]] [--iterations 400]
                                    [--checkpoint runs/quickstart/best.pt]
 
 With --checkpoint, rbfnet's errors on the same test motions are printed beside it.
@@ -52,10 +54,50 @@ def _score(preds, ys) -> float:
     return float(np.mean([np.sqrt(np.mean((p - y) ** 2)) for p, y in zip(preds, ys)]))
 
 
+def fit(data, hidden: int, iterations: int, window: int, warmup: int, lr: float, seed: int):
+    """One LSTM trained on ``data``'s training maneuvers: (model, best validation score, fit seconds)."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    U, Y = data.U, data.Y
+    model = LSTMPeer(U["train"][0].shape[1], len(data.rom.outputs), hidden).double()
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations, eta_min=lr / 30)
+    best, best_state = float("inf"), None
+    t0 = time.perf_counter()
+    for it in range(iterations):
+        # a window per training maneuver, each preceded by the steady warm-up at its first input
+        xs, ys = [], []
+        for u, y in zip(U["train"], Y["train"]):
+            s = int(rng.integers(0, max(1, len(u) - window)))
+            if rng.random() < 0.3:
+                s = 0  # starts from steady flow are what the test motions do
+            seg_u, seg_y = u[s : s + window], y[s : s + window]
+            xs.append(_with_warmup(seg_u, warmup))
+            ys.append(np.concatenate([np.repeat(seg_y[:1], warmup, 0), seg_y]))
+        L = min(len(x) for x in xs)
+        x = torch.as_tensor(np.stack([a[:L] for a in xs]))
+        y = torch.as_tensor(np.stack([a[:L] for a in ys]))
+        loss = ((model(x)[:, warmup:] - y[:, warmup:]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        if (it + 1) % 20 == 0 or it + 1 == iterations:
+            score = _score(_predict(model, U["val"], warmup), Y["val"])
+            if score < best:
+                best, best_state = score, {k: v.clone() for k, v in model.state_dict().items()}
+            print(f"hidden {hidden}, iteration {it + 1}: loss {loss.item():.3e}, validation {score:.3e}", flush=True)
+    model.load_state_dict(best_state)
+    return model, best, time.perf_counter() - t0
+
+
 def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/quickstart.yaml")
-    ap.add_argument("--hidden", type=int, default=14)
+    ap.add_argument(
+        "--hidden", type=int, nargs="+", default=[14], help="hidden sizes; with several, the best on validation is kept"
+    )
     ap.add_argument("--iterations", type=int, default=400)
     ap.add_argument("--window", type=int, default=600, help="training window (steps), after the warm-up")
     ap.add_argument("--warmup", type=int, default=200)
@@ -64,47 +106,19 @@ def main(argv: list[str] | None = None) -> dict:  # see comparison.result
     ap.add_argument("--checkpoint", help="an rbfnet checkpoint of the same config, for the side-by-side table")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
-    torch.manual_seed(args.seed)
-    rng = np.random.default_rng(args.seed)
     data = load(args.config, args.overrides)
-    rom, seqs, U, Y = data.rom, data.seqs, data.U, data.Y
-    model = LSTMPeer(U["train"][0].shape[1], len(rom.outputs), args.hidden).double()
+    fits = [fit(data, h, args.iterations, args.window, args.warmup, args.lr, args.seed) for h in args.hidden]
+    fit_s = sum(f[2] for f in fits)  # the selection is part of the fit
+    k = min(range(len(fits)), key=lambda i: fits[i][1])
+    model, hidden = fits[k][0], args.hidden[k]
     n_params = sum(p.numel() for p in model.parameters())
-    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, args.iterations, eta_min=args.lr / 30)
-    best, best_state = float("inf"), None
-    t0 = time.perf_counter()
-    for it in range(args.iterations):
-        # a window per training maneuver, each preceded by the steady warm-up at its first input
-        xs, ys = [], []
-        for u, y in zip(U["train"], Y["train"]):
-            s = int(rng.integers(0, max(1, len(u) - args.window)))
-            if rng.random() < 0.3:
-                s = 0  # starts from steady flow are what the test motions do
-            seg_u, seg_y = u[s : s + args.window], y[s : s + args.window]
-            xs.append(_with_warmup(seg_u, args.warmup))
-            ys.append(np.concatenate([np.repeat(seg_y[:1], args.warmup, 0), seg_y]))
-        L = min(len(x) for x in xs)
-        x = torch.as_tensor(np.stack([a[:L] for a in xs]))
-        y = torch.as_tensor(np.stack([a[:L] for a in ys]))
-        loss = ((model(x)[:, args.warmup :] - y[:, args.warmup :]) ** 2).mean()
-        opt.zero_grad()
-        loss.backward()
-        nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-        opt.step()
-        sched.step()
-        if (it + 1) % 20 == 0 or it + 1 == args.iterations:
-            score = _score(_predict(model, U["val"], args.warmup), Y["val"])
-            if score < best:
-                best, best_state = score, {k: v.clone() for k, v in model.state_dict().items()}
-            print(f"iteration {it + 1}: loss {loss.item():.3e}, validation {score:.3e}", flush=True)
-    fit_s = time.perf_counter() - t0
-    model.load_state_dict(best_state)
+    rom, seqs = data.rom, data.seqs
     t1 = time.perf_counter()
-    preds = [rom.y_norm.inverse(p) for p in _predict(model, U["test"], args.warmup)]
+    preds = [rom.y_norm.inverse(p) for p in _predict(model, data.U["test"], args.warmup)]
     predict_s = time.perf_counter() - t1
+    sized = f", sized on validation from {', '.join(map(str, args.hidden))}" if len(args.hidden) > 1 else ""
     return report(
-        f"LSTM (hidden {args.hidden}, {n_params} weights)",
+        f"LSTM (hidden {hidden}, {n_params} weights{sized})",
         "LSTM",
         seqs["test"],
         preds,

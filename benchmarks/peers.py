@@ -7,7 +7,7 @@ checkpoint beside it:
 * ``peer_rbfinterp.py``: scipy ``RBFInterpolator``, the paper's fixed-centre RBF NARX;
 * ``peer_sysidentpy.py``: SysIdentPy's polynomial NARX, degree 1 and 2 (FROLS + AIC), and its
   neural NARX; one model per channel, Cm fed CN's prediction (and degree 1 with independent channels);
-* ``peer_lstm.py``: an LSTM of rbfnet's size;
+* ``peer_lstm.py``: an LSTM of rbfnet's size, and one sized on validation (hidden 14, 32 or 64);
 * ``peer_deepsi.py``: deepSI's SUBNET.
 
 Free-run RMSE on the paper's four test motions, fit and predict times. Peers that are not
@@ -35,7 +35,9 @@ PEERS = {
     "sysidentpy-1": ("peer_sysidentpy", ["--degree", "1"]),
     "sysidentpy-2": ("peer_sysidentpy", ["--degree", "2"]),
     "sysidentpy-nn": ("peer_sysidentpy", ["--kind", "neural"]),
-    "lstm": ("peer_lstm", ["--iterations", "1200"]),
+    "lstm": ("peer_lstm", ["--iterations", "1200"]),  # rbfnet's size (1094 weights)
+    # and sized on validation (issue 15: peers are never held to rbfnet's size)
+    "lstm-sized": ("peer_lstm", ["--iterations", "1200", "--hidden", "14", "32", "64"]),
     "deepsi": ("peer_deepsi", ["--iterations", "1500"]),
     # the README's remark on the cascade: the same linear model with the channels independent
     "sysidentpy-1-independent": ("peer_sysidentpy", ["--degree", "1", "--no-cascade"]),

@@ -1,0 +1,258 @@
+"""The stall range's peers, sized on validation: writes reports/stall_peers.md (issue 15).
+
+Every model gets the same data: the fourteen stall training maneuvers of ``configs/stall_wide.yaml``
+(B-L level, M = 0.3, 4 ms), its three validation maneuvers, and the ten held-out stall motions of
+``scripts/stall_study.py`` (the config's three test motions and the seven of
+``configs/maneuvers/stall_generalisation.yaml``). Each family is sized on validation, never held to
+rbfnet's size:
+
+* rbfnet: ``configs/stall_wide.yaml`` with 96 or 192 centres;
+* an LSTM and a GRU (``peer_lstm.py``'s output-error recipe: Adam, BPTT on random windows after a
+  steady warm-up, the kept iterate the best on validation), hidden size and learning rate from a
+  grid, up to about 20k weights.
+
+The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
+CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
+envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
+
+    python benchmarks/stall_peers.py [--out reports/stall_peers.md] [--hidden 24 48 64] [--lr 1e-2 3e-3]
+                                     [--iterations 800] [--quick]
+
+About 45 minutes on 2 cores (each recurrent fit 3-4 minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from peer_lstm import LSTMPeer, _predict, _with_warmup  # noqa: E402
+
+from rbfnet import config, evaluation, training  # noqa: E402
+from rbfnet.atomic import write_text  # noqa: E402
+from rbfnet.conditions import Condition  # noqa: E402
+from rbfnet.data.source import load_sources  # noqa: E402
+
+CONFIG = ROOT / "configs" / "stall_wide.yaml"
+GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
+
+
+class GRUPeer(LSTMPeer):
+    """The same recipe with a GRU cell."""
+
+    def __init__(self, m: int, p: int, hidden: int):
+        super().__init__(m, p, hidden)
+        self.lstm = nn.GRU(m, hidden, batch_first=True)
+
+
+CELLS = {"LSTM": LSTMPeer, "GRU": GRUPeer}
+
+
+def _nrmse(preds, truth, outputs, envelope) -> np.ndarray:
+    """(motions, channels) RMSE / training envelope."""
+    return np.array(
+        [[evaluation.rmse(p[:, j], y[:, j]) / envelope[o] for j, o in enumerate(outputs)] for p, y in zip(preds, truth)]
+    )
+
+
+def fit_recurrent(cell: str, hidden: int, lr: float, data: dict, iterations: int, seed: int = 0) -> dict:
+    """One recurrent peer: train, keep the iterate best on validation (envelope NRMSE), predict held-out."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    rom, U, Y, seqs = data["rom"], data["U"], data["Y"], data["seqs"]
+    window, warmup = 500, 100
+    model = CELLS[cell](U["train"][0].shape[1], len(rom.outputs), hidden).double()
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations, eta_min=lr / 30)
+
+    def score(split: str) -> np.ndarray:
+        preds = [rom.y_norm.inverse(p) for p in _predict(model, U[split], warmup)]
+        return _nrmse(preds, seqs[split].y, rom.outputs, rom.envelope)
+
+    best, best_state = np.inf, None
+    t0 = time.perf_counter()
+    for it in range(iterations):
+        xs, ys = [], []
+        for u, y in zip(U["train"], Y["train"]):
+            s = int(rng.integers(0, max(1, len(u) - window)))
+            if rng.random() < 0.3:
+                s = 0  # starts from steady flow, as every free run does
+            xs.append(_with_warmup(u[s : s + window], warmup))
+            ys.append(np.concatenate([np.repeat(y[s : s + 1], warmup, 0), y[s : s + window]]))
+        L = min(len(x) for x in xs)
+        x = torch.as_tensor(np.stack([a[:L] for a in xs]))  # (B, warmup + window, m)
+        y = torch.as_tensor(np.stack([a[:L] for a in ys]))  # (B, warmup + window, p)
+        loss = ((model(x)[:, warmup:] - y[:, warmup:]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        if (it + 1) % 40 == 0 or it + 1 == iterations:
+            v = float(score("val").mean())
+            if v < best:
+                best, best_state = v, {k: t.clone() for k, t in model.state_dict().items()}
+    fit_s = time.perf_counter() - t0
+    model.load_state_dict(best_state)
+    return {
+        "model": f"{cell} (hidden {hidden}, lr {lr:g})",
+        "family": cell,
+        "weights": sum(p.numel() for p in model.parameters()),
+        "validation": best,
+        "fit_s": fit_s,
+        "held": score("held"),
+        "train": score("train"),
+    }
+
+
+def fit_rbfnet(centres: int, cache: str) -> dict:
+    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}", f"model.n_centers={centres}"])
+    t0 = time.perf_counter()
+    res = training.train(cfg, quiet=True)
+    fit_s = time.perf_counter() - t0
+    rom = res.rom
+    out = {"model": f"rbfnet ({centres} centres)", "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s}
+    out["weights"] = sum(p.numel() for p in rom.net.parameters())
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    for split, hists in (("held", _held(cfg, cache)), ("train", load_sources(cfg["data"]["train"], cond, dt, cache))):
+        seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+        preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
+        out[split] = _nrmse(preds, seqs.y, rom.outputs, rom.envelope)
+    return out
+
+
+def _held(cfg: dict, cache: str) -> list:
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    gen = [{"model": "beddoes-leishman", "maneuvers": str(GENERALISATION)}]
+    return load_sources(cfg["data"]["test"], cond, dt, cache) + load_sources(gen, cond, dt, cache)
+
+
+def _data(cache: str) -> dict:
+    """The shared data, standardised as rbfnet's ROM of the same config standardises them."""
+    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}"])
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    tr = load_sources(cfg["data"]["train"], cond, dt, cache)
+    va = load_sources(cfg["data"]["validation"], cond, dt, cache)
+    rom = training.Trainer(cfg, tr, va).rom  # only its normalisers and envelope
+    seqs = {
+        k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+        for k, h in (("train", tr), ("val", va), ("held", _held(cfg, cache)))
+    }
+    names = seqs["held"].names
+    U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
+    Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
+    return {"rom": rom, "seqs": seqs, "U": U, "Y": Y, "names": names}
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def main(argv: list[str] | None = None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=str(ROOT / "reports" / "stall_peers.md"))
+    ap.add_argument("--hidden", type=int, nargs="+", default=[24, 48, 64])
+    ap.add_argument("--lr", type=float, nargs="+", default=[1e-2, 3e-3])
+    ap.add_argument("--iterations", type=int, default=800)
+    ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
+    ap.add_argument("--quick", action="store_true", help="a smoke run: one small size each, 40 iterations")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.hidden, args.lr, args.iterations = [8], [1e-2], 40
+    torch.set_default_dtype(torch.float64)
+    t_start = time.perf_counter()
+    tmp = tempfile.TemporaryDirectory()
+    cache = args.cache or tmp.name
+    data = _data(cache)
+    rows = [fit_rbfnet(c, cache) for c in ((96,) if args.quick else (96, 192))]
+    for r in rows:
+        print(
+            f"{r['model']:32s} val {r['validation']:.4g}  held CN {_pct(r['held'][:, 0].mean())}  ({r['fit_s']:.0f} s)"
+        )
+    for cell in CELLS:
+        for h in args.hidden:
+            for lr in args.lr:
+                r = fit_recurrent(cell, h, lr, data, args.iterations)
+                rows.append(r)
+                print(
+                    f"{r['model']:32s} val {r['validation']:.4g}  held CN {_pct(r['held'][:, 0].mean())}  "
+                    f"({r['weights']} weights, {r['fit_s']:.0f} s)",
+                    flush=True,
+                )
+    chosen = {}
+    for r in rows:
+        if r["family"] not in chosen or r["validation"] < chosen[r["family"]]["validation"]:
+            chosen[r["family"]] = r
+    ours = chosen["rbfnet"]
+    names = data["names"]
+    lines = [
+        "# The stall range: rbfnet beside recurrent peers sized on validation",
+        "",
+        f"Written by `python benchmarks/stall_peers.py` ({time.perf_counter() - t_start:.0f} s on this machine; "
+        f"{platform.machine()}, torch {torch.__version__}). Data: `configs/stall_wide.yaml` (fourteen B-L stall "
+        "maneuvers, M = 0.3, 4 ms step); held-out: its three test motions and the seven of "
+        "`configs/maneuvers/stall_generalisation.yaml`. Free runs from steady flow with the initial loads; envelope "
+        "NRMSE (RMSE / range of the training loads). Each family's size and learning rate are chosen on the "
+        f"validation score; recurrent peers get {args.iterations} Adam iterations.",
+        "",
+        "## Every fit",
+        "",
+        "| model | weights | validation score | fit s | train mean CN | train mean Cm | held-out mean CN | held-out mean Cm |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        mark = " (chosen)" if chosen[r["family"]] is r else ""
+        lines.append(
+            f"| {r['model']}{mark} | {r['weights']} | {r['validation']:.4g} | {r['fit_s']:.0f} | "
+            f"{_pct(r['train'][:, 0].mean())} | {_pct(r['train'][:, 1].mean())} | "
+            f"{_pct(r['held'][:, 0].mean())} | {_pct(r['held'][:, 1].mean())} |"
+        )
+    fams = list(chosen)
+    lines += [
+        "",
+        "## The chosen models on the held-out motions (CN / Cm)",
+        "",
+        "| motion | " + " | ".join(chosen[f]["model"] for f in fams) + " |",
+        "|---|" + "---|" * len(fams),
+    ]
+    for i, nm in enumerate(names):
+        cells = [f"{_pct(chosen[f]['held'][i, 0])} / {_pct(chosen[f]['held'][i, 1])}" for f in fams]
+        lines.append(f"| {nm} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| mean | "
+        + " | ".join(f"{_pct(chosen[f]['held'][:, 0].mean())} / {_pct(chosen[f]['held'][:, 1].mean())}" for f in fams)
+        + " |"
+    )
+    lines.append("")
+    for f in fams:
+        if f == "rbfnet":
+            continue
+        peer = chosen[f]["held"]
+        wins = [int((ours["held"][:, j] < peer[:, j]).sum()) for j in range(2)]
+        both = int(((ours["held"][:, 0] < peer[:, 0]) & (ours["held"][:, 1] < peer[:, 1])).sum())
+        lines.append(
+            f"- rbfnet against the {chosen[f]['model']}: lower CN error on {wins[0]} of {len(names)} motions, lower Cm "
+            f"error on {wins[1]}, both on {both}; the peer's mean CN is {peer[:, 0].mean() / ours['held'][:, 0].mean():.2f}x "
+            f"rbfnet's, its mean Cm {peer[:, 1].mean() / ours['held'][:, 1].mean():.2f}x."
+        )
+    text = "\n".join(lines) + "\n"
+    write_text(args.out, text)
+    print("\n" + text)
+    tmp.cleanup()
+    return text
+
+
+if __name__ == "__main__":
+    main()

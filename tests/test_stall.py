@@ -69,3 +69,19 @@ def test_the_readme_quotes_the_stall_study_as_the_committed_report_has_it():
     assert len(figures) >= 6
     for fig in figures:
         assert fig in report, f"README stall-study figure {fig!r} is not in reports/stall.md"
+
+
+def test_the_readme_quotes_the_stall_peers_as_the_committed_report_has_them():
+    readme = (ROOT / "README.md").read_text()
+    start = readme.index("In the stall range rbfnet is not the best model today")
+    para = readme[start:].split("\n\n")[0]
+    report = " ".join((ROOT / "reports" / "stall_peers.md").read_text().split())
+    figures = re.findall(r"\d+\.\d+ %|\b\d{4,}\b", para)
+    assert len(figures) >= 5
+    for fig in figures:
+        assert fig in report, f"README stall-peer figure {fig!r} is not in reports/stall_peers.md"
+    wins = re.search(r"lower on (\d+) of\s+(\d+) motions for rbfnet", " ".join(para.split()))
+    assert (
+        wins
+        and f"lower CN error on {wins.group(1)} of {wins.group(2)} motions, lower Cm error on {wins.group(1)}" in report
+    )

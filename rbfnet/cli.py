@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import shutil
+import signal
 import sys
 import traceback
 import warnings
@@ -22,7 +23,7 @@ from . import config as cfgmod
 from . import maneuvers as mv
 from ._version import __version__
 from .aero.model import default_step
-from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing
+from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing, stop_all
 from .checkpoint import CheckpointError
 from .conditions import Condition
 from .config import ConfigError
@@ -162,12 +163,9 @@ def _write_readable(out: Output, h: history.History, kind: str, where: str) -> N
 def _stop_solvers_on_sigterm() -> None:
     """SIGTERM to this process stops the CFD solvers it runs, in every worker thread, then ends it
     as Ctrl-C does (SIGINT already raises KeyboardInterrupt, whose clean-up stops them)."""
-    import signal
-
-    from .aero import openfoam
 
     def stop(signum, frame):
-        openfoam.stop_all()
+        stop_all()
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)

@@ -24,5 +24,5 @@ bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's 
 	$(PYTHON) benchmarks/bench_simulate.py | tee reports/bench_simulate.txt
 	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 
-peers:         ## reports/peers.md: rbfnet beside RBFInterpolator, SysIdentPy, an LSTM, deepSI (about 8 minutes; the bench extra)
+peers:         ## reports/peers.md: rbfnet beside RBFInterpolator, SysIdentPy, two LSTMs, deepSI (about 16 minutes; the bench extra)
 	$(PYTHON) benchmarks/peers.py

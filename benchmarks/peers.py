@@ -11,7 +11,7 @@ checkpoint beside it:
 * ``peer_deepsi.py``: deepSI's SUBNET.
 
 Free-run RMSE on the paper's four test motions, fit and predict times. Peers that are not
-installed (``pip install -e '.[bench]'``) are listed as skipped. About 8 minutes on 2 cores.
+installed (``pip install -e '.[bench]'``) are listed as skipped. About 16 minutes on 2 cores.
 
     python benchmarks/peers.py [--out reports/peers.md] [--only lstm deepsi ...]
 """

@@ -458,7 +458,8 @@ def test_peers_table_follows_reports_peers():
         "SysIdentPy polynomial NARX, degree 1": "SysIdentPy polynomial NARX (degree 1",
         "SysIdentPy polynomial NARX, degree 2": "SysIdentPy polynomial NARX (degree 2",
         "SysIdentPy neural": "SysIdentPy neural",
-        "LSTM": "LSTM",
+        "LSTM, 1094": "LSTM (hidden 14,",  # rbfnet's size
+        "LSTM, 4802": "LSTM (hidden 32,",  # sized on validation
         "deepSI": "deepSI",
         "rbfnet": "rbfnet",
     }

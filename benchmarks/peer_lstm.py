@@ -54,12 +54,30 @@ def _score(preds, ys) -> float:
     return float(np.mean([np.sqrt(np.mean((p - y) ** 2)) for p, y in zip(preds, ys)]))
 
 
-def fit(data, hidden: int, iterations: int, window: int, warmup: int, lr: float, seed: int):
-    """One LSTM trained on ``data``'s training maneuvers: (model, best validation score, fit seconds)."""
+def fit(
+    data,
+    hidden: int,
+    iterations: int,
+    window: int,
+    warmup: int,
+    lr: float,
+    seed: int,
+    cell: type[nn.Module] | None = None,
+    score=None,
+    every: int = 20,
+):
+    """One recurrent peer trained on ``data``'s training maneuvers (``data.U``, ``data.Y``: standardised
+    (T, m) / (T, p) arrays per split): (model, best validation score, fit seconds).
+
+    ``cell`` is the module class (default :class:`LSTMPeer`); ``score(model)`` the validation score
+    to keep the best iterate by (default: the mean standardised RMSE), evaluated every ``every``
+    iterations."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     U, Y = data.U, data.Y
-    model = LSTMPeer(U["train"][0].shape[1], len(data.rom.outputs), hidden).double()
+    model = (cell or LSTMPeer)(U["train"][0].shape[1], len(data.rom.outputs), hidden).double()
+    if score is None:
+        score = lambda m: _score(_predict(m, U["val"], warmup), Y["val"])  # noqa: E731
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations, eta_min=lr / 30)
     best, best_state = float("inf"), None
@@ -75,19 +93,19 @@ def fit(data, hidden: int, iterations: int, window: int, warmup: int, lr: float,
             xs.append(_with_warmup(seg_u, warmup))
             ys.append(np.concatenate([np.repeat(seg_y[:1], warmup, 0), seg_y]))
         L = min(len(x) for x in xs)
-        x = torch.as_tensor(np.stack([a[:L] for a in xs]))
-        y = torch.as_tensor(np.stack([a[:L] for a in ys]))
+        x = torch.as_tensor(np.stack([a[:L] for a in xs]))  # (B, warmup + window, m)
+        y = torch.as_tensor(np.stack([a[:L] for a in ys]))  # (B, warmup + window, p)
         loss = ((model(x)[:, warmup:] - y[:, warmup:]) ** 2).mean()
         opt.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
         sched.step()
-        if (it + 1) % 20 == 0 or it + 1 == iterations:
-            score = _score(_predict(model, U["val"], warmup), Y["val"])
-            if score < best:
-                best, best_state = score, {k: v.clone() for k, v in model.state_dict().items()}
-            print(f"hidden {hidden}, iteration {it + 1}: loss {loss.item():.3e}, validation {score:.3e}", flush=True)
+        if (it + 1) % every == 0 or it + 1 == iterations:
+            v = float(score(model))
+            if v < best:
+                best, best_state = v, {k: t.clone() for k, t in model.state_dict().items()}
+            print(f"hidden {hidden}, iteration {it + 1}: loss {loss.item():.3e}, validation {v:.3e}", flush=True)
     model.load_state_dict(best_state)
     return model, best, time.perf_counter() - t0
 

@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -38,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from peer_lstm import LSTMPeer, _predict, _with_warmup  # noqa: E402
+from peer_lstm import LSTMPeer, _predict, fit  # noqa: E402
 
 from rbfnet import config, evaluation, training  # noqa: E402
 from rbfnet.atomic import write_text  # noqa: E402
@@ -68,52 +69,35 @@ def _nrmse(preds, truth, outputs, envelope) -> np.ndarray:
 
 
 def fit_recurrent(cell: str, hidden: int, lr: float, data: dict, iterations: int, seed: int = 0) -> dict:
-    """One recurrent peer: train, keep the iterate best on validation (envelope NRMSE), predict held-out."""
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    rom, U, Y, seqs = data["rom"], data["U"], data["Y"], data["seqs"]
-    window, warmup = 500, 100
-    model = CELLS[cell](U["train"][0].shape[1], len(rom.outputs), hidden).double()
-    opt = torch.optim.Adam(model.parameters(), lr=lr)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations, eta_min=lr / 30)
+    """One recurrent peer (``peer_lstm.fit``'s recipe, windows of 500 steps after a 100-step steady
+    warm-up), the iterate kept by the validation envelope NRMSE; then its held-out errors."""
+    rom, U, seqs = data["rom"], data["U"], data["seqs"]
+    warmup = 100
 
-    def score(split: str) -> np.ndarray:
+    def nrmse(model, split: str) -> np.ndarray:
         preds = [rom.y_norm.inverse(p) for p in _predict(model, U[split], warmup)]
         return _nrmse(preds, seqs[split].y, rom.outputs, rom.envelope)
 
-    best, best_state = np.inf, None
-    t0 = time.perf_counter()
-    for it in range(iterations):
-        xs, ys = [], []
-        for u, y in zip(U["train"], Y["train"]):
-            s = int(rng.integers(0, max(1, len(u) - window)))
-            if rng.random() < 0.3:
-                s = 0  # starts from steady flow, as every free run does
-            xs.append(_with_warmup(u[s : s + window], warmup))
-            ys.append(np.concatenate([np.repeat(y[s : s + 1], warmup, 0), y[s : s + window]]))
-        L = min(len(x) for x in xs)
-        x = torch.as_tensor(np.stack([a[:L] for a in xs]))  # (B, warmup + window, m)
-        y = torch.as_tensor(np.stack([a[:L] for a in ys]))  # (B, warmup + window, p)
-        loss = ((model(x)[:, warmup:] - y[:, warmup:]) ** 2).mean()
-        opt.zero_grad()
-        loss.backward()
-        nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-        opt.step()
-        sched.step()
-        if (it + 1) % 40 == 0 or it + 1 == iterations:
-            v = float(score("val").mean())
-            if v < best:
-                best, best_state = v, {k: t.clone() for k, t in model.state_dict().items()}
-    fit_s = time.perf_counter() - t0
-    model.load_state_dict(best_state)
+    model, best, fit_s = fit(
+        SimpleNamespace(**data),
+        hidden,
+        iterations,
+        500,
+        warmup,
+        lr,
+        seed,
+        cell=CELLS[cell],
+        score=lambda m: nrmse(m, "val").mean(),
+        every=40,
+    )
     return {
         "model": f"{cell} (hidden {hidden}, lr {lr:g})",
         "family": cell,
         "weights": sum(p.numel() for p in model.parameters()),
         "validation": best,
         "fit_s": fit_s,
-        "held": score("held"),
-        "train": score("train"),
+        "held": nrmse(model, "held"),
+        "train": nrmse(model, "train"),
     }
 
 

@@ -60,28 +60,28 @@ def test_the_wide_training_set_keeps_the_eight_and_adds_others():
     assert len(set(wide)) == len(wide) > len(narrow)
 
 
-def test_the_readme_quotes_the_stall_study_as_the_committed_report_has_it():
+def _quoted(first_words: str, report: str, pattern: str, at_least: int) -> str:
+    """The README paragraph that starts with ``first_words``; every figure in it (``pattern``) must
+    appear in ``reports/<report>``. Returns the paragraph."""
     readme = (ROOT / "README.md").read_text()
-    start = readme.index("Where the stall-range ROM misses")
-    para = readme[start:].split("\n\n")[0]
-    report = " ".join((ROOT / "reports" / "stall.md").read_text().split())
-    figures = re.findall(r"\d+\.\d+ %|\d\.\d+e-\d+|0\.\d+", para)
-    assert len(figures) >= 6
+    para = readme[readme.index(first_words) :].split("\n\n")[0]
+    text = " ".join((ROOT / "reports" / report).read_text().split())
+    figures = re.findall(pattern, para)
+    assert len(figures) >= at_least
     for fig in figures:
-        assert fig in report, f"README stall-study figure {fig!r} is not in reports/stall.md"
+        assert fig in text, f"README figure {fig!r} is not in reports/{report}"
+    return " ".join(para.split())
+
+
+def test_the_readme_quotes_the_stall_study_as_the_committed_report_has_it():
+    _quoted("Where the stall-range ROM misses", "stall.md", r"\d+\.\d+ %|\d\.\d+e-\d+|0\.\d+", 6)
 
 
 def test_the_readme_quotes_the_stall_peers_as_the_committed_report_has_them():
-    readme = (ROOT / "README.md").read_text()
-    start = readme.index("In the stall range rbfnet is not the best model today")
-    para = readme[start:].split("\n\n")[0]
-    report = " ".join((ROOT / "reports" / "stall_peers.md").read_text().split())
-    figures = re.findall(r"\d+\.\d+ %|\b\d{4,}\b", para)
-    assert len(figures) >= 5
-    for fig in figures:
-        assert fig in report, f"README stall-peer figure {fig!r} is not in reports/stall_peers.md"
-    wins = re.search(r"lower on (\d+) of\s+(\d+) motions for rbfnet", " ".join(para.split()))
-    assert (
-        wins
-        and f"lower CN error on {wins.group(1)} of {wins.group(2)} motions, lower Cm error on {wins.group(1)}" in report
+    para = _quoted(
+        "In the stall range rbfnet is not the best model today", "stall_peers.md", r"\d+\.\d+ %|\b\d{4,}\b", 5
     )
+    report = " ".join((ROOT / "reports" / "stall_peers.md").read_text().split())
+    wins = re.search(r"lower on (\d+) of (\d+) motions for rbfnet", para)
+    assert wins, para
+    assert f"lower CN error on {wins.group(1)} of {wins.group(2)} motions, lower Cm error on {wins.group(1)}" in report

@@ -10,6 +10,7 @@ a traceback).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -48,7 +49,8 @@ def _simulated(folder: Path, spec: str = GOOD_SPEC) -> Path:
     """A loads file written by the CLI itself (indicial level), returned."""
     argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(folder), "--quiet"]
     assert cli.main(argv) == 0
-    return folder / f"{NAME}.csv"
+    (written,) = [p for p in folder.glob("*.csv") if p.stem.startswith(NAME)]
+    return written
 
 
 def _renamed(src: Path, dest: Path, name: str) -> Path:
@@ -218,6 +220,43 @@ def simulate_what_the_reader_refuses(tmp, ckpt):
     return ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(tmp / "out")], []
 
 
+def _edited_loads(tmp: Path, spec: str, edit) -> list[str]:
+    """argv of ``evaluate --data`` on one simulated loads file changed by ``edit(lines) -> lines``."""
+    f = _simulated(tmp / "data", spec)
+    f.write_text("\n".join(edit(f.read_text().splitlines())) + "\n")
+    return ["evaluate", "--checkpoint", "CKPT", "--data", str(tmp / "data"), "--out", str(tmp / "out")]
+
+
+def _theta_column_in_radians(lines: list[str]) -> list[str]:
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("t_s,"))
+    col = lines[i].split(",").index("theta_deg")
+    out = lines[: i + 1]
+    for ln in lines[i + 1 :]:
+        cells = ln.split(",")
+        cells[col] = repr(math.radians(float(cells[col])))
+        out.append(",".join(cells))
+    return out
+
+
+def radians_with_plunge(tmp, ckpt):
+    spec = "harmonic-pitch:amp_deg=4,freq_hz=2,duration_s=0.2+harmonic-plunge:amp_m=0.05,freq_hz=3,duration_s=0.2"
+    argv = _edited_loads(tmp, spec, _theta_column_in_radians)
+    return [str(ckpt) if a == "CKPT" else a for a in argv], []
+
+
+def header_step_contradicts_the_data(tmp, ckpt):
+    argv = _edited_loads(tmp, GOOD_SPEC, lambda ls: ["# dt_s = 0.001" if ln.startswith("# dt_s") else ln for ln in ls])
+    return [str(ckpt) if a == "CKPT" else a for a in argv], []
+
+
+def astronomical_plunge_without_chord(tmp, ckpt):
+    f = tmp / "data" / "far.csv"
+    f.parent.mkdir()
+    rows = "".join(f"{k * 1e-3:g},{2 * math.sin(k / 10):.6f},{'1e308' if k == 7 else '0'},0.1,0.0\n" for k in range(40))
+    f.write_text("# mach = 0.3\nt_s,theta_deg,h_m,CN,Cm\n" + rows)
+    return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
+
+
 CASES = [
     (names_in_data_file, ["motion.csv: # name", "'../../escaped'", "cannot be a file name"]),
     (absolute_name_in_data_file, ["motion.csv: # name", "cannot be a file name"]),
@@ -242,6 +281,9 @@ CASES = [
     (cuda_without_cuda, ["--device cuda", "no CUDA device"]),
     (nan_initial_loads, ["--y0 'nan,0'", "finite"]),
     (simulate_what_the_reader_refuses, ["01_ramp-pitch.csv", "not written, the reader would refuse it", "90 deg"]),
+    (radians_with_plunge, [f"{NAME}_harmonic-plunge.csv", "column 'theta_deg'", "theta looks like radians"]),
+    (header_step_contradicts_the_data, [f"{NAME}.csv", "column 't_s'", "header says dt_s = 0.001 s", "5e-05 s"]),
+    (astronomical_plunge_without_chord, ["far.csv", "column 'h_m'", "line 10", "no chord_m in the header"]),
     (secondary_that_is_itself, ["self.yaml", "fusion.secondary leads back to", "cycle"]),
 ]
 

@@ -58,6 +58,8 @@ _NUMERIC_META = ("mach", "velocity_mps", "speed_of_sound_mps", "chord_m", "pivot
 STEP_TOLERANCE = 1e-3
 #: |theta| beyond this is not an airfoil maneuver (deg)
 MAX_ABS_THETA_DEG = 90.0
+#: the largest chord assumed where a file does not state one (for the plunge bound)
+MAX_CHORD_M = 10.0
 #: |CN|, |Cm| beyond these are not airfoil loads
 MAX_ABS_LOAD = {"CN": 10.0, "Cm": 5.0, "CL": 10.0, "CD": 10.0, "CC": 10.0}
 
@@ -363,6 +365,16 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
             int(line_of[i]),
         )
     step = float(np.median(dt))
+    # a header dt_s that contradicts the time column: one of them is wrong (a copied header, ms)
+    if "dt_s" in hist.meta and resample_dt is None:
+        head = float(hist.meta["dt_s"])
+        if not abs(head - step) <= STEP_TOLERANCE * step:
+            raise DataError(
+                path,
+                f"the header says dt_s = {head:g} s but the time column steps by {step:.6g} s",
+                "t_s",
+                int(line_of[1]),
+            )
     off = np.abs(dt - step) > STEP_TOLERANCE * step + 1e-12
     if off.any() and resample_dt is None:
         i = int(np.nonzero(off)[0][0]) + 1
@@ -392,14 +404,27 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
                     c,
                     int(line_of[i]),
                 )
-    if "chord_m" in hist.meta:
-        h = f["h_m"].to_numpy()
-        lim = 1000.0 * float(hist.meta["chord_m"])
-        bad = np.abs(h) > lim
-        if bad.any():
-            i = int(np.nonzero(bad)[0][0])
-            raise DataError(path, f"|h| = {abs(h[i]):.4g} m exceeds 1000 chords", "h_m", int(line_of[i]))
+    h = f["h_m"].to_numpy()
+    # 1000 chords, or without a chord in the header 1000 chords of the largest wing (10 m)
+    lim = 1000.0 * float(hist.meta.get("chord_m", MAX_CHORD_M))
+    bad = np.abs(h) > lim
+    if bad.any():
+        i = int(np.nonzero(bad)[0][0])
+        what = (
+            "1000 chords"
+            if "chord_m" in hist.meta
+            else f"{lim:g} m (1000 chords of {MAX_CHORD_M:g} m; no chord_m in the header)"
+        )
+        raise DataError(path, f"|h| = {abs(h[i]):.4g} m exceeds {what}", "h_m", int(line_of[i]))
     _check_degrees(hist, line_of)
+
+
+def _velocity(hist: History) -> float | None:
+    """Free-stream speed (m/s) from the header, or None when it does not say."""
+    try:
+        return hist.condition().velocity_mps if "mach" in hist.meta else None
+    except (DataError, ValueError, TypeError):
+        return None
 
 
 def _check_degrees(hist: History, line_of: np.ndarray) -> None:
@@ -425,6 +450,24 @@ def _check_degrees(hist: History, line_of: np.ndarray) -> None:
                 "theta_deg",
                 int(line_of[0]),
             )
+    elif "CN" in f and span < 1.0 and _velocity(hist) is not None:
+        # pitch and plunge together: CN against theta and against the plunge's induced angle
+        # -atan(h_dot / V) in degrees; in degrees both slopes are about 0.1 per degree, with theta in
+        # radians the theta slope is 57 times the other
+        t = f["t_s"].to_numpy()
+        hd = f["h_dot_mps"].to_numpy() if "h_dot_mps" in f else np.gradient(f["h_m"].to_numpy(), t)
+        induced = -np.degrees(np.arctan(hd / _velocity(hist)))
+        if np.ptp(induced) > 0.2:
+            a = np.column_stack([th - th.mean(), induced - induced.mean(), np.ones_like(th)])
+            (k_theta, k_plunge, _), *_ = np.linalg.lstsq(a, f["CN"].to_numpy(), rcond=None)
+            if abs(k_plunge) > 0.02 and abs(k_theta) > 10 * abs(k_plunge):
+                raise DataError(
+                    hist.path,
+                    f"theta looks like radians: CN changes {k_theta:.3g} per unit of theta and {k_plunge:.3g} per degree "
+                    "of the plunge's induced angle (about the same is expected); convert to degrees",
+                    "theta_deg",
+                    int(line_of[0]),
+                )
     if "theta_dot_degps" in f:
         t = f["t_s"].to_numpy()
         deriv = np.gradient(th, t)

@@ -516,6 +516,18 @@ def cmd_evaluate(args) -> int:
 def cmd_export(args) -> int:
     rom = _load_rom(args.checkpoint)
     out = Path(args.out)
+    by_suffix = "onnx" if out.suffix.lower() == ".onnx" else "torchscript"
+    if args.format is None:
+        args.format = by_suffix
+    elif (
+        args.format == "torchscript"
+        and by_suffix == "onnx"
+        or args.format == "onnx"
+        and out.suffix.lower() not in (".onnx", "")
+    ):
+        raise UsageError(
+            f"--out {out}: a {out.suffix} file for --format {args.format}; name it to match (.onnx for onnx)"
+        )
     written = (
         [out] if args.format == "torchscript" else [out, out.with_name(out.name.removesuffix(".onnx") + ".start.onnx")]
     )
@@ -726,7 +738,12 @@ def build_parser() -> argparse.ArgumentParser:
         "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n",
     )
     ex.add_argument("--checkpoint", required=True, metavar="CKPT")
-    ex.add_argument("--format", choices=("torchscript", "onnx"), default="torchscript")
+    ex.add_argument(
+        "--format",
+        choices=("torchscript", "onnx"),
+        default=None,
+        help="default: from the suffix (.onnx: onnx, else torchscript)",
+    )
     ex.add_argument("--out", required=True, metavar="FILE")
     ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     ex.add_argument("--quiet", action="store_true")

@@ -287,6 +287,9 @@ def _check_model(cfg: dict, where: str) -> None:
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
     if m["rbf_lags"] is not None and (not isinstance(m["rbf_lags"], int) or not 1 <= m["rbf_lags"] <= n_min):
         raise ConfigError(f"{where}: model.rbf_lags must be null or an integer in [1, n_lags], got {m['rbf_lags']!r}")
+    for key in ("linear", "with_mach"):
+        if not isinstance(m[key], bool):
+            raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")
     if m["lead"] not in (0, 1):
         raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
     if m["inputs"] not in INPUT_SETS:

@@ -257,6 +257,14 @@ def astronomical_plunge_without_chord(tmp, ckpt):
     return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
 
 
+def export_torchscript_named_onnx(tmp, ckpt):
+    return ["export", "--checkpoint", str(ckpt), "--format", "torchscript", "--out", str(tmp / "rom.onnx")], []
+
+
+def linear_maybe(tmp, ckpt):
+    return _train_edited(tmp, lambda c: c["model"].update(linear="maybe"))
+
+
 CASES = [
     (names_in_data_file, ["motion.csv: # name", "'../../escaped'", "cannot be a file name"]),
     (absolute_name_in_data_file, ["motion.csv: # name", "cannot be a file name"]),
@@ -284,6 +292,8 @@ CASES = [
     (radians_with_plunge, [f"{NAME}_harmonic-plunge.csv", "column 'theta_deg'", "theta looks like radians"]),
     (header_step_contradicts_the_data, [f"{NAME}.csv", "column 't_s'", "header says dt_s = 0.001 s", "5e-05 s"]),
     (astronomical_plunge_without_chord, ["far.csv", "column 'h_m'", "line 10", "no chord_m in the header"]),
+    (export_torchscript_named_onnx, ["rom.onnx", "--format torchscript"]),
+    (linear_maybe, ["c.yaml", "model.linear must be true or false", "'maybe'"]),
     (secondary_that_is_itself, ["self.yaml", "fusion.secondary leads back to", "cycle"]),
 ]
 
@@ -436,3 +446,12 @@ def test_an_inconsistent_checkpoint_is_refused_when_it_is_loaded(ckpt, tmp_path,
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "edited.pt: inconsistent checkpoint" in err[0] and "output scaling" in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.pt"]
+
+
+def test_export_takes_its_format_from_the_suffix(ckpt, tmp_path):
+    pytest.importorskip("onnx")
+    assert cli.main(["export", "--checkpoint", str(ckpt), "--out", str(tmp_path / "rom.onnx"), "--quiet"]) == 0
+    assert (tmp_path / "rom.onnx").read_bytes()[:2] != b"PK"  # an ONNX protobuf, not a TorchScript zip
+    assert (tmp_path / "rom.start.onnx").is_file()
+    assert cli.main(["export", "--checkpoint", str(ckpt), "--out", str(tmp_path / "rom.ts"), "--quiet"]) == 0
+    assert (tmp_path / "rom.ts").read_bytes()[:2] == b"PK"

@@ -151,12 +151,9 @@ def _write_readable(out: Output, h: history.History, kind: str, where: str) -> N
     try:
         history.read(path, kind=kind)
     except DataError as exc:
-        detail = ", ".join(
-            x for x in (f"column {exc.column!r}" if exc.column else "", f"line {exc.line}" if exc.line else "") if x
-        )
-        problem = str(exc).split(": ", 1 + bool(detail))[-1]
+        at = ", ".join([f"column {exc.column!r}"] * bool(exc.column) + [f"line {exc.line}"] * bool(exc.line))
         raise UsageError(
-            f"{out.folder / path.name}: not written, the reader would refuse it ({detail + ': ' if detail else ''}{problem})"
+            f"{out.folder / path.name}: not written, the reader would refuse it ({at + ': ' if at else ''}{exc.problem})"
         ) from None
 
 
@@ -351,18 +348,6 @@ def _free_run_dir(name: str) -> Path:
     return Path("runs") / f"{name}-{i}"
 
 
-#: what a fresh run writes before its first checkpoint (tracking.Run, the cache, a secondary's folder)
-_FRESH_RUN_ENTRIES = {"config.yaml", "train.log", "tb", "cache", "secondary", ".lock"}
-
-
-def _abandoned(out: Path) -> bool:
-    """``out`` holds only what a fresh run writes before its first checkpoint, and no checkpoint."""
-    if not out.is_dir() or not (out / "train.log").is_file() or tracking.in_use(out):
-        return False
-    entries = {e.name for e in out.iterdir()}
-    return entries <= _FRESH_RUN_ENTRIES and not any(out.rglob("*.pt"))
-
-
 def _same_model(cfg: dict, stored_path: Path) -> None:
     """Refuse a --resume whose config builds another model than the run's own config.yaml (the
     checkpoint could not be loaded into it, and the run's config would be rewritten first)."""
@@ -397,7 +382,7 @@ def cmd_train(args) -> int:
     out = (
         Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
     )
-    if _abandoned(out):
+    if tracking.abandoned(out):
         # a fresh run killed before its first checkpoint (SIGKILL, power): nothing in it can be
         # resumed, and it must not block the same command run again
         print(
@@ -519,12 +504,7 @@ def cmd_export(args) -> int:
     by_suffix = "onnx" if out.suffix.lower() == ".onnx" else "torchscript"
     if args.format is None:
         args.format = by_suffix
-    elif (
-        args.format == "torchscript"
-        and by_suffix == "onnx"
-        or args.format == "onnx"
-        and out.suffix.lower() not in (".onnx", "")
-    ):
+    elif out.suffix and args.format != by_suffix:
         raise UsageError(
             f"--out {out}: a {out.suffix} file for --format {args.format}; name it to match (.onnx for onnx)"
         )

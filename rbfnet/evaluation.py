@@ -297,13 +297,13 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
         mismatch = rom.mach_mismatch(h.condition(), h.path or f"history {h.name!r}") if "mach" in h.meta else None
         if mismatch:
             warnings.warn(mismatch, stacklevel=2)
-    names = ["metrics.csv", "metrics.md"]
+    dest.check("metrics.csv")
+    dest.check("metrics.md")
     for h in hists:
         where = f"{h.path}: # name" if h.path else f"history {h.name!r}"
         file_stem(h.name, where)  # the name itself, before the plot names made from it
-        names += [(f"{h.name}_time.png", where), (f"{h.name}_loops.png", where)]
-    for item in names:
-        dest.check(*(item if isinstance(item, tuple) else (item,)))
+        dest.check(f"{h.name}_time.png", where)
+        dest.check(f"{h.name}_loops.png", where)
     df, curves = evaluate(rom, hists)
     import matplotlib
 

@@ -100,7 +100,9 @@ class Output:
         file_stem(stem if dot else filename, where)
         if filename in self._names:
             raise OutputError(f"{where}: two outputs are named {filename!r}")
-        dest = self.folder / filename
+        self._refuse_replacing(self.folder / filename)
+
+    def _refuse_replacing(self, dest: Path) -> None:
         if dest.resolve() in self.inputs:
             raise OutputError(f"{dest}: is one of the inputs; it is never replaced (choose another --out)")
         if dest.exists() and not self.overwrite:
@@ -118,25 +120,14 @@ class Output:
         self._names[filename] = p
         return p
 
-    def targets(self) -> list[Path]:
-        """Where the staged files will be."""
-        return [self.folder / name for name in self._names]
-
-    def _check_targets(self) -> None:
-        for name in self._names:
-            dest = self.folder / name
-            if dest.resolve() in self.inputs:
-                raise OutputError(f"{dest}: is one of the inputs; it is never replaced (choose another --out)")
-            if dest.exists() and not self.overwrite:
-                raise OutputError(f"{dest}: exists; nothing was written (--overwrite replaces it)")
-
     def commit(self) -> list[Path]:
-        """Move every staged file into place (after checking that none replaces what it must not)."""
-        self._check_targets()
-        out = []
+        """Move every staged file into place, after checking again (the folder may have changed while
+        the command worked) that none replaces what it must not."""
         for name, staged in self._names.items():
+            self._refuse_replacing(self.folder / name)
             if not staged.is_file():
                 raise OutputError(f"{name}: the command did not write it")
+        out = []
         for name, staged in self._names.items():
             dest = self.folder / name
             os.replace(staged, dest)

@@ -94,6 +94,20 @@ def in_use(folder: str | os.PathLike) -> bool:
     return False
 
 
+#: what a fresh run folder holds before its first checkpoint: Run's own files, the simulation cache
+#: and a fused run's secondary folder
+FRESH_ENTRIES = {"config.yaml", "train.log", "tb", LOCK_NAME, "cache", "secondary"}
+
+
+def abandoned(folder: str | os.PathLike) -> bool:
+    """``folder`` holds a run killed before its first checkpoint: only :data:`FRESH_ENTRIES`, no
+    ``*.pt`` anywhere, and no live process holding its lock."""
+    path = Path(folder)
+    if not path.is_dir() or not (path / "train.log").is_file() or in_use(path):
+        return False
+    return {e.name for e in path.iterdir()} <= FRESH_ENTRIES and not any(path.rglob("*.pt"))
+
+
 class Run:
     """A training run's folder: RUN_DIR/config.yaml, RUN_DIR/train.log, RUN_DIR/tb/ (TensorBoard events),
     RUN_DIR/best.pt, RUN_DIR/last.pt (checkpoints are written by others; Run only gives their paths).

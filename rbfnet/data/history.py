@@ -71,12 +71,14 @@ class DataError(ValueError):
         path: the file (or folder) at fault.
         column: the column at fault, if one is.
         line: the 1-based line of the file, if one is.
+        problem: what is wrong, without the place.
     """
 
     def __init__(self, path: str | os.PathLike, message: str, column: str | None = None, line: int | None = None):
         self.path = str(path)
         self.column = column
         self.line = line
+        self.problem = message  # the message without the place
         where = [self.path]
         if column is not None:
             where.append(f"column {column!r}")

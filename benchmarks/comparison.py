@@ -41,10 +41,7 @@ def load(config_path: str, overrides: list[str] | None = None) -> PeerData:
     )
     trainer = training.Trainer(cfg, tr, va)
     rom = trainer.rom
-    seqs = {
-        k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
-        for k, h in (("train", tr), ("val", va), ("test", te))
-    }
+    seqs = {k: rom.sequences(h) for k, h in (("train", tr), ("val", va), ("test", te))}
     data = PeerData(cfg, trainer, seqs)
     data.U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
     data.Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}

@@ -39,6 +39,47 @@ def free_run(model, u_std: np.ndarray, y0_std: np.ndarray, n: int, lead: int) ->
     return np.asarray(y)[n - 1 :]
 
 
+EPSILONS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
+SMOOTHINGS = (1e-8, 1e-6, 1e-4, 1e-2)
+
+
+def select(
+    xc: np.ndarray,
+    yc: np.ndarray,
+    run_val,
+    val_y: list[np.ndarray],
+    rom,
+    epsilons=EPSILONS,
+    smoothings=SMOOTHINGS,
+):
+    """The Gaussian RBFInterpolator on centres ``xc`` (N, D) with values ``yc`` (N, p), its width
+    and smoothing chosen on a grid by the validation score (mean over maneuvers and channels of
+    RMSE / training envelope of the free runs ``run_val(model)``, physical units): (score, epsilon,
+    smoothing, model); (inf, None, None, None) when every free run diverges."""
+    env = rom.envelope
+    best = (np.inf, None, None, None)
+    for eps, smooth in itertools.product(epsilons, smoothings):
+        try:
+            model = RBFInterpolator(xc, yc, kernel="gaussian", epsilon=eps, smoothing=smooth, degree=1)
+        except np.linalg.LinAlgError:
+            continue
+        preds = run_val(model)
+        score = float(
+            np.mean(
+                [
+                    np.sqrt(np.mean((p[:, j] - t[:, j]) ** 2)) / env[o]
+                    for p, t in zip(preds, val_y)
+                    for j, o in enumerate(rom.outputs)
+                ]
+            )
+        )
+        score = score if np.isfinite(score) else np.inf
+        print(f"  epsilon {eps:g}, smoothing {smooth:g}: validation score {score:.4g}", flush=True)
+        if score < best[0]:
+            best = (score, eps, smooth, model)
+    return best
+
+
 def main(argv=None) -> dict:  # see comparison.result
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/quickstart.yaml")
@@ -63,29 +104,8 @@ def main(argv=None) -> dict:  # see comparison.result
         return out
 
     seq_va, seq_te = data.seqs["val"], data.seqs["test"]
-    env = rom.envelope
-    best = (np.inf, None)
     t0 = time.perf_counter()
-    for eps, smooth in itertools.product((0.005, 0.01, 0.02, 0.05, 0.1, 0.2), (1e-8, 1e-6, 1e-4, 1e-2)):
-        try:
-            model = RBFInterpolator(xc, yc, kernel="gaussian", epsilon=eps, smoothing=smooth, degree=1)
-        except np.linalg.LinAlgError:
-            continue
-        preds = run_set(model, seq_va)
-        score = float(
-            np.mean(
-                [
-                    np.sqrt(np.mean((p[:, j] - t[:, j]) ** 2)) / env[o]
-                    for p, t in zip(preds, seq_va.y)
-                    for j, o in enumerate(rom.outputs)
-                ]
-            )
-        )
-        score = score if np.isfinite(score) else np.inf
-        print(f"  epsilon {eps:g}, smoothing {smooth:g}: validation score {score:.4g}", flush=True)
-        if score < best[0]:
-            best = (score, (eps, smooth, model))
-    eps, smooth, model = best[1]
+    _, eps, smooth, model = select(xc, yc, lambda mdl: run_set(mdl, seq_va), seq_va.y, rom)
     fit_time = time.perf_counter() - t0
     t0 = time.perf_counter()
     preds = run_set(model, seq_te)

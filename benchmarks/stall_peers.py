@@ -1,12 +1,15 @@
 """The stall range's peers, sized on validation: writes reports/stall_peers.md (issue 15).
 
-Every model gets the same data: the fourteen stall training maneuvers of ``configs/stall_wide.yaml``
+Every model gets the same data: the fourteen stall training maneuvers of ``configs/stall.yaml``
 (B-L level, M = 0.3, 4 ms), its three validation maneuvers, and the ten held-out stall motions of
 ``scripts/stall_study.py`` (the config's three test motions and the seven of
 ``configs/maneuvers/stall_generalisation.yaml``). Each family is sized on validation, never held to
 rbfnet's size:
 
-* rbfnet: ``configs/stall_wide.yaml`` with 96 or 192 centres;
+* rbfnet: ``configs/stall.yaml`` with 200, 400 or 600 centres;
+* the classical fixed-centre Gaussian RBF NARX (``peer_rbfinterp.py``: scipy's RBFInterpolator on
+  3000 training regressors of the paper's lags, n = 4, no input memory), width and smoothing from a
+  grid;
 * an LSTM and a GRU (``peer_lstm.py``'s output-error recipe: Adam, BPTT on random windows after a
   steady warm-up, the kept iterate the best on validation), hidden size and learning rate from a
   grid, up to about 20k weights.
@@ -18,7 +21,7 @@ envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbf
     python benchmarks/stall_peers.py [--out reports/stall_peers.md] [--hidden 24 48 64] [--lr 1e-2 3e-3]
                                      [--iterations 800] [--quick]
 
-About 45 minutes on 2 cores (each recurrent fit 3-4 minutes).
+About 20 minutes on 2 idle cores (each recurrent fit about a minute).
 """
 
 from __future__ import annotations
@@ -40,13 +43,14 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from peer_lstm import LSTMPeer, _predict, fit  # noqa: E402
+from peer_rbfinterp import EPSILONS, SMOOTHINGS, free_run, select  # noqa: E402
 
 from rbfnet import config, evaluation, training  # noqa: E402
 from rbfnet.atomic import write_text  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
 
-CONFIG = ROOT / "configs" / "stall_wide.yaml"
+CONFIG = ROOT / "configs" / "stall.yaml"
 GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
 
 
@@ -111,9 +115,56 @@ def fit_rbfnet(centres: int, cache: str) -> dict:
     out["weights"] = sum(p.numel() for p in rom.net.parameters())
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     for split, hists in (("held", _held(cfg, cache)), ("train", load_sources(cfg["data"]["train"], cond, dt, cache))):
-        seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+        seqs = rom.sequences(hists)
         preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
         out[split] = _nrmse(preds, seqs.y, rom.outputs, rom.envelope)
+    return out
+
+
+def fit_rbfinterp(cache: str, centres: int = 3000) -> dict:
+    """The classical RBF NARX: the paper's regressors (n = 4 lags of loads and inputs, no memory),
+    every k-th training regressor a fixed Gaussian centre, width and smoothing on validation."""
+    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}", "model.memory=[]"])
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    tr = load_sources(cfg["data"]["train"], cond, dt, cache)
+    va = load_sources(cfg["data"]["validation"], cond, dt, cache)
+    trainer = training.Trainer(cfg, tr, va)
+    rom, n, lead = trainer.rom, trainer.net.n_lags, trainer.net.lead
+    x, y = (a.numpy() for a in trainer.teacher_data())  # valid rows only (start weight 1: unscaled)
+    step = max(1, len(x) // centres)
+    xc, yc = x[::step], y[::step]
+
+    def run(model, seqs):
+        return [
+            rom.y_norm.inverse(free_run(model, rom.u_norm(u), rom.y_norm(yt[0]), n, lead))
+            for u, yt in zip(seqs.u, seqs.y)
+        ]
+
+    t0 = time.perf_counter()
+    seq_va = rom.sequences(va)
+    # the attached-flow grid and beyond it: on these data the best of that grid lay on its edge
+    score, eps, smooth, model = select(
+        xc,
+        yc,
+        lambda mdl: run(mdl, seq_va),
+        seq_va.y,
+        rom,
+        (0.002,) + EPSILONS + (0.5, 1.0, 2.0),
+        SMOOTHINGS + (0.1, 1.0, 10.0),
+    )
+    fit_s = time.perf_counter() - t0
+    if model is None:
+        raise SystemExit("RBFInterpolator NARX: every candidate diverged on validation")
+    out = {
+        "model": f"RBFInterpolator NARX ({len(xc)} centres, epsilon {eps:g}, smoothing {smooth:g})",
+        "family": "RBFInterpolator",
+        "weights": int(xc.size + yc.size + (xc.shape[1] + 1) * yc.shape[1]),
+        "validation": score,
+        "fit_s": fit_s,
+    }
+    for split, hists in (("held", _held(cfg, cache)), ("train", tr)):
+        seqs = rom.sequences(hists)
+        out[split] = _nrmse(run(model, seqs), seqs.y, rom.outputs, rom.envelope)
     return out
 
 
@@ -130,10 +181,7 @@ def _data(cache: str) -> dict:
     tr = load_sources(cfg["data"]["train"], cond, dt, cache)
     va = load_sources(cfg["data"]["validation"], cond, dt, cache)
     rom = training.Trainer(cfg, tr, va).rom  # only its normalisers and envelope
-    seqs = {
-        k: training.prepare(h, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
-        for k, h in (("train", tr), ("val", va), ("held", _held(cfg, cache)))
-    }
+    seqs = {k: rom.sequences(h) for k, h in (("train", tr), ("val", va), ("held", _held(cfg, cache)))}
     names = seqs["held"].names
     U = {k: [rom.u_norm(u) for u in s.u] for k, s in seqs.items()}
     Y = {k: [rom.y_norm(y) for y in s.y] for k, s in seqs.items()}
@@ -160,11 +208,14 @@ def main(argv: list[str] | None = None) -> str:
     tmp = tempfile.TemporaryDirectory()
     cache = args.cache or tmp.name
     data = _data(cache)
-    rows = [fit_rbfnet(c, cache) for c in ((96,) if args.quick else (96, 192))]
+    rows = [fit_rbfnet(c, cache) for c in ((96,) if args.quick else (200, 400, 600))]
     for r in rows:
         print(
             f"{r['model']:32s} val {r['validation']:.4g}  held CN {_pct(r['held'][:, 0].mean())}  ({r['fit_s']:.0f} s)"
         )
+    if not args.quick:
+        rows.append(fit_rbfinterp(cache))
+        print(f"{rows[-1]['model']:32s} val {rows[-1]['validation']:.4g}  ({rows[-1]['fit_s']:.0f} s)", flush=True)
     for cell in CELLS:
         for h in args.hidden:
             for lr in args.lr:
@@ -185,7 +236,7 @@ def main(argv: list[str] | None = None) -> str:
         "# The stall range: rbfnet beside recurrent peers sized on validation",
         "",
         f"Written by `python benchmarks/stall_peers.py` ({time.perf_counter() - t_start:.0f} s on this machine; "
-        f"{platform.machine()}, torch {torch.__version__}). Data: `configs/stall_wide.yaml` (fourteen B-L stall "
+        f"{platform.machine()}, torch {torch.__version__}). Data: `configs/stall.yaml` (fourteen B-L stall "
         "maneuvers, M = 0.3, 4 ms step); held-out: its three test motions and the seven of "
         "`configs/maneuvers/stall_generalisation.yaml`. Free runs from steady flow with the initial loads; envelope "
         "NRMSE (RMSE / range of the training loads). Each family's size and learning rate are chosen on the "

@@ -1,17 +1,27 @@
-# Beyond the paper: a ROM of the viscous level in the stall range (trailing-edge separation,
-# leading-edge vortex shedding, up to 19-20 deg), where the data are strongly nonlinear and
-# free-running fine-tuning has work to do. M = 0.3, c = 1 m.
+# The stall range (trailing-edge separation, leading-edge vortex shedding, up to 19-20 deg) on the
+# viscous level, M = 0.3, c = 1 m. Beyond the paper: what each setting below changes, measured on
+# ten held-out stall motions, is reports/stall.md (scripts/stall_study.py); the paper's NARX on
+# the same motions is configs/stall_paper.yaml.
 name: stall
 data:
-  # 4 ms (0.08 c/V): n = 4 lags then span 16 ms, of the order of the separation and vortex time
-  # constants (T_f c/2V ~ 10 ms, T_v c/2V ~ 34 ms); at 1 ms they span a tenth of that
-  dt_s: 4.0e-3
+  dt_s: 4.0e-3            # 0.82 semichords a step
   train:
     - model: beddoes-leishman
-      maneuvers: maneuvers/stall_training.yaml
+      maneuvers: maneuvers/stall_training_wide.yaml   # fourteen: eight left the held-out motions under-covered
   validation:
     - model: beddoes-leishman
       maneuvers: maneuvers/stall_validation.yaml
   test:
     - model: beddoes-leishman
       maneuvers: maneuvers/stall_tests.yaml
+model:
+  # alpha_e lagged by 1, 3 and 10 semichords (the B-L lags span 1.7-11): the separation and vortex
+  # state follow the motion's recent past, which these carry without the ROM's own errors
+  memory: [1, 3, 10]
+  # the Gaussians see u[k+1] and its memory, not the fed-back loads: through them a free run's
+  # errors were amplified (the loads still enter through the linear term)
+  rbf_lags: 0
+  n_centers: 600
+training:
+  width_scale: 1.5        # narrower than the default: the vortex loads are sharp
+  start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)

@@ -1,7 +1,7 @@
 # Beyond the paper: its §4.3 fusion in the stall range. Secondary: the indicial ROM of
 # stall_euler.yaml; primary: beddoes-leishman (trailing-edge separation, vortex shedding) from
 # only the two short maneuvers of stall_rans_training.yaml, with the secondary's predictions as
-# extra inputs (Eq. 7). Reference: stall.yaml (the expensive level on all eight maneuvers).
+# extra inputs (Eq. 7). Reference: stall_paper.yaml (the expensive level on all eight maneuvers).
 name: stall_fusion
 fusion:
   secondary: stall_euler.yaml

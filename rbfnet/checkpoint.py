@@ -20,13 +20,15 @@ import torch
 from .atomic import replace
 from .conditions import Condition
 from .data.normalizer import Normalizer
+from .inputs import INPUT_SETS
 from .narx import NARX
 from .rom import ROM
 
 __all__ = ["FORMAT", "VERSION", "CheckpointError", "to_dict", "from_dict", "save", "load", "read"]
 
 FORMAT = "rbfnet.rom"
-VERSION = 1
+#: 2: input memory channels (``memory``); version-1 files load as ROMs without them
+VERSION = 2
 
 
 class CheckpointError(ValueError):
@@ -59,6 +61,7 @@ def to_dict(rom: ROM) -> dict:
         "y_norm": rom.y_norm.to_dict(),
         "inputs": rom.inputs,
         "with_mach": rom.with_mach,
+        "memory": list(rom.memory),
         "outputs": list(rom.outputs),
         "dt_s": rom.dt_s,
         "condition": rom.condition.to_dict(),
@@ -100,6 +103,7 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             envelope=d.get("envelope"),
             input_range={k: tuple(v) for k, v in (d.get("input_range") or {}).items()},
             config=d.get("config") or {},
+            memory=tuple(float(t) for t in d.get("memory") or ()),
         )
         _check_consistent(rom, where)
         return rom
@@ -122,6 +126,12 @@ def _check_consistent(rom: ROM, where: str) -> None:
         )
     if n_in != net.n_in or len(rom.u_norm.std) != n_in:
         problems.append(f"a {n_in}-channel input scaling for a map of {net.n_in} inputs")
+    if not all(math.isfinite(t) and t > 0 for t in rom.memory):
+        problems.append(f"memory time constants {list(rom.memory)}")
+    elif rom.inputs in INPUT_SETS and len(rom.input_names()) != net.n_in:
+        problems.append(
+            f"{len(rom.input_names())} input channels ({', '.join(rom.input_names())}) for a map of {net.n_in}"
+        )
     if not (math.isfinite(rom.dt_s) and rom.dt_s > 0):
         problems.append(f"time step {rom.dt_s!r}")
     if not all(np.isfinite(a).all() for a in (rom.u_norm.mean, rom.u_norm.std, rom.y_norm.mean, rom.y_norm.std)):

@@ -28,7 +28,7 @@ from typing import Any
 
 import yaml
 
-from .inputs import INPUT_SETS
+from .inputs import INPUT_SETS, MAX_MEMORY
 
 __all__ = [
     "ConfigError",
@@ -78,6 +78,8 @@ model:
   inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
                           # from pitch to plunge) | paper (Eq. 9: theta, q, h/c, h_dot/V)
   with_mach: false        # append the Mach number as an input
+  memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
+                          # as input channels: the motion's recent past, free of the ROM's own errors
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
   lag_candidates: [1, 2, 3, 4, 5, 6, 7, 8]  # initial (ridge) fit has the best free-run validation score
   n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)
@@ -285,13 +287,29 @@ def _check_model(cfg: dict, where: str) -> None:
     n_min = min(cands) if m["n_lags"] == "auto" else m["n_lags"]
     if m["width"] not in ("center", "dim"):
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
-    if m["rbf_lags"] is not None and (not isinstance(m["rbf_lags"], int) or not 1 <= m["rbf_lags"] <= n_min):
-        raise ConfigError(f"{where}: model.rbf_lags must be null or an integer in [1, n_lags], got {m['rbf_lags']!r}")
+    if m["lead"] not in (0, 1):
+        raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
+    low = 0 if m["lead"] == 1 else 1  # rbf_lags = 0 leaves the RBF u[k+1] only: none with lead 0
+    r = m["rbf_lags"]
+    if r is not None and (isinstance(r, bool) or not isinstance(r, int) or not low <= r <= n_min):
+        raise ConfigError(
+            f"{where}: model.rbf_lags must be null or an integer in [{low}, n_lags] (lead {m['lead']}), got {r!r}"
+        )
+    mem = m["memory"]
+    if (
+        not isinstance(mem, list)
+        or len(mem) > MAX_MEMORY
+        or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and t > 0 for t in mem)
+    ):
+        raise ConfigError(
+            f"{where}: model.memory must be a list of at most {MAX_MEMORY} positive time constants "
+            f"(semichords), got {mem!r}"
+        )
+    if len(set(map(float, mem))) != len(mem):
+        raise ConfigError(f"{where}: model.memory repeats a time constant: {mem!r}")
     for key in ("linear", "with_mach"):
         if not isinstance(m[key], bool):
             raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")
-    if m["lead"] not in (0, 1):
-        raise ConfigError(f"{where}: model.lead must be 0 or 1, got {m['lead']!r}")
     if m["inputs"] not in INPUT_SETS:
         raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")
     if cfg["dtype"] not in ("float64", "float32"):

@@ -32,7 +32,6 @@ from .data.history import atomic_write_text, read_dataset
 from .data.source import load_sources, resample_to
 from .metrics import CHANNELS, _as_1d, _pair, envelope, loop_area, loop_area_error, rmse
 from .output import Output, file_stem
-from .sequences import prepare
 
 __all__ = [
     "CHANNELS",
@@ -260,7 +259,7 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
     """
     for h in histories:
         rom.check_length(len(h.frame), h.path or h.name)
-    seqs = prepare(histories, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(histories)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows, curves = [], []
     env = rom.envelope or envelope([{o: y[:, j] for j, o in enumerate(rom.outputs)} for y in seqs.y], rom.outputs)

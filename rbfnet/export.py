@@ -16,7 +16,9 @@ is (B, S) and opaque to the caller; its layout, for a plain ROM, is
     state = [ y[k-1], ..., y[k-n]  (n p values, standardised, newest first),
               u[k-1+lead], ..., u[k-n]  ((n + lead) m values, standardised, newest first) ]
 
-and a fused ROM appends its secondary ROM's state behind its own. A free run through ``start``
+and a fused ROM appends its secondary ROM's state behind its own. Input memory channels
+(:mod:`rbfnet.inputs`) are input channels like the others: each step continues their lags from
+the newest input lag of the state, so they need no state of their own. A free run through ``start``
 then ``forward`` once per step equals :meth:`rbfnet.rom.ROM.predict` from steady flow.
 
 TorchScript (``torch.jit.script``) keeps both methods in one file. ONNX has one graph per file:
@@ -33,6 +35,7 @@ import torch
 from torch import nn
 
 from .atomic import replace, write_bytes
+from .inputs import INPUT_SETS, memory_gains
 from .rom import ROM
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "STATE_DOC"]
@@ -66,6 +69,11 @@ class StepModule(nn.Module):
         self.V, self.chord, self.pivot, self.mach = c.velocity_mps, c.chord_m, c.pivot_xc, c.mach
         self.code = _INPUT_CODES[rom.inputs]
         self.with_mach = bool(rom.with_mach)
+        # input memory (rbfnet.inputs): a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k], its previous
+        # value read back from the newest input lag of the state (columns m_set ... m_set + J)
+        self.m_set = len(INPUT_SETS[rom.inputs][0])
+        self.n_mem = len(rom.memory)
+        self.register_buffer("mem_gain", torch.tensor(memory_gains(rom.memory, rom.dt_s, c), dtype=dt))
         self.register_buffer("u_mean", torch.tensor(rom.u_norm.mean, dtype=dt))
         self.register_buffer("u_std", torch.tensor(rom.u_norm.std, dtype=dt))
         self.register_buffer("y_mean", torch.tensor(rom.y_norm.mean, dtype=dt))
@@ -76,8 +84,9 @@ class StepModule(nn.Module):
         self.own = self.n * self.p + (self.n + self.lead) * self.m
         self.state_size = self.own + (self.low.state_size if self.fused else 0)
 
-    def _base(self, motion: torch.Tensor) -> torch.Tensor:
-        """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch)."""
+    def _base(self, motion: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
+        """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch); ``u_prev`` (B, m) the
+        previous standardised input (its memory channels continue), unused when ``steady``."""
         th, thd, h, hd, thdd, hdd = (motion[:, i] for i in range(6))
         V, ch = self.V, self.chord
         if self.code == 0:
@@ -88,12 +97,21 @@ class StepModule(nn.Module):
             u = torch.stack([alpha, alpha_dot * ch / (2 * V), thd * ch / (2 * V)], dim=-1)
         else:
             u = torch.stack([th, thd * ch / (2 * V), h / ch, hd / V], dim=-1)
+        if self.n_mem > 0:
+            angle = u[:, :1]  # (B, 1)
+            if steady:
+                mem = angle.expand(angle.shape[0], self.n_mem)
+            else:
+                j0, j1 = self.m_set, self.m_set + self.n_mem
+                prev = u_prev[:, j0:j1] * self.u_std[j0:j1] + self.u_mean[j0:j1]  # (B, J) physical
+                mem = self.mem_gain * prev + (1.0 - self.mem_gain) * angle
+            u = torch.cat([u, mem], dim=-1)
         if self.with_mach:
             u = torch.cat([u, torch.full_like(u[:, :1], self.mach)], dim=-1)
         return u
 
-    def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor) -> torch.Tensor:
-        u = self._base(motion)
+    def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
+        u = self._base(motion, u_prev, steady)
         if self.fused:
             u = torch.cat([u, low_y], dim=-1)
         return (u - self.u_mean) / self.u_std
@@ -115,7 +133,7 @@ class StepModule(nn.Module):
         low_y = motion.new_zeros(B, 0)
         if self.fused:
             low_y, low_state = self.low.start(motion)
-        us = self._inputs(motion, low_y)  # (B, m)
+        us = self._inputs(motion, low_y, motion, True)  # (B, m); steady: no previous input
         u_hist = us.repeat(1, self.n + self.lead)  # (B, (n + lead) m), all u[0]
         if loads is None:
             y = self._steady(u_hist)
@@ -153,7 +171,7 @@ class StepModule(nn.Module):
         low_y = motion.new_zeros(motion.shape[0], 0)
         if self.fused:
             low_y, low_state = self.low.forward(motion, low_state)
-        us = self._inputs(motion, low_y)
+        us = self._inputs(motion, low_y, u_hist[:, : self.m], False)  # u_hist begins with u[k-1]
         if self.lead == 1:
             # x_k sees u[k] (the new input) .. u[k-n]: shift it in first
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)

@@ -9,8 +9,20 @@ their time-dependent reduced frequencies from time gradients. Made nondimensiona
   and q^. Translation-invariant (h itself is absent: a plunge offset changes no load), so a ROM
   trained on pitch and plunge chirps sees both through one angle.
 
-Optionally the Mach number is appended as a further channel (``with_mach``). Arrays are
-(time, m) for one motion.
+Input memory (``memory``, time constants tau_j in semichords c / (2V)): first-order lags of the set's
+angle channel (alpha_e, or theta for ``paper``),
+
+    a_j' = (angle - a_j) / tau_j,   discretised   a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k],
+    e_j = exp(-ds / tau_j),  ds = 2 V dt / c  (semichords per ROM step),
+
+exact for an angle held at angle[k] over each step, started steady (a_j[0] = angle[0]). They are
+what the motion did over the last few tau_j: the state that separation and the leading-edge vortex
+respond to (the Beddoes-Leishman lags are 1.7 to 11 semichords), known from the motion alone and so
+never corrupted by the ROM's own errors in a free run. Channels follow the set's own, named
+``alpha_e_mem3`` (tau = 3).
+
+Optionally the Mach number is appended as a last channel (``with_mach``). Arrays are (time, m) for
+one motion.
 """
 
 from __future__ import annotations
@@ -20,7 +32,10 @@ import numpy as np
 from .conditions import Condition
 from .maneuvers import Motion
 
-__all__ = ["INPUT_SETS", "names", "compute", "n_inputs"]
+__all__ = ["INPUT_SETS", "names", "compute", "n_inputs", "memory_gains", "lag", "MAX_MEMORY"]
+
+#: memory channels a ROM may have
+MAX_MEMORY = 16
 
 
 def _paper(m: Motion, c: Condition) -> np.ndarray:
@@ -54,20 +69,49 @@ def _check(name: str) -> None:
         raise ValueError(f"unknown input set {name!r}{hint} (choose from {', '.join(INPUT_SETS)})")
 
 
-def names(name: str, with_mach: bool = False) -> tuple[str, ...]:
-    """Channel names of an input set."""
+def names(name: str, with_mach: bool = False, memory=()) -> tuple[str, ...]:
+    """Channel names of an input set, its memory channels, then M."""
     _check(name)
-    return INPUT_SETS[name][0] + (("mach",) if with_mach else ())
+    own = INPUT_SETS[name][0]
+    mem = tuple(f"{own[0]}_mem{float(t):g}" for t in memory)
+    return own + mem + (("mach",) if with_mach else ())
 
 
-def n_inputs(name: str, with_mach: bool = False) -> int:
-    return len(names(name, with_mach))
+def n_inputs(name: str, with_mach: bool = False, memory=()) -> int:
+    return len(names(name, with_mach, memory))
 
 
-def compute(name: str, motion: Motion, condition: Condition, with_mach: bool = False) -> np.ndarray:
-    """(time, m) inputs of one motion."""
+def memory_gains(memory, dt_s: float, condition: Condition) -> np.ndarray:
+    """(J,) e_j = exp(-ds / tau_j) of the memory lags at the ROM step ``dt_s`` (s)."""
+    ds = 2.0 * condition.velocity_mps * dt_s / condition.chord_m  # semichords per step
+    return np.exp(-ds / np.asarray(memory, dtype=float))
+
+
+def lag(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """(T,) angle (rad) -> (T, J) memory channels a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k], a_j[0] = angle[0]."""
+    from scipy.signal import lfilter
+
+    out = np.empty((len(angle), len(gains)))
+    for j, e in enumerate(gains):
+        # lfilter's initial state zi = e angle[0] makes a_j[-1] = angle[0]: a steady past
+        out[:, j] = lfilter([1.0 - e], [1.0, -e], angle, zi=[e * angle[0]])[0]
+    return out
+
+
+def compute(
+    name: str, motion: Motion, condition: Condition, with_mach: bool = False, memory=(), dt_s: float | None = None
+) -> np.ndarray:
+    """(time, m) inputs of one motion, sampled at the ROM step.
+
+    ``memory`` needs the step: ``dt_s`` (s), or the motion's own sample interval."""
     _check(name)
     u = INPUT_SETS[name][1](motion, condition)
+    if len(memory):
+        if dt_s is None:
+            if len(motion) < 2:
+                raise ValueError(f"motion {motion.name!r}: memory channels need the ROM step (dt_s)")
+            dt_s = motion.dt
+        u = np.concatenate([u, lag(u[:, 0], memory_gains(memory, dt_s, condition))], axis=-1)
     if with_mach:
         u = np.concatenate([u, np.full((len(motion), 1), condition.mach)], axis=-1)
     if not np.isfinite(u).all():

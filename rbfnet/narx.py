@@ -7,7 +7,11 @@ phi is the Gaussian RBF layer (:mod:`rbfnet.rbf`); ``L x_k`` is the linear term 
 runs drift). ``s`` selects what the RBF layer sees: the newest ``rbf_lags`` output lags and
 ``rbf_lags + lead`` input lags (all n by default, as in the paper). With fewer, the Gaussians
 live in a low-dimensional space (the current loads and motion) that a few dozen centres cover,
-while the linear term still sees every lag. Everything here is in standardised units and knows
+while the linear term still sees every lag. With ``rbf_lags = 0`` the RBF sees no output at all,
+only the newest ``lead`` inputs: the nonlinear part is then driven by the motion alone (with the
+input memory channels of :mod:`rbfnet.inputs` it still sees the motion's past), and the fed-back
+loads enter the map only linearly. In the stall range that is what keeps a free run from
+amplifying its own errors through the Gaussians (reports/stall.md). Everything here is in standardised units and knows
 nothing of files.
 
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
@@ -49,7 +53,7 @@ class NARX(nn.Module):
         width: "center" or "dim" (see :class:`RBFLayer`).
         linear: include the linear term L x.
         lead: 1 to give the map u[k+1] as well (default), 0 for the paper's Eq. (4).
-        rbf_lags: lags the RBF layer sees (1 ... n_lags; None = n_lags).
+        rbf_lags: lags the RBF layer sees (0 ... n_lags; None = n_lags; 0 needs lead = 1).
     """
 
     def __init__(
@@ -67,8 +71,10 @@ class NARX(nn.Module):
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
         self.n_centers, self.width, self.linear = n_centers, width, linear
         self.rbf_lags = n_lags if rbf_lags is None else int(rbf_lags)
-        if not 1 <= self.rbf_lags <= n_lags:
-            raise ValueError(f"rbf_lags must lie in [1, n_lags = {n_lags}], got {rbf_lags}")
+        if not (0 if lead else 1) <= self.rbf_lags <= n_lags:
+            raise ValueError(
+                f"rbf_lags must lie in [{0 if lead else 1}, n_lags = {n_lags}] (lead = {lead}), got {rbf_lags}"
+            )
         self.dim = regressor_dim(n_lags, n_out, n_in, lead)
         # regressor entries the RBF sees: y[k .. k-r+1] then u[k+lead .. k-r+1]
         self._ry = self.rbf_lags * n_out

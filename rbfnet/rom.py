@@ -32,6 +32,7 @@ from .conditions import Condition
 from .data.history import DataError, History
 from .data.normalizer import Normalizer
 from .narx import NARX, RolloutDiverged
+from .sequences import Sequences, prepare
 
 __all__ = ["ROM", "Stepper", "PredictionDiverged"]
 
@@ -49,6 +50,7 @@ class ROM:
         net: the NARX network (standardised units).
         u_norm, y_norm: input and output normalisers (inputs include y~ for a fused ROM).
         inputs: name of the input set (:mod:`rbfnet.inputs`); ``with_mach`` appends M.
+        memory: time constants (semichords) of the input memory channels (:mod:`rbfnet.inputs`).
         outputs: output channel names, e.g. ("CN", "Cm").
         dt_s: the ROM's time step (s).
         condition: the flight condition of the training data (default for predictions).
@@ -72,8 +74,10 @@ class ROM:
         envelope: dict | None = None,
         input_range: dict | None = None,
         config: dict | None = None,
+        memory=(),
     ):
         self.net = net
+        self.memory = tuple(float(t) for t in memory)
         self.u_norm, self.y_norm = u_norm, y_norm
         self.inputs, self.with_mach = inputs, with_mach
         self.outputs = tuple(outputs)
@@ -102,7 +106,7 @@ class ROM:
         return self.net.rbf.centers.dtype
 
     def input_names(self) -> tuple[str, ...]:
-        return fusion.input_names(inp.names(self.inputs, self.with_mach), self.secondary)
+        return fusion.input_names(inp.names(self.inputs, self.with_mach, self.memory), self.secondary)
 
     def to(self, device) -> ROM:
         self.net.to(device)
@@ -137,7 +141,11 @@ class ROM:
 
     def base_inputs(self, motion: mv.Motion, condition: Condition) -> np.ndarray:
         """(time, m0) physical inputs of the input set (without y~)."""
-        return inp.compute(self.inputs, motion, condition, self.with_mach)
+        return inp.compute(self.inputs, motion, condition, self.with_mach, self.memory, self.dt_s)
+
+    def sequences(self, histories: list[History]) -> Sequences:
+        """Input and output arrays of histories at the ROM step, with this ROM's input channels."""
+        return prepare(histories, self.inputs, self.with_mach, self.outputs, self.condition, self.memory, self.dt_s)
 
     def check_length(self, n_samples: int, where: str) -> None:
         """Refuse a motion of fewer than ``n_lags + 1`` samples at the ROM step (DataError naming ``where``)."""
@@ -153,7 +161,7 @@ class ROM:
         (angles in degrees, the rest in their nondimensional units); None when all stay inside
         (within 5 % of each channel's span)."""
         parts = []
-        for j, ch in enumerate(inp.names(self.inputs, self.with_mach)):
+        for j, ch in enumerate(inp.names(self.inputs, self.with_mach, self.memory)):
             if ch not in self.input_range:
                 continue
             lo, hi = self.input_range[ch]
@@ -162,7 +170,7 @@ class ROM:
             worst = max(below, above)
             if worst > 0.05 * span:
                 side = "below" if below >= above else "above"
-                k, unit = (math.degrees(1.0), " deg") if ch in _ANGLES else (1.0, "")
+                k, unit = (math.degrees(1.0), " deg") if ch.split("_mem")[0] in _ANGLES else (1.0, "")
                 parts.append(
                     f"{ch} goes {k * worst:.3g}{unit} {side} [{k * lo:.3g}, {k * hi:.3g}]{unit} "
                     f"({100 * worst / span:.0f}% of its span)"
@@ -338,6 +346,9 @@ class Stepper:
         self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std
         self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std
         self._formula = inp.INPUT_SETS[rom.inputs][1]
+        # the memory channels' lags, carried in physical units from step to step
+        self._gains = inp.memory_gains(rom.memory, rom.dt_s, condition) if rom.memory else None
+        self._mem = None  # (J,) the memory channels at the last step
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
         self._bound = rom.divergence_bound()
@@ -347,6 +358,16 @@ class Stepper:
         """(m0,) physical inputs of one motion state: the input set's own formula on scalars."""
         state = _MotionState(float(theta), float(theta_dot), float(h), float(h_dot), float(theta_ddot), float(h_ddot))
         u = np.asarray(self._formula(state, self.condition), dtype=float)
+        if self._gains is not None:
+            # a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k]; the first call starts them steady
+            angle = u[0]
+            mem = (
+                np.full(len(self._gains), angle)
+                if self._mem is None
+                else self._gains * self._mem + (1 - self._gains) * angle
+            )
+            self._mem = mem
+            u = np.concatenate([u, mem])
         return np.append(u, self.condition.mach) if self.rom.with_mach else u
 
     def step(

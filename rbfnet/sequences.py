@@ -31,13 +31,24 @@ class Sequences:
         return len(self.names)
 
 
-def prepare(histories: list[History], inputs: str, with_mach: bool, outputs, condition: Condition) -> Sequences:
-    """Input and output arrays of histories (each history's header condition wins)."""
+def prepare(
+    histories: list[History],
+    inputs: str,
+    with_mach: bool,
+    outputs,
+    condition: Condition,
+    memory=(),
+    dt_s: float | None = None,
+) -> Sequences:
+    """Input and output arrays of histories (each history's header condition wins).
+
+    ``memory`` (semichords) adds the input memory channels of :mod:`rbfnet.inputs` at the step
+    ``dt_s`` (s; default each history's own sample interval)."""
     names, us, ys, th = [], [], [], []
     for h in histories:
         cond = h.condition(**condition.to_dict()) if h.meta else condition
         m = h.motion()
-        us.append(inp.compute(inputs, m, cond, with_mach))
+        us.append(inp.compute(inputs, m, cond, with_mach, memory, dt_s))
         missing = [o for o in outputs if o not in h.frame]
         if missing:
             raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])

@@ -103,17 +103,24 @@ class Trainer:
             )
         check_lengths(train, mc, "data.train")
         check_lengths(val, mc, "data.validation")
-        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition)
-        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition)
-        base_names = inp.names(mc["inputs"], mc["with_mach"])
+        dt, memory = float(cfg["data"]["dt_s"]), tuple(mc["memory"])
+        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt)
+        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt)
+        base_names = inp.names(mc["inputs"], mc["with_mach"], memory)
         input_range = {
             ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
             for j, ch in enumerate(base_names)
         }
-        if secondary is not None and (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"]):
+        if secondary is not None and (secondary.inputs, secondary.with_mach, secondary.memory) != (
+            mc["inputs"],
+            mc["with_mach"],
+            memory,
+        ):
+            # the secondary reads the primary's base inputs (rbfnet.fusion)
             raise cfgmod.ConfigError(
-                f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}), "
-                f"the primary {mc['inputs']!r} (with_mach {mc['with_mach']}); they must match"
+                f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}, "
+                f"memory {list(secondary.memory)}), the primary {mc['inputs']!r} (with_mach {mc['with_mach']}, "
+                f"memory {list(memory)}); they must match"
             )
         if secondary is not None:
             tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low))
@@ -149,6 +156,7 @@ class Trainer:
             envelope,
             input_range,
             cfg,
+            memory,
         )
         self.net = net
         n = mc["n_lags"]
@@ -773,7 +781,7 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
 
 def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer) -> None:
     """Free-run errors of the kept model on the test set: summary.csv and summary.txt in the run."""
-    seqs = prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(hists)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
     rows = []
     for h, name, p, y, th in zip(hists, seqs.names, preds, seqs.y, seqs.theta):

@@ -5,7 +5,7 @@ switched off (epochs = 0: the model teacher forcing alone keeps). Prints, per se
 validation score of both kept models and the free-run NRMSE (training envelope) of each test
 maneuver and channel, then the mean over seeds. With ``--out``, writes the table as CSV and text.
 
-    python scripts/free_vs_teacher.py [--config configs/stall.yaml] [--seeds 0 1 2] [--out reports/free_vs_teacher_stall]
+    python scripts/free_vs_teacher.py [--config configs/stall_paper.yaml] [--seeds 0 1 2] [--out reports/free_vs_teacher_stall]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def _train(cfg_path: str, overrides: list[str]) -> tuple[float, pd.DataFrame, fl
 
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--config", default="configs/stall.yaml")
+    ap.add_argument("--config", default="configs/stall_paper.yaml")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--out", help="write OUT.csv and OUT.txt")
     ap.add_argument("overrides", nargs="*", help="config overrides key.sub=value for both variants")

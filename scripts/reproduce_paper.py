@@ -11,7 +11,7 @@ paper's, with figures in reports/paper/:
    maneuvers, fused, high on all six chirps) on the 10-degree pitch oscillation, with the cost of
    their training data from each level's declared relative cost (the paper: 63 % saved);
 4. Fig. 13: the same at M = 0.6, alpha = 5 deg sin(omega t), f = 0.5 Hz;
-5. beyond the paper, the stall range (configs/stall.yaml), and study 3 there (configs/stall_fusion.yaml:
+5. beyond the paper, the stall range (configs/stall_paper.yaml), and study 3 there (configs/stall_fusion.yaml:
    the cheap level's ROM from the eight stall maneuvers, the expensive level from two short ones);
 6. time to train and to predict, beside the paper's 88 s and 17 s.
 
@@ -246,7 +246,7 @@ def study_lags(st: Study, lines: list[str]) -> None:
     )
     lines += [
         "",
-        f"In the stall range (`configs/stall.yaml`) it picks **n = {picked_s}**{extreme}; the initial-fit score "
+        f"In the stall range (`configs/stall_paper.yaml`) it picks **n = {picked_s}**{extreme}; the initial-fit score "
         f"{trend} (" + ", ".join(f"{n}: {v:.3g}" for n, v in scores_s.items()) + f"; {secs_s:.0f} s).",
         "",
     ]
@@ -461,7 +461,7 @@ def study_stall(st: Study, lines: list[str], attached_nrmse: dict) -> None:
     truth = _test_histories("stall", "beddoes-leishman", st.work)
     err = _rmse(res.rom, truth)
     nrmse = _rmse(res.rom, truth, "nrmse_envelope")
-    cfg = config.load(CONFIGS / "stall.yaml", [f"data.cache_dir={st.work / 'cache'}"])
+    cfg = config.load(CONFIGS / "stall_paper.yaml", [f"data.cache_dir={st.work / 'cache'}"])
     train_h = load_sources(
         cfg["data"]["train"], Condition(**cfg["condition"]), cfg["data"]["dt_s"], cfg["data"]["cache_dir"]
     )
@@ -475,7 +475,7 @@ def study_stall(st: Study, lines: list[str], attached_nrmse: dict) -> None:
     lines += [
         "## 5. Beyond the paper: the stall range",
         "",
-        f"`configs/stall.yaml`: {len(train_h)} training maneuvers on `beddoes-leishman` whose angle of attack "
+        f"`configs/stall_paper.yaml`: {len(train_h)} training maneuvers on `beddoes-leishman` whose angle of attack "
         f"(pitch plus plunge-induced) peaks at {min(peak):.0f} to {max(peak):.0f} deg "
         f"(trailing-edge separation, vortex shedding), {1e3 * cfg['data']['dt_s']:g} ms step. Free-run RMSE on "
         f"{len(err)} held-out motions:",
@@ -502,7 +502,7 @@ def study_times(lines: list[str], ckpt: Path, train_s: float) -> None:
     rom = checkpoint.load(ckpt)
     cfg = config.load(CONFIGS / "paper_m03_euler.yaml")
     hists = load_sources(cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, None, "test")
-    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(hists)
     best = min(_timed(lambda: rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])) for _ in range(3))
     steps = sum(len(u) for u in seqs.u)
     lines += [

@@ -49,51 +49,47 @@ GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
 #: issue 15's targets (envelope NRMSE, free run from steady flow)
 TARGET = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "peak_CN": 0.10}
 
-#: name -> (what it changes, config file (None: --config), overrides); each variant is trained on
-#: the same validation motions and scored on the same held-out ones
+EIGHT = str(ROOT / "configs" / "maneuvers" / "stall_training.yaml")
+#: this round's changes to the stall ROM, in the order they were made, each as the overrides of
+#: configs/stall.yaml that take it back out (the first round's setting)
+CHANGES = {
+    "14": [f"data.train.0.maneuvers={EIGHT}"],  # the fourteen training maneuvers (the first round had eight)
+    "memory": ["model.memory=[]"],  # input memory channels
+    "rbf0": ["model.rbf_lags=1"],  # the RBF sees no loads
+    "centres": ["model.n_centers=96", "training.width_scale=3.0"],  # more, narrower centres
+    "start": ["training.start_weight=30.0"],  # starts weighted as other samples
+}
+
+
+def _without(*changes: str) -> list[str]:
+    """Overrides of configs/stall.yaml that take ``changes`` back out."""
+    return [o for c in changes for o in CHANGES[c]]
+
+
+ROUND1 = _without(*CHANGES)
+
+#: name -> (what it changes, overrides of --config); each variant is trained on the same
+#: validation motions and scored on the same held-out ones. The first rows rebuild the first
+#: round's model and add this round's changes one at a time; the last rows take one change back
+#: out of the chosen model (the config as it is) or try what did not help.
 VARIANTS = {
-    "baseline": ("configs/stall.yaml as it is", None, []),
-    "lags8": ("n = 8 lags (32 ms of memory)", None, ["model.n_lags=8"]),
-    "lags8-192": ("n = 8, 192 centres", None, ["model.n_lags=8", "model.n_centers=192"]),
-    "rbf-lags2": ("n = 8, the RBF sees 2 lags", None, ["model.n_lags=8", "model.rbf_lags=2"]),
-    "width-dim": ("anisotropic widths (one per centre and input)", None, ["model.width=dim"]),
-    "dt8ms": ("an 8 ms step (the same 4 lags span 32 ms)", None, ["data.dt_s=8.0e-3"]),
-    "free-long": (
-        "free run: 40 epochs, horizons 128 and 512, 32 windows",
-        None,
-        [
-            "training.phases.1.epochs=40",
-            "training.phases.1.horizons=[128,512]",
-            "training.phases.1.windows=32",
-            "training.patience=40",
-        ],
+    "round1": ("the first round's stall ROM (8 maneuvers; the RBF sees y[k], u[k+1], u[k]; 96 centres)", ROUND1),
+    "round1-lags8": ("the same with n = 8 lags (32 ms of memory)", ROUND1 + ["model.n_lags=8"]),
+    "round1-dt8ms": ("the same at an 8 ms step (the 4 lags span 32 ms)", ROUND1 + ["data.dt_s=8.0e-3"]),
+    "round1-dim": ("the same with anisotropic widths", ROUND1 + ["model.width=dim"]),
+    "+14": ("+ the fourteen training maneuvers", _without("memory", "rbf0", "centres", "start")),
+    "+memory": ("+ input memory: alpha_e lagged by 1, 3, 10 semichords", _without("rbf0", "centres", "start")),
+    "+rbf0": ("+ the RBF sees no loads (rbf_lags = 0: u[k+1] with its memory)", _without("centres", "start")),
+    "+centres": ("+ 600 centres, narrower (width scale 1.5)", _without("start")),
+    "chosen": ("+ starts weighted as other samples: configs/stall.yaml as it is", []),
+    "chosen-free24": (
+        "the chosen model with a longer free run (24 epochs)",
+        ["training.phases.1.epochs=24", "training.patience=40"],
     ),
-    "wide": ("14 training maneuvers (configs/stall_wide.yaml)", "configs/stall_wide.yaml", []),
-    "wide-192": ("14 training maneuvers, 192 centres", "configs/stall_wide.yaml", ["model.n_centers=192"]),
-    "wide-lags8": ("14 training maneuvers, n = 8", "configs/stall_wide.yaml", ["model.n_lags=8"]),
-    "whole-lbfgs": (
-        "all lags in the RBF, 192 centres, free run on whole training maneuvers (L-BFGS, 10 x 30 iterations)",
-        None,
-        [
-            "model.rbf_lags=null",
-            "model.n_centers=192",
-            "training.phases.1.epochs=10",
-            "training.phases.1.horizons=[0]",
-            "training.phases.1.steps_per_epoch=30",
-            "training.validate_every=1",
-            "training.patience=10",
-        ],
-    ),
-    "wide-free-long": (
-        "14 training maneuvers, the longer free run",
-        "configs/stall_wide.yaml",
-        [
-            "training.phases.1.epochs=40",
-            "training.phases.1.horizons=[128,512]",
-            "training.phases.1.windows=32",
-            "training.patience=40",
-        ],
-    ),
+    "chosen-8": ("the chosen model on the eight maneuvers", _without("14")),
+    "chosen-no-memory": ("the chosen model without memory", _without("memory")),
+    "chosen-rbf1": ("the chosen model with y[k] in the RBF (rbf_lags = 1)", _without("rbf0")),
+    "chosen-memory6": ("the chosen model, memory 0.5 ... 16 semichords (six lags)", ["model.memory=[0.5,1,2,4,8,16]"]),
 }
 
 
@@ -118,7 +114,7 @@ def _specs(cfg: dict) -> dict[str, str]:
 
 def free_run_errors(rom, hists) -> pd.DataFrame:
     """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, from steady flow with the initial loads."""
-    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(hists)
     try:
         preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     except Exception:  # a diverging free run scores as infinitely wrong
@@ -131,6 +127,20 @@ def free_run_errors(rom, hists) -> pd.DataFrame:
         r["peak_CN"] = float(np.abs(p[:, 0] - y[:, 0]).max())
         rows.append(r)
     return pd.DataFrame(rows)
+
+
+def one_step_errors(rom, hists) -> np.ndarray:
+    """(2,) mean over motions of the teacher-forced (one-step, true lags) envelope NRMSE of CN, Cm."""
+    seqs = rom.sequences(hists)
+    net, out = rom.net, []
+    for u, y in zip(seqs.u, seqs.y):
+        U = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype)[None]
+        Y = torch.as_tensor(rom.y_norm(y), dtype=rom.dtype)[None]
+        x, target = regressors(Y, U, net.n_lags, net.lead)  # row r predicts y[r + n]
+        with torch.no_grad():
+            e = (net(x) - target)[0].numpy() * rom.y_norm.std  # (T - n, p) physical
+        out.append(np.sqrt((e**2).mean(0)) / np.array([rom.envelope[o] for o in rom.outputs]))
+    return np.mean(out, axis=0)
 
 
 def bl_states(spec: str, cond: Condition, sim_dt: float, dt: float) -> dict[str, np.ndarray]:
@@ -157,7 +167,7 @@ def where_the_error_lives(rom, hists, specs: dict, cond: Condition, sim_dt: floa
     """Share of samples and of squared one-step and free-run CN and Cm error per vortex-state class."""
     net, dt = rom.net, rom.dt_s
     tvl = aero.get("beddoes-leishman").params(cond).tvl
-    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(hists)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     cls_all, one_all, free_all = [], [], []
     for name, u, y, p in zip(seqs.names, seqs.u, seqs.y, preds):
@@ -260,7 +270,7 @@ def _figure(rom, hists, specs, cond, sim_dt, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    seqs = training.prepare(hists, rom.inputs, rom.with_mach, rom.outputs, rom.condition)
+    seqs = rom.sequences(hists)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     k = len(seqs.names)
     fig, axes = plt.subplots((k + 1) // 2, 2, figsize=(13, 2.6 * ((k + 1) // 2)), squeeze=False)
@@ -305,22 +315,28 @@ def _targets_line(s: dict) -> str:
 
 
 def _fit_sentence(var: pd.DataFrame) -> str:
-    """What the training-motion columns say: under-fitting or over-fitting (computed, per variant)."""
+    """What the one-step and training columns say (computed, per variant)."""
+    v = var.set_index("variant")
+    amp = v["mean CN"] / v["one-step CN"]
+    parts = [
+        f"A free run multiplies the one-step CN error by {amp.min():.1f} to {amp.max():.1f} "
+        f"(held-out means; Cm {(v['mean Cm'] / v['one-step Cm']).min():.1f} to "
+        f"{(v['mean Cm'] / v['one-step Cm']).max():.1f})."
+    ]
+    for a, b in (("round1", "chosen"), ("+14", "+memory"), ("+memory", "+rbf0"), ("chosen-rbf1", "chosen")):
+        if a in v.index and b in v.index:
+            parts.append(
+                f"`{a}` -> `{b}`: one-step CN {_pct(v.loc[a, 'one-step CN'])} -> {_pct(v.loc[b, 'one-step CN'])}, "
+                f"free run {_pct(v.loc[a, 'mean CN'])} -> {_pct(v.loc[b, 'mean CN'])} "
+                f"(x{amp[a]:.1f} -> x{amp[b]:.1f})."
+            )
     under = int((var["train CN"] >= 0.8 * var["mean CN"]).sum())
-    return (
-        f'"train CN/Cm" are the same free runs on the motions each model was trained on: mean CN '
-        f"{_pct(var['train CN'].min())}–{_pct(var['train CN'].max())} against {_pct(var['mean CN'].min())}–"
-        f"{_pct(var['mean CN'].max())} on the held-out motions. In {under} of {len(var)} variants the training "
-        "error is at least 80 % of the held-out one: the model does not reproduce the motions it was fitted to, so "
-        "its limit is the fit (what the map and its closed loop can represent and the optimiser finds), not the "
-        "generalisation from the data"
-        + (
-            f"; the free run optimised directly on whole training maneuvers (`whole-lbfgs`) reaches "
-            f"{_pct(float(var.set_index('variant').loc['whole-lbfgs', 'train CN']))} on them."
-            if "whole-lbfgs" in set(var["variant"])
-            else "."
-        )
+    parts.append(
+        f"In {under} of {len(var)} variants the free run on the training motions is at least 80 % of the held-out "
+        f"one (train CN {_pct(var['train CN'].min())}–{_pct(var['train CN'].max())} against "
+        f"{_pct(var['mean CN'].min())}–{_pct(var['mean CN'].max())} held out)."
     )
+    return " ".join(parts)
 
 
 def _pct(x: float) -> str:
@@ -362,8 +378,8 @@ def main(argv: list[str] | None = None) -> None:
 
     results = {}
     for name in args.only or list(VARIANTS):
-        what, path, over = VARIANTS[name]
-        vcfg = config.load(str(ROOT / path) if path else args.config, base + over)
+        what, over = VARIANTS[name]
+        vcfg = config.load(args.config, base + over)
         t0 = time.perf_counter()
         res = training.train(vcfg, quiet=True)
         fit_s = time.perf_counter() - t0
@@ -373,7 +389,8 @@ def main(argv: list[str] | None = None) -> None:
         # the same free runs on the motions it was trained on: an under-fitted model misses these too
         train_h = load_sources(vcfg["data"]["train"], cond, float(vcfg["data"]["dt_s"]), cache, "data.train")
         fit_df = free_run_errors(res.rom, train_h)
-        results[name] = (what, res, df, fit_s, fit_df)
+        one = one_step_errors(res.rom, test + gen)
+        results[name] = (what, res, df, fit_s, fit_df, one)
         s = _summary(df)
         print(
             f"{name:10s} val {res.best_score:.4g}  train CN {_pct(fit_df['nrmse_CN'].mean())}  "
@@ -392,8 +409,8 @@ def main(argv: list[str] | None = None) -> None:
         "as envelope NRMSE (RMSE / range of the training loads).",
         "",
     ]
-    if "baseline" in results:
-        what, res, df, fit_s, _ = results["baseline"]
+    if "chosen" in results:
+        what, res, df, fit_s, _, _ = results["chosen"]
         s = _summary(df)
         lines += [
             "## 1. The ROM of configs/stall.yaml",
@@ -404,6 +421,14 @@ def main(argv: list[str] | None = None) -> None:
             _targets_line(s),
             "",
         ]
+        if "round1" in results:
+            r1 = _summary(results["round1"][2])
+            lines += [
+                f"The first round's stall ROM (`round1` below) on the same motions: mean CN {_pct(r1['mean_CN'])}, "
+                f"Cm {_pct(r1['mean_Cm'])}; worst motion {_pct(r1['max_CN'])} / {_pct(r1['max_Cm'])}; peak CN error "
+                f"{r1['peak_CN']:.3f}.",
+                "",
+            ]
         test, gen = _histories(cfg)
         fig = figdir / "free_runs.png"
         _figure(res.rom, test + gen, specs, cond, sim_dt, fig)
@@ -462,13 +487,15 @@ def main(argv: list[str] | None = None) -> None:
         ]
     if results:
         rows = []
-        for name, (what, res, df, fit_s, fit_df) in results.items():
+        for name, (what, res, df, fit_s, fit_df, one) in results.items():
             s = _summary(df)
             rows.append(
                 {
                     "variant": name,
                     "change": what,
                     "validation score": res.best_score,
+                    "one-step CN": one[0],
+                    "one-step Cm": one[1],
                     "train CN": fit_df["nrmse_CN"].mean(),
                     "train Cm": fit_df["nrmse_Cm"].mean(),
                     "mean CN": s["mean_CN"],
@@ -486,7 +513,9 @@ def main(argv: list[str] | None = None) -> None:
         lines += [
             "## 4. What each change does",
             "",
-            "Same training, validation and held-out motions; the choice is made on the validation score.",
+            'Same validation and held-out motions; the choice is made on the validation score. "one-step" is the '
+            'teacher-forced error on the held-out motions (every prediction from the true past loads), "train" the '
+            'free run on the variant\'s own training motions, "mean" and "max" the free runs on the held-out ones.',
             "",
             evaluation.to_markdown(var.set_index("variant"), floatfmt=".3g"),
             "",

@@ -51,7 +51,10 @@ def roms(tmp_path_factory):
     low = {k: v for k, v in _cfg(tmp, {}).items()}
     fused = training.train(_cfg(tmp, {}, secondary=low, level="beddoes-leishman"), quiet=True).rom
     assert fused.secondary is not None
-    return {"plain": plain, "paper-inputs-mach-lead0": paper, "fused": fused}
+    # input memory: the exports carry its lags through the state's newest input lag
+    memory = training.train(_cfg(tmp, {"memory": [1.0, 6.0], "rbf_lags": 0}), quiet=True).rom
+    assert memory.input_names()[3:] == ("alpha_e_mem1", "alpha_e_mem6")
+    return {"plain": plain, "paper-inputs-mach-lead0": paper, "fused": fused, "memory-rbf0": memory}
 
 
 def _motions(rom):
@@ -72,7 +75,10 @@ def _free_run(start, step, M):
     return np.stack([np.asarray(o) for o in out], axis=1)
 
 
-@pytest.mark.parametrize("name", ["plain", "paper-inputs-mach-lead0", "fused"])
+NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0"]
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
     rom = roms[name]
     M, ref = _motions(rom)
@@ -85,7 +91,7 @@ def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
 
 
-@pytest.mark.parametrize("name", ["plain", "paper-inputs-mach-lead0", "fused"])
+@pytest.mark.parametrize("name", NAMES)
 def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     rom = roms[name]
@@ -97,6 +103,15 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
     meta = step.get_modelmeta().custom_metadata_map
     assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
+
+
+def test_stepper_with_memory_equals_the_rollout(roms):
+    rom = roms["memory-rbf0"]
+    M, ref = _motions(rom)
+    for b in range(M.shape[0]):
+        st = rom.stepper()
+        got = np.array([st.step(*M[b, k]) for k in range(M.shape[1])])
+        np.testing.assert_allclose(got, ref[b], rtol=0, atol=1e-10)
 
 
 def test_state_layout_is_the_documented_lag_buffer(roms):

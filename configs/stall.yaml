@@ -15,9 +15,10 @@ data:
     - model: beddoes-leishman
       maneuvers: maneuvers/stall_tests.yaml
 model:
-  # alpha_e lagged by 1, 3 and 10 semichords (the B-L lags span 1.7-11): the separation and vortex
-  # state follow the motion's recent past, which these carry without the ROM's own errors
-  memory: [1, 3, 10]
+  # alpha_e lagged by 0.5 to 16 semichords (the B-L lags span 1.7-11): the separation and vortex
+  # state follow the motion's recent past, which these carry without the ROM's own errors; six
+  # lags scored better on validation than three (1, 3, 10: variant chosen-memory3 of the report)
+  memory: [0.5, 1, 2, 4, 8, 16]
   # the Gaussians see u[k+1] and its memory, not the fed-back loads: through them a free run's
   # errors were amplified (the loads still enter through the linear term)
   rbf_lags: 0

@@ -5,7 +5,8 @@ network for expensive (RANS-level) data takes y~[k], ..., y~[k-n+1] as extra inp
 with ``lead = 1``). Here y~ simply joins the primary's input channels, so the lag windows, the
 normalisers and the rollout treat it like any other input. At prediction the secondary rolls out
 first, so no cheap simulation is needed; real low-fidelity histories can be passed instead.
-Primary and secondary share the input set (checked when the primary is trained).
+Primary and secondary share the input set; the secondary may have fewer memory channels (none:
+the cheap level is attached flow), and reads its own columns of the primary's inputs by name.
 
 Pure arrays in, arrays out: no files, no pandas. Loading or training the secondary ROM of a run is
 :func:`rbfnet.training.secondary_from_config`.
@@ -15,13 +16,20 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["low_fidelity", "augment", "input_names"]
+__all__ = ["low_fidelity", "augment", "input_names", "columns"]
 
 
 def low_fidelity(
-    secondary, u_base: list[np.ndarray], y_low: list[np.ndarray] | None = None, check: bool = True
+    secondary,
+    u_base: list[np.ndarray],
+    y_low: list[np.ndarray] | None = None,
+    check: bool = True,
+    names: tuple[str, ...] | None = None,
 ) -> list[np.ndarray]:
-    """y~ per motion, (time, p_low): the secondary's free runs, or the given histories."""
+    """y~ per motion, (time, p_low): the secondary's free runs, or the given histories.
+
+    ``names`` are the channels of ``u_base`` (the primary's base inputs); the secondary gets the
+    columns of its own input names, in its order."""
     if y_low is not None:
         if len(y_low) != len(u_base):
             raise ValueError(f"fusion: {len(y_low)} low-fidelity histories for {len(u_base)} motions")
@@ -29,7 +37,21 @@ def low_fidelity(
             if len(y) < len(u):
                 raise ValueError(f"fusion: a low-fidelity history has {len(y)} samples, the motion {len(u)}")
         return [np.asarray(y, dtype=float)[: len(u)] for u, y in zip(u_base, y_low)]
+    own = secondary.input_names()
+    if names is not None and tuple(names) != own:
+        cols = columns(names, own)
+        u_base = [u[:, cols] for u in u_base]
     return secondary.predict_inputs(u_base, check=check)
+
+
+def columns(names: tuple[str, ...], wanted: tuple[str, ...]) -> list[int]:
+    """Indices of ``wanted`` channels in ``names``; ValueError naming the first one missing."""
+    missing = [w for w in wanted if w not in names]
+    if missing:
+        raise ValueError(
+            f"fusion: the secondary ROM reads input {missing[0]!r}, which the primary does not have ({', '.join(names)})"
+        )
+    return [list(names).index(w) for w in wanted]
 
 
 def augment(u_base: list[np.ndarray], y_low: list[np.ndarray]) -> list[np.ndarray]:

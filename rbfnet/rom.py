@@ -200,7 +200,8 @@ class ROM:
             per motion a (time, p) array of outputs in physical units.
         """
         if self.fused:
-            u_full = fusion.augment(u_base, fusion.low_fidelity(self.secondary, u_base, y_low, check))
+            base = inp.names(self.inputs, self.with_mach, self.memory)
+            u_full = fusion.augment(u_base, fusion.low_fidelity(self.secondary, u_base, y_low, check, base))
         else:
             u_full = list(u_base)
         lengths = [len(u) for u in u_full]

@@ -111,20 +111,20 @@ class Trainer:
             ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
             for j, ch in enumerate(base_names)
         }
-        if secondary is not None and (secondary.inputs, secondary.with_mach, secondary.memory) != (
-            mc["inputs"],
-            mc["with_mach"],
-            memory,
+        if secondary is not None and (
+            (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"])
+            or not set(secondary.memory) <= set(memory)
         ):
-            # the secondary reads the primary's base inputs (rbfnet.fusion)
+            # the secondary reads its columns of the primary's base inputs (rbfnet.fusion)
             raise cfgmod.ConfigError(
                 f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}, "
                 f"memory {list(secondary.memory)}), the primary {mc['inputs']!r} (with_mach {mc['with_mach']}, "
-                f"memory {list(memory)}); they must match"
+                f"memory {list(memory)}); the input set and with_mach must match, and the secondary's memory "
+                "must be among the primary's"
             )
         if secondary is not None:
-            tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low))
-            va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low))
+            tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low, names=base_names))
+            va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low, names=base_names))
         names = fusion.input_names(base_names, secondary)
         self.tr, self.va = tr, va
         u_norm = Normalizer.fit(tr.u, names)

@@ -78,7 +78,10 @@ VARIANTS = {
     "round1-dt8ms": ("the same at an 8 ms step (the 4 lags span 32 ms)", ROUND1 + ["data.dt_s=8.0e-3"]),
     "round1-dim": ("the same with anisotropic widths", ROUND1 + ["model.width=dim"]),
     "+14": ("+ the fourteen training maneuvers", _without("memory", "rbf0", "centres", "start")),
-    "+memory": ("+ input memory: alpha_e lagged by 1, 3, 10 semichords", _without("rbf0", "centres", "start")),
+    "+memory": (
+        "+ input memory: alpha_e lagged by 0.5, 1, 2, 4, 8, 16 semichords",
+        _without("rbf0", "centres", "start"),
+    ),
     "+rbf0": ("+ the RBF sees no loads (rbf_lags = 0: u[k+1] with its memory)", _without("centres", "start")),
     "+centres": ("+ 600 centres, narrower (width scale 1.5)", _without("start")),
     "chosen": ("+ starts weighted as other samples: configs/stall.yaml as it is", []),
@@ -89,7 +92,7 @@ VARIANTS = {
     "chosen-8": ("the chosen model on the eight maneuvers", _without("14")),
     "chosen-no-memory": ("the chosen model without memory", _without("memory")),
     "chosen-rbf1": ("the chosen model with y[k] in the RBF (rbf_lags = 1)", _without("rbf0")),
-    "chosen-memory6": ("the chosen model, memory 0.5 ... 16 semichords (six lags)", ["model.memory=[0.5,1,2,4,8,16]"]),
+    "chosen-memory3": ("the chosen model with three memory lags (1, 3, 10 semichords)", ["model.memory=[1,3,10]"]),
 }
 
 

@@ -1,7 +1,8 @@
 """Exports for simulators (issue 7): a free run through the TorchScript and the ONNX export, one
 ``forward`` call per ROM step after ``start``, equals the PyTorch rollout (ROM.predict) to 1e-8, as
 the README promises (float64 throughout; measured: at most 3.2e-13, with the paper's inputs, 4e-15
-for the others), for a plain ROM, a ROM with the paper's inputs, Mach and no lead, and a fused ROM."""
+for the others), for a plain ROM, a ROM with the paper's inputs, Mach and no lead, a fused ROM, and
+ROMs with input memory (plain, and fused with a secondary that has none)."""
 
 from __future__ import annotations
 
@@ -54,7 +55,19 @@ def roms(tmp_path_factory):
     # input memory: the exports carry its lags through the state's newest input lag
     memory = training.train(_cfg(tmp, {"memory": [1.0, 6.0], "rbf_lags": 0}), quiet=True).rom
     assert memory.input_names()[3:] == ("alpha_e_mem1", "alpha_e_mem6")
-    return {"plain": plain, "paper-inputs-mach-lead0": paper, "fused": fused, "memory-rbf0": memory}
+    # a fused ROM whose primary has memory and whose secondary has none: the secondary reads its
+    # own columns of the primary's inputs (rbfnet.fusion), the exports compute its inputs themselves
+    fused_mem = training.train(
+        _cfg(tmp, {"memory": [2.0], "rbf_lags": 0}, secondary=low, level="beddoes-leishman"), quiet=True
+    ).rom
+    assert fused_mem.secondary.memory == () and fused_mem.input_names()[3] == "alpha_e_mem2"
+    return {
+        "plain": plain,
+        "paper-inputs-mach-lead0": paper,
+        "fused": fused,
+        "memory-rbf0": memory,
+        "fused-memory": fused_mem,
+    }
 
 
 def _motions(rom):
@@ -75,7 +88,7 @@ def _free_run(start, step, M):
     return np.stack([np.asarray(o) for o in out], axis=1)
 
 
-NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0"]
+NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0", "fused-memory"]
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -105,13 +118,20 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
 
 
-def test_stepper_with_memory_equals_the_rollout(roms):
-    rom = roms["memory-rbf0"]
+@pytest.mark.parametrize("name", ["memory-rbf0", "fused-memory"])
+def test_stepper_with_memory_equals_the_rollout(roms, name):
+    rom = roms[name]
     M, ref = _motions(rom)
     for b in range(M.shape[0]):
         st = rom.stepper()
         got = np.array([st.step(*M[b, k]) for k in range(M.shape[1])])
         np.testing.assert_allclose(got, ref[b], rtol=0, atol=1e-10)
+
+
+def test_a_secondary_with_memory_the_primary_lacks_is_refused(roms, tmp_path):
+    low = _cfg(tmp_path, {"memory": [3.0]})
+    with pytest.raises(training.cfgmod.ConfigError, match="secondary's memory must be among the primary's"):
+        training.train(_cfg(tmp_path, {}, secondary=low, level="beddoes-leishman"), quiet=True)
 
 
 def test_state_layout_is_the_documented_lag_buffer(roms):

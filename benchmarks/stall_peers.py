@@ -14,7 +14,8 @@ rbfnet's size:
   steady warm-up, the kept iterate the best on validation), hidden size and learning rate from a
   grid, up to about 20k weights.
 
-The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
+The recurrent peers read rbfnet's input channels (its memory channels included), standardised as
+rbfnet standardises them. The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
 CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
 envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
 

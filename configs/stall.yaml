@@ -26,3 +26,5 @@ model:
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp
   start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)
+  # the free phase keeps its default 8 epochs: 24 score a little better on validation for 1.8x the
+  # training time (variant chosen-free24 of reports/stall.md)

@@ -321,7 +321,17 @@ def _fit_sentence(var: pd.DataFrame) -> str:
     """What the one-step and training columns say (computed, per variant)."""
     v = var.set_index("variant")
     amp = v["mean CN"] / v["one-step CN"]
-    parts = [
+    chain = [k for k in ("round1", "+14", "+memory", "+rbf0", "+centres", "chosen") if k in v.index]
+    parts = (
+        [
+            "Step by step, held-out mean CN / Cm: "
+            + ", ".join(f"`{k}` {_pct(v.loc[k, 'mean CN'])} / {_pct(v.loc[k, 'mean Cm'])}" for k in chain)
+            + "."
+        ]
+        if chain
+        else []
+    )
+    parts += [
         f"A free run multiplies the one-step CN error by {amp.min():.1f} to {amp.max():.1f} "
         f"(held-out means; Cm {(v['mean Cm'] / v['one-step Cm']).min():.1f} to "
         f"{(v['mean Cm'] / v['one-step Cm']).max():.1f})."
@@ -477,9 +487,10 @@ def main(argv: list[str] | None = None) -> None:
         lines += [
             f"The training one-step CN error stays between {best_tr:.3g} % and {worst_tr:.3g} % of the envelope "
             f"whatever the memory; given the truth's hidden states as inputs it moves from {plain4['train CN (% env)']:.3g} % "
-            f"to {oracle['train CN (% env)']:.3g} %. What limits the map is not missing memory but its sharpness at the "
-            "vortex events (onset, shedding, the jump of the vortex moment when the clock restarts), which fall "
-            "between samples."
+            f"to {oracle['train CN (% env)']:.3g} %. What limits the one-step map (from the true past loads) is not missing "
+            "memory but its sharpness at the vortex events (onset, shedding, the jump of the vortex moment when the "
+            "clock restarts), which fall between samples. In a free run the past loads are the ROM's own: there the "
+            "input memory pays (section 4)."
             + (
                 " More lags add dimensions and lose on the held-out motions "
                 f"({', '.join(f'{v:.3g} %' for v in held[:3])} for n = 4, 8, 16)."

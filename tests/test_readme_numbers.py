@@ -236,11 +236,15 @@ def test_lag_order_paragraph_follows_reports_paper():
     else:
         assert "the same way" in said, said
     stall = _find(
-        r"In the stall range \(`configs/stall\.yaml`\) it picks \*\*n = (\d+)\*\*[^;]*; the initial-fit score ([a-z ]+)",
+        r"In the stall range \(`configs/stall_paper\.yaml`\) it picks \*\*n = (\d+)\*\*[^;]*; the initial-fit score ([a-z ]+)",
         paper,
         "",
     )
-    m = _find(r"In the\s+stall range it picks [a-z, ]*?(\d+): there the score ([a-z ]+)\.", text, "README lag order")
+    m = _find(
+        r"For the paper's NARX in the\s+stall range it picks [a-z, ]*?(\d+): there the score ([a-z ]+)\.",
+        text,
+        "README lag order",
+    )
     assert m.group(1) == stall.group(1) and m.group(2).split()[0] == stall.group(2).split()[0]
 
 

@@ -82,6 +82,7 @@ def test_the_readme_quotes_the_stall_peers_as_the_committed_report_has_them():
         "In the stall range rbfnet is not the best model today", "stall_peers.md", r"\d+\.\d+ %|\b\d{4,}\b", 5
     )
     report = " ".join((ROOT / "reports" / "stall_peers.md").read_text().split())
-    wins = re.search(r"lower on (\d+) of (\d+) motions for rbfnet", para)
+    wins = re.search(r"CN error is lower on (\d+) of (\d+) motions, its Cm error on (\d+)", para)
     assert wins, para
-    assert f"lower CN error on {wins.group(1)} of {wins.group(2)} motions, lower Cm error on {wins.group(1)}" in report
+    cn, n, cm = wins.groups()
+    assert f"lower CN error on {cn} of {n} motions, lower Cm error on {cm}," in report

@@ -144,8 +144,10 @@ class ROM:
         return inp.compute(self.inputs, motion, condition, self.with_mach, self.memory, self.dt_s)
 
     def sequences(self, histories: list[History]) -> Sequences:
-        """Input and output arrays of histories at the ROM step, with this ROM's input channels."""
-        return prepare(histories, self.inputs, self.with_mach, self.outputs, self.condition, self.memory, self.dt_s)
+        """Input and output arrays of histories with this ROM's input channels, each history
+        resampled to the ROM step first if it has another (the memory lags are per ROM step)."""
+        at_step = [h if math.isclose(h.dt, self.dt_s, rel_tol=1e-6) else h.resample(self.dt_s) for h in histories]
+        return prepare(at_step, self.inputs, self.with_mach, self.outputs, self.condition, self.memory, self.dt_s)
 
     def check_length(self, n_samples: int, where: str) -> None:
         """Refuse a motion of fewer than ``n_lags + 1`` samples at the ROM step (DataError naming ``where``)."""

@@ -49,7 +49,7 @@
 - {id: config-bad-value, file: bad_value.yaml, as: [config], expect: ["bad_value.yaml", "model.n_lags must be a positive integer", "'four'"]}
 - {id: config-not-a-mapping, file: not_a_mapping.yaml, as: [config], expect: ["not_a_mapping.yaml", "the top level must be a mapping"]}
 - {id: checkpoint-truncated, make: truncated, as: [checkpoint], expect: ["truncated.pt", "truncated or corrupted"]}
-- {id: checkpoint-newer-version, make: newer-version, as: [checkpoint], expect: ["newer-version.pt", "format version 2 is newer", "upgrade rbfnet"]}
+- {id: checkpoint-newer-version, make: newer-version, as: [checkpoint], expect: ["newer-version.pt", "is newer than this rbfnet understands", "upgrade rbfnet"]}
 - {id: checkpoint-plain-tensor, make: plain-tensor, as: [checkpoint], expect: ["plain-tensor.pt", "not an rbfnet checkpoint"]}
 - {id: checkpoint-is-a-csv, make: csv, as: [checkpoint], expect: ["csv.pt", "not an rbfnet checkpoint"]}
 - {id: checkpoint-random-bytes, make: random-bytes, as: [checkpoint], expect: ["random-bytes.pt", "not an rbfnet checkpoint"]}

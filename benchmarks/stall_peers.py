@@ -22,7 +22,7 @@ envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbf
     python benchmarks/stall_peers.py [--out reports/stall_peers.md] [--hidden 24 48 64] [--lr 1e-2 3e-3]
                                      [--iterations 800] [--quick]
 
-About 20 minutes on 2 idle cores (each recurrent fit about a minute).
+About 12 minutes on 2 idle cores (each recurrent fit about a minute; the committed report took 713 s).
 """
 
 from __future__ import annotations

@@ -47,7 +47,8 @@ TARGET = {"CL": 0.08, "Cm": 0.025}
 LABELS = ("B-L", "ROM (no fusion)", "ROM (fused)")
 #: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one seed)
 SWEEP = [
-    ("config (4 ms, 256 centres)", []),
+    ("config (4 ms, 256 centres, memory)", []),
+    ("no memory (the RBF on the newest loads)", ["model.memory=[]", "model.rbf_lags=1"]),
     ("2 ms", ["data.dt_s=2e-3"]),
     ("1 ms", ["data.dt_s=1e-3"]),
     ("96 centres", ["model.n_centers=96"]),

@@ -15,13 +15,15 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
    fitted by ridge least squares to the one-step map with every lag in the RBF, for several lag
    orders and with the truth's hidden states (f'', tau_v, the vortex lift) added as if they were
    measurable: the one-step error floor on the training and the held-out motions.
-4. The variants tried (model, training and data changes), each trained on the same data:
-   validation score (what the choice is made on) and the held-out means.
+4. The variants tried: the first round's model (``configs/stall_paper.yaml``) rebuilt, this
+   round's changes added one at a time, then taken back out of the chosen model one at a time;
+   validation score (what the choice is made on), the held-out one-step (teacher-forced) error,
+   and the free-run errors on the training and the held-out motions.
 
     python scripts/stall_study.py [--config configs/stall.yaml] [--out reports/stall.md]
-                                  [--only baseline lags8 ...] [--skip-info]
+                                  [--only round1 chosen ...] [--skip-info]
 
-About 5 minutes on 2 idle cores (most of it the variants).
+About 8 minutes on 2 idle cores (most of it the variants; the committed report took 460 s).
 """
 
 from __future__ import annotations

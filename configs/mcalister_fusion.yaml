@@ -10,7 +10,7 @@ fusion:
 data:
   # 4 ms = 1.3 semichord times (23 steps a cycle at k = 0.2, 4700 at k = 0.001): n = 4 lags span
   # 5 semichords, the separation and vortex time scale; against 4 ms, the held-out calibration
-  # frames' median Cm came out 3 % (2 ms) and 22 % (1 ms) worse, CL 4 % better and 13 % worse
+  # frames' median CL came out 22 % worse at 2 ms and at 1 ms, Cm 7 % better and 34 % worse
   # (scripts/mcalister_study.py --sweep, "Settings compared" in reports/mcalister.md)
   dt_s: 4.0e-3
   outputs: [CL, Cm]       # what the balance-free pressure integration measured (CN needs the noisy CD)
@@ -25,7 +25,12 @@ data:
       cycles: 3
       frames: [7113, 7121, 9214, 9302, 10117, 10204, 10305, 14220]
 model:
-  n_centers: 256          # 96 -> 256: held-out calibration median Cm 0.033 -> 0.022 (CL 0.10 either way)
+  n_centers: 256          # 96 -> 256: held-out calibration median Cm 0.022 -> 0.018 (CL 0.081 -> 0.082)
+  # input memory (the angle lagged by 0.5 to 16 semichords) seen by the Gaussians in place of the
+  # fed-back loads, as configs/stall.yaml (issue 15); the secondary (attached flow) has none.
+  # Without it the held-out calibration median CL is 0.105 instead of 0.082, Cm 0.022 instead of 0.018
+  memory: [0.5, 1, 2, 4, 8, 16]
+  rbf_lags: 0
 training:
   phases:                 # the ridge initialisation is hard to beat on these data: the teacher phase
     - {kind: teacher, epochs: 20}   # moves it by 1 %, the free phase never improved it

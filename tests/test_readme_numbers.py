@@ -306,6 +306,11 @@ def test_mcalister_table_follows_reports_mcalister():
     assert ("calibrated" in label) == calibrated, label
     m = _find(rf"under-predicts the vortex lift\s+peak, by a median of ({NUM}) in CL", _readme(), "README McAlister")
     _check(m.group(1), _value(_find(rf"by a median of ({NUM}):", rep, "mcalister.md").group(1)), "peak CL")
+    # how close the unfused ROM comes: the README's bound, and not loose by more than a point
+    m = _find(r"the unfused ROM is within (\d+) % of the fused one in CL and (\d+) % in Cm", _readme(), "README")
+    for bound, col in zip(m.groups(), ("CL", "Cm")):
+        gap = 100 * (float(allrow[f"{col} ROM (no fusion)"]) / float(allrow[f"{col} ROM (fused)"]) - 1)
+        assert int(bound) - 1 <= gap <= int(bound), (col, gap, bound)
 
 
 # -- the OpenFOAM levels -------------------------------------------------------------------------

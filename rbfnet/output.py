@@ -9,13 +9,17 @@ Every file a command writes goes through an :class:`Output` folder:
   command has produced all of them, so a failure part-way leaves ``--out`` as it was;
 - an existing file is never replaced unless the user says so (``overwrite``), a file that the
   command read is never replaced at all, and an output folder that holds the command's input files
-  is refused.
+  is refused;
+- while a command stages and moves its files it holds an exclusive lock on ``--out`` (``flock`` of
+  the folder itself: nothing is left behind), so two commands writing one folder at once cannot
+  mix their files: the second is refused at once.
 
 Errors are :class:`OutputError` (a ``ValueError``: the CLI answers it in one line, exit code 2).
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import shutil
@@ -90,6 +94,7 @@ class Output:
         self._names: dict[str, Path] = {}
         self._stage: Path | None = None
         self._created = False
+        self._lock: int | None = None  # the folder's open descriptor while it is locked
 
     def __enter__(self) -> Output:
         return self
@@ -115,10 +120,28 @@ class Output:
             if not self.folder.exists():
                 self.folder.mkdir(parents=True)
                 self._created = True
+            self._take_lock()
             self._stage = Path(tempfile.mkdtemp(prefix=".rbfnet-staging-", dir=self.folder))
         p = self._stage / filename
         self._names[filename] = p
         return p
+
+    def _take_lock(self) -> None:
+        fd = os.open(self.folder, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            if self._created:  # refused before it wrote anything: leave no empty folder either
+                try:
+                    self.folder.rmdir()
+                except OSError:
+                    pass
+            raise OutputError(
+                f"--out {self.folder}: another rbfnet command is writing this folder; nothing was written "
+                "(wait for it, or choose another --out)"
+            ) from None
+        self._lock = fd
 
     def commit(self) -> list[Path]:
         """Move every staged file into place, after checking again (the folder may have changed while
@@ -139,6 +162,9 @@ class Output:
         if self._stage is not None:
             shutil.rmtree(self._stage, ignore_errors=True)
             self._stage = None
+        if self._lock is not None:
+            os.close(self._lock)  # releases the flock
+            self._lock = None
         if not keep_folder and self._created:
             try:
                 self.folder.rmdir()  # only if still empty

@@ -455,3 +455,41 @@ def test_export_takes_its_format_from_the_suffix(ckpt, tmp_path):
     assert (tmp_path / "rom.start.onnx").is_file()
     assert cli.main(["export", "--checkpoint", str(ckpt), "--out", str(tmp_path / "rom.ts"), "--quiet"]) == 0
     assert (tmp_path / "rom.ts").read_bytes()[:2] == b"PK"
+
+
+def test_a_second_command_writing_the_same_folder_is_refused(tmp_path, ckpt, capsys):
+    """While one command stages and moves its files into --out, another that writes there is refused
+    at once (exit 2, one line, nothing written), and succeeds once the first is done."""
+    import fcntl
+
+    motion = _simulated(tmp_path / "sim")
+    out = tmp_path / "out"
+    out.mkdir()
+    argv = ["predict", "--checkpoint", str(ckpt), "--motion", str(motion), "--out", str(out)]
+    held = os.open(out, os.O_RDONLY)  # what a command writing --out holds (rbfnet.output.Output)
+    fcntl.flock(held, fcntl.LOCK_EX)
+    try:
+        capsys.readouterr()
+        rc = cli.main(argv)
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.strip().splitlines()) == 1, err
+        assert "another rbfnet command is writing this folder" in err and "nothing was written" in err
+        assert list(out.iterdir()) == []
+    finally:
+        os.close(held)
+    assert cli.main(argv) == 0
+    assert [p.suffix for p in out.iterdir()] == [".csv"]
+
+
+def test_two_outputs_on_one_folder_take_turns(tmp_path):
+    from rbfnet.output import Output, OutputError
+
+    out = tmp_path / "new"
+    with Output(out) as first:
+        first.path("a.txt").write_text("a")
+        with pytest.raises(OutputError, match="another rbfnet command"):
+            Output(out).path("b.txt")
+    assert (out / "a.txt").read_text() == "a"
+    with Output(out) as second:  # the lock went with the first
+        second.path("b.txt").write_text("b")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt"]

@@ -28,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from . import limits
 from .inputs import INPUT_SETS, MAX_MEMORY
 
 __all__ = [
@@ -43,9 +44,10 @@ __all__ = [
 ]
 
 
-#: upper bounds of the model size (a typo like n_centers=1e8 is refused before anything is allocated)
-MAX_CENTERS = 20_000
-MAX_LAGS = 256
+#: defaults of the upper bounds of the model size (:mod:`rbfnet.limits`; a typo like n_centers=1e8 is
+#: refused before anything is allocated)
+MAX_CENTERS = limits.DEFAULTS["centers"]
+MAX_LAGS = limits.DEFAULTS["lags"]
 
 
 class ConfigError(ValueError):
@@ -279,11 +281,16 @@ def _check_model(cfg: dict, where: str) -> None:
     if not isinstance(m["n_centers"], int) or m["n_centers"] < 1:
         raise ConfigError(f"{where}: model.n_centers must be a positive integer, got {m['n_centers']!r}")
     # bounds that catch a typo before it allocates (1e8 centres are 10^8 x samples distances)
-    if m["n_centers"] > MAX_CENTERS:
-        raise ConfigError(f"{where}: model.n_centers = {m['n_centers']} is above the {MAX_CENTERS:,} rbfnet supports")
+    if m["n_centers"] > (cap := limits.get("centers")):
+        raise ConfigError(
+            f"{where}: model.n_centers = {m['n_centers']} is above the {cap:,} rbfnet allows "
+            f"({limits.variable('centers')} raises the bound)"
+        )
     lags = [m["n_lags"]] if m["n_lags"] != "auto" else cands
-    if max(lags) > MAX_LAGS:
-        raise ConfigError(f"{where}: model.n_lags = {max(lags)} is above the {MAX_LAGS} rbfnet supports")
+    if max(lags) > (cap := limits.get("lags")):
+        raise ConfigError(
+            f"{where}: model.n_lags = {max(lags)} is above the {cap} rbfnet allows ({limits.variable('lags')} raises the bound)"
+        )
     n_min = min(cands) if m["n_lags"] == "auto" else m["n_lags"]
     if m["width"] not in ("center", "dim"):
         raise ConfigError(f"{where}: model.width must be 'center' or 'dim', got {m['width']!r}")
@@ -402,20 +409,21 @@ def _anchor(user: dict, base: Path) -> dict:
     return out
 
 
-#: a YAML file (a config, a maneuver list) larger than this is refused before it is read
-MAX_YAML_BYTES = 4 << 20
-#: values one YAML file may expand to, aliases followed: a config has hundreds; an alias bomb
-#: (nine levels of ten aliases each) has 10^9 in a few lines, and a traversal of it or an error
-#: message that prints it would take the memory of the machine
-MAX_YAML_NODES = 1_000_000
+#: defaults (:mod:`rbfnet.limits`) of the size of a YAML file (a config, a maneuver list), refused
+#: before it is read, and of the values one YAML file may expand to, aliases followed: a config has
+#: hundreds; an alias bomb (nine levels of ten aliases each) has 10^9 in a few lines, and a
+#: traversal of it or an error message that prints it would take the memory of the machine
+MAX_YAML_BYTES = limits.DEFAULTS["yaml_bytes"]
+MAX_YAML_NODES = limits.DEFAULTS["yaml_nodes"]
 
 
 class _BoundedLoader(yaml.SafeLoader):
-    """PyYAML's safe loader that refuses a document expanding to more than :data:`MAX_YAML_NODES` values."""
+    """PyYAML's safe loader that refuses a document expanding to more than ``limits.get("yaml_nodes")`` values."""
 
     def compose_node(self, parent, index):
         node = super().compose_node(parent, index)
         sizes = self.__dict__.setdefault("_sizes", {})  # id(node) -> values under it, aliases expanded
+        cap = self.__dict__.setdefault("_cap", limits.get("yaml_nodes"))
         if id(node) not in sizes:
             if isinstance(node, yaml.SequenceNode):
                 n = 1 + sum(sizes.get(id(c), 1) for c in node.value)
@@ -424,23 +432,24 @@ class _BoundedLoader(yaml.SafeLoader):
             else:
                 n = 1
             sizes[id(node)] = n
-            if n > MAX_YAML_NODES:
+            if n > cap:
                 raise yaml.composer.ComposerError(
                     None,
                     None,
-                    f"expands to more than {MAX_YAML_NODES:,} values through its aliases (*name); refused as an alias bomb",
+                    f"expands to more than {cap:,} values through its aliases (*name); refused as an alias bomb "
+                    f"({limits.variable('yaml_nodes')} raises the bound)",
                     node.start_mark,
                 )
         return node
 
 
 def parse_yaml(text: str):
-    """``yaml.safe_load`` of at most :data:`MAX_YAML_NODES` values, aliases expanded."""
+    """``yaml.safe_load`` of at most ``limits.get("yaml_nodes")`` values, aliases expanded."""
     return yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 (a SafeLoader subclass)
 
 
 def read_yaml(path: str | Path, what: str = "YAML file"):
-    """The parsed YAML of a regular file of at most :data:`MAX_YAML_BYTES`; ConfigError otherwise,
+    """The parsed YAML of a regular file of at most ``limits.get("yaml_bytes")``; ConfigError otherwise,
     naming the file (and the line of a syntax error)."""
     p = Path(path)
     if not p.exists():
@@ -448,8 +457,11 @@ def read_yaml(path: str | Path, what: str = "YAML file"):
     if not p.is_file():
         raise ConfigError(f"{p}: not a regular file (a folder, a pipe or a device); expected a {what}")
     size = p.stat().st_size
-    if size > MAX_YAML_BYTES:
-        raise ConfigError(f"{p}: {size:,} bytes, larger than the {MAX_YAML_BYTES:,} a {what} may have")
+    if size > (cap := limits.get("yaml_bytes")):
+        raise ConfigError(
+            f"{p}: {size:,} bytes, larger than the {cap:,} a {what} may have "
+            f"({limits.variable('yaml_bytes')} raises the bound)"
+        )
     try:
         text = p.read_text()
     except UnicodeDecodeError:

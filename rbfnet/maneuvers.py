@@ -29,6 +29,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from . import limits
 from .conditions import Condition
 
 __all__ = [
@@ -47,10 +48,11 @@ _DEG = math.pi / 180.0
 _REQUIRED = object()
 
 
-#: the most samples one sampled motion (and so one history) may have: 5e6 float64 samples of the
-#: nine motion channels are 360 MB; beyond that a typo (duration_s=1e9, cycles=1e12, a tiny dt) is
-#: far likelier than a wish, and would otherwise exhaust memory minutes later
-MAX_SAMPLES = 5_000_000
+#: the default of the most samples one sampled motion (and so one history) may have
+#: (:mod:`rbfnet.limits`, ``RBFNET_MAX_SAMPLES``): 5e6 float64 samples of the nine motion channels
+#: are 360 MB; beyond that a typo (duration_s=1e9, cycles=1e12, a tiny dt) is far likelier than a
+#: wish, and would otherwise exhaust memory minutes later
+MAX_SAMPLES = limits.DEFAULTS["samples"]
 
 
 class ManeuverError(ValueError):
@@ -310,14 +312,16 @@ class Maneuver:
 
     def sample(self, dt_s: float, name: str | None = None) -> Motion:
         """Sample on t = 0, dt, ..., N dt with N = round(duration / dt); refused (before any
-        allocation) beyond :data:`MAX_SAMPLES` samples."""
+        allocation) beyond ``limits.get("samples")`` samples."""
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ManeuverError(f"time step must be positive, got {dt_s}")
         steps = self.duration_s / dt_s
-        if not steps < MAX_SAMPLES:
+        cap = limits.get("samples")
+        if not steps < cap:
             raise ManeuverError(
                 f"maneuver {self.spec!r}: {self.duration_s:g} s at dt = {dt_s:g} s is {steps:.3g} samples, more than "
-                f"the {MAX_SAMPLES:,} one history may hold (a shorter duration or a larger step)"
+                f"the {cap:,} one history may hold (a shorter duration or a larger step; "
+                f"{limits.variable('samples')} raises the bound)"
             )
         n = int(round(steps)) + 1
         if n < 3:

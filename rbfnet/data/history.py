@@ -32,9 +32,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .. import limits
 from ..atomic import write_text
 from ..conditions import SPEED_OF_SOUND_MPS, Condition
-from ..maneuvers import MAX_SAMPLES, Motion
+from ..maneuvers import Motion
 
 __all__ = [
     "DataError",
@@ -170,11 +171,12 @@ class History:
         body = self.frame.iloc[1:] if rest else self.frame
         tb = body["t_s"].to_numpy()
         steps = (tb[-1] - tb[0]) / dt_s
-        if not steps < MAX_SAMPLES:
+        cap = limits.get("samples")
+        if not steps < cap:
             raise DataError(
                 self.path or self.name,
                 f"{tb[-1] - tb[0]:g} s resampled to dt = {dt_s:g} s is {steps:.3g} samples, more than the "
-                f"{MAX_SAMPLES:,} one history may hold",
+                f"{cap:,} one history may hold ({limits.variable('samples')} raises the bound)",
                 "t_s",
             )
         n = int(math.floor(steps + 1e-9)) + 1
@@ -220,19 +222,25 @@ def _parse_header(path: str, lines: list[str]) -> tuple[dict, int]:
     return meta, len(lines)
 
 
-#: a data file larger than this is refused before it is read (5e6 samples, the most a history may
-#: hold, take about 0.6 GB as CSV text; reading a file of several GB would take minutes and the memory)
-MAX_FILE_BYTES = 1 << 30
+#: the default size a data file may have (:mod:`rbfnet.limits`, ``RBFNET_MAX_FILE_BYTES``): 5e6
+#: samples, the most a history may hold, take about 0.6 GB as CSV text; reading a file of several
+#: GB would take minutes and the memory
+MAX_FILE_BYTES = limits.DEFAULTS["file_bytes"]
 
 
 def read_text(path: str | os.PathLike, expected: str) -> str:
     """The text of a file, or a DataError that says why not (missing, a folder, a pipe or a device,
-    larger than :data:`MAX_FILE_BYTES`, not UTF-8)."""
+    larger than ``limits.get("file_bytes")``, not UTF-8)."""
     p = Path(path)
     if p.exists() and not p.is_dir() and not p.is_file():
         raise DataError(path, f"not a regular file (a pipe or a device), expected {expected}")
-    if p.is_file() and p.stat().st_size > MAX_FILE_BYTES:
-        raise DataError(path, f"{p.stat().st_size:,} bytes, larger than the {MAX_FILE_BYTES:,} a data file may have")
+    cap = limits.get("file_bytes")
+    if p.is_file() and p.stat().st_size > cap:
+        raise DataError(
+            path,
+            f"{p.stat().st_size:,} bytes, larger than the {cap:,} a data file may have "
+            f"({limits.variable('file_bytes')} raises the bound)",
+        )
     try:
         return p.read_text()
     except FileNotFoundError:

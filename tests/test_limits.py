@@ -45,15 +45,8 @@ def test_every_limit_is_read_where_it_is_checked(monkeypatch):
 
 def test_a_bad_limit_is_one_line_at_the_command_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("RBFNET_MAX_SAMPLES", "lots")
-    argv = [
-        "simulate",
-        "--model",
-        "indicial",
-        "--mach",
-        "0.3",
-        "--maneuver",
-        "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2",
-    ]
+    spec = "harmonic-pitch:amp_deg=2,freq_hz=2,duration_s=0.2"
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec]
     rc = cli.main([*argv, "--out", str(tmp_path / "out"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "RBFNET_MAX_SAMPLES='lots'" in err[0], err

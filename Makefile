@@ -21,6 +21,7 @@ hierarchy:     ## reports/hierarchy/: the built-in levels against the measuremen
 
 bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's timings are checked against them)
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt
+	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall.yaml --batches 1 64 | tee reports/bench_rollout_stall.txt
 	$(PYTHON) benchmarks/bench_simulate.py | tee reports/bench_simulate.txt
 	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 

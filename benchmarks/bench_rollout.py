@@ -14,9 +14,14 @@ Then the cost of one call inside a simulator's loop (``examples/flight_loop.py``
 one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (NumPy) and
 the TorchScript export's ``forward(motion, state)``.
 
-    python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt] [--repeat 3] [--steps 3000]
+    python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt | --config configs/stall.yaml]
+                                       [--repeat 3] [--steps 3000]
 
-Without --checkpoint it trains a short quickstart ROM first (about 20 s). Targets on 2 CPU cores
+Without --checkpoint it trains a short quickstart ROM first (about 20 s); with --config, that
+config's ROM in full (``configs/stall.yaml``: 600 centres and input memory, about a minute). The
+time per step depends on the ROM's shape (centres, lags, inputs), not on the motions' range. The
+torch rollout holds the inputs' share of every distance, (batch, steps, centres) doubles: for 600
+centres, 1024 x 3000 steps are 15 GB, so the stall ROM is timed on batches of 1 and 64 only. Targets on 2 CPU cores
 (issue 4): <= 10 us per step for one maneuver; 1024 x 3000 steps in <= 1.5 s.
 """
 
@@ -35,14 +40,17 @@ from rbfnet import config, training
 from rbfnet import maneuvers as mv
 
 
-def _rom(path: str | None):
+def _rom(path: str | None, config_path: str | None = None):
     if path:
         return rbfnet.load(path)
     root = Path(__file__).resolve().parents[1]
-    cfg = config.load(
-        root / "configs" / "quickstart.yaml",
-        ["training.phases.0.epochs=8", "training.phases.1.epochs=0", "tracking.tensorboard=false"],
-    )
+    if config_path:
+        cfg = config.load(config_path, ["tracking.tensorboard=false"])
+    else:
+        cfg = config.load(
+            root / "configs" / "quickstart.yaml",
+            ["training.phases.0.epochs=8", "training.phases.1.epochs=0", "tracking.tensorboard=false"],
+        )
     with tempfile.TemporaryDirectory() as tmp:
         cfg["data"]["cache_dir"] = str(Path(tmp) / "cache")
         return training.train(cfg, quiet=True).rom
@@ -129,6 +137,7 @@ def _per_call(rom, calls: int) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint")
+    ap.add_argument("--config", help="train this config's ROM in full instead (without --checkpoint)")
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--repeat", type=int, default=3)
@@ -136,11 +145,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--plain-max-batch", type=int, default=1024, help="skip the plain loop above this batch")
     ap.add_argument("--calls", type=int, default=2000, help="step calls timed for the per-call latency")
     args = ap.parse_args(argv)
-    rom = _rom(args.checkpoint)
+    rom = _rom(args.checkpoint, args.config)
     dev = torch.device(args.device)
     net = rom.net.to(dev)
     print(
-        f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs, lead {net.lead}; "
+        f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs"
+        f"{f' ({len(rom.memory)} of them memory)' if rom.memory else ''}, lead {net.lead}, "
+        f"the RBF on {net.rbf_dim} of {net.dim} regressor entries; "
         f"{args.steps} steps of {rom.dt_s:g} s; torch on {dev}, {torch.get_num_threads()} threads"
     )
     print(f"{'batch':>6} {'path':>14} {'seconds':>9} {'us/step':>9} {'maneuvers/s':>12} {'plain/this':>10}")

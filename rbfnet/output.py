@@ -150,13 +150,31 @@ class Output:
             self._refuse_replacing(self.folder / name)
             if not staged.is_file():
                 raise OutputError(f"{name}: the command did not write it")
-        out = []
-        for name, staged in self._names.items():
-            dest = self.folder / name
-            os.replace(staged, dest)
-            out.append(dest)
+        # move them in; should a move fail (a folder made read-only meanwhile, a full quota), put
+        # back what the earlier moves changed: a replaced file from its hard link in the staging
+        # folder, a new one removed, so that --out is as it was
+        moved: list[tuple[Path, Path | None]] = []  # (dest, the old file's link or None)
+        try:
+            for name, staged in self._names.items():
+                dest = self.folder / name
+                keep = None
+                if dest.exists():
+                    keep = self._stage / f".old-{name}"
+                    os.link(dest, keep)
+                os.replace(staged, dest)
+                moved.append((dest, keep))
+        except BaseException:
+            for dest, keep in reversed(moved):
+                try:
+                    if keep is not None:
+                        os.replace(keep, dest)
+                    else:
+                        dest.unlink()
+                except OSError:
+                    pass
+            raise
         self._cleanup(keep_folder=True)
-        return out
+        return [dest for dest, _ in moved]
 
     def _cleanup(self, keep_folder: bool) -> None:
         if self._stage is not None:

@@ -493,3 +493,47 @@ def test_two_outputs_on_one_folder_take_turns(tmp_path):
     with Output(out) as second:  # the lock went with the first
         second.path("b.txt").write_text("b")
     assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt"]
+
+
+@pytest.mark.parametrize(
+    "code, words",
+    [
+        (13, "Permission denied"),
+        (30, "Read-only file system"),
+        (36, "File name too long"),
+        (122, "Disk quota exceeded"),
+    ],
+)
+def test_an_os_error_while_files_move_in_leaves_the_folder_as_it_was(code, words, tmp_path, monkeypatch, capsys):
+    """The OS refuses the second of two moves into --out (as root, chmod cannot make it refuse, so
+    the error is injected): one line naming the file and the OS's reason, exit 2, the first file
+    put back (the replaced one restored, byte for byte), nothing of the command left."""
+    from rbfnet import output
+
+    out = tmp_path / "out"
+    spec2 = GOOD_SPEC.replace("amp_deg=2", "amp_deg=3")
+    two = ["--maneuver", GOOD_SPEC, "--maneuver", spec2, "--out", str(out), "--quiet"]
+    argv = ["simulate", "--model", "indicial", "--mach", "0.3", *two]
+    assert cli.main(argv) == 0
+    before = _snapshot(out)
+    assert len(before) == 2
+    real, calls = os.replace, []
+
+    def refusing(src, dst):  # only the moves of new files from the staging folder into --out
+        s = Path(src)
+        if s.parent.name.startswith(".rbfnet-staging-") and Path(dst).parent == out and not s.name.startswith(".old-"):
+            calls.append(dst)
+            if len(calls) == 2:
+                raise OSError(code, os.strerror(code), str(dst))
+        return real(src, dst)
+
+    monkeypatch.setattr(output.os, "replace", refusing)
+    capsys.readouterr()
+    # both files change (amplitudes 4 and 5 for 2 and 3), so whichever moves first would show
+    spec3, spec4 = (GOOD_SPEC.replace("amp_deg=2", f"amp_deg={a}") for a in (4, 5))
+    again = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec3, "--maneuver", spec4]
+    rc = cli.main([*again, "--out", str(out), "--quiet", "--overwrite"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and words in err[0] and str(out) in err[0], err
+    assert len(calls) == 2
+    assert _snapshot(out) == before  # the first move undone, no staging folder left

@@ -160,7 +160,10 @@ class Output:
                 keep = None
                 if dest.exists():
                     keep = self._stage / f".old-{name}"
-                    os.link(dest, keep)
+                    try:
+                        os.link(dest, keep)
+                    except OSError:  # a file system without hard links: a copy
+                        shutil.copy2(dest, keep)
                 os.replace(staged, dest)
                 moved.append((dest, keep))
         except BaseException:

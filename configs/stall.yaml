@@ -19,8 +19,8 @@ model:
   # state follow the motion's recent past, which these carry without the ROM's own errors; six
   # lags scored better on validation than three (1, 3, 10: variant chosen-memory3 of the report)
   memory: [0.5, 1, 2, 4, 8, 16]
-  # the Gaussians see u[k+1] and its memory, not the fed-back loads: through them a free run's
-  # errors were amplified (the loads still enter through the linear term)
+  # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
+  # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
   n_centers: 600
 training:

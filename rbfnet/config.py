@@ -44,12 +44,6 @@ __all__ = [
 ]
 
 
-#: defaults of the upper bounds of the model size (:mod:`rbfnet.limits`; a typo like n_centers=1e8 is
-#: refused before anything is allocated)
-MAX_CENTERS = limits.DEFAULTS["centers"]
-MAX_LAGS = limits.DEFAULTS["lags"]
-
-
 class ConfigError(ValueError):
     """A config that cannot be used; the message names the file and the key."""
 
@@ -407,14 +401,6 @@ def _anchor(user: dict, base: Path) -> dict:
     elif isinstance(fus.get("secondary"), dict):
         fus["secondary"] = _anchor(fus["secondary"], base)
     return out
-
-
-#: defaults (:mod:`rbfnet.limits`) of the size of a YAML file (a config, a maneuver list), refused
-#: before it is read, and of the values one YAML file may expand to, aliases followed: a config has
-#: hundreds; an alias bomb (nine levels of ten aliases each) has 10^9 in a few lines, and a
-#: traversal of it or an error message that prints it would take the memory of the machine
-MAX_YAML_BYTES = limits.DEFAULTS["yaml_bytes"]
-MAX_YAML_NODES = limits.DEFAULTS["yaml_nodes"]
 
 
 class _BoundedLoader(yaml.SafeLoader):

@@ -30,11 +30,17 @@ import os
 __all__ = ["DEFAULTS", "get", "variable"]
 
 DEFAULTS = {
+    # 5e6 float64 samples of the nine motion channels are 360 MB; beyond that a typo (duration_s=1e9,
+    # cycles=1e12, a tiny dt) is far likelier than a wish, and would exhaust memory minutes later
     "samples": 5_000_000,
+    # model size: a typo like n_centers=1e8 is refused before anything is allocated
     "centers": 20_000,
     "lags": 256,
+    # a config has hundreds of values; an alias bomb (nine levels of ten aliases) has 10^9 in a few
+    # lines, and a traversal of it or an error message that prints it would take the machine's memory
     "yaml_bytes": 4 << 20,
     "yaml_nodes": 1_000_000,
+    # 5e6 samples, the most a history may hold, take about 0.6 GB as CSV text
     "file_bytes": 1 << 30,
 }
 

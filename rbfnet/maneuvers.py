@@ -48,10 +48,8 @@ _DEG = math.pi / 180.0
 _REQUIRED = object()
 
 
-#: the default of the most samples one sampled motion (and so one history) may have
-#: (:mod:`rbfnet.limits`, ``RBFNET_MAX_SAMPLES``): 5e6 float64 samples of the nine motion channels
-#: are 360 MB; beyond that a typo (duration_s=1e9, cycles=1e12, a tiny dt) is far likelier than a
-#: wish, and would otherwise exhaust memory minutes later
+#: the default of the most samples one sampled motion (and so one history) may have; the bound in
+#: force is ``limits.get("samples")`` (:mod:`rbfnet.limits`, ``RBFNET_MAX_SAMPLES``)
 MAX_SAMPLES = limits.DEFAULTS["samples"]
 
 

@@ -10,9 +10,9 @@ live in a low-dimensional space (the current loads and motion) that a few dozen 
 while the linear term still sees every lag. With ``rbf_lags = 0`` the RBF sees no output at all,
 only the newest ``lead`` inputs: the nonlinear part is then driven by the motion alone (with the
 input memory channels of :mod:`rbfnet.inputs` it still sees the motion's past), and the fed-back
-loads enter the map only linearly. In the stall range that is what keeps a free run from
-amplifying its own errors through the Gaussians (reports/stall.md). Everything here is in standardised units and knows
-nothing of files.
+loads enter the map only linearly. In the stall range, with input memory, that measured better
+than Gaussians on the loads (reports/stall.md). Everything here is in standardised units and
+knows nothing of files.
 
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
 rollout is warm-started with the first n outputs (given, or the steady state of the map) and then

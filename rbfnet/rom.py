@@ -105,8 +105,13 @@ class ROM:
     def dtype(self) -> torch.dtype:
         return self.net.rbf.centers.dtype
 
+    def base_names(self) -> tuple[str, ...]:
+        """Channel names of the base inputs: the input set, its memory channels, M."""
+        return inp.names(self.inputs, self.with_mach, self.memory)
+
     def input_names(self) -> tuple[str, ...]:
-        return fusion.input_names(inp.names(self.inputs, self.with_mach, self.memory), self.secondary)
+        """Channel names of the map's inputs: the base inputs, then y~ of a fused ROM."""
+        return fusion.input_names(self.base_names(), self.secondary)
 
     def to(self, device) -> ROM:
         self.net.to(device)
@@ -163,7 +168,7 @@ class ROM:
         (angles in degrees, the rest in their nondimensional units); None when all stay inside
         (within 5 % of each channel's span)."""
         parts = []
-        for j, ch in enumerate(inp.names(self.inputs, self.with_mach, self.memory)):
+        for j, ch in enumerate(self.base_names()):
             if ch not in self.input_range:
                 continue
             lo, hi = self.input_range[ch]
@@ -202,8 +207,8 @@ class ROM:
             per motion a (time, p) array of outputs in physical units.
         """
         if self.fused:
-            base = inp.names(self.inputs, self.with_mach, self.memory)
-            u_full = fusion.augment(u_base, fusion.low_fidelity(self.secondary, u_base, y_low, check, base))
+            low = fusion.low_fidelity(self.secondary, u_base, y_low, check, self.base_names())
+            u_full = fusion.augment(u_base, low)
         else:
             u_full = list(u_base)
         lengths = [len(u) for u in u_full]

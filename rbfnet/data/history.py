@@ -222,12 +222,6 @@ def _parse_header(path: str, lines: list[str]) -> tuple[dict, int]:
     return meta, len(lines)
 
 
-#: the default size a data file may have (:mod:`rbfnet.limits`, ``RBFNET_MAX_FILE_BYTES``): 5e6
-#: samples, the most a history may hold, take about 0.6 GB as CSV text; reading a file of several
-#: GB would take minutes and the memory
-MAX_FILE_BYTES = limits.DEFAULTS["file_bytes"]
-
-
 def read_text(path: str | os.PathLike, expected: str) -> str:
     """The text of a file, or a DataError that says why not (missing, a folder, a pipe or a device,
     larger than ``limits.get("file_bytes")``, not UTF-8)."""

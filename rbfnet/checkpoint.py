@@ -165,7 +165,12 @@ def read(path: str | os.PathLike) -> dict:
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
         d = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # truncated files, pickles with code, other formats
+    except Exception as exc:  # truncated files, pickles with code, other formats, the OS refusing
+        cause = exc
+        while cause is not None and not isinstance(cause, OSError):  # torch may wrap the OS's error
+            cause = cause.__cause__ or cause.__context__
+        if isinstance(cause, OSError) and cause.strerror:
+            raise CheckpointError(f"{path}: cannot read: {cause.strerror}") from None
         raise CheckpointError(f"{path}: {_unreadable(exc)}") from None
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not an rbfnet checkpoint")

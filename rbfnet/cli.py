@@ -34,7 +34,7 @@ from .data.openfoam import read_force_coeffs, write_tabulated6dof
 from .data.su2 import read_history
 from .evaluation import format_table, report
 from .maneuvers import ManeuverError
-from .output import Output, file_stem
+from .output import Output, file_stem, resolved
 from .rom import PredictionDiverged
 from .training import train
 
@@ -437,6 +437,8 @@ def cmd_predict(args) -> int:
     items: list = []
     for f in args.motion or []:
         h = history.read(f, kind="motion")
+        if "mach" not in h.meta:  # read at the ROM's condition: its step in semichords
+            history.check_step(h, rom.condition)
         items.append((h.name, h))
     if args.maneuver:
         for name, man in mv.parse_list(list(args.maneuver), rom.condition, where="--maneuver"):
@@ -486,7 +488,7 @@ def cmd_predict(args) -> int:
 
 def cmd_evaluate(args) -> int:
     rom = _load_rom(args.checkpoint, args.device)
-    out = Path(args.out) if args.out else Path(args.checkpoint).resolve().parent / "eval"
+    out = Path(args.out) if args.out else resolved(args.checkpoint).parent / "eval"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         table = report(rom, args.data, out, quiet=args.quiet, overwrite=args.overwrite)

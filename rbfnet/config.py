@@ -29,6 +29,7 @@ from typing import Any
 import yaml
 
 from . import limits
+from .output import resolved
 from .inputs import INPUT_SETS, MAX_MEMORY
 
 __all__ = [
@@ -476,10 +477,10 @@ def yaml_message(path, exc: Exception) -> str:
 def _check_secondary_chain(path: Path, user: dict) -> None:
     """Refuse a chain of ``fusion.secondary`` config files that leads back to one of its own files
     (training would nest secondary/secondary/... without end)."""
-    seen = [path.resolve()]
+    seen = [resolved(path)]
     sec = (user.get("fusion") or {}).get("secondary")
     while isinstance(sec, str) and sec.endswith((".yaml", ".yml")):
-        nxt = Path(sec).resolve()
+        nxt = resolved(sec)
         if nxt in seen:
             raise ConfigError(f"{path}: fusion.secondary leads back to {nxt} (a cycle of secondary configs)")
         seen.append(nxt)

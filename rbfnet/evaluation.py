@@ -28,7 +28,7 @@ import pandas as pd
 from . import maneuvers as mv
 from . import plots
 from .conditions import Condition
-from .data.history import atomic_write_text, read_dataset
+from .data.history import atomic_write_text, check_step, read_dataset
 from .data.source import load_sources, resample_to
 from .metrics import CHANNELS, _as_1d, _pair, envelope, loop_area, loop_area_error, rmse
 from .output import Output, file_stem
@@ -282,7 +282,11 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
     inputs = sorted(Path(data).glob("*")) if data and Path(data).is_dir() else ([Path(data)] if data else [])
     dest = Output(out, overwrite=overwrite, inputs=inputs)
     if data:
-        hists = [resample_to(h, rom.dt_s) for h in read_dataset(data)]
+        hists = read_dataset(data)
+        for h in hists:  # a file without a header condition is read at the ROM's
+            if "mach" not in h.meta:
+                check_step(h, rom.condition)
+        hists = [resample_to(h, rom.dt_s) for h in hists]
     else:
         cfg = rom.config
         if not cfg or not cfg.get("data", {}).get("test"):

@@ -27,7 +27,7 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["OutputError", "MAX_STEM", "file_stem", "Output"]
+__all__ = ["OutputError", "MAX_STEM", "file_stem", "resolved", "Output"]
 
 #: the longest stem accepted (file systems allow 255 bytes a name; suffixes like _loops.png come on top)
 MAX_STEM = 120
@@ -36,6 +36,18 @@ _STEM = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=,@%-]*")
 
 class OutputError(ValueError):
     """A name or an output folder that a command must not write to."""
+
+
+def resolved(path: str | os.PathLike) -> Path:
+    """``Path(path).resolve()``, with a symbolic-link loop reported as the OS reports it (an
+    ``OSError`` ELOOP naming the path, which the CLI answers in one line) instead of pathlib's
+    ``RuntimeError``."""
+    try:
+        return Path(path).resolve()
+    except RuntimeError:
+        import errno
+
+        raise OSError(errno.ELOOP, os.strerror(errno.ELOOP), os.fspath(path)) from None
 
 
 def file_stem(name: str, where: str) -> str:
@@ -81,11 +93,11 @@ class Output:
     ):
         self.folder = Path(folder)
         self.overwrite = overwrite
-        self.inputs = {Path(p).resolve() for p in inputs}
+        self.inputs = {resolved(p) for p in inputs}
         if self.folder.exists() and not self.folder.is_dir():
             raise OutputError(f"--out {self.folder}: exists and is not a folder")
         if forbid_input_folder and self.folder.is_dir():
-            here = self.folder.resolve()
+            here = resolved(self.folder)
             held = sorted(p for p in self.inputs if p.parent == here)
             if held:
                 raise OutputError(
@@ -108,7 +120,7 @@ class Output:
         self._refuse_replacing(self.folder / filename)
 
     def _refuse_replacing(self, dest: Path) -> None:
-        if dest.resolve() in self.inputs:
+        if resolved(dest) in self.inputs:
             raise OutputError(f"{dest}: is one of the inputs; it is never replaced (choose another --out)")
         if dest.exists() and not self.overwrite:
             raise OutputError(f"{dest}: exists; nothing was written (--overwrite replaces it)")

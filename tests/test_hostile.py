@@ -249,6 +249,20 @@ def header_step_contradicts_the_data(tmp, ckpt):
     return [str(ckpt) if a == "CKPT" else a for a in argv], []
 
 
+def milliseconds_in_a_motion_file(tmp, ckpt):
+    f = tmp / "ms.csv"  # 2 ms samples written as 0, 2, 4, ...: no rate columns, no header condition
+    f.write_text("t_s,theta_deg,h_m\n" + "".join(f"{2 * k},{2 * math.sin(k / 10):.6f},0\n" for k in range(100)))
+    return ["predict", "--checkpoint", str(ckpt), "--motion", str(f), "--out", str(tmp / "out")], []
+
+
+def milliseconds_in_a_loads_file(tmp, ckpt):
+    f = tmp / "data" / "ms.csv"  # with the header's condition, read by evaluate
+    f.parent.mkdir()
+    rows = "".join(f"{k * 0.5:g},{2 * math.sin(k / 10):.6f},0,{0.2 * math.sin(k / 10):.6f},0.0\n" for k in range(100))
+    f.write_text("# mach = 0.3\n# chord_m = 1\nt_s,theta_deg,h_m,CN,Cm\n" + rows)
+    return ["evaluate", "--checkpoint", str(ckpt), "--data", str(tmp / "data"), "--out", str(tmp / "out")], []
+
+
 def astronomical_plunge_without_chord(tmp, ckpt):
     f = tmp / "data" / "far.csv"
     f.parent.mkdir()
@@ -280,7 +294,7 @@ CASES = [
     (huge_cycles, ["cycles=1e12", "more than the 5,000,000"]),
     (tiny_step, ["dt = 1e-12 s", "more than the 5,000,000"]),
     (schroeder_harmonics, ["n_freq", "Nyquist"]),
-    (three_rows_spanning_a_megasecond, ["long.csv", "column 't_s'", "more than the 5,000,000"]),
+    (three_rows_spanning_a_megasecond, ["long.csv", "column 't_s'", "steps by 500000 s"]),  # the resample bound: test_limits
     (centres_by_the_hundred_million, ["big.yaml", "model.n_centers = 100000000"]),
     (yaml_alias_bomb, ["bomb.yaml", "line 6", "alias bomb"]),
     (a_fifo_as_motion, ["pipe.csv", "not a regular file"]),
@@ -291,6 +305,8 @@ CASES = [
     (simulate_what_the_reader_refuses, ["01_ramp-pitch.csv", "not written, the reader would refuse it", "90 deg"]),
     (radians_with_plunge, [f"{NAME}_harmonic-plunge.csv", "column 'theta_deg'", "theta looks like radians"]),
     (header_step_contradicts_the_data, [f"{NAME}.csv", "column 't_s'", "header says dt_s = 0.001 s", "5e-05 s"]),
+    (milliseconds_in_a_motion_file, ["ms.csv", "column 't_s'", "steps by 2 s", "milliseconds"]),
+    (milliseconds_in_a_loads_file, ["ms.csv", "column 't_s'", "line 5", "102.1 semichords", "milliseconds"]),
     (astronomical_plunge_without_chord, ["far.csv", "column 'h_m'", "line 10", "no chord_m in the header"]),
     (export_torchscript_named_onnx, ["rom.onnx", "--format torchscript"]),
     (linear_maybe, ["c.yaml", "model.linear must be true or false", "'maybe'"]),
@@ -537,3 +553,75 @@ def test_an_os_error_while_files_move_in_leaves_the_folder_as_it_was(code, words
     assert rc == 2 and len(err) == 1 and words in err[0] and str(out) in err[0], err
     assert len(calls) == 2
     assert _snapshot(out) == before  # the first move undone, no staging folder left
+
+
+# -- the read side: every way the OS can refuse an input file ----------------------------------------
+
+READS = {  # command -> (argv from (tmp, ckpt, the input path), the input the test breaks)
+    "predict --motion": lambda t, c, p: ["predict", "--checkpoint", str(c), "--motion", str(p), "--out", str(t / "o")],
+    "predict --checkpoint": lambda t, c, p: ["predict", "--checkpoint", str(p), "--maneuver", GOOD_SPEC, "--out", str(t / "o")],  # fmt: skip
+    "evaluate --data": lambda t, c, p: ["evaluate", "--checkpoint", str(c), "--data", str(p), "--out", str(t / "o")],
+    "train --config": lambda t, c, p: ["train", "--config", str(p), "--out", str(t / "o"), "--quiet"],
+}
+
+BREAKS = {  # how the input is broken -> (make the path from tmp, what the line must say)
+    "missing": (lambda t: t / "gone.csv", "gone.csv"),
+    "a folder": (lambda t: (t / "dir.csv").mkdir() or t / "dir.csv", "dir.csv"),
+    "below a file": (lambda t: (t / "f").write_text("x") and t / "f" / "a.csv", "a.csv"),
+    "name too long": (lambda t: t / ("n" * 300 + ".csv"), "nnnn"),
+    "a link loop": (lambda t: (t / "loop.csv").symlink_to(t / "loop.csv") or t / "loop.csv", "loop.csv"),
+}
+
+
+@pytest.mark.parametrize("how", list(BREAKS))
+@pytest.mark.parametrize("command", list(READS))
+def test_an_input_the_os_cannot_open_is_named_in_one_line(command, how, ckpt, tmp_path, capsys, monkeypatch):
+    """Five real ways a path fails on every reading command: exit 2, one line naming the path, no
+    traceback, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    make, word = BREAKS[how]
+    path = make(tmp_path)
+    capsys.readouterr()
+    rc = cli.main(READS[command](tmp_path, ckpt, path))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
+    assert word in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("code", [13, 5, 24])  # EACCES, EIO, EMFILE
+@pytest.mark.parametrize("command", list(READS))
+def test_an_input_the_os_refuses_to_read_is_named_in_one_line(command, code, ckpt, tmp_path, capsys, monkeypatch):
+    """Errors that root cannot provoke by chmod, injected into every open of the input: exit 2, one
+    line with the path and the OS's reason, nothing written."""
+    import builtins
+    import io
+
+    monkeypatch.chdir(tmp_path)
+    if command == "predict --checkpoint":
+        path = tmp_path / "copy.pt"
+        path.write_bytes(Path(ckpt).read_bytes())
+    elif command == "train --config":
+        path = tmp_path / "c.yaml"
+        path.write_text(yaml.safe_dump(_tiny_cfg(tmp_path)))
+    elif command == "evaluate --data":
+        path = tmp_path / "data"
+        _simulated(path)
+    else:
+        path = _simulated(tmp_path / "sim")
+    real = io.open
+
+    def refusing(file, *args, **kwargs):
+        f = Path(os.fsdecode(file)) if isinstance(file, (str, bytes, os.PathLike)) else None
+        if f is not None and (f == path or path in f.parents):
+            raise OSError(code, os.strerror(code), str(f))
+        return real(file, *args, **kwargs)
+
+    monkeypatch.setattr(io, "open", refusing)
+    monkeypatch.setattr(builtins, "open", refusing)
+    capsys.readouterr()
+    rc = cli.main(READS[command](tmp_path, ckpt, path))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
+    assert path.name in err[0] and os.strerror(code) in err[0], err
+    assert not (tmp_path / "o").exists()

@@ -38,6 +38,18 @@ def test_every_limit_is_read_where_it_is_checked(monkeypatch):
     with pytest.raises(config.ConfigError, match=r"model.n_lags = 4 is above the 3 .*RBFNET_MAX_LAGS"):
         config.resolve({})
     monkeypatch.delenv("RBFNET_MAX_LAGS")
+    # a data file resampled to the ROM step: checked before the grid is allocated
+    import pandas as pd
+
+    from rbfnet.data.history import DataError, History
+
+    frame = pd.DataFrame({"t_s": [0.0, 1.0, 2.0], "theta_deg": [0.0, 1.0, 0.0], "h_m": [0.0] * 3})
+    hist = History(frame, {}, "long.csv")
+    monkeypatch.delenv("RBFNET_MAX_SAMPLES")
+    assert len(hist.resample(1e-3).frame) == 2001
+    with pytest.raises(DataError, match=r"long.csv.*more than the 1,000 one history may hold .*RBFNET_MAX_SAMPLES"):
+        monkeypatch.setenv("RBFNET_MAX_SAMPLES", "1000")
+        hist.resample(1e-3)
     monkeypatch.setenv("RBFNET_MAX_YAML_NODES", "10")
     with pytest.raises(Exception, match=r"more than 10 values.*RBFNET_MAX_YAML_NODES"):
         config.parse_yaml("a: &x [1, 2, 3, 4]\nb: [*x, *x, *x]\n")

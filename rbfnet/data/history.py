@@ -48,6 +48,7 @@ __all__ = [
     "LOAD_COLUMNS",
     "OPTIONAL_COLUMNS",
     "atomic_write_text",
+    "check_step",
 ]
 
 MOTION_COLUMNS = ("t_s", "theta_deg", "h_m")
@@ -61,6 +62,9 @@ STEP_TOLERANCE = 1e-3
 MAX_ABS_THETA_DEG = 90.0
 #: the largest chord assumed where a file does not state one (for the plunge bound)
 MAX_CHORD_M = 10.0
+#: a sample step longer than this many semichords c / (2V) carries no unsteady aerodynamics: it is
+#: what times in milliseconds look like (a 1 ms step read as 1 s is 200 semichords at 100 m/s, c = 1 m)
+MAX_SEMICHORDS_PER_STEP = 50.0
 #: |CN|, |Cm| beyond these are not airfoil loads
 MAX_ABS_LOAD = {"CN": 10.0, "Cm": 5.0, "CL": 10.0, "CD": 10.0, "CC": 10.0}
 
@@ -421,6 +425,40 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
         )
         raise DataError(path, f"|h| = {abs(h[i]):.4g} m exceeds {what}", "h_m", int(line_of[i]))
     _check_degrees(hist, line_of)
+    if "mach" in hist.meta:
+        # without chord_m in the header the largest chord: the bound is then the loosest
+        chord = {} if "chord_m" in hist.meta else {"chord_m": MAX_CHORD_M}
+        check_step(hist, _header_condition(hist, **chord), int(line_of[1]))
+
+
+def _header_condition(hist: History, **defaults) -> Condition | None:
+    try:
+        return hist.condition(**defaults)
+    except (DataError, ValueError, TypeError):
+        return None  # reported where the condition is used
+
+
+def check_step(hist: History, condition: Condition | None, line: int | None = None) -> None:
+    """Refuse a history whose sample step is longer than :data:`MAX_SEMICHORDS_PER_STEP` semichords
+    at ``condition``'s speed and chord: almost always times in milliseconds in the ``t_s`` column.
+
+    Raises:
+        DataError: naming the file, ``t_s`` and ``line`` (1-based, the second data row by default).
+    """
+    if condition is None or len(hist.frame) < 2:
+        return
+    step = float(np.median(np.diff(hist.frame["t_s"].to_numpy())))
+    ds = 2.0 * condition.velocity_mps * step / condition.chord_m
+    if ds > MAX_SEMICHORDS_PER_STEP:
+        raise DataError(
+            hist.path or hist.name,
+            f"the time column steps by {step:.6g} s, {ds:.4g} semichords c/(2V) at V = "
+            f"{condition.velocity_mps:.4g} m/s, c = {condition.chord_m:g} m (at most "
+            f"{MAX_SEMICHORDS_PER_STEP:g} resolve unsteady loads): are the times in milliseconds? "
+            "t_s is in seconds",
+            "t_s",
+            line,
+        )
 
 
 def _velocity(hist: History) -> float | None:

@@ -24,7 +24,7 @@ from ..aero.model import default_step
 from ..conditions import Condition
 from ..config import read_yaml
 from . import mcalister
-from .history import DataError, History, from_simulation, read, read_dataset, write
+from .history import DataError, History, check_step, from_simulation, read, read_dataset, write
 
 __all__ = ["load_source", "load_sources", "resample_to"]
 
@@ -122,6 +122,9 @@ def load_source(
         hists = read_dataset(
             src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s, files=src.get("files")
         )
+        for h in hists:  # a file without a header condition is read at the config's
+            if "mach" not in h.meta:
+                check_step(h, condition)
         return [resample_to(h, dt_s) for h in hists]
     return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
 

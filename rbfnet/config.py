@@ -29,8 +29,8 @@ from typing import Any
 import yaml
 
 from . import limits
-from .output import resolved
 from .inputs import INPUT_SETS, MAX_MEMORY
+from .output import resolved
 
 __all__ = [
     "ConfigError",
@@ -113,6 +113,9 @@ training:
       windows: 16         # random rollout windows per epoch; 0 = a fixed tiling of all training data
       steps_per_epoch: 8  # L-BFGS iterations (or Adam steps) per epoch
       clip: 1.0           # gradient-norm clip (adam)
+    # a third kind, not in the default list: {kind: output-error, ridge: [1.0e-5, ..., 1.0e-3]}, the
+    # head solved by ridge for the free-run error of whole training maneuvers (rbfnet.response;
+    # needs rbf_lags 0), the ridge chosen on validation
   patience: 20            # early stopping: validations without improvement
   validate_every: 4       # epochs between free-run validations
   divergence_bound: 50.0  # |y| beyond this (standardised) counts as a diverged rollout
@@ -130,7 +133,10 @@ SOURCE_KEYS = {
 PHASE_KEYS = {
     "teacher": {"kind", "epochs", "lr", "batch_size", "solver"},
     "free": {"kind", "epochs", "lr", "horizons", "windows", "steps_per_epoch", "clip", "optimizer"},
+    "output-error": {"kind", "ridge"},
 }
+#: defaults of the phase kind that the default phase list does not hold (see DEFAULTS_YAML)
+OUTPUT_ERROR_DEFAULTS = {"ridge": [1.0e-5, 3.0e-5, 1.0e-4, 3.0e-4, 1.0e-3]}
 _LIST_SCHEMAS = {("data", "train"), ("data", "validation"), ("data", "test"), ("training", "phases")}
 
 
@@ -221,11 +227,30 @@ def _check_phases(cfg: dict, where: str) -> None:
     for i, ph in enumerate(phases):
         label = f"{where}: training.phases[{i}]"
         if not isinstance(ph, dict) or ph.get("kind") not in PHASE_KEYS:
-            raise ConfigError(f"{label}: needs kind: teacher | free")
+            raise ConfigError(f"{label}: needs kind: teacher | free | output-error")
         allowed = PHASE_KEYS[ph["kind"]]
         for key in ph:
             if key not in allowed:
                 raise ConfigError(f"{label}: unknown key {key!r}{_hint(key, allowed)}")
+        if ph["kind"] == "output-error":
+            for key, value in OUTPUT_ERROR_DEFAULTS.items():
+                ph.setdefault(key, copy.deepcopy(value))
+            lams = ph["ridge"] = [_number(v) for v in ph["ridge"]] if isinstance(ph["ridge"], list) else ph["ridge"]
+            if (
+                not isinstance(lams, list)
+                or not lams
+                or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+                    for v in lams
+                )
+            ):
+                raise ConfigError(f"{label}: ridge must be a non-empty list of non-negative numbers, got {lams!r}")
+            if cfg["model"]["rbf_lags"] != 0:
+                raise ConfigError(
+                    f"{label}: kind output-error needs model.rbf_lags: 0 (the free run is then linear in the "
+                    f"head), got rbf_lags {cfg['model']['rbf_lags']!r}"
+                )
+            continue
         defaults_for = next((p for p in defaults()["training"]["phases"] if p["kind"] == ph["kind"]), {})
         for key, value in defaults_for.items():
             ph.setdefault(key, copy.deepcopy(value))

@@ -38,7 +38,7 @@ import torch
 from . import checkpoint as ckpt
 from . import config as cfgmod
 from . import evaluation as ev
-from . import fusion, plots
+from . import fusion, plots, response
 from . import inputs as inp
 from .conditions import Condition
 from .data.history import History
@@ -523,6 +523,10 @@ class Trainer:
 
     def _run_phases(self, phases, start_phase: int, start_epoch: int, resume, opt_state, bad: int, save) -> None:
         tc = self.cfg["training"]
+
+        def first_epoch_of(pi: int) -> int:
+            return start_epoch if pi == start_phase else 0
+
         for pi in range(start_phase, len(phases)):
             ph = phases[pi]
             kind = ph["kind"]
@@ -533,6 +537,12 @@ class Trainer:
                 # previous phase: teacher forcing can fit one step better and free-run worse
                 self.net.load_state_dict(self.best_state)
                 self._head_stale = False
+            if kind == "output-error":
+                if first_epoch_of(pi) < 1:  # one solve: done once, also across a resume
+                    self._output_error(ph, pi, save)
+                self._finish_phase(pi, kind, t0)
+                bad = 0
+                continue
             projection = kind == "teacher" and ph.get("solver", "ridge") == "ridge"
             lbfgs = kind == "free" and ph.get("optimizer", "lbfgs") == "lbfgs"
             params = self.net.rbf.parameters() if projection else self.net.parameters()
@@ -590,14 +600,50 @@ class Trainer:
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
                         break
             self._refresh_head()
-            self.times[f"{kind}_{pi}"] = time.perf_counter() - t0
-            self.phase_scores.append(
-                {"phase": f"{kind}_{pi}", "best_score": self.best_score, "seconds": self.times[f"{kind}_{pi}"]}
-            )
-            self.log(
-                f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}"
-            )
+            self._finish_phase(pi, kind, t0)
             bad = 0
+
+    def _finish_phase(self, pi: int, kind: str, t0: float) -> None:
+        self.times[f"{kind}_{pi}"] = time.perf_counter() - t0
+        self.phase_scores.append(
+            {"phase": f"{kind}_{pi}", "best_score": self.best_score, "seconds": self.times[f"{kind}_{pi}"]}
+        )
+        self.log(
+            f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}"
+        )
+
+    def _output_error(self, ph: dict, pi: int, save) -> None:
+        """The head solved for the free-run error of whole training maneuvers (:mod:`rbfnet.response`),
+        each ridge of ``ph["ridge"]`` tried on validation; the best joins the kept models like an epoch."""
+        t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
+        rom = self.rom
+        runs = [(t(rom.u_norm(u)), t(rom.y_norm(y))) for u, y in zip(self.tr.u, self.tr.y)]
+        # each output's error in the validation score's units: RMSE / envelope
+        cw = t([rom.y_norm.std[j] / max(self.envelope[o], 1e-12) for j, o in enumerate(rom.outputs)])
+        L = np.asarray(self.len_tr, dtype=float)
+        equal = self.cfg["training"].get("history_weight", "samples") == "equal"
+        G, b, _ = response.normal_equations(self.net, runs, cw, L.mean() / L if equal else None)
+        n_feat = G.shape[0] // self.net.n_out
+        before = copy.deepcopy(self.net.state_dict())
+        best = (math.inf, None, None)
+        for lam in ph["ridge"]:
+            response.set_head(self.net, response.solve(G, b, float(lam), n_feat))
+            score, _, _ = self.validate()
+            self.log(f"output-error: ridge {float(lam):.0e}: validation score {score:.4g}")
+            if score < best[0]:
+                best = (score, copy.deepcopy(self.net.state_dict()), float(lam))
+        self.net.load_state_dict(best[1] if best[1] is not None else before)
+        self.step += 1
+        improved = self._record_validation(
+            f"output-error (ridge {best[2]:.0e})" if best[1] is not None else "output-error (every ridge diverged)"
+        )
+        self._unsaved = self._state(pi, 1, None, 0)
+        if save:
+            save("last", self._unsaved)
+            if improved:
+                save("best", self._unsaved)
+            self.checkpointed = True
+        self._unsaved = None
 
     # -- resumable state ----------------------------------------------------------------------
     def _state(self, phase: int, epoch: int, opt, bad: int) -> dict:

@@ -294,7 +294,10 @@ CASES = [
     (huge_cycles, ["cycles=1e12", "more than the 5,000,000"]),
     (tiny_step, ["dt = 1e-12 s", "more than the 5,000,000"]),
     (schroeder_harmonics, ["n_freq", "Nyquist"]),
-    (three_rows_spanning_a_megasecond, ["long.csv", "column 't_s'", "steps by 500000 s"]),  # the resample bound: test_limits
+    (
+        three_rows_spanning_a_megasecond,
+        ["long.csv", "column 't_s'", "steps by 500000 s"],
+    ),  # the resample bound: test_limits
     (centres_by_the_hundred_million, ["big.yaml", "model.n_centers = 100000000"]),
     (yaml_alias_bomb, ["bomb.yaml", "line 6", "alias bomb"]),
     (a_fifo_as_motion, ["pipe.csv", "not a regular file"]),
@@ -559,7 +562,15 @@ def test_an_os_error_while_files_move_in_leaves_the_folder_as_it_was(code, words
 
 READS = {  # command -> (argv from (tmp, ckpt, the input path), the input the test breaks)
     "predict --motion": lambda t, c, p: ["predict", "--checkpoint", str(c), "--motion", str(p), "--out", str(t / "o")],
-    "predict --checkpoint": lambda t, c, p: ["predict", "--checkpoint", str(p), "--maneuver", GOOD_SPEC, "--out", str(t / "o")],  # fmt: skip
+    "predict --checkpoint": lambda t, c, p: [
+        "predict",
+        "--checkpoint",
+        str(p),
+        "--maneuver",
+        GOOD_SPEC,
+        "--out",
+        str(t / "o"),
+    ],  # fmt: skip
     "evaluate --data": lambda t, c, p: ["evaluate", "--checkpoint", str(c), "--data", str(p), "--out", str(t / "o")],
     "train --config": lambda t, c, p: ["train", "--config", str(p), "--out", str(t / "o"), "--quiet"],
 }

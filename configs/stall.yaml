@@ -26,5 +26,10 @@ model:
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp
   start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)
-  # the free phase keeps its default 8 epochs: 24 score a little better on validation for 1.8x the
-  # training time (variant chosen-free24 of reports/stall.md)
+  phases:
+    - kind: teacher       # the default: 60 epochs, centres and widths by Adam, the head by ridge
+    # the free-running fine-tuning: with rbf_lags 0 the head that minimises the free-run error of
+    # whole training maneuvers is one ridge solve (rbfnet.response), where the default L-BFGS
+    # phase takes gradient steps on windows; it scored better on validation, and an L-BFGS phase
+    # after it changed nothing (variants +start and chosen+free of the report)
+    - kind: output-error

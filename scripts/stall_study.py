@@ -23,7 +23,7 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
     python scripts/stall_study.py [--config configs/stall.yaml] [--out reports/stall.md]
                                   [--only round1 chosen ...] [--skip-info]
 
-About 8 minutes on 2 idle cores (most of it the variants; the committed report took 460 s).
+About 9 minutes on 2 idle cores (most of it the variants; the report says how long it took).
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ CHANGES = {
     "rbf0": ["model.rbf_lags=1"],  # the RBF sees no loads
     "centres": ["model.n_centers=96", "training.width_scale=3.0"],  # more, narrower centres
     "start": ["training.start_weight=30.0"],  # starts weighted as other samples
+    "oe": ['training.phases=[{"kind": "teacher"}, {"kind": "free"}]'],  # the output-error phase
 }
 
 
@@ -79,21 +80,29 @@ VARIANTS = {
     "round1-lags8": ("the same with n = 8 lags (32 ms of memory)", ROUND1 + ["model.n_lags=8"]),
     "round1-dt8ms": ("the same at an 8 ms step (the 4 lags span 32 ms)", ROUND1 + ["data.dt_s=8.0e-3"]),
     "round1-dim": ("the same with anisotropic widths", ROUND1 + ["model.width=dim"]),
-    "+14": ("+ the fourteen training maneuvers", _without("memory", "rbf0", "centres", "start")),
+    "+14": ("+ the fourteen training maneuvers", _without("memory", "rbf0", "centres", "start", "oe")),
     "+memory": (
         "+ input memory: alpha_e lagged by 0.5, 1, 2, 4, 8, 16 semichords",
-        _without("rbf0", "centres", "start"),
+        _without("rbf0", "centres", "start", "oe"),
     ),
-    "+rbf0": ("+ the RBF sees no loads (rbf_lags = 0: u[k+1] with its memory)", _without("centres", "start")),
-    "+centres": ("+ 600 centres, narrower (width scale 1.5)", _without("start")),
-    "chosen": ("+ starts weighted as other samples: configs/stall.yaml as it is", []),
-    "chosen-free24": (
-        "the chosen model with a longer free run (24 epochs)",
-        ["training.phases.1.epochs=24", "training.patience=40"],
+    "+rbf0": ("+ the RBF sees no loads (rbf_lags = 0: u[k+1] with its memory)", _without("centres", "start", "oe")),
+    "+centres": ("+ 600 centres, narrower (width scale 1.5)", _without("start", "oe")),
+    "+start": ("+ starts weighted as other samples", _without("oe")),
+    "chosen": (
+        "+ the output-error phase in place of the L-BFGS free phase: configs/stall.yaml as it is",
+        [],
     ),
+    "chosen+free": (
+        "the chosen model with the L-BFGS free phase (8 epochs) after the output-error phase",
+        ['training.phases=[{"kind": "teacher"}, {"kind": "output-error"}, {"kind": "free"}]'],
+    ),
+    "chosen-1000": ("the chosen model with 1000 centres", ["model.n_centers=1000"]),
     "chosen-8": ("the chosen model on the eight maneuvers", _without("14")),
     "chosen-no-memory": ("the chosen model without memory", _without("memory")),
-    "chosen-rbf1": ("the chosen model with y[k] in the RBF (rbf_lags = 1)", _without("rbf0")),
+    "chosen-rbf1": (
+        "the chosen model with y[k] in the RBF (rbf_lags = 1; then the L-BFGS free phase)",
+        _without("rbf0", "oe"),
+    ),
     "chosen-memory3": ("the chosen model with three memory lags (1, 3, 10 semichords)", ["model.memory=[1,3,10]"]),
 }
 
@@ -323,7 +332,7 @@ def _fit_sentence(var: pd.DataFrame) -> str:
     """What the one-step and training columns say (computed, per variant)."""
     v = var.set_index("variant")
     amp = v["mean CN"] / v["one-step CN"]
-    chain = [k for k in ("round1", "+14", "+memory", "+rbf0", "+centres", "chosen") if k in v.index]
+    chain = [k for k in ("round1", "+14", "+memory", "+rbf0", "+centres", "+start", "chosen") if k in v.index]
     parts = (
         [
             "Step by step, held-out mean CN / Cm: "
@@ -338,7 +347,13 @@ def _fit_sentence(var: pd.DataFrame) -> str:
         f"(held-out means; Cm {(v['mean Cm'] / v['one-step Cm']).min():.1f} to "
         f"{(v['mean Cm'] / v['one-step Cm']).max():.1f})."
     ]
-    for a, b in (("round1", "chosen"), ("+14", "+memory"), ("+memory", "+rbf0"), ("chosen-rbf1", "chosen")):
+    for a, b in (
+        ("round1", "chosen"),
+        ("+14", "+memory"),
+        ("+memory", "+rbf0"),
+        ("+start", "chosen"),
+        ("chosen-rbf1", "chosen"),
+    ):
         if a in v.index and b in v.index:
             parts.append(
                 f"`{a}` -> `{b}`: one-step CN {_pct(v.loc[a, 'one-step CN'])} -> {_pct(v.loc[b, 'one-step CN'])}, "

@@ -10,6 +10,7 @@ rbfnet's size:
 * the classical fixed-centre Gaussian RBF NARX (``peer_rbfinterp.py``: scipy's RBFInterpolator on
   3000 training regressors of the paper's lags, n = 4, no input memory), width and smoothing from a
   grid;
+* SysIdentPy's polynomial NARX (``peer_sysidentpy.py``'s recipe on these channels), degree 1 or 2;
 * an LSTM and a GRU (``peer_lstm.py``'s output-error recipe: Adam, BPTT on random windows after a
   steady warm-up, the kept iterate the best on validation), hidden size and learning rate from a
   grid, up to about 20k weights.
@@ -22,7 +23,7 @@ envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbf
     python benchmarks/stall_peers.py [--out reports/stall_peers.md] [--hidden 24 48 64] [--lr 1e-2 3e-3]
                                      [--iterations 800] [--quick]
 
-About 12 minutes on 2 idle cores (each recurrent fit about a minute; the committed report took 713 s).
+About 14 minutes on 2 idle cores (each recurrent fit about a minute; the report says how long it took).
 """
 
 from __future__ import annotations
@@ -169,6 +170,52 @@ def fit_rbfinterp(cache: str, centres: int = 3000) -> dict:
     return out
 
 
+def fit_sysidentpy(degree: int, data: dict, lags: int = 4, info_values: int = 40) -> dict:
+    """SysIdentPy's polynomial NARX (FROLS + AIC, ``peer_sysidentpy.py``'s recipe): one model a
+    channel on rbfnet's standardised inputs (memory included) shifted so that lag 1 is u[k + 1],
+    Cm fed CN (the true CN in training, CN's free run at prediction); free runs from the first
+    ``lags`` true samples."""
+    from peer_sysidentpy import _model, _shifted
+
+    rom, U, Y, seqs = data["rom"], data["U"], data["Y"], data["seqs"]
+    X = np.concatenate([_shifted(u) for u in U["train"]])
+    Yt = np.concatenate(Y["train"])
+    args = SimpleNamespace(info_values=info_values, degree=degree)
+    models, t0 = [], time.perf_counter()
+    for j in range(len(rom.outputs)):
+        extra = Yt[:, :1] if j > 0 else np.zeros((len(X), 0))
+        mdl = _model("polynomial", lags, X.shape[1] + extra.shape[1], args)
+        mdl.fit(X=np.concatenate([X, extra], axis=1), y=Yt[:, j : j + 1])
+        models.append(mdl)
+    fit_s = time.perf_counter() - t0
+
+    def nrmse(split: str) -> np.ndarray:
+        preds = []
+        for u, y in zip(U[split], Y[split]):
+            x, cols = _shifted(u), []
+            for j, mdl in enumerate(models):
+                xj = np.concatenate([x, cols[0][:, None]], axis=1) if j > 0 else x
+                with np.errstate(all="ignore"):  # a diverging free run scores as inf
+                    c = mdl.predict(X=xj, y=y[: mdl.max_lag, j : j + 1])[: len(y), 0]
+                cols.append(np.where(np.isfinite(c), c, np.inf))
+            with np.errstate(all="ignore"):
+                preds.append(rom.y_norm.inverse(np.stack(cols, axis=-1)))
+        with np.errstate(all="ignore"):
+            e = _nrmse(preds, seqs[split].y, rom.outputs, rom.envelope)
+        return np.where(np.isfinite(e), e, np.inf)
+
+    val = nrmse("val")
+    return {
+        "model": f"SysIdentPy polynomial NARX (degree {degree}, FROLS + AIC, {lags} lags)",
+        "family": "SysIdentPy",
+        "weights": int(sum(len(m.final_model) for m in models)),
+        "validation": float(val.mean()),
+        "fit_s": fit_s,
+        "held": nrmse("held"),
+        "train": nrmse("train"),
+    }
+
+
 def _held(cfg: dict, cache: str) -> list:
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     gen = [{"model": "beddoes-leishman", "maneuvers": str(GENERALISATION)}]
@@ -217,6 +264,14 @@ def main(argv: list[str] | None = None) -> str:
     if not args.quick:
         rows.append(fit_rbfinterp(cache))
         print(f"{rows[-1]['model']:32s} val {rows[-1]['validation']:.4g}  ({rows[-1]['fit_s']:.0f} s)", flush=True)
+    try:
+        import sysidentpy  # noqa: F401
+    except ImportError:
+        print("sysidentpy not installed (pip install -e '.[bench]'): its rows are left out", flush=True)
+    else:
+        for degree in (1,) if args.quick else (1, 2):
+            rows.append(fit_sysidentpy(degree, data))
+            print(f"{rows[-1]['model']:32s} val {rows[-1]['validation']:.4g}  ({rows[-1]['fit_s']:.0f} s)", flush=True)
     for cell in CELLS:
         for h in args.hidden:
             for lr in args.lr:

@@ -9,7 +9,10 @@ else ``~/.cache/rbfnet``), keyed by a hash of the source, the flags and the CPU,
 :mod:`ctypes`. Batches are split over threads (the call releases the GIL).
 
 Without a compiler, or with ``RBFNET_KERNEL=0``, :func:`load` returns None and
-:meth:`rbfnet.narx.NARX.rollout_fast` uses its NumPy / torch loop: the same results, slower.
+:meth:`rbfnet.narx.NARX.rollout_fast` uses its NumPy / torch loop: the same results, slower. A
+kernel that cannot be built says so once, with the compiler's reason (a ``RuntimeWarning``); one
+disabled by ``RBFNET_KERNEL=0`` does not. The tuning flags are probed: each is used only where the
+compiler accepts it (GCC and clang, x86 and ARM).
 """
 
 from __future__ import annotations
@@ -21,18 +24,23 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "rollout"]
+__all__ = ["available", "load", "rollout", "flags"]
 
 SOURCE = Path(__file__).with_name("kernel.c")
-# -ffast-math lets GCC vectorise exp() with glibc's libmvec and reassociate the head's sums (256-bit
-# vectors: some CPUs, e.g. AMD Zen 1, default to 128 and run 15 % slower); the
+# -ffast-math lets GCC vectorise exp() with glibc's libmvec and reassociate the head's sums; the
 # results differ from the NumPy path by rounding only (tested to 1e-12)
-FLAGS = ["-O3", "-march=native", "-mprefer-vector-width=256", "-ffast-math", "-fPIC", "-shared"]
+FLAGS = ["-O3", "-ffast-math", "-fPIC", "-shared"]
+#: tuning flags, each used only where the compiler accepts it (the first of each group that it
+#: accepts): the host CPU's instructions (-march=native on x86 and GCC, -mcpu=native where ARM
+#: compilers want it), and 256-bit vectors on x86 (some CPUs, e.g. AMD Zen 1, default to 128 and
+#: run 15 % slower; an x86-only GCC flag that clang and ARM compilers refuse)
+TUNING = [("-march=native", "-mcpu=native"), ("-mprefer-vector-width=256",)]
 
 _lib: ctypes.CDLL | None = None
 _tried = False
@@ -57,9 +65,35 @@ def _cpu_id() -> str:
     return platform.processor() + platform.machine()
 
 
+def _accepts(cc: str, flag: str) -> bool:
+    """Whether ``cc`` compiles an empty C file with ``flag`` and no warning about it."""
+    with tempfile.TemporaryDirectory() as d:
+        src = Path(d) / "probe.c"
+        src.write_text("int rbfnet_probe;\n")
+        try:
+            proc = subprocess.run(
+                [cc, flag, "-Werror", "-c", str(src), "-o", str(Path(d) / "probe.o")],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return proc.returncode == 0
+
+
+def flags(cc: str) -> list[str]:
+    """The compile flags for ``cc``: :data:`FLAGS` and the :data:`TUNING` flags it accepts."""
+    out = FLAGS[:1]
+    for group in TUNING:
+        out += next(([f] for f in group if _accepts(cc, f)), [])
+    return out + FLAGS[1:]
+
+
 def _build(cc: str) -> Path:
     src = SOURCE.read_bytes()
-    key = hashlib.sha256(src + " ".join([cc, *FLAGS]).encode() + _cpu_id().encode()).hexdigest()[:16]
+    fl = flags(cc)
+    key = hashlib.sha256(src + " ".join([cc, *fl]).encode() + _cpu_id().encode()).hexdigest()[:16]
     target = _cache_dir() / f"kernel-{key}.so"
     if target.is_file():
         return target
@@ -68,7 +102,7 @@ def _build(cc: str) -> Path:
     os.close(fd)
     try:
         # built beside the target and renamed: a concurrent process never loads a half-written file
-        proc = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+        proc = subprocess.run([cc, *fl, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
         if proc.returncode != 0:
             raise OSError(f"{cc} failed on {SOURCE}: {proc.stderr.strip()[:500]}")
         os.replace(tmp, target)
@@ -89,17 +123,29 @@ def load() -> ctypes.CDLL | None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         _error = "no C compiler (set $CC or install gcc)"
+        _warn()
         return None
     try:
         lib = ctypes.CDLL(str(_build(cc)))
     except OSError as exc:
         _error = str(exc)
+        _warn()
         return None
     d, lg = ctypes.POINTER(ctypes.c_double), ctypes.c_long
     lib.rbfnet_rollout.restype = ctypes.c_int
     lib.rbfnet_rollout.argtypes = [lg] * 9 + [d] * 7 + [ctypes.c_double, d, ctypes.POINTER(lg)]
     _lib = lib
     return _lib
+
+
+def _warn() -> None:
+    """Once per process (load() builds once): free runs go on, slower, and the user is told why."""
+    warnings.warn(
+        f"rbfnet: the compiled rollout kernel is not used ({_error.splitlines()[0][:300]}); free runs take "
+        "the slower NumPy / torch path with the same results (RBFNET_KERNEL=0 silences this)",
+        RuntimeWarning,
+        stacklevel=3,
+    )
 
 
 def available() -> bool:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import platform
+import warnings
+
 import numpy as np
 import pytest
 import torch
@@ -299,6 +302,38 @@ def test_kernel_builds_where_a_compiler_exists():
     assert kernel.available(), kernel.why_unavailable()
 
 
+def test_kernel_flags_are_those_the_compiler_accepts(monkeypatch, tmp_path):
+    """A compiler that refuses the x86 tuning flags (as clang and ARM GCC refuse
+    -mprefer-vector-width, and some ARM compilers -march=native) still builds the kernel, without them."""
+    import shutil
+
+    from rbfnet import kernel
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    fussy = tmp_path / "fussy-cc"
+    fussy.write_text(
+        "#!/bin/sh\n"
+        'for a in "$@"; do case "$a" in -march=*|-mprefer-vector-width=*) echo "unknown $a" >&2; exit 1;; esac; done\n'
+        f'exec {cc} "$@"\n'
+    )
+    fussy.chmod(0o755)
+    assert (
+        kernel.flags(cc)[:3] == ["-O3", "-march=native", "-mprefer-vector-width=256"] or platform.machine() != "x86_64"
+    )
+    got = kernel.flags(str(fussy))
+    assert not any(f.startswith(("-march", "-mprefer")) for f in got) and {"-O3", "-shared", "-fPIC"} <= set(got)
+    monkeypatch.setattr(kernel, "_tried", False)
+    monkeypatch.setattr(kernel, "_lib", None)
+    monkeypatch.setenv("RBFNET_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(fussy))
+    assert kernel.available(), kernel.why_unavailable()
+    net = _random_narx()
+    u = torch.randn(2, 30, 2)
+    np.testing.assert_allclose(net.rollout_fast(u.numpy()), net.rollout(u).detach().numpy(), rtol=1e-10, atol=1e-11)
+
+
 def test_kernel_falls_back_with_its_reason_when_the_build_fails(monkeypatch, tmp_path):
     from rbfnet import kernel
 
@@ -306,8 +341,12 @@ def test_kernel_falls_back_with_its_reason_when_the_build_fails(monkeypatch, tmp
     monkeypatch.setattr(kernel, "_lib", None)
     monkeypatch.setenv("RBFNET_CACHE", str(tmp_path))
     monkeypatch.setenv("CC", "false")  # a compiler that always fails
-    assert not kernel.available()
+    with pytest.warns(RuntimeWarning, match=r"kernel is not used \(false failed"):
+        assert not kernel.available()
     assert "false failed" in kernel.why_unavailable()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once: the second call is silent
+        assert not kernel.available()
     assert list(tmp_path.iterdir()) == []  # nothing half-written left in the cache
     net = _random_narx()
     u = torch.randn(2, 30, 2)

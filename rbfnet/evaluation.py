@@ -308,9 +308,6 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
         dest.check(f"{h.name}_time.png", where)
         dest.check(f"{h.name}_loops.png", where)
     df, curves = evaluate(rom, hists)
-    import matplotlib
-
-    matplotlib.use("Agg")
     with dest:
         atomic_write_text(dest.path("metrics.csv"), df.to_csv(index=False))
         atomic_write_text(dest.path("metrics.md"), to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")

@@ -1,9 +1,9 @@
 """Figures of ROM predictions, hysteresis loops and training progress.
 
 Every function returns a :class:`matplotlib.figure.Figure` and never shows it: the caller saves
-it (:func:`save`), logs it (e.g. TensorBoard ``add_figure``) or displays it. ``pyplot`` is imported
-only inside the functions, so importing this module selects no backend; scripts choose one
-(``matplotlib.use("Agg")``) before plotting.
+it (:func:`save`), logs it (e.g. TensorBoard ``add_figure``) or displays it (in a notebook: the
+figure as a cell's last value, or ``IPython.display.display(fig)``). The figures are made with
+matplotlib's object API, outside ``pyplot``: plotting never selects or changes the backend.
 
 Histories are dicts ``channel -> (time,)`` arrays; time is in s, angles in rad (plotted in deg),
 load coefficients are dimensionless.
@@ -37,10 +37,13 @@ def _label(channel: str) -> str:
 
 
 def _subplots(nrows: int, ncols: int, **kw):
-    # imported here, not at module level, so that importing rbfnet.plots does not fix the backend
-    import matplotlib.pyplot as plt
+    # a Figure of its own, outside pyplot: no backend is chosen or changed (a notebook keeps its
+    # inline figures, a script its window), and nothing holds the figure once the caller drops it
+    from matplotlib.figure import Figure
 
-    return plt.subplots(nrows, ncols, squeeze=False, **kw)
+    grid = {k: kw.pop(k) for k in ("sharex", "sharey", "subplot_kw", "gridspec_kw") if k in kw}
+    fig = Figure(**kw)  # figure keywords: figsize, dpi, layout
+    return fig, fig.subplots(nrows, ncols, squeeze=False, **grid)
 
 
 def _series(h: Mapping[str, np.ndarray], c: str, n: int, what: str) -> np.ndarray:
@@ -187,18 +190,25 @@ def _finite(x) -> bool:
 
 
 def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` to ``path`` (format from the suffix, dpi 100, tight box), then close it.
+    """Write ``fig`` to ``path`` (format from the suffix, dpi 100, tight box).
 
     The parent folder is created if missing; the file is replaced atomically (a reader never sees
-    half an image). Closing frees the figure (pyplot keeps a reference to every open figure
-    otherwise). Returns: the path written, as a :class:`pathlib.Path`.
+    half an image). A figure made with pyplot is closed afterwards (pyplot keeps a reference to
+    every open figure otherwise); this module's own figures are not pyplot's and need no closing.
+    Returns: the path written, as a :class:`pathlib.Path`.
     """
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"
     try:
         atomic.replace(path, lambda fh: fig.savefig(fh, format=fmt, dpi=100, bbox_inches="tight"), binary=True)
     finally:
-        plt.close(fig)
+        _close_if_pyplot(fig)
     return path
+
+
+def _close_if_pyplot(fig: Figure) -> None:
+    import sys
+
+    plt = sys.modules.get("matplotlib.pyplot")  # never imported here: that would pick a backend
+    if plt is not None and getattr(fig.canvas, "manager", None) is not None:
+        plt.close(fig)

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from .atomic import write_text
 
@@ -310,8 +310,11 @@ class Run:
 
     def progress(self, iterable: Iterable | None = None, total: int | None = None, desc: str = "") -> tqdm:
         """A tqdm progress bar on stderr over ``iterable`` (or a manual one with ``total``); disabled
-        (iterates silently) when the run is quiet."""
-        return tqdm(iterable, total=total, desc=desc, disable=self.quiet, file=sys.stderr, dynamic_ncols=True)
+        (iterates silently) when the run is quiet or stderr is not a terminal."""
+        # text bars, and only on a terminal: redirected to a file or a notebook's stream they would
+        # write one carriage-return-joined line per update (tqdm.auto's widgets need ipywidgets)
+        quiet = self.quiet or not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+        return tqdm(iterable, total=total, desc=desc, disable=quiet, file=sys.stderr, dynamic_ncols=True)
 
     def flush(self) -> None:
         """Push pending TensorBoard events and log lines to disk (e.g. before reading them back)."""

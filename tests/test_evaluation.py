@@ -346,11 +346,19 @@ def test_fidelity_comparison_rmse_in_legend():
     assert texts[2] == f"high only (RMSE {expected:.3g})"
 
 
-def test_save_writes_png_and_closes(tmp_path):
+def test_save_writes_png_and_plotting_leaves_pyplot_alone(tmp_path):
+    """rbfnet's figures are not pyplot's (no backend chosen or changed, nothing to close); a pyplot
+    figure given to save() is closed after it is written."""
+    import matplotlib
+
+    backend, open_before = matplotlib.get_backend(), plt.get_fignums()
     t, truth, preds = _plot_data()
     fig = plots.time_history(t, truth, preds)
     out = plots.save(fig, tmp_path / "new" / "dir" / "th.png")
     assert out == tmp_path / "new" / "dir" / "th.png"
     data = out.read_bytes()
     assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n"
-    assert fig.number not in plt.get_fignums()
+    assert plt.get_fignums() == open_before and matplotlib.get_backend() == backend
+    mine = plt.figure()
+    plots.save(mine, tmp_path / "p.png")
+    assert mine.number not in plt.get_fignums()

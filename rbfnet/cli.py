@@ -326,6 +326,7 @@ examples:
   rbfnet train --config configs/quickstart.yaml --out runs/qs model.n_centers=32 training.phases.1.epochs=10
   rbfnet train --config configs/quickstart.yaml --out runs/qs --resume
   rbfnet train --print-defaults                     # every key, its default and why
+  rbfnet train --config C.yaml --print-config k=v   # the config a run would train, resolved
 """
 
 
@@ -377,6 +378,11 @@ def cmd_train(args) -> int:
     if args.device:
         overrides.append(f"device={args.device}")
     cfg = cfgmod.load(path, overrides)
+    if args.print_config:
+        # what a run would train: the file, its defaults and the overrides, resolved and checked
+        print(f"# resolved config of {path}" + (f" with {' '.join(overrides)}" if overrides else ""))
+        print(cfgmod.dump(cfg), end="")
+        return 0
     if not args.out:
         file_stem(cfg["name"], f"{path}: name (the run folder runs/NAME without --out)")
     out = (
@@ -601,6 +607,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
     t.add_argument("--device", choices=("auto", "cpu", "cuda"), help="override the config's device")
     t.add_argument("--print-defaults", action="store_true", help="print the documented default config and exit")
+    t.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved config (--config, its defaults and the overrides) and exit, training nothing",
+    )
     t.add_argument("--quiet", action="store_true", help="no progress bars or log lines on the terminal")
     t.add_argument("--debug", action="store_true", help="show tracebacks")
     t.add_argument("overrides", nargs="*", metavar="key.sub=value", help="config overrides")

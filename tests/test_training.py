@@ -344,6 +344,23 @@ def test_print_defaults(capsys):
     assert math.isclose(config.defaults()["data"]["dt_s"], 1e-3)
 
 
+def test_print_config_is_the_resolved_config_of_the_file_and_its_overrides(capsys, tmp_path, monkeypatch):
+    from pathlib import Path
+
+    monkeypatch.chdir(tmp_path)
+    stall = Path(__file__).resolve().parents[1] / "configs" / "stall.yaml"
+    argv = ["train", "--config", str(stall), "--print-config", "model.n_centers=200", "training.patience=7"]
+    assert cli.main(argv) == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"# resolved config of {stall} with model.n_centers=200 training.patience=7\n")
+    printed = yaml.safe_load(text)
+    assert printed == config.load(stall, ["model.n_centers=200", "training.patience=7"])
+    assert printed["model"]["n_centers"] == 200 and printed["model"]["memory"] == [0.5, 1, 2, 4, 8, 16]
+    assert printed["training"]["phases"][1] == {"kind": "output-error", "ridge": config.OUTPUT_ERROR_DEFAULTS["ridge"]}
+    assert config.resolve(printed) == printed  # what it prints is a config that resolves to itself
+    assert list(tmp_path.iterdir()) == []  # nothing trained, nothing written
+
+
 def test_every_shipped_config_resolves():
     from pathlib import Path
 

@@ -523,10 +523,12 @@ def cmd_export(args) -> int:
         if p.exists() and not args.overwrite:
             raise UsageError(f"{p}: exists; nothing was written (--overwrite replaces it)")
     if args.format == "torchscript":
+        if args.dtype != "float64":
+            raise UsageError("--dtype float32 is for --format onnx; the TorchScript module is float64")
         paths = [export.to_torchscript(rom, out)]
     else:
         try:
-            paths = list(export.to_onnx(rom, out))
+            paths = list(export.to_onnx(rom, out, dtype=args.dtype))
         except ImportError as exc:
             raise UsageError(str(exc)) from None
     if not args.quiet:
@@ -724,22 +726,30 @@ def build_parser() -> argparse.ArgumentParser:
         "export",
         help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
         description="Export a trained ROM as a module with start(motion) and forward(motion, state) "
-        "(see rbfnet.export). ONNX writes FILE (the step) and FILE.start.onnx (the steady start).",
+        "(see rbfnet.export). ONNX writes FILE (the step) and FILE with .start.onnx for .onnx (the "
+        "steady start; --out rom.onnx writes rom.onnx and rom.start.onnx).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  rbfnet export --checkpoint runs/quickstart/best.pt --format torchscript --out rom.ts\n"
         "  rbfnet export --checkpoint runs/quickstart/best.pt --format onnx --out rom.onnx   # pip install 'rbfnet[onnx]'\n"
         "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n",
     )
-    ex.add_argument("--checkpoint", required=True, metavar="CKPT")
+    ex.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
+    ex.add_argument(
+        "--dtype",
+        choices=("float64", "float32"),
+        default="float64",
+        help="(onnx) precision of every input, output and weight; float32 for runtimes without float64 "
+        "(a free run stays within 2e-5 of the load envelope of float64's, tested)",
+    )
     ex.add_argument(
         "--format",
         choices=("torchscript", "onnx"),
         default=None,
         help="default: from the suffix (.onnx: onnx, else torchscript)",
     )
-    ex.add_argument("--out", required=True, metavar="FILE")
+    ex.add_argument("--out", required=True, metavar="FILE", help="the module (.ts / .pt for TorchScript, .onnx)")
     ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    ex.add_argument("--quiet", action="store_true")
+    ex.add_argument("--quiet", action="store_true", help="print nothing on success")
     ex.add_argument("--debug", action="store_true")
     ex.set_defaults(func=cmd_export)
     return p

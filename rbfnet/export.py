@@ -255,16 +255,26 @@ def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Pat
     return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)
 
 
-def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 17) -> tuple[Path, Path]:
+def to_onnx(
+    rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 17, dtype: str = "float64"
+) -> tuple[Path, Path]:
     """Write the step as ``path`` and the steady start as ``path`` with ``.start.onnx``; batch
-    size is dynamic. Needs the ``onnx`` extra (``pip install rbfnet[onnx]``)."""
+    size is dynamic, the state dimension fixed and named ``state_dim``. ``dtype`` "float32" writes
+    both in single precision (every input, output and weight; for runtimes and accelerators
+    without float64); a free run then differs from the float64 one by float32 rounding amplified
+    by the loop (``tests/test_export.py`` measures it). Needs the ``onnx`` extra
+    (``pip install rbfnet[onnx]``)."""
     try:
         import onnx  # noqa: F401
     except ImportError:  # pragma: no cover - depends on the environment
         raise ImportError("ONNX export needs the onnx package: pip install 'rbfnet[onnx]'") from None
+    if dtype not in ("float64", "float32"):
+        raise ValueError(f"dtype must be 'float64' or 'float32', got {dtype!r}")
     path = Path(path)
     start_path = path.with_name(path.name.removesuffix(".onnx") + ".start.onnx")
     module = StepModule(rom, start_iterations).eval()
+    if dtype == "float32":
+        module = module.to(torch.float32)
     dt = module.y_mean.dtype
     motion = torch.zeros(2, 6, dtype=dt)
     state = torch.zeros(2, module.state_size, dtype=dt)
@@ -279,6 +289,7 @@ def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 
         {"motion": batch, "state": batch, "loads": batch, "next_state": batch},
         opset,
         _metadata(rom, module),
+        {"state": module.state_size, "next_state": module.state_size},
     )
     # scripted, so that the fixed-point loop becomes one ONNX Loop instead of being unrolled
     _export(
@@ -290,11 +301,12 @@ def to_onnx(rom: ROM, path: str | Path, start_iterations: int = 8, opset: int = 
         {"motion": batch, "loads": batch, "state": batch},
         opset,
         _metadata(rom, module),
+        {"state": module.state_size},
     )
     return path, start_path
 
 
-def _export(module, args, path: Path, names_in, names_out, axes, opset: int, meta: dict) -> None:
+def _export(module, args, path: Path, names_in, names_out, axes, opset: int, meta: dict, state: dict) -> None:
     import io
     import warnings
 
@@ -314,6 +326,13 @@ def _export(module, args, path: Path, names_in, names_out, axes, opset: int, met
             dynamo=False,
         )
     model = onnx.load_from_string(buf.getvalue())
+    # the state's width is fixed: say so (the exporter names what it infers, e.g. Concatstate_dim_1)
+    for value in [*model.graph.input, *model.graph.output]:
+        if value.name in state:
+            dim = value.type.tensor_type.shape.dim[1]
+            dim.Clear()
+            dim.dim_value = int(state[value.name])
+            dim.denotation = "state_dim"
     for k, v in meta.items():
         entry = model.metadata_props.add()
         entry.key, entry.value = k, v

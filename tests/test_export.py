@@ -118,6 +118,36 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     assert float(meta["rbfnet_dt_s"]) == rom.dt_s and meta["rbfnet_outputs"] == "CN,Cm"
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_onnx_float32_free_run_stays_within_float32_rounding_of_the_rollout(roms, name, tmp_path):
+    """float32 throughout (inputs, weights, outputs): the free run differs from float64's by
+    rounding, amplified by the closed loop; measured on these ROMs at most 2.9e-6 of the load
+    envelope, asserted at 2e-5 as the README states (float32's eps is 1.2e-7)."""
+    ort = pytest.importorskip("onnxruntime")
+    import onnx
+
+    rom = roms[name]
+    M, ref = _motions(rom)
+    step_path, start_path = export.to_onnx(rom, tmp_path / "rom32.onnx", dtype="float32")
+    step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
+    M32 = M.astype(np.float32)
+    got = _free_run(
+        lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M32
+    )
+    assert got.dtype == np.float32
+    env = np.array([rom.envelope[o] for o in rom.outputs])
+    err = np.abs(got - ref).max(axis=(0, 1)) / env
+    assert float(err.max()) < 2e-5, err
+    size = export.StepModule(rom).state_size
+    for path, names in ((step_path, ("state", "next_state")), (start_path, ("state",))):
+        graph = onnx.load(str(path)).graph
+        for v in [*graph.input, *graph.output]:
+            if v.name in names:
+                dim = v.type.tensor_type.shape.dim[1]
+                assert (dim.dim_value, dim.dim_param, dim.denotation) == (size, "", "state_dim"), (path.name, v.name)
+            assert v.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
+
+
 @pytest.mark.parametrize("name", ["memory-rbf0", "fused-memory"])
 def test_stepper_with_memory_equals_the_rollout(roms, name):
     rom = roms[name]

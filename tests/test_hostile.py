@@ -474,6 +474,13 @@ def test_export_takes_its_format_from_the_suffix(ckpt, tmp_path):
     assert (tmp_path / "rom.start.onnx").is_file()
     assert cli.main(["export", "--checkpoint", str(ckpt), "--out", str(tmp_path / "rom.ts"), "--quiet"]) == 0
     assert (tmp_path / "rom.ts").read_bytes()[:2] == b"PK"
+    # float32 for ONNX; refused (one line, nothing written) for TorchScript
+    argv = ["export", "--checkpoint", str(ckpt), "--dtype", "float32", "--quiet"]
+    assert cli.main([*argv, "--out", str(tmp_path / "rom32.onnx")]) == 0
+    import onnx
+
+    assert onnx.load(str(tmp_path / "rom32.onnx")).graph.input[0].type.tensor_type.elem_type == onnx.TensorProto.FLOAT
+    assert cli.main([*argv, "--out", str(tmp_path / "r32.ts")]) == 2 and not (tmp_path / "r32.ts").exists()
 
 
 def test_a_second_command_writing_the_same_folder_is_refused(tmp_path, ckpt, capsys):

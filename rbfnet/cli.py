@@ -427,6 +427,10 @@ def cmd_train(args) -> int:
 
 
 def _load_rom(path: str, device: str | None = None):
+    if device == "auto":
+        import torch
+
+        device = "cuda" if torch.cuda.is_available() else "cpu"
     if device == "cuda":
         import torch
 
@@ -468,7 +472,7 @@ def cmd_predict(args) -> int:
             raise UsageError(f"--y0 needs {len(rom.outputs)} values ({', '.join(rom.outputs)}), got {len(y0)}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        frames = rom.predict([it for _, it in items], y0=y0, start=args.start)
+        frames = rom.predict([it for _, it in items], y0=y0, start="rest" if args.start == "impulsive" else args.start)
     for w in caught:
         print(f"rbfnet predict: warning: {w.message}", file=sys.stderr)
     hists = []
@@ -628,21 +632,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n"
         "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n",
     )
-    pr.add_argument("--checkpoint", required=True, metavar="CKPT")
+    pr.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
     pr.add_argument("--motion", action="append", metavar="FILE.csv", help="a motion file (repeatable)")
     pr.add_argument("--maneuver", action="append", metavar="SPEC", help="a maneuver spec (repeatable)")
-    pr.add_argument("--out", required=True, metavar="DIR")
+    pr.add_argument("--out", required=True, metavar="DIR", help="output folder: one CSV per motion (created)")
     pr.add_argument("--y0", metavar="CN,Cm", help="initial steady loads (default: the ROM's own steady state)")
     pr.add_argument(
         "--start",
-        choices=("steady", "rest"),
+        choices=("steady", "impulsive"),
         default="steady",
-        help="steady (default): from steady flow at the initial state; rest: at rest until t = 0",
+        help="steady (default): from steady flow at the initial state; impulsive: at rest until t = 0 "
+        "(as simulate --start impulsive)",
     )
-    pr.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    pr.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
     pr.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    pr.add_argument("--quiet", action="store_true")
-    pr.add_argument("--debug", action="store_true")
+    pr.add_argument("--quiet", action="store_true", help="print nothing on success")
+    pr.add_argument("--debug", action="store_true", help="show tracebacks")
     pr.set_defaults(func=cmd_predict)
 
     ev = sub.add_parser(
@@ -653,13 +658,13 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  python evaluate.py --checkpoint runs/quickstart/best.pt\n"
         "  rbfnet evaluate --checkpoint runs/quickstart/best.pt --data data/rans_test --out eval\n",
     )
-    ev.add_argument("--checkpoint", required=True, metavar="CKPT")
+    ev.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
     ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
     ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
-    ev.add_argument("--device", choices=("cpu", "cuda"), default=None)
+    ev.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
     ev.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    ev.add_argument("--quiet", action="store_true")
-    ev.add_argument("--debug", action="store_true")
+    ev.add_argument("--quiet", action="store_true", help="print nothing on success")
+    ev.add_argument("--debug", action="store_true", help="show tracebacks")
     ev.set_defaults(func=cmd_evaluate)
 
     cv = sub.add_parser(
@@ -693,13 +698,17 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--dt-s", type=float, default=None, help="SU2 time step, only when the file has no Cur_Time")
     cv.add_argument("--lift-dir", default="0,1,0", help="OpenFOAM liftDir (default 0,1,0)")
     cv.add_argument("--drag-dir", default="1,0,0", help="OpenFOAM dragDir (default 1,0,0)")
-    cv.add_argument("--pitch-axis", default="0,0,1", help="OpenFOAM pitchAxis (default 0,0,1; the probe used 0,0,-1)")
+    cv.add_argument(
+        "--pitch-axis",
+        default="0,0,1",
+        help="OpenFOAM pitchAxis of the case (default 0,0,1; a case pitching nose-up about -z needs 0,0,-1)",
+    )
     cv.add_argument("--name", help="the history's name (default: the motion's)")
     cv.add_argument("--fidelity", help="fidelity header key (low / high for fusion; default su2 / openfoam)")
     cv.add_argument("--out", required=True, metavar="FILE.csv|DIR")
     cv.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    cv.add_argument("--quiet", action="store_true")
-    cv.add_argument("--debug", action="store_true")
+    cv.add_argument("--quiet", action="store_true", help="print nothing on success")
+    cv.add_argument("--debug", action="store_true", help="show tracebacks")
     cv.set_defaults(func=cmd_convert)
 
     mo = sub.add_parser(
@@ -716,10 +725,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_condition_args(mo)
     mo.add_argument("--dt-s", type=float, default=None, help="time step (s); default: as rbfnet simulate")
     mo.add_argument("--format", choices=("csv", "openfoam"), default="csv")
-    mo.add_argument("--out", required=True, metavar="DIR")
+    mo.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     mo.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    mo.add_argument("--quiet", action="store_true")
-    mo.add_argument("--debug", action="store_true")
+    mo.add_argument("--quiet", action="store_true", help="print nothing on success")
+    mo.add_argument("--debug", action="store_true", help="show tracebacks")
     mo.set_defaults(func=cmd_motion)
 
     ex = sub.add_parser(
@@ -750,7 +759,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--out", required=True, metavar="FILE", help="the module (.ts / .pt for TorchScript, .onnx)")
     ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     ex.add_argument("--quiet", action="store_true", help="print nothing on success")
-    ex.add_argument("--debug", action="store_true")
+    ex.add_argument("--debug", action="store_true", help="show tracebacks")
     ex.set_defaults(func=cmd_export)
     return p
 

@@ -278,14 +278,16 @@ class ROM:
             y0: initial steady loads, (p,) for all motions or one (p,) per motion; default: the
                 map's fixed point.
             warn: warn when inputs leave the training range (the frame gets ``out_of_range = 1``).
-            start: "steady" or "rest" (module docstring).
+            start: "steady" or "rest" (module docstring; "impulsive", the name ``simulate`` uses, is
+                the same as "rest").
 
         Returns:
             a DataFrame (one motion) or a list of DataFrames with t_s, theta_deg, h_m, rates, the
             outputs, and ``out_of_range``.
         """
-        if start not in ("steady", "rest"):
-            raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
+        if start not in ("steady", "rest", "impulsive"):
+            raise ValueError(f"start must be 'steady' or 'rest' ('impulsive'), got {start!r}")
+        start = "rest" if start == "impulsive" else start
         single = not isinstance(motions, (list, tuple))
         items = [motions] if single else list(motions)
         conds, ms = [], []

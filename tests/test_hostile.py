@@ -643,3 +643,21 @@ def test_an_input_the_os_refuses_to_read_is_named_in_one_line(command, code, ckp
     assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
     assert path.name in err[0] and os.strerror(code) in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_predict_speaks_the_same_words_as_simulate(ckpt, tmp_path):
+    """--start impulsive (simulate's name for a start from rest) and --device auto, as train has it:
+    predict's file equals rom.predict(start="rest")."""
+    import numpy as np
+    import pandas as pd
+
+    from rbfnet import checkpoint
+
+    spec = "ramp-pitch:alpha0_deg=0,rate_deg_per_s=30,duration_s=0.1"
+    argv = ["predict", "--checkpoint", str(ckpt), "--maneuver", spec, "--start", "impulsive", "--device", "auto"]
+    assert cli.main([*argv, "--out", str(tmp_path / "p"), "--quiet"]) == 0
+    (written,) = (tmp_path / "p").glob("*.csv")
+    got = pd.read_csv(written, comment="#")
+    want = checkpoint.load(ckpt).predict(spec, start="rest", warn=False)
+    np.testing.assert_allclose(got[["CN", "Cm"]].to_numpy(), want[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-6)
+    assert got["t_s"].iloc[0] < 0  # the rest sample in front

@@ -281,7 +281,8 @@ class Run:
         Args:
             hparams: name -> value. str, int, float and bool are kept (NumPy scalars and one-element
                 tensors are converted to Python numbers); anything else (None, lists, paths, ...)
-                is recorded as its ``str``. Note that torch records bools as numbers (1.0/0.0).
+                is recorded as its ``str``. Bools stay bools (torch's writer would record them as
+                the numbers 1.0 / 0.0).
             metrics: name -> final value. Each is also written as the scalar ``hparams/<name>``
                 (unless the name already starts with "hparams/") at the last step seen, which is
                 where the dashboard looks the metric values up.
@@ -300,11 +301,25 @@ class Run:
             for k, v in metrics.items()
         }
         exp, ssi, sei = hparams_summaries(clean, tags)
+        _bools_as_bools(exp, ssi, {k for k, v in clean.items() if isinstance(v, bool)})
         file_writer = writer._get_file_writer()
         for summary in (exp, ssi, sei):
             file_writer.add_summary(summary, self._last_step)
         for tag, value in tags.items():
             writer.add_scalar(tag, value, global_step=self._last_step)
+
+    def layout(self, categories: dict[str, dict[str, list[str]]]) -> None:
+        """TensorBoard's Custom Scalars layout, in the order given: category -> chart title -> the
+        scalar tags drawn together in it (regular expressions allowed). Written once, at the start."""
+        writer = self._tb(0)
+        if writer is None:
+            return
+        writer.add_custom_scalars(
+            {
+                cat: {title: ["Multiline", list(tags)] for title, tags in charts.items()}
+                for cat, charts in categories.items()
+            }
+        )
 
     # -------------------------------------------------------- progress, close
 
@@ -355,6 +370,37 @@ def _as_float(value: Any) -> float:
     if isinstance(value, torch.Tensor):
         return float(value.detach().cpu().item())
     return float(value)
+
+
+def _bools_as_bools(exp, ssi, names: set[str]) -> None:
+    """Rewrite the hparams summaries so that ``names`` are booleans (torch's ``hparams`` takes a
+    bool for the int it also is, so the dashboard would show 0.0000 / 1.0000)."""
+    if not names:
+        return
+    from tensorboard.plugins.hparams import api_pb2
+    from tensorboard.plugins.hparams.plugin_data_pb2 import HParamsPluginData
+
+    for summary, fix in (
+        (
+            exp,
+            lambda d: [
+                setattr(i, "type", api_pb2.DATA_TYPE_BOOL) for i in d.experiment.hparam_infos if i.name in names
+            ],
+        ),
+        (
+            ssi,
+            lambda d: [
+                d.session_start_info.hparams[n].__setattr__(
+                    "bool_value", bool(d.session_start_info.hparams[n].number_value)
+                )
+                for n in names
+            ],
+        ),
+    ):
+        meta = summary.value[0].metadata.plugin_data
+        data = HParamsPluginData.FromString(meta.content)
+        fix(data)
+        meta.content = data.SerializeToString()
 
 
 def _tb_hparam_value(value: Any) -> str | float | int | bool:

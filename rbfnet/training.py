@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import torch
 
 from . import checkpoint as ckpt
@@ -260,6 +261,8 @@ class Trainer:
         self._scalar("val/score", score)
         for o, v in per.items():
             self._scalar(f"val/rmse_{o}", v)
+            # the same in % of the training envelope: readable (not 1e-5 shown as 0) and comparable
+            self._scalar(f"val/nrmse_{o}_pct", 100.0 * v / max(self.envelope[o], 1e-12))
         improved = score < self.best_score
         if improved:
             self.best_score = score
@@ -580,7 +583,8 @@ class Trainer:
                     self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
-                self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
+                if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1
+                    self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
                 last_epoch = ep + 1 == epochs
                 validated = (ep + 1) % int(tc["validate_every"]) == 0 or last_epoch
                 if validated:
@@ -711,6 +715,8 @@ def train(
         tb = cfg["tracking"]["tensorboard"] if tensorboard is None else tensorboard
         run = Run(out_dir, tensorboard=tb, quiet=quiet, resume=resume)
         run.write_config(cfgmod.dump(cfg))
+        if not resume:
+            run.layout(_layout(cfg))
     try:
         cond = Condition(**cfg["condition"])
         dt = float(cfg["data"]["dt_s"])
@@ -754,19 +760,14 @@ def train(
 
         result = trainer.fit(resume_state, save)
         if run is not None:
-            _summarise(result.rom, test_h or val_h, "test" if test_h else "validation", run, trainer)
-            run.hparams(
-                {
-                    "inputs": cfg["model"]["inputs"],
-                    "n_lags": cfg["model"]["n_lags"],
-                    "n_centers": cfg["model"]["n_centers"],
-                    "width": cfg["model"]["width"],
-                    "linear": cfg["model"]["linear"],
-                    "lead": cfg["model"]["lead"],
-                    "fused": secondary is not None,
-                },
-                {"best_val_score": result.best_score},
-            )
+            label = "test" if test_h else "validation"
+            table = _summarise(result.rom, test_h or val_h, label, run, trainer)
+            metrics = {"best_val_score": result.best_score}
+            for o in result.rom.outputs:  # the kept model's mean envelope NRMSE on the test set, %
+                col = pd.to_numeric(table.loc[table["channel"] == o, "nrmse_envelope"], errors="coerce")
+                if col.notna().any():
+                    metrics[f"{label}_nrmse_{o}_pct"] = 100.0 * float(col.mean())
+            run.hparams({**_flat(cfg), "fused": secondary is not None}, metrics)
         return result
     except BaseException:
         if run is not None:
@@ -825,7 +826,33 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
     return out
 
 
-def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer) -> None:
+def _layout(cfg: dict) -> dict:
+    """TensorBoard's Custom Scalars page: validation first (what the kept model is chosen on),
+    in % of the training envelope, then each phase's loss."""
+    outs = cfg["data"]["outputs"]
+    kinds = sorted({ph["kind"] for ph in cfg["training"]["phases"] if ph["kind"] != "output-error"})
+    return {
+        "validation (free run on held-out maneuvers)": {
+            "score: mean RMSE / envelope over maneuvers and channels": ["val/score"],
+            "NRMSE per channel (% of the training envelope)": [f"val/nrmse_{o}_pct" for o in outs],
+        },
+        "training": {f"{k} loss": [f"{k}/loss"] for k in kinds},
+    }
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    """A nested config as dotted keys (lists as their str) for the HParams dashboard."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat(v, key + "."))
+        else:
+            out[key] = v if isinstance(v, (str, bool, int, float)) else str(v)
+    return out
+
+
+def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer):
     """Free-run errors of the kept model on the test set: summary.csv and summary.txt in the run."""
     seqs = rom.sequences(hists)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
@@ -852,3 +879,4 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
     )
     (run.path / "summary.txt").write_text(text)
     run.log("summary:\n" + text)
+    return table

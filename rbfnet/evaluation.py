@@ -255,7 +255,8 @@ def loop_period(h, rom, length: int) -> int | None:
 def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, dict, dict]]]:
     """Free runs of ``rom`` on histories (from steady flow with the histories' initial loads).
 
-    Returns the metrics table and, per history, (name, t, truth, prediction) for plots.
+    Returns the metrics table and, per history, (name, t, truth, prediction, theta, steps per
+    cycle or None) for plots.
     """
     for h in histories:
         rom.check_length(len(h.frame), h.path or h.name)
@@ -268,7 +269,7 @@ def evaluate(rom, histories) -> tuple[pd.DataFrame, list[tuple[str, np.ndarray, 
         pred = {o: p[:, j] for j, o in enumerate(rom.outputs)}
         period = loop_period(h, rom, len(th))
         rows += metrics(name, pred, truth, env, alpha=th if period else None, period_steps=period, channels=rom.outputs)
-        curves.append((name, h.frame["t_s"].to_numpy(), truth, pred, th))
+        curves.append((name, h.frame["t_s"].to_numpy(), truth, pred, th, period))
     return table(rows), curves
 
 
@@ -311,12 +312,26 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
     with dest:
         atomic_write_text(dest.path("metrics.csv"), df.to_csv(index=False))
         atomic_write_text(dest.path("metrics.md"), to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
-        for name, t, truth, pred, th in curves:
+        ref = rom.condition.moment_ref_xc
+        for name, t, truth, pred, th, period in curves:
             plots.save(
-                plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name),
+                plots.time_history(t, truth, {"ROM": pred}, channels=rom.outputs, title=name, moment_ref_xc=ref),
                 dest.path(f"{name}_time.png"),
             )
+            if period is None:  # a ramp or a sweep draws no loop
+                continue
+            # the last cycle: earlier ones carry the start from steady flow
+            last = slice(len(th) - period, len(th))
             plots.save(
-                plots.loops(th, truth, {"ROM": pred}, channels=rom.outputs, title=name), dest.path(f"{name}_loops.png")
+                plots.loops(
+                    th[last],
+                    {o: v[last] for o, v in truth.items()},
+                    {"ROM": {o: v[last] for o, v in pred.items()}},
+                    channels=rom.outputs,
+                    title=f"{name}: last cycle",
+                    angle_label="alpha_e (deg): effective angle at c/4",
+                    moment_ref_xc=ref,
+                ),
+                dest.path(f"{name}_loops.png"),
             )
     return df

@@ -56,22 +56,39 @@ def _series(h: Mapping[str, np.ndarray], c: str, n: int, what: str) -> np.ndarra
     return a
 
 
-def _time_panels(t, truth, preds, channels, title, truth_label, label_of) -> Figure:
+def _moment_label(c: str, moment_ref_xc: float | None) -> str:
+    if moment_ref_xc is not None and c in ("Cm", "CM"):
+        return f"Cm (-) about {moment_ref_xc:g}c"
+    return _label(c)
+
+
+def _time_panels(t, truth, preds, channels, title, truth_label, label_of, residual=False, moment_ref_xc=None) -> Figure:
     """Shared body of :func:`time_history` and :func:`fidelity_comparison`."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1:
         raise ValueError(f"t: expected a 1-D (time,) array, got shape {t.shape}")
     channels = tuple(channels)
-    fig, axes = _subplots(len(channels), 1, sharex=True, figsize=(7.0, 2.6 * len(channels) + 0.4))
-    for ax, c in zip(axes[:, 0], channels):
+    rows = 2 * len(channels) if residual else len(channels)
+    ratios = {"gridspec_kw": {"height_ratios": [3, 1] * len(channels)}} if residual else {}
+    fig, axes = _subplots(rows, 1, sharex=True, figsize=(7.0, 3.3 * len(channels) + 0.4), **ratios)
+    for k, c in enumerate(channels):
+        ax = axes[2 * k if residual else k, 0]
         y = _series(truth, c, t.size, "truth")
         ax.plot(t, y, color="k", lw=1.6, label=truth_label)
         for i, (name, p) in enumerate(preds.items()):
             yp = _series(p, c, t.size, f"prediction {name!r}")
             ax.plot(t, yp, ls=_STYLES[i % len(_STYLES)], lw=1.3, label=label_of(name, yp, y))
-        ax.set_ylabel(_label(c))
+        ax.set_ylabel(_moment_label(c, moment_ref_xc))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="best")
+        if residual:
+            # where truth and prediction overlap on the panel above, the error still shows here
+            rax = axes[2 * k + 1, 0]
+            for i, (name, p) in enumerate(preds.items()):
+                rax.plot(t, _series(p, c, t.size, f"prediction {name!r}") - y, ls=_STYLES[i % len(_STYLES)], lw=1.0)
+            rax.axhline(0.0, color="k", lw=0.8)
+            rax.set_ylabel(f"error {c} (-)")
+            rax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
@@ -85,14 +102,19 @@ def time_history(
     preds: Mapping[str, Mapping[str, np.ndarray]],
     channels: Iterable[str] = CHANNELS,
     title: str = "",
+    residual: bool = True,
+    moment_ref_xc: float | None = None,
 ) -> Figure:
-    """One subplot per channel: truth (black) and each named prediction vs time.
+    """Per channel a subplot of truth (black) and each named prediction vs time and, with
+    ``residual``, beneath it a smaller one of prediction - truth.
 
     Parameters: ``t`` — (time,) time (s); ``truth`` — ``channel -> (time,)`` (-); ``preds`` —
-    ``label -> channel -> (time,)`` (-); ``channels`` — channels to plot, one subplot each.
-    Returns: Figure with ``len(channels)`` axes, each with a legend (truth + one entry per prediction).
+    ``label -> channel -> (time,)`` (-); ``channels`` — channels to plot; ``moment_ref_xc`` — the
+    moment reference point (chord fraction) named on the Cm axis.
+    Returns: Figure with ``2 len(channels)`` axes (``len(channels)`` without the residuals); the
+    value axes have a legend (truth + one entry per prediction).
     """
-    return _time_panels(t, truth, preds, channels, title, "truth", lambda name, yp, y: name)
+    return _time_panels(t, truth, preds, channels, title, "truth", lambda name, yp, y: name, residual, moment_ref_xc)
 
 
 def fidelity_comparison(
@@ -119,11 +141,15 @@ def loops(
     preds: Mapping[str, Mapping[str, np.ndarray]],
     channels: Iterable[str] = CHANNELS,
     title: str = "",
+    angle_label: str = "alpha (deg)",
+    moment_ref_xc: float | None = None,
 ) -> Figure:
     """Hysteresis loops, load vs angle of attack (CN-alpha, Cm-alpha), side by side.
 
     Parameters: ``alpha`` — (time,) angle of attack (rad, plotted in deg); ``truth`` —
-    ``channel -> (time,)`` (-); ``preds`` — ``label -> channel -> (time,)`` (-).
+    ``channel -> (time,)`` (-); ``preds`` — ``label -> channel -> (time,)`` (-); ``angle_label``
+    — what the angle is (e.g. the effective angle of a pitching and plunging airfoil);
+    ``moment_ref_xc`` — the moment reference point named on the Cm axis.
     Pass the cycles to show (e.g. the last one): earlier cycles carry the start transient.
     Returns: Figure with ``len(channels)`` axes, each with a legend (truth + one entry per prediction).
     """
@@ -139,8 +165,8 @@ def loops(
             ax.plot(
                 deg, _series(p, c, a.size, f"prediction {name!r}"), ls=_STYLES[i % len(_STYLES)], lw=1.3, label=name
             )
-        ax.set_xlabel("alpha (deg)")
-        ax.set_ylabel(_label(c))
+        ax.set_xlabel(angle_label)
+        ax.set_ylabel(_moment_label(c, moment_ref_xc))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="best")
     if title:

@@ -286,14 +286,20 @@ def _plot_data(n: int = 120):
 
 def test_time_history_axes_and_legends():
     t, truth, preds = _plot_data()
-    fig = plots.time_history(t, truth, preds, title="sine")
+    fig = plots.time_history(t, truth, preds, title="sine", moment_ref_xc=0.25)
     assert isinstance(fig, Figure)
-    assert len(fig.axes) == 2
-    for ax, c in zip(fig.axes, ("CN", "Cm")):
+    assert len(fig.axes) == 4  # each channel, then its residual
+    for ax, c in zip(fig.axes[::2], ("CN", "Cm")):
         assert _legend_count(ax) == 1 + len(preds)
         assert c in ax.get_ylabel()
+    assert fig.axes[2].get_ylabel() == "Cm (-) about 0.25c"
+    for ax, c in zip(fig.axes[1::2], ("CN", "Cm")):
+        assert ax.get_ylabel() == f"error {c} (-)"
+        # the residual of each prediction: prediction - truth, exactly
+        for line, p in zip(ax.get_lines(), preds.values()):
+            np.testing.assert_allclose(line.get_ydata(), p[c] - truth[c], rtol=0, atol=1e-15)
     assert fig.axes[-1].get_xlabel() == "t (s)"
-    one = plots.time_history(t, truth, {"rom": preds["fused"]}, channels=("Cm",))
+    one = plots.time_history(t, truth, {"rom": preds["fused"]}, channels=("Cm",), residual=False)
     assert len(one.axes) == 1 and _legend_count(one.axes[0]) == 2
 
 

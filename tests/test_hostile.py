@@ -661,3 +661,17 @@ def test_predict_speaks_the_same_words_as_simulate(ckpt, tmp_path):
     want = checkpoint.load(ckpt).predict(spec, start="rest", warn=False)
     np.testing.assert_allclose(got[["CN", "Cm"]].to_numpy(), want[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-6)
     assert got["t_s"].iloc[0] < 0  # the rest sample in front
+
+
+def test_evaluate_draws_loops_of_periodic_motions_only(ckpt, tmp_path):
+    """A ramp has no loop to draw; a harmonic motion gets its last cycle, on an axis that says it
+    is the effective angle (issue 20)."""
+    data = tmp_path / "data"
+    ramp = "ramp-pitch:alpha0_deg=0,rate_deg_per_s=20,duration_s=0.2"
+    for spec in ("harmonic-pitch:amp_deg=2,freq_hz=10,duration_s=0.2", ramp):  # two cycles; no cycle
+        argv = ["simulate", "--model", "indicial", "--mach", "0.3", "--maneuver", spec, "--out", str(data), "--quiet"]
+        assert cli.main(argv) == 0
+    out = tmp_path / "eval"
+    assert cli.main(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--out", str(out), "--quiet"]) == 0
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs == ["01_harmonic-pitch_loops.png", "01_harmonic-pitch_time.png", "01_ramp-pitch_time.png"], pngs

@@ -202,11 +202,12 @@ class Run:
         self._check_open()
         return write_text(self.config_path, text)
 
-    def log(self, message: str) -> None:
+    def log(self, message: str, console: bool = True) -> None:
         """Append ``message`` to train.log as ``YYYY-MM-DD HH:MM:SS  message`` (local time).
 
-        A multi-line message gives one timestamped line per line. Unless quiet, the message is also
-        printed to stderr through ``tqdm.write``, which redraws any active progress bar below it.
+        A multi-line message gives one timestamped line per line. Unless quiet (or ``console`` is
+        False: what the caller prints itself), the message is also printed to stderr through
+        ``tqdm.write``, which redraws any active progress bar below it.
         """
         self._check_open()
         stamp = time.strftime("%Y-%m-%d %H:%M:%S")
@@ -214,7 +215,7 @@ class Run:
         for line in lines:
             self._log_file.write(f"{stamp}  {line}\n")
         self._log_file.flush()
-        if not self.quiet:
+        if console and not self.quiet:
             tqdm.write(str(message), file=sys.stderr)
 
     # ------------------------------------------------------------ TensorBoard

@@ -762,6 +762,7 @@ def train(
         if run is not None:
             label = "test" if test_h else "validation"
             table = _summarise(result.rom, test_h or val_h, label, run, trainer)
+            _kept_figures(result.rom, run, trainer.step, val_h, test_h)
             metrics = {"best_val_score": result.best_score}
             for o in result.rom.outputs:  # the kept model's mean envelope NRMSE on the test set, %
                 col = pd.to_numeric(table.loc[table["channel"] == o, "nrmse_envelope"], errors="coerce")
@@ -878,5 +879,27 @@ def _summarise(rom: ROM, hists: list[History], label: str, run, trainer: Trainer
         + "\n"
     )
     (run.path / "summary.txt").write_text(text)
-    run.log("summary:\n" + text)
+    # into train.log only: the command prints summary.txt once at the end (not the table twice)
+    run.log("summary:\n" + text, console=False)
     return table
+
+
+def _kept_figures(rom: ROM, run, step: int, val_h: list[History], test_h: list[History]) -> None:
+    """TensorBoard figures of the kept model: its free runs (from steady flow with the initial
+    loads) on the first validation motion and the first four test motions, with the error panels."""
+    ref = rom.condition.moment_ref_xc
+    for split, hists in (("validation", val_h[:1]), ("test", test_h[:4])):
+        if not hists:
+            continue
+        seqs = rom.sequences(hists)
+        preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
+        for name, y, p in zip(seqs.names, seqs.y, preds):
+            fig = plots.time_history(
+                np.arange(len(y)) * rom.dt_s,
+                {o: y[:, j] for j, o in enumerate(rom.outputs)},
+                {"ROM (kept)": {o: p[:, j] for j, o in enumerate(rom.outputs)}},
+                channels=rom.outputs,
+                title=f"kept model, {split}: {name}",
+                moment_ref_xc=ref,
+            )
+            run.figure(f"kept/{split}/{name}", fig, step)

@@ -87,6 +87,7 @@ def test_hparams_hold_the_resolved_config_with_booleans_and_the_test_metrics(ser
     assert {"hparams/best_val_score", "hparams/test_nrmse_CN_pct", "hparams/test_nrmse_Cm_pct"} <= metrics
 
 
-def test_the_validation_figure_is_an_image(server):
+def test_the_kept_model_is_drawn_on_validation_and_test_motions(server):
     tags = _get(server + "data/plugin/images/tags")["."]
     assert "val/prediction" in tags
+    assert {"kept/validation/01_harmonic-pitch", "kept/test/01_harmonic-pitch"} <= set(tags), sorted(tags)

@@ -590,3 +590,16 @@ def test_row_weights_are_refused_for_rows_they_are_not_for():
     torch.testing.assert_close(yw, y * tr._row_scale)
     with pytest.raises(ValueError, match=f"for {len(x)} rows, got {len(x) - 1} rows"):
         tr._weighted(tr.net.features(x[1:]), y[1:])
+
+
+def test_the_result_table_is_printed_once(tmp_path, capsys):
+    """Not quiet: the run's log lines on stderr, the test-set table once (stdout), not twice."""
+    cfg = _tiny_cfg(tmp_path, [{"kind": "teacher", "epochs": 1}])
+    cfg["data"]["test"] = cfg["data"]["validation"]
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert cli.main(["train", "--config", str(path), "--out", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr()
+    table_head = (tmp_path / "run" / "summary.txt").read_text().splitlines()[1]
+    assert (out.out + out.err).count(table_head) == 1
+    assert "\r" not in out.err  # no progress bar off a terminal

@@ -22,6 +22,9 @@ model:
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
+  # 1000 centres score better on validation (0.00967 against 0.0108: variant chosen-1000 of the
+  # report) but cost 1.8x the time per free-run step (benchmarks/bench_rollout.py --checkpoint on
+  # each: 4.6 against 2.5 us a step), and issue 15 keeps prediction as fast as it was
   n_centers: 600
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp

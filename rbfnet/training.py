@@ -594,12 +594,7 @@ class Trainer:
                 # the state after every epoch: written at validations, and on Ctrl-C in between
                 self._unsaved = self._state(pi, ep + 1, opt, bad)
                 if validated:
-                    if save:
-                        save("last", self._unsaved)
-                        if improved:
-                            save("best", self._unsaved)
-                        self.checkpointed = True
-                    self._unsaved = None
+                    self._save_validated(save, improved)
                     if bad >= int(tc["patience"]):
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
                         break
@@ -642,6 +637,10 @@ class Trainer:
             f"output-error (ridge {best[2]:.0e})" if best[1] is not None else "output-error (every ridge diverged)"
         )
         self._unsaved = self._state(pi, 1, None, 0)
+        self._save_validated(save, improved)
+
+    def _save_validated(self, save, improved: bool) -> None:
+        """After a validation: last.pt (and best.pt if it improved) from the state just taken."""
         if save:
             save("last", self._unsaved)
             if improved:

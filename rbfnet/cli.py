@@ -447,8 +447,7 @@ def cmd_predict(args) -> int:
     items: list = []
     for f in args.motion or []:
         h = history.read(f, kind="motion")
-        if "mach" not in h.meta:  # read at the ROM's condition: its step in semichords
-            history.check_step(h, rom.condition)
+        history.check_step(h, rom.condition)  # a file without a condition is read at the ROM's
         items.append((h.name, h))
     if args.maneuver:
         for name, man in mv.parse_list(list(args.maneuver), rom.condition, where="--maneuver"):

@@ -285,8 +285,7 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
     if data:
         hists = read_dataset(data)
         for h in hists:  # a file without a header condition is read at the ROM's
-            if "mach" not in h.meta:
-                check_step(h, rom.condition)
+            check_step(h, rom.condition)
         hists = [resample_to(h, rom.dt_s) for h in hists]
     else:
         cfg = rom.config

@@ -381,26 +381,15 @@ def _bools_as_bools(exp, ssi, names: set[str]) -> None:
     from tensorboard.plugins.hparams import api_pb2
     from tensorboard.plugins.hparams.plugin_data_pb2 import HParamsPluginData
 
-    for summary, fix in (
-        (
-            exp,
-            lambda d: [
-                setattr(i, "type", api_pb2.DATA_TYPE_BOOL) for i in d.experiment.hparam_infos if i.name in names
-            ],
-        ),
-        (
-            ssi,
-            lambda d: [
-                d.session_start_info.hparams[n].__setattr__(
-                    "bool_value", bool(d.session_start_info.hparams[n].number_value)
-                )
-                for n in names
-            ],
-        ),
-    ):
+    for summary in (exp, ssi):
         meta = summary.value[0].metadata.plugin_data
         data = HParamsPluginData.FromString(meta.content)
-        fix(data)
+        for info in data.experiment.hparam_infos:  # exp: the declared types
+            if info.name in names:
+                info.type = api_pb2.DATA_TYPE_BOOL
+        for name in names & set(data.session_start_info.hparams):  # ssi: the values
+            value = data.session_start_info.hparams[name]
+            value.bool_value = bool(value.number_value)
         meta.content = data.SerializeToString()
 
 

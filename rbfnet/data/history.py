@@ -428,7 +428,7 @@ def _validate(hist: History, line_of: np.ndarray, resample_dt: float | None) -> 
     if "mach" in hist.meta:
         # without chord_m in the header the largest chord: the bound is then the loosest
         chord = {} if "chord_m" in hist.meta else {"chord_m": MAX_CHORD_M}
-        check_step(hist, _header_condition(hist, **chord), int(line_of[1]))
+        _check_step(hist, _header_condition(hist, **chord), int(line_of[1]))
 
 
 def _header_condition(hist: History, **defaults) -> Condition | None:
@@ -438,13 +438,20 @@ def _header_condition(hist: History, **defaults) -> Condition | None:
         return None  # reported where the condition is used
 
 
-def check_step(hist: History, condition: Condition | None, line: int | None = None) -> None:
-    """Refuse a history whose sample step is longer than :data:`MAX_SEMICHORDS_PER_STEP` semichords
-    at ``condition``'s speed and chord: almost always times in milliseconds in the ``t_s`` column.
+def check_step(hist: History, condition: Condition) -> None:
+    """For a history read at ``condition`` because its header names none (a motion file for a ROM,
+    a data folder for a config): refuse a sample step longer than :data:`MAX_SEMICHORDS_PER_STEP`
+    semichords, almost always times in milliseconds. A header with a condition was checked against
+    it when the file was read.
 
     Raises:
-        DataError: naming the file, ``t_s`` and ``line`` (1-based, the second data row by default).
+        DataError: naming the file and ``t_s``.
     """
+    if "mach" not in hist.meta:
+        _check_step(hist, condition)
+
+
+def _check_step(hist: History, condition: Condition | None, line: int | None = None) -> None:
     if condition is None or len(hist.frame) < 2:
         return
     step = float(np.median(np.diff(hist.frame["t_s"].to_numpy())))

@@ -123,8 +123,7 @@ def load_source(
             src["folder"], "loads", resample_dt=None if not src.get("resample") else dt_s, files=src.get("files")
         )
         for h in hists:  # a file without a header condition is read at the config's
-            if "mach" not in h.meta:
-                check_step(h, condition)
+            check_step(h, condition)
         return [resample_to(h, dt_s) for h in hists]
     return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
 

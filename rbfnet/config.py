@@ -99,6 +99,8 @@ training:
                           # the same in total (a long quasi-static history then does not drown short fast ones)
   width_scale: 3.0        # initial widths = scale x mean distance to the 3 nearest centres (wide
                           # Gaussians: the static nonlinearity is smooth)
+  lloyd_steps: 10         # Lloyd steps after the k-means++ seeding of the centres: each pulls the centres
+                          # towards where the samples are dense (0: the seeding alone, spread to the tails)
   phases:                 # run in order, each from the best validated model so far
     - kind: teacher       # one-step loss on the true lags
       solver: ridge       # ridge: centres and widths by Adam, head re-solved by ridge every step; adam: all by Adam
@@ -281,7 +283,7 @@ def _check_phases(cfg: dict, where: str) -> None:
         elif not isinstance(ph["batch_size"], int) or ph["batch_size"] < 1:
             raise ConfigError(f"{label}: batch_size must be a positive integer, got {ph['batch_size']!r}")
     tc = cfg["training"]
-    for key, low in (("patience", 1), ("validate_every", 1), ("start_steps", 0)):
+    for key, low in (("patience", 1), ("validate_every", 1), ("start_steps", 0), ("lloyd_steps", 0)):
         if not isinstance(tc[key], int) or isinstance(tc[key], bool) or tc[key] < low:
             raise ConfigError(f"{where}: training.{key} must be an integer >= {low}, got {tc[key]!r}")
     for key in ("divergence_bound", "width_scale"):
@@ -389,7 +391,13 @@ def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
                 if last:
                     node[idx] = value
                 else:
-                    node, ref = node[idx], (ref[idx] if isinstance(ref, list) and idx < len(ref) else {})
+                    item_node = node[idx]
+                    if tuple(parts[:i]) == ("training", "phases") and isinstance(item_node, dict):
+                        # a phase's keys are its kind's, not those of the default phase at this index
+                        ref = dict.fromkeys(PHASE_KEYS.get(item_node.get("kind"), ()))
+                    else:
+                        ref = ref[idx] if isinstance(ref, list) and idx < len(ref) else {}
+                    node = item_node
                 continue
             if isinstance(ref, dict) and ref and part not in ref and not isinstance(node.get(part), (dict, list)):
                 raise ConfigError(f"override {item!r}: unknown key {'.'.join(parts[: i + 1])!r}{_hint(part, ref)}")

@@ -66,12 +66,17 @@ class RBFLayer(nn.Module):
 
     @torch.no_grad()
     def initialise(
-        self, x: np.ndarray | torch.Tensor, seed: int = 0, width_scale: float = 1.0, neighbours: int = 3
+        self,
+        x: np.ndarray | torch.Tensor,
+        seed: int = 0,
+        width_scale: float = 1.0,
+        neighbours: int = 3,
+        lloyd_steps: int = 10,
     ) -> None:
-        """Centres by k-means++ seeding plus a few Lloyd steps on ``x`` (N, D); widths from the
-        mean distance to the ``neighbours`` nearest other centres, times ``width_scale``."""
+        """Centres by k-means++ seeding plus ``lloyd_steps`` Lloyd steps on ``x`` (N, D); widths from
+        the mean distance to the ``neighbours`` nearest other centres, times ``width_scale``."""
         xs = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x, dtype=float)
-        c = kmeans_pp(xs, self.n_centers, seed=seed)
+        c = kmeans_pp(xs, self.n_centers, seed=seed, lloyd_steps=lloyd_steps)
         b = neighbour_widths(c, neighbours) * width_scale
         self.centers.copy_(torch.as_tensor(c, dtype=self.centers.dtype))
         lb = torch.as_tensor(np.log(b), dtype=self.log_beta.dtype)[:, None]

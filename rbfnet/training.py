@@ -295,8 +295,9 @@ class Trainer:
     def initialise(self) -> None:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
+        tc = self.cfg["training"]
         self.net.rbf.initialise(
-            self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=self.cfg["training"]["width_scale"]
+            self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=tc["width_scale"], lloyd_steps=tc["lloyd_steps"]
         )
         phi, yw = self._weighted(self.net.features(x), y)  # (N, F), (N, p)
         gram = phi.T @ phi

@@ -60,6 +60,23 @@ def test_kmeans_pp_is_seeded_and_finds_separated_clusters():
     np.testing.assert_allclose(np.sort(w), [3.0, (3 + 18**0.5) / 2, (3 + 18**0.5) / 2], rtol=0.05)
 
 
+def test_lloyd_steps_move_the_seeded_centres_to_the_cluster_means():
+    # a dense blob and a sparse tail: the seeding alone puts centres on samples (spread by distance),
+    # Lloyd steps move each to the mean of its samples, so the pure seeding keeps more in the tail
+    rng = np.random.default_rng(2)
+    x = np.concatenate([rng.normal(0.0, 0.3, (2000, 2)), rng.uniform(2.0, 6.0, (100, 2))])
+    seeded = kmeans_pp(x, 12, seed=3, lloyd_steps=0)
+    assert all(np.isclose(x, c).all(1).any() for c in seeded)  # every centre is a sample
+    moved = kmeans_pp(x, 12, seed=3, lloyd_steps=10)
+    lab = ((x[:, None, :] - moved[None]) ** 2).sum(-1).argmin(1)
+    for k, c in enumerate(moved):  # Lloyd's fixed point (to the last step's move)
+        if (lab == k).any():
+            np.testing.assert_allclose(c, x[lab == k].mean(0), atol=0.05)
+    layer = RBFLayer(2, 12)
+    layer.initialise(x, seed=3, lloyd_steps=0)
+    np.testing.assert_array_equal(layer.centers.detach().numpy(), seeded)
+
+
 def test_windowing_alignment_on_a_counting_signal():
     # y[t] = 10 t + channel, u[t] = 1000 + t: every entry says which time it came from
     B, T, n = 2, 9, 3

@@ -7,6 +7,8 @@ stationary point of the free-run loss (autograd through NARX.rollout).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -114,6 +116,16 @@ def test_the_phase_needs_rbf_lags_0_and_a_list_of_ridges(tmp_path):
             config.resolve({"model": {"rbf_lags": 0}, "training": {"phases": [phases[0], {**phases[1], "ridge": bad}]}})
     with pytest.raises(config.ConfigError, match=r"unknown key 'epochs'"):
         config.resolve({"model": {"rbf_lags": 0}, "training": {"phases": [{"kind": "output-error", "epochs": 3}]}})
+
+
+def test_an_override_of_a_phase_is_checked_against_that_phase_kind(tmp_path):
+    # configs/stall.yaml's second phase is output-error: its ridges can be overridden on the command
+    # line, and a key of the default phase at that index (free: lr) is refused with this kind's keys
+    stall = Path(__file__).resolve().parents[1] / "configs" / "stall.yaml"
+    cfg = config.load(stall, ["training.phases.1.ridge=[1e-6, 1e-5]"])
+    assert cfg["training"]["phases"][1] == {"kind": "output-error", "ridge": [1e-6, 1e-5]}
+    with pytest.raises(config.ConfigError, match=r"unknown key 'training.phases.1.lr' \(known: kind, ridge\)"):
+        config.load(stall, ["training.phases.1.lr=1e-3"])
 
 
 def test_training_with_the_phase_keeps_the_better_model_and_resumes_past_it(tmp_path):

@@ -331,6 +331,9 @@ def test_config_errors_name_the_key_with_a_suggestion(tmp_path):
         config.resolve({"data": {"train": [{"folder": "d", "file": ["a.csv"]}]}})
     with pytest.raises(config.ConfigError, match="unknown key 'model.n_center'"):
         config.load(None, ["model.n_center=7"])
+    for bad in (-1, 2.5, True):
+        with pytest.raises(config.ConfigError, match=r"training.lloyd_steps must be an integer >= 0"):
+            config.resolve({"training": {"lloyd_steps": bad}})
     p = tmp_path / "bad.yaml"
     p.write_text("model: [1, 2\n")
     with pytest.raises(config.ConfigError, match="bad.yaml, line"):

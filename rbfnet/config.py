@@ -365,7 +365,37 @@ def resolve(user: dict | None, where: str = "config") -> dict:
     sec = cfg["fusion"]["secondary"]
     if sec is not None and not isinstance(sec, (str, dict)):
         raise ConfigError(f"{where}: fusion.secondary must be a checkpoint path or a config mapping")
+    _check_types(cfg, defaults(), where)
     return cfg
+
+
+#: keys whose value may have another type than their default (checked on their own above)
+_UNTYPED = {"model.n_lags", "data.cache_dir", "fusion.secondary"}
+
+
+def _check_types(cfg: dict, base: dict, where: str, path: tuple = ()) -> None:
+    """Every key has its documented default's type (bool, integer, number, string, list, mapping):
+    the schema is DEFAULTS_YAML; the checks above give the keys with more to say their own message,
+    this one catches the rest (a seed of 1.5, tensorboard: 2)."""
+    for key, default in base.items():
+        full, value = ".".join(path + (key,)), cfg[key]
+        if full in _UNTYPED or default is None:
+            continue
+        if isinstance(default, dict):
+            _check_types(value, default, where, path + (key,))
+            continue
+        if isinstance(default, bool):
+            ok, want = isinstance(value, bool), "true or false"
+        elif isinstance(default, int):
+            ok, want = isinstance(value, int) and not isinstance(value, bool), "an integer"
+        elif isinstance(default, float):
+            ok, want = isinstance(value, (int, float)) and not isinstance(value, bool), "a number"
+        elif isinstance(default, str):
+            ok, want = isinstance(value, str), "a string"
+        else:
+            ok, want = isinstance(value, list), "a list"
+        if not ok:
+            raise ConfigError(f"{where}: {full} must be {want}, got {value!r}")
 
 
 def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
@@ -380,6 +410,10 @@ def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
             value = parse_yaml(raw)
         except yaml.YAMLError:
             raise ConfigError(f"override {item!r}: value is not valid YAML") from None
+        if isinstance(value, bool) and raw.strip().lower() not in ("true", "false"):
+            # YAML 1.1 reads yes/no/on/off as booleans; on a command line they are more likely a slip
+            # (model.linear=no), so only true and false are booleans here, as in YAML 1.2
+            value = raw.strip()
         parts = key.strip().split(".")
         node, ref = out, base
         for i, part in enumerate(parts):
@@ -541,9 +575,24 @@ def load(path: str | Path | None, overrides: list[str] | None = None) -> dict:
             raise ConfigError(f"{p}: the top level must be a mapping")
         user = _anchor(user, p.resolve().parent)
         _check_secondary_chain(p, user)
-    if overrides:
-        user = apply_overrides(user, overrides)
-    return resolve(user, where)
+    if not overrides:
+        return resolve(user, where)
+    try:
+        return resolve(apply_overrides(user, overrides), where)
+    except ConfigError as exc:
+        # blame the first override that breaks a config the file alone makes valid
+        try:
+            resolve(copy.deepcopy(user), where)
+        except ConfigError:
+            raise exc from None
+        for i, item in enumerate(overrides):
+            try:
+                resolve(apply_overrides(user, overrides[: i + 1]), where)
+            except ConfigError as bad:
+                msg = str(bad)
+                msg = msg[len(where) + 2 :] if msg.startswith(f"{where}: ") else msg
+                raise ConfigError(msg if msg.startswith("override ") else f"override {item!r}: {msg}") from None
+        raise
 
 
 def dump(cfg: dict) -> str:

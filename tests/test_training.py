@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -334,6 +335,36 @@ def test_config_errors_name_the_key_with_a_suggestion(tmp_path):
     for bad in (-1, 2.5, True):
         with pytest.raises(config.ConfigError, match=r"training.lloyd_steps must be an integer >= 0"):
             config.resolve({"training": {"lloyd_steps": bad}})
+
+
+def test_every_key_has_its_defaults_type_and_a_bad_override_is_blamed_on_itself(tmp_path):
+    # keys without a check of their own have their default's type (the schema is DEFAULTS_YAML)
+    for user, msg in (
+        ({"seed": 1.5}, "seed must be an integer, got 1.5"),
+        ({"tracking": {"tensorboard": 2}}, "tracking.tensorboard must be true or false, got 2"),
+        ({"tracking": {"figure_every": "often"}}, "tracking.figure_every must be an integer"),
+        ({"name": ["a"]}, "name must be a string"),
+        ({"data": {"outputs": "CN"}}, "data.outputs must be a list"),
+    ):
+        with pytest.raises(config.ConfigError, match=re.escape(msg)):
+            config.resolve(user)
+    p = tmp_path / "run.yaml"
+    p.write_text("model: {n_centers: 8}\n")
+    # the file is fine: the override is named, not the file
+    for item, msg in (
+        ("model.linear=maybe", "override 'model.linear=maybe': model.linear must be true or false, got 'maybe'"),
+        ("training.patience=1.5", "override 'training.patience=1.5': training.patience must be an integer >= 1"),
+        # YAML 1.1's no/yes/on/off are not booleans on the command line (a slip more often than not)
+        ("model.linear=no", "override 'model.linear=no': model.linear must be true or false, got 'no'"),
+    ):
+        with pytest.raises(config.ConfigError) as err:
+            config.load(p, ["seed=3", item])
+        assert str(err.value).startswith(msg) and str(p) not in str(err.value)
+    assert config.load(p, ["model.linear=false"])["model"]["linear"] is False
+    # a file that is wrong alone is blamed as before, whatever the overrides
+    p.write_text("model: {linear: maybe}\n")
+    with pytest.raises(config.ConfigError, match=re.escape(f"{p}: model.linear must be true or false")):
+        config.load(p, ["seed=3"])
     p = tmp_path / "bad.yaml"
     p.write_text("model: [1, 2\n")
     with pytest.raises(config.ConfigError, match="bad.yaml, line"):

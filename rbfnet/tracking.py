@@ -44,7 +44,7 @@ from tqdm import tqdm
 
 from .atomic import write_text
 
-__all__ = ["Run", "read_scalars", "read_tags", "read_hparams", "CHECKPOINT_NAMES"]
+__all__ = ["Run", "Plan", "read_scalars", "read_tags", "read_hparams", "CHECKPOINT_NAMES"]
 
 CHECKPOINT_NAMES = ("best", "last")
 
@@ -324,13 +324,26 @@ class Run:
 
     # -------------------------------------------------------- progress, close
 
-    def progress(self, iterable: Iterable | None = None, total: int | None = None, desc: str = "") -> tqdm:
+    def progress(
+        self, iterable: Iterable | None = None, total: float | None = None, desc: str = "", unit: str = "it"
+    ) -> tqdm:
         """A tqdm progress bar on stderr over ``iterable`` (or a manual one with ``total``); disabled
-        (iterates silently) when the run is quiet or stderr is not a terminal."""
+        (iterates silently) when the run is quiet or stderr is not a terminal. With ``unit="s"`` the
+        bar counts seconds of work (:class:`Plan`) and shows the elapsed and the remaining time."""
         # text bars, and only on a terminal: redirected to a file or a notebook's stream they would
         # write one carriage-return-joined line per update (tqdm.auto's widgets need ipywidgets)
         quiet = self.quiet or not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
-        return tqdm(iterable, total=total, desc=desc, disable=quiet, file=sys.stderr, dynamic_ncols=True)
+        fmt = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}" if unit == "s" else None
+        return tqdm(
+            iterable,
+            total=total,
+            desc=desc,
+            disable=quiet,
+            file=sys.stderr,
+            dynamic_ncols=True,
+            unit=unit,
+            bar_format=fmt,
+        )
 
     def flush(self) -> None:
         """Push pending TensorBoard events and log lines to disk (e.g. before reading them back)."""
@@ -364,6 +377,52 @@ class Run:
 
     def __repr__(self) -> str:
         return f"Run({str(self.path)!r}, tensorboard={self.tensorboard}, quiet={self.quiet})"
+
+
+class Plan:
+    """The remaining time of a whole fit, for one progress bar with one ETA over every phase.
+
+    ``epochs`` lists the epochs still to run in order, each as (phase label, work): the work is in
+    a unit of the phase's own (1 per teacher epoch; rollout steps per free epoch, whose windows grow
+    with the horizon), so that within a phase the seconds an epoch takes are proportional to it.
+    Each phase's seconds per unit of work are measured on its epochs as they finish; a phase not yet
+    started is estimated at the mean seconds of the epochs measured so far, scaled by its epochs'
+    work relative to their mean. Once a phase has run one epoch, its estimate is exact for epochs
+    whose cost is proportional to their work.
+    """
+
+    def __init__(self, epochs: list[tuple[str, float]]):
+        self.todo = list(epochs)
+        self.spent: dict[str, tuple[float, float]] = {}  # phase -> (seconds, work) measured so far
+        self.elapsed, self.n_done = 0.0, 0
+
+    def done(self, seconds: float) -> None:
+        """The next epoch of the plan finished in ``seconds``."""
+        label, work = self.todo.pop(0)
+        s, w = self.spent.get(label, (0.0, 0.0))
+        self.spent[label] = (s + seconds, w + work)
+        self.elapsed += seconds
+        self.n_done += 1
+
+    def skip(self, label: str) -> None:
+        """The epochs of phase ``label`` still planned will not run (an early stop)."""
+        self.todo = [e for e in self.todo if e[0] != label]
+
+    def remaining(self) -> float:
+        """Seconds the epochs still to run are estimated to take (0 before any was measured)."""
+        if not self.n_done:
+            return 0.0
+        per_epoch = self.elapsed / self.n_done
+        total = 0.0
+        for label in dict.fromkeys(lb for lb, _ in self.todo):
+            works = [w for lb, w in self.todo if lb == label]
+            s, w = self.spent.get(label, (0.0, 0.0))
+            if w > 0:
+                total += sum(works) * s / w
+            else:
+                mean = sum(works) / len(works)
+                total += sum(per_epoch * (x / mean if mean > 0 else 1.0) for x in works)
+        return total
 
 
 def _as_float(value: Any) -> float:

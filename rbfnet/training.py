@@ -48,7 +48,7 @@ from .data.source import load_sources
 from .narx import NARX
 from .rom import ROM
 from .sequences import Sequences, check_lengths, pad, prepare
-from .tracking import Run
+from .tracking import Plan, Run
 from .windowing import regressors, valid_mask
 
 __all__ = ["Trainer", "Sequences", "train", "prepare", "TrainingResult", "secondary_from_config"]
@@ -526,11 +526,46 @@ class Trainer:
         return TrainingResult(self.rom, self.best_score, self.phase_scores, self.history, self.times)
 
     def _run_phases(self, phases, start_phase: int, start_epoch: int, resume, opt_state, bad: int, save) -> None:
-        tc = self.cfg["training"]
-
         def first_epoch_of(pi: int) -> int:
             return start_epoch if pi == start_phase else 0
 
+        plan = Plan(
+            [
+                (f"{ph['kind']}_{pi}", self._epoch_work(ph, ep))
+                for pi, ph in enumerate(phases)
+                if pi >= start_phase
+                for ep in range(first_epoch_of(pi), int(ph.get("epochs", 1)))
+            ]
+        )
+        # one bar over the whole fit, in seconds, so that its ETA covers every phase left
+        bar = self.run.progress(total=None, desc="training", unit="s") if self.run else None
+        try:
+            self._phases_loop(phases, start_phase, first_epoch_of, resume, opt_state, bad, save, plan, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+
+    def _epoch_work(self, ph: dict, ep: int) -> float:
+        """Work of epoch ``ep`` of phase ``ph`` in that phase's unit (:class:`rbfnet.tracking.Plan`): 1 per
+        teacher epoch or output-error solve; per free epoch the steps of its rollouts, n + horizon (the
+        windows run as one batch, so a rollout's time grows with its length, far less with the batch)."""
+        if ph["kind"] != "free":
+            return 1.0
+        horizons = list(ph.get("horizons", [0]))
+        stage = min(len(horizons) - 1, ep * len(horizons) // max(int(ph["epochs"]), 1))
+        h = int(horizons[stage]) or max(int(v) for v in self.len_tr)
+        return float(self.net.n_lags + h)
+
+    def _tick(self, plan, bar, seconds: float, desc: str) -> None:
+        plan.done(seconds)
+        if bar is not None:
+            bar.set_description_str(desc, refresh=False)
+            bar.total = round(plan.elapsed + plan.remaining(), 1)
+            bar.update(seconds)
+
+    def _phases_loop(self, phases, start_phase, first_epoch_of, resume, opt_state, bad, save, plan, bar) -> None:
+        tc = self.cfg["training"]
+        start_epoch = first_epoch_of(start_phase)
         for pi in range(start_phase, len(phases)):
             ph = phases[pi]
             kind = ph["kind"]
@@ -544,6 +579,7 @@ class Trainer:
             if kind == "output-error":
                 if first_epoch_of(pi) < 1:  # one solve: done once, also across a resume
                     self._output_error(ph, pi, save)
+                    self._tick(plan, bar, time.perf_counter() - t0, kind)
                 self._finish_phase(pi, kind, t0)
                 bad = 0
                 continue
@@ -564,12 +600,8 @@ class Trainer:
             epochs = int(ph["epochs"])
             horizons = list(ph.get("horizons", [0]))
             first = start_epoch if pi == start_phase else 0
-            bar = (
-                self.run.progress(range(first, epochs), total=epochs - first, desc=f"{kind}")
-                if self.run
-                else range(first, epochs)
-            )
-            for ep in bar:
+            for ep in range(first, epochs):
+                t_ep = time.perf_counter()
                 lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
                 if projection:
                     loss = self._projection_epoch(opt, x, y, lr)
@@ -596,8 +628,11 @@ class Trainer:
                 self._unsaved = self._state(pi, ep + 1, opt, bad)
                 if validated:
                     self._save_validated(save, improved)
+                self._tick(plan, bar, time.perf_counter() - t_ep, f"{kind} {ep + 1}/{epochs}")
+                if validated:
                     if bad >= int(tc["patience"]):
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
+                        plan.skip(f"{kind}_{pi}")
                         break
             self._refresh_head()
             self._finish_phase(pi, kind, t0)

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import torch  # noqa: E402
 
-from rbfnet.tracking import Run, read_hparams, read_scalars, read_tags  # noqa: E402
+from rbfnet.tracking import Plan, Run, read_hparams, read_scalars, read_tags  # noqa: E402
 
 LINE = re.compile(r"^\d{4}-\d{2}-\d{2} \d{2}:\d{2}:\d{2}  (.*)$")
 
@@ -197,3 +197,30 @@ def test_paths_and_close(tmp_path):
     run.close()  # idempotent
     with pytest.raises(RuntimeError):
         run.log("after close")
+
+
+def test_plan_estimates_every_phase_left_once_it_has_run_one_epoch():
+    # teacher epochs of 2 s each; free epochs whose work grows (rollout steps 10, 20, 30, 40) at
+    # 0.1 s a step: the true remaining time is known after every epoch
+    epochs = [("teacher_0", 1.0)] * 3 + [("free_1", w) for w in (10.0, 20.0, 30.0, 40.0)]
+    cost = [2.0] * 3 + [1.0, 2.0, 3.0, 4.0]
+    plan = Plan(epochs)
+    assert plan.remaining() == 0.0  # nothing measured yet
+    plan.done(cost[0])
+    # the free phase, not started, is priced at the mean epoch so far (2 s) scaled by its work
+    assert plan.remaining() == pytest.approx(2 * 2.0 + 2.0 * (10 + 20 + 30 + 40) / 25.0)
+    for c in cost[1:4]:
+        plan.done(c)
+    # one free epoch measured: exact from here on, though later epochs are longer
+    assert plan.remaining() == pytest.approx(2.0 + 3.0 + 4.0)
+    plan.done(cost[4])
+    assert plan.remaining() == pytest.approx(7.0)
+    assert plan.elapsed == pytest.approx(sum(cost[:5])) and plan.n_done == 5
+    plan.done(3.0)
+    plan.done(4.0)
+    assert plan.remaining() == 0.0 and not plan.todo
+    # an early stop drops the rest of its phase, and only of its phase
+    plan = Plan([("teacher_0", 1.0)] * 4 + [("free_1", 5.0)] * 2)
+    plan.done(1.0)
+    plan.skip("teacher_0")
+    assert plan.todo == [("free_1", 5.0)] * 2 and plan.remaining() == pytest.approx(2.0)

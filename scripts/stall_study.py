@@ -104,7 +104,24 @@ VARIANTS = {
         _without("rbf0", "oe"),
     ),
     "chosen-memory3": ("the chosen model with three memory lags (1, 3, 10 semichords)", ["model.memory=[1,3,10]"]),
+    "chosen-lags6": ("the chosen model with n = 6 output and input lags", ["model.n_lags=6"]),
+    "chosen-dim": ("the chosen model with anisotropic widths", ["model.width=dim"]),
+    "chosen-seeding": (
+        "the chosen model with the centres of the k-means++ seeding alone (no Lloyd steps towards the dense attached flow)",
+        ["training.lloyd_steps=0"],
+    ),
+    "chosen-2ms": (
+        "the chosen model at a 2 ms step (the memory in semichords, so the same time constants)",
+        ["data.dt_s=2.0e-3"],
+    ),
+    # the same model from other seeds (k-means++, batches): how far the seed alone moves each column
+    "chosen-seed1": ("the chosen model, seed 1", ["seed=1"]),
+    "chosen-seed2": ("the chosen model, seed 2", ["seed=2"]),
 }
+#: the variants that add capacity, data resolution or training to ``chosen``
+ADDITIONS = ("chosen+free", "chosen-1000", "chosen-lags6", "chosen-dim", "chosen-seeding", "chosen-2ms")
+#: the variants that differ from ``chosen`` only in the seed
+SEEDS = ("chosen", "chosen-seed1", "chosen-seed2")
 
 
 def _histories(cfg: dict) -> tuple[list, list]:
@@ -369,6 +386,64 @@ def _fit_sentence(var: pd.DataFrame) -> str:
     return " ".join(parts)
 
 
+def _seed_lines(var: pd.DataFrame, results: dict) -> list[str]:
+    """The spread of the chosen model over seeds, and the variants that beat it on validation by
+    more than that spread (computed)."""
+    v = var.set_index("variant")
+    sv = v.loc[list(SEEDS)]
+    val_lo, val_hi = sv["validation score"].min(), sv["validation score"].max()
+    per = pd.concat([results[k][2].set_index("motion")["nrmse_Cm"].rename(k) for k in SEEDS], axis=1)
+    spread = per.max(axis=1) - per.min(axis=1)
+    wide = spread.idxmax()
+    out = [
+        f"The chosen model from seeds 0, 1 and 2 (`{'`, `'.join(SEEDS)}`): validation score "
+        f"{val_lo:.4g}–{val_hi:.4g}, held-out mean CN {_pct(sv['mean CN'].min())}–{_pct(sv['mean CN'].max())}, "
+        f"mean Cm {_pct(sv['mean Cm'].min())}–{_pct(sv['mean Cm'].max())}, worst motion Cm "
+        f"{_pct(sv['max Cm'].min())}–{_pct(sv['max Cm'].max())}. The seed moves `{wide}` most: its Cm "
+        f"{_pct(per.loc[wide].min())}–{_pct(per.loc[wide].max())}"
+        + (
+            " (10 Hz, above the training maneuvers' 8 Hz: there the Gaussians extrapolate)"
+            if wide == "stall_gen_pitch_10hz"
+            else ""
+        )
+        + "; a held-out difference between two variants smaller than these ranges is what the seed alone does.",
+        "",
+    ]
+    others = v.drop(index=list(SEEDS))
+    better = others[others["validation score"] < val_lo]
+    if len(better):
+        out.append(
+            "Better on validation than every seed of the chosen model: "
+            + "; ".join(
+                f"`{k}` ({r['validation score']:.4g}; held-out mean {_pct(r['mean CN'])} / {_pct(r['mean Cm'])}, "
+                f"worst {_pct(r['max CN'])} / {_pct(r['max Cm'])})"
+                for k, r in better.iterrows()
+            )
+            + "."
+        )
+    fit = v.loc["chosen"]
+    adds = [k for k in ADDITIONS if k in v.index]
+    cm_range = sv["mean Cm"].max() - sv["mean Cm"].min()
+    within = [k for k in adds if abs(v.loc[k, "mean Cm"] - fit["mean Cm"]) <= cm_range]
+    low = v["train Cm"].idxmin()
+    out += [
+        "",
+        f"The chosen model's free run misses on the very maneuvers it was fitted to (train CN {_pct(fit['train CN'])}, "
+        f"Cm {_pct(fit['train Cm'])}, against {_pct(fit['mean CN'])} / {_pct(fit['mean Cm'])} held out); the lowest "
+        f"training Cm of the table is {_pct(v.loc[low, 'train Cm'])} (`{low}`). Of the {len(adds)} variants that add "
+        f"to the chosen model ({', '.join(f'`{k}`' for k in adds)}), {len(within)} move its held-out mean Cm by no "
+        f"more than the seed does ({_pct(cm_range)}). What limits it is the "
+        "model class the output-error solve needs: the Gaussians see the motion's history alone and the loads "
+        "enter through a fixed linear loop, so the vortex moment (the vortex lift, a state, times a centre of "
+        "pressure set by the vortex clock) must be a static function of the input memory. What would reach the "
+        "targets, untried here: a nonlinear state in the loop that the free-run fit can train, e.g. filtered "
+        "load channels (the B-L CN' that triggers the vortex) among the Gaussians' inputs with the centres and the "
+        "head trained through whole free runs; `chosen-rbf1` shows the one-step Cm it gains and the free run it "
+        "loses with today's windowed L-BFGS phase.",
+    ]
+    return out
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
@@ -567,6 +642,8 @@ def main(argv: list[str] | None = None) -> None:
             _targets_line(_summary(results[best["variant"]][2])),
             "",
         ]
+        if all(k in results for k in SEEDS):
+            lines += ["## 5. What the seed moves, and where the targets stand", "", *_seed_lines(var, results), ""]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
     print(f"wrote {out} ({time.perf_counter() - t_start:.0f} s)")

@@ -30,7 +30,7 @@ import yaml
 
 from . import limits
 from .inputs import INPUT_SETS, MAX_MEMORY
-from .metrics import CHANNELS
+from .metrics import LOADS
 from .output import resolved
 
 __all__ = [
@@ -343,10 +343,10 @@ def _check_model(cfg: dict, where: str) -> None:
     if m["inputs"] not in INPUT_SETS:
         raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")
     outs = cfg["data"]["outputs"]
-    if not (isinstance(outs, list) and outs and len(set(map(str, outs))) == len(outs) and set(outs) <= set(CHANNELS)):
+    if not (isinstance(outs, list) and outs and len(set(map(str, outs))) == len(outs) and set(outs) <= set(LOADS)):
         raise ConfigError(
             f"{where}: data.outputs must be a non-empty list of distinct load channels from "
-            f"{', '.join(CHANNELS)}, got {outs!r}"
+            f"{', '.join(LOADS)}, got {outs!r}"
         )
     if cfg["dtype"] not in ("float64", "float32"):
         raise ConfigError(f"{where}: dtype must be float64 or float32, got {cfg['dtype']!r}")

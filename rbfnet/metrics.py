@@ -19,10 +19,13 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["CHANNELS", "rmse", "envelope", "loop_area", "loop_area_error"]
+__all__ = ["CHANNELS", "LOADS", "rmse", "envelope", "loop_area", "loop_area_error"]
 
 #: load channels predicted by the ROMs: normal-force and pitching-moment coefficients (-)
 CHANNELS = ("CN", "Cm")
+#: every load channel a history may carry and a ROM may be trained on: also lift, drag and chord
+#: force (CL, CD, CC; the McAlister frames give CL)
+LOADS = CHANNELS + ("CL", "CD", "CC")
 
 
 def _as_1d(x, what: str) -> np.ndarray:

@@ -63,6 +63,14 @@ class TrainingResult:
     times: dict[str, float]
 
 
+def _ridge(gram: torch.Tensor, rhs: torch.Tensor, shrink) -> torch.Tensor:
+    """(F, F) Phi^T Phi, (F, p) Phi^T y -> (F, p) head coefficients minimising |Phi c - y|^2 +
+    shrink |c|^2, the last feature (the bias) not shrunk; differentiable in gram and rhs."""
+    reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * shrink
+    reg[-1, -1] = 0.0
+    return torch.linalg.solve(gram + reg, rhs)
+
+
 class Trainer:
     """Fits a ROM to training histories, validating on held-out ones.
 
@@ -305,9 +313,7 @@ class Trainer:
         scale = torch.diagonal(gram).mean()
         best = (math.inf, None, None)
         for lam in self.cfg["training"]["ridge"]:
-            reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * (float(lam) * scale)
-            reg[-1, -1] = 0.0  # the bias is not shrunk
-            coef = torch.linalg.solve(gram + reg, rhs)
+            coef = _ridge(gram, rhs, float(lam) * scale)
             self.net.set_head(coef)
             score, per, _ = self.validate()
             self.log(f"init: ridge {float(lam):.0e}: validation score {score:.4g}")
@@ -339,10 +345,7 @@ class Trainer:
         differentiable in the RBF parameters."""
         phi, yw = self._weighted(self.net.features(x), y)  # rows scaled by sqrt(weight)
         gram = phi.T @ phi
-        scale = torch.diagonal(gram).mean().detach()
-        reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * (float(self.ridge) * scale)
-        reg[-1, -1] = 0.0
-        return torch.linalg.solve(gram + reg, phi.T @ yw), phi
+        return _ridge(gram, phi.T @ yw, float(self.ridge) * torch.diagonal(gram).mean().detach()), phi
 
     def _projection_epoch(self, opt, x, y, sched_lr: float) -> float:
         """One variable-projection step: gradient on centres and widths through the ridge head."""

@@ -345,7 +345,7 @@ def test_every_key_has_its_defaults_type_and_a_bad_override_is_blamed_on_itself(
         ({"tracking": {"figure_every": "often"}}, "tracking.figure_every must be an integer"),
         ({"name": ["a"]}, "name must be a string"),
         ({"data": {"outputs": "CN"}}, "data.outputs must be a non-empty list of distinct load channels"),
-        ({"data": {"outputs": ["CN", "Cx"]}}, "data.outputs must be a non-empty list of distinct load channels"),
+        ({"data": {"outputs": ["CN", "Cx"]}}, "load channels from CN, Cm, CL, CD, CC, got ['CN', 'Cx']"),
     ):
         with pytest.raises(config.ConfigError, match=re.escape(msg)):
             config.resolve(user)

@@ -36,6 +36,7 @@ from .. import limits
 from ..atomic import write_text
 from ..conditions import SPEED_OF_SOUND_MPS, Condition
 from ..maneuvers import Motion
+from ..metrics import CHANNELS, LOADS
 
 __all__ = [
     "DataError",
@@ -52,7 +53,8 @@ __all__ = [
 ]
 
 MOTION_COLUMNS = ("t_s", "theta_deg", "h_m")
-LOAD_COLUMNS = ("CN", "Cm")
+#: the load columns of a loads file: the ROMs' channels (one definition, in metrics)
+LOAD_COLUMNS = CHANNELS
 OPTIONAL_COLUMNS = ("theta_dot_degps", "h_dot_mps", "CL", "CD", "CC")
 _NUMERIC_META = ("mach", "velocity_mps", "speed_of_sound_mps", "chord_m", "pivot_xc", "moment_ref_xc", "dt_s")
 
@@ -162,7 +164,7 @@ class History:
 
     def loads(self) -> dict[str, np.ndarray]:
         """Load columns present, name -> (time,) array."""
-        return {c: self.frame[c].to_numpy() for c in LOAD_COLUMNS + ("CL", "CD", "CC") if c in self.frame}
+        return {c: self.frame[c].to_numpy() for c in LOADS if c in self.frame}
 
     def resample(self, dt_s: float) -> History:
         """The history on a uniform grid t0, t0 + dt, ... (cubic spline through every column)."""
@@ -317,7 +319,7 @@ def read(
     # a load file is a valid motion file: its loads are dropped below
     keep = [c for c in cols if c in MOTION_COLUMNS + LOAD_COLUMNS + OPTIONAL_COLUMNS]
     if kind == "motion":
-        keep = [c for c in keep if c not in LOAD_COLUMNS + ("CL", "CD", "CC")]
+        keep = [c for c in keep if c not in LOADS]
     if len(df) == 0:
         raise DataError(path, "header only: no data rows", line=header_line)
     # data rows: line numbers in the file, blank lines kept by skip_blank_lines=False

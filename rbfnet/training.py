@@ -616,7 +616,8 @@ class Trainer:
                         loss = self._free_lbfgs_epoch(opt, ph, int(horizons[stage]))
                     else:
                         loss = self._free_epoch(opt, ph, int(horizons[stage]), lr)
-                    self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
+                    if len(horizons) > 1:  # a curriculum: the loss grows with the windows, shown beside it
+                        self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
                 if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1
@@ -875,7 +876,13 @@ def _layout(cfg: dict) -> dict:
             "score: mean RMSE / envelope over maneuvers and channels": ["val/score"],
             "NRMSE per channel (% of the training envelope)": [f"val/nrmse_{o}_pct" for o in outs],
         },
-        "training": {f"{k} loss": [f"{k}/loss"] for k in kinds},
+        "training": {f"{k} loss": [f"{k}/loss"] for k in kinds}
+        | (
+            # a free loss over windows that grow rises with them: the horizon beside it says so
+            {"free rollout horizon (steps; the free loss grows with it)": ["free/horizon"]}
+            if any(ph["kind"] == "free" and len(ph.get("horizons", [])) > 1 for ph in cfg["training"]["phases"])
+            else {}
+        ),
     }
 
 

@@ -91,3 +91,13 @@ def test_the_kept_model_is_drawn_on_validation_and_test_motions(server):
     tags = _get(server + "data/plugin/images/tags")["."]
     assert "val/prediction" in tags
     assert {"kept/validation/01_harmonic-pitch", "kept/test/01_harmonic-pitch"} <= set(tags), sorted(tags)
+
+
+def test_the_horizon_is_charted_beside_the_free_loss_only_for_a_curriculum(server):
+    # one horizon: no free/horizon series (it would be constant) and no chart for it
+    assert "free/horizon" not in _get(server + "data/plugin/scalars/tags")["."]
+    chart = "free rollout horizon (steps; the free loss grows with it)"
+    one = training.cfgmod.resolve({"training": {"phases": [{"kind": "free", "epochs": 2, "horizons": [32]}]}})
+    grows = training.cfgmod.resolve({"training": {"phases": [{"kind": "free", "epochs": 2, "horizons": [32, 0]}]}})
+    assert chart not in training._layout(one)["training"]
+    assert training._layout(grows)["training"][chart] == ["free/horizon"]

@@ -382,11 +382,8 @@ class _Harmonic(_Duration, Maneuver):
         ph = self.omega * t + self.phase
         w = self.omega
         s, c = np.sin(ph), np.cos(ph)
-        z = _zeros(t)
         x = (self.amp * s, self.amp * w * c, -self.amp * w * w * s)
-        if self.axis == "pitch":
-            return self.alpha0 + x[0], x[1], x[2], z, z.copy(), z.copy()
-        return z + self.alpha0, z.copy(), z.copy(), x[0], x[1], x[2]
+        return _on_axis(self.axis, self.alpha0, x, t)
 
 
 class HarmonicPitch(_Harmonic):
@@ -403,80 +400,70 @@ class HarmonicPlunge(_Harmonic):
     amp_key = "amp_m"
 
 
+def _on_axis(axis: str, alpha0: float, x: tuple, t: np.ndarray) -> tuple:
+    """(x, x', x'') of one axis -> (theta, theta', theta'', h, h', h''): the other axis still, pitch at alpha0."""
+    z = _zeros(t)
+    if axis == "pitch":
+        return alpha0 + x[0], x[1], x[2], z, z.copy(), z.copy()
+    return z + alpha0, z.copy(), z.copy(), x[0], x[1], x[2]
+
+
 class _Chirp(Maneuver):
-    """Linear-frequency sweep f0 -> f1 over the duration: phase 2 pi (f0 t + (f1 - f0) t^2 / 2T).
+    """Linear-frequency sweep f0 -> f1 over the duration on one axis (pitch or plunge) at pitch
+    alpha0: phase 2 pi (f0 t + (f1 - f0) t^2 / 2T).
 
     With f0 = 0 this is Table 1's ``A sin(omega t^2)``; Eq. (8) of the paper uses the cosine,
     we use the sine so that the motion starts at its initial state (alpha0, h = 0).
     """
 
     ONE_OF = (("f0_hz", "k0"), ("f1_hz", "k1"))
+    axis: ClassVar[str] = "pitch"
+    amp_key: ClassVar[str] = "amp_deg"
 
-    def _resolve_chirp(self, p, condition):
+    def _resolve(self, p, condition):
+        self.alpha0 = p["alpha0_deg"] * _DEG
+        self.amp = p[self.amp_key] * (_DEG if self.axis == "pitch" else 1.0)
         self.f0 = self._freq(p, "f0_hz", "k0", condition)
         self.f1 = self._freq(p, "f1_hz", "k1", condition)
         self.duration_s = self._positive("duration_s", float(p["duration_s"]))
 
     def _phase(self, t):
+        """(time,) -> the phase (rad), its rate (rad/s) and its acceleration (rad/s^2)."""
         rate = (self.f1 - self.f0) / self.duration_s  # Hz/s
         ph = 2 * math.pi * (self.f0 * t + 0.5 * rate * t * t)
-        ph_d = 2 * math.pi * (self.f0 + rate * t)
-        ph_dd = 2 * math.pi * rate + _zeros(t)
-        return ph, ph_d, ph_dd
+        return ph, 2 * math.pi * (self.f0 + rate * t), 2 * math.pi * rate + _zeros(t)
 
-    def _sine(self, amp, t):
+    def evaluate(self, t):
         ph, d, dd = self._phase(t)
         s, c = np.sin(ph), np.cos(ph)
-        return amp * s, amp * c * d, amp * (c * dd - s * d * d)
+        x = (self.amp * s, self.amp * c * d, self.amp * (c * dd - s * d * d))
+        return _on_axis(self.axis, self.alpha0, x, t)
 
 
-_CHIRP_FREQ = {
-    "f0_hz": Param(_REQUIRED, "start frequency (Hz)"),
-    "k0": Param(_REQUIRED, "start reduced frequency"),
-    "f1_hz": Param(_REQUIRED, "end frequency (Hz)"),
-    "k1": Param(_REQUIRED, "end reduced frequency"),
-    "duration_s": Param(_REQUIRED, "duration T (s)"),
-}
+def _chirp_params(amp_key: str, amp_doc: str, alpha_doc: str) -> dict[str, Param]:
+    return {
+        "alpha0_deg": Param(0.0, alpha_doc),
+        amp_key: Param(_REQUIRED, amp_doc),
+        "f0_hz": Param(_REQUIRED, "start frequency (Hz)"),
+        "k0": Param(_REQUIRED, "start reduced frequency"),
+        "f1_hz": Param(_REQUIRED, "end frequency (Hz)"),
+        "k1": Param(_REQUIRED, "end reduced frequency"),
+        "duration_s": Param(_REQUIRED, "duration T (s)"),
+    }
 
 
 class ChirpPitch(_Chirp):
     kind = "chirp-pitch"
     summary = "theta = alpha0 + A sin(2 pi (f0 t + (f1 - f0) t^2 / 2T))"
-    PARAMS = {
-        "alpha0_deg": Param(0.0, "starting angle (deg)"),
-        "amp_deg": Param(_REQUIRED, "amplitude (deg)"),
-        **_CHIRP_FREQ,
-    }
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        self._resolve_chirp(p, condition)
-
-    def evaluate(self, t):
-        th, thd, thdd = self._sine(self.amp, t)
-        z = _zeros(t)
-        return self.alpha0 + th, thd, thdd, z, z.copy(), z.copy()
+    PARAMS = _chirp_params("amp_deg", "amplitude (deg)", "starting angle (deg)")
 
 
 class ChirpPlunge(_Chirp):
     kind = "chirp-plunge"
     summary = "h = H sin(2 pi (f0 t + (f1 - f0) t^2 / 2T)) at pitch alpha0"
-    PARAMS = {
-        "alpha0_deg": Param(0.0, "pitch angle held (deg)"),
-        "amp_m": Param(_REQUIRED, "plunge amplitude (m)"),
-        **_CHIRP_FREQ,
-    }
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = float(p["amp_m"])
-        self._resolve_chirp(p, condition)
-
-    def evaluate(self, t):
-        h, hd, hdd = self._sine(self.amp, t)
-        z = _zeros(t)
-        return z + self.alpha0, z.copy(), z.copy(), h, hd, hdd
+    PARAMS = _chirp_params("amp_m", "plunge amplitude (m)", "pitch angle held (deg)")
+    axis = "plunge"
+    amp_key = "amp_m"
 
 
 class SpiralPitch(Maneuver):

@@ -351,16 +351,25 @@ class _Duration:
         return float(p["cycles"]) / freq_hz
 
 
-def _harmonic_params(amp_key: str, amp_doc: str, alpha_doc: str) -> dict[str, Param]:
-    return {
-        "alpha0_deg": Param(0.0, alpha_doc),
-        amp_key: Param(_REQUIRED, amp_doc),
-        "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
-        "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
-        "cycles": Param(_REQUIRED, "number of cycles"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
-        "phase_deg": Param(0.0, "phase (deg)"),
-    }
+def _axis_params(amp_key: str, amp_doc: str, alpha_doc: str, timing: dict[str, Param]) -> dict[str, Param]:
+    """The keys of a motion on one axis: the pitch angle held, the amplitude, then its timing."""
+    return {"alpha0_deg": Param(0.0, alpha_doc), amp_key: Param(_REQUIRED, amp_doc), **timing}
+
+
+_HARMONIC_TIMING = {
+    "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
+    "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
+    "cycles": Param(_REQUIRED, "number of cycles"),
+    "duration_s": Param(_REQUIRED, "duration (s)"),
+    "phase_deg": Param(0.0, "phase (deg)"),
+}
+_CHIRP_TIMING = {
+    "f0_hz": Param(_REQUIRED, "start frequency (Hz)"),
+    "k0": Param(_REQUIRED, "start reduced frequency"),
+    "f1_hz": Param(_REQUIRED, "end frequency (Hz)"),
+    "k1": Param(_REQUIRED, "end reduced frequency"),
+    "duration_s": Param(_REQUIRED, "duration T (s)"),
+}
 
 
 class _Harmonic(_Duration, Maneuver):
@@ -389,13 +398,15 @@ class _Harmonic(_Duration, Maneuver):
 class HarmonicPitch(_Harmonic):
     kind = "harmonic-pitch"
     summary = "theta = alpha0 + A sin(omega t + phase)"
-    PARAMS = _harmonic_params("amp_deg", "amplitude A (deg)", "mean angle (deg)")
+    PARAMS = _axis_params("amp_deg", "amplitude A (deg)", "mean angle (deg)", _HARMONIC_TIMING)
 
 
 class HarmonicPlunge(_Harmonic):
     kind = "harmonic-plunge"
     summary = "h = H sin(omega t + phase) at pitch alpha0"
-    PARAMS = _harmonic_params("amp_m", "plunge amplitude H (m)", "pitch angle held during the plunge (deg)")
+    PARAMS = _axis_params(
+        "amp_m", "plunge amplitude H (m)", "pitch angle held during the plunge (deg)", _HARMONIC_TIMING
+    )
     axis = "plunge"
     amp_key = "amp_m"
 
@@ -440,28 +451,16 @@ class _Chirp(Maneuver):
         return _on_axis(self.axis, self.alpha0, x, t)
 
 
-def _chirp_params(amp_key: str, amp_doc: str, alpha_doc: str) -> dict[str, Param]:
-    return {
-        "alpha0_deg": Param(0.0, alpha_doc),
-        amp_key: Param(_REQUIRED, amp_doc),
-        "f0_hz": Param(_REQUIRED, "start frequency (Hz)"),
-        "k0": Param(_REQUIRED, "start reduced frequency"),
-        "f1_hz": Param(_REQUIRED, "end frequency (Hz)"),
-        "k1": Param(_REQUIRED, "end reduced frequency"),
-        "duration_s": Param(_REQUIRED, "duration T (s)"),
-    }
-
-
 class ChirpPitch(_Chirp):
     kind = "chirp-pitch"
     summary = "theta = alpha0 + A sin(2 pi (f0 t + (f1 - f0) t^2 / 2T))"
-    PARAMS = _chirp_params("amp_deg", "amplitude (deg)", "starting angle (deg)")
+    PARAMS = _axis_params("amp_deg", "amplitude (deg)", "starting angle (deg)", _CHIRP_TIMING)
 
 
 class ChirpPlunge(_Chirp):
     kind = "chirp-plunge"
     summary = "h = H sin(2 pi (f0 t + (f1 - f0) t^2 / 2T)) at pitch alpha0"
-    PARAMS = _chirp_params("amp_m", "plunge amplitude (m)", "pitch angle held (deg)")
+    PARAMS = _axis_params("amp_m", "plunge amplitude (m)", "pitch angle held (deg)", _CHIRP_TIMING)
     axis = "plunge"
     amp_key = "amp_m"
 

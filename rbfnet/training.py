@@ -168,14 +168,8 @@ class Trainer:
             memory,
         )
         self.net = net
-        n = mc["n_lags"]
-        for s, label in ((tr, "training"), (va, "validation")):
-            short = [nm for nm, u in zip(s.names, s.u) if len(u) <= n + 1]
-            if short:
-                raise cfgmod.ConfigError(
-                    f"{label} history {short[0]!r} is shorter than the lag order n = {n} (+2 samples)"
-                )
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
+        n = mc["n_lags"]
         # every history starts from steady flow: n copies of its first sample in front teach the map
         # that y[0] is its fixed point at u[0], which is how a free run from steady flow starts
         front = lambda a: np.concatenate([np.repeat(a[:1], n, axis=0), a], axis=0)  # noqa: E731

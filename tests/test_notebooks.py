@@ -30,8 +30,8 @@ def test_notebook_runs_twice_and_shows_its_figures(path, tmp_path):
     assert drawing, f"{path.name}: no cell draws a figure"
     for run in (1, 2):
         done = nbformat.read(path, as_version=4)
-        # a bound per cell, not a speed test: the quickstart's training cell takes about 60 s on two idle
-        # cores and was measured at 433 s beside two CPU hogs (its free phase's L-BFGS slows the most)
+        # a bound per cell, not a speed test: the quickstart's training cell passed 300 s when the whole
+        # suite ran beside two CPU hogs on a slow day (433 s measured beside four; about 60 s idle)
         NotebookClient(
             done, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
         ).execute()

@@ -63,6 +63,13 @@ class TrainingResult:
     times: dict[str, float]
 
 
+def _horizon(ph: dict, ep: int) -> int:
+    """The rollout horizon (steps; 0 = whole maneuvers) of epoch ``ep`` of a free phase: its
+    curriculum ``horizons`` in equal shares of the epochs, stage = ep * len(horizons) // epochs."""
+    horizons = list(ph.get("horizons", [0]))
+    return int(horizons[min(len(horizons) - 1, ep * len(horizons) // max(int(ph["epochs"]), 1))])
+
+
 def _ridge(gram: torch.Tensor, rhs: torch.Tensor, shrink) -> torch.Tensor:
     """(F, F) Phi^T Phi, (F, p) Phi^T y -> (F, p) head coefficients minimising |Phi c - y|^2 +
     shrink |c|^2, the last feature (the bias) not shrunk; differentiable in gram and rhs."""
@@ -548,10 +555,7 @@ class Trainer:
         windows run as one batch, so a rollout's time grows with its length, far less with the batch)."""
         if ph["kind"] != "free":
             return 1.0
-        horizons = list(ph.get("horizons", [0]))
-        stage = min(len(horizons) - 1, ep * len(horizons) // max(int(ph["epochs"]), 1))
-        h = int(horizons[stage]) or max(int(v) for v in self.len_tr)
-        return float(self.net.n_lags + h)
+        return float(self.net.n_lags + (_horizon(ph, ep) or max(int(v) for v in self.len_tr)))
 
     def _tick(self, plan, bar, seconds: float, desc: str) -> None:
         plan.done(seconds)
@@ -605,13 +609,13 @@ class Trainer:
                 elif kind == "teacher":
                     loss = self._teacher_epoch(opt, x, y, int(ph["batch_size"]), lr)
                 else:
-                    stage = min(len(horizons) - 1, ep * len(horizons) // max(epochs, 1))
+                    h = _horizon(ph, ep)
                     if lbfgs:
-                        loss = self._free_lbfgs_epoch(opt, ph, int(horizons[stage]))
+                        loss = self._free_lbfgs_epoch(opt, ph, h)
                     else:
-                        loss = self._free_epoch(opt, ph, int(horizons[stage]), lr)
+                        loss = self._free_epoch(opt, ph, h, lr)
                     if len(horizons) > 1:  # a curriculum: the loss grows with the windows, shown beside it
-                        self._scalar("free/horizon", horizons[stage] or max(self.len_tr))
+                        self._scalar("free/horizon", h or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
                 if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1

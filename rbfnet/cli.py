@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import aero, checkpoint, export, tracking
+from . import aero, checkpoint, export, fmu, tracking
 from . import config as cfgmod
 from . import maneuvers as mv
 from ._version import __version__
@@ -509,36 +509,50 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+_EXPORT_SUFFIX = {".onnx": "onnx", ".fmu": "fmu"}  # anything else: torchscript
+
+
 def cmd_export(args) -> int:
     rom = _load_rom(args.checkpoint)
     out = Path(args.out)
-    by_suffix = "onnx" if out.suffix.lower() == ".onnx" else "torchscript"
+    by_suffix = _EXPORT_SUFFIX.get(out.suffix.lower(), "torchscript")
     if args.format is None:
         args.format = by_suffix
     elif out.suffix and args.format != by_suffix:
         raise UsageError(
-            f"--out {out}: a {out.suffix} file for --format {args.format}; name it to match (.onnx for onnx)"
+            f"--out {out}: a {out.suffix} file for --format {args.format}; name it to match "
+            "(.onnx for onnx, .fmu for fmu)"
         )
-    written = (
-        [out] if args.format == "torchscript" else [out, out.with_name(out.name.removesuffix(".onnx") + ".start.onnx")]
-    )
+    written = [out, out.with_name(out.name.removesuffix(".onnx") + ".start.onnx")] if args.format == "onnx" else [out]
     for p in written:
         if p.exists() and not args.overwrite:
             raise UsageError(f"{p}: exists; nothing was written (--overwrite replaces it)")
+    if args.dtype != "float64" and args.format != "onnx":
+        raise UsageError(f"--dtype float32 is for --format onnx; the {args.format} export is float64")
     if args.format == "torchscript":
-        if args.dtype != "float64":
-            raise UsageError("--dtype float32 is for --format onnx; the TorchScript module is float64")
         paths = [export.to_torchscript(rom, out)]
+    elif args.format == "fmu":
+        try:
+            paths = [fmu.to_fmu(rom, out)]
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"--out {out}: {exc}; nothing was written") from None
     else:
         try:
             paths = list(export.to_onnx(rom, out, dtype=args.dtype))
         except ImportError as exc:
             raise UsageError(str(exc)) from None
     if not args.quiet:
-        print(
-            f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
-            f"one step = {rom.dt_s:g} s; {export.STATE_DOC})"
-        )
+        if args.format == "fmu":
+            print(
+                f"wrote {out} (FMI 2.0 co-simulation, {fmu.platform_folder()[0]} binary and sources; "
+                f"one step = {rom.dt_s:g} s; inputs {', '.join(fmu.motion_names(rom))}; "
+                f"outputs {', '.join(rom.outputs)}, out_of_range)"
+            )
+        else:
+            print(
+                f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
+                f"one step = {rom.dt_s:g} s; {export.STATE_DOC})"
+            )
     return 0
 
 
@@ -732,13 +746,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser(
         "export",
-        help="export a ROM's one-step map and lag buffer for simulators (TorchScript, ONNX)",
+        help="export a ROM for simulators (TorchScript, ONNX, an FMI 2.0 FMU)",
         description="Export a trained ROM as a module with start(motion) and forward(motion, state) "
-        "(see rbfnet.export). ONNX writes FILE (the step) and FILE with .start.onnx for .onnx (the "
-        "steady start; --out rom.onnx writes rom.onnx and rom.start.onnx).",
+        "(see rbfnet.export), or as an FMI 2.0 co-simulation FMU of native code (see rbfnet.fmu). ONNX "
+        "writes FILE (the step) and FILE with .start.onnx for .onnx (the steady start; --out rom.onnx "
+        "writes rom.onnx and rom.start.onnx). The FMU is compiled with the system C compiler ($CC, else cc).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  rbfnet export --checkpoint runs/quickstart/best.pt --format torchscript --out rom.ts\n"
         "  rbfnet export --checkpoint runs/quickstart/best.pt --format onnx --out rom.onnx   # pip install 'rbfnet[onnx]'\n"
+        "  rbfnet export --checkpoint runs/quickstart/best.pt --out rom.fmu\n"
         "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n",
     )
     ex.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
@@ -751,11 +767,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ex.add_argument(
         "--format",
-        choices=("torchscript", "onnx"),
+        choices=("torchscript", "onnx", "fmu"),
         default=None,
-        help="default: from the suffix (.onnx: onnx, else torchscript)",
+        help="default: from the suffix (.onnx: onnx, .fmu: fmu, else torchscript)",
     )
-    ex.add_argument("--out", required=True, metavar="FILE", help="the module (.ts / .pt for TorchScript, .onnx)")
+    ex.add_argument("--out", required=True, metavar="FILE", help="the module (.ts / .pt for TorchScript, .onnx, .fmu)")
     ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
     ex.add_argument("--quiet", action="store_true", help="print nothing on success")
     ex.add_argument("--debug", action="store_true", help="show tracebacks")

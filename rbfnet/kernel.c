@@ -24,7 +24,39 @@
 #include <stdlib.h>
 #include <string.h>
 
-int rbfnet_kernel_version(void) { return 1; }
+/* One step of the map: y (p) from the regressor x (D, as above); s (ry + ru) and d (K) are work
+ * arrays. Returns whether some |y_q| > bound. The FMU export (rbfnet/fmu.c) includes this file
+ * with RBFNET_MAP_ONLY defined: the free run and the FMU share this one function. */
+static int rbfnet_map(long p, long ny, long ry, long ru, long K, long D, const double *x, const double *c,
+                      const double *w, const double *W, const double *L, const double *bias, double bound,
+                      double *s, double *d, double *y)
+{
+    const long Dr = ry + ru;
+    for (long j = 0; j < ry; j++) s[j] = x[j];
+    for (long j = 0; j < ru; j++) s[ry + j] = x[ny + j];
+    for (long i = 0; i < K; i++) d[i] = 0.0;
+    for (long j = 0; j < Dr; j++) {
+        const double sj = s[j], *cj = c + j * K, *wj = w + j * K;
+        for (long i = 0; i < K; i++) {
+            const double t = sj - cj[i];
+            d[i] += wj[i] * t * t;
+        }
+    }
+    for (long i = 0; i < K; i++) d[i] = exp(-d[i]);
+    int out_of_bound = 0;
+    for (long q = 0; q < p; q++) {
+        double acc = bias[q];
+        const double *Wq = W + q * K, *Lq = L + q * D;
+        for (long i = 0; i < K; i++) acc += Wq[i] * d[i];
+        for (long j = 0; j < D; j++) acc += Lq[j] * x[j];
+        y[q] = acc;
+        if (fabs(acc) > bound) out_of_bound = 1;
+    }
+    return out_of_bound;
+}
+
+#ifndef RBFNET_MAP_ONLY
+int rbfnet_kernel_version(void) { return 2; }
 
 int rbfnet_rollout(long B, long S, long m, long p, long n, long lead, long ry, long ru, long K,
                    const double *u, const double *y0, const double *c, const double *w,
@@ -48,28 +80,11 @@ int rbfnet_rollout(long B, long S, long m, long p, long n, long lead, long ry, l
             /* input lags, newest first: x[ny + j m ...] = padded row k + n - 1 + lead - j */
             for (long j = 0; j < n + lead; j++)
                 memcpy(x + ny + j * m, ub + (k + n - 1 + lead - j) * m, sizeof(double) * (size_t)m);
-            for (long j = 0; j < ry; j++) s[j] = x[j];
-            for (long j = 0; j < ru; j++) s[ry + j] = x[ny + j];
-            for (long i = 0; i < K; i++) d[i] = 0.0;
-            for (long j = 0; j < Dr; j++) {
-                const double sj = s[j], *cj = c + j * K, *wj = w + j * K;
-                for (long i = 0; i < K; i++) {
-                    const double t = sj - cj[i];
-                    d[i] += wj[i] * t * t;
-                }
-            }
-            for (long i = 0; i < K; i++) d[i] = exp(-d[i]);
             double *yk = ob + (k + 1) * p;
-            int out_of_bound = 0;
-            for (long q = 0; q < p; q++) {
-                double acc = bias[q];
-                const double *Wq = W + q * K, *Lq = L + q * D;
-                for (long i = 0; i < K; i++) acc += Wq[i] * d[i];
-                for (long j = 0; j < D; j++) acc += Lq[j] * x[j];
-                yk[q] = acc;
-                if (fabs(acc) > bound) out_of_bound = 1;
+            if (rbfnet_map(p, ny, ry, ru, K, D, x, c, w, W, L, bias, bound, s, d, yk)) {
+                bad[b] = k + 1;
+                break;
             }
-            if (out_of_bound) { bad[b] = k + 1; break; }
             memmove(x + p, x, sizeof(double) * (size_t)(ny - p));   /* shift in the newest output */
             memcpy(x, yk, sizeof(double) * (size_t)p);
         }
@@ -77,3 +92,4 @@ int rbfnet_rollout(long B, long S, long m, long p, long n, long lead, long ry, l
     free(x); free(d); free(s);
     return 0;
 }
+#endif /* RBFNET_MAP_ONLY */

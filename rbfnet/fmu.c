@@ -1,0 +1,778 @@
+/* An rbfnet ROM as an FMI 2.0 co-simulation FMU (see rbfnet/fmu.py, which writes model.h beside
+ * this file: the ROM's weights, normalisers, input set and flight condition as constants).
+ *
+ * The ROM is the closed-loop NARX map of rbfnet (rbfnet/narx.py), one step per ROM time step dt:
+ *
+ *     y[k] = map(x_k),  x_k = [ y[k-1], ..., y[k-n],  u[k-1+lead], ..., u[k-n] ]   (standardised)
+ *
+ * (kernel.c, included below, holds the map). With lead = 1 the loads at instant k depend on the
+ * motion at instant k (direct feedthrough): the outputs at a communication point are the loads at
+ * that instant for the motion inputs set there, computed when they are read; fmi2DoStep commits
+ * them to the lag buffers and advances. With lead = 0 they depend on the past only. The first
+ * instant is steady flow at the motion there (the map's fixed point, or the trim loads given as
+ * parameters), as rbfnet.rom.ROM.predict starts. A fused ROM carries its secondary ROM (the cheap
+ * level) as a second map whose loads join the primary's inputs at the same instant.
+ *
+ * The communication step must be a whole number of ROM steps; inside a longer step the inputs
+ * follow their first derivatives where the master set them (fmi2SetRealInputDerivatives), else
+ * they are held. Loads that leave the training-derived bound (10 training envelopes) or stop being
+ * finite end the run with fmi2Error, as ROM.predict raises PredictionDiverged.
+ *
+ * Written for FMI 2.0 (the function names, types and semantics of the standard); compiled as a
+ * shared library it exports the plain fmi2 names, compiled from source with FMI2_FUNCTION_PREFIX
+ * defined they carry that prefix.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RBFNET_MAP_ONLY
+#include "kernel.c"
+
+/* ---- the FMI 2.0 types (the standard's fmi2TypesPlatform.h and fmi2FunctionTypes.h) ---------- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+#define fmi2True 1
+#define fmi2False 0
+
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void *);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {
+    const fmi2CallbackLogger logger;
+    const fmi2CallbackAllocateMemory allocateMemory;
+    const fmi2CallbackFreeMemory freeMemory;
+    const fmi2StepFinished stepFinished;
+    const fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+/* exported names: plain in a shared library, prefixed for a source-code FMU linked statically */
+#if defined(_WIN32)
+#define RBFNET_EXPORT __declspec(dllexport)
+#else
+#define RBFNET_EXPORT __attribute__((visibility("default")))
+#endif
+#ifdef FMI2_FUNCTION_PREFIX
+#define RBFNET_PASTE2(a, b) a##b
+#define RBFNET_PASTE(a, b) RBFNET_PASTE2(a, b)
+#define FMI2(name) RBFNET_PASTE(FMI2_FUNCTION_PREFIX, name)
+#else
+#define FMI2(name) name
+#endif
+
+/* ---- one ROM (the primary, or a fused ROM's secondary) -------------------------------------- */
+typedef struct {
+    long n, p, lead, m, ry, ru, K; /* lags, outputs, input lead, inputs, RBF entries, centres */
+    int code;                      /* input set: 0 effective (alpha_e, alpha_e_dot_hat, q_hat), 1 paper */
+    long m_set, n_mem;             /* the input set's channels, memory channels (after them) */
+    int with_mach;                 /* M is an input (after the memory channels) */
+    double V, chord, pivot, mach;  /* flight condition: m/s, m, x/c, - */
+    long secondary;                /* index of the secondary ROM in RBFNET_ROMS, or -1 */
+    double bound;                  /* |y| bound, standardised (ROM.divergence_bound) */
+    const double *mem_gain;        /* (n_mem,) e_j = exp(-ds / tau_j) */
+    const double *u_mean, *u_std;  /* (m,) */
+    const double *y_mean, *y_std;  /* (p,) */
+    const double *c, *w;           /* (ry + ru, K) centres, inverse squared widths (kernel.c) */
+    const double *W, *L, *bias;    /* (p, K), (p, D), (p,) */
+} rbfnet_rom;
+
+#include "model.h"
+
+/* the ROM's memory between steps, per ROM: lag buffers (standardised, newest first) and the memory
+ * channels (physical) of the last instant */
+typedef struct {
+    double y_hist[RBFNET_MAX_LAGS * RBFNET_MAX_P];                 /* y[k-1], ..., y[k-n] */
+    double u_hist[(RBFNET_MAX_LAGS + 1) * RBFNET_MAX_M];           /* u[k-1], ..., u[k-n-lead] */
+    double mem[RBFNET_MAX_M];                                      /* a_j[k-1] */
+} rom_state;
+
+/* what instant k computes before it is committed */
+typedef struct {
+    double us[RBFNET_MAX_M];  /* u[k] standardised */
+    double mem[RBFNET_MAX_M]; /* a_j[k] */
+    double y[RBFNET_MAX_P];   /* y[k] standardised */
+} rom_pending;
+
+#define N_REAL (RBFNET_N_MOTION + RBFNET_P + RBFNET_P)
+#define VR_OUT RBFNET_N_MOTION                  /* loads: VR_OUT ... VR_OUT + p - 1 */
+#define VR_TRIM (RBFNET_N_MOTION + RBFNET_P)    /* trim loads (parameters) */
+#define VR_OUT_OF_RANGE 0                       /* Boolean value references */
+#define VR_USE_TRIM 1
+
+enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED, ST_ERROR };
+
+typedef struct {
+    char magic[8];
+    int mode;
+    double t;                       /* current communication point (s) */
+    long k;                         /* ROM instants committed (the next to compute is k) */
+    double real[N_REAL];            /* motion inputs, output loads, trim parameters */
+    double deriv[RBFNET_N_MOTION];  /* first derivatives of the motion inputs for the next step */
+    int use_trim, out_of_range, warned;
+    int fresh;                      /* pending matches the inputs */
+    rom_state st[RBFNET_N_ROM];
+    rom_pending pend[RBFNET_N_ROM];
+} rbfnet_data;
+
+typedef struct {
+    rbfnet_data d;
+    char *name;
+    fmi2CallbackFunctions cb;
+    int logging;
+} rbfnet_instance;
+
+static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category, const char *fmt, ...)
+{
+    char buf[1024];
+    va_list ap;
+    if (!in || !in->cb.logger) return;
+    if (status == fmi2OK && !in->logging) return;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    in->cb.logger(in->cb.componentEnvironment, in->name, status, category, "%s", buf);
+}
+
+/* (m,) physical inputs of ROM r at a motion state mo (RBFNET_N_MOTION: theta rad, theta_dot
+ * rad/s, h m, h_dot m/s[, theta_ddot rad/s^2, h_ddot m/s^2]): the input set's formula
+ * (rbfnet/inputs.py), its memory channels continued from mem_prev (NULL: steady), M, and the
+ * secondary's loads low (physical, p of the secondary) of a fused ROM. */
+static void rom_inputs(const rbfnet_rom *R, const double *mo, const double *mem_prev, const double *low, double *u,
+                       double *mem)
+{
+    const double th = mo[0], thd = mo[1], h = mo[2], hd = mo[3];
+    const double V = R->V, ch = R->chord;
+    long j = 0;
+    if (R->code == 0) {
+        const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
+        const double r = hd / V, lever = ch * (0.25 - R->pivot) / V;
+        const double alpha = th - atan(r) + thd * lever;
+        /* d/dt atan(h_dot / V) = (h_ddot / V) / (1 + r^2) */
+        const double alpha_dot = thd - (hdd / V) / (1.0 + r * r) + thdd * lever;
+        u[j++] = alpha;
+        u[j++] = alpha_dot * ch / (2 * V);
+        u[j++] = thd * ch / (2 * V);
+    } else {
+        u[j++] = th;
+        u[j++] = thd * ch / (2 * V);
+        u[j++] = h / ch;
+        u[j++] = hd / V;
+    }
+    for (long i = 0; i < R->n_mem; i++) {
+        /* a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] */
+        const double e = R->mem_gain[i];
+        mem[i] = mem_prev ? e * mem_prev[i] + (1.0 - e) * u[0] : u[0];
+        u[j++] = mem[i];
+    }
+    if (R->with_mach) u[j++] = R->mach;
+    if (R->secondary >= 0) {
+        const long ps = RBFNET_ROMS[R->secondary].p;
+        for (long q = 0; q < ps; q++) u[j++] = low[q];
+    }
+}
+
+/* y = map(x) for ROM R (kernel.c); work holds ry + ru + K doubles */
+static void map_call(const rbfnet_rom *R, const double *x, double *y, double *work)
+{
+    const long D = R->n * R->p + (R->n + R->lead) * R->m;
+    rbfnet_map(R->p, R->n * R->p, R->ry, R->ru, R->K, D, x, R->c, R->w, R->W, R->L, R->bias, INFINITY, work,
+               work + R->ry + R->ru, y);
+}
+
+/* F(y) = map([y, ..., y], [u0, ..., u0]) */
+static void steady_map(const rbfnet_rom *R, const double *us, const double *y, double *out, double *x, double *work)
+{
+    const long n = R->n, p = R->p, m = R->m;
+    for (long j = 0; j < n; j++) memcpy(x + j * p, y, sizeof(double) * (size_t)p);
+    for (long j = 0; j < n + R->lead; j++) memcpy(x + n * p + j * m, us, sizeof(double) * (size_t)m);
+    map_call(R, x, out, work);
+}
+
+/* The steady outputs at inputs us (standardised): the fixed point of F, as
+ * rbfnet.narx.NumpyMap.steady_state solves it: 10 plain iterations from 0, then Newton on
+ * g = F(y) - y with a central-difference Jacobian (h = 1e-6), at most 50 steps, to |g| < 1e-12. */
+static void steady(const rbfnet_rom *R, const double *us, double *y, double *work)
+{
+    const long p = R->p;
+    double *x = work, *w2 = work + RBFNET_MAX_D;
+    double g[RBFNET_MAX_P], f[RBFNET_MAX_P], fp[RBFNET_MAX_P], fm[RBFNET_MAX_P], probe[RBFNET_MAX_P];
+    double J[RBFNET_MAX_P][RBFNET_MAX_P + 1];
+    const double h = 1e-6;
+    for (long q = 0; q < p; q++) y[q] = 0.0;
+    for (int it = 0; it < 10; it++) {
+        steady_map(R, us, y, f, x, w2);
+        memcpy(y, f, sizeof(double) * (size_t)p);
+    }
+    for (int it = 0; it < 50; it++) {
+        double gmax = 0.0;
+        int finite = 1;
+        steady_map(R, us, y, f, x, w2);
+        for (long q = 0; q < p; q++) {
+            g[q] = f[q] - y[q];
+            if (!isfinite(g[q])) finite = 0;
+            if (fabs(g[q]) > gmax) gmax = fabs(g[q]);
+        }
+        if (!finite || gmax < 1e-12) break;
+        for (long q = 0; q < p; q++) { /* column q: dg_i / dy_q */
+            memcpy(probe, y, sizeof(double) * (size_t)p);
+            probe[q] = y[q] + h;
+            steady_map(R, us, probe, fp, x, w2);
+            probe[q] = y[q] - h;
+            steady_map(R, us, probe, fm, x, w2);
+            for (long i = 0; i < p; i++) J[i][q] = (fp[i] - fm[i]) / (2 * h) - (i == q ? 1.0 : 0.0);
+        }
+        for (long i = 0; i < p; i++) J[i][p] = g[i];
+        /* Gauss-Jordan with partial pivoting; a singular Jacobian takes the plain step */
+        int singular = 0;
+        for (long col = 0; col < p && !singular; col++) {
+            long piv = col;
+            for (long i = col + 1; i < p; i++)
+                if (fabs(J[i][col]) > fabs(J[piv][col])) piv = i;
+            if (J[piv][col] == 0.0 || !isfinite(J[piv][col])) { singular = 1; break; }
+            if (piv != col)
+                for (long j = 0; j <= p; j++) { double t = J[col][j]; J[col][j] = J[piv][j]; J[piv][j] = t; }
+            for (long i = 0; i < p; i++) {
+                if (i == col) continue;
+                const double fct = J[i][col] / J[col][col];
+                for (long j = col; j <= p; j++) J[i][j] -= fct * J[col][j];
+            }
+        }
+        for (long q = 0; q < p; q++) y[q] = singular ? y[q] + g[q] : y[q] - J[q][p] / J[q][q];
+    }
+}
+
+/* Instant k of ROM r (and, first, of its secondary) into pend[r] from the committed state: the
+ * steady start when k == 0. Returns 0, or the index + 1 of the ROM whose loads left its bound. */
+static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
+{
+    const rbfnet_rom *R = &RBFNET_ROMS[r];
+    rom_state *S = &D->st[r];
+    rom_pending *P = &D->pend[r];
+    double low[RBFNET_MAX_P], u[RBFNET_MAX_M];
+    const long n = R->n, p = R->p, m = R->m;
+    if (R->secondary >= 0) {
+        const rbfnet_rom *Q = &RBFNET_ROMS[R->secondary];
+        int bad = rom_eval(D, R->secondary, mo, work);
+        if (bad) return bad;
+        for (long q = 0; q < Q->p; q++) low[q] = D->pend[R->secondary].y[q] * Q->y_std[q] + Q->y_mean[q];
+    }
+    rom_inputs(R, mo, D->k == 0 ? NULL : S->mem, low, u, P->mem);
+    for (long j = 0; j < m; j++) P->us[j] = (u[j] - R->u_mean[j]) / R->u_std[j];
+    if (D->k == 0) {
+        if (r == 0 && D->use_trim)
+            for (long q = 0; q < p; q++) P->y[q] = (D->real[VR_TRIM + q] - R->y_mean[q]) / R->y_std[q];
+        else
+            steady(R, P->us, P->y, work);
+    } else {
+        /* x_k = [y[k-1..k-n], u[k..k-n] (lead 1) or u[k-1..k-n] (lead 0)] */
+        double *x = work, *w2 = work + RBFNET_MAX_D;
+        memcpy(x, S->y_hist, sizeof(double) * (size_t)(n * p));
+        if (R->lead) {
+            memcpy(x + n * p, P->us, sizeof(double) * (size_t)m);
+            memcpy(x + n * p + m, S->u_hist, sizeof(double) * (size_t)(n * m));
+        } else {
+            memcpy(x + n * p, S->u_hist, sizeof(double) * (size_t)(n * m));
+        }
+        map_call(R, x, P->y, w2);
+    }
+    for (long q = 0; q < p; q++)
+        if (!isfinite(P->y[q]) || fabs(P->y[q]) > R->bound) return (int)r + 1;
+    return 0;
+}
+
+/* pend -> state for every ROM: the lag buffers shift in instant k (k == 0 fills them: steady past) */
+static void commit(rbfnet_data *D)
+{
+    for (long r = 0; r < RBFNET_N_ROM; r++) {
+        const rbfnet_rom *R = &RBFNET_ROMS[r];
+        rom_state *S = &D->st[r];
+        const rom_pending *P = &D->pend[r];
+        const long n = R->n, p = R->p, m = R->m, nu = n + R->lead;
+        if (D->k == 0) {
+            for (long j = 0; j < n; j++) memcpy(S->y_hist + j * p, P->y, sizeof(double) * (size_t)p);
+            for (long j = 0; j < nu; j++) memcpy(S->u_hist + j * m, P->us, sizeof(double) * (size_t)m);
+        } else {
+            memmove(S->y_hist + p, S->y_hist, sizeof(double) * (size_t)((n - 1) * p));
+            memcpy(S->y_hist, P->y, sizeof(double) * (size_t)p);
+            memmove(S->u_hist + m, S->u_hist, sizeof(double) * (size_t)((nu - 1) * m));
+            memcpy(S->u_hist, P->us, sizeof(double) * (size_t)m);
+        }
+        memcpy(S->mem, P->mem, sizeof(double) * (size_t)R->n_mem);
+    }
+    D->k += 1;
+}
+
+/* whether the primary's base inputs (input set, memory) leave the training range by more than 5 %
+ * of the channel's span, as ROM.range_report judges a motion */
+static int outside(const rbfnet_data *D)
+{
+    const rbfnet_rom *R = &RBFNET_ROMS[0];
+    for (long j = 0; j < RBFNET_N_BASE; j++) {
+        if (!RBFNET_RANGE_ON[j]) continue;
+        const double u = D->pend[0].us[j] * R->u_std[j] + R->u_mean[j];
+        const double lo = RBFNET_RANGE_LO[j], hi = RBFNET_RANGE_HI[j];
+        const double span = hi - lo > 1e-12 ? hi - lo : 1e-12;
+        if (lo - u > 0.05 * span || u - hi > 0.05 * span) return 1;
+    }
+    return 0;
+}
+
+/* the loads at the current instant for motion mo: evaluate, publish the outputs */
+static fmi2Status evaluate(rbfnet_instance *in, const double *mo)
+{
+    rbfnet_data *D = &in->d;
+    double work[2 * RBFNET_MAX_D + 2 * RBFNET_MAX_K];
+    int bad = rom_eval(D, 0, mo, work);
+    if (bad) {
+        log_msg(in, fmi2Error, "logStatusError",
+                "prediction diverged at step %ld (t = %.6g s): the %s ROM's loads left %g standard deviations of its "
+                "training loads; the motion is probably outside the training range",
+                D->k, D->t, bad == 1 ? "primary" : "secondary", RBFNET_ROMS[bad - 1].bound);
+        D->mode = ST_ERROR;
+        return fmi2Error;
+    }
+    const rbfnet_rom *R = &RBFNET_ROMS[0];
+    for (long q = 0; q < RBFNET_P; q++) D->real[VR_OUT + q] = D->pend[0].y[q] * R->y_std[q] + R->y_mean[q];
+    D->out_of_range = outside(D);
+    if (D->out_of_range && !D->warned) {
+        D->warned = 1;
+        log_msg(in, fmi2Warning, "logStatusWarning",
+                "t = %.6g s: the motion left the training range (out_of_range = true); the loads are extrapolated",
+                D->t);
+    }
+    D->fresh = 1;
+    return fmi2OK;
+}
+
+static fmi2Status ensure(rbfnet_instance *in)
+{
+    if (in->d.mode == ST_ERROR) return fmi2Error;
+    if (in->d.mode == ST_INSTANTIATED || in->d.fresh) return fmi2OK;
+    return evaluate(in, in->d.real);
+}
+
+/* ---- the FMI 2.0 functions ------------------------------------------------------------------ */
+RBFNET_EXPORT const char *FMI2(fmi2GetTypesPlatform)(void) { return "default"; }
+RBFNET_EXPORT const char *FMI2(fmi2GetVersion)(void) { return "2.0"; }
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetDebugLogging)(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[])
+{
+    (void)n;
+    (void)cats;
+    ((rbfnet_instance *)c)->logging = on;
+    return fmi2OK;
+}
+
+static void reset_data(rbfnet_data *D)
+{
+    memset(D, 0, sizeof *D);
+    memcpy(D->magic, "rbfnet1", 8);
+    D->mode = ST_INSTANTIATED;
+}
+
+RBFNET_EXPORT fmi2Component FMI2(fmi2Instantiate)(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
+                                                  const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                                  fmi2Boolean loggingOn)
+{
+    (void)location;
+    (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
+    rbfnet_instance *in = functions->allocateMemory(1, sizeof(rbfnet_instance));
+    if (!in) return NULL;
+    memcpy((void *)&in->cb, functions, sizeof *functions);
+    in->logging = loggingOn;
+    const char *nm = name ? name : "rbfnet";
+    in->name = functions->allocateMemory(strlen(nm) + 1, 1);
+    if (!in->name) {
+        functions->freeMemory(in);
+        return NULL;
+    }
+    strcpy(in->name, nm);
+    if (type != fmi2CoSimulation) {
+        log_msg(in, fmi2Error, "logStatusError", "this FMU is for co-simulation only (fmi2CoSimulation)");
+        functions->freeMemory(in->name);
+        functions->freeMemory(in);
+        return NULL;
+    }
+    if (guid && strcmp(guid, RBFNET_GUID) != 0) {
+        log_msg(in, fmi2Error, "logStatusError", "GUID %s does not match this FMU's %s", guid, RBFNET_GUID);
+        functions->freeMemory(in->name);
+        functions->freeMemory(in);
+        return NULL;
+    }
+    reset_data(&in->d);
+    return in;
+}
+
+RBFNET_EXPORT void FMI2(fmi2FreeInstance)(fmi2Component c)
+{
+    rbfnet_instance *in = c;
+    if (!in) return;
+    fmi2CallbackFreeMemory f = in->cb.freeMemory;
+    f(in->name);
+    f(in);
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetupExperiment)(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0,
+                                                   fmi2Boolean stopDef, fmi2Real t1)
+{
+    (void)tolDef;
+    (void)tol;
+    (void)stopDef;
+    (void)t1;
+    ((rbfnet_instance *)c)->d.t = t0;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2EnterInitializationMode)(fmi2Component c)
+{
+    ((rbfnet_instance *)c)->d.mode = ST_INIT;
+    ((rbfnet_instance *)c)->d.fresh = 0;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2ExitInitializationMode)(fmi2Component c)
+{
+    rbfnet_instance *in = c;
+    in->d.mode = ST_STEP;
+    return ensure(in);
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2Terminate)(fmi2Component c)
+{
+    ((rbfnet_instance *)c)->d.mode = ST_TERMINATED;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2Reset)(fmi2Component c)
+{
+    reset_data(&((rbfnet_instance *)c)->d);
+    return fmi2OK;
+}
+
+static int is_output(fmi2ValueReference v) { return v >= VR_OUT && v < VR_OUT + RBFNET_P; }
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetReal)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                           fmi2Real value[])
+{
+    rbfnet_instance *in = c;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= N_REAL) {
+            log_msg(in, fmi2Error, "logStatusError", "fmi2GetReal: no Real variable with value reference %u", vr[i]);
+            return fmi2Error;
+        }
+        if (is_output(vr[i]) && in->d.mode != ST_INSTANTIATED) {
+            fmi2Status s = ensure(in);
+            if (s != fmi2OK) return s;
+        }
+        value[i] = in->d.real[vr[i]];
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetReal)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                           const fmi2Real value[])
+{
+    rbfnet_instance *in = c;
+    for (size_t i = 0; i < nvr; i++) {
+        const fmi2ValueReference v = vr[i];
+        if (v < RBFNET_N_MOTION || (v >= VR_TRIM && v < VR_TRIM + RBFNET_P && in->d.mode <= ST_INIT)) {
+            if (!isfinite(value[i])) {
+                log_msg(in, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u set to a non-finite value", v);
+                return fmi2Error;
+            }
+            in->d.real[v] = value[i];
+            in->d.fresh = 0;
+        } else {
+            log_msg(in, fmi2Error, "logStatusError",
+                    "fmi2SetReal: value reference %u is not a motion input%s", v,
+                    v >= VR_TRIM && v < VR_TRIM + RBFNET_P ? " (a trim load is fixed after initialization)" : "");
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetBoolean)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                              fmi2Boolean value[])
+{
+    rbfnet_instance *in = c;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == VR_OUT_OF_RANGE) {
+            if (in->d.mode != ST_INSTANTIATED) {
+                fmi2Status s = ensure(in);
+                if (s != fmi2OK) return s;
+            }
+            value[i] = in->d.out_of_range;
+        } else if (vr[i] == VR_USE_TRIM) {
+            value[i] = in->d.use_trim;
+        } else {
+            log_msg(in, fmi2Error, "logStatusError", "fmi2GetBoolean: no Boolean variable with value reference %u", vr[i]);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetBoolean)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                              const fmi2Boolean value[])
+{
+    rbfnet_instance *in = c;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != VR_USE_TRIM || in->d.mode > ST_INIT) {
+            log_msg(in, fmi2Error, "logStatusError", "fmi2SetBoolean: value reference %u cannot be set now", vr[i]);
+            return fmi2Error;
+        }
+        in->d.use_trim = value[i] != fmi2False;
+        in->d.fresh = 0;
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetInteger)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                              fmi2Integer value[])
+{
+    (void)vr;
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "this FMU has no Integer variables");
+    return fmi2Error;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetInteger)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                              const fmi2Integer value[])
+{
+    (void)vr;
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "this FMU has no Integer variables");
+    return fmi2Error;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetString)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                             fmi2String value[])
+{
+    (void)vr;
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "this FMU has no String variables");
+    return fmi2Error;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetString)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                             const fmi2String value[])
+{
+    (void)vr;
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "this FMU has no String variables");
+    return fmi2Error;
+}
+
+/* the FMU state is the instance's data: copied, restored and serialised whole */
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetFMUstate)(fmi2Component c, fmi2FMUstate *state)
+{
+    rbfnet_instance *in = c;
+    if (!*state) *state = in->cb.allocateMemory(1, sizeof(rbfnet_data));
+    if (!*state) return fmi2Error;
+    memcpy(*state, &in->d, sizeof(rbfnet_data));
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetFMUstate)(fmi2Component c, fmi2FMUstate state)
+{
+    if (!state || memcmp(((rbfnet_data *)state)->magic, "rbfnet1", 8) != 0) return fmi2Error;
+    memcpy(&((rbfnet_instance *)c)->d, state, sizeof(rbfnet_data));
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2FreeFMUstate)(fmi2Component c, fmi2FMUstate *state)
+{
+    if (state && *state) {
+        ((rbfnet_instance *)c)->cb.freeMemory(*state);
+        *state = NULL;
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SerializedFMUstateSize)(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    (void)c;
+    (void)state;
+    *size = sizeof(rbfnet_data) + sizeof(RBFNET_GUID);
+    return fmi2OK;
+}
+
+/* bytes: this FMU's GUID (a state of another ROM is refused), then the data */
+RBFNET_EXPORT fmi2Status FMI2(fmi2SerializeFMUstate)(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
+                                                     size_t size)
+{
+    (void)c;
+    if (size < sizeof(rbfnet_data) + sizeof(RBFNET_GUID)) return fmi2Error;
+    memcpy(bytes, RBFNET_GUID, sizeof(RBFNET_GUID));
+    memcpy(bytes + sizeof(RBFNET_GUID), state, sizeof(rbfnet_data));
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2DeSerializeFMUstate)(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                                       fmi2FMUstate *state)
+{
+    rbfnet_instance *in = c;
+    if (size != sizeof(rbfnet_data) + sizeof(RBFNET_GUID) || memcmp(bytes, RBFNET_GUID, sizeof(RBFNET_GUID)) != 0) {
+        log_msg(in, fmi2Error, "logStatusError", "the serialized state is not one of this FMU");
+        return fmi2Error;
+    }
+    if (!*state) *state = in->cb.allocateMemory(1, sizeof(rbfnet_data));
+    if (!*state) return fmi2Error;
+    memcpy(*state, bytes + sizeof(RBFNET_GUID), sizeof(rbfnet_data));
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetDirectionalDerivative)(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                                            const fmi2ValueReference z[], size_t nz,
+                                                            const fmi2Real dv[], fmi2Real dz[])
+{
+    (void)u;
+    (void)nu;
+    (void)z;
+    (void)nz;
+    (void)dv;
+    (void)dz;
+    log_msg(c, fmi2Error, "logStatusError", "directional derivatives are not provided");
+    return fmi2Error;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2SetRealInputDerivatives)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                           const fmi2Integer order[], const fmi2Real value[])
+{
+    rbfnet_instance *in = c;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= RBFNET_N_MOTION || order[i] != 1) {
+            log_msg(in, fmi2Error, "logStatusError",
+                    "fmi2SetRealInputDerivatives: first derivatives of the motion inputs only (value reference %u, "
+                    "order %d)", vr[i], order[i]);
+            return fmi2Error;
+        }
+        in->d.deriv[vr[i]] = value[i];
+    }
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetRealOutputDerivatives)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                            const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "output derivatives are not provided");
+    return fmi2Error;
+}
+
+/* Commit the instant at t (its loads from the motion set there) and the ROM steps inside the
+ * step, and advance to t + H; H must be a whole number of ROM steps. */
+RBFNET_EXPORT fmi2Status FMI2(fmi2DoStep)(fmi2Component c, fmi2Real t, fmi2Real H, fmi2Boolean noSetPrior)
+{
+    rbfnet_instance *in = c;
+    rbfnet_data *D = &in->d;
+    (void)noSetPrior;
+    if (D->mode != ST_STEP) {
+        log_msg(in, fmi2Error, "logStatusError", "fmi2DoStep outside step mode (after initialization, before terminate)");
+        return fmi2Error;
+    }
+    const double tol = 1e-9 * (fabs(D->t) > 1.0 ? fabs(D->t) : 1.0);
+    if (fabs(t - D->t) > tol) {
+        log_msg(in, fmi2Error, "logStatusError",
+                "fmi2DoStep at t = %.17g s, but the FMU is at t = %.17g s (this FMU does not roll back; use "
+                "fmi2SetFMUstate)", t, D->t);
+        return fmi2Error;
+    }
+    const double steps = H / RBFNET_DT;
+    const long N = (long)floor(steps + 0.5);
+    if (!(H > 0) || N < 1 || fabs(steps - (double)N) > 1e-6) {
+        log_msg(in, fmi2Error, "logStatusError",
+                "fmi2DoStep: the communication step %.10g s is not a whole number of ROM steps (%.10g s): use %.10g "
+                "s or a multiple of it", H, RBFNET_DT, RBFNET_DT);
+        return fmi2Error;
+    }
+    double mo[RBFNET_N_MOTION];
+    for (long j = 0; j < N; j++) {
+        fmi2Status s;
+        if (j == 0) {
+            s = ensure(in);
+        } else {
+            /* inside the step the motion follows the derivatives set for it (held without) */
+            for (long i = 0; i < RBFNET_N_MOTION; i++) mo[i] = D->real[i] + (double)j * RBFNET_DT * D->deriv[i];
+            s = evaluate(in, mo);
+        }
+        if (s != fmi2OK) return s;
+        commit(D);
+        D->fresh = 0;
+        D->t = t + (double)(j + 1) * RBFNET_DT;
+    }
+    /* at t + H the motion inputs keep their values until the master sets them (the loads read
+     * before then are those of the held motion); the derivatives were for this step */
+    D->t = t + H;
+    for (long i = 0; i < RBFNET_N_MOTION; i++) D->deriv[i] = 0.0;
+    D->fresh = 0;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2CancelStep)(fmi2Component c)
+{
+    log_msg(c, fmi2Error, "logStatusError", "fmi2DoStep is synchronous: nothing to cancel");
+    return fmi2Error;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetStatus)(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)c;
+    if (s != fmi2DoStepStatus) return fmi2Discard;
+    *value = fmi2OK;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetRealStatus)(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = ((rbfnet_instance *)c)->d.t;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetIntegerStatus)(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)c;
+    (void)s;
+    (void)value;
+    return fmi2Discard;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetBooleanStatus)(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = ((rbfnet_instance *)c)->d.mode == ST_TERMINATED;
+    return fmi2OK;
+}
+
+RBFNET_EXPORT fmi2Status FMI2(fmi2GetStringStatus)(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)c;
+    (void)s;
+    (void)value;
+    return fmi2Discard;
+}

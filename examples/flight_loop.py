@@ -12,9 +12,12 @@ the ROM for the loads at the new motion state, through
 
 * ``rom.stepper()`` (``rbfnet.load``): the Python interface, or
 * an exported module (``rbfnet export --format torchscript --out rom.ts``): ``start`` once, then
-  ``forward(motion, state)`` every step, with the ROM's lag buffer carried as ``state``.
+  ``forward(motion, state)`` every step, with the ROM's lag buffer carried as ``state``, or
+* the FMU (``rbfnet export --out rom.fmu``), native code run here through FMPy's FMI 2.0 API (``pip
+  install fmpy``) as a co-simulation master does: set the motion, read the loads, ``doStep``.
 
-    python examples/flight_loop.py --checkpoint runs/quickstart/best.pt [--module rom.ts] [--steps 3000]
+    python examples/flight_loop.py --checkpoint runs/quickstart/best.pt [--module rom.ts | --fmu rom.fmu]
+                                   [--steps 3000]
 
 Prints the response (peak pitch and plunge over each 0.5 s) and the time per ROM call.
 """
@@ -35,6 +38,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", required=True)
     ap.add_argument("--module", help="a TorchScript export of the same ROM (default: rom.stepper())")
+    ap.add_argument("--fmu", help="an FMU export of the same ROM, run through FMPy (default: rom.stepper())")
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--theta0-deg", type=float, default=3.0, help="initial pitch deflection")
     args = ap.parse_args(argv)
@@ -48,11 +52,16 @@ def main(argv: list[str] | None = None) -> dict:
 
     th, th_dot, h, h_dot = math.radians(args.theta0_deg), 0.0, 0.0, 0.0
     acc = np.zeros(2)  # (h_ddot, th_ddot)
+    if args.module and args.fmu:
+        raise SystemExit("--module and --fmu: one path at a time")
     if args.module:
         module = torch.jit.load(args.module)
         motion = torch.tensor([[th, th_dot, h, h_dot, 0.0, 0.0]], dtype=torch.float64)
         y, state = module.start(motion)
         cn, cm = (float(v) for v in y[0])
+    elif args.fmu:
+        slave, ins, outs = _fmu_start(args.fmu, rom, [th, th_dot, h, h_dot, 0.0, 0.0])
+        cn, cm = slave.getReal(outs)
     else:
         sim = rom.stepper()
         cn, cm = sim.step(th, th_dot, h, h_dot)
@@ -70,6 +79,11 @@ def main(argv: list[str] | None = None) -> dict:
             motion = torch.tensor([[th, th_dot, h, h_dot, acc[1], acc[0]]], dtype=torch.float64)
             y, state = module(motion, state)
             cn, cm = (float(v) for v in y[0])
+        elif args.fmu:
+            # the step from the previous instant commits its loads; then the new motion, its loads
+            slave.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+            slave.setReal(ins, [th, th_dot, h, h_dot, acc[1], acc[0]][: len(ins)])
+            cn, cm = slave.getReal(outs)
         else:
             cn, cm = sim.step(th, th_dot, h, h_dot, theta_ddot=acc[1], h_ddot=acc[0])
         calls += time.perf_counter() - t0
@@ -80,7 +94,7 @@ def main(argv: list[str] | None = None) -> dict:
     per = max(1, int(round(0.5 / dt)))
     print(
         f"typical section at V = {V:.1f} m/s, released from {args.theta0_deg:g} deg; "
-        f"{args.steps} steps of {dt:g} s ({'TorchScript module' if args.module else 'rom.stepper()'})"
+        f"{args.steps} steps of {dt:g} s ({'TorchScript module' if args.module else 'FMU' if args.fmu else 'rom.stepper()'})"
     )
     print("  window (s)     peak |theta| (deg)   peak |h| (mm)   peak |CN|")
     for i in range(0, args.steps, per):
@@ -89,9 +103,34 @@ def main(argv: list[str] | None = None) -> dict:
             f"  {w[0, 0]:5.2f}-{w[-1, 0]:5.2f}   {np.degrees(np.abs(w[:, 1]).max()):12.3f}"
             f"   {1e3 * np.abs(w[:, 2]).max():13.3f}   {np.abs(w[:, 3]).max():9.4f}"
         )
+    if args.fmu:
+        slave.terminate()
+        slave.freeInstance()
     us = 1e6 * calls / args.steps
     print(f"ROM calls: {us:.1f} us per step ({args.steps / max(calls, 1e-12):.0f} steps/s)")
     return {"history": history, "us_per_step": us}
+
+
+def _fmu_start(path: str, rom, motion0: list[float]):
+    """An FMU instance initialised at ``motion0`` (theta, theta_dot, h, h_dot, theta_ddot, h_ddot):
+    (instance, motion value references, load value references)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    step = float(md.defaultExperiment.stepSize)
+    if abs(step - rom.dt_s) > 1e-12 * rom.dt_s:
+        raise SystemExit(f"{path}: its step {step:g} s is not the ROM's {rom.dt_s:g} s")
+    ins = [vr[n] for n in ("theta", "theta_dot", "h", "h_dot", "theta_ddot", "h_ddot") if n in vr]
+    outs = [vr["CN"], vr["Cm"]]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal(ins, motion0[: len(ins)])
+    slave.exitInitializationMode()
+    return slave, ins, outs
 
 
 if __name__ == "__main__":

@@ -165,7 +165,7 @@ def test_fmpy_validation_accepts_the_fmu_and_it_holds_sources_and_a_binary(built
     md = read_model_description(str(path))
     units = {v.name: v.declaredType.unit if v.declaredType else v.unit for v in md.modelVariables}
     assert units["theta"] == "rad" and units["h_dot"] == "m/s" and units["theta_ddot"] == "rad/s2"
-    assert md.defaultExperiment.stepSize == repr(rom.dt_s) or float(md.defaultExperiment.stepSize) == rom.dt_s
+    assert float(md.defaultExperiment.stepSize) == rom.dt_s
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     assert outputs == [*rom.outputs, "out_of_range"]
 
@@ -364,3 +364,20 @@ def test_cli_exports_an_fmu_and_refuses_what_it_cannot_write(built, tmp_path, ca
     assert cli.main(["export", "--checkpoint", str(ck), "--out", str(target)]) == 2
     assert "could not build the FMU" in capsys.readouterr().err
     assert not target.exists() and not list(tmp_path.glob(".other.fmu*"))
+
+
+def test_the_flight_loop_flies_the_same_through_the_fmu_as_through_the_stepper(built, tmp_path, capsys):
+    """examples/flight_loop.py, coupled to the structure: the FMU path's response equals the
+    stepper's (the loads feed the structure back, so any difference would grow)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("flight_loop", ROOT / "examples" / "flight_loop.py")
+    loop = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loop)
+    rom, path = built["fused"]
+    ck = checkpoint.save(rom, tmp_path / "best.pt")
+    ref = loop.main(["--checkpoint", str(ck), "--steps", "400"])
+    got = loop.main(["--checkpoint", str(ck), "--steps", "400", "--fmu", str(path)])
+    assert "FMU" in capsys.readouterr().out
+    assert np.abs(got["history"] - ref["history"]).max() <= TOL
+    assert np.abs(ref["history"][:, 1]).max() > 1e-3  # it moved: the pitch release is not trivial

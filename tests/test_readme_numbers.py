@@ -566,6 +566,30 @@ def test_step_call_latency_follows_reports_bench_rollout():
     _within_two(m.group(1), module, "TorchScript call (us)")
 
 
+def test_fmu_step_figures_follow_reports_bench_fmu():
+    rep, stall = _report("bench_fmu.txt"), _report("bench_fmu_stall.txt")
+
+    def call(text, path, where):
+        return _value(_find(rf"one step call, {re.escape(path)}: ({NUM}) us", text, where).group(1))
+
+    text = " ".join(_readme().split())
+    m = _find(
+        rf"the FMU takes ({NUM}) µs a step, against ({NUM}) µs through `rom\.stepper\(\)` and ({NUM}) µs through FMPy",
+        text,
+        "README FMU",
+    )
+    _within_two(m.group(1), call(rep, "FMU, native host", "bench_fmu.txt"), "FMU step in the C host (us)")
+    _within_two(m.group(2), call(rep, "rom.stepper()", "bench_fmu.txt"), "rom.stepper() step (us)")
+    _within_two(m.group(3), call(rep, "FMU via FMPy", "bench_fmu.txt"), "FMU step through FMPy (us)")
+    m = _find(rf"The 600-centre stall ROM takes ({NUM}) µs a step in the C host", text, "README FMU stall")
+    _within_two(m.group(1), call(stall, "FMU, native host", "bench_fmu_stall.txt"), "stall FMU step (us)")
+    assert "600 centres" in stall
+    # the timed runs computed the ROM's loads
+    for name, t in (("bench_fmu.txt", rep), ("bench_fmu_stall.txt", stall)):
+        err = _value(_find(rf"last step are ({NUM}) from ROM\.predict", t, name).group(1))
+        assert err <= 1e-9, name
+
+
 def test_training_speed_follows_reports_bench_training():
     rep = _report("bench_training.txt")
     teacher = _value(_find(r"= ([\d,]+) samples/s", rep, "bench_training.txt").group(1).replace(",", ""))

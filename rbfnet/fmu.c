@@ -134,6 +134,9 @@ typedef struct {
     char *name;
     fmi2CallbackFunctions cb;
     int logging;
+    /* scratch of one evaluation (a regressor and the map's work arrays, twice for the steady
+     * start's probes): on the heap with the instance, not the host thread's stack */
+    double work[2 * RBFNET_MAX_D + 2 * RBFNET_MAX_K];
 } rbfnet_instance;
 
 static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category, const char *fmt, ...)
@@ -336,8 +339,7 @@ static int outside(const rbfnet_data *D)
 static fmi2Status evaluate(rbfnet_instance *in, const double *mo)
 {
     rbfnet_data *D = &in->d;
-    double work[2 * RBFNET_MAX_D + 2 * RBFNET_MAX_K];
-    int bad = rom_eval(D, 0, mo, work);
+    int bad = rom_eval(D, 0, mo, in->work);
     if (bad) {
         log_msg(in, fmi2Error, "logStatusError",
                 "prediction diverged at step %ld (t = %.6g s): the %s ROM's loads left %g standard deviations of its "

@@ -25,6 +25,9 @@ TorchScript (``torch.jit.script``) keeps both methods in one file. ONNX has one 
 ``to_onnx`` writes ``NAME.onnx`` (the step) and ``NAME.start.onnx`` (the steady start, a fixed
 number of Newton steps). Neither export checks for divergence: the caller
 should stop when the loads stop being finite or leave the training range (``ROM.divergence_bound``).
+
+For simulators that load FMUs, :mod:`rbfnet.fmu` writes the same ROM as an FMI 2.0 co-simulation
+unit of native code (``rbfnet export --out rom.fmu``), which stops the run itself at that bound.
 """
 
 from __future__ import annotations

@@ -69,6 +69,7 @@ def to_dict(rom: ROM) -> dict:
         "input_range": {k: [float(a), float(b)] for k, (a, b) in rom.input_range.items()},
         "config": rom.config,
         "secondary": to_dict(rom.secondary) if rom.secondary is not None else None,
+        "strategy": rom.strategy,
     }
 
 
@@ -104,6 +105,8 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             input_range={k: tuple(v) for k, v in (d.get("input_range") or {}).items()},
             config=d.get("config") or {},
             memory=tuple(float(t) for t in d.get("memory") or ()),
+            # checkpoints from before fusion strategies fused by inputs (Eq. 7)
+            strategy=d.get("strategy", "inputs"),
         )
         _check_consistent(rom, where)
         return rom

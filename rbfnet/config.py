@@ -29,6 +29,7 @@ from typing import Any
 import yaml
 
 from . import limits
+from .fusion import strategy as fusion_strategy
 from .inputs import INPUT_SETS, MAX_MEMORY
 from .metrics import LOADS
 from .output import resolved
@@ -91,6 +92,8 @@ fusion:
   secondary: null         # low-fidelity ROM: a checkpoint (.pt), a config file (.yaml) or an inline
                           # config, trained first; its predictions y~ join the inputs (with lead 1
                           # the map sees y~[k+1] too)
+  strategy: inputs        # inputs: y~ joins the inputs (Eq. 7) | residual: the primary learns y - y~ |
+                          # warm-start: the primary starts from the secondary's network (rbfnet.fusion)
 
 training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
@@ -372,6 +375,14 @@ def resolve(user: dict | None, where: str = "config") -> dict:
     sec = cfg["fusion"]["secondary"]
     if sec is not None and not isinstance(sec, (str, dict)):
         raise ConfigError(f"{where}: fusion.secondary must be a checkpoint path or a config mapping")
+    try:
+        fusion_strategy(cfg["fusion"]["strategy"])
+    except ValueError as exc:
+        raise ConfigError(f"{where}: fusion.strategy: {exc}") from None
+    if sec is None and cfg["fusion"]["strategy"] != "inputs":
+        raise ConfigError(
+            f"{where}: fusion.strategy {cfg['fusion']['strategy']!r} needs a secondary ROM (fusion.secondary)"
+        )
     _check_types(cfg, defaults(), where)
     return cfg
 

@@ -82,6 +82,7 @@ class StepModule(nn.Module):
         self.register_buffer("y_mean", torch.tensor(rom.y_norm.mean, dtype=dt))
         self.register_buffer("y_std", torch.tensor(rom.y_norm.std, dtype=dt))
         self.fused = rom.secondary is not None
+        self.residual = bool(rom.residual)  # loads = y~ + the network's d (fusion.strategy residual)
         # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in
         self.low = StepModule(rom.secondary, start_iterations) if self.fused else _NoSecondary()
         self.own = self.n * self.p + (self.n + self.lead) * self.m
@@ -140,10 +141,19 @@ class StepModule(nn.Module):
         u_hist = us.repeat(1, self.n + self.lead)  # (B, (n + lead) m), all u[0]
         if loads is None:
             y = self._steady(u_hist)
+        elif self.residual:
+            y = (loads - low_y - self.y_mean) / self.y_std
         else:
             y = (loads - self.y_mean) / self.y_std
         state = torch.cat([y.repeat(1, self.n), u_hist, low_state], dim=-1)
-        return y * self.y_std + self.y_mean, state
+        return self._loads(y, low_y), state
+
+    def _loads(self, y: torch.Tensor, low_y: torch.Tensor) -> torch.Tensor:
+        """Physical loads from the network's standardised outputs y (B, p): y~ + d when residual."""
+        out = y * self.y_std + self.y_mean
+        if self.residual:
+            out = out + low_y
+        return out
 
     def _steady(self, u_hist: torch.Tensor) -> torch.Tensor:
         """The fixed point y* = F(y*), F(y) = step([y, ..., y], u_hist), for u_hist (B, (n + lead) m):
@@ -183,7 +193,7 @@ class StepModule(nn.Module):
             y = self.net(torch.cat([y_hist, u_hist], dim=-1))
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
         y_hist = torch.cat([y, y_hist[:, : -self.p]], dim=-1)
-        return y * self.y_std + self.y_mean, torch.cat([y_hist, u_hist, low_state], dim=-1)
+        return self._loads(y, low_y), torch.cat([y_hist, u_hist, low_state], dim=-1)
 
 
 def _atan(x: torch.Tensor) -> torch.Tensor:

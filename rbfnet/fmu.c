@@ -83,6 +83,7 @@ typedef struct {
     int with_mach;                 /* M is an input (after the memory channels) */
     double V, chord, pivot, mach;  /* flight condition: m/s, m, x/c, - */
     long secondary;                /* index of the secondary ROM in RBFNET_ROMS, or -1 */
+    int residual;                  /* the map predicts d = y - y~; the loads are y~ + d */
     double bound;                  /* |y| bound, standardised (ROM.divergence_bound) */
     const double *mem_gain;        /* (n_mem,) e_j = exp(-ds / tau_j) */
     const double *u_mean, *u_std;  /* (m,) */
@@ -105,7 +106,8 @@ typedef struct {
 typedef struct {
     double us[RBFNET_MAX_M];  /* u[k] standardised */
     double mem[RBFNET_MAX_M]; /* a_j[k] */
-    double y[RBFNET_MAX_P];   /* y[k] standardised */
+    double y[RBFNET_MAX_P];   /* y[k] standardised (d[k] of a residual ROM) */
+    double loads[RBFNET_MAX_P]; /* the loads at k, physical: y, or y~ + d */
 } rom_pending;
 
 #define N_REAL (RBFNET_N_MOTION + RBFNET_P + RBFNET_P)
@@ -266,19 +268,20 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
     const rbfnet_rom *R = &RBFNET_ROMS[r];
     rom_state *S = &D->st[r];
     rom_pending *P = &D->pend[r];
-    double low[RBFNET_MAX_P], u[RBFNET_MAX_M];
+    double low[RBFNET_MAX_P] = {0}, u[RBFNET_MAX_M];
     const long n = R->n, p = R->p, m = R->m;
     if (R->secondary >= 0) {
         const rbfnet_rom *Q = &RBFNET_ROMS[R->secondary];
         int bad = rom_eval(D, R->secondary, mo, work);
         if (bad) return bad;
-        for (long q = 0; q < Q->p; q++) low[q] = D->pend[R->secondary].y[q] * Q->y_std[q] + Q->y_mean[q];
+        for (long q = 0; q < Q->p; q++) low[q] = D->pend[R->secondary].loads[q];
     }
     rom_inputs(R, mo, D->k == 0 ? NULL : S->mem, low, u, P->mem);
     for (long j = 0; j < m; j++) P->us[j] = (u[j] - R->u_mean[j]) / R->u_std[j];
     if (D->k == 0) {
         if (r == 0 && D->use_trim)
-            for (long q = 0; q < p; q++) P->y[q] = (D->real[VR_TRIM + q] - R->y_mean[q]) / R->y_std[q];
+            for (long q = 0; q < p; q++)
+                P->y[q] = (D->real[VR_TRIM + q] - (R->residual ? low[q] : 0.0) - R->y_mean[q]) / R->y_std[q];
         else
             steady(R, P->us, P->y, work);
     } else {
@@ -293,8 +296,10 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
         }
         map_call(R, x, P->y, w2);
     }
-    for (long q = 0; q < p; q++)
+    for (long q = 0; q < p; q++) {
         if (!isfinite(P->y[q]) || fabs(P->y[q]) > R->bound) return (int)r + 1;
+        P->loads[q] = P->y[q] * R->y_std[q] + R->y_mean[q] + (R->residual ? low[q] : 0.0);
+    }
     return 0;
 }
 
@@ -348,8 +353,7 @@ static fmi2Status evaluate(rbfnet_instance *in, const double *mo)
         D->mode = ST_ERROR;
         return fmi2Error;
     }
-    const rbfnet_rom *R = &RBFNET_ROMS[0];
-    for (long q = 0; q < RBFNET_P; q++) D->real[VR_OUT + q] = D->pend[0].y[q] * R->y_std[q] + R->y_mean[q];
+    for (long q = 0; q < RBFNET_P; q++) D->real[VR_OUT + q] = D->pend[0].loads[q];
     D->out_of_range = outside(D);
     if (D->out_of_range && !D->warned) {
         D->warned = 1;

@@ -176,6 +176,7 @@ def model_header(rom: ROM, guid: str | None = None) -> str:
                     str(int(bool(r.with_mach))),
                     ", ".join(repr(float(v)) for v in (c.velocity_mps, c.chord_m, c.pivot_xc, c.mach)),
                     str(sec),
+                    str(int(r.residual)),
                     repr(float(r.divergence_bound())),
                     ", ".join(
                         f"rom{i}_{k}" for k in ("mem", "u_mean", "u_std", "y_mean", "y_std", "c", "w", "W", "L", "bias")

@@ -55,6 +55,8 @@ class ROM:
         dt_s: the ROM's time step (s).
         condition: the flight condition of the training data (default for predictions).
         secondary: the low-fidelity ROM of a fused model, else None.
+        strategy: how a fused ROM uses the secondary's prediction y~ (:data:`rbfnet.fusion.STRATEGIES`):
+            "inputs" (y~ joins the inputs) or "residual" (the network predicts y - y~ from the same inputs).
         envelope: training range of each output (max - min), for NRMSE and divergence bounds.
         input_range: per input channel (min, max) over the training data (for range warnings).
         config: the resolved training config (plain dict).
@@ -75,8 +77,12 @@ class ROM:
         input_range: dict | None = None,
         config: dict | None = None,
         memory=(),
+        strategy: str = "inputs",
     ):
+        if strategy not in ("inputs", "residual"):
+            raise ValueError(f"a ROM's fusion strategy is 'inputs' or 'residual', got {strategy!r}")
         self.net = net
+        self.strategy = strategy
         self.memory = tuple(float(t) for t in memory)
         self.u_norm, self.y_norm = u_norm, y_norm
         self.inputs, self.with_mach = inputs, with_mach
@@ -92,6 +98,11 @@ class ROM:
     @property
     def fused(self) -> bool:
         return self.secondary is not None
+
+    @property
+    def residual(self) -> bool:
+        """The network predicts d = y - y~ and the loads are y~ + d (``fusion.strategy: residual``)."""
+        return self.secondary is not None and self.strategy == "residual"
 
     @property
     def n_lags(self) -> int:
@@ -206,6 +217,7 @@ class ROM:
         Returns:
             per motion a (time, p) array of outputs in physical units.
         """
+        low = None
         if self.fused:
             low = fusion.low_fidelity(self.secondary, u_base, y_low, check, self.base_names())
             u_full = fusion.augment(u_base, low)
@@ -221,7 +233,10 @@ class ROM:
             ub[b, len(u) :] = u[-1]  # hold the last input past the end (cut below)
         start = None
         if y0 is not None:
-            start = self.y_norm(np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0]))
+            y0 = np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0])  # (B, p) loads
+            if self.residual:
+                y0 = y0 - np.stack([y[0] for y in low])  # the network starts from d[0] = y[0] - y~[0]
+            start = self.y_norm(y0)
         bound = self.divergence_bound() if check else None
         try:
             if self.device.type == "cpu":
@@ -237,7 +252,7 @@ class ROM:
                 f"{bound:g} standard deviations of the training loads; the motion is probably outside the training range"
             ) from None
         out = self.y_norm.inverse(y)
-        return [out[b, :n] for b, n in enumerate(lengths)]
+        return [fusion.total(out[b, :n], low[b] if low else None, self.residual) for b, n in enumerate(lengths)]
 
     def predict_tensor(self, u: torch.Tensor, y0: torch.Tensor | None = None, lengths=None) -> torch.Tensor:
         """Batched free runs on tensors: physical base inputs (B, T, m0) -> outputs (B, T, p).
@@ -395,8 +410,12 @@ class Stepper:
             PredictionDiverged: the loads left the training-derived bound (or are not finite).
         """
         u = self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+        low = 0.0  # y~ of a residual ROM (its loads are y~ + d)
         if self.low is not None:
-            u = np.concatenate([u, self.low.step(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)])
+            y_low = self.low.step(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+            u = np.concatenate([u, y_low])
+            if self.rom.residual:
+                low = y_low
         us = (u - self._u_mean) / self._u_std
         n, lead = self._n, self._lead
         self.k += 1
@@ -405,13 +424,13 @@ class Stepper:
             if self._y0 is None:
                 y0 = self._map.steady_state(us[None])[0]
             else:
-                y0 = (np.asarray(self._y0, dtype=float) - self._y_mean) / self._y_std
+                y0 = (np.asarray(self._y0, dtype=float) - low - self._y_mean) / self._y_std
             if not np.isfinite(y0).all():
                 raise PredictionDiverged(
                     "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
                 )
             self._y_hist = np.tile(y0, (n, 1))
-            return self._y_hist[0] * self._y_std + self._y_mean
+            return self._y_hist[0] * self._y_std + self._y_mean + low
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
         if lead == 1:
             self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
@@ -428,7 +447,7 @@ class Stepper:
                 f"{self._bound:g} standard deviations of the training loads"
             )
         self._y_hist = np.concatenate([y[None], self._y_hist[:-1]])
-        return y * self._y_std + self._y_mean
+        return y * self._y_std + self._y_mean + low
 
 
 class _MotionState:

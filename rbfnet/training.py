@@ -138,26 +138,43 @@ class Trainer:
                 f"memory {list(memory)}); the input set and with_mach must match, and the secondary's memory "
                 "must be among the primary's"
             )
-        if secondary is not None:
-            tr.u = fusion.augment(tr.u, fusion.low_fidelity(secondary, tr.u, train_low, names=base_names))
-            va.u = fusion.augment(va.u, fusion.low_fidelity(secondary, va.u, val_low, names=base_names))
-        names = fusion.input_names(base_names, secondary)
-        self.tr, self.va = tr, va
-        u_norm = Normalizer.fit(tr.u, names)
-        y_norm = Normalizer.fit(tr.y, outputs)
+        # the loads' training envelope (the score's scale and the divergence bound) is of the loads
+        # themselves, whatever the primary learns
         envelope = {
             o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)
         }
-        net = NARX(
-            len(outputs),
-            len(names),
-            mc["n_lags"],
-            mc["n_centers"],
-            mc["width"],
-            mc["linear"],
-            mc["lead"],
-            mc["rbf_lags"],
-        )
+        strat = fusion.strategy(cfg["fusion"]["strategy"]) if secondary is not None else fusion.STRATEGIES["inputs"]
+        self.strategy = strat
+        if strat.residual and tuple(secondary.outputs) != outputs:
+            raise cfgmod.ConfigError(
+                f"fusion.strategy residual: the secondary ROM predicts {', '.join(secondary.outputs)}, the primary "
+                f"{', '.join(outputs)}; a residual needs the same outputs"
+            )
+        if strat.transfer:
+            net = self._transfer(secondary, base_names, outputs)
+            u_norm, y_norm = copy.deepcopy(secondary.u_norm), copy.deepcopy(secondary.y_norm)
+        feeds = secondary if strat.joins_inputs else None
+        if feeds is not None:
+            low_tr = fusion.low_fidelity(secondary, tr.u, train_low, names=base_names)
+            low_va = fusion.low_fidelity(secondary, va.u, val_low, names=base_names)
+            tr.u, va.u = fusion.augment(tr.u, low_tr), fusion.augment(va.u, low_va)
+            # a residual ROM learns d = y - y~; its validation error is that of y (y~ is known)
+            tr.y, va.y = fusion.target(tr.y, low_tr, strat.residual), fusion.target(va.y, low_va, strat.residual)
+        names = fusion.input_names(base_names, feeds)
+        self.tr, self.va = tr, va
+        if not strat.transfer:
+            u_norm = Normalizer.fit(tr.u, names)
+            y_norm = Normalizer.fit(tr.y, outputs)
+            net = NARX(
+                len(outputs),
+                len(names),
+                mc["n_lags"],
+                mc["n_centers"],
+                mc["width"],
+                mc["linear"],
+                mc["lead"],
+                mc["rbf_lags"],
+            )
         net.to(device=self.device, dtype=self.dtype)
         self.rom = ROM(
             net,
@@ -168,11 +185,12 @@ class Trainer:
             cfg["data"]["dt_s"],
             self.condition,
             mc["with_mach"],
-            secondary,
+            feeds,
             envelope,
             input_range,
             cfg,
             memory,
+            strategy=strat.name if feeds is not None else "inputs",
         )
         self.net = net
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
@@ -196,6 +214,29 @@ class Trainer:
         self.phase_scores: list[dict] = []
         self.times: dict[str, float] = {}
         self.step = 0  # global epoch counter (TensorBoard step)
+
+    def _transfer(self, secondary: ROM, base_names: tuple[str, ...], outputs: tuple[str, ...]) -> NARX:
+        """A copy of the secondary's network, the start of a warm-started primary; ConfigError when
+        the two ROMs do not see the same channels."""
+        if secondary.fused:
+            raise cfgmod.ConfigError(
+                "fusion.strategy warm-start: the secondary ROM is itself fused; warm-start from a plain ROM"
+            )
+        if secondary.input_names() != base_names or tuple(secondary.outputs) != outputs:
+            raise cfgmod.ConfigError(
+                f"fusion.strategy warm-start: the primary starts as a copy of the secondary's network, so both take "
+                f"the same inputs and outputs; the secondary has {', '.join(secondary.input_names())} -> "
+                f"{', '.join(secondary.outputs)}, the primary {', '.join(base_names)} -> {', '.join(outputs)}"
+            )
+        net = copy.deepcopy(secondary.net)
+        mc = self.cfg["model"]
+        got = {"n_lags": net.n_lags, "n_centers": net.n_centers, "lead": net.lead, "rbf_lags": net.rbf_lags}
+        differ = [
+            f"{k} {mc[k]} -> {v}" for k, v in got.items() if mc[k] != v and not (k == "rbf_lags" and mc[k] is None)
+        ]
+        if differ:
+            self.log(f"fusion: warm-start takes the secondary's network: {'; '.join(differ)}")
+        return net
 
     # -- helpers ------------------------------------------------------------------------------
     def log(self, msg: str) -> None:
@@ -305,14 +346,28 @@ class Trainer:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
         tc = self.cfg["training"]
-        self.net.rbf.initialise(
-            self.net.rbf_input(x), seed=self.cfg["seed"], width_scale=tc["width_scale"], lloyd_steps=tc["lloyd_steps"]
-        )
+        best = (math.inf, None, None)
+        if self.strategy.transfer:
+            # warm-start: the secondary's centres and widths stay; its head is the first candidate
+            lin = self.net.linear
+            coef = torch.cat(
+                [self.net.head.weight.T, *([self.net.lin.weight.T] if lin else []), self.net.head.bias[None]]
+            )  # (K [+ D] + 1, p), as set_head takes it
+            score, _, _ = self.validate()
+            self.log(f"init: the secondary's network as it is: validation score {score:.4g}")
+            best = (score, coef.clone(), None)
+        else:
+            self.net.rbf.initialise(
+                self.net.rbf_input(x),
+                seed=self.cfg["seed"],
+                width_scale=tc["width_scale"],
+                lloyd_steps=tc["lloyd_steps"],
+            )
         phi, yw = self._weighted(self.net.features(x), y)  # (N, F), (N, p)
         gram = phi.T @ phi
         rhs = phi.T @ yw
         scale = torch.diagonal(gram).mean()
-        best = (math.inf, None, None)
+        ridge_best = (math.inf, float(self.cfg["training"]["ridge"][0]))
         for lam in self.cfg["training"]["ridge"]:
             coef = _ridge(gram, rhs, float(lam) * scale)
             self.net.set_head(coef)
@@ -320,15 +375,18 @@ class Trainer:
             self.log(f"init: ridge {float(lam):.0e}: validation score {score:.4g}")
             if score < best[0] or best[1] is None:
                 best = (score, coef, float(lam))
+            if score < ridge_best[0]:
+                ridge_best = (score, float(lam))
         self.net.set_head(best[1])
-        self.ridge = best[2]
+        # the ridge of the later head solves: the best of the re-solved heads (a warm start may
+        # keep the secondary's own head, which no ridge made here)
+        self.ridge = best[2] if best[2] is not None else ridge_best[1]
         # the same shrinkage per sample, for losses that are means: lam * mean(diag(Phi^T Phi)) / N
         self.penalty = float(self.ridge * scale / phi.shape[0])
         self.times["init"] = time.perf_counter() - t0
-        self.log(
-            f"init: k-means++ centres ({self.net.n_centers}), ridge {self.ridge:.0e} chosen on validation "
-            f"({self.times['init']:.2f} s)"
-        )
+        centres = "the secondary's centres" if self.strategy.transfer else "k-means++ centres"
+        head = "the secondary's head kept" if best[2] is None else f"ridge {self.ridge:.0e}"
+        self.log(f"init: {centres} ({self.net.n_centers}), {head} chosen on validation ({self.times['init']:.2f} s)")
         self._record_validation("init")
         self._histograms()
         self.phase_scores.append({"phase": "init", "best_score": self.best_score})
@@ -771,6 +829,9 @@ def train(
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
             check_lengths(hs, cfg["model"], where)
         secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
+        if cfg["model"]["n_lags"] == "auto" and secondary is not None and cfg["fusion"]["strategy"] == "warm-start":
+            # a warm start takes the secondary's network, lag order included
+            cfg = {**cfg, "model": {**cfg["model"], "n_lags": secondary.n_lags}}
         if cfg["model"]["n_lags"] == "auto":
             cfg = pick_lags(cfg, train_h, val_h, run, secondary)
             if run is not None:

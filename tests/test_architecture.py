@@ -371,7 +371,8 @@ def test_checker_counts_a_package_init_that_an_import_runs(tmp_path):
 
 def test_the_layer_table_is_parsed():
     by_name = {layer.name: layer for layer in LAYERS}
-    assert layer_of("rbfnet.fusion", LAYERS) is by_name["network"]
+    assert layer_of("rbfnet.narx", LAYERS) is by_name["network"]
+    assert layer_of("rbfnet.fusion", LAYERS) is by_name["foundation"]
     assert layer_of("rbfnet.data.source", LAYERS) is not layer_of("rbfnet.data.history", LAYERS)
     assert "pandas" in by_name["network"].never
     assert layer_of("rbfnet", LAYERS).name == LAYERS[-1].name

@@ -1,0 +1,196 @@
+"""Fusion strategies by name (issue 16): ``inputs`` (Eq. 7), ``residual`` (the primary learns y - y~)
+and ``warm-start`` (the primary starts from the secondary's network), checked on a system whose
+answer is known, through every prediction path, and in the checkpoint."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from rbfnet import checkpoint, export, fmu, fusion, training
+from rbfnet import maneuvers as mv
+from rbfnet.config import ConfigError
+from rbfnet.data.history import History
+from rbfnet.data.source import load_sources
+from rbfnet.training import Trainer
+
+TRAIN = [
+    "chirp-pitch:alpha0_deg=0,amp_deg=4,f0_hz=0.5,f1_hz=5,duration_s=1",
+    "chirp-plunge:amp_m=0.3,f0_hz=0.5,f1_hz=5,duration_s=1",
+]
+VAL = [{"name": "v", "spec": "harmonic-pitch:amp_deg=3,freq_hz=2,duration_s=0.6"}]
+TEST = "harmonic-pitch:alpha0_deg=1,amp_deg=3,freq_hz=3,duration_s=0.6"
+OFFSET = np.array([0.02, -0.005])  # the known discrepancy: high = the secondary's own loads + OFFSET
+
+
+def _cfg(tmp, level="indicial", secondary=None, strategy="inputs", **model) -> dict:
+    return training.cfgmod.resolve(
+        {
+            "name": "x",
+            "data": {
+                "dt_s": 4e-3,
+                "cache_dir": str(tmp / "cache"),
+                "train": [{"model": level, "maneuvers": TRAIN}],
+                "validation": [{"model": level, "maneuvers": VAL}],
+            },
+            "model": {"n_lags": 3, "n_centers": 8, **model},
+            "training": {"phases": [{"kind": "teacher", "epochs": 3}]},
+            "fusion": {"secondary": secondary, "strategy": strategy},
+            "tracking": {"tensorboard": False},
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def low(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("fusion")
+    return tmp, training.train(_cfg(tmp), quiet=True).rom
+
+
+def test_the_strategy_is_checked_by_name_and_needs_a_secondary(tmp_path):
+    with pytest.raises(ConfigError, match="did you mean 'residual'"):
+        _cfg(tmp_path, secondary=str(tmp_path / "low.pt"), strategy="residuals")
+    with pytest.raises(ConfigError, match="needs a secondary ROM"):
+        _cfg(tmp_path, strategy="warm-start")
+    assert _cfg(tmp_path)["fusion"]["strategy"] == "inputs"
+    assert set(fusion.STRATEGIES) == {"inputs", "residual", "warm-start"}
+
+
+def _shifted(rom, hists):
+    """Histories whose loads are ``rom``'s own free run plus OFFSET: the residual is OFFSET, exactly."""
+    out = []
+    for h in hists:
+        pred = rom.predict(h, warn=False)
+        f = h.frame.copy()
+        for j, o in enumerate(rom.outputs):
+            f[o] = pred[o].to_numpy() + OFFSET[j]
+        out.append(History(frame=f, meta=dict(h.meta)))
+    return out
+
+
+def test_a_residual_rom_recovers_a_constant_discrepancy_where_the_inputs_rom_does_not_exactly(low):
+    tmp, sec = low
+    cfg = _cfg(tmp, secondary="unused.pt", strategy="residual")
+    cond, dt = sec.condition, sec.dt_s
+    tr = _shifted(sec, load_sources(cfg["data"]["train"], cond, dt, tmp / "cache", "t"))
+    va = _shifted(sec, load_sources(cfg["data"]["validation"], cond, dt, tmp / "cache", "v"))
+    errs = {}
+    for strategy in ("residual", "inputs"):
+        c = copy.deepcopy(cfg)
+        c["fusion"]["strategy"] = strategy
+        t = Trainer(c, tr, va, None, sec)
+        rom = t.fit().rom
+        assert rom.strategy == strategy and rom.residual == (strategy == "residual")
+        want = sec.predict(TEST, warn=False)[list(sec.outputs)].to_numpy() + OFFSET
+        got = rom.predict(TEST, warn=False)[list(rom.outputs)].to_numpy()
+        errs[strategy] = np.abs(got - want).max(axis=0) / np.array([sec.envelope[o] for o in sec.outputs])
+    # d = OFFSET is a fixed point of a linear map with a bias: learnt to rounding (measured 4e-16 of
+    # the envelope), where the inputs ROM rebuilds y~ + OFFSET from y~ among its inputs (5e-6)
+    assert errs["residual"].max() < 1e-10, errs
+    assert errs["residual"].max() < errs["inputs"].max(), errs
+
+
+@pytest.fixture(scope="module")
+def residual(low):
+    tmp, sec = low
+    ck = checkpoint.save(sec, tmp / "low.pt")
+    cfg = _cfg(tmp, level="beddoes-leishman", secondary=str(ck), strategy="residual")
+    return training.train(cfg, quiet=True).rom
+
+
+def test_a_residual_rom_predicts_y_low_plus_its_network_and_every_path_agrees(residual, tmp_path):
+    rom = residual
+    assert rom.residual and rom.secondary is not None
+    ref = rom.predict(TEST, warn=False)[list(rom.outputs)].to_numpy()
+    # the loads are the secondary's prediction plus the network's d
+    m = mv.parse(TEST, rom.condition).sample(rom.dt_s)
+    ub = rom.base_inputs(m, rom.condition)
+    low = fusion.low_fidelity(rom.secondary, [ub], names=rom.base_names())[0]
+    d = rom.y_norm.inverse(rom.net.rollout_fast(rom.u_norm(fusion.augment([ub], [low])[0][None]), None))[0]
+    np.testing.assert_allclose(ref, low + d, rtol=0, atol=1e-12)
+    # the stepper, the TorchScript export and the FMU
+    M = np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)
+    sim = rom.stepper()
+    step = np.array([sim.step(*row) for row in M])
+    assert np.abs(step - ref).max() <= 1e-10
+    module = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
+    with torch.no_grad():
+        rows = torch.as_tensor(M)
+        y, state = module.start(rows[:1])
+        ts = [y[0].numpy()]
+        for k in range(1, len(M)):
+            y, state = module(rows[k : k + 1], state)
+            ts.append(y[0].numpy())
+    assert np.abs(np.array(ts) - ref).max() <= 1e-10
+    if fmu.compiler() is not None:
+        pytest.importorskip("fmpy")
+        from test_fmu import _run
+
+        got, _ = _run(fmu.to_fmu(rom, tmp_path / "rom.fmu"), rom, M)
+        assert np.abs(got - ref).max() <= 1e-10
+
+
+def test_a_residual_rom_starts_from_given_trim_loads_in_every_path(residual, tmp_path):
+    rom = residual
+    y0 = np.array([0.05, -0.01])
+    ref = rom.predict(TEST, y0=y0, warn=False)[list(rom.outputs)].to_numpy()
+    np.testing.assert_allclose(ref[0], y0, rtol=0, atol=1e-14)
+    m = mv.parse(TEST, rom.condition).sample(rom.dt_s)
+    M = np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)
+    sim = rom.stepper(y0=y0)
+    assert np.abs(np.array([sim.step(*row) for row in M]) - ref).max() <= 1e-10
+    module = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
+    with torch.no_grad():
+        rows = torch.as_tensor(M)
+        y, state = module.start_from(rows[:1], torch.as_tensor(y0[None]))
+        ts = [y[0].numpy()]
+        for k in range(1, len(M)):
+            y, state = module(rows[k : k + 1], state)
+            ts.append(y[0].numpy())
+    assert np.abs(np.array(ts) - ref).max() <= 1e-10
+    if fmu.compiler() is not None:
+        pytest.importorskip("fmpy")
+        from test_fmu import _run
+
+        got, _ = _run(fmu.to_fmu(rom, tmp_path / "rom.fmu"), rom, M, trim=y0)
+        assert np.abs(got - ref).max() <= 1e-10
+
+
+def test_the_strategy_survives_the_checkpoint_and_old_checkpoints_fuse_by_inputs(residual, tmp_path):
+    back = checkpoint.load(checkpoint.save(residual, tmp_path / "r.pt"))
+    assert back.strategy == "residual"
+    np.testing.assert_array_equal(
+        back.predict(TEST, warn=False)[["CN", "Cm"]].to_numpy(),
+        residual.predict(TEST, warn=False)[["CN", "Cm"]].to_numpy(),
+    )
+    d = checkpoint.to_dict(residual)
+    del d["strategy"]  # a checkpoint written before fusion strategies
+    assert checkpoint.from_dict(d).strategy == "inputs"
+
+
+def test_warm_start_begins_as_the_secondary_and_ends_a_plain_rom(low):
+    tmp, sec = low
+    ck = checkpoint.save(sec, tmp / "low_ws.pt")
+    cfg = _cfg(tmp, level="beddoes-leishman", secondary=str(ck), strategy="warm-start", n_centers=20, n_lags=2)
+    cond, dt = sec.condition, sec.dt_s
+    tr = load_sources(cfg["data"]["train"], cond, dt, tmp / "cache", "t")
+    va = load_sources(cfg["data"]["validation"], cond, dt, tmp / "cache", "v")
+    t = Trainer(cfg, tr, va, None, sec)
+    # the secondary's architecture and normalisers, whatever the config asked for
+    assert (t.net.n_centers, t.net.n_lags) == (sec.net.n_centers, sec.net.n_lags)
+    np.testing.assert_array_equal(t.rom.u_norm.mean, sec.u_norm.mean)
+    as_is, _, _ = t.validate()  # the copied network, on the expensive level's validation motion
+    t.initialise()
+    torch.testing.assert_close(t.net.rbf.centers, sec.net.rbf.centers, rtol=0, atol=0)
+    t2 = Trainer(cfg, tr, va, None, sec)
+    rom = t2.fit().rom
+    assert rom.secondary is None and not rom.fused  # nothing of the cheap level runs at prediction
+    # fine-tuned on the expensive data: far better there than the copy (measured: 0.0467 -> 0.00068)
+    assert t2.best_score < 0.1 * as_is
+    # a primary that sees other channels than the secondary cannot start as its copy
+    other = _cfg(tmp, level="beddoes-leishman", secondary=str(ck), strategy="warm-start", memory=[2.0], rbf_lags=0)
+    with pytest.raises(ConfigError, match="same inputs and outputs"):
+        Trainer(other, tr, va, None, sec)

@@ -67,6 +67,14 @@ def roms(tmp_path_factory):
         "fused": fused,
         "memory-rbf0": memory,
         "fused-memory": fused_mem,
+        # fusion.strategy residual: the exports add the secondary's loads to the network's
+        "fused-residual": training.train(
+            {
+                **_cfg(tmp, {}, secondary=low, level="beddoes-leishman"),
+                "fusion": {"secondary": low, "strategy": "residual"},
+            },
+            quiet=True,
+        ).rom,
     }
 
 
@@ -88,7 +96,7 @@ def _free_run(start, step, M):
     return np.stack([np.asarray(o) for o in out], axis=1)
 
 
-NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0", "fused-memory"]
+NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0", "fused-memory", "fused-residual"]
 
 
 @pytest.mark.parametrize("name", NAMES)

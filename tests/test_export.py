@@ -61,20 +61,17 @@ def roms(tmp_path_factory):
         _cfg(tmp, {"memory": [2.0], "rbf_lags": 0}, secondary=low, level="beddoes-leishman"), quiet=True
     ).rom
     assert fused_mem.secondary.memory == () and fused_mem.input_names()[3] == "alpha_e_mem2"
+    # fusion.strategy residual: the exports add the secondary's loads to the network's
+    cfg = _cfg(tmp, {}, secondary=low, level="beddoes-leishman")
+    residual = training.train({**cfg, "fusion": {"secondary": low, "strategy": "residual"}}, quiet=True).rom
+    assert residual.residual
     return {
         "plain": plain,
         "paper-inputs-mach-lead0": paper,
         "fused": fused,
         "memory-rbf0": memory,
         "fused-memory": fused_mem,
-        # fusion.strategy residual: the exports add the secondary's loads to the network's
-        "fused-residual": training.train(
-            {
-                **_cfg(tmp, {}, secondary=low, level="beddoes-leishman"),
-                "fusion": {"secondary": low, "strategy": "residual"},
-            },
-            quiet=True,
-        ).rom,
+        "fused-residual": residual,
     }
 
 

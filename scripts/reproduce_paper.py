@@ -228,7 +228,7 @@ def study_lags(st: Study, lines: list[str]) -> None:
             f"{'the same order' if same else 'a different order'}. Fully trained, the best is n = {best_full}"
             f"{'' if best_full == picked else f', not the n = {picked} the initial fit picks'}."
         )
-    picked_s, scores_s, secs_s = _pick("stall", st)
+    picked_s, scores_s, secs_s = _pick("stall_paper", st)
     diffs = [b - a for a, b in zip(list(scores_s.values()), list(scores_s.values())[1:])]
     trend = (
         "falls monotonically with n"
@@ -279,6 +279,25 @@ FUSION = {
 }
 
 
+#: fusion strategies trained beside Eq. 7 (`fused`) in each fusion study, on the same data
+STRATEGY_ROWS = ("residual", "warm-start")
+
+
+def _strategy_sentence(rows: dict, ref: dict) -> str:
+    """Which fusion strategy does best (the geometric mean of its CN and Cm RMSE), against the
+    reference and against high only on the same expensive data."""
+    done = [k for k in ("fused", *STRATEGY_ROWS) if k in rows]
+    score = {k: (rows[k]["CN"] * rows[k]["Cm"]) ** 0.5 for k in done}
+    best = min(done, key=score.get)
+    name = "inputs (Eq. 7)" if best == "fused" else best
+    b, high = rows[best], rows["high"]
+    return (
+        f"Best fusion strategy here: **{name}**, {b['CN'] / ref['CN']:.2f}x / {b['Cm'] / ref['Cm']:.2f}x the "
+        f"reference's RMSE (CN / Cm) and {high['CN'] / b['CN']:.2f}x / {high['Cm'] / b['Cm']:.2f}x better than high "
+        "only on the same expensive data (issue 16's target: within 1.5x and at least 1.5x better)."
+    )
+
+
 def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, figs: Path) -> dict:
     """Four ROMs (low only, high only, fused, the expensive reference) on the study's test motions;
     RMSE averaged over the test motions. Returns the rows (label -> {channel: RMSE})."""
@@ -318,6 +337,15 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         rows[k] = mean_rmse(res.rom)
         _, curves = evaluation.evaluate(res.rom, truth[:1])
         preds[labels[k].split(" (")[0]] = curves[0][3]
+    # the other fusion strategies (rbfnet.fusion.STRATEGIES) on the same data and secondary
+    for name in STRATEGY_ROWS:
+        try:
+            res, _, _ = st.train(fused_cfg, [f"fusion.secondary={low_ckpt}", f"fusion.strategy={name}"])
+        except config.ConfigError as exc:
+            labels[name] = f"fused ({name}): not applicable ({exc})"
+            continue
+        rows[name] = mean_rmse(res.rom)
+        labels[name] = f"fused ({name})"
     t, y_true = curves[0][1], curves[0][2]
     fig = plots.fidelity_comparison(t, y_true, preds, title=f"{spec['title'].split('. ', 1)[1]}: {names[0]}")
     plots.save(fig, figs / f"fusion_{'m' + key if key.isdigit() else key}.png")
@@ -328,6 +356,8 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         "ref": _cost(fused_cfg, extras["ref"], st.work),
     }
     costs["fused"] = costs["high"] + low_cost
+    for name in STRATEGY_ROWS:
+        costs[name] = costs["fused"]
     ref, fused = rows["ref"], rows["fused"]
     test = (
         f"`{names[0]}`"
@@ -343,7 +373,10 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         "| ROM | RMSE CN | RMSE Cm | data cost | vs reference cost |",
         "|---|---|---|---|---|",
     ]
-    for k in ("low", "high", "fused", "ref"):
+    for k in ("low", "high", "fused", *STRATEGY_ROWS, "ref"):
+        if k not in rows:
+            lines.append(f"| {labels[k]} | | | | |")
+            continue
         r = rows[k]
         lines.append(
             f"| {labels[k]} | {r['CN']:.2e} | {r['Cm']:.2e} | {costs[k]:.1f} | {costs[k] / costs['ref']:.0%} |"
@@ -358,6 +391,8 @@ def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, f
         f"reference: **{'yes' if within else 'no'}** (CN {fused['CN'] / ref['CN']:.2f}x, Cm {fused['Cm'] / ref['Cm']:.2f}x). "
         f"Data cost saved against the reference: **{saved:.0%}** (the paper: {PAPER_SAVED:.0%}). "
         f"![fusion](paper/{png})",
+        "",
+        _strategy_sentence(rows, ref),
         "",
     ]
     high = rows["high"]
@@ -457,8 +492,8 @@ def _free_vs_teacher() -> str:
 def study_stall(st: Study, lines: list[str], attached_nrmse: dict) -> None:
     import numpy as np
 
-    res, _, secs = st.train("stall")
-    truth = _test_histories("stall", "beddoes-leishman", st.work)
+    res, _, secs = st.train("stall_paper")
+    truth = _test_histories("stall_paper", "beddoes-leishman", st.work)
     err = _rmse(res.rom, truth)
     nrmse = _rmse(res.rom, truth, "nrmse_envelope")
     cfg = config.load(CONFIGS / "stall_paper.yaml", [f"data.cache_dir={st.work / 'cache'}"])

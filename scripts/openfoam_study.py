@@ -391,6 +391,20 @@ def dataset_theodorsen(h) -> tuple[float, float, float, float, float, float]:
     return A, ph, At, pt, abs(cl) / beta, math.degrees(np.angle(cl))
 
 
+def _best_strategy(test: dict[str, dict[str, float]]) -> str:
+    """The fusion strategy with the lowest test RMSE (geometric mean of CN and Cm), against the
+    reference and against high only on the same expensive data."""
+    done = ("fused", "residual", "warm-start")
+    best = min(done, key=lambda k: (test[k]["CN"] * test[k]["Cm"]) ** 0.5)
+    b, r, hi = test[best], test["ref"], test["high"]
+    name = "inputs (Eq. 7)" if best == "fused" else best
+    return (
+        f"Best fusion strategy on the test: **{name}**, {b['CN'] / r['CN']:.2f}x / {b['Cm'] / r['Cm']:.2f}x the "
+        f"reference's RMSE (CN / Cm), {hi['CN'] / b['CN']:.2f}x / {hi['Cm'] / b['Cm']:.2f}x better than high only "
+        "on the same RANS data (issue 16's target: within 1.5x and at least 1.5x better)."
+    )
+
+
 def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
     """Ghoreyshi et al. section 4.3 on the OpenFOAM levels: low only, high only, fused, reference."""
     import tempfile
@@ -437,6 +451,9 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         variants = {
             "high": ("high only (2 short RANS maneuvers)", ["fusion.secondary=null"]),
             "fused": ("fused (Eq. 7)", [f"fusion.secondary={low_ckpt}"]),
+            # the other fusion strategies (rbfnet.fusion.STRATEGIES), on the same data
+            "residual": ("fused (residual)", [f"fusion.secondary={low_ckpt}", "fusion.strategy=residual"]),
+            "warm-start": ("fused (warm-start)", [f"fusion.secondary={low_ckpt}", "fusion.strategy=warm-start"]),
             "ref": (
                 "high on the 2 RANS chirps (reference)",
                 ["fusion.secondary=null", "data.train.0.files=[chirp_*.csv]"],
@@ -444,7 +461,11 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         }
         roms, secs, chosen = {"low": low.rom}, {"low": t_low}, {"low": nc_low}
         for key, (_, extra) in variants.items():
-            res, chosen[key], secs[key] = select("openfoam_fusion", extra, work / key)
+            if key == "warm-start":  # the secondary's network, its centres included: nothing to pick
+                res, secs[key] = train("openfoam_fusion", extra, work / key)
+                chosen[key] = res.rom.net.n_centers
+            else:
+                res, chosen[key], secs[key] = select("openfoam_fusion", extra, work / key)
             roms[key] = res.rom
         errs, curves = {}, {}
         for k, r in roms.items():  # curves[k][0]: the test motion (first in the list)
@@ -461,6 +482,8 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
         train_cost["fused"] = train_cost["high"] + train_cost["low"]
         val_cost = {"low": e["test_plunge_k018"], "high": rr["test_plunge_k018"], "ref": rr["test_plunge_k018"]}
         val_cost["fused"] = val_cost["high"] + val_cost["low"]
+        for k in ("residual", "warm-start"):
+            train_cost[k], val_cost[k] = train_cost["fused"], val_cost["fused"]
         costs = {k: train_cost[k] + val_cost[k] for k in train_cost}
         spin = json.loads(hists["rans"]["short_pitch"].meta["settings"])["spinup_cv"]
         short_spin = []
@@ -485,7 +508,7 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             "+ validation | vs reference (with validation) | train s |",
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for k in ("low", "high", "fused", "ref"):
+        for k in ("low", "high", "fused", "residual", "warm-start", "ref"):
             te, va = errs[k][test_names[0]], errs[k][val_names[0]]
             lines.append(
                 f"| {labels[k]} | {chosen[k]} | {te['CN']:.2e} | {te['Cm']:.2e} | {va['CN']:.2e} | {va['Cm']:.2e} | "
@@ -506,6 +529,7 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
             "here: the saving is bounded by that ratio, and the "
             f"{spin:g} c/V spin-up is {', '.join(f'{f:.0%}' for f in short_spin)} of the short runs.",
+            "- " + _best_strategy({k: errs[k][test_names[0]] for k in errs}),
             "",
         ]
         # the test motion, CFD against the four ROMs
@@ -528,7 +552,15 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--no-pitch", action="store_true", help="skip the pitching cases (about 40 minutes of CPU)")
     ap.add_argument("--no-fusion", action="store_true", help="skip the ROMs trained on the dataset (section 5)")
     ap.add_argument("--data", default=str(DATA), help="the dataset folder (default data/openfoam)")
+    ap.add_argument(
+        "--fusion-only",
+        action="store_true",
+        help="sections 4-5 alone (the committed dataset, no CFD case runs), written to reports/openfoam_fusion.md "
+        "unless --out says otherwise",
+    )
     args = ap.parse_args(argv)
+    if args.fusion_only and args.out == str(ROOT / "reports" / "openfoam.md"):
+        args.out = str(ROOT / "reports" / "openfoam_fusion.md")
     of.bashrc()
     t0 = time.perf_counter()
     cond = Condition(mach=0.15)
@@ -540,10 +572,17 @@ def main(argv: list[str] | None = None) -> Path:
         "cases (the unsteady levels use pimpleFoam with the same schemes).",
         "",
     ]
-    study_mesh(lines, cond, args)
-    slopes = study_polar(lines, cond, args)
-    if not args.no_pitch:
-        study_pitch(lines, args, slopes)
+    if args.fusion_only:
+        lines[0] = "# rbfnet on the real-CFD dataset: sections 4-5 of reports/openfoam.md, rerun"
+        lines[2] = (
+            "Written by `python scripts/openfoam_study.py --fusion-only`: the committed dataset and the ROMs "
+            "trained on it, without the validation cases of sections 1-3 (those are in reports/openfoam.md)."
+        )
+    else:
+        study_mesh(lines, cond, args)
+        slopes = study_polar(lines, cond, args)
+        if not args.no_pitch:
+            study_pitch(lines, args, slopes)
     data = Path(args.data)
     if (data / "rans").is_dir() and (data / "euler").is_dir():
         hists = study_dataset(lines, data)

@@ -316,6 +316,21 @@ def test_mcalister_table_follows_reports_mcalister():
 # -- the OpenFOAM levels -------------------------------------------------------------------------
 
 
+def test_openfoam_fusion_strategies_follow_reports_openfoam_fusion():
+    """The strategies' rerun reproduces the committed table of reports/openfoam.md (test and
+    validation columns, row by row) and the README's sentence on it quotes it."""
+    head = "| ROM | centres | test CN"
+    full = {r["ROM"]: r for r in _table(_report("openfoam.md"), head)}
+    rerun = {r["ROM"]: r for r in _table(_report("openfoam_fusion.md"), head)}
+    cols = ("centres", "test CN", "test Cm", "validation CN", "validation Cm", "CPU s, training data")
+    for name, row in full.items():
+        assert all(rerun[name][c] == row[c] for c in cols), name
+    assert {"fused (residual)", "fused (warm-start)"} <= set(rerun)
+    readme = _readme()
+    para = readme[readme.index("The other fusion strategies on the same runs") :].split("\n\n")[0]
+    _every_number_is_reported(para, ("openfoam_fusion.md",), {"96"}, "README OpenFOAM fusion strategies")
+
+
 def test_openfoam_fusion_table_follows_reports_openfoam():
     rep = _report("openfoam.md")
     rows = _table(rep, "| ROM | centres | test CN")

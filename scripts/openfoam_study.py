@@ -398,10 +398,15 @@ def _best_strategy(test: dict[str, dict[str, float]]) -> str:
     best = min(done, key=lambda k: (test[k]["CN"] * test[k]["Cm"]) ** 0.5)
     b, r, hi = test[best], test["ref"], test["high"]
     name = "inputs (Eq. 7)" if best == "fused" else best
+    each = ", ".join(
+        f"{'inputs (Eq. 7)' if k == 'fused' else k} {test[k]['CN'] / r['CN']:.2f}x / {test[k]['Cm'] / r['Cm']:.2f}x"
+        for k in done
+    )
     return (
         f"Best fusion strategy on the test: **{name}**, {b['CN'] / r['CN']:.2f}x / {b['Cm'] / r['Cm']:.2f}x the "
         f"reference's RMSE (CN / Cm), {hi['CN'] / b['CN']:.2f}x / {hi['Cm'] / b['Cm']:.2f}x better than high only "
-        "on the same RANS data (issue 16's target: within 1.5x and at least 1.5x better)."
+        f"on the same RANS data (issue 16's target: within 1.5x and at least 1.5x better). Each strategy over the "
+        f"reference (CN / Cm): {each}."
     )
 
 

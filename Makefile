@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test quickstart paper mcalister hierarchy bench peers
+.PHONY: test quickstart paper fusion mcalister hierarchy bench peers
 
 test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -12,6 +12,9 @@ quickstart:    ## reports/quickstart.md: python train.py as a new user runs it, 
 
 paper:         ## reports/paper.md: the paper's studies side by side with ours (about 5 minutes on idle cores)
 	$(PYTHON) scripts/reproduce_paper.py
+
+fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion strategy (about 10 minutes)
+	$(PYTHON) scripts/fusion_curves.py
 
 mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 5 minutes)
 	$(PYTHON) scripts/mcalister_study.py --sweep

@@ -72,3 +72,35 @@ def revalidate_best(run_dir: Path) -> float:
     if tb:  # float32-rounded
         assert min(v for _, v in tb) == pytest.approx(score, rel=1e-6), (score, tb)
     return score
+
+
+def small_config(
+    tmp: Path,
+    train: list,
+    val: list,
+    level: str = "indicial",
+    secondary=None,
+    strategy: str = "inputs",
+    dt_s: float = 4e-3,
+    epochs: int = 3,
+    **model,
+) -> dict:
+    """A resolved config of a small ROM (3 lags, 8 centres unless ``model`` says otherwise, a short
+    teacher phase) on ``level``'s simulations of the ``train`` and ``val`` maneuvers, cached in tmp."""
+    from rbfnet import config
+
+    return config.resolve(
+        {
+            "name": "x",
+            "data": {
+                "dt_s": dt_s,
+                "cache_dir": str(tmp / "cache"),
+                "train": [{"model": level, "maneuvers": train}],
+                "validation": [{"model": level, "maneuvers": val}],
+            },
+            "model": {"n_lags": 3, "n_centers": 8, **model},
+            "training": {"phases": [{"kind": "teacher", "epochs": epochs}]},
+            "fusion": {"secondary": secondary, "strategy": strategy},
+            "tracking": {"tensorboard": False},
+        }
+    )

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import small_config
 
 from rbfnet import checkpoint, cli, fmu, training
 from rbfnet import maneuvers as mv
@@ -46,21 +47,7 @@ TOL = 1e-10
 
 
 def _cfg(tmp, model: dict, secondary=None, level="indicial") -> dict:
-    return training.cfgmod.resolve(
-        {
-            "name": "x",
-            "data": {
-                "dt_s": 4e-3,
-                "cache_dir": str(tmp / "cache"),
-                "train": [{"model": level, "maneuvers": TRAIN}],
-                "validation": [{"model": level, "maneuvers": VAL}],
-            },
-            "model": {"n_lags": 3, "n_centers": 8, **model},
-            "training": {"phases": [{"kind": "teacher", "epochs": 3}]},
-            "fusion": {"secondary": secondary},
-            "tracking": {"tensorboard": False},
-        }
-    )
+    return small_config(tmp, TRAIN, VAL, level, secondary, **model)
 
 
 @pytest.fixture(scope="module")

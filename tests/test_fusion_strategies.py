@@ -5,10 +5,12 @@ answer is known, through every prediction path, and in the checkpoint."""
 from __future__ import annotations
 
 import copy
+import importlib.util
 
 import numpy as np
 import pytest
 import torch
+from conftest import small_config
 
 from rbfnet import checkpoint, export, fmu, fusion, training
 from rbfnet import maneuvers as mv
@@ -27,21 +29,7 @@ OFFSET = np.array([0.02, -0.005])  # the known discrepancy: high = the secondary
 
 
 def _cfg(tmp, level="indicial", secondary=None, strategy="inputs", **model) -> dict:
-    return training.cfgmod.resolve(
-        {
-            "name": "x",
-            "data": {
-                "dt_s": 4e-3,
-                "cache_dir": str(tmp / "cache"),
-                "train": [{"model": level, "maneuvers": TRAIN}],
-                "validation": [{"model": level, "maneuvers": VAL}],
-            },
-            "model": {"n_lags": 3, "n_centers": 8, **model},
-            "training": {"phases": [{"kind": "teacher", "epochs": 3}]},
-            "fusion": {"secondary": secondary, "strategy": strategy},
-            "tracking": {"tensorboard": False},
-        }
-    )
+    return small_config(tmp, TRAIN, VAL, level, secondary, strategy, **model)
 
 
 @pytest.fixture(scope="module")
@@ -111,26 +99,7 @@ def test_a_residual_rom_predicts_y_low_plus_its_network_and_every_path_agrees(re
     low = fusion.low_fidelity(rom.secondary, [ub], names=rom.base_names())[0]
     d = rom.y_norm.inverse(rom.net.rollout_fast(rom.u_norm(fusion.augment([ub], [low])[0][None]), None))[0]
     np.testing.assert_allclose(ref, low + d, rtol=0, atol=1e-12)
-    # the stepper, the TorchScript export and the FMU
-    M = np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)
-    sim = rom.stepper()
-    step = np.array([sim.step(*row) for row in M])
-    assert np.abs(step - ref).max() <= 1e-10
-    module = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
-    with torch.no_grad():
-        rows = torch.as_tensor(M)
-        y, state = module.start(rows[:1])
-        ts = [y[0].numpy()]
-        for k in range(1, len(M)):
-            y, state = module(rows[k : k + 1], state)
-            ts.append(y[0].numpy())
-    assert np.abs(np.array(ts) - ref).max() <= 1e-10
-    if fmu.compiler() is not None:
-        pytest.importorskip("fmpy")
-        from test_fmu import _run
-
-        got, _ = _run(fmu.to_fmu(rom, tmp_path / "rom.fmu"), rom, M)
-        assert np.abs(got - ref).max() <= 1e-10
+    assert _every_path(rom, TEST, tmp_path) <= 1e-10
 
 
 def test_a_residual_rom_starts_from_given_trim_loads_in_every_path(residual, tmp_path):
@@ -138,25 +107,32 @@ def test_a_residual_rom_starts_from_given_trim_loads_in_every_path(residual, tmp
     y0 = np.array([0.05, -0.01])
     ref = rom.predict(TEST, y0=y0, warn=False)[list(rom.outputs)].to_numpy()
     np.testing.assert_allclose(ref[0], y0, rtol=0, atol=1e-14)
-    m = mv.parse(TEST, rom.condition).sample(rom.dt_s)
+    assert _every_path(rom, TEST, tmp_path, y0) <= 1e-10
+
+
+def _every_path(rom, spec: str, tmp_path, y0=None) -> float:
+    """The largest difference from ROM.predict of the stepper, the TorchScript export and (with a
+    C compiler and FMPy) the FMU, over the free run of ``spec`` from steady flow (trim loads y0)."""
+    ref = rom.predict(spec, y0=y0, warn=False)[list(rom.outputs)].to_numpy()
+    m = mv.parse(spec, rom.condition).sample(rom.dt_s)
     M = np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)
     sim = rom.stepper(y0=y0)
-    assert np.abs(np.array([sim.step(*row) for row in M]) - ref).max() <= 1e-10
+    worst = np.abs(np.array([sim.step(*row) for row in M]) - ref).max()
     module = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
     with torch.no_grad():
         rows = torch.as_tensor(M)
-        y, state = module.start_from(rows[:1], torch.as_tensor(y0[None]))
+        y, state = module.start(rows[:1]) if y0 is None else module.start_from(rows[:1], torch.as_tensor(y0[None]))
         ts = [y[0].numpy()]
         for k in range(1, len(M)):
             y, state = module(rows[k : k + 1], state)
             ts.append(y[0].numpy())
-    assert np.abs(np.array(ts) - ref).max() <= 1e-10
-    if fmu.compiler() is not None:
-        pytest.importorskip("fmpy")
+    worst = max(worst, np.abs(np.array(ts) - ref).max())
+    if fmu.compiler() is not None and importlib.util.find_spec("fmpy") is not None:
         from test_fmu import _run
 
         got, _ = _run(fmu.to_fmu(rom, tmp_path / "rom.fmu"), rom, M, trim=y0)
-        assert np.abs(got - ref).max() <= 1e-10
+        worst = max(worst, np.abs(got - ref).max())
+    return float(worst)
 
 
 def test_the_strategy_survives_the_checkpoint_and_old_checkpoints_fuse_by_inputs(residual, tmp_path):

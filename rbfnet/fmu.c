@@ -550,14 +550,20 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetBoolean)(fmi2Component c, const fmi2ValueRe
     return fmi2OK;
 }
 
+/* this FMU has Real and Boolean variables only: an empty call succeeds, any other is refused */
+static fmi2Status none_of(fmi2Component c, size_t nvr, const char *type)
+{
+    if (nvr == 0) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "this FMU has no %s variables", type);
+    return fmi2Error;
+}
+
 RBFNET_EXPORT fmi2Status FMI2(fmi2GetInteger)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                               fmi2Integer value[])
 {
     (void)vr;
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    log_msg(c, fmi2Error, "logStatusError", "this FMU has no Integer variables");
-    return fmi2Error;
+    return none_of(c, nvr, "Integer");
 }
 
 RBFNET_EXPORT fmi2Status FMI2(fmi2SetInteger)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -565,9 +571,7 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetInteger)(fmi2Component c, const fmi2ValueRe
 {
     (void)vr;
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    log_msg(c, fmi2Error, "logStatusError", "this FMU has no Integer variables");
-    return fmi2Error;
+    return none_of(c, nvr, "Integer");
 }
 
 RBFNET_EXPORT fmi2Status FMI2(fmi2GetString)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -575,9 +579,7 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2GetString)(fmi2Component c, const fmi2ValueRef
 {
     (void)vr;
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    log_msg(c, fmi2Error, "logStatusError", "this FMU has no String variables");
-    return fmi2Error;
+    return none_of(c, nvr, "String");
 }
 
 RBFNET_EXPORT fmi2Status FMI2(fmi2SetString)(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -585,9 +587,7 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetString)(fmi2Component c, const fmi2ValueRef
 {
     (void)vr;
     (void)value;
-    if (nvr == 0) return fmi2OK;
-    log_msg(c, fmi2Error, "logStatusError", "this FMU has no String variables");
-    return fmi2Error;
+    return none_of(c, nvr, "String");
 }
 
 /* the FMU state is the instance's data: copied, restored and serialised whole */

@@ -316,6 +316,14 @@ def test_mcalister_table_follows_reports_mcalister():
 # -- the OpenFOAM levels -------------------------------------------------------------------------
 
 
+def test_fusion_curves_sentence_follows_reports_fusion_curves():
+    readme = " ".join(_readme().split())
+    para = readme[readme.index("How each pays as the expensive data grow") :].split("(CN 6.21e-03")[0]
+    para += readme[readme.index("(CN 6.21e-03") :].split(")")[0]
+    _every_number_is_reported(para, ("fusion_curves.md",), {"16", "0.3"}, "README fusion curves")
+    assert "Issue 16's target is met" not in _report("fusion_curves.md")  # the README says it is not
+
+
 def test_openfoam_fusion_strategies_follow_reports_openfoam_fusion():
     """The strategies' rerun reproduces the committed table of reports/openfoam.md (test and
     validation columns, row by row) and the README's sentence on it quotes it."""

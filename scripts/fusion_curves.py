@@ -4,8 +4,8 @@ For the paper's study at M = 0.3 and for the stall range (the two studies of rep
 the built-in levels), the expensive level's training data grow step by step: the fused config's
 one, then its two short maneuvers, then the first 1, 2, 3 ... maneuvers of the expensive
 reference. At each step it trains a ROM of the expensive data alone ("high only") and one fused
-ROM per strategy of ``fusion.strategy`` (rbfnet.fusion.STRATEGIES) on the same data and the same
-secondary ROM, and measures the free-run RMSE on the study's held-out expensive-level test motions
+ROM per strategy of ``fusion.strategy`` (rbfnet.fusion.STRATEGIES) on the same data, with each of
+two secondary ROMs (the config's, and a cheaper one of two of its maneuvers), and measures the free-run RMSE on the study's held-out expensive-level test motions
 (averaged over them). Cost: simulated seconds of training and validation data x each level's
 declared relative cost; a fused ROM pays for the cheap data too. The reference is the high-only
 ROM on all the expensive maneuvers.
@@ -18,7 +18,7 @@ channels and at least 1.5x better than high only on the same expensive data.
 
     python scripts/fusion_curves.py [--studies m03 stall] [--quick] [--out reports/fusion_curves.md]
 
-About 10 minutes on 2 cores (--quick: fewer epochs, a smoke run).
+About 15 minutes on 2 cores (--quick: fewer epochs, a smoke run).
 """
 
 from __future__ import annotations
@@ -68,11 +68,19 @@ def _maneuver_files(fused_cfg: str, reference: str, work: Path) -> list[tuple[st
     return out
 
 
+def _cheap_maneuvers(euler_cfg: str, work: Path) -> tuple[str, Path]:
+    """A cheaper secondary's training maneuvers: two of its config's, spread over the list (a pitch
+    and a plunge maneuver where the list alternates them in halves)."""
+    own = rp.config.load(CONFIGS / f"{euler_cfg}.yaml")["data"]["train"][0]["maneuvers"]
+    entries = yaml.safe_load(Path(own).read_text())["maneuvers"]
+    pick = entries[:: max(1, len(entries) // 2)][:2]
+    f = work / f"{euler_cfg}_cheap.yaml"
+    f.write_text(yaml.safe_dump({"maneuvers": pick}, sort_keys=False))
+    return f"2 of its {len(entries)} maneuvers ({', '.join(e['name'] for e in pick)})", f
+
+
 def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     fused_cfg, euler_cfg, reference, title = STUDIES[key]
-    _, out_low, _ = st.train(euler_cfg)
-    low_ckpt = out_low / "best.pt"
-    low_rom = checkpoint.load(low_ckpt)
     truth = rp._test_histories(fused_cfg, "beddoes-leishman", st.work)
     names = [h.name for h in truth]
 
@@ -80,7 +88,21 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
         err = rp._rmse(rom, truth)
         return {c: float(sum(err[m][c] for m in names) / len(names)) for c in ("CN", "Cm")}
 
-    low_cost = rp._cost(euler_cfg, [], st.work)
+    # two secondaries: the config's, and one of two of its maneuvers (cheaper: it leaves room under 40 %)
+    cheap_label, cheap_file = _cheap_maneuvers(euler_cfg, st.work)
+    secondaries = {}
+    for skey, label, extra in (
+        ("full", "all its maneuvers", []),
+        ("cheap", cheap_label, [f"data.train.0.maneuvers={cheap_file}"]),
+    ):
+        _, out_low, _ = st.train(euler_cfg, extra)
+        rom = checkpoint.load(out_low / "best.pt")
+        secondaries[skey] = {
+            "label": label,
+            "ckpt": out_low / "best.pt",
+            "cost": rp._cost(euler_cfg, extra, st.work),
+            "err": mean_rmse(rom),
+        }
     steps = _maneuver_files(fused_cfg, reference, st.work)
     rows = []
     for label, f in steps:
@@ -88,87 +110,95 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
         high_cost = rp._cost(fused_cfg, data + ["fusion.secondary=null"], st.work)
         res, _, _ = st.train(fused_cfg, data + ["fusion.secondary=null"])
         row = {"step": label, "high_cost": high_cost, "high": mean_rmse(res.rom)}
-        for name in STRATEGIES:
-            res, _, _ = st.train(fused_cfg, data + [f"fusion.secondary={low_ckpt}", f"fusion.strategy={name}"])
-            row[name] = mean_rmse(res.rom)
+        for skey, sec in secondaries.items():
+            for name in STRATEGIES:
+                extra = [f"fusion.secondary={sec['ckpt']}", f"fusion.strategy={name}"]
+                res, _, _ = st.train(fused_cfg, data + extra)
+                row[(skey, name)] = mean_rmse(res.rom)
         rows.append(row)
         print(f"{key}: {label} done", flush=True)
     ref = rows[-1]["high"]
     ref_cost = rows[-1]["high_cost"]
-    low_err = mean_rmse(low_rom)
     lines += [
         f"## {title} (`configs/{fused_cfg}.yaml`)",
         "",
-        f"Test: {', '.join(f'`{n}`' for n in names)} on `beddoes-leishman` (RMSE averaged over them). The secondary: "
-        f"`configs/{euler_cfg}.yaml` on `indicial`, data cost {low_cost:.1f} ({low_cost / ref_cost:.0%} of the "
-        f"reference's); alone it is off by CN {low_err['CN']:.2e}, Cm {low_err['Cm']:.2e}. Cost: simulated seconds x "
-        f"relative cost ({rp._costs_text()}), training and validation data. The reference: high only on all "
-        f"{steps[-1][0].split(' of ')[0]} maneuvers of `{reference}` (cost {ref_cost:.1f}).",
+        f"Test: {', '.join(f'`{n}`' for n in names)} on `beddoes-leishman` (RMSE averaged over them). Cost: "
+        f"simulated seconds x relative cost ({rp._costs_text()}), training and validation data. The reference: high "
+        f"only on all {steps[-1][0].split(' of ')[0]} maneuvers of `{reference}` (cost {ref_cost:.1f}). Two "
+        f"secondaries of `configs/{euler_cfg}.yaml` on `indicial`:",
         "",
-        "| expensive data | high only: cost, CN, Cm | fused cost | "
+    ]
+    for skey, sec in secondaries.items():
+        lines.append(
+            f"- {skey}: {sec['label']}, data cost {sec['cost']:.1f} ({sec['cost'] / ref_cost:.0%} of the reference's); "
+            f"alone it is off by CN {sec['err']['CN']:.2e}, Cm {sec['err']['Cm']:.2e}."
+        )
+    lines += [
+        "",
+        "| expensive data | high only: cost, CN, Cm | secondary | fused cost | "
         + " | ".join(f"{s}: CN, Cm" for s in STRATEGIES)
         + " |",
-        "|---|---|---|" + "---|" * len(STRATEGIES),
+        "|---|---|---|---|" + "---|" * len(STRATEGIES),
     ]
     for r in rows:
-        fc = (r["high_cost"] + low_cost) / ref_cost
-        cells = [
-            r["step"],
-            f"{r['high_cost'] / ref_cost:.0%}, {r['high']['CN']:.2e}, {r['high']['Cm']:.2e}",
-            f"{fc:.0%}",
-        ]
-        cells += [f"{r[s]['CN']:.2e}, {r[s]['Cm']:.2e}" for s in STRATEGIES]
-        lines.append("| " + " | ".join(cells) + " |")
+        for i, (skey, sec) in enumerate(secondaries.items()):
+            fc = (r["high_cost"] + sec["cost"]) / ref_cost
+            high = f"{r['high_cost'] / ref_cost:.0%}, {r['high']['CN']:.2e}, {r['high']['Cm']:.2e}"
+            cells = [r["step"] if i == 0 else "", high if i == 0 else "", skey, f"{fc:.0%}"]
+            cells += [f"{r[(skey, s)]['CN']:.2e}, {r[(skey, s)]['Cm']:.2e}" for s in STRATEGIES]
+            lines.append("| " + " | ".join(cells) + " |")
     # the verdict: fused points at <= 40 % of the reference's cost
     meets, best = [], None
     for r in rows:
-        fc = (r["high_cost"] + low_cost) / ref_cost
-        for s in STRATEGIES:
-            to_ref = max(r[s][c] / ref[c] for c in ("CN", "Cm"))
-            gain = min(r["high"][c] / r[s][c] for c in ("CN", "Cm"))
-            if fc <= TARGET_COST and (best is None or to_ref < best[0]):
-                best = (to_ref, gain, s, r["step"], fc)
-            if fc <= TARGET_COST and to_ref <= TARGET_RATIO and gain >= TARGET_RATIO:
-                meets.append(f"{s} on {r['step']} ({fc:.0%} of the cost)")
+        for skey, sec in secondaries.items():
+            fc = (r["high_cost"] + sec["cost"]) / ref_cost
+            for s in STRATEGIES:
+                e = r[(skey, s)]
+                to_ref = max(e[c] / ref[c] for c in ("CN", "Cm"))
+                gain = min(r["high"][c] / e[c] for c in ("CN", "Cm"))
+                where = f"{s} with the {skey} secondary on {r['step']} ({fc:.0%} of the cost)"
+                if fc <= TARGET_COST and (best is None or to_ref < best[0]):
+                    best = (to_ref, gain, where)
+                if fc <= TARGET_COST and to_ref <= TARGET_RATIO and gain >= TARGET_RATIO:
+                    meets.append(where)
     if best is None:
-        verdict = (
-            f"No fused ROM costs {TARGET_COST:.0%} of the reference's or less: the secondary's data alone cost "
-            f"{low_cost / ref_cost:.0%}."
-        )
+        verdict = f"No fused ROM costs {TARGET_COST:.0%} of the reference's or less."
     elif meets:
         verdict = f"Issue 16's target is met by: {'; '.join(meets)}."
     else:
-        to_ref, gain, s, step, fc = best
+        to_ref, gain, where = best
         verdict = (
-            f"Issue 16's target is not met: at {TARGET_COST:.0%} of the reference's cost or less the closest is {s} on "
-            f"{step} ({fc:.0%}), {to_ref:.2f}x the reference's RMSE in its worse channel and {gain:.2f}x better than "
-            "high only in its worse channel (targets: 1.5x and 1.5x)."
+            f"Issue 16's target is not met: at {TARGET_COST:.0%} of the reference's cost or less the closest is "
+            f"{where}, {to_ref:.2f}x the reference's RMSE in its worse channel and {gain:.2f}x better than high only "
+            "in its worse channel (targets: 1.5x and 1.5x)."
         )
     lines += ["", verdict, "", f"![{key}](fusion_curves/{key}.png)", ""]
-    _figure(rows, low_cost, ref, ref_cost, figs / f"{key}.png", title)
+    _figure(rows, secondaries, ref, ref_cost, figs / f"{key}.png", title)
     return {"rows": rows, "ref": ref}
 
 
-def _figure(rows, low_cost, ref, ref_cost, path: Path, title: str) -> None:
+def _figure(rows, secondaries, ref, ref_cost, path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
     for ax, c in zip(axes, ("CN", "Cm")):
         x = [r["high_cost"] / ref_cost for r in rows]
         ax.plot(x, [r["high"][c] / ref[c] for r in rows], "k-o", label="high only")
-        for s, mk in zip(STRATEGIES, ("s", "^", "v")):
-            xf = [(r["high_cost"] + low_cost) / ref_cost for r in rows]
-            ax.plot(xf, [r[s][c] / ref[c] for r in rows], marker=mk, label=f"fused: {s}")
+        for skey, ls in zip(secondaries, ("-", "--")):
+            xf = [(r["high_cost"] + secondaries[skey]["cost"]) / ref_cost for r in rows]
+            for s, mk, col in zip(STRATEGIES, ("s", "^", "v"), ("C0", "C1", "C2")):
+                y = [r[(skey, s)][c] / ref[c] for r in rows]
+                ax.plot(xf, y, ls=ls, marker=mk, color=col, label=f"{s}, {skey} secondary")
         ax.axhline(TARGET_RATIO, color="grey", ls=":", lw=1)
         ax.axvline(TARGET_COST, color="grey", ls=":", lw=1)
         ax.set_yscale("log")
         ax.set_xlabel("data cost / the reference's")
         ax.set_ylabel(f"RMSE {c} / the reference's")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7)
     fig.suptitle(title)
     plots.save(fig, path)
 

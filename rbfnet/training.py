@@ -194,7 +194,7 @@ class Trainer:
         )
         self.net = net
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
-        n = mc["n_lags"]
+        n = net.n_lags  # a warm start may have taken the secondary's lag order
         # every history starts from steady flow: n copies of its first sample in front teach the map
         # that y[0] is its fixed point at u[0], which is how a free run from steady flow starts
         front = lambda a: np.concatenate([np.repeat(a[:1], n, axis=0), a], axis=0)  # noqa: E731

@@ -2,8 +2,8 @@
 
 A harmonic pitch (3 deg, 2 Hz) is stepped one ROM step a call, the loads read each step:
 
-* ``rom.stepper()``: the Python stepper (NumPy);
-* ``TorchScript``: the export's ``forward(motion, state)``;
+* ``rom.stepper()``: the Python stepper (NumPy), and ``TorchScript module``: the export's
+  ``forward(motion, state)``, both timed as ``benchmarks/bench_rollout.py`` times them;
 * ``FMU via FMPy``: the FMU (``rbfnet export --out rom.fmu``) through FMPy's FMI 2.0 API from
   Python: setReal, getReal and doStep a step, each a ctypes call;
 * ``FMU, native host``: the same FMU driven by ``benchmarks/fmu_host.c``, a master in C compiled
@@ -32,9 +32,9 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_rollout import _rom  # noqa: E402 (the same ROM as the rollout benchmark)
+from bench_rollout import _per_call, _rom  # noqa: E402 (the same ROM and the same Python-path timings)
 
-from rbfnet import export, fmu  # noqa: E402
+from rbfnet import fmu  # noqa: E402
 
 HOST = Path(__file__).with_name("fmu_host.c")
 AMP, FREQ = np.radians(3.0), 2.0
@@ -48,45 +48,9 @@ def _motion(dt: float, n: int) -> np.ndarray:
     return out
 
 
-def _stepper(rom, M) -> float:
-    sim = rom.stepper()
-    sim.step(*M[0])
-    t = []
-    for m in M[1:]:
-        t0 = time.perf_counter()
-        sim.step(*m)
-        t.append(time.perf_counter() - t0)
-    return 1e6 * float(np.median(t))
-
-
-def _torchscript(rom, M, tmp: Path) -> float:
-    module = torch.jit.load(str(export.to_torchscript(rom, tmp / "rom.ts")))
-    rows = torch.as_tensor(M, dtype=torch.float64)
-    t = []
-    with torch.no_grad():
-        _, state = module.start(rows[:1])
-        for k in range(1, len(M)):
-            m = rows[k : k + 1]
-            t0 = time.perf_counter()
-            _, state = module(m, state)
-            t.append(time.perf_counter() - t0)
-    return 1e6 * float(np.median(t))
-
-
 def _fmpy(rom, M, path: Path) -> float:
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(path))
     nm = len(fmu.motion_names(rom))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    ins, outs = [vr[n] for n in fmu.motion_names(rom)], [vr[o] for o in rom.outputs]
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier)
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.setReal(ins, list(M[0, :nm]))
-    s.exitInitializationMode()
+    s, ins, outs, _ = fmu.fmpy_instance(path, M[0])
     s.getReal(outs)
     t = []
     for k in range(1, len(M)):
@@ -157,11 +121,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         path = fmu.to_fmu(rom, tmp / "rom.fmu")
-        times = {
-            "rom.stepper()": _stepper(rom, M),
-            "TorchScript": _torchscript(rom, M, tmp),
-            "FMU via FMPy": _fmpy(rom, M, path),
-        }
+        times = _per_call(rom, args.calls)  # rom.stepper() and the TorchScript module, as bench_rollout times them
+        times["FMU via FMPy"] = _fmpy(rom, M, path)
         us, err = _native(rom, path, args.host_steps, tmp)
         times["FMU, native host"] = us
     if not err <= 1e-9:

@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 import rbfnet
+from rbfnet import fmu
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -114,23 +115,13 @@ def main(argv: list[str] | None = None) -> dict:
 def _fmu_start(path: str, rom, motion0: list[float]):
     """An FMU instance initialised at ``motion0`` (theta, theta_dot, h, h_dot, theta_ddot, h_ddot):
     (instance, motion value references, load value references)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy import read_model_description
 
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    step = float(md.defaultExperiment.stepSize)
+    step = float(read_model_description(path).defaultExperiment.stepSize)
     if abs(step - rom.dt_s) > 1e-12 * rom.dt_s:
         raise SystemExit(f"{path}: its step {step:g} s is not the ROM's {rom.dt_s:g} s")
-    ins = [vr[n] for n in ("theta", "theta_dot", "h", "h_dot", "theta_ddot", "h_ddot") if n in vr]
-    outs = [vr["CN"], vr["Cm"]]
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier)
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.setReal(ins, motion0[: len(ins)])
-    slave.exitInitializationMode()
-    return slave, ins, outs
+    slave, ins, _, refs = fmu.fmpy_instance(path, motion0)
+    return slave, ins, [refs["CN"], refs["Cm"]]
 
 
 if __name__ == "__main__":

@@ -66,7 +66,7 @@ from .atomic import write_bytes
 from .inputs import memory_gains
 from .rom import ROM
 
-__all__ = ["to_fmu", "motion_names", "platform_folder", "compiler", "MOTION"]
+__all__ = ["to_fmu", "fmpy_instance", "motion_names", "platform_folder", "compiler", "MOTION"]
 
 SOURCE = Path(__file__).with_name("fmu.c")
 KERNEL = Path(__file__).with_name("kernel.c")
@@ -134,8 +134,9 @@ def _c_array(name: str, values) -> str:
     return f"static const double {name}[{a.size}] = {{{body}}};\n"
 
 
-def model_header(rom: ROM, guid: str | None = None) -> str:
-    """``model.h``: the constants of ``rom`` (and its secondaries) that ``fmu.c`` runs on."""
+def model_header(rom: ROM) -> tuple[str, str]:
+    """``model.h``, the constants of ``rom`` (and its secondaries) that ``fmu.c`` runs on, and the
+    FMU's GUID (a hash of them: the same ROM exports with the same GUID)."""
     roms = _chain(rom)
     lines = []  # the arrays, then the table of ROMs
     structs = []
@@ -204,21 +205,15 @@ def model_header(rom: ROM, guid: str | None = None) -> str:
     ]
     table = "static const rbfnet_rom RBFNET_ROMS[RBFNET_N_ROM] = {\n" + ",\n".join(structs) + "\n};\n"
     text = "".join(head) + "".join(lines) + table
-    guid = guid or _guid(text)
-    return (
-        f'/* written by rbfnet.fmu: the ROM\'s weights and settings (see fmu.c) */\n#define RBFNET_GUID "{guid}"\n'
-        + text
-    )
+    guid = _guid(text)
+    comment = "/* written by rbfnet.fmu: the ROM's weights and settings (see fmu.c) */\n"
+    return comment + f'#define RBFNET_GUID "{guid}"\n' + text, guid
 
 
 def _guid(*parts: str) -> str:
     """A GUID that names this ROM's constants: the same ROM exports with the same GUID."""
     digest = hashlib.sha256("".join(parts).encode()).digest()
     return "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
-
-
-def _guid_of(header: str) -> str:
-    return re.search(r'#define RBFNET_GUID "([^"]+)"', header).group(1)
 
 
 def model_description(rom: ROM, identifier: str, guid: str) -> str:
@@ -369,8 +364,7 @@ def to_fmu(rom: ROM, path: str | os.PathLike, cc: str | None = None) -> Path:
     """
     path = Path(path)
     identifier = _identifier(path.stem)
-    header = model_header(rom)
-    guid = _guid_of(header)
+    header, guid = model_header(rom)
     folder, _ = platform_folder()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -387,3 +381,36 @@ def to_fmu(rom: ROM, path: str | os.PathLike, cc: str | None = None) -> Path:
                 if f.is_file():
                     z.write(f, f.relative_to(root).as_posix())
     return write_bytes(path, buf.getvalue())
+
+
+def fmpy_instance(path: str | os.PathLike, motion0, trim=None):
+    """The FMU at ``path`` instantiated through FMPy's FMI 2.0 API (``pip install fmpy``) and
+    initialised at the motion state ``motion0`` ((6,): theta rad, theta_dot rad/s, h m, h_dot m/s,
+    theta_ddot rad/s^2, h_ddot m/s^2; the ones the FMU takes are set), from the trim loads
+    ``trim`` ((p,)) if given, else steady flow: for hosts written in Python (the tests,
+    ``examples/flight_loop.py``, ``benchmarks/bench_fmu.py``).
+
+    Returns:
+        (instance, the motion inputs' value references, the loads' value references, every
+        variable's value reference by name). The master loop: ``setReal`` the motion, ``getReal``
+        the loads, ``doStep``.
+    """
+    from fmpy import extract, read_model_description  # optional: the dev extra
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    ins = [refs[n] for n, _, _ in MOTION if n in refs]
+    loads = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal(ins, [float(v) for v in list(motion0)[: len(ins)]])
+    if trim is not None:
+        # the Real parameters: the trim loads (start_from_trim, the Boolean, shares the suffix)
+        trims = [v.valueReference for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+        slave.setReal(trims, [float(v) for v in trim])
+        slave.setBoolean([refs["start_from_trim"]], [True])
+    slave.exitInitializationMode()
+    return slave, ins, loads, refs

@@ -391,28 +391,11 @@ def dataset_theodorsen(h) -> tuple[float, float, float, float, float, float]:
     return A, ph, At, pt, abs(cl) / beta, math.degrees(np.angle(cl))
 
 
-def _best_strategy(test: dict[str, dict[str, float]]) -> str:
-    """The fusion strategy with the lowest test RMSE (geometric mean of CN and Cm), against the
-    reference and against high only on the same expensive data."""
-    done = ("fused", "residual", "warm-start")
-    best = min(done, key=lambda k: (test[k]["CN"] * test[k]["Cm"]) ** 0.5)
-    b, r, hi = test[best], test["ref"], test["high"]
-    name = "inputs (Eq. 7)" if best == "fused" else best
-    each = ", ".join(
-        f"{'inputs (Eq. 7)' if k == 'fused' else k} {test[k]['CN'] / r['CN']:.2f}x / {test[k]['Cm'] / r['Cm']:.2f}x"
-        for k in done
-    )
-    return (
-        f"Best fusion strategy on the test: **{name}**, {b['CN'] / r['CN']:.2f}x / {b['Cm'] / r['Cm']:.2f}x the "
-        f"reference's RMSE (CN / Cm), {hi['CN'] / b['CN']:.2f}x / {hi['Cm'] / b['Cm']:.2f}x better than high only "
-        f"on the same RANS data (issue 16's target: within 1.5x and at least 1.5x better). Each strategy over the "
-        f"reference (CN / Cm): {each}."
-    )
-
-
 def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
     """Ghoreyshi et al. section 4.3 on the OpenFOAM levels: low only, high only, fused, reference."""
     import tempfile
+
+    from reproduce_paper import _strategy_sentence  # the same verdict sentence as the paper's studies
 
     from rbfnet import config, evaluation, plots, training
 
@@ -534,7 +517,7 @@ def study_fusion(lines: list[str], hists: dict[str, dict], args) -> None:
             f"An Euler run costs {e['chirp_pitch'] / rr['chirp_pitch']:.0%} of the RANS run of the same chirp "
             "here: the saving is bounded by that ratio, and the "
             f"{spin:g} c/V spin-up is {', '.join(f'{f:.0%}' for f in short_spin)} of the short runs.",
-            "- " + _best_strategy({k: errs[k][test_names[0]] for k in errs}),
+            "- " + _strategy_sentence({k: errs[k][test_names[0]] for k in errs}, r, "RANS", each=True),
             "",
         ]
         # the test motion, CFD against the four ROMs

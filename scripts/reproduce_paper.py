@@ -283,19 +283,25 @@ FUSION = {
 STRATEGY_ROWS = ("residual", "warm-start")
 
 
-def _strategy_sentence(rows: dict, ref: dict) -> str:
+def _strategy_sentence(rows: dict, ref: dict, data: str = "expensive", each: bool = False) -> str:
     """Which fusion strategy does best (the geometric mean of its CN and Cm RMSE), against the
-    reference and against high only on the same expensive data."""
+    reference and against high only on the same ``data``; ``each``: every strategy's ratio to the
+    reference too. ``rows``: label ("fused" for Eq. 7, the strategy names, "high") -> {channel: RMSE}."""
     done = [k for k in ("fused", *STRATEGY_ROWS) if k in rows]
-    score = {k: (rows[k]["CN"] * rows[k]["Cm"]) ** 0.5 for k in done}
-    best = min(done, key=score.get)
-    name = "inputs (Eq. 7)" if best == "fused" else best
+    name = {k: "inputs (Eq. 7)" if k == "fused" else k for k in done}
+    best = min(done, key=lambda k: (rows[k]["CN"] * rows[k]["Cm"]) ** 0.5)
     b, high = rows[best], rows["high"]
-    return (
-        f"Best fusion strategy here: **{name}**, {b['CN'] / ref['CN']:.2f}x / {b['Cm'] / ref['Cm']:.2f}x the "
+    text = (
+        f"Best fusion strategy here: **{name[best]}**, {b['CN'] / ref['CN']:.2f}x / {b['Cm'] / ref['Cm']:.2f}x the "
         f"reference's RMSE (CN / Cm) and {high['CN'] / b['CN']:.2f}x / {high['Cm'] / b['Cm']:.2f}x better than high "
-        "only on the same expensive data (issue 16's target: within 1.5x and at least 1.5x better)."
+        f"only on the same {data} data (issue 16's target: within 1.5x and at least 1.5x better)."
     )
+    if each:
+        ratios = ", ".join(
+            f"{name[k]} {rows[k]['CN'] / ref['CN']:.2f}x / {rows[k]['Cm'] / ref['Cm']:.2f}x" for k in done
+        )
+        text += f" Each strategy over the reference (CN / Cm): {ratios}."
+    return text
 
 
 def study_fusion(st: Study, lines: list[str], key: str, low_ckpt: Path | None, figs: Path) -> dict:

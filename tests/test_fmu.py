@@ -27,7 +27,6 @@ from rbfnet.rom import PredictionDiverged
 fmpy = pytest.importorskip("fmpy", reason="the FMU tests run the FMU in FMPy (pip install fmpy, in the dev extra)")
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 if fmu.compiler() is None:  # pragma: no cover - CI has gcc
@@ -70,34 +69,6 @@ def built(tmp_path_factory):
     return out
 
 
-class Slave:
-    """One FMU instance through FMPy's FMI 2.0 API (FMPy's logger prints the FMU's messages)."""
-
-    def __init__(self, path: Path):
-        md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.s = FMU2Slave(
-            guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier
-        )
-        self.s.instantiate()
-
-    def refs(self, names):
-        return [self.vr[n] for n in names]
-
-    def start(self, rom, m0):
-        """Initialised at the motion state m0 (6,): the loads' and the motion's references."""
-        names = fmu.motion_names(rom)
-        ins, outs = self.refs(names), self.refs(rom.outputs)
-        self.s.setupExperiment(startTime=0.0)
-        self.s.enterInitializationMode()
-        self.s.setReal(ins, list(m0[: len(names)]))
-        return ins, outs
-
-
-def _motion_names(rom):
-    return fmu.motion_names(rom)
-
-
 def _states(rom, spec):
     """(T, 6) motion states of ``spec`` at the ROM step."""
     m = mv.parse(spec, rom.condition).sample(rom.dt_s)
@@ -112,14 +83,8 @@ def _motion(rom, spec):
 def _run(path, rom, M, trim=None, read_before_set=False):
     """The FMI master loop over the motion M (T, 6): loads (T, p) read at each communication point
     after the motion there is set (``read_before_set``: before, as FMPy's simulate_fmu reads)."""
-    nm = len(_motion_names(rom))
-    sl = Slave(path)
-    s = sl.s
-    ins, outs = sl.start(rom, M[0])
-    if trim is not None:
-        s.setReal(sl.refs([f"{o}_trim" for o in rom.outputs]), list(trim))
-        s.setBoolean(sl.refs(["start_from_trim"]), [True])
-    s.exitInitializationMode()
+    nm = len(fmu.motion_names(rom))
+    s, ins, outs, refs = fmu.fmpy_instance(path, M[0], trim)
     ys, flags = [], []
     for k in range(len(M)):
         if k and read_before_set:
@@ -129,7 +94,7 @@ def _run(path, rom, M, trim=None, read_before_set=False):
             if k:
                 s.setReal(ins, list(M[k, :nm]))
             ys.append(s.getReal(outs))
-        flags.append(s.getBoolean(sl.refs(["out_of_range"]))[0])
+        flags.append(s.getBoolean([refs["out_of_range"]])[0])
         if k < len(M) - 1:
             s.doStep(currentCommunicationPoint=k * rom.dt_s, communicationStepSize=rom.dt_s)
     s.terminate()
@@ -181,7 +146,7 @@ def test_trim_loads_start_the_run_like_predict_y0(built):
 def test_simulate_fmu_equals_predict_for_a_map_without_feedthrough(built):
     """FMPy's simulate_fmu sets the inputs at t, steps, and records at t + dt: exact for lead 0."""
     rom, path = built["paper-inputs-mach-lead0"]
-    names = _motion_names(rom)
+    names = fmu.motion_names(rom)
     for spec in PAPER_TESTS:
         M, ref = _motion(rom, spec)
         t = np.arange(len(M)) * rom.dt_s
@@ -223,11 +188,8 @@ def test_feedthrough_loads_read_before_the_new_motion_are_those_of_the_held_moti
 def test_a_long_step_follows_the_input_derivatives_and_a_fractional_one_is_refused(built, capsys):
     rom, path = built["plain"]
     M, ref = _motion(rom, "ramp-pitch:alpha0_deg=0,rate_deg_per_s=10,duration_s=1")
-    nm = len(_motion_names(rom))
-    sl = Slave(path)
-    s = sl.s
-    ins, outs = sl.start(rom, M[0])
-    s.exitInitializationMode()
+    nm = len(fmu.motion_names(rom))
+    s, ins, outs, _ = fmu.fmpy_instance(path, M[0])
     # communication steps of three ROM steps; the ramp is linear in time, so the motion's first
     # derivatives (from the samples) carry it exactly through the steps inside
     got, k = [], 0
@@ -260,11 +222,8 @@ def _derivatives(refs, values):
 def test_a_saved_state_replays_the_same_loads_and_survives_serialisation(built):
     rom, path = built["fused"]
     M, ref = _motion(rom, PAPER_TESTS[3])
-    nm = len(_motion_names(rom))
-    sl = Slave(path)
-    s = sl.s
-    ins, outs = sl.start(rom, M[0])
-    s.exitInitializationMode()
+    nm = len(fmu.motion_names(rom))
+    s, ins, outs, _ = fmu.fmpy_instance(path, M[0])
 
     def advance(k0, k1):
         ys = []

@@ -70,6 +70,9 @@ def to_dict(rom: ROM) -> dict:
         "config": rom.config,
         "secondary": to_dict(rom.secondary) if rom.secondary is not None else None,
         "strategy": rom.strategy,
+        "time_base": rom.time_base,
+        "load_scaling": rom.load_scaling,
+        "mach_order": rom.mach_order,
     }
 
 
@@ -107,6 +110,10 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             memory=tuple(float(t) for t in d.get("memory") or ()),
             # checkpoints from before fusion strategies fused by inputs (Eq. 7)
             strategy=d.get("strategy", "inputs"),
+            # checkpoints from before ROMs across Mach numbers held one condition
+            time_base=d.get("time_base", "physical"),
+            load_scaling=d.get("load_scaling", "none"),
+            mach_order=int(d.get("mach_order", 0)),
         )
         _check_consistent(rom, where)
         return rom

@@ -444,13 +444,18 @@ def _load_rom(path: str, device: str | None = None):
 
 def cmd_predict(args) -> int:
     rom = _load_rom(args.checkpoint, args.device)
+    if args.mach is not None and not (math.isfinite(args.mach) and 0.0 < args.mach < 1.0):
+        raise UsageError(f"--mach {args.mach:g}: a subsonic Mach number in (0, 1)")
+    # --mach: the ROM's training condition at that Mach number, for files without a header
+    # condition and for maneuvers (a file's header condition still wins, as in training)
+    cond = rom.at_mach(args.mach)
     items: list = []
     for f in args.motion or []:
         h = history.read(f, kind="motion")
-        history.check_step(h, rom.condition)  # a file without a condition is read at the ROM's
+        history.check_step(h, cond)  # a file without a condition is read at the ROM's
         items.append((h.name, h))
     if args.maneuver:
-        for name, man in mv.parse_list(list(args.maneuver), rom.condition, where="--maneuver"):
+        for name, man in mv.parse_list(list(args.maneuver), cond, where="--maneuver"):
             items.append((name, man))
     if not items:
         raise UsageError("give at least one --motion FILE.csv or --maneuver SPEC")
@@ -471,16 +476,18 @@ def cmd_predict(args) -> int:
             raise UsageError(f"--y0 needs {len(rom.outputs)} values ({', '.join(rom.outputs)}), got {len(y0)}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        frames = rom.predict([it for _, it in items], y0=y0, start="rest" if args.start == "impulsive" else args.start)
+        frames = rom.predict(
+            [it for _, it in items], cond, y0=y0, start="rest" if args.start == "impulsive" else args.start
+        )
     for w in caught:
         print(f"rbfnet predict: warning: {w.message}", file=sys.stderr)
     hists = []
     for (name, it), df in zip(items, frames):
-        cond = it.condition() if isinstance(it, history.History) and "mach" in it.meta else rom.condition
+        c = it.condition() if isinstance(it, history.History) and "mach" in it.meta else cond
         meta = {
             "name": name,
-            **cond.metadata(),
-            "dt_s": rom.dt_s,
+            **c.metadata(),
+            "dt_s": rom.dt_at(c),
             "fidelity": "rom",
             "source": f"rbfnet {__version__} predict --checkpoint {args.checkpoint}",
         }
@@ -551,7 +558,7 @@ def cmd_export(args) -> int:
         else:
             print(
                 f"wrote {', '.join(map(str, paths))} (state of {export.StepModule(rom).state_size} values; "
-                f"one step = {rom.dt_s:g} s; {export.STATE_DOC})"
+                f"one step = {rom.dt_s:g} s; {export.motion_doc(rom)})"
             )
     return 0
 
@@ -643,13 +650,22 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  rbfnet predict --checkpoint runs/quickstart/best.pt --out pred "
         "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n"
-        "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n",
+        "  rbfnet predict --checkpoint runs/quickstart/best.pt --motion my_motion.csv --out pred --y0 0.0,-0.004\n"
+        "  rbfnet predict --checkpoint runs/mach_sweep/best.pt --mach 0.45 --out pred "
+        "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n",
     )
     pr.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
     pr.add_argument("--motion", action="append", metavar="FILE.csv", help="a motion file (repeatable)")
     pr.add_argument("--maneuver", action="append", metavar="SPEC", help="a maneuver spec (repeatable)")
     pr.add_argument("--out", required=True, metavar="DIR", help="output folder: one CSV per motion (created)")
     pr.add_argument("--y0", metavar="CN,Cm", help="initial steady loads (default: the ROM's own steady state)")
+    pr.add_argument(
+        "--mach",
+        type=float,
+        metavar="M",
+        help="Mach number of maneuvers and of motion files without a header condition (default: the ROM's "
+        "training Mach number); a ROM with a Mach input predicts across its trained range and warns outside it",
+    )
     pr.add_argument(
         "--start",
         choices=("steady", "impulsive"),

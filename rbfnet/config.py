@@ -11,10 +11,13 @@ Data sources (``data.train`` / ``data.validation`` / ``data.test`` are lists of 
       maneuvers: configs/maneuvers/paper_training.yaml   # ... a YAML list file, or an inline list
       sim_dt_s: 5.0e-5                   # its simulation step (default: rbfnet simulate's)
       start: steady
+      mach: [0.2, 0.3, 0.4]              # (optional) at these Mach numbers instead of condition.mach:
+                                         # every maneuver at each, named NAME_M0.2 ... (a multi-condition
+                                         # dataset: set model.with_mach)
     - folder: data/rans                  # or a folder of time-history CSV files
       files: [chirp_*.csv]               # (optional) only the files matching these patterns
-    - mcalister: calibration             # or the shipped McAlister (1982) wind-tunnel frames of a
-      cycles: 3                          # split (calibration | validation), each repeated cycles times
+    - mcalister: calibration             # or the shipped McAlister (1982) wind-tunnel frames of a split
+      cycles: 3                          # (calibration | validation | low-mach), each repeated cycles times
       frames: [10022, 10113]             # (optional) only these frames of the split
 """
 
@@ -28,7 +31,7 @@ from typing import Any
 
 import yaml
 
-from . import limits
+from . import limits, similarity
 from .fusion import strategy as fusion_strategy
 from .inputs import INPUT_SETS, MAX_MEMORY
 from .metrics import LOADS
@@ -76,7 +79,12 @@ data:
 model:
   inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
                           # from pitch to plunge) | paper (Eq. 9: theta, q, h/c, h_dot/V)
-  with_mach: false        # append the Mach number as an input
+  with_mach: false        # append the Mach number as an input (a ROM across flight conditions)
+  time_base: physical     # what one ROM step is at another Mach number: physical (data.dt_s everywhere) |
+                          # convective (the same semichords) | compressible (the same beta^2 semichords)
+  load_scaling: none      # none | prandtl-glauert: the network learns beta(M)/beta(M_ref) x the loads
+  mach_order: 0           # Mach-scheduled inputs: the set's channels x (M - M_ref)^j, j = 1 .. mach_order;
+                          # the time base, the scaling and these need with_mach (rbfnet.similarity)
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
@@ -132,7 +140,7 @@ tracking:
 """
 
 SOURCE_KEYS = {
-    "model": {"model", "maneuvers", "sim_dt_s", "start", "name"},
+    "model": {"model", "maneuvers", "sim_dt_s", "start", "name", "mach"},
     "folder": {"folder", "files", "name", "resample"},
     "mcalister": {"mcalister", "frames", "cycles", "name"},
 }
@@ -213,10 +221,21 @@ def _check_sources(cfg: dict, where: str) -> None:
                     raise ConfigError(f"{label}: files must be a non-empty list of file-name patterns, got {pats!r}")
             if kinds[0] == "model" and "maneuvers" not in src:
                 raise ConfigError(f"{label}: a 'model' source needs 'maneuvers' (a list or a YAML file)")
-            if kinds[0] == "mcalister":
-                if src["mcalister"] not in ("calibration", "validation"):
+            if "mach" in src:
+                src["mach"] = machs = _number(src["mach"] if isinstance(src["mach"], list) else [src["mach"]])
+                if not machs or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 < x < 1.0 for x in machs
+                ):
                     raise ConfigError(
-                        f"{label}: mcalister must be 'calibration' or 'validation', got {src['mcalister']!r}"
+                        f"{label}: mach must be a Mach number in (0, 1) or a non-empty list of them, got {src['mach']!r}"
+                    )
+                if len(set(machs)) != len(machs):
+                    raise ConfigError(f"{label}: mach lists a Mach number twice: {machs!r}")
+            if kinds[0] == "mcalister":
+                if src["mcalister"] not in ("calibration", "validation", "low-mach"):
+                    raise ConfigError(
+                        f"{label}: mcalister must be 'calibration', 'validation' or 'low-mach' (the frames below "
+                        f"M = 0.28, for a ROM across Mach numbers), got {src['mcalister']!r}"
                     )
                 cyc = src.get("cycles", 3)
                 if not isinstance(cyc, int) or isinstance(cyc, bool) or cyc < 1:
@@ -343,6 +362,19 @@ def _check_model(cfg: dict, where: str) -> None:
     for key in ("linear", "with_mach"):
         if not isinstance(m[key], bool):
             raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")
+    for key in ("time_base", "load_scaling"):
+        try:
+            similarity.check(key, m[key])
+        except ValueError as exc:
+            raise ConfigError(f"{where}: model.{key}: {exc}") from None
+    q = m["mach_order"]
+    if isinstance(q, bool) or not isinstance(q, int) or not 0 <= q <= 3:
+        raise ConfigError(f"{where}: model.mach_order must be an integer in [0, 3], got {q!r}")
+    multi = [k for k, off in (("time_base", "physical"), ("load_scaling", "none"), ("mach_order", 0)) if m[k] != off]
+    if multi and not m["with_mach"]:
+        raise ConfigError(
+            f"{where}: model.{multi[0]} {m[multi[0]]!r} is for a ROM across Mach numbers: it needs model.with_mach: true"
+        )
     if m["inputs"] not in INPUT_SETS:
         raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")
     outs = cfg["data"]["outputs"]

@@ -248,7 +248,7 @@ def loop_period(h, rom, length: int) -> int | None:
     condition, the ROM's where the header has none), or None (not harmonic, or longer than
     ``length`` samples)."""
     cond = h.condition(**rom.condition.to_dict()) if h.meta else rom.condition
-    period = _period_steps(h.meta, rom.dt_s, cond)
+    period = _period_steps(h.meta, rom.dt_at(cond), cond)
     return period if period is not None and period <= length else None
 
 
@@ -286,13 +286,18 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
         hists = read_dataset(data)
         for h in hists:  # a file without a header condition is read at the ROM's
             check_step(h, rom.condition)
-        hists = [resample_to(h, rom.dt_s) for h in hists]
+        hists = [resample_to(h, rom.dt_at(h.condition(**rom.condition.to_dict()))) for h in hists]
     else:
         cfg = rom.config
         if not cfg or not cfg.get("data", {}).get("test"):
             raise ValueError("the checkpoint's config has no test set; give --data DIR")
         hists = load_sources(
-            cfg["data"]["test"], Condition(**cfg["condition"]), rom.dt_s, cfg["data"].get("cache_dir"), "data.test"
+            cfg["data"]["test"],
+            Condition(**cfg["condition"]),
+            rom.dt_s,
+            cfg["data"].get("cache_dir"),
+            "data.test",
+            rom.time_base,
         )
     import warnings
 

@@ -10,7 +10,10 @@ has two methods, both in physical units on the way in and out:
 * ``forward(motion, state) -> (loads, state)``: one step.
 
 ``motion`` is (B, 6): theta (rad), theta_dot (rad/s), h (m), h_dot (m/s), theta_ddot (rad/s^2),
-h_ddot (m/s^2) at the new instant; ``loads`` is (B, p) in the ROM's outputs (CN, Cm). ``state``
+h_ddot (m/s^2) at the new instant, and for a ROM across Mach numbers (``ROM.across_mach``: a Mach
+input trained at several Mach numbers) (B, 7) with the Mach number M last: the speed V = M a that the inputs are
+made nondimensional with follows it at every step, so one export serves the trained Mach range
+(the caller checks that range: ``ROM.mach_range``). ``loads`` is (B, p) in the ROM's outputs (CN, Cm). ``state``
 is (B, S) and opaque to the caller; its layout, for a plain ROM, is
 
     state = [ y[k-1], ..., y[k-n]  (n p values, standardised, newest first),
@@ -41,11 +44,20 @@ from .atomic import replace, write_bytes
 from .inputs import INPUT_SETS, memory_gains
 from .rom import ROM
 
-__all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "STATE_DOC"]
+__all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
 
 STATE_DOC = "motion (B, 6): theta rad, theta_dot rad/s, h m, h_dot m/s, theta_ddot rad/s^2, h_ddot m/s^2"
+#: the motion vector of a ROM with a Mach input
+STATE_DOC_MACH = STATE_DOC.replace("(B, 6)", "(B, 7)") + ", M"
+
+
+def motion_doc(rom: ROM) -> str:
+    """The motion vector the exports of ``rom`` take (:data:`STATE_DOC` or :data:`STATE_DOC_MACH`)."""
+    return STATE_DOC_MACH if rom.across_mach else STATE_DOC
+
 
 _INPUT_CODES = {"effective": 0, "paper": 1}
+_TIME_BASE_CODES = {"physical": 0, "convective": 1, "compressible": 2}
 
 
 class StepModule(nn.Module):
@@ -70,8 +82,20 @@ class StepModule(nn.Module):
         self.iterations = int(start_iterations)
         c = rom.condition
         self.V, self.chord, self.pivot, self.mach = c.velocity_mps, c.chord_m, c.pivot_xc, c.mach
+        self.sound = c.speed_of_sound_mps
         self.code = _INPUT_CODES[rom.inputs]
         self.with_mach = bool(rom.with_mach)
+        # M in the motion vector: a ROM across Mach numbers (one of one condition holds M_ref)
+        self.mach_in = bool(rom.across_mach)
+        self.n_motion = 7 if self.mach_in else 6
+        # with a Mach input the memory gains follow the step at M: e_j = exp(-ds(M) / tau_j), ds the
+        # semichords of one ROM step there (rbfnet.similarity: dt(M) = dt_s rate(ref) / rate(M))
+        self.dt_s = float(rom.dt_s)
+        self.base_code = _TIME_BASE_CODES[rom.time_base]
+        self.beta2_ref = 1.0 - c.mach * c.mach
+        self.pg = rom.load_scaling == "prandtl-glauert"  # loads of the network = beta / beta_ref x physical
+        self.mach_order = int(rom.mach_order)
+        self.register_buffer("inv_tau", torch.tensor([1.0 / float(t) for t in rom.memory], dtype=dt))
         # input memory (rbfnet.inputs): a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k], its previous
         # value read back from the newest input lag of the state (columns m_set ... m_set + J)
         self.m_set = len(INPUT_SETS[rom.inputs][0])
@@ -91,8 +115,10 @@ class StepModule(nn.Module):
     def _base(self, motion: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
         """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch); ``u_prev`` (B, m) the
         previous standardised input (its memory channels continue), unused when ``steady``."""
-        th, thd, h, hd, thdd, hdd = (motion[:, i] for i in range(6))
-        V, ch = self.V, self.chord
+        th, thd, h, hd, thdd, hdd = (motion[:, 0], motion[:, 1], motion[:, 2], motion[:, 3], motion[:, 4], motion[:, 5])
+        ch = self.chord
+        # (B,) speed: the ROM's, or M a of each row's Mach number (column 6)
+        V = motion[:, 6] * self.sound if self.mach_in else torch.full_like(th, self.V)
         if self.code == 0:
             r = hd / V
             lever = ch * (0.25 - self.pivot) / V
@@ -101,6 +127,7 @@ class StepModule(nn.Module):
             u = torch.stack([alpha, alpha_dot * ch / (2 * V), thd * ch / (2 * V)], dim=-1)
         else:
             u = torch.stack([th, thd * ch / (2 * V), h / ch, hd / V], dim=-1)
+        own = u  # (B, m_set)
         if self.n_mem > 0:
             angle = u[:, :1]  # (B, 1)
             if steady:
@@ -108,11 +135,37 @@ class StepModule(nn.Module):
             else:
                 j0, j1 = self.m_set, self.m_set + self.n_mem
                 prev = u_prev[:, j0:j1] * self.u_std[j0:j1] + self.u_mean[j0:j1]  # (B, J) physical
-                mem = self.mem_gain * prev + (1.0 - self.mem_gain) * angle
+                gain = self.mem_gain
+                if self.mach_in:
+                    gain = torch.exp(-self._semichords(motion[:, 6]).unsqueeze(1) * self.inv_tau)  # (B, J)
+                mem = gain * prev + (1.0 - gain) * angle
             u = torch.cat([u, mem], dim=-1)
-        if self.with_mach:
+        if self.mach_order > 0:
+            d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
+            for j in range(1, self.mach_order + 1):
+                u = torch.cat([u, own * d**j], dim=-1)  # the set's channels x (M - M_ref)^j
+        if self.mach_in:
+            u = torch.cat([u, motion[:, 6:7]], dim=-1)
+        elif self.with_mach:
             u = torch.cat([u, torch.full_like(u[:, :1], self.mach)], dim=-1)
         return u
+
+    def _semichords(self, mach: torch.Tensor) -> torch.Tensor:
+        """(B,) Mach numbers -> (B,) semichords 2 V dt(M) / c of one ROM step at each."""
+        v_ref = self.V
+        if self.base_code == 0:  # physical: dt(M) = dt_s
+            return 2.0 * mach * self.sound * self.dt_s / self.chord
+        if self.base_code == 1:  # convective: the reference's semichords
+            return torch.full_like(mach, 2.0 * v_ref * self.dt_s / self.chord)
+        # compressible: the reference's beta^2 semichords, over beta^2
+        return 2.0 * v_ref * self.dt_s / self.chord * self.beta2_ref / (1.0 - mach * mach)
+
+    def _factor(self, motion: torch.Tensor) -> torch.Tensor:
+        """(B, 1) f(M) / f(M_ref) of the load scaling (rbfnet.similarity): ones without one."""
+        if self.pg:
+            m = motion[:, 6:7]
+            return torch.sqrt((1.0 - m * m) / self.beta2_ref)
+        return motion.new_ones(motion.shape[0], 1)
 
     def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
         u = self._base(motion, u_prev, steady)
@@ -142,15 +195,15 @@ class StepModule(nn.Module):
         if loads is None:
             y = self._steady(u_hist)
         elif self.residual:
-            y = (loads - low_y - self.y_mean) / self.y_std
+            y = ((loads - low_y) * self._factor(motion) - self.y_mean) / self.y_std
         else:
-            y = (loads - self.y_mean) / self.y_std
+            y = (loads * self._factor(motion) - self.y_mean) / self.y_std
         state = torch.cat([y.repeat(1, self.n), u_hist, low_state], dim=-1)
-        return self._loads(y, low_y), state
+        return self._loads(y, low_y, motion), state
 
-    def _loads(self, y: torch.Tensor, low_y: torch.Tensor) -> torch.Tensor:
+    def _loads(self, y: torch.Tensor, low_y: torch.Tensor, motion: torch.Tensor) -> torch.Tensor:
         """Physical loads from the network's standardised outputs y (B, p): y~ + d when residual."""
-        out = y * self.y_std + self.y_mean
+        out = (y * self.y_std + self.y_mean) / self._factor(motion)
         if self.residual:
             out = out + low_y
         return out
@@ -193,7 +246,7 @@ class StepModule(nn.Module):
             y = self.net(torch.cat([y_hist, u_hist], dim=-1))
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
         y_hist = torch.cat([y, y_hist[:, : -self.p]], dim=-1)
-        return self._loads(y, low_y), torch.cat([y_hist, u_hist, low_state], dim=-1)
+        return self._loads(y, low_y, motion), torch.cat([y_hist, u_hist, low_state], dim=-1)
 
 
 def _atan(x: torch.Tensor) -> torch.Tensor:
@@ -256,7 +309,10 @@ def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
         "rbfnet_outputs": ",".join(rom.outputs),
         "rbfnet_dt_s": repr(rom.dt_s),
         "rbfnet_state_size": str(module.state_size),
-        "rbfnet_motion": STATE_DOC,
+        "rbfnet_motion": motion_doc(rom),
+        # a ROM across Mach numbers steps dt_s at the reference Mach number, rbfnet.similarity.step elsewhere
+        "rbfnet_time_base": rom.time_base,
+        "rbfnet_reference_mach": repr(rom.condition.mach),
     }
 
 
@@ -289,7 +345,9 @@ def to_onnx(
     if dtype == "float32":
         module = module.to(torch.float32)
     dt = module.y_mean.dtype
-    motion = torch.zeros(2, 6, dtype=dt)
+    motion = torch.zeros(2, module.n_motion, dtype=dt)
+    if module.mach_in:
+        motion[:, 6] = module.mach  # a real Mach number: V = 0 would divide by zero in the trace
     state = torch.zeros(2, module.state_size, dtype=dt)
 
     batch = {0: "batch"}
@@ -360,6 +418,9 @@ def motion_row(
     theta_ddot: float = 0.0,
     h_ddot: float = 0.0,
     dtype: torch.dtype = torch.float64,
+    mach: float | None = None,
 ) -> torch.Tensor:
-    """One motion state as the (1, 6) tensor the exported modules take (SI units, radians)."""
-    return torch.tensor([[theta, theta_dot, h, h_dot, theta_ddot, h_ddot]], dtype=dtype)
+    """One motion state as the (1, 6) tensor the exported modules take (SI units, radians), or
+    (1, 7) with the Mach number ``mach`` last for a ROM across Mach numbers (``ROM.across_mach``)."""
+    row = [theta, theta_dot, h, h_dot, theta_ddot, h_ddot] + ([] if mach is None else [mach])
+    return torch.tensor([row], dtype=dtype)

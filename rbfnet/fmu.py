@@ -360,9 +360,17 @@ def to_fmu(rom: ROM, path: str | os.PathLike, cc: str | None = None) -> Path:
 
     Raises:
         OSError: no C compiler, or it failed (its message).
-        ValueError: weights that are not finite, an input set the FMU does not know.
+        ValueError: weights that are not finite, an input set the FMU does not know, a ROM across
+            Mach numbers (its C code holds one flight condition).
     """
     path = Path(path)
+    if rom.across_mach:
+        # the FMU's C code runs at the ROM's one condition: it would fly every Mach number as M_ref
+        lo, hi = rom.mach_range()
+        raise ValueError(
+            f"this ROM was trained across M = {lo:g} ... {hi:g}; the FMU export holds one flight condition "
+            "(not yet a Mach input): export TorchScript or ONNX, which take M in the motion vector"
+        )
     identifier = _identifier(path.stem)
     header, guid = model_header(rom)
     folder, _ = platform_folder()

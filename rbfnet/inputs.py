@@ -21,8 +21,13 @@ respond to (the Beddoes-Leishman lags are 1.7 to 11 semichords), known from the 
 never corrupted by the ROM's own errors in a free run. Channels follow the set's own, named
 ``alpha_e_mem3`` (tau = 3).
 
-Optionally the Mach number is appended as a last channel (``with_mach``). Arrays are (time, m) for
-one motion.
+Optionally the Mach number is appended as a last channel (``with_mach``), and before it, for a
+ROM across flight conditions, the Mach-scheduled channels (``mach_order`` q >= 1): each channel of
+the set times (M - M_ref)^j, j = 1 ... q, named ``alpha_e*dM``, ``alpha_e*dM^2``. Through the
+linear term of the map they make the motion's gains polynomials in M (a linear parameter-varying
+model): the Prandtl-Glauert slope 2 pi / beta and the Mach dependence of the non-circulatory loads
+are smooth in M, and a Gaussian of (alpha, M) represents such a product only roughly. M_ref is
+the ROM's reference condition's Mach number. Arrays are (time, m) for one motion.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ import numpy as np
 from .conditions import Condition
 from .maneuvers import Motion
 
-__all__ = ["INPUT_SETS", "names", "compute", "n_inputs", "memory_gains", "lag", "MAX_MEMORY"]
+__all__ = ["INPUT_SETS", "names", "compute", "n_inputs", "memory_gains", "lag", "scheduled", "MAX_MEMORY"]
 
 #: memory channels a ROM may have
 MAX_MEMORY = 16
@@ -69,16 +74,24 @@ def _check(name: str) -> None:
         raise ValueError(f"unknown input set {name!r}{hint} (choose from {', '.join(INPUT_SETS)})")
 
 
-def names(name: str, with_mach: bool = False, memory=()) -> tuple[str, ...]:
-    """Channel names of an input set, its memory channels, then M."""
+def names(name: str, with_mach: bool = False, memory=(), mach_order: int = 0) -> tuple[str, ...]:
+    """Channel names of an input set, its memory channels, its Mach-scheduled channels, then M."""
     _check(name)
     own = INPUT_SETS[name][0]
     mem = tuple(f"{own[0]}_mem{float(t):g}" for t in memory)
-    return own + mem + (("mach",) if with_mach else ())
+    sched = tuple(f"{ch}*dM" + (f"^{j}" if j > 1 else "") for j in range(1, int(mach_order) + 1) for ch in own)
+    return own + mem + sched + (("mach",) if with_mach else ())
 
 
-def n_inputs(name: str, with_mach: bool = False, memory=()) -> int:
-    return len(names(name, with_mach, memory))
+def n_inputs(name: str, with_mach: bool = False, memory=(), mach_order: int = 0) -> int:
+    return len(names(name, with_mach, memory, mach_order))
+
+
+def scheduled(u_set: np.ndarray, mach: float, mach_ref: float, mach_order: int) -> np.ndarray:
+    """(..., m_set) channels of the set -> (..., q m_set) the Mach-scheduled ones, u_set (M - M_ref)^j
+    for j = 1 ... q (the order :func:`names` gives them)."""
+    d = float(mach) - float(mach_ref)
+    return np.concatenate([u_set * d**j for j in range(1, int(mach_order) + 1)], axis=-1)
 
 
 def memory_gains(memory, dt_s: float, condition: Condition) -> np.ndarray:
@@ -99,19 +112,32 @@ def lag(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
 
 
 def compute(
-    name: str, motion: Motion, condition: Condition, with_mach: bool = False, memory=(), dt_s: float | None = None
+    name: str,
+    motion: Motion,
+    condition: Condition,
+    with_mach: bool = False,
+    memory=(),
+    dt_s: float | None = None,
+    mach_order: int = 0,
+    mach_ref: float | None = None,
 ) -> np.ndarray:
     """(time, m) inputs of one motion, sampled at the ROM step.
 
-    ``memory`` needs the step: ``dt_s`` (s), or the motion's own sample interval."""
+    ``memory`` needs the step: ``dt_s`` (s), or the motion's own sample interval. ``mach_order``
+    needs ``with_mach`` and the reference Mach number ``mach_ref``."""
     _check(name)
     u = INPUT_SETS[name][1](motion, condition)
+    own = u
+    if mach_order and (not with_mach or mach_ref is None):
+        raise ValueError("inputs: Mach-scheduled channels (mach_order) need with_mach and mach_ref")
     if len(memory):
         if dt_s is None:
             if len(motion) < 2:
                 raise ValueError(f"motion {motion.name!r}: memory channels need the ROM step (dt_s)")
             dt_s = motion.dt
         u = np.concatenate([u, lag(u[:, 0], memory_gains(memory, dt_s, condition))], axis=-1)
+    if mach_order:
+        u = np.concatenate([u, scheduled(own, condition.mach, mach_ref, mach_order)], axis=-1)
     if with_mach:
         u = np.concatenate([u, np.full((len(motion), 1), condition.mach)], axis=-1)
     if not np.isfinite(u).all():

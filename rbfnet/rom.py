@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from . import fusion
+from . import fusion, similarity
 from . import inputs as inp
 from . import maneuvers as mv
 from .conditions import Condition
@@ -52,8 +52,12 @@ class ROM:
         inputs: name of the input set (:mod:`rbfnet.inputs`); ``with_mach`` appends M.
         memory: time constants (semichords) of the input memory channels (:mod:`rbfnet.inputs`).
         outputs: output channel names, e.g. ("CN", "Cm").
-        dt_s: the ROM's time step (s).
-        condition: the flight condition of the training data (default for predictions).
+        dt_s: the ROM's time step (s) at its reference condition; at another, :meth:`dt_at`.
+        condition: the flight condition of the training data (default for predictions); for a
+            ROM across Mach numbers the reference condition of its time base and load scaling.
+        time_base, load_scaling, mach_order: a ROM across Mach numbers (:mod:`rbfnet.similarity`,
+            :mod:`rbfnet.inputs`): what one step is at another Mach number, the scaling of the
+            loads the network learns, the order of the Mach-scheduled input channels.
         secondary: the low-fidelity ROM of a fused model, else None.
         strategy: how a fused ROM uses the secondary's prediction y~ (:data:`rbfnet.fusion.STRATEGIES`):
             "inputs" (y~ joins the inputs) or "residual" (the network predicts y - y~ from the same inputs).
@@ -78,9 +82,17 @@ class ROM:
         config: dict | None = None,
         memory=(),
         strategy: str = "inputs",
+        time_base: str = "physical",
+        load_scaling: str = "none",
+        mach_order: int = 0,
     ):
         if strategy not in ("inputs", "residual"):
             raise ValueError(f"a ROM's fusion strategy is 'inputs' or 'residual', got {strategy!r}")
+        similarity.check("time_base", time_base)
+        similarity.check("load_scaling", load_scaling)
+        if (time_base, load_scaling, int(mach_order)) != ("physical", "none", 0) and not with_mach:
+            raise ValueError("a ROM across Mach numbers (time_base, load_scaling, mach_order) needs with_mach")
+        self.time_base, self.load_scaling, self.mach_order = time_base, load_scaling, int(mach_order)
         self.net = net
         self.strategy = strategy
         self.memory = tuple(float(t) for t in memory)
@@ -118,7 +130,16 @@ class ROM:
 
     def base_names(self) -> tuple[str, ...]:
         """Channel names of the base inputs: the input set, its memory channels, M."""
-        return inp.names(self.inputs, self.with_mach, self.memory)
+        return inp.names(self.inputs, self.with_mach, self.memory, self.mach_order)
+
+    def dt_at(self, condition: Condition) -> float:
+        """The ROM step (s) at ``condition``: ``dt_s`` at the reference condition, the same amount
+        of the time base's time elsewhere (:func:`rbfnet.similarity.step`)."""
+        return similarity.step(self.time_base, self.dt_s, self.condition, condition)
+
+    def load_factor(self, mach: float) -> float:
+        """The network's loads are this times the physical ones at Mach ``mach`` (:mod:`rbfnet.similarity`)."""
+        return similarity.load_factor(self.load_scaling, mach, self.condition.mach)
 
     def input_names(self) -> tuple[str, ...]:
         """Channel names of the map's inputs: the base inputs, then y~ of a fused ROM."""
@@ -132,21 +153,22 @@ class ROM:
 
     # -- inputs -------------------------------------------------------------------------------
     def _motion(self, item, condition: Condition) -> mv.Motion:
-        """A Motion sampled at the ROM step from a spec, maneuver, Motion, History or DataFrame."""
+        """A Motion sampled at the ROM step (at ``condition``) from a spec, maneuver, Motion, History or DataFrame."""
+        dt = self.dt_at(condition)
         if isinstance(item, str) or isinstance(item, mv.Maneuver):
             man = mv.parse(item, condition) if isinstance(item, str) else item
-            return man.sample(self.dt_s, name=getattr(man, "kind", "motion"))
+            return man.sample(dt, name=getattr(man, "kind", "motion"))
         if isinstance(item, pd.DataFrame):
             item = History(item, {})
         if isinstance(item, History):
-            if not math.isclose(item.dt, self.dt_s, rel_tol=1e-6):
-                item = item.resample(self.dt_s)
+            if not math.isclose(item.dt, dt, rel_tol=1e-6):
+                item = item.resample(dt)
             return item.motion()
         if isinstance(item, mv.Motion):
-            if len(item) > 1 and not math.isclose(item.dt, self.dt_s, rel_tol=1e-6):
+            if len(item) > 1 and not math.isclose(item.dt, dt, rel_tol=1e-6):
                 from scipy.interpolate import CubicSpline
 
-                tn = np.arange(int(math.floor(item.t[-1] / self.dt_s + 1e-9)) + 1) * self.dt_s
+                tn = np.arange(int(math.floor(item.t[-1] / dt + 1e-9)) + 1) * dt
                 th = CubicSpline(item.t, item.theta)(tn)
                 h = CubicSpline(item.t, item.h)(tn)
                 return mv.Motion.from_samples(tn, th, h, name=item.name, spec=item.spec)
@@ -157,13 +179,36 @@ class ROM:
 
     def base_inputs(self, motion: mv.Motion, condition: Condition) -> np.ndarray:
         """(time, m0) physical inputs of the input set (without y~)."""
-        return inp.compute(self.inputs, motion, condition, self.with_mach, self.memory, self.dt_s)
+        return inp.compute(
+            self.inputs,
+            motion,
+            condition,
+            self.with_mach,
+            self.memory,
+            self.dt_at(condition),
+            self.mach_order,
+            self.condition.mach,
+        )
 
     def sequences(self, histories: list[History]) -> Sequences:
         """Input and output arrays of histories with this ROM's input channels, each history
-        resampled to the ROM step first if it has another (the memory lags are per ROM step)."""
-        at_step = [h if math.isclose(h.dt, self.dt_s, rel_tol=1e-6) else h.resample(self.dt_s) for h in histories]
-        return prepare(at_step, self.inputs, self.with_mach, self.outputs, self.condition, self.memory, self.dt_s)
+        resampled to the ROM step (at its own condition) first if it has another (the memory lags
+        are per ROM step); the outputs are the physical loads."""
+        at_step = []
+        for h in histories:
+            dt = self.dt_at(h.condition(**self.condition.to_dict()) if h.meta else self.condition)
+            at_step.append(h if math.isclose(h.dt, dt, rel_tol=1e-6) else h.resample(dt))
+        return prepare(
+            at_step,
+            self.inputs,
+            self.with_mach,
+            self.outputs,
+            self.condition,
+            self.memory,
+            self.dt_s,
+            self.time_base,
+            self.mach_order,
+        )
 
     def check_length(self, n_samples: int, where: str) -> None:
         """Refuse a motion of fewer than ``n_lags + 1`` samples at the ROM step (DataError naming ``where``)."""
@@ -174,13 +219,24 @@ class ROM:
                 f"({self.n_lags + 1}) that a prediction needs",
             )
 
-    def range_report(self, u: np.ndarray, name: str = "motion") -> str | None:
+    def range_report(self, u: np.ndarray, name: str = "motion", only: str | None = None) -> str | None:
         """One message naming the input channels that leave the training range, and by how much
         (angles in degrees, the rest in their nondimensional units); None when all stay inside
-        (within 5 % of each channel's span)."""
+        (within 5 % of each channel's span; the Mach number within 0.01 of a single trained Mach).
+        ``u`` is (time, m0) of all base inputs, or (time, 1) of the one channel ``only``."""
         parts = []
-        for j, ch in enumerate(self.base_names()):
-            if ch not in self.input_range:
+        for j, ch in enumerate(self.base_names() if only is None else (only,)):
+            if ch not in self.input_range or "*dM" in ch:
+                continue  # the Mach-scheduled channels leave with the motion or M, reported as such
+            if ch == "mach":
+                # a span of zero (one trained Mach) would flag any rounding: M itself is exact
+                lo, hi = self.input_range[ch]
+                worst = max(lo - u[:, j].min(), u[:, j].max() - hi)
+                if worst > max(0.05 * (hi - lo), 0.01):
+                    parts.append(
+                        f"M = {u[:, j].min() if lo - u[:, j].min() >= worst else u[:, j].max():g} is outside the "
+                        f"trained Mach range [{lo:g}, {hi:g}]"
+                    )
                 continue
             lo, hi = self.input_range[ch]
             span = max(hi - lo, 1e-12)
@@ -224,6 +280,11 @@ class ROM:
         else:
             u_full = list(u_base)
         lengths = [len(u) for u in u_full]
+        # the network's loads are f(M) / f(M_ref) times the physical ones, M from the Mach channel
+        # (the last base input) of each motion (rbfnet.similarity; 1 without a load scaling)
+        fac = np.array(
+            [self.load_factor(u[0, len(self.base_names()) - 1]) if self.load_scaling != "none" else 1.0 for u in u_base]
+        )
         T = max(lengths)
         B = len(u_full)
         m = u_full[0].shape[1]
@@ -236,7 +297,7 @@ class ROM:
             y0 = np.stack([np.asarray(y, dtype=float).reshape(-1) for y in y0])  # (B, p) loads
             if self.residual:
                 y0 = y0 - np.stack([y[0] for y in low])  # the network starts from d[0] = y[0] - y~[0]
-            start = self.y_norm(y0)
+            start = self.y_norm(y0 * fac[:, None])
         bound = self.divergence_bound() if check else None
         try:
             if self.device.type == "cpu":
@@ -252,7 +313,9 @@ class ROM:
                 f"{bound:g} standard deviations of the training loads; the motion is probably outside the training range"
             ) from None
         out = self.y_norm.inverse(y)
-        return [fusion.total(out[b, :n], low[b] if low else None, self.residual) for b, n in enumerate(lengths)]
+        return [
+            fusion.total(out[b, :n] / fac[b], low[b] if low else None, self.residual) for b, n in enumerate(lengths)
+        ]
 
     def predict_tensor(self, u: torch.Tensor, y0: torch.Tensor | None = None, lengths=None) -> torch.Tensor:
         """Batched free runs on tensors: physical base inputs (B, T, m0) -> outputs (B, T, p).
@@ -284,12 +347,46 @@ class ROM:
             f"input; its loads are those of M = {self.condition.mach:g}"
         )
 
-    def predict(self, motions, condition: Condition | None = None, y0=None, warn: bool = True, start: str = "steady"):
+    def at_mach(self, mach: float | None) -> Condition:
+        """The training condition at Mach ``mach`` (speed V = M a; chord, pivot and speed of sound
+        kept): the condition a multi-condition ROM (``with_mach``) predicts at. None: unchanged."""
+        if mach is None:
+            return self.condition
+        return Condition(**{**self.condition.to_dict(), "mach": float(mach)})
+
+    @property
+    def across_mach(self) -> bool:
+        """A ROM across Mach numbers: a Mach input trained at more than one Mach number, or any of
+        the multi-condition settings (time base, load scaling, scheduled inputs). Its exports take M
+        in the motion vector; a ROM of one condition keeps the six-column motion."""
+        span = self.mach_range()
+        return (span is not None and span[1] > span[0]) or (
+            self.time_base,
+            self.load_scaling,
+            self.mach_order,
+        ) != ("physical", "none", 0)
+
+    def mach_range(self) -> tuple[float, float] | None:
+        """(lowest, highest) Mach number of the training data of a ROM with a Mach input; None without one."""
+        return tuple(self.input_range["mach"]) if self.with_mach and "mach" in self.input_range else None
+
+    def predict(
+        self,
+        motions,
+        condition: Condition | None = None,
+        y0=None,
+        warn: bool = True,
+        start: str = "steady",
+        mach: float | None = None,
+    ):
         """Loads of one or several motions, as DataFrames in the time-history format.
 
         Args:
             motions: a spec string, Maneuver, Motion, History or DataFrame, or a list of them.
             condition: flight condition (default: the training condition; a History's header wins).
+            mach: Mach number (shorthand for the training condition at that Mach number; not with
+                ``condition``). A ROM with a Mach input (``with_mach``) predicts across its training
+                range of Mach numbers and warns outside it; one without warns at any other Mach.
             y0: initial steady loads, (p,) for all motions or one (p,) per motion; default: the
                 map's fixed point.
             warn: warn when inputs leave the training range (the frame gets ``out_of_range = 1``).
@@ -302,6 +399,10 @@ class ROM:
         """
         if start not in ("steady", "rest", "impulsive"):
             raise ValueError(f"start must be 'steady' or 'rest' ('impulsive'), got {start!r}")
+        if mach is not None:
+            if condition is not None:
+                raise ValueError("give condition or mach, not both")
+            condition = self.at_mach(mach)
         start = "rest" if start == "impulsive" else start
         single = not isinstance(motions, (list, tuple))
         items = [motions] if single else list(motions)
@@ -348,9 +449,21 @@ class ROM:
             frames.append(df)
         return frames[0] if single else frames
 
-    def stepper(self, condition: Condition | None = None, y0: np.ndarray | None = None) -> Stepper:
-        """A step-by-step predictor for use inside a simulator (see :class:`Stepper`)."""
-        return Stepper(self, condition or self.condition, y0)
+    def stepper(
+        self, condition: Condition | None = None, y0: np.ndarray | None = None, mach: float | None = None
+    ) -> Stepper:
+        """A step-by-step predictor for use inside a simulator (see :class:`Stepper`), at
+        ``condition`` or at the training condition at Mach ``mach`` (not both); it warns once, at
+        construction, when that Mach number is outside what the ROM was trained on."""
+        if mach is not None and condition is not None:
+            raise ValueError("give condition or mach, not both")
+        c = self.at_mach(mach) if mach is not None else (condition or self.condition)
+        msg = self.mach_mismatch(c, "stepper") or (
+            self.range_report(np.full((1, 1), c.mach), "stepper", only="mach") if self.with_mach else None
+        )
+        if msg:
+            warnings.warn(msg, stacklevel=2)
+        return Stepper(self, c, y0)
 
 
 class Stepper:
@@ -372,7 +485,10 @@ class Stepper:
         self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std
         self._formula = inp.INPUT_SETS[rom.inputs][1]
         # the memory channels' lags, carried in physical units from step to step
-        self._gains = inp.memory_gains(rom.memory, rom.dt_s, condition) if rom.memory else None
+        #: the ROM step at this condition (s): call step() once per dt
+        self.dt = rom.dt_at(condition)
+        self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
+        self._fac = rom.load_factor(condition.mach) if rom.load_scaling != "none" else 1.0
         self._mem = None  # (J,) the memory channels at the last step
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
@@ -382,7 +498,7 @@ class Stepper:
     def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
         """(m0,) physical inputs of one motion state: the input set's own formula on scalars."""
         state = _MotionState(float(theta), float(theta_dot), float(h), float(h_dot), float(theta_ddot), float(h_ddot))
-        u = np.asarray(self._formula(state, self.condition), dtype=float)
+        u = own = np.asarray(self._formula(state, self.condition), dtype=float)
         if self._gains is not None:
             # a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k]; the first call starts them steady
             angle = u[0]
@@ -393,6 +509,10 @@ class Stepper:
             )
             self._mem = mem
             u = np.concatenate([u, mem])
+        if self.rom.mach_order:
+            u = np.concatenate(
+                [u, inp.scheduled(own, self.condition.mach, self.rom.condition.mach, self.rom.mach_order)]
+            )
         return np.append(u, self.condition.mach) if self.rom.with_mach else u
 
     def step(
@@ -424,13 +544,13 @@ class Stepper:
             if self._y0 is None:
                 y0 = self._map.steady_state(us[None])[0]
             else:
-                y0 = (np.asarray(self._y0, dtype=float) - low - self._y_mean) / self._y_std
+                y0 = ((np.asarray(self._y0, dtype=float) - low) * self._fac - self._y_mean) / self._y_std
             if not np.isfinite(y0).all():
                 raise PredictionDiverged(
                     "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
                 )
             self._y_hist = np.tile(y0, (n, 1))
-            return self._y_hist[0] * self._y_std + self._y_mean + low
+            return (self._y_hist[0] * self._y_std + self._y_mean) / self._fac + low
         # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
         if lead == 1:
             self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
@@ -443,11 +563,11 @@ class Stepper:
         if not np.isfinite(y).all() or np.abs(y).max() > self._bound:
             # the same guard as ROM.predict: a simulator must not fly on runaway loads
             raise PredictionDiverged(
-                f"prediction diverged at step {self.k} (t = {self.k * self.rom.dt_s:.4g} s): the free run left "
+                f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
                 f"{self._bound:g} standard deviations of the training loads"
             )
         self._y_hist = np.concatenate([y[None], self._y_hist[:-1]])
-        return y * self._y_std + self._y_mean + low
+        return (y * self._y_std + self._y_mean) / self._fac + low
 
 
 class _MotionState:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import inputs as inp
+from . import similarity
 from .conditions import Condition
 from .data.history import DataError, History
 
@@ -26,6 +27,7 @@ class Sequences:
     u: list[np.ndarray]
     y: list[np.ndarray]
     theta: list[np.ndarray] = field(default_factory=list)  # (time,) effective angle theta - atan(h_dot/V), rad
+    mach: list[float] = field(default_factory=list)  # each history's Mach number
 
     def __len__(self) -> int:
         return len(self.names)
@@ -39,23 +41,30 @@ def prepare(
     condition: Condition,
     memory=(),
     dt_s: float | None = None,
+    time_base: str = "physical",
+    mach_order: int = 0,
 ) -> Sequences:
     """Input and output arrays of histories (each history's header condition wins).
 
     ``memory`` (semichords) adds the input memory channels of :mod:`rbfnet.inputs` at the step
-    ``dt_s`` (s; default each history's own sample interval)."""
-    names, us, ys, th = [], [], [], []
+    ``dt_s`` (s) of ``condition`` (the ROM's reference; a history at another condition at the step
+    ``similarity.step(time_base, ...)`` of its own), default each history's own sample interval.
+    ``mach_order`` adds the Mach-scheduled channels about ``condition.mach``. The outputs are the
+    physical loads (the load scaling of :mod:`rbfnet.similarity` is the trainer's and the ROM's)."""
+    names, us, ys, th, machs = [], [], [], [], []
     for h in histories:
         cond = h.condition(**condition.to_dict()) if h.meta else condition
         m = h.motion()
-        us.append(inp.compute(inputs, m, cond, with_mach, memory, dt_s))
+        step = None if dt_s is None else similarity.step(time_base, dt_s, condition, cond)
+        us.append(inp.compute(inputs, m, cond, with_mach, memory, step, mach_order, condition.mach))
         missing = [o for o in outputs if o not in h.frame]
         if missing:
             raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])
         ys.append(np.stack([h.frame[o].to_numpy(float) for o in outputs], axis=-1))
         names.append(h.name)
         th.append(m.theta - np.arctan(m.h_dot / cond.velocity_mps))  # the angle the air sees, for loops
-    return Sequences(names, us, ys, th)
+        machs.append(cond.mach)
+    return Sequences(names, us, ys, th, machs)
 
 
 def check_lengths(histories: list[History], model: dict, where: str) -> None:

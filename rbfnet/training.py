@@ -39,7 +39,7 @@ import torch
 from . import checkpoint as ckpt
 from . import config as cfgmod
 from . import evaluation as ev
-from . import fusion, plots, response
+from . import fusion, plots, response, similarity
 from . import inputs as inp
 from .conditions import Condition
 from .data.history import History
@@ -120,13 +120,28 @@ class Trainer:
         check_lengths(train, mc, "data.train")
         check_lengths(val, mc, "data.validation")
         dt, memory = float(cfg["data"]["dt_s"]), tuple(mc["memory"])
-        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt)
-        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt)
-        base_names = inp.names(mc["inputs"], mc["with_mach"], memory)
+        tb, order = mc["time_base"], int(mc["mach_order"])
+        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
+        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
+        base_names = inp.names(mc["inputs"], mc["with_mach"], memory, order)
+        n_mach = len({round(m, 9) for m in tr.mach})
+        if order >= n_mach:
+            # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
+            # training data: their weights, and the ROM between the trained Mach numbers, are arbitrary
+            raise cfgmod.ConfigError(
+                f"model.mach_order {order} needs training data at more than {order} Mach numbers, got {n_mach} "
+                f"({', '.join(f'{m:g}' for m in sorted({round(m, 9) for m in tr.mach}))})"
+            )
         input_range = {
             ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
             for j, ch in enumerate(base_names)
         }
+        if secondary is not None and (secondary.time_base, secondary.dt_s) != (tb, dt):
+            # the secondary runs on the primary's samples: both ROMs must step alike at every Mach
+            raise cfgmod.ConfigError(
+                f"fusion: the secondary ROM steps {secondary.dt_s:g} s at its reference ({secondary.time_base} time "
+                f"base), the primary {dt:g} s ({tb}); the time base and data.dt_s must match"
+            )
         if secondary is not None and (
             (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"])
             or not set(secondary.memory) <= set(memory)
@@ -160,6 +175,13 @@ class Trainer:
             tr.u, va.u = fusion.augment(tr.u, low_tr), fusion.augment(va.u, low_va)
             # a residual ROM learns d = y - y~; its validation error is that of y (y~ is known)
             tr.y, va.y = fusion.target(tr.y, low_tr, strat.residual), fusion.target(va.y, low_va, strat.residual)
+        # the network learns f(M) / f(M_ref) times the loads (rbfnet.similarity; 1 without scaling)
+        scale = lambda seqs: [  # noqa: E731
+            similarity.load_factor(mc["load_scaling"], m, self.condition.mach) for m in seqs.mach
+        ]
+        self.f_tr, self.f_va = scale(tr), scale(va)
+        tr.y = [y * f for y, f in zip(tr.y, self.f_tr)]
+        va.y = [y * f for y, f in zip(va.y, self.f_va)]
         names = fusion.input_names(base_names, feeds)
         self.tr, self.va = tr, va
         if not strat.transfer:
@@ -191,6 +213,9 @@ class Trainer:
             cfg,
             memory,
             strategy=strat.name if feeds is not None else "inputs",
+            time_base=tb,
+            load_scaling=mc["load_scaling"],
+            mach_order=order,
         )
         self.net = net
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
@@ -298,7 +323,8 @@ class Trainer:
         preds = [pred[b, :n] for b, n in enumerate(self.len_va)]
         per = {o: [] for o in self.rom.outputs}
         score = []
-        for p, truth in zip(preds, self.va.y):
+        for p, truth, f in zip(preds, self.va.y, self.f_va):
+            p, truth = p / f, truth / f  # the network's scaled loads -> physical (rbfnet.similarity)
             for j, o in enumerate(self.rom.outputs):
                 r = float(np.sqrt(np.mean((p[:, j] - truth[:, j]) ** 2)))
                 per[o].append(r)
@@ -329,9 +355,10 @@ class Trainer:
         return improved
 
     def _figure(self, preds) -> None:
-        t = np.arange(len(self.va.y[0])) * self.rom.dt_s
-        truth = {o: self.va.y[0][:, j] for j, o in enumerate(self.rom.outputs)}
-        pred = {"ROM": {o: preds[0][:, j] for j, o in enumerate(self.rom.outputs)}}
+        t = np.arange(len(self.va.y[0])) * self.rom.dt_at(self.rom.at_mach(self.va.mach[0]))
+        f = self.f_va[0]  # the network's scaled loads -> physical
+        truth = {o: self.va.y[0][:, j] / f for j, o in enumerate(self.rom.outputs)}
+        pred = {"ROM": {o: preds[0][:, j] / f for j, o in enumerate(self.rom.outputs)}}
         fig = plots.time_history(t, truth, pred, channels=self.rom.outputs, title=f"validation: {self.va.names[0]}")
         self.run.figure("val/prediction", fig, self.step)
 
@@ -818,9 +845,10 @@ def train(
         cache = cfg["data"].get("cache_dir") or (Path(out_dir) / "cache" if out_dir is not None else None)
         # the primary data first: a bad file is refused before the secondary ROM is trained
         t0 = time.perf_counter()
-        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train")
-        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation")
-        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test")
+        tb = cfg["model"]["time_base"]
+        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train", tb)
+        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation", tb)
+        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test", tb)
         if run:
             run.log(
                 f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
@@ -997,9 +1025,9 @@ def _kept_figures(rom: ROM, run, step: int, val_h: list[History], test_h: list[H
             continue
         seqs = rom.sequences(hists)
         preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y], check=False)
-        for name, y, p in zip(seqs.names, seqs.y, preds):
+        for name, y, p, mach in zip(seqs.names, seqs.y, preds, seqs.mach):
             fig = plots.time_history(
-                np.arange(len(y)) * rom.dt_s,
+                np.arange(len(y)) * rom.dt_at(rom.at_mach(mach)),
                 {o: y[:, j] for j, o in enumerate(rom.outputs)},
                 {"ROM (kept)": {o: p[:, j] for j, o in enumerate(rom.outputs)}},
                 channels=rom.outputs,

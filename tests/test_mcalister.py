@@ -109,7 +109,7 @@ def test_mcalister_source_of_a_config_reads_the_chosen_frames(tmp_path):
     hists = load_sources(cfg["data"]["train"], None, 4e-3)
     assert [h.name for h in hists] == ["mcalister_07019", "mcalister_10022"]
     assert all(h.meta["split"] == "calibration" and h.dt == pytest.approx(4e-3) for h in hists)
-    with pytest.raises(config.ConfigError, match="mcalister must be 'calibration' or 'validation'"):
+    with pytest.raises(config.ConfigError, match="mcalister must be 'calibration', 'validation' or 'low-mach'"):
         config.resolve({"data": {"train": [{"mcalister": "test"}]}})
     with pytest.raises(config.ConfigError, match="cycles must be a positive integer"):
         config.resolve({"data": {"train": [{"mcalister": "validation", "cycles": 0}]}})

@@ -209,10 +209,12 @@ def to_history(
 
 
 def histories(
-    split: str, dt_s: float, cycles: int = 3, frame_ids=None, root: str | Path | None = None
+    split: str, dt_s: float, cycles: int = 3, frame_ids=None, root: str | Path | None = None, step=None
 ) -> list[History]:
     """The frames of one split as histories at the ROM step ``dt_s`` (s), ``cycles`` cycles each;
-    ``frame_ids`` picks frames of the split by number (all by default)."""
+    ``frame_ids`` picks frames of the split by number (all by default). ``step(condition) -> dt``
+    (s), when given, is the ROM step at each frame's own condition (a ROM across Mach numbers,
+    :mod:`rbfnet.similarity`)."""
     chosen = frames(split, root)
     if frame_ids is not None:
         want = [str(i).zfill(5) for i in frame_ids]
@@ -221,4 +223,4 @@ def histories(
         if bad:
             raise DataError(Path(root or ROOT) / "SPLIT.csv", f"frames {bad} are not in the {split!r} split", "frame")
         chosen = [fr for fr in chosen if fr.frame_id in want]
-    return [to_history(fr, cycles=cycles, dt_s=dt_s) for fr in chosen]
+    return [to_history(fr, cycles=cycles, dt_s=dt_s if step is None else step(fr.condition)) for fr in chosen]

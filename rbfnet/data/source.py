@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import aero
+from .. import aero, similarity
 from .. import maneuvers as mv
 from .._version import __version__
 from ..aero.model import default_step
@@ -64,7 +64,21 @@ def _maneuver_items(src: dict, where: str):
     return items, where
 
 
-def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | None, where: str) -> list[History]:
+def _simulate(
+    src: dict, condition: Condition, dt_s: float, cache_dir: Path | None, where: str, time_base: str = "physical"
+) -> list[History]:
+    if "mach" in src:
+        # a multi-condition source: the same maneuvers (their times and amplitudes in SI, so their
+        # reduced frequencies differ) at each Mach number, the rest of the condition the config's,
+        # each at the ROM step of its condition
+        one = {k: v for k, v in src.items() if k != "mach"}
+        out = []
+        for mach in src["mach"]:
+            at = Condition(**{**condition.to_dict(), "mach": float(mach)})
+            for h in _simulate(one, at, similarity.step(time_base, dt_s, condition, at), cache_dir, where):
+                h.meta["name"] = f"{h.name}_M{float(mach):g}"
+                out.append(h)
+        return out
     model = aero.get(src["model"])
     items, where = _maneuver_items(src, where)
     named = mv.parse_list(items, condition, where=where)
@@ -111,12 +125,20 @@ def _simulate(src: dict, condition: Condition, dt_s: float, cache_dir: Path | No
 
 
 def load_source(
-    src: dict, condition: Condition, dt_s: float, cache_dir: str | Path | None = None, where: str = "source"
+    src: dict,
+    condition: Condition,
+    dt_s: float,
+    cache_dir: str | Path | None = None,
+    where: str = "source",
+    time_base: str = "physical",
 ) -> list[History]:
-    """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``."""
+    """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``
+    of the reference ``condition``; a history at another condition (a source's ``mach`` list, a
+    file's header, a McAlister frame) at the ROM step of its own, ``similarity.step(time_base, ...)``."""
+    at = lambda c: similarity.step(time_base, dt_s, condition, c)  # noqa: E731
     if "mcalister" in src:
         return mcalister.histories(
-            src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames")
+            src["mcalister"], dt_s, cycles=int(src.get("cycles", 3)), frame_ids=src.get("frames"), step=at
         )
     if "folder" in src:
         hists = read_dataset(
@@ -124,17 +146,22 @@ def load_source(
         )
         for h in hists:  # a file without a header condition is read at the config's
             check_step(h, condition)
-        return [resample_to(h, dt_s) for h in hists]
-    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where)
+        return [resample_to(h, at(h.condition(**condition.to_dict()))) for h in hists]
+    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where, time_base)
 
 
 def load_sources(
-    sources: list[dict], condition: Condition, dt_s: float, cache_dir=None, where: str = "data"
+    sources: list[dict],
+    condition: Condition,
+    dt_s: float,
+    cache_dir=None,
+    where: str = "data",
+    time_base: str = "physical",
 ) -> list[History]:
     """All histories of a list of sources; names must be unique."""
     out: list[History] = []
     for i, src in enumerate(sources):
-        out += load_source(src, condition, dt_s, cache_dir, where=f"{where}[{i}]")
+        out += load_source(src, condition, dt_s, cache_dir, where=f"{where}[{i}]", time_base=time_base)
     names = [h.name for h in out]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:

@@ -1,0 +1,32 @@
+# One ROM across flight conditions (issue 17): the viscous level (beddoes-leishman) flown at
+# M = 0.2, 0.3, 0.4 and 0.5 (c = 1 m), tested at M = 0.35, 0.45 and 0.55, none of them trained on.
+# What each multi-condition setting below gains, and the ROM beside single-Mach ROMs trained at
+# each test Mach number, is reports/mach.md (scripts/mach_study.py); the inviscid level is
+# configs/mach_sweep_euler.yaml.
+name: mach_sweep
+condition:
+  mach: 0.3               # the reference: data.dt_s (1 ms) is the ROM step here, and M_ref of the scheduled inputs
+data:
+  train:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/mach_training.yaml
+      mach: [0.2, 0.3, 0.4, 0.5]
+  validation:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/mach_validation.yaml
+      mach: [0.25, 0.5]   # inside and at the end of the trained range; never a test Mach number
+  test:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/mach_tests.yaml
+      mach: [0.35, 0.45, 0.55]
+model:
+  with_mach: true
+  # one step is the same beta^2 semichords at every M: the attached-flow kernels exp(-b beta^2 s)
+  # are then one set of poles, which the linear term of the map can hold
+  time_base: compressible
+  load_scaling: prandtl-glauert   # the network learns beta CN: one lift slope 2 pi instead of 2 pi / beta
+  mach_order: 2           # the motion's gains quadratic in M - M_ref (needs data at 3 or more Mach numbers)
+  # per-dimension widths (M and the angle vary on different scales) and 300 centres for the four
+  # Mach numbers' data scored better on validation than 96 or 300 centres of one width each
+  width: dim
+  n_centers: 300

@@ -90,6 +90,12 @@ typedef struct {
     const double *y_mean, *y_std;  /* (p,) */
     const double *c, *w;           /* (ry + ru, K) centres, inverse squared widths (kernel.c) */
     const double *W, *L, *bias;    /* (p, K), (p, D), (p,) */
+    /* a ROM across Mach numbers (rbfnet.similarity): the Mach number is the parameter `mach` */
+    int time_base;                 /* 0 physical, 1 convective, 2 compressible: the ROM step at M */
+    int pg;                        /* the map's loads are beta(M) / beta(M_ref) x the physical ones */
+    long mach_order;               /* channels u_set (M - M_ref)^j, j = 1 .. mach_order, after memory */
+    double sound, dt_ref;          /* speed of sound m/s; the ROM step at M_ref, s */
+    const double *inv_tau;         /* (n_mem,) 1 / tau_j, semichords^-1 */
 } rbfnet_rom;
 
 #include "model.h"
@@ -102,6 +108,12 @@ typedef struct {
     double mem[RBFNET_MAX_M];                                      /* a_j[k-1] */
 } rom_state;
 
+/* the flight condition a ROM runs at: the reference's, or that of the parameter `mach` */
+typedef struct {
+    double V, mach, fac;           /* m/s; -; load factor f(M) / f(M_ref) */
+    double gain[RBFNET_MAX_M];     /* e_j = exp(-ds(M) / tau_j) */
+} rom_cond;
+
 /* what instant k computes before it is committed */
 typedef struct {
     double us[RBFNET_MAX_M];  /* u[k] standardised */
@@ -110,9 +122,11 @@ typedef struct {
     double loads[RBFNET_MAX_P]; /* the loads at k, physical: y, or y~ + d */
 } rom_pending;
 
-#define N_REAL (RBFNET_N_MOTION + RBFNET_P + RBFNET_P)
+#define N_REAL (RBFNET_N_MOTION + RBFNET_P + RBFNET_P + 2 * RBFNET_ACROSS)
 #define VR_OUT RBFNET_N_MOTION                  /* loads: VR_OUT ... VR_OUT + p - 1 */
 #define VR_TRIM (RBFNET_N_MOTION + RBFNET_P)    /* trim loads (parameters) */
+#define VR_MACH (RBFNET_N_MOTION + 2 * RBFNET_P) /* across Mach numbers: the parameter mach, */
+#define VR_STEP (VR_MACH + 1)                   /* and the calculated parameter rom_step (s) */
 #define VR_OUT_OF_RANGE 0                       /* Boolean value references */
 #define VR_USE_TRIM 1
 
@@ -123,7 +137,9 @@ typedef struct {
     int mode;
     double t;                       /* current communication point (s) */
     long k;                         /* ROM instants committed (the next to compute is k) */
-    double real[N_REAL];            /* motion inputs, output loads, trim parameters */
+    double real[N_REAL];            /* motion inputs, output loads, trim parameters[, mach, rom_step] */
+    double dt;                      /* the ROM step at the current Mach number (s) */
+    rom_cond cond[RBFNET_N_ROM];
     double deriv[RBFNET_N_MOTION];  /* first derivatives of the motion inputs for the next step */
     int use_trim, out_of_range, warned;
     int fresh;                      /* pending matches the inputs */
@@ -157,11 +173,11 @@ static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category
  * rad/s, h m, h_dot m/s[, theta_ddot rad/s^2, h_ddot m/s^2]): the input set's formula
  * (rbfnet/inputs.py), its memory channels continued from mem_prev (NULL: steady), M, and the
  * secondary's loads low (physical, p of the secondary) of a fused ROM. */
-static void rom_inputs(const rbfnet_rom *R, const double *mo, const double *mem_prev, const double *low, double *u,
-                       double *mem)
+static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo, const double *mem_prev,
+                       const double *low, double *u, double *mem)
 {
     const double th = mo[0], thd = mo[1], h = mo[2], hd = mo[3];
-    const double V = R->V, ch = R->chord;
+    const double V = C->V, ch = R->chord;
     long j = 0;
     if (R->code == 0) {
         const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
@@ -180,11 +196,16 @@ static void rom_inputs(const rbfnet_rom *R, const double *mo, const double *mem_
     }
     for (long i = 0; i < R->n_mem; i++) {
         /* a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] */
-        const double e = R->mem_gain[i];
+        const double e = C->gain[i];
         mem[i] = mem_prev ? e * mem_prev[i] + (1.0 - e) * u[0] : u[0];
         u[j++] = mem[i];
     }
-    if (R->with_mach) u[j++] = R->mach;
+    /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */
+    for (long q = 1; q <= R->mach_order; q++) {
+        const double d = pow(C->mach - R->mach, (double)q);
+        for (long i = 0; i < R->m_set; i++) u[j++] = u[i] * d;
+    }
+    if (R->with_mach) u[j++] = C->mach;
     if (R->secondary >= 0) {
         const long ps = RBFNET_ROMS[R->secondary].p;
         for (long q = 0; q < ps; q++) u[j++] = low[q];
@@ -276,12 +297,13 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
         if (bad) return bad;
         for (long q = 0; q < Q->p; q++) low[q] = D->pend[R->secondary].loads[q];
     }
-    rom_inputs(R, mo, D->k == 0 ? NULL : S->mem, low, u, P->mem);
+    const rom_cond *C = &D->cond[r];
+    rom_inputs(R, C, mo, D->k == 0 ? NULL : S->mem, low, u, P->mem);
     for (long j = 0; j < m; j++) P->us[j] = (u[j] - R->u_mean[j]) / R->u_std[j];
     if (D->k == 0) {
         if (r == 0 && D->use_trim)
             for (long q = 0; q < p; q++)
-                P->y[q] = (D->real[VR_TRIM + q] - (R->residual ? low[q] : 0.0) - R->y_mean[q]) / R->y_std[q];
+                P->y[q] = ((D->real[VR_TRIM + q] - (R->residual ? low[q] : 0.0)) * C->fac - R->y_mean[q]) / R->y_std[q];
         else
             steady(R, P->us, P->y, work);
     } else {
@@ -298,7 +320,7 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
     }
     for (long q = 0; q < p; q++) {
         if (!isfinite(P->y[q]) || fabs(P->y[q]) > R->bound) return (int)r + 1;
-        P->loads[q] = P->y[q] * R->y_std[q] + R->y_mean[q] + (R->residual ? low[q] : 0.0);
+        P->loads[q] = (P->y[q] * R->y_std[q] + R->y_mean[q]) / C->fac + (R->residual ? low[q] : 0.0);
     }
     return 0;
 }
@@ -335,7 +357,9 @@ static int outside(const rbfnet_data *D)
         const double u = D->pend[0].us[j] * R->u_std[j] + R->u_mean[j];
         const double lo = RBFNET_RANGE_LO[j], hi = RBFNET_RANGE_HI[j];
         const double span = hi - lo > 1e-12 ? hi - lo : 1e-12;
-        if (lo - u > 0.05 * span || u - hi > 0.05 * span) return 1;
+        /* M, the last base channel of a ROM across Mach numbers: ROM.range_report's own margin */
+        const double tol = RBFNET_ACROSS && j == RBFNET_N_BASE - 1 ? RBFNET_MACH_TOL : 0.05 * span;
+        if (lo - u > tol || u - hi > tol) return 1;
     }
     return 0;
 }
@@ -384,11 +408,46 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetDebugLogging)(fmi2Component c, fmi2Boolean 
     return fmi2OK;
 }
 
+/* every ROM's condition at Mach number mach (the reference's for a ROM of one condition), as
+ * rbfnet.similarity defines it: the ROM step dt(M) = dt_ref rate(ref) / rate(M), the memory gains
+ * at the semichords of that step, the load factor */
+static void set_condition(rbfnet_data *D, double mach)
+{
+    for (long r = 0; r < RBFNET_N_ROM; r++) {
+        const rbfnet_rom *R = &RBFNET_ROMS[r];
+        rom_cond *C = &D->cond[r];
+        if (!RBFNET_ACROSS) {
+            C->V = R->V;
+            C->mach = R->mach;
+            C->fac = 1.0;
+            for (long i = 0; i < R->n_mem; i++) C->gain[i] = R->mem_gain[i];
+            if (r == 0) D->dt = RBFNET_DT;
+            continue;
+        }
+        const double b2 = 1.0 - mach * mach, b2ref = 1.0 - R->mach * R->mach;
+        const double V = mach * R->sound;
+        double dt = R->dt_ref; /* physical */
+        if (R->time_base == 1) dt = R->dt_ref * R->V / V;
+        if (R->time_base == 2) dt = R->dt_ref * (R->V * b2ref) / (V * b2);
+        const double ds = 2.0 * V * dt / R->chord; /* semichords per ROM step */
+        C->V = V;
+        C->mach = mach;
+        C->fac = R->pg ? sqrt(b2) / sqrt(b2ref) : 1.0;
+        for (long i = 0; i < R->n_mem; i++) C->gain[i] = exp(-ds * R->inv_tau[i]);
+        if (r == 0) {
+            D->dt = dt;
+            D->real[VR_STEP] = dt;
+        }
+    }
+}
+
 static void reset_data(rbfnet_data *D)
 {
     memset(D, 0, sizeof *D);
     memcpy(D->magic, "rbfnet1", 8);
     D->mode = ST_INSTANTIATED;
+    if (RBFNET_ACROSS) D->real[VR_MACH] = RBFNET_ROMS[0].mach;
+    set_condition(D, RBFNET_ROMS[0].mach);
 }
 
 RBFNET_EXPORT fmi2Component FMI2(fmi2Instantiate)(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
@@ -497,7 +556,19 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetReal)(fmi2Component c, const fmi2ValueRefer
     rbfnet_instance *in = c;
     for (size_t i = 0; i < nvr; i++) {
         const fmi2ValueReference v = vr[i];
-        if (v < RBFNET_N_MOTION || (v >= VR_TRIM && v < VR_TRIM + RBFNET_P && in->d.mode <= ST_INIT)) {
+        if (RBFNET_ACROSS && v == VR_MACH && in->d.mode <= ST_INIT) {
+            if (!(value[i] > 0.0 && value[i] < 1.0)) {
+                log_msg(in, fmi2Error, "logStatusError", "fmi2SetReal: mach = %g, not a subsonic Mach number", value[i]);
+                return fmi2Error;
+            }
+            if (value[i] < RBFNET_MACH_LO - RBFNET_MACH_TOL || value[i] > RBFNET_MACH_HI + RBFNET_MACH_TOL)
+                log_msg(in, fmi2Warning, "logStatusWarning",
+                        "mach = %g is outside the trained Mach range [%g, %g]; the loads are extrapolated", value[i],
+                        RBFNET_MACH_LO, RBFNET_MACH_HI);
+            in->d.real[v] = value[i];
+            set_condition(&in->d, value[i]);
+            in->d.fresh = 0;
+        } else if (v < RBFNET_N_MOTION || (v >= VR_TRIM && v < VR_TRIM + RBFNET_P && in->d.mode <= ST_INIT)) {
             if (!isfinite(value[i])) {
                 log_msg(in, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u set to a non-finite value", v);
                 return fmi2Error;
@@ -507,7 +578,9 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2SetReal)(fmi2Component c, const fmi2ValueRefer
         } else {
             log_msg(in, fmi2Error, "logStatusError",
                     "fmi2SetReal: value reference %u is not a motion input%s", v,
-                    v >= VR_TRIM && v < VR_TRIM + RBFNET_P ? " (a trim load is fixed after initialization)" : "");
+                    v >= VR_TRIM && v < VR_TRIM + RBFNET_P ? " (a trim load is fixed after initialization)"
+                    : RBFNET_ACROSS && v == VR_MACH     ? " (mach is fixed after initialization)"
+                                                         : "");
             return fmi2Error;
         }
     }
@@ -708,12 +781,13 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2DoStep)(fmi2Component c, fmi2Real t, fmi2Real 
                 "fmi2SetFMUstate)", t, D->t);
         return fmi2Error;
     }
-    const double steps = H / RBFNET_DT;
+    const double dt = D->dt; /* the ROM step at the FMU's Mach number */
+    const double steps = H / dt;
     const long N = (long)floor(steps + 0.5);
     if (!(H > 0) || N < 1 || fabs(steps - (double)N) > 1e-6) {
         log_msg(in, fmi2Error, "logStatusError",
-                "fmi2DoStep: the communication step %.10g s is not a whole number of ROM steps (%.10g s): use %.10g "
-                "s or a multiple of it", H, RBFNET_DT, RBFNET_DT);
+                "fmi2DoStep: the communication step %.10g s is not a whole number of ROM steps (%.10g s%s): use "
+                "%.10g s or a multiple of it", H, dt, RBFNET_ACROSS ? " at this Mach number: rom_step" : "", dt);
         return fmi2Error;
     }
     double mo[RBFNET_N_MOTION];
@@ -723,13 +797,13 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2DoStep)(fmi2Component c, fmi2Real t, fmi2Real 
             s = ensure(in);
         } else {
             /* inside the step the motion follows the derivatives set for it (held without) */
-            for (long i = 0; i < RBFNET_N_MOTION; i++) mo[i] = D->real[i] + (double)j * RBFNET_DT * D->deriv[i];
+            for (long i = 0; i < RBFNET_N_MOTION; i++) mo[i] = D->real[i] + (double)j * dt * D->deriv[i];
             s = evaluate(in, mo);
         }
         if (s != fmi2OK) return s;
         commit(D);
         D->fresh = 0;
-        D->t = t + (double)(j + 1) * RBFNET_DT;
+        D->t = t + (double)(j + 1) * dt;
     }
     /* at t + H the motion inputs keep their values until the master sets them (the loads read
      * before then are those of the held motion); the derivatives were for this step */

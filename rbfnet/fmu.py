@@ -26,6 +26,11 @@ name                causality   meaning
                                 than 5 % of a channel's span, as ``ROM.predict`` flags it)
 ``CN_trim``...      parameter   trim loads for the first instant, used when
                                 ``start_from_trim`` is true (else the map's steady state)
+``mach``            parameter   a ROM across Mach numbers (``ROM.across_mach``) only: the
+                                free-stream Mach number, fixed at initialisation (default
+                                the reference's); a warning outside the trained range
+``rom_step``        calc. par.  with ``mach``: the ROM step at that Mach number (s), which
+                                communication steps must be whole multiples of
 ==================  ==========  ==========================================================
 
 Semantics (the master's loop): at each communication point set the motion there, read the loads
@@ -63,6 +68,7 @@ import numpy as np
 
 from . import _version
 from .atomic import write_bytes
+from . import inputs as inp
 from .inputs import memory_gains
 from .rom import ROM
 
@@ -80,6 +86,7 @@ MOTION = (
     ("h_ddot", "m/s2", "plunge acceleration, up"),
 )
 _INPUT_CODES = {"effective": 0, "paper": 1}
+_TIME_BASE_CODES = {"physical": 0, "convective": 1, "compressible": 2}
 # flags: no -ffast-math (the FMU reproduces ROM.predict to rounding), hidden symbols but the fmi2 API
 FLAGS = ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=c99"]
 
@@ -154,6 +161,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
         gains = memory_gains(r.memory, r.dt_s, c) if r.memory else np.zeros(0)
         named = {
             "mem": gains,
+            "inv_tau": 1.0 / np.asarray(r.memory, dtype=float) if r.memory else np.zeros(0),
             "u_mean": r.u_norm.mean,
             "u_std": r.u_norm.std,
             "y_mean": r.y_norm.mean,
@@ -173,7 +181,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
                 [
                     f"{n}, {p}, {lead}, {m}, {net._ry}, {net._ru}, {K}",
                     str(_INPUT_CODES[r.inputs]),
-                    f"{len(r.base_names()) - len(r.memory) - int(r.with_mach)}, {len(r.memory)}",
+                    f"{len(inp.INPUT_SETS[r.inputs][0])}, {len(r.memory)}",
                     str(int(bool(r.with_mach))),
                     ", ".join(repr(float(v)) for v in (c.velocity_mps, c.chord_m, c.pivot_xc, c.mach)),
                     str(sec),
@@ -182,24 +190,35 @@ def model_header(rom: ROM) -> tuple[str, str]:
                     ", ".join(
                         f"rom{i}_{k}" for k in ("mem", "u_mean", "u_std", "y_mean", "y_std", "c", "w", "W", "L", "bias")
                     ),
+                    # across Mach numbers (rbfnet.similarity): time base, load scaling, scheduled inputs
+                    str(_TIME_BASE_CODES[r.time_base]),
+                    str(int(r.load_scaling == "prandtl-glauert")),
+                    str(int(r.mach_order)),
+                    f"{float(c.speed_of_sound_mps)!r}, {float(r.dt_s)!r}",
+                    f"rom{i}_inv_tau",
                 ]
             )
             + "}"
         )
     # the primary's base channels and their training ranges (ROM.range_report)
     base = rom.base_names()
-    on = [int(ch in rom.input_range) for ch in base]
+    # the Mach-scheduled channels are judged through M and the motion (as ROM.range_report does)
+    on = [int(ch in rom.input_range and "*dM" not in ch) for ch in base]
     lo = [float(rom.input_range[ch][0]) if ch in rom.input_range else 0.0 for ch in base]
     hi = [float(rom.input_range[ch][1]) if ch in rom.input_range else 0.0 for ch in base]
     lines.append(_c_array("RBFNET_RANGE_LO", lo))
     lines.append(_c_array("RBFNET_RANGE_HI", hi))
     lines.append(f"static const int RBFNET_RANGE_ON[{len(on)}] = {{{','.join(map(str, on))}}};\n")
+    lo_m, hi_m = rom.mach_range() or (rom.condition.mach, rom.condition.mach)
     head = [
         f"#define RBFNET_N_ROM {len(roms)}\n",
         f"#define RBFNET_P {rom.net.n_out}\n",
         f"#define RBFNET_N_MOTION {n_motion}\n",
         f"#define RBFNET_N_BASE {len(base)}\n",
         f"#define RBFNET_DT {float(rom.dt_s)!r}\n",
+        f"#define RBFNET_ACROSS {int(rom.across_mach)}\n",
+        f"#define RBFNET_MACH_LO {float(lo_m)!r}\n#define RBFNET_MACH_HI {float(hi_m)!r}\n",
+        f"#define RBFNET_MACH_TOL {float(max(0.05 * (hi_m - lo_m), 0.01))!r}\n",
         f"#define RBFNET_MAX_D {max_d}\n#define RBFNET_MAX_K {max_k}\n#define RBFNET_MAX_M {max_m}\n",
         f"#define RBFNET_MAX_P {max_p}\n#define RBFNET_MAX_LAGS {max_n}\n",
     ]
@@ -271,14 +290,43 @@ def model_description(rom: ROM, identifier: str, guid: str) -> str:
         '<Boolean start="false"/>',
         "exact",
     )
+    across = []  # a ROM across Mach numbers: the Mach number, and the ROM step it sets
+    if rom.across_mach:
+        lo, hi = rom.mach_range()
+        vr = n_motion + 2 * len(outputs)
+        across.append(
+            var(
+                "mach",
+                vr,
+                "parameter",
+                "fixed",
+                f"free-stream Mach number (trained M = {lo:g} ... {hi:g}; V = M a, a = "
+                f"{rom.condition.speed_of_sound_mps:g} m/s)",
+                f'<Real start="{float(rom.condition.mach)!r}"/>',
+                "exact",
+            )
+        )
+        across.append(
+            var(
+                "rom_step",
+                vr + 1,
+                "calculatedParameter",
+                "fixed",
+                f"the ROM step at this Mach number ({rom.time_base} time base): communication steps are whole "
+                "multiples of it",
+                '<Real unit="s"/>',
+                "calculated",
+            )
+        )
     feed = " ".join(map(str, inputs))
     load_deps = feed if rom.net.lead == 1 else ""
     out_rows = [f'      <Unknown index="{i}" dependencies="{load_deps}"/>' for i in loads]
     out_rows.append(f'      <Unknown index="{flag}" dependencies="{feed}"/>')
-    init_deps = " ".join(map(str, [*inputs, *trims, use_trim]))
+    init_deps = " ".join(map(str, [*inputs, *trims, use_trim, *across[:1]]))
     init_rows = [f'      <Unknown index="{i}" dependencies="{init_deps}"/>' for i in loads]
-    init_rows.append(f'      <Unknown index="{flag}" dependencies="{feed}"/>')
-    units = sorted({u for _, u, _ in motion})
+    init_rows.append(f'      <Unknown index="{flag}" dependencies="{" ".join(map(str, [*inputs, *across[:1]]))}"/>')
+    init_rows += [f'      <Unknown index="{i}" dependencies="{across[0]}"/>' for i in across[1:]]
+    units = sorted({u for _, u, _ in motion} | ({"s"} if across else set()))
     unit_xml = "\n".join(f'    <Unit name="{u}">\n      <BaseUnit {_base_unit(u)}/>\n    </Unit>' for u in units)
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     desc = (
@@ -325,6 +373,7 @@ def _base_unit(unit: str) -> str:
     """FMI 2.0 BaseUnit exponents of the motion units."""
     return {
         "rad": 'rad="1"',
+        "s": 's="1"',
         "rad/s": 'rad="1" s="-1"',
         "rad/s2": 'rad="1" s="-2"',
         "m": 'm="1"',
@@ -360,17 +409,9 @@ def to_fmu(rom: ROM, path: str | os.PathLike, cc: str | None = None) -> Path:
 
     Raises:
         OSError: no C compiler, or it failed (its message).
-        ValueError: weights that are not finite, an input set the FMU does not know, a ROM across
-            Mach numbers (its C code holds one flight condition).
+        ValueError: weights that are not finite, an input set the FMU does not know.
     """
     path = Path(path)
-    if rom.across_mach:
-        # the FMU's C code runs at the ROM's one condition: it would fly every Mach number as M_ref
-        lo, hi = rom.mach_range()
-        raise ValueError(
-            f"this ROM was trained across M = {lo:g} ... {hi:g}; the FMU export holds one flight condition "
-            "(not yet a Mach input): export TorchScript or ONNX, which take M in the motion vector"
-        )
     identifier = _identifier(path.stem)
     header, guid = model_header(rom)
     folder, _ = platform_folder()
@@ -391,11 +432,12 @@ def to_fmu(rom: ROM, path: str | os.PathLike, cc: str | None = None) -> Path:
     return write_bytes(path, buf.getvalue())
 
 
-def fmpy_instance(path: str | os.PathLike, motion0, trim=None):
+def fmpy_instance(path: str | os.PathLike, motion0, trim=None, mach: float | None = None):
     """The FMU at ``path`` instantiated through FMPy's FMI 2.0 API (``pip install fmpy``) and
     initialised at the motion state ``motion0`` ((6,): theta rad, theta_dot rad/s, h m, h_dot m/s,
     theta_ddot rad/s^2, h_ddot m/s^2; the ones the FMU takes are set), from the trim loads
-    ``trim`` ((p,)) if given, else steady flow: for hosts written in Python (the tests,
+    ``trim`` ((p,)) if given, else steady flow, at the Mach number ``mach`` (a ROM across Mach
+    numbers; default its reference Mach number): for hosts written in Python (the tests,
     ``examples/flight_loop.py``, ``benchmarks/bench_fmu.py``).
 
     Returns:
@@ -414,10 +456,13 @@ def fmpy_instance(path: str | os.PathLike, motion0, trim=None):
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
+    if mach is not None:
+        if "mach" not in refs:
+            raise ValueError("this FMU holds one flight condition (its ROM has no Mach input across Mach numbers)")
+        slave.setReal([refs["mach"]], [float(mach)])
     slave.setReal(ins, [float(v) for v in list(motion0)[: len(ins)]])
     if trim is not None:
-        # the Real parameters: the trim loads (start_from_trim, the Boolean, shares the suffix)
-        trims = [v.valueReference for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+        trims = [refs[f"{v.name}_trim"] for v in md.modelVariables if f"{v.name}_trim" in refs]
         slave.setReal(trims, [float(v) for v in trim])
         slave.setBoolean([refs["start_from_trim"]], [True])
     slave.exitInitializationMode()

@@ -48,7 +48,9 @@ def roms(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("mach")
     multi = training.train(_cfg(tmp, {**MULTI, "memory": [1.0, 4.0]}), quiet=True).rom
     plain = training.train(_cfg(tmp, {"with_mach": True, "memory": [1.0, 4.0]}), quiet=True).rom
-    return {"multi": multi, "plain-mach": plain, "tmp": tmp}
+    single = training.train(_cfg(tmp, {}, machs=(0.3,), val_machs=(0.3,)), quiet=True).rom
+    assert not single.across_mach and multi.across_mach and plain.across_mach
+    return {"multi": multi, "plain-mach": plain, "single": single, "tmp": tmp}
 
 
 def _truth(rom, spec: str, mach: float) -> history.History:
@@ -266,9 +268,45 @@ def test_cli_predict_at_a_mach_number(roms, tmp_path, capsys):
     assert "outside the trained Mach range" in capsys.readouterr().err
 
 
-def test_the_fmu_export_refuses_a_rom_across_mach_numbers(roms, tmp_path, capsys):
-    """The FMU's C code holds one flight condition: it would fly every Mach number as M_ref."""
-    ck = checkpoint.save(roms["plain-mach"], tmp_path / "best.pt")
-    assert cli.main(["export", "--checkpoint", str(ck), "--out", str(tmp_path / "rom.fmu")]) == 2
-    assert "trained across M = 0.2 ... 0.4" in capsys.readouterr().err
-    assert not (tmp_path / "rom.fmu").exists()
+@pytest.mark.parametrize("name", ["multi", "plain-mach"])
+def test_one_fmu_serves_the_mach_range(roms, name, tmp_path):
+    """The FMU's parameter ``mach`` sets the condition (the step rom_step, the memory gains, the
+    load scaling, the scheduled inputs): a free run through FMPy's FMI API equals rom.predict there."""
+    pytest.importorskip("fmpy")
+    from fmpy.validation import validate_fmu
+
+    from rbfnet import fmu
+
+    rom = roms[name]
+    path = fmu.to_fmu(rom, tmp_path / "rom.fmu")
+    assert not validate_fmu(str(path))
+    for mach in (0.22, 0.37):
+        dt = rom.dt_at(rom.at_mach(mach))
+        mo = mv.parse(TEST, rom.at_mach(mach)).sample(dt)
+        states = np.stack([mo.theta, mo.theta_dot, mo.h, mo.h_dot, mo.theta_ddot, mo.h_ddot], -1)
+        slave, ins, loads, refs = fmu.fmpy_instance(path, states[0], mach=mach)
+        assert slave.getReal([refs["rom_step"]])[0] == pytest.approx(dt, rel=1e-14)
+        got = []
+        for k in range(len(mo)):
+            slave.setReal(ins, list(states[k]))
+            got.append(slave.getReal(loads))
+            slave.doStep(k * dt, dt)
+        slave.terminate()
+        slave.freeInstance()
+        ref = rom.predict(TEST, mach=mach, warn=False)[["CN", "Cm"]].to_numpy()
+        np.testing.assert_allclose(np.array(got), ref, rtol=0, atol=1e-10)
+
+
+def test_the_fmu_refuses_a_step_of_the_reference_mach_at_another(roms, tmp_path):
+    pytest.importorskip("fmpy")
+    from fmpy.fmi1 import FMICallException
+
+    from rbfnet import fmu
+
+    rom = roms["multi"]
+    path = fmu.to_fmu(rom, tmp_path / "rom.fmu")
+    slave, ins, loads, refs = fmu.fmpy_instance(path, np.zeros(6), mach=0.37)
+    with pytest.raises(FMICallException):
+        slave.doStep(0.0, rom.dt_s)  # the step at M_ref = 0.3 is not one at 0.37
+    with pytest.raises(ValueError, match="holds one flight condition"):
+        fmu.fmpy_instance(fmu.to_fmu(roms["single"], tmp_path / "one.fmu"), np.zeros(6), mach=0.3)

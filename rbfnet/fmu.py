@@ -67,8 +67,8 @@ from xml.sax.saxutils import escape
 import numpy as np
 
 from . import _version
-from .atomic import write_bytes
 from . import inputs as inp
+from .atomic import write_bytes
 from .inputs import memory_gains
 from .rom import ROM
 

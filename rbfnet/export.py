@@ -144,10 +144,8 @@ class StepModule(nn.Module):
             d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
             for j in range(1, self.mach_order + 1):
                 u = torch.cat([u, own * d**j], dim=-1)  # the set's channels x (M - M_ref)^j
-        if self.mach_in:
-            u = torch.cat([u, motion[:, 6:7]], dim=-1)
-        elif self.with_mach:
-            u = torch.cat([u, torch.full_like(u[:, :1], self.mach)], dim=-1)
+        if self.with_mach:
+            u = torch.cat([u, motion[:, 6:7] if self.mach_in else torch.full_like(u[:, :1], self.mach)], dim=-1)
         return u
 
     def _semichords(self, mach: torch.Tensor) -> torch.Tensor:

@@ -292,7 +292,7 @@ def model_description(rom: ROM, identifier: str, guid: str) -> str:
     )
     across = []  # a ROM across Mach numbers: the Mach number, and the ROM step it sets
     if rom.across_mach:
-        lo, hi = rom.mach_range()
+        lo, hi = rom.mach_range() or (rom.condition.mach, rom.condition.mach)
         vr = n_motion + 2 * len(outputs)
         across.append(
             var(

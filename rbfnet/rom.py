@@ -90,8 +90,8 @@ class ROM:
             raise ValueError(f"a ROM's fusion strategy is 'inputs' or 'residual', got {strategy!r}")
         similarity.check("time_base", time_base)
         similarity.check("load_scaling", load_scaling)
-        if (time_base, load_scaling, int(mach_order)) != ("physical", "none", 0) and not with_mach:
-            raise ValueError("a ROM across Mach numbers (time_base, load_scaling, mach_order) needs with_mach")
+        if (load_scaling, int(mach_order)) != ("none", 0) and not with_mach:
+            raise ValueError("a ROM with a load scaling or Mach-scheduled inputs needs with_mach (M is read from them)")
         self.time_base, self.load_scaling, self.mach_order = time_base, load_scaling, int(mach_order)
         self.net = net
         self.strategy = strategy
@@ -357,8 +357,9 @@ class ROM:
     @property
     def across_mach(self) -> bool:
         """A ROM across Mach numbers: a Mach input trained at more than one Mach number, or any of
-        the multi-condition settings (time base, load scaling, scheduled inputs). Its exports take M
-        in the motion vector; a ROM of one condition keeps the six-column motion."""
+        the multi-condition settings (a time base other than physical, whose step depends on M; a
+        load scaling; scheduled inputs). Its exports take M in the motion vector; a ROM of one
+        condition keeps the six-column motion."""
         span = self.mach_range()
         return (span is not None and span[1] > span[0]) or (
             self.time_base,

@@ -17,7 +17,11 @@ and measures each one's free-run RMSE on the config's test motions at M = 0.35, 
 target, computed: at each test Mach, on both levels, in both regimes and channels, the Mach-sweep
 ROM's mean RMSE within 1.5x of the single-Mach ROM's.
 
-    python scripts/mach_study.py [--levels euler viscous] [--quick] [--out reports/mach.md]
+For the McAlister (1982) measurements (``configs/mcalister_mach.yaml``) it trains one ROM of the
+frames at M = 0.07, 0.18 and 0.3 and the same ROM of the M = 0.3 frames alone, and measures both on
+the held-out frames at the Mach numbers in between (0.10-0.11, 0.20-0.28).
+
+    python scripts/mach_study.py [--levels euler viscous mcalister] [--quick] [--out reports/mach.md]
 
 About 25 minutes on 2 cores (two trainings at a time; --quick: short phases, a smoke run).
 """
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import math
 import os
 import platform
 import sys
@@ -43,8 +48,13 @@ from rbfnet import config, similarity, training  # noqa: E402
 from rbfnet.atomic import write_text  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
+from rbfnet.rom import PredictionDiverged  # noqa: E402
 
-LEVELS = {"euler": ("mach_sweep_euler", "indicial (inviscid)"), "viscous": ("mach_sweep", "beddoes-leishman (viscous)")}
+LEVELS = {
+    "euler": ("mach_sweep_euler", "indicial (inviscid)"),
+    "viscous": ("mach_sweep", "beddoes-leishman (viscous)"),
+    "mcalister": ("mcalister_mach", "McAlister (1982) measurements"),
+}
 TARGET = 1.5
 PLAIN = {"time_base": "physical", "load_scaling": "none", "mach_order": 0}
 
@@ -86,8 +96,12 @@ def _job(args) -> dict:
     hists = load_sources(tests, ref, float(cfg["data"]["dt_s"]), cfg["data"]["cache_dir"], "test", rom.time_base)
     scores = {}
     for h in hists:
-        p = rom.predict(h, warn=False)
-        scores[h.name] = tuple(float(np.sqrt(np.mean((p[o] - h.frame[o]) ** 2))) for o in ("CN", "Cm"))
+        try:
+            p = rom.predict(h, warn=False)
+        except PredictionDiverged:  # a free run that left the training loads' bound: inf in the tables
+            scores[h.name] = (math.inf,) * len(rom.outputs)
+            continue
+        scores[h.name] = tuple(float(np.sqrt(np.mean((p[o] - h.frame[o]) ** 2))) for o in rom.outputs)
     return {"label": label, "val": res.best_score, "rmse": scores, "time": time.perf_counter() - t0}
 
 
@@ -140,6 +154,68 @@ def study(level: str, quick: bool, work: Path, pool: ProcessPoolExecutor) -> dic
     }
 
 
+def mcalister_study(quick: bool, work: Path, pool: ProcessPoolExecutor) -> dict:
+    """The measurements across Mach numbers: the ROM of configs/mcalister_mach.yaml (frames at
+    M = 0.07, 0.18, 0.3) and the same ROM of the M = 0.3 frames alone (no Mach input, applied at
+    the other Mach numbers in the same semichords), on the held-out frames at Mach numbers between."""
+    name, title = LEVELS["mcalister"]
+    cfg = config.load(ROOT / "configs" / f"{name}.yaml")
+    cfg["data"]["cache_dir"] = str(work / "cache")
+    cfg["tracking"]["tensorboard"] = False
+    if quick:
+        cfg = _quick(cfg)
+    multi = config.resolve(cfg, name)
+    alone = copy.deepcopy(multi)
+    for split in ("train", "validation"):
+        alone["data"][split] = [s for s in alone["data"][split] if s["mcalister"] != "low-mach"]
+    alone["model"].update(with_mach=False, mach_order=0, load_scaling="none")
+    jobs = [
+        ("across Mach numbers", multi, multi["data"]["test"]),
+        ("M = 0.3 frames alone", alone, multi["data"]["test"]),
+    ]
+    out = {r["label"]: r for r in pool.map(_job, jobs)}
+    hists = load_sources(
+        multi["data"]["test"],
+        Condition(**multi["condition"]),
+        multi["data"]["dt_s"],
+        None,
+        "test",
+        multi["model"]["time_base"],
+    )
+    machs = {h.name: h.condition().mach for h in hists}
+    return {"level": "mcalister", "title": title, "config": name, "runs": out, "machs": machs, "multi": multi}
+
+
+def _mcalister_lines(r: dict) -> list[str]:
+    runs, machs = r["runs"], r["machs"]
+    a, b = runs["across Mach numbers"], runs["M = 0.3 frames alone"]
+    lines = [
+        f"## {r['title']}: `configs/{r['config']}.yaml`",
+        "",
+        "One ROM of the measured frames at M = 0.07, 0.18 and 0.3, beside the same ROM of the M = 0.3 frames "
+        "alone (no Mach input; applied at another Mach number in the same semichords). Held-out frames at "
+        f"Mach numbers never trained on; validation scores {a['val']:.3g} and {b['val']:.3g}. RMSE of the "
+        "free run from steady flow over three cycles.",
+        "",
+        "| frame | M | across Mach CL | across Mach Cm | M = 0.3 alone CL | M = 0.3 alone Cm |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in sorted(machs, key=lambda n: (machs[n], n)):
+        ra, rb = a["rmse"][name], b["rmse"][name]
+        lines.append(
+            f"| {name.removeprefix('mcalister_')} | {machs[name]:.3f} | {ra[0]:.3g} | {ra[1]:.3g} | {rb[0]:.3g} | {rb[1]:.3g} |"
+        )
+    for lo, hi in ((0.1, 0.12), (0.2, 0.28)):
+        group = [n for n in machs if lo <= machs[n] <= hi]
+        med = [[float(np.median([run["rmse"][n][j] for n in group])) for j in range(2)] for run in (a, b)]
+        lines.append(
+            f"| median, M = {lo:g}-{hi:g} ({len(group)} frames) | | {med[0][0]:.3g} | {med[0][1]:.3g} | "
+            f"{med[1][0]:.3g} | {med[1][1]:.3g} |"
+        )
+    lines.append("")
+    return lines
+
+
 def _mean(rmse: dict, mach: float, regime: str, j: int) -> float:
     vals = [v[j] for k, v in rmse.items() if k.endswith(f"_M{mach:g}") and _regime(k) == regime]
     return float(np.mean(vals)) if vals else float("nan")
@@ -164,6 +240,9 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
     ]
     verdict = []
     for r in results:
+        if r["level"] == "mcalister":
+            lines += _mcalister_lines(r)
+            continue
         runs, single = r["runs"], r["single"]
         mc = r["multi"]["model"]
         lines += [
@@ -198,6 +277,8 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             + ".",
             "",
         ]
+    if not verdict:
+        return "\n".join(lines)
     met = [v for v in verdict if max(v[3]) <= TARGET]
     worst = max(verdict, key=lambda v: max(v[3]))
     lines += [
@@ -226,7 +307,12 @@ def main(argv: list[str] | None = None) -> Path:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
-        results = [study(level, args.quick, Path(tmp), pool) for level in args.levels]
+        results = [
+            mcalister_study(args.quick, Path(tmp), pool)
+            if level == "mcalister"
+            else study(level, args.quick, Path(tmp), pool)
+            for level in args.levels
+        ]
     text = report(results, time.perf_counter() - t0, args.quick)
     print(text)
     return write_text(Path(args.out), text + "\n")

@@ -110,7 +110,8 @@ def test_a_source_at_several_mach_numbers_gives_each_maneuver_at_each_with_its_s
         ({}, {"mach": [0.2, 1.2]}, "mach must be a Mach number in"),
         ({}, {"mach": [0.2, 0.2]}, "lists a Mach number twice"),
         ({}, {"mach": "fast"}, "mach must be a Mach number in"),
-        ({"time_base": "compressible"}, {}, "needs model.with_mach"),
+        ({"load_scaling": "prandtl-glauert"}, {}, "needs model.with_mach"),
+        ({"mach_order": 1}, {}, "needs model.with_mach"),
         ({"with_mach": True, "time_base": "compresible"}, {}, "did you mean 'compressible'"),
         ({"with_mach": True, "load_scaling": "glauert"}, {}, "did you mean 'prandtl-glauert'"),
         ({"with_mach": True, "mach_order": 4}, {}, "mach_order must be an integer in"),
@@ -152,6 +153,22 @@ def test_the_similarity_laws_and_scheduled_inputs_learn_the_mach_dependence(roms
         errs[name] = [float(np.sqrt(np.mean((p[o] - h.frame[o]) ** 2))) for o in ("CN", "Cm")]
     for j in range(2):
         assert errs["multi"][j] * 5 < errs["plain-mach"][j], errs
+
+
+def test_a_rom_of_one_condition_in_convective_time_predicts_in_reduced_frequency(tmp_path):
+    """Without a Mach input, a convective time base makes a ROM of one condition a map of the
+    nondimensional motion: the same reduced-frequency maneuver at another Mach number has the same
+    inputs on the same semichord grid, so the same loads sample for sample (and a warning that the
+    Mach number is not the trained one)."""
+    rom = training.train(_cfg(tmp_path, {"time_base": "convective"}, machs=(0.3,), val_machs=(0.3,)), quiet=True).rom
+    assert not rom.with_mach and rom.across_mach
+    spec = "harmonic-pitch:alpha0_deg=1,amp_deg=3,k=0.08,cycles=2"
+    a = rom.predict(spec, mach=0.3)
+    with pytest.warns(UserWarning, match="without a Mach input"):
+        b = rom.predict(spec, mach=0.45)
+    assert b["t_s"].iloc[1] == pytest.approx(a["t_s"].iloc[1] * 0.3 / 0.45, rel=1e-12)
+    n = min(len(a), len(b))
+    np.testing.assert_allclose(b[["CN", "Cm"]].to_numpy()[:n], a[["CN", "Cm"]].to_numpy()[:n], rtol=0, atol=1e-12)
 
 
 def test_predict_at_a_mach_number_equals_predict_at_that_condition(roms):

@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test quickstart paper fusion mcalister hierarchy bench peers
+.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers
 
 test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -18,6 +18,9 @@ fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion 
 
 mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 5 minutes)
 	$(PYTHON) scripts/mcalister_study.py --sweep
+
+mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 40 minutes)
+	$(PYTHON) scripts/mach_study.py
 
 hierarchy:     ## reports/hierarchy/: the built-in levels against the measurements (the table kept in validate_hierarchy.txt)
 	$(PYTHON) scripts/validate_hierarchy.py | tee reports/hierarchy/validate_hierarchy.txt

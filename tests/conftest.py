@@ -104,3 +104,16 @@ def small_config(
             "tracking": {"tensorboard": False},
         }
     )
+
+
+def free_run(start, step, M):
+    """A free run through an exported step: ``start(M[:, 0]) -> (loads, state)``, then
+    ``step(M[:, k], state)`` for k = 1 ...; M (B, T, motion) -> loads (B, T, p)."""
+    import numpy as np
+
+    y, state = start(M[:, 0])
+    out = [y]
+    for k in range(1, M.shape[1]):
+        y, state = step(M[:, k], state)
+        out.append(y)
+    return np.stack([np.asarray(o) for o in out], axis=1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import free_run
 
 from rbfnet import cli, export, training
 from rbfnet import maneuvers as mv
@@ -84,15 +85,6 @@ def _motions(rom):
     return M, ref
 
 
-def _free_run(start, step, M):
-    y, state = start(M[:, 0])
-    out = [y]
-    for k in range(1, M.shape[1]):
-        y, state = step(M[:, k], state)
-        out.append(y)
-    return np.stack([np.asarray(o) for o in out], axis=1)
-
-
 NAMES = ["plain", "paper-inputs-mach-lead0", "fused", "memory-rbf0", "fused-memory", "fused-residual"]
 
 
@@ -103,7 +95,7 @@ def test_torchscript_free_run_equals_the_rollout(roms, name, tmp_path):
     path = export.to_torchscript(rom, tmp_path / "rom.ts")
     ts = torch.jit.load(str(path))
     Mt = torch.as_tensor(M)
-    got = _free_run(
+    got = free_run(
         lambda m: tuple(x.detach() for x in ts.start(m)), lambda m, s: tuple(x.detach() for x in ts(m, s)), Mt
     )
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
@@ -116,7 +108,7 @@ def test_onnx_free_run_equals_the_rollout(roms, name, tmp_path):
     M, ref = _motions(rom)
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
-    got = _free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
+    got = free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
     assert got.dtype == np.float64
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
     meta = step.get_modelmeta().custom_metadata_map
@@ -136,7 +128,7 @@ def test_onnx_float32_free_run_stays_within_float32_rounding_of_the_rollout(roms
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom32.onnx", dtype="float32")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
     M32 = M.astype(np.float32)
-    got = _free_run(
+    got = free_run(
         lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M32
     )
     assert got.dtype == np.float32

@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from conftest import free_run
 
 from rbfnet import checkpoint, cli, config, export, similarity, training
 from rbfnet import maneuvers as mv
@@ -219,15 +220,6 @@ def test_a_checkpoint_keeps_the_similarity_laws(roms, tmp_path):
     np.testing.assert_allclose(a[["CN", "Cm"]].to_numpy(), b[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-14)
 
 
-def _free_run(start, step, M):
-    y, state = start(M[:, 0])
-    out = [y]
-    for k in range(1, M.shape[1]):
-        y, state = step(M[:, k], state)
-        out.append(y)
-    return np.stack([np.asarray(o) for o in out], axis=1)
-
-
 def _mach_motions(rom, machs):
     """(B, T, 7) motion states with M last, one row per Mach number, each at its own ROM step,
     and the ROM's own predictions (B, T, p) there."""
@@ -246,7 +238,7 @@ def test_one_torchscript_export_serves_the_mach_range(roms, name, tmp_path):
     rom = roms[name]
     M, ref = _mach_motions(rom, (0.22, 0.3, 0.37))
     ts = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
-    got = _free_run(lambda m: ts.start(torch.as_tensor(m)), lambda m, s: ts.forward(torch.as_tensor(m), s), M)
+    got = free_run(lambda m: ts.start(torch.as_tensor(m)), lambda m, s: ts.forward(torch.as_tensor(m), s), M)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10)
     # known trim loads in, the same loads out (the load scaling undone)
     y, _ = ts.start_from(torch.as_tensor(M[:, 0]), torch.as_tensor(ref[:, 0] + 0.01))
@@ -259,7 +251,7 @@ def test_one_onnx_export_serves_the_mach_range(roms, tmp_path):
     M, ref = _mach_motions(rom, (0.22, 0.3, 0.37))
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
-    got = _free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
+    got = free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10)
     meta = step.get_modelmeta().custom_metadata_map
     assert meta["rbfnet_motion"].startswith("motion (B, 7)") and meta["rbfnet_time_base"] == "compressible"

@@ -1,7 +1,7 @@
 # The McAlister et al. (1982) NACA 0012 frames across Mach numbers (issue 17): one ROM of the
-# measurements at M = 0.07, 0.18 and 0.3 (the calibration frames and the low-Mach frames of
-# SPLIT.csv), tested on the low-Mach frames at the Mach numbers in between (0.10-0.11 and 0.20-0.28),
-# never trained on. scripts/mach_study.py sets it beside the ROM of the M = 0.3 frames alone
+# measurements at M = 0.068-0.072, 0.184-0.186 and 0.28-0.30 (the calibration frames and the
+# low-Mach frames of SPLIT.csv), tested on the low-Mach frames at the Mach numbers in between
+# (0.105-0.109 and 0.204-0.279), never trained on. scripts/mach_study.py sets it beside the ROM of the M = 0.3 frames alone
 # (reports/mach.md). Settings of configs/mcalister_fusion.yaml's primary, without fusion.
 name: mcalister_mach
 condition: {mach: 0.3, chord_m: 0.61}

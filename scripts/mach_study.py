@@ -192,9 +192,9 @@ def _mcalister_lines(r: dict) -> list[str]:
     lines = [
         f"## {r['title']}: `configs/{r['config']}.yaml`",
         "",
-        "One ROM of the measured frames at M = 0.07, 0.18 and 0.3, beside the same ROM of the M = 0.3 frames "
-        "alone (no Mach input; applied at another Mach number in the same semichords). Held-out frames at "
-        f"Mach numbers never trained on; validation scores {a['val']:.3g} and {b['val']:.3g}. RMSE of the "
+        "One ROM of the measured frames at M = 0.068-0.072, 0.184-0.186 and 0.28-0.30, beside the same ROM of "
+        "the M = 0.3 frames alone (no Mach input; applied at another Mach number in the same semichords). "
+        f"Held-out frames at Mach numbers never trained on; validation scores {a['val']:.3g} and {b['val']:.3g}. RMSE of the "
         "free run from steady flow over three cycles.",
         "",
         "| frame | M | across Mach CL | across Mach Cm | M = 0.3 alone CL | M = 0.3 alone Cm |",

@@ -319,3 +319,23 @@ def test_the_fmu_refuses_a_step_of_the_reference_mach_at_another(roms, tmp_path)
         slave.doStep(0.0, rom.dt_s)  # the step at M_ref = 0.3 is not one at 0.37
     with pytest.raises(ValueError, match="holds one flight condition"):
         fmu.fmpy_instance(fmu.to_fmu(roms["single"], tmp_path / "one.fmu"), np.zeros(6), mach=0.3)
+
+
+@pytest.mark.parametrize("name", ["mach_sweep", "mach_sweep_euler", "mcalister_mach"])
+def test_the_shipped_multi_condition_configs_resolve_to_data_at_their_mach_numbers(name):
+    from pathlib import Path
+
+    cfg = config.load(Path(__file__).resolve().parents[1] / "configs" / f"{name}.yaml")
+    assert cfg["model"]["with_mach"] and cfg["model"]["time_base"] != "physical"
+    if name.startswith("mach_sweep"):
+        assert cfg["data"]["train"][0]["mach"] == [0.2, 0.3, 0.4, 0.5]
+        assert cfg["data"]["test"][0]["mach"] == [0.35, 0.45, 0.55]  # never trained on
+        for split in ("train", "validation", "test"):
+            assert mv.parse_list(config.read_yaml(Path(cfg["data"][split][0]["maneuvers"]), "maneuvers"))
+    else:
+        ref = Condition(**cfg["condition"])
+        test = load_sources(cfg["data"]["test"], ref, cfg["data"]["dt_s"], None, "test", cfg["model"]["time_base"])
+        train = load_sources(cfg["data"]["train"], ref, cfg["data"]["dt_s"], None, "train", cfg["model"]["time_base"])
+        trained = {round(h.condition().mach, 3) for h in train}
+        assert not trained & {round(h.condition().mach, 3) for h in test}
+        assert all(h.meta["split"] == "low-mach" for h in test)

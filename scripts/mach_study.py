@@ -9,8 +9,8 @@ For each level of the Mach-sweep configs (``configs/mach_sweep_euler.yaml``, ind
   inputs): what the multi-condition settings gain;
 - at each test Mach number M, a **single-Mach ROM** trained on the same maneuvers at M alone (the
   same amount of data per Mach), at the Mach-sweep ROM's step there, validated on the validation
-  maneuvers at M, its number of centres chosen on that validation among the default's and the
-  config's;
+  maneuvers at M, its number of centres and width mode chosen on that validation among the
+  default's and the config's;
 
 and measures each one's free-run RMSE on the config's test motions at M = 0.35, 0.45, 0.55
 (attached flow: the paper's four; light stall: the three ``light_*``). The verdict is issue 17's
@@ -69,7 +69,7 @@ def _quick(cfg: dict) -> dict:
     return cfg
 
 
-def _single(cfg: dict, mach: float, dt_s: float, n_centers: int) -> dict:
+def _single(cfg: dict, mach: float, dt_s: float, n_centers: int, width: str) -> dict:
     """The config of a single-Mach ROM at ``mach``: the Mach-sweep config's maneuvers at that Mach
     alone, no Mach input, the step ``dt_s`` (the Mach-sweep ROM's there)."""
     out = copy.deepcopy(cfg)
@@ -79,7 +79,7 @@ def _single(cfg: dict, mach: float, dt_s: float, n_centers: int) -> dict:
     for split in ("train", "validation", "test"):
         for src in out["data"][split]:
             src["mach"] = [mach]
-    out["model"].update(PLAIN, with_mach=False, n_centers=n_centers)
+    out["model"].update(PLAIN, with_mach=False, n_centers=n_centers, width=width)
     return out
 
 
@@ -129,20 +129,29 @@ def study(level: str, quick: bool, work: Path, pool: ProcessPoolExecutor) -> dic
         Condition(**multi["condition"]),
         Condition(**{**multi["condition"], "mach": m}),
     )
-    defaults_n = config.defaults()["model"]["n_centers"]
-    sizes = sorted({defaults_n, int(multi["model"]["n_centers"])})
-    singles = {(m, n): _single(multi, m, rom_step(m), n) for m in test_machs for n in sizes}
+    # the single-Mach ROM is sized and tuned on its validation like the Mach-sweep ROM: the
+    # default's and the config's number of centres and widths
+    defaults = config.defaults()["model"]
+    variants = sorted(
+        {
+            (n, w)
+            for n in (defaults["n_centers"], int(multi["model"]["n_centers"]))
+            for w in (defaults["width"], multi["model"]["width"])
+        }
+    )
+    label = lambda m, n, w: f"single M = {m:g}, {n} centres, width {w}"  # noqa: E731
+    singles = {(m, n, w): _single(multi, m, rom_step(m), n, w) for m in test_machs for n, w in variants}
     _warm(multi)
     for c in singles.values():
         _warm(c)
     jobs = [("Mach sweep", multi, multi["data"]["test"]), ("M as a plain input", plain, multi["data"]["test"])]
-    jobs += [(f"single M = {m:g}, {n} centres", c, c["data"]["test"]) for (m, n), c in singles.items()]
+    jobs += [(label(m, n, w), c, c["data"]["test"]) for (m, n, w), c in singles.items()]
     out = {r["label"]: r for r in pool.map(_job, jobs)}
     # the single-Mach ROM at each M: the size with the better validation score
     chosen = {}
     for m in test_machs:
-        best = min(sizes, key=lambda n: out[f"single M = {m:g}, {n} centres"]["val"])
-        chosen[m] = out[f"single M = {m:g}, {best} centres"] | {"n_centers": best}
+        n, w = min(variants, key=lambda v: out[label(m, *v)]["val"])
+        chosen[m] = out[label(m, n, w)] | {"n_centers": n, "width": w}
     return {
         "level": level,
         "title": title,
@@ -216,6 +225,12 @@ def _mcalister_lines(r: dict) -> list[str]:
     return lines
 
 
+def _worst(rmse: dict) -> str:
+    """The motion with the largest CN RMSE, and its RMSE in each channel."""
+    name = max(rmse, key=lambda k: rmse[k][0])
+    return f"{name}: CN {rmse[name][0]:.3g}, Cm {rmse[name][1]:.3g}"
+
+
 def _mean(rmse: dict, mach: float, regime: str, j: int) -> float:
     vals = [v[j] for k, v in rmse.items() if k.endswith(f"_M{mach:g}") and _regime(k) == regime]
     return float(np.mean(vals)) if vals else float("nan")
@@ -234,7 +249,7 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
         "tested at M = 0.35, 0.45, 0.55 (0.55 outside the trained range). Beside it: the same data with M "
         "as a plain input (physical time base, no load scaling, no scheduled inputs), and at each test "
         "Mach number a single-Mach ROM trained on the same maneuvers at that Mach number alone (its "
-        "centres chosen on validation). Free-run RMSE from steady flow, mean over the test motions of "
+        "centres and width mode chosen on validation). Free-run RMSE from steady flow, mean over the test motions of "
         "each regime (attached: the paper's four test motions; light stall: up to 13 deg).",
         "",
     ]
@@ -249,7 +264,7 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             f"## {r['title']}: `configs/{r['config']}.yaml`",
             "",
             f"Mach-sweep ROM: time base `{mc['time_base']}`, load scaling `{mc['load_scaling']}`, mach_order "
-            f"{mc['mach_order']}, {mc['n_centers']} centres; validation score {runs['Mach sweep']['val']:.3g} "
+            f"{mc['mach_order']}, {mc['n_centers']} centres, width {mc['width']}; validation score {runs['Mach sweep']['val']:.3g} "
             f"(M as a plain input: {runs['M as a plain input']['val']:.3g}). Trained in "
             f"{runs['Mach sweep']['time']:.0f} s.",
             "",
@@ -272,7 +287,9 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             "",
             "Single-Mach ROMs: "
             + "; ".join(
-                f"M = {m:g}: {single[m]['n_centers']} centres (validation {single[m]['val']:.3g})" for m in r["machs"]
+                f"M = {m:g}: {single[m]['n_centers']} centres, width {single[m]['width']} (validation "
+                f"{single[m]['val']:.3g}; its worst test motion {_worst(single[m]['rmse'])})"
+                for m in r["machs"]
             )
             + ".",
             "",

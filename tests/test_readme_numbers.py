@@ -632,3 +632,11 @@ def test_the_independent_channel_sysidentpy_remark_follows_reports_peers():
     )
     said = _find(r"--no-cascade`\), its Cm is (" + NUM + r")x rbfnet's", " ".join(_readme().split()), "README")
     _check(said.group(1), _value(m.group(2)), "independent-channel SysIdentPy Cm ratio")
+
+
+def test_mach_section_follows_reports_mach():
+    """Every result figure of the README's section on one ROM across Mach numbers is a figure of
+    reports/mach.md (scripts/mach_study.py); the Mach numbers and the 1.5x target are settings."""
+    text = _section(_readme(), "One ROM across Mach numbers")
+    settings = {"0.2", "0.3", "0.4", "0.5", "0.35", "0.45", "0.55", "1.5", "17", "13", "2", "0.28", "0.30"}
+    _every_number_is_reported(text, ("mach.md",), settings, "README Mach section")

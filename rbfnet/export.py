@@ -11,9 +11,10 @@ has two methods, both in physical units on the way in and out:
 
 ``motion`` is (B, 6): theta (rad), theta_dot (rad/s), h (m), h_dot (m/s), theta_ddot (rad/s^2),
 h_ddot (m/s^2) at the new instant, and for a ROM across Mach numbers (``ROM.across_mach``: a Mach
-input trained at several Mach numbers) (B, 7) with the Mach number M last: the speed V = M a that the inputs are
-made nondimensional with follows it at every step, so one export serves the trained Mach range
-(the caller checks that range: ``ROM.mach_range``). ``loads`` is (B, p) in the ROM's outputs (CN, Cm). ``state``
+input trained at several Mach numbers, or a time base whose step depends on M) (B, 7) with the
+Mach number M last: the speed V = M a that the inputs are made nondimensional with, the memory
+gains and the load scaling follow it at every step, so one export serves the trained Mach range.
+The caller steps at ``ROM.dt_at(ROM.at_mach(M))`` and checks the range (``ROM.mach_range``). ``loads`` is (B, p) in the ROM's outputs (CN, Cm). ``state``
 is (B, S) and opaque to the caller; its layout, for a plain ROM, is
 
     state = [ y[k-1], ..., y[k-n]  (n p values, standardised, newest first),
@@ -47,7 +48,7 @@ from .rom import ROM
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
 
 STATE_DOC = "motion (B, 6): theta rad, theta_dot rad/s, h m, h_dot m/s, theta_ddot rad/s^2, h_ddot m/s^2"
-#: the motion vector of a ROM with a Mach input
+#: the motion vector of a ROM across Mach numbers
 STATE_DOC_MACH = STATE_DOC.replace("(B, 6)", "(B, 7)") + ", M"
 
 

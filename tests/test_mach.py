@@ -145,7 +145,7 @@ def test_the_low_mach_mcalister_frames_are_a_source_at_each_frames_own_step():
 def test_the_similarity_laws_and_scheduled_inputs_learn_the_mach_dependence(roms):
     """At a Mach number between the trained ones the multi-condition ROM (compressible time,
     Prandtl-Glauert loads, scheduled inputs) is at least 5x closer to the indicial level than the
-    same network with M as a plain input on a physical time base (measured: 32x and 97x)."""
+    same network with M as a plain input on a physical time base (measured: 123x in CN, 20x in Cm)."""
     errs = {}
     for name in ("multi", "plain-mach"):
         rom = roms[name]

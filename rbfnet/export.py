@@ -44,6 +44,7 @@ from torch import nn
 from .atomic import replace, write_bytes
 from .inputs import INPUT_SETS, memory_gains
 from .rom import ROM
+from .similarity import TIME_BASE_CODES
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
 
@@ -58,7 +59,6 @@ def motion_doc(rom: ROM) -> str:
 
 
 _INPUT_CODES = {"effective": 0, "paper": 1}
-_TIME_BASE_CODES = {"physical": 0, "convective": 1, "compressible": 2}
 
 
 class StepModule(nn.Module):
@@ -92,7 +92,7 @@ class StepModule(nn.Module):
         # with a Mach input the memory gains follow the step at M: e_j = exp(-ds(M) / tau_j), ds the
         # semichords of one ROM step there (rbfnet.similarity: dt(M) = dt_s rate(ref) / rate(M))
         self.dt_s = float(rom.dt_s)
-        self.base_code = _TIME_BASE_CODES[rom.time_base]
+        self.base_code = TIME_BASE_CODES[rom.time_base]
         self.beta2_ref = 1.0 - c.mach * c.mach
         self.pg = rom.load_scaling == "prandtl-glauert"  # loads of the network = beta / beta_ref x physical
         self.mach_order = int(rom.mach_order)

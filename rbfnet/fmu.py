@@ -71,6 +71,7 @@ from . import inputs as inp
 from .atomic import write_bytes
 from .inputs import memory_gains
 from .rom import ROM
+from .similarity import TIME_BASE_CODES
 
 __all__ = ["to_fmu", "fmpy_instance", "motion_names", "platform_folder", "compiler", "MOTION"]
 
@@ -86,7 +87,6 @@ MOTION = (
     ("h_ddot", "m/s2", "plunge acceleration, up"),
 )
 _INPUT_CODES = {"effective": 0, "paper": 1}
-_TIME_BASE_CODES = {"physical": 0, "convective": 1, "compressible": 2}
 # flags: no -ffast-math (the FMU reproduces ROM.predict to rounding), hidden symbols but the fmi2 API
 FLAGS = ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=c99"]
 
@@ -191,7 +191,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
                         f"rom{i}_{k}" for k in ("mem", "u_mean", "u_std", "y_mean", "y_std", "c", "w", "W", "L", "bias")
                     ),
                     # across Mach numbers (rbfnet.similarity): time base, load scaling, scheduled inputs
-                    str(_TIME_BASE_CODES[r.time_base]),
+                    str(TIME_BASE_CODES[r.time_base]),
                     str(int(r.load_scaling == "prandtl-glauert")),
                     str(int(r.mach_order)),
                     f"{float(c.speed_of_sound_mps)!r}, {float(r.dt_s)!r}",

@@ -282,9 +282,8 @@ class ROM:
         lengths = [len(u) for u in u_full]
         # the network's loads are f(M) / f(M_ref) times the physical ones, M from the Mach channel
         # (the last base input) of each motion (rbfnet.similarity; 1 without a load scaling)
-        fac = np.array(
-            [self.load_factor(u[0, len(self.base_names()) - 1]) if self.load_scaling != "none" else 1.0 for u in u_base]
-        )
+        # (without a scaling the factor is 1 whatever that column holds)
+        fac = np.array([self.load_factor(u[0, -1]) for u in u_base])
         T = max(lengths)
         B = len(u_full)
         m = u_full[0].shape[1]
@@ -489,7 +488,7 @@ class Stepper:
         #: the ROM step at this condition (s): call step() once per dt
         self.dt = rom.dt_at(condition)
         self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
-        self._fac = rom.load_factor(condition.mach) if rom.load_scaling != "none" else 1.0
+        self._fac = rom.load_factor(condition.mach)  # 1 without a load scaling
         self._mem = None  # (J,) the memory channels at the last step
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first

@@ -35,7 +35,7 @@ import math
 
 from .conditions import Condition
 
-__all__ = ["TIME_BASES", "LOAD_SCALINGS", "step", "load_factor", "check"]
+__all__ = ["TIME_BASES", "TIME_BASE_CODES", "LOAD_SCALINGS", "step", "load_factor", "check"]
 
 
 def _beta2(mach: float) -> float:
@@ -48,6 +48,9 @@ TIME_BASES = {
     "convective": lambda c: c.velocity_mps / c.chord_m,
     "compressible": lambda c: c.velocity_mps * _beta2(c.mach) / c.chord_m,
 }
+
+#: name -> the integer the compiled and exported steps know the time base by (rbfnet.export, fmu.c)
+TIME_BASE_CODES = {name: i for i, name in enumerate(TIME_BASES)}
 
 #: name -> f(M), the loads the network learns are f(M) / f(M_ref) times the physical ones
 LOAD_SCALINGS = {

@@ -124,13 +124,13 @@ class Trainer:
         tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
         va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
         base_names = inp.names(mc["inputs"], mc["with_mach"], memory, order)
-        n_mach = len({round(m, 9) for m in tr.mach})
-        if order >= n_mach:
+        trained_machs = sorted({round(m, 9) for m in tr.mach})
+        if order >= len(trained_machs):
             # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
             # training data: their weights, and the ROM between the trained Mach numbers, are arbitrary
             raise cfgmod.ConfigError(
-                f"model.mach_order {order} needs training data at more than {order} Mach numbers, got {n_mach} "
-                f"({', '.join(f'{m:g}' for m in sorted({round(m, 9) for m in tr.mach}))})"
+                f"model.mach_order {order} needs training data at more than {order} Mach numbers, got "
+                f"{len(trained_machs)} ({', '.join(f'{m:g}' for m in trained_machs)})"
             )
         input_range = {
             ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
@@ -179,8 +179,8 @@ class Trainer:
         scale = lambda seqs: [  # noqa: E731
             similarity.load_factor(mc["load_scaling"], m, self.condition.mach) for m in seqs.mach
         ]
-        self.f_tr, self.f_va = scale(tr), scale(va)
-        tr.y = [y * f for y, f in zip(tr.y, self.f_tr)]
+        self.f_va = scale(va)  # validation compares physical loads: divided back there
+        tr.y = [y * f for y, f in zip(tr.y, scale(tr))]
         va.y = [y * f for y, f in zip(va.y, self.f_va)]
         names = fusion.input_names(base_names, feeds)
         self.tr, self.va = tr, va

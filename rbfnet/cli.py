@@ -7,6 +7,7 @@ code 2, no traceback (``--debug`` shows it) and no partial output.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shutil
 import signal
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import aero, checkpoint, export, fmu, tracking
+from . import aero, checkpoint, executor, export, fmu, tracking
 from . import config as cfgmod
 from . import maneuvers as mv
 from ._version import __version__
@@ -67,6 +68,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         FileExistsError,
         OpenFOAMMissing,
         OpenFOAMFailed,
+        executor.ExecutorError,
     )
 
 
@@ -178,15 +180,26 @@ def cmd_simulate(args) -> int:
     for n, _ in named:  # refused before any simulation: a bad name or a file already there
         out.check(f"{n}.csv", f"maneuver {n!r}")
     motions = [m.sample(dt, name=n) for n, m in named]
-    # external solvers (CFD) run cases in folders: where, and how many side by side
-    options = {"jobs": args.jobs, "cache_dir": args.cache} if aero.REGISTRY[args.model].external else {}
-    if options:
+    # external solvers (CFD) run cases in folders: where, how many side by side, on how many ranks
+    external = aero.REGISTRY[args.model].external
+    if args.scheduler and args.executor == "local":
+        raise UsageError("--scheduler is the Dask scheduler's address: it needs --executor dask")
+    if not external and (args.executor or args.scheduler or args.ranks != 1):
+        raise UsageError(f"--executor, --scheduler and --ranks are for the CFD levels (openfoam-*), not {args.model}")
+    if args.jobs < 1 or args.ranks < 1:
+        raise UsageError(f"--jobs and --ranks must be >= 1, got {args.jobs} and {args.ranks}")
+    options = {}
+    if external:
+        kind = args.executor or ("dask" if args.scheduler else "local")
+        ex = executor.get(kind, jobs=args.jobs, **({"address": args.scheduler} if kind == "dask" else {}))
+        options = {"executor": ex, "cache_dir": args.cache, "ranks": args.ranks}
         _stop_solvers_on_sigterm()
     model = aero.get(args.model, **options)
-    # simulate everything in memory first: nothing is written unless all of it succeeds
+    # simulate everything in memory first: nothing is written unless all of it succeeds; a CFD
+    # level gets every case at once (its executor runs them side by side)
     by_len: dict = {}
     for i, m in enumerate(motions):
-        by_len.setdefault(len(m), []).append(i)
+        by_len.setdefault(0 if external else len(m), []).append(i)
     results: dict[int, dict] = {}
     for idx in by_len.values():
         loads = model.simulate([motions[i] for i in idx], cond, start=args.start)
@@ -377,6 +390,12 @@ def cmd_train(args) -> int:
     overrides = list(args.overrides or [])
     if args.device:
         overrides.append(f"device={args.device}")
+    if args.scheduler and args.executor == "local":
+        raise UsageError("--scheduler is the Dask scheduler's address: it needs --executor dask")
+    if args.executor or args.scheduler:
+        overrides.append(f"data.executor.kind={args.executor or 'dask'}")
+    if args.scheduler:
+        overrides.append(f"data.executor.address={json.dumps(args.scheduler)}")
     cfg = cfgmod.load(path, overrides)
     if args.print_config:
         # what a run would train: the file, its defaults and the overrides, resolved and checked
@@ -609,7 +628,26 @@ def build_parser() -> argparse.ArgumentParser:
         "at rest until t = 0 as a CFD run started from a steady solution (files get a rest sample at t = -dt)",
     )
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    s.add_argument("--jobs", type=int, default=1, help="CFD levels: cases run side by side (one per core pays)")
+    s.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="CFD levels: cases side by side on this machine (one per core pays), or workers of --executor dask's "
+        "local cluster",
+    )
+    s.add_argument(
+        "--executor",
+        choices=sorted(executor.EXECUTORS),
+        default=None,
+        help="CFD levels: where the cases run, local threads (default) or one task per case on a Dask cluster",
+    )
+    s.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="CFD levels: the Dask scheduler, tcp://host:8786 or a scheduler file (implies --executor dask; "
+        "without it, dask starts a local cluster of --jobs workers)",
+    )
+    s.add_argument("--ranks", type=int, default=1, help="CFD levels: MPI ranks per case (default 1, serial)")
     s.add_argument(
         "--cache",
         metavar="DIR",
@@ -632,6 +670,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", metavar="RUN_DIR", help="run folder (default: runs/NAME, numbered if taken)")
     t.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
     t.add_argument("--device", choices=("auto", "cpu", "cuda"), help="override the config's device")
+    t.add_argument(
+        "--executor",
+        choices=sorted(executor.EXECUTORS),
+        help="where CFD cases run: local threads or a Dask cluster (overrides data.executor.kind)",
+    )
+    t.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="the Dask scheduler, tcp://host:8786 or a scheduler file (implies --executor dask; data.executor.address)",
+    )
     t.add_argument("--print-defaults", action="store_true", help="print the documented default config and exit")
     t.add_argument(
         "--print-config",

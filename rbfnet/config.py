@@ -14,6 +14,7 @@ Data sources (``data.train`` / ``data.validation`` / ``data.test`` are lists of 
       mach: [0.2, 0.3, 0.4]              # (optional) at these Mach numbers instead of condition.mach:
                                          # every maneuver at each, named NAME_M0.2 ... (a multi-condition
                                          # dataset: set model.with_mach)
+      ranks: 2                           # (optional, CFD levels) MPI ranks per case (default 1)
     - folder: data/rans                  # or a folder of time-history CSV files
       files: [chirp_*.csv]               # (optional) only the files matching these patterns
     - mcalister: calibration             # or the shipped McAlister (1982) wind-tunnel frames of a split
@@ -32,6 +33,7 @@ from typing import Any
 import yaml
 
 from . import limits, similarity
+from .executor import EXECUTORS
 from .fusion import strategy as fusion_strategy
 from .inputs import INPUT_SETS, MAX_MEMORY
 from .metrics import LOADS
@@ -75,6 +77,13 @@ data:
   test: []                # evaluated at the end of training
   cache_dir: null         # simulated histories, keyed by (model, maneuver, condition, dt); null: RUN_DIR/cache,
                           # so a run writes nothing outside its folder; name a folder to share it between runs
+  executor:               # where the cases of the CFD levels (openfoam-*) run (rbfnet.executor)
+    kind: local           # local: threads on this machine | dask: one task per case on a Dask cluster
+    address: null         # dask: the scheduler (tcp://host:8786, or a scheduler file *.json); null: a local
+                          # cluster of `jobs` worker processes
+    jobs: 1               # cases side by side on this machine (local), or the local cluster's workers (dask)
+  case_dir: null          # CFD case folders (with dask: on a filesystem the workers share); null:
+                          # $RBFNET_CACHE or ~/.cache/rbfnet, then openfoam/
 
 model:
   inputs: effective       # input set: effective (alpha_e, its rate, q; translation-invariant, generalises
@@ -140,7 +149,7 @@ tracking:
 """
 
 SOURCE_KEYS = {
-    "model": {"model", "maneuvers", "sim_dt_s", "start", "name", "mach"},
+    "model": {"model", "maneuvers", "sim_dt_s", "start", "name", "mach", "ranks"},
     "folder": {"folder", "files", "name", "resample"},
     "mcalister": {"mcalister", "frames", "cycles", "name"},
 }
@@ -231,6 +240,10 @@ def _check_sources(cfg: dict, where: str) -> None:
                     )
                 if len(set(machs)) != len(machs):
                     raise ConfigError(f"{label}: mach lists a Mach number twice: {machs!r}")
+            if "ranks" in src:
+                r = src["ranks"]
+                if not isinstance(r, int) or isinstance(r, bool) or r < 1:
+                    raise ConfigError(f"{label}: ranks must be a positive integer (MPI ranks per case), got {r!r}")
             if kinds[0] == "mcalister":
                 if src["mcalister"] not in ("calibration", "validation", "low-mach"):
                     raise ConfigError(
@@ -418,11 +431,24 @@ def resolve(user: dict | None, where: str = "config") -> dict:
             f"{where}: fusion.strategy {cfg['fusion']['strategy']!r} needs a secondary ROM (fusion.secondary)"
         )
     _check_types(cfg, defaults(), where)
+    ex = cfg["data"]["executor"]
+    if ex["kind"] not in EXECUTORS:
+        raise ConfigError(
+            f"{where}: data.executor.kind must be one of {sorted(EXECUTORS)}{_hint(ex['kind'], EXECUTORS)}"
+        )
+    if ex["address"] is not None and (ex["kind"] != "dask" or not isinstance(ex["address"], str)):
+        raise ConfigError(
+            f"{where}: data.executor.address is the Dask scheduler (a string, with kind dask), got {ex['address']!r}"
+        )
+    if ex["jobs"] < 1:
+        raise ConfigError(f"{where}: data.executor.jobs must be >= 1, got {ex['jobs']}")
+    if cfg["data"]["case_dir"] is not None and not isinstance(cfg["data"]["case_dir"], str):
+        raise ConfigError(f"{where}: data.case_dir must be a folder name, got {cfg['data']['case_dir']!r}")
     return cfg
 
 
 #: keys whose value may have another type than their default (checked on their own above)
-_UNTYPED = {"model.n_lags", "data.cache_dir", "fusion.secondary"}
+_UNTYPED = {"model.n_lags", "data.cache_dir", "data.case_dir", "data.executor.address", "fusion.secondary"}
 
 
 def _check_types(cfg: dict, base: dict, where: str, path: tuple = ()) -> None:
@@ -507,8 +533,9 @@ def _anchor(user: dict, base: Path) -> dict:
         return str((base / p).resolve()) if isinstance(p, str) and not Path(p).is_absolute() else p
 
     data = out.get("data") if isinstance(out.get("data"), dict) else {}
-    if isinstance(data.get("cache_dir"), str):
-        data["cache_dir"] = fix(data["cache_dir"])
+    for key in ("cache_dir", "case_dir"):
+        if isinstance(data.get(key), str):
+            data[key] = fix(data[key])
     for split in ("train", "validation", "test"):
         for src in data.get(split) or []:
             if isinstance(src, dict):

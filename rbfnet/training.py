@@ -39,7 +39,7 @@ import torch
 from . import checkpoint as ckpt
 from . import config as cfgmod
 from . import evaluation as ev
-from . import fusion, plots, response, similarity
+from . import executor, fusion, plots, response, similarity
 from . import inputs as inp
 from .conditions import Condition
 from .data.history import History
@@ -846,9 +846,11 @@ def train(
         # the primary data first: a bad file is refused before the secondary ROM is trained
         t0 = time.perf_counter()
         tb = cfg["model"]["time_base"]
-        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train", tb)
-        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation", tb)
-        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test", tb)
+        # CFD levels: their cases run through the config's executor (threads here, or a Dask cluster)
+        cfd = {"executor": executor.from_config(cfg["data"]["executor"]), "case_dir": cfg["data"]["case_dir"]}
+        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train", tb, cfd)
+        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation", tb, cfd)
+        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test", tb, cfd)
         if run:
             run.log(
                 f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "

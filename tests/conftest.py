@@ -117,3 +117,34 @@ def free_run(start, step, M):
         y, state = step(M[:, k], state)
         out.append(y)
     return np.stack([np.asarray(o) for o in out], axis=1)
+
+
+def openfoam_or_skip():
+    """OpenFOAM's bashrc, or skip the test; where ``RBFNET_REQUIRE_OPENFOAM=1`` (CI installs Debian's
+    ``openfoam`` package and sets it) a missing installation fails instead."""
+    import os
+
+    from rbfnet.aero import openfoam as of
+
+    try:
+        return of.bashrc()
+    except of.OpenFOAMMissing as exc:
+        if os.environ.get("RBFNET_REQUIRE_OPENFOAM") == "1":
+            pytest.fail(f"RBFNET_REQUIRE_OPENFOAM=1 but {exc}")
+        pytest.skip(str(exc))
+
+
+def solvers_under(folder: Path) -> list[int]:
+    """PIDs of OpenFOAM solver processes whose working folder lies under ``folder`` (from /proc)."""
+    import os
+
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            comm = Path(f"/proc/{pid}/comm").read_text().strip()
+            cwd = os.path.realpath(f"/proc/{pid}/cwd")
+        except OSError:
+            continue
+        if comm in ("pimpleFoam", "simpleFoam") and cwd.startswith(str(folder.resolve())):
+            out.append(int(pid))
+    return out

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import openfoam_or_skip, solvers_under
 
 from rbfnet import aero
 from rbfnet import maneuvers as mv
@@ -29,15 +30,6 @@ from rbfnet.aero.ogrid import (
 from rbfnet.conditions import Condition
 
 COARSE = OGrid(n_around=80, n_radial=30, first_cell=1e-3, radius=15.0)
-
-
-def _openfoam_or_skip():
-    try:
-        return of.bashrc()
-    except of.OpenFOAMMissing as exc:
-        if os.environ.get("RBFNET_REQUIRE_OPENFOAM") == "1":
-            pytest.fail(f"RBFNET_REQUIRE_OPENFOAM=1 but {exc}")
-        pytest.skip(str(exc))
 
 
 def test_surface_lies_on_the_naca_section_and_closes_at_the_trailing_edge():
@@ -135,7 +127,7 @@ def test_case_plan_spins_up_then_moves_on_whole_steps(tmp_path):
 
 
 def test_smoke_case_runs_and_its_force_coefficients_come_back(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
     # alpha = 4 deg held: 1.6 c/V of impulsively started RANS flow on a coarse mesh (40 steps)
@@ -163,7 +155,7 @@ def test_smoke_case_runs_and_its_force_coefficients_come_back(tmp_path):
 
 
 def test_checkmesh_passes_the_default_mesh(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.3)
     m = mv.parse("harmonic-pitch:amp_deg=2,freq_hz=5,duration_s=0.01").sample(1e-3)
     case = of.write_case(tmp_path / "case", of.plan(m, cond, "rans", OGrid(), of.Settings()))
@@ -204,7 +196,7 @@ def test_steady_case_turns_the_free_stream_and_the_force_directions(tmp_path):
 
 
 def test_steady_inviscid_lift_follows_thin_airfoil_theory_on_a_coarse_mesh(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.15)
     grid = OGrid(n_around=100, n_radial=40, first_cell=5e-4, radius=15.0)
     (r,) = of.polar([4.0], "euler", cond, grid, of.Settings(), tmp_path, iterations=1500)
@@ -238,7 +230,7 @@ def test_tmr_reader_names_file_and_line_of_a_bad_row(tmp_path):
 
 
 def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
     m = mv.parse(f"harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.2,duration_s={1.6 * tc:.8f}", cond).sample(0.04 * tc)
@@ -272,7 +264,7 @@ def _written_times(case: Path) -> list[float]:
 
 
 def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
     # 150 steps, a write every 10: run_case reports progress about once a second, the stop comes at
@@ -310,14 +302,8 @@ def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(t
     assert runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=of.OpenFOAMFailed,
-    reason="known defect: a case stopped before its first write restarts from 0 and its solver writes "
-    "coefficient_0.dat beside the stopped run's coefficient.dat, which simulated_time and read_case do not read",
-)
 def test_a_run_stopped_before_its_first_write_continues_to_its_end(tmp_path):
-    _openfoam_or_skip()
+    openfoam_or_skip()
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
     # 150 steps, one write at the end: the stop (first progress report past step 5) comes before it
@@ -335,23 +321,14 @@ def test_a_run_stopped_before_its_first_write_continues_to_its_end(tmp_path):
     with pytest.raises(Stop):
         of.run_case(case, stop_once_running)
     assert not _written_times(case)
-    of.run_case(case)  # OpenFOAMFailed: "pimpleFoam stopped at t = ... (exit 0)" although it ran to the end
+    # the run starts again from 0: Allrun drops the first run's forces, which the solver computes
+    # again (kept, it wrote coefficient_0.dat beside them, and the run looked stopped at step 5)
+    of.run_case(case)
     runs = [json.loads(line) for line in (case / "cpu.jsonl").read_text().splitlines()]
     assert len(runs) == 2 and runs[1]["reached_s"] == pytest.approx(end, rel=1e-6)
-
-
-def _solvers_under(folder: Path) -> list[int]:
-    """PIDs of OpenFOAM solver processes whose working folder lies under ``folder``."""
-    out = []
-    for pid in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            comm = Path(f"/proc/{pid}/comm").read_text().strip()
-            cwd = os.path.realpath(f"/proc/{pid}/cwd")
-        except OSError:
-            continue
-        if comm in ("pimpleFoam", "simpleFoam") and cwd.startswith(str(folder.resolve())):
-            out.append(int(pid))
-    return out
+    t = of.read_case(case).frame["t_s"].to_numpy()
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(end, rel=1e-6)
+    assert len(t) == round(end / (0.04 * tc)) and t[0] == pytest.approx(0.04 * tc)  # every step once
 
 
 @pytest.mark.parametrize("how", ["SIGTERM", "SIGINT", "SIGKILL"])
@@ -365,7 +342,7 @@ def test_stopping_rbfnet_simulate_stops_its_solver(tmp_path, how):
     import sys
     import time
 
-    _openfoam_or_skip()
+    openfoam_or_skip()
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
     cache = tmp_path / "cache"
@@ -376,7 +353,7 @@ def test_stopping_rbfnet_simulate_stops_its_solver(tmp_path, how):
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 240
-        while not _solvers_under(cache):
+        while not solvers_under(cache):
             assert proc.poll() is None, proc.stderr.read().decode()
             assert time.monotonic() < deadline, "the solver never started"
             time.sleep(0.2)
@@ -384,12 +361,47 @@ def test_stopping_rbfnet_simulate_stops_its_solver(tmp_path, how):
         rc = proc.wait(timeout=60)
         assert rc != 0
         deadline = time.monotonic() + 30
-        while _solvers_under(cache) and time.monotonic() < deadline:
+        while solvers_under(cache) and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert not _solvers_under(cache), f"{how}: a solver outlived rbfnet"
+        assert not solvers_under(cache), f"{how}: a solver outlived rbfnet"
         assert not (tmp_path / "out").exists()
     finally:
         if proc.poll() is None:
             proc.kill()
-        for pid in _solvers_under(cache):
+        for pid in solvers_under(cache):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_a_case_on_two_mpi_ranks_gives_the_serial_loads_and_continues_on_one(tmp_path):
+    """decomposePar, mpirun -np 2, reconstructPar: the loads of the serial run to the solver's
+    tolerance (GAMG on two subdomains converges to the same tolerances by another path: measured
+    |dCN| 8e-4 on the impulsive first step's 12.2, at most 5e-5 after it). A run stopped on two
+    ranks continues on one from its last write, reconstructed, to the same loads."""
+    openfoam_or_skip()
+    cond = Condition(mach=0.3)
+    tc = cond.chord_m / cond.velocity_mps
+    m = mv.parse(f"harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.2,duration_s={1.6 * tc:.8f}", cond).sample(0.04 * tc)
+    p = of.plan(m, cond, "rans", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4))  # a write every 10 steps
+    serial = of.write_case(tmp_path / "serial", p)
+    of.run_case(serial)
+    par = of.write_case(tmp_path / "par", p)
+    of.run_case(par, np_ranks=2)
+    assert (par / "processor1").is_dir() and "Finalising parallel run" in (par / "log.pimpleFoam").read_text()
+    a, b = of.read_case(serial).frame, of.read_case(par).frame
+    assert len(a) == len(b)
+    np.testing.assert_allclose(b["CN"], a["CN"], rtol=1e-3, atol=2e-4)
+    np.testing.assert_allclose(b["Cm"], a["Cm"], rtol=1e-3, atol=2e-4)
+    # stopped at step 20 on two ranks, then continued on one
+    mixed = of.write_case(tmp_path / "mixed", p)
+    ctl = mixed / "system" / "controlDict"
+    full = ctl.read_text()
+    ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {20 * p.dt_s:.12g};"))
+    with pytest.raises(of.OpenFOAMFailed, match="stopped at"):
+        of.run_case(mixed, np_ranks=2)
+    ctl.write_text(full)
+    of.run_case(mixed)
+    assert not (mixed / "processor0").exists()  # reconstructed, then run serially
+    c = of.read_case(mixed).frame
+    assert len(c) == len(a) and np.all(np.diff(c["t_s"]) > 0)
+    np.testing.assert_allclose(c["CN"], a["CN"], rtol=1e-3, atol=2e-4)
+    np.testing.assert_allclose(c["Cm"], a["Cm"], rtol=1e-3, atol=2e-4)

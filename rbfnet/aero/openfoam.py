@@ -28,7 +28,8 @@ Runs are long (19 s of one core per c/V for RANS on its 18k-cell mesh, 8.5 s for
   ``NP=4 ./Allrun`` decomposes and runs under ``mpirun`` for larger meshes and clusters;
 * results are cached under ``cache_dir/openfoam/<hash>/`` by a hash of (level, sampled motion,
   condition, mesh, settings); a finished case is never run again;
-* ``jobs`` cases run side by side (one per core is what pays on 18k cells);
+* cases run side by side, ``jobs`` on this machine (one per core is what pays on 18k cells) or as
+  tasks on a Dask cluster (``executor``, :mod:`rbfnet.executor`), each on ``ranks`` MPI ranks;
 * progress shows simulated time against the target.
 
 OpenFOAM itself is found through its ``etc/bashrc``: ``$RBFNET_OPENFOAM_BASHRC``, else
@@ -38,6 +39,7 @@ OpenFOAM itself is found through its ``etc/bashrc``: ``$RBFNET_OPENFOAM_BASHRC``
 
 from __future__ import annotations
 
+import functools
 import glob
 import hashlib
 import json
@@ -47,7 +49,6 @@ import shutil
 import signal
 import subprocess
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -58,6 +59,7 @@ from .._version import __version__
 from ..conditions import Condition
 from ..data.history import History
 from ..data.openfoam import read_force_coeffs, read_tabulated6dof, write_tabulated6dof
+from ..executor import Executor, Local
 from ..maneuvers import Kinematics, Motion
 from .model import AeroModel, Loads
 from .ogrid import OGrid, write_polymesh
@@ -71,6 +73,9 @@ __all__ = [
     "steady_plan",
     "write_case",
     "run_case",
+    "run_cases",
+    "stop_all",
+    "stop_cases",
     "read_case",
     "read_steady",
     "polar",
@@ -490,18 +495,40 @@ set -e
 child=
 trap '[ -n "$child" ] && kill -TERM "$child" 2>/dev/null; [ -n "$child" ] && wait "$child"; exit 143' TERM INT
 cd "$(dirname "$0")"
+# one run of this case at a time: a second one (a task run again on another worker while the first
+# one's solver is still stopping) waits here; the solver inherits the lock, so it holds until the
+# solver is gone, and no lock outlives its processes
+exec 9>> .lock
+flock 9
 source "${{FOAM_BASHRC:-{bashrc_or_default()}}}" > /dev/null 2>&1 || true
+# stopped before its first write, a run starts again from 0 and computes its forces again: kept,
+# the earlier ones would make the solver write beside them (coefficient_0.dat) instead
+if ! ls -d [0-9]* processor0/[0-9]* 2> /dev/null | grep -q -v -E '(^|/)0$'; then
+    rm -rf {FORCE_FILE}
+fi
 NP=${{NP:-1}}
+DECOMPOSED=$(ls -d processor[0-9]* 2> /dev/null | wc -l)
 if [ "$NP" -gt 1 ]; then
     foamDictionary -entry numberOfSubdomains -set "$NP" system/decomposeParDict > /dev/null
     foamDictionary -entry simpleCoeffs.n -set "($NP 1 1)" system/decomposeParDict > /dev/null
-    [ -d processor0 ] || decomposePar -force > log.decomposePar 2>&1
+    if [ "$DECOMPOSED" -ne "$NP" ]; then
+        # not decomposed yet, or for another rank count: from the latest write, reconstructed first
+        if [ "$DECOMPOSED" -gt 0 ]; then
+            reconstructPar -latestTime > log.reconstructPar 2>&1
+            rm -rf processor[0-9]*
+        fi
+        decomposePar -force -latestTime > log.decomposePar 2>&1
+    fi
     mpirun --allow-run-as-root -np "$NP" {solver} -parallel >> log.{solver} 2>&1 &
     child=$!
     wait "$child"
     child=
     reconstructPar -latestTime > log.reconstructPar 2>&1
 else
+    if [ "$DECOMPOSED" -gt 0 ]; then  # run on ranks before: continue from its latest write
+        reconstructPar -latestTime > log.reconstructPar 2>&1
+        rm -rf processor[0-9]*
+    fi
     {solver} >> log.{solver} 2>&1 &
     child=$!
     wait "$child"
@@ -562,8 +589,9 @@ def finished(case: Path) -> bool:
     return (case / "case.json").is_file() and (case / "DONE").is_file()
 
 
-#: process groups of the cases running now (their Allrun shells' pids), for :func:`stop_all`
-_LIVE: set[int] = set()
+#: process groups of the cases running in this process now (their Allrun shells' pids) and their
+#: case folders, for :func:`stop_all` and :func:`stop_cases`
+_LIVE: dict[int, Path] = {}
 
 
 def _die_with_parent() -> None:
@@ -577,18 +605,28 @@ def _die_with_parent() -> None:
         pass
 
 
-def _run_side_by_side(fn, folders: list, jobs: int) -> None:
-    """``fn(folder)`` for every folder, ``jobs`` at a time in threads. Interrupted (Ctrl-C, or
-    SIGTERM through the CLI's handler), every running solver is stopped before the threads are
-    joined: they would otherwise run their cases to the end first."""
-    pool = ThreadPoolExecutor(max(1, jobs))
-    try:
-        list(pool.map(fn, folders))
-    except BaseException:
-        stop_all()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+def run_cases(folders: list[Path], executor: Executor, ranks: int = 1, poll=None) -> None:
+    """Run (or continue) every case folder through ``executor``, each on ``ranks`` MPI ranks.
+
+    Every case runs even when others fail; then one :class:`OpenFOAMFailed` names each failed case
+    with its log's tail. Interrupted (Ctrl-C, or SIGTERM through the CLI's handler), the solvers of
+    these cases are stopped where they run (threads here, or every Dask worker) before this returns:
+    they would otherwise run their cases to the end. ``poll()`` runs on the caller about twice a
+    second (a progress bar read from the case folders)."""
+    folders = [Path(f).resolve() for f in folders]  # absolute: the workers may start elsewhere
+    outcomes = executor.map(
+        functools.partial(run_case, np_ranks=int(ranks)), folders, poll=poll, stop=stop_cases, label=lambda f: f.name
+    )
+    failed = [(f, o) for f, o in zip(folders, outcomes) if isinstance(o, BaseException)]
+    if failed:
+        parts = []
+        for f, exc in failed:
+            text = str(exc) if isinstance(exc, OpenFOAMFailed) else f"{f}: {type(exc).__name__}: {exc}"
+            parts.append(text)
+        raise OpenFOAMFailed(
+            f"{len(failed)} of {len(folders)} case(s) failed ({executor.describe()}); the others finished:\n\n"
+            + "\n\n".join(parts)
+        )
 
 
 def stop_all() -> None:
@@ -601,6 +639,18 @@ def stop_all() -> None:
             pass
 
 
+def stop_cases(folders) -> None:
+    """SIGTERM to the process groups of those of ``folders`` whose cases this process runs now (on
+    a Dask worker: only this campaign's, not another caller's)."""
+    mine = {Path(f).resolve() for f in folders}
+    for pid, case in list(_LIVE.items()):
+        if case in mine:
+            try:
+                os.killpg(pid, signal.SIGTERM)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+
 def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float:
     """Run (or continue) a case to its end time; returns the CPU seconds it took (user + system of
     the case's own processes, from wait4, so side-by-side runs each count their own), summed over
@@ -610,7 +660,7 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
 
     The solver runs in its own process group: when this process is interrupted (Ctrl-C, an
     exception in ``progress``), the solver is stopped with it rather than left running."""
-    case = Path(case)
+    case = Path(case).resolve()
     info = json.loads((case / "case.json").read_text())
     end = float(info["end_s"])
     env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
@@ -623,7 +673,7 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
         start_new_session=True,
         preexec_fn=_die_with_parent,
     )
-    _LIVE.add(proc.pid)
+    _LIVE[proc.pid] = case
     cpu = None
     try:
         while True:
@@ -649,7 +699,7 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
                 cpu = usage.ru_utime + usage.ru_stime
             else:
                 proc.wait()
-        _LIVE.discard(proc.pid)
+        _LIVE.pop(proc.pid, None)
         wall = time.perf_counter() - t0
         if cpu is None:  # no wait4 on this platform: wall time x ranks
             cpu = wall * max(1, np_ranks)
@@ -761,9 +811,11 @@ def polar(
     cache_dir: str | os.PathLike | None = None,
     jobs: int = 1,
     iterations: int = 1000,
+    executor: Executor | None = None,
 ) -> list[dict]:
     """Steady loads at each angle (deg): :func:`read_steady` rows plus ``cpu_s`` and ``case``.
-    Cases are cached like the unsteady ones; ``jobs`` run side by side."""
+    Cases are cached like the unsteady ones; they run through ``executor`` (default: ``jobs`` side
+    by side on this machine)."""
     grid, settings = grid or OGrid(), settings or Settings()
     root = _cache_root(cache_dir)
     folders = []
@@ -783,7 +835,7 @@ def polar(
             _fresh(folder, p)
         folders.append(folder)
     todo = [f for f in folders if not finished(f)]
-    _run_side_by_side(run_case, todo, jobs)
+    run_cases(todo, executor or Local(jobs))
     out = []
     for f in folders:
         row = read_steady(f)
@@ -824,9 +876,11 @@ class _OpenFOAMLevel(AeroModel):
         settings: solver settings (default :class:`Settings` ()).
         cache_dir: where case folders live (default ``$RBFNET_CACHE``, else ``~/.cache/rbfnet``,
             then ``openfoam/``).
-        jobs: cases run side by side.
+        jobs: cases run side by side (on this machine; ignored with an ``executor``).
         ranks: MPI ranks per case (1: serial; more only pays on larger meshes).
         progress: show a tqdm bar of simulated time.
+        executor: where the cases run (:mod:`rbfnet.executor`; default ``Local(jobs)``). With
+            ``dask``, ``cache_dir`` must be a folder the workers share.
     """
 
     fidelity_kind: ClassVar[str] = "rans"
@@ -843,11 +897,15 @@ class _OpenFOAMLevel(AeroModel):
         jobs: int = 1,
         ranks: int = 1,
         progress: bool = True,
+        executor: Executor | None = None,
     ):
+        if int(ranks) < 1:
+            raise ValueError(f"{self.name}: ranks must be >= 1, got {ranks}")
         self.grid = grid or self.default_grid
         self.settings = settings or Settings()
-        self.cache_dir = _cache_root(cache_dir)
+        self.cache_dir = _cache_root(cache_dir).resolve()
         self.jobs, self.ranks, self.show_progress = int(jobs), int(ranks), progress
+        self.executor = executor or Local(self.jobs)
         self.cpu_s: dict[str, float] = {}
 
     def cache_key(self) -> dict:
@@ -895,7 +953,6 @@ class _OpenFOAMLevel(AeroModel):
         if not folders:
             return
         ends = {f: float(json.loads((f / "case.json").read_text())["end_s"]) for f in folders}
-        done = {f: 0.0 for f in folders}
         bar = None
         if self.show_progress:
             from tqdm.auto import tqdm
@@ -907,19 +964,15 @@ class _OpenFOAMLevel(AeroModel):
                 bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s simulated [{elapsed}<{remaining}]",
             )
 
-        def one(folder: Path) -> float:
-            def progress(t):
-                done[folder] = min(t, ends[folder])
-                if bar is not None:
-                    bar.n = sum(done.values())
-                    bar.refresh()
-
-            return run_case(folder, progress, self.ranks)
+        def poll() -> None:  # on the caller, from the case folders (shared with the workers)
+            bar.n = sum(min(simulated_time(f), ends[f]) for f in folders)
+            bar.refresh()
 
         try:
-            _run_side_by_side(one, folders, self.jobs)
+            run_cases(folders, self.executor, self.ranks, poll=poll if bar is not None else None)
         finally:
             if bar is not None:
+                poll()
                 bar.close()
 
 

@@ -22,7 +22,7 @@ from .. import maneuvers as mv
 from .._version import __version__
 from ..aero.model import default_step
 from ..conditions import Condition
-from ..config import read_yaml
+from ..config import ConfigError, read_yaml
 from . import mcalister
 from .history import DataError, History, check_step, from_simulation, read, read_dataset, write
 
@@ -64,8 +64,31 @@ def _maneuver_items(src: dict, where: str):
     return items, where
 
 
+def _level(src: dict, where: str, cfd: dict | None):
+    """The source's aero level; a CFD level gets the run's executor, case folder and the source's
+    MPI ranks (``cfd``: ``{"executor": Executor, "case_dir": str | None}``)."""
+    model = aero.get(src["model"])  # an unknown name: one error with a suggestion
+    if not model.external:
+        if "ranks" in src:
+            raise ConfigError(f"{where}: ranks is for the CFD levels (openfoam-*), not {model.name!r}")
+        return model
+    cfd = cfd or {}
+    return aero.get(
+        src["model"],
+        executor=cfd.get("executor"),
+        cache_dir=cfd.get("case_dir"),
+        ranks=int(src.get("ranks", 1)),
+    )
+
+
 def _simulate(
-    src: dict, condition: Condition, dt_s: float, cache_dir: Path | None, where: str, time_base: str = "physical"
+    src: dict,
+    condition: Condition,
+    dt_s: float,
+    cache_dir: Path | None,
+    where: str,
+    time_base: str = "physical",
+    cfd: dict | None = None,
 ) -> list[History]:
     if "mach" in src:
         # a multi-condition source: the same maneuvers (their times and amplitudes in SI, so their
@@ -75,11 +98,11 @@ def _simulate(
         out = []
         for mach in src["mach"]:
             at = Condition(**{**condition.to_dict(), "mach": float(mach)})
-            for h in _simulate(one, at, similarity.step(time_base, dt_s, condition, at), cache_dir, where):
+            for h in _simulate(one, at, similarity.step(time_base, dt_s, condition, at), cache_dir, where, cfd=cfd):
                 h.meta["name"] = f"{h.name}_M{float(mach):g}"
                 out.append(h)
         return out
-    model = aero.get(src["model"])
+    model = _level(src, where, cfd)
     items, where = _maneuver_items(src, where)
     named = mv.parse_list(items, condition, where=where)
     sim_dt = float(src.get("sim_dt_s") or default_step(condition))
@@ -105,9 +128,17 @@ def _simulate(
         else:
             out.append(None)  # type: ignore[arg-type]
             todo.append((i, name, man, path))
-    for i, name, man, path in todo:
-        m = man.sample(sim_dt, name=name)
-        loads = model.simulate([m], condition, start=start)
+    motions = [man.sample(sim_dt, name=name) for _, name, man, _ in todo]
+
+    def results():
+        if model.external and motions:
+            # a CFD level gets the whole campaign at once: its executor runs the cases side by side
+            loads = model.simulate(motions, condition, start=start)
+            yield from (loads.item(j) for j in range(len(motions)))
+        else:  # one at a time, each cached as soon as it is done, as the built-in levels always have
+            yield from (model.simulate([m], condition, start=start).item(0) for m in motions)
+
+    for (i, _, _, path), m, result in zip(todo, motions, results()):
         if start == "impulsive":
             m = m.with_rest()
         meta = {
@@ -116,7 +147,7 @@ def _simulate(
             "start": start,
             "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s",
         }
-        h = resample_to(from_simulation(m, loads.item(0), condition, meta), dt_s)
+        h = resample_to(from_simulation(m, result, condition, meta), dt_s)
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             write(path, h, float_format="%.17g")  # exact: a cached run equals a fresh one
@@ -131,10 +162,13 @@ def load_source(
     cache_dir: str | Path | None = None,
     where: str = "source",
     time_base: str = "physical",
+    cfd: dict | None = None,
 ) -> list[History]:
     """Histories of one source of a config (see :mod:`rbfnet.config`), at the ROM step ``dt_s``
     of the reference ``condition``; a history at another condition (a source's ``mach`` list, a
-    file's header, a McAlister frame) at the ROM step of its own, ``similarity.step(time_base, ...)``."""
+    file's header, a McAlister frame) at the ROM step of its own, ``similarity.step(time_base, ...)``.
+    ``cfd``: where a CFD level's cases run, ``{"executor": Executor, "case_dir": folder or None}``
+    (default: one at a time on this machine, under ``$RBFNET_CACHE`` or ``~/.cache/rbfnet``)."""
     at = lambda c: similarity.step(time_base, dt_s, condition, c)  # noqa: E731
     if "mcalister" in src:
         return mcalister.histories(
@@ -147,7 +181,7 @@ def load_source(
         for h in hists:  # a file without a header condition is read at the config's
             check_step(h, condition)
         return [resample_to(h, at(h.condition(**condition.to_dict()))) for h in hists]
-    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where, time_base)
+    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where, time_base, cfd)
 
 
 def load_sources(
@@ -157,11 +191,12 @@ def load_sources(
     cache_dir=None,
     where: str = "data",
     time_base: str = "physical",
+    cfd: dict | None = None,
 ) -> list[History]:
-    """All histories of a list of sources; names must be unique."""
+    """All histories of a list of sources; names must be unique. ``cfd``: see :func:`load_source`."""
     out: list[History] = []
     for i, src in enumerate(sources):
-        out += load_source(src, condition, dt_s, cache_dir, where=f"{where}[{i}]", time_base=time_base)
+        out += load_source(src, condition, dt_s, cache_dir, where=f"{where}[{i}]", time_base=time_base, cfd=cfd)
     names = [h.name for h in out]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:

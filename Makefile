@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers
+.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign
 
 test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -21,6 +21,9 @@ mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measureme
 
 mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 40 minutes)
 	$(PYTHON) scripts/mach_study.py
+
+campaign:      ## reports/openfoam.md section 6: a CFD campaign on 1 and 2 Dask workers, MPI ranks, the paper-size campaign projected (about 7 minutes; OpenFOAM)
+	$(PYTHON) scripts/campaign_study.py
 
 hierarchy:     ## reports/hierarchy/: the built-in levels against the measurements (the table kept in validate_hierarchy.txt)
 	$(PYTHON) scripts/validate_hierarchy.py | tee reports/hierarchy/validate_hierarchy.txt

@@ -858,7 +858,9 @@ def train(
             )
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
             check_lengths(hs, cfg["model"], where)
-        secondary = secondary_from_config(cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run)
+        secondary = secondary_from_config(
+            cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run, cfg["data"]
+        )
         if cfg["model"]["n_lags"] == "auto" and secondary is not None and cfg["fusion"]["strategy"] == "warm-start":
             # a warm start takes the secondary's network, lag order included
             cfg = {**cfg, "model": {**cfg["model"], "n_lags": secondary.n_lags}}
@@ -910,10 +912,14 @@ def train(
             run.close()
 
 
-def secondary_from_config(spec, out_dir: Path | None, resume: bool, quiet, tensorboard, run=None) -> ROM | None:
+def secondary_from_config(
+    spec, out_dir: Path | None, resume: bool, quiet, tensorboard, run=None, data: dict | None = None
+) -> ROM | None:
     """The secondary ROM of ``fusion.secondary``: a checkpoint (``.pt``), a config file (``.yaml``)
     or an inline config mapping; configs are trained first into ``RUN_DIR/secondary`` (reused on
-    ``--resume`` once finished).
+    ``--resume`` once finished). A secondary config that leaves ``data.executor`` or
+    ``data.case_dir`` at their defaults takes those of the primary's ``data`` section: the
+    low-fidelity cases of a run sent to a cluster (``--scheduler``) go there too.
 
     Part of a training run, not of :mod:`rbfnet.fusion` (which never touches files)."""
     if spec is None:
@@ -923,6 +929,11 @@ def secondary_from_config(spec, out_dir: Path | None, resume: bool, quiet, tenso
         log(f"fusion: secondary ROM from {spec}")
         return ckpt.load(spec)
     sub = cfgmod.load(spec) if isinstance(spec, str) else cfgmod.resolve(spec, "fusion.secondary")
+    if data is not None:
+        base = cfgmod.defaults()["data"]
+        for key in ("executor", "case_dir"):
+            if sub["data"][key] == base[key]:
+                sub["data"][key] = copy.deepcopy(data[key])
     sub_dir = Path(out_dir) / "secondary" if out_dir is not None else None
     if resume and sub_dir is not None and (sub_dir / "summary.csv").is_file() and (sub_dir / "best.pt").is_file():
         log("fusion: secondary ROM already trained, loaded from secondary/best.pt")

@@ -13,6 +13,9 @@
 5. Ghoreyshi et al. section 4.3 on it: low only, high only, fused and the expensive reference,
    on a held-out RANS harmonic, with the data cost from the runs' measured CPU seconds.
 
+Section 6 (campaigns on a Dask cluster, MPI ranks, the paper-size campaign projected) is written by
+``scripts/campaign_study.py``; this script keeps it.
+
 Cases are cached (``--cache``, default ``~/.cache/rbfnet``): a rerun reads finished cases and only
 runs what is missing. From nothing, sections 1-2 take about 10 minutes on 2 cores (``--jobs 2``,
 one case per core), section 3 about 1.5 CPU-hours (``--no-pitch`` skips it); section 5 trains
@@ -579,6 +582,11 @@ def main(argv: list[str] | None = None) -> Path:
     else:
         lines += [f"No dataset in {data} (`python scripts/openfoam_dataset.py` writes it): sections 4-5 skipped.", ""]
     lines += [f"Whole study: {time.perf_counter() - t0:.0f} s (cached cases are read, not rerun)."]
+    # section 6 is scripts/campaign_study.py's: kept as it is, between its markers
+    old = Path(args.out).read_text() if Path(args.out).is_file() else ""
+    begin, end = "<!-- campaign:begin -->", "<!-- campaign:end -->"
+    if begin in old and end in old:
+        lines += ["", old[old.index(begin) : old.index(end) + len(end)]]
     from rbfnet.atomic import write_text
 
     out = write_text(args.out, "\n".join(lines) + "\n")

@@ -217,3 +217,24 @@ def test_a_config_hands_its_executor_case_folder_and_ranks_to_the_cfd_level(tmp_
     assert isinstance(seen["executor"], executor.Dask) and seen["executor"].address == "tcp://head:8786"
     assert seen["cache"] == (tmp_path / "cases" / "openfoam").resolve() and seen["ranks"] == 4
     assert seen["n"] == 2  # the whole campaign in one call, for the executor to run side by side
+
+
+def test_a_fused_runs_secondary_sends_its_cfd_cases_where_the_primary_does(tmp_path, monkeypatch):
+    """`python train.py --scheduler ...` on a fused config: the secondary config, silent on
+    data.executor, runs its low-fidelity cases on the same cluster."""
+    from rbfnet import training
+
+    seen = {}
+
+    class Spy(of.OpenFOAMEuler):
+        def simulate(self, motions, condition, start="steady"):
+            seen.update(executor=self.executor, cache=self.cache_dir)
+            raise RuntimeError("stop here")
+
+    monkeypatch.setitem(aero.REGISTRY, "openfoam-euler", Spy)
+    sec = {"data": {"train": [{"model": "openfoam-euler", "maneuvers": ["harmonic-pitch:amp_deg=1,k=0.1,cycles=1"]}]}}
+    data = {"executor": {"kind": "dask", "address": "tcp://head:8786", "jobs": 1}, "case_dir": str(tmp_path / "c")}
+    with pytest.raises(RuntimeError, match="stop here"):
+        training.secondary_from_config(sec, None, False, True, False, None, data)
+    assert isinstance(seen["executor"], executor.Dask) and seen["executor"].address == "tcp://head:8786"
+    assert seen["cache"] == (tmp_path / "c" / "openfoam").resolve()

@@ -176,3 +176,22 @@ def test_the_cli_refuses_executor_options_where_they_mean_nothing(tmp_path, caps
     assert main(base + ["--model", "openfoam-euler", "--executor", "local", "--scheduler", "tcp://h:1"]) == 2
     assert "needs --executor dask" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("kind, directive", [("slurm", "#SBATCH -t 02:30:00"), ("pbs", "walltime=02:30:00")])
+def test_the_batch_cluster_recipe_writes_one_single_threaded_worker_per_job(kind, directive, capsys):
+    """scripts/dask_cluster.py --dry-run: the job script dask-jobqueue would submit."""
+    pytest.importorskip("dask_jobqueue")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "dask_cluster", Path(__file__).parents[1] / "scripts" / "dask_cluster.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    argv = ["--kind", kind, "--walltime", "02:30:00", "--queue", "cfd", "--host", "127.0.0.1", "--dry-run"]
+    assert mod.main(argv + ["--prologue", "module load openfoam"]) == 0
+    script = capsys.readouterr().out
+    assert directive in script and "module load openfoam" in script
+    assert "--nthreads 1" in script and "tcp://127.0.0.1:" in script
+    assert script.index("module load openfoam") < script.index("dask_worker")  # the prologue first

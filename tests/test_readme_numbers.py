@@ -640,3 +640,29 @@ def test_mach_section_follows_reports_mach():
     text = _section(_readme(), "One ROM across Mach numbers")
     settings = {"0.2", "0.3", "0.4", "0.5", "0.35", "0.45", "0.55", "1.5", "17", "13", "2", "0.28", "0.30"}
     _every_number_is_reported(text, ("mach.md",), settings, "README Mach section")
+
+
+def test_campaign_paragraph_follows_reports_openfoam_section_6():
+    """The README's campaign figures (speed-ups, CPU-hours, wall times) are reports/openfoam.md
+    section 6's (scripts/campaign_study.py), which the script wrote between its markers."""
+    rep = _report("openfoam.md")
+    assert rep.count("<!-- campaign:begin -->") == 1 and rep.count("<!-- campaign:end -->") == 1
+    section = rep[rep.index("<!-- campaign:begin -->") : rep.index("<!-- campaign:end -->")]
+    readme = _readme()
+    para = readme[readme.index("**Campaigns beyond one machine.**") : readme.index("The flow is incompressible.")]
+    measured = para[para.index("Measured (") :]
+    assert len(_numbers(measured)) >= 6, "the README's campaign figures went missing"
+    _every_number_is_reported(measured, ("openfoam.md",), {"1", "2", "6", "64"}, "README campaign figures")
+    # each figure is section 6's own: the speed-ups and the projection, by name
+    speed = _find(r"ran (\S+)x faster on 2 Dask workers than on 1 \((\S+)x in a second run\)", measured, "README")
+    _check(speed.group(1), _value(_find(r"over 1: \*\*(\S+)x\*\*", section, "report").group(1)), "the speed-up")
+    _check(speed.group(2), _value(_find(r", (\S+)x in the second", section, "report").group(1)), "the second run")
+    ranks = _find(r"one RANS case (\S+)x faster on 2 MPI ranks", measured, "README").group(1)
+    _check(ranks, _value(_find(r"\*\*(\S+)x\*\* faster for", section, "report").group(1)), "the ranks speed-up")
+    hours = _find(r"is (\S+) CPU-hours", measured, "README").group(1)
+    _check(hours, _value(_find(r"- (\S+) CPU-hours in all", section, "report").group(1)), "the CPU-hours")
+    floor = _find(r"longest case, (\S+) h", measured, "README").group(1)
+    _check(floor, _value(_find(r"takes (\S+) h of one core", section, "report").group(1)), "the longest case")
+    row64 = next(r for r in _table(section, "| cores |") if r["cores"] == "64")
+    two = _find(r"with 2 ranks per case it is (\S+) h", measured, "README").group(1)
+    _check(two, _value(list(row64.values())[2]), "64 cores on 2 ranks")

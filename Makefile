@@ -4,7 +4,7 @@ PYTHON ?= python
 
 .PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign
 
-test:          ## the test suite (the README's command; about 3 minutes on 2 cores)
+test:          ## the test suite (the README's command; about 7 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
 
 quickstart:    ## reports/quickstart.md: python train.py as a new user runs it, the figures of the README's results

@@ -44,7 +44,7 @@ from . import inputs as inp
 from .conditions import Condition
 from .data.history import History
 from .data.normalizer import Normalizer
-from .data.source import load_sources
+from .data.source import load_sources, prefetch
 from .narx import NARX
 from .rom import ROM
 from .sequences import Sequences, check_lengths, pad, prepare
@@ -848,6 +848,10 @@ def train(
         tb = cfg["model"]["time_base"]
         # CFD levels: their cases run through the config's executor (threads here, or a Dask cluster)
         cfd = {"executor": executor.from_config(cfg["data"]["executor"]), "case_dir": cfg["data"]["case_dir"]}
+        splits = [cfg["data"][k] for k in ("train", "validation", "test")]
+        ran = prefetch(splits, cond, dt, cache, tb, cfd, ["data.train", "data.validation", "data.test"])
+        if run and ran:
+            run.log(f"data: {ran} CFD case(s) run as one campaign ({time.perf_counter() - t0:.1f} s)")
         train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train", tb, cfd)
         val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation", tb, cfd)
         test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test", tb, cfd)

@@ -188,8 +188,9 @@ def test_a_config_hands_its_executor_case_folder_and_ranks_to_the_cfd_level(tmp_
     seen = {}
 
     class Spy(of.OpenFOAMEuler):
-        def simulate(self, motions, condition, start="steady"):
-            seen.update(executor=self.executor, cache=self.cache_dir, ranks=self.ranks, n=len(motions))
+        def run_campaign(self, batches):
+            n = sum(len(ms) for ms, _, _ in batches)
+            seen.update(executor=self.executor, cache=self.cache_dir, ranks=self.ranks, n=n)
             raise RuntimeError("stop here")
 
     monkeypatch.setitem(aero.REGISTRY, "openfoam-euler", Spy)
@@ -227,7 +228,7 @@ def test_a_fused_runs_secondary_sends_its_cfd_cases_where_the_primary_does(tmp_p
     seen = {}
 
     class Spy(of.OpenFOAMEuler):
-        def simulate(self, motions, condition, start="steady"):
+        def run_campaign(self, batches):
             seen.update(executor=self.executor, cache=self.cache_dir)
             raise RuntimeError("stop here")
 
@@ -238,3 +239,47 @@ def test_a_fused_runs_secondary_sends_its_cfd_cases_where_the_primary_does(tmp_p
         training.secondary_from_config(sec, None, False, True, False, None, data)
     assert isinstance(seen["executor"], executor.Dask) and seen["executor"].address == "tcp://head:8786"
     assert seen["cache"] == (tmp_path / "c" / "openfoam").resolve()
+
+
+def test_a_runs_cfd_cases_go_to_the_executor_as_one_campaign_across_splits_and_mach_numbers(tmp_path, monkeypatch):
+    """data.source.prefetch: the cases of every split and every Mach number of a source in one
+    run_campaign call per level (batches by condition), so that a cluster runs them side by side;
+    then each source reads its finished cases, named as before."""
+    from rbfnet.data import source
+
+    calls, done = [], set()
+
+    class Fake(of.OpenFOAMEuler):
+        """Runs no solver: records the campaign, then answers simulate with the quasi-steady loads."""
+
+        def run_campaign(self, batches):  # runs what has not run yet, as finished cases are skipped
+            new = [(m.name, cond.mach) for ms, cond, _ in batches for m in ms if (m.name, cond.mach) not in done]
+            if new:
+                calls.append([(len(ms), cond.mach, start) for ms, cond, start in batches])
+            done.update(new)
+            return len(new)
+
+        def run(self, kin, cond):
+            return aero.get("quasi-steady").run(kin, cond)
+
+    monkeypatch.setitem(aero.REGISTRY, "openfoam-euler", Fake)
+    two = ["harmonic-pitch:amp_deg=1,k=0.1,cycles=1", "harmonic-pitch:amp_deg=1,k=0.2,cycles=1"]
+    splits = [
+        [{"model": "openfoam-euler", "maneuvers": two, "mach": [0.2, 0.3]}],
+        [{"model": "openfoam-euler", "maneuvers": ["harmonic-plunge:amp_m=0.01,k=0.1,cycles=1"]}],
+        [{"model": "indicial", "maneuvers": two}],  # a built-in level: not part of the campaign
+    ]
+    cfd = {"executor": executor.Local(2), "case_dir": str(tmp_path / "cases")}
+    assert source.prefetch(splits, COND, 1e-3, tmp_path / "h", "physical", cfd) == 5
+    assert calls == [[(2, 0.2, "steady"), (3, 0.3, "steady")]]  # one call: both splits, by condition
+    train = source.load_sources(splits[0], COND, 1e-3, tmp_path / "h", "data.train", cfd=cfd)
+    assert [h.name for h in train] == [
+        "01_harmonic-pitch_M0.2",
+        "02_harmonic-pitch_M0.2",
+        "01_harmonic-pitch_M0.3",
+        "02_harmonic-pitch_M0.3",
+    ]
+    assert [h.condition().mach for h in train] == [0.2, 0.2, 0.3, 0.3]
+    # the histories are cached: a second prefetch has nothing left to run
+    source.load_sources(splits[1], COND, 1e-3, tmp_path / "h", "data.validation", cfd=cfd)
+    assert source.prefetch(splits, COND, 1e-3, tmp_path / "h", "physical", cfd) == 0 and len(calls) == 1

@@ -134,6 +134,11 @@ class AeroModel:
             With an impulsive start the time axis gains the rest sample in front (use
             ``motion.with_rest()`` for the matching kinematics).
         """
+        return self.run(self.kinematics(motions, condition, start), condition)
+
+    def kinematics(self, motions: Kinematics | Motion | list[Motion], condition: Condition, start: str) -> Kinematics:
+        """The batch :meth:`simulate` runs: the motions stacked (with the rest sample in front for an
+        impulsive start), once the start mode and the Mach number are checked for this model."""
         if start not in START_MODES:
             raise ValueError(f"start must be one of {START_MODES}, got {start!r}")
         kin = motions if isinstance(motions, Kinematics) else Kinematics.stack(motions)
@@ -144,7 +149,7 @@ class AeroModel:
                 f"model {self.name!r} is valid for {self.min_mach} <= M <= {self.max_mach}, got M = {condition.mach}"
                 + ("; use 'theodorsen' for incompressible flow" if condition.mach < self.min_mach else "")
             )
-        return self.run(kin, condition)
+        return kin
 
     def run(self, kin: Kinematics, cond: Condition) -> Loads:  # pragma: no cover
         raise NotImplementedError

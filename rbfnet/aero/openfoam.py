@@ -919,6 +919,36 @@ class _OpenFOAMLevel(AeroModel):
 
     def run(self, kin: Kinematics, cond: Condition) -> Loads:
         bashrc()  # one clear message before any case is written
+        cases = self._cases(kin, cond)
+        self._run_all([f for f, _ in cases if not finished(f)])
+        n_max = kin.steps
+        out = {k: np.zeros((kin.batch, n_max)) for k in ("CN", "Cm", "CL", "CD", "CC")}
+        for b, (folder, motion) in enumerate(cases):
+            h = read_case(folder, motion.t)
+            n = len(motion.t)
+            for k in out:
+                out[k][b, :n] = h.frame[k].to_numpy(float)
+                out[k][b, n:] = out[k][b, n - 1]
+            done = json.loads((folder / "DONE").read_text())
+            self.cpu_s[folder.name] = float(done["cpu_s"])
+        return Loads(CN=out["CN"], Cm=out["Cm"], CL=out["CL"], CD=out["CD"], CC=out["CC"], lengths=kin.lengths.copy())
+
+    def run_campaign(self, batches: list[tuple[list[Motion], Condition, str]]) -> int:
+        """Run every case of several batches, ``(motions, condition, start)`` each, at once through
+        the executor: a campaign across flight conditions and data splits, side by side. The
+        batches' :meth:`simulate` calls then read the finished cases. Returns the cases run."""
+        bashrc()
+        folders: list[Path] = []
+        for motions, cond, start in batches:
+            kin = self.kinematics(motions, cond, start)
+            folders += [f for f, _ in self._cases(kin, cond) if not finished(f)]
+        folders = list(dict.fromkeys(folders))  # a case in two splits runs once
+        self._run_all(folders)
+        return len(folders)
+
+    def _cases(self, kin: Kinematics, cond: Condition) -> list[tuple[Path, Motion]]:
+        """(case folder, motion) of each motion of the batch; unfinished cases written (or kept, to
+        continue from their last write)."""
         cases = []
         for b in range(kin.batch):
             n = int(kin.lengths[b])
@@ -936,18 +966,7 @@ class _OpenFOAMLevel(AeroModel):
             if not finished(folder):
                 _fresh(folder, plan(motion, cond, self.fidelity_kind, self.grid, self.settings))
             cases.append((folder, motion))
-        self._run_all([f for f, _ in cases if not finished(f)])
-        n_max = kin.steps
-        out = {k: np.zeros((kin.batch, n_max)) for k in ("CN", "Cm", "CL", "CD", "CC")}
-        for b, (folder, motion) in enumerate(cases):
-            h = read_case(folder, motion.t)
-            n = len(motion.t)
-            for k in out:
-                out[k][b, :n] = h.frame[k].to_numpy(float)
-                out[k][b, n:] = out[k][b, n - 1]
-            done = json.loads((folder / "DONE").read_text())
-            self.cpu_s[folder.name] = float(done["cpu_s"])
-        return Loads(CN=out["CN"], Cm=out["Cm"], CL=out["CL"], CD=out["CD"], CC=out["CC"], lengths=kin.lengths.copy())
+        return cases
 
     def _run_all(self, folders: list[Path]) -> None:
         if not folders:

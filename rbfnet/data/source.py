@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -26,7 +27,7 @@ from ..config import ConfigError, read_yaml
 from . import mcalister
 from .history import DataError, History, check_step, from_simulation, read, read_dataset, write
 
-__all__ = ["load_source", "load_sources", "resample_to"]
+__all__ = ["load_source", "load_sources", "prefetch", "resample_to"]
 
 
 def resample_to(hist: History, dt_s: float) -> History:
@@ -81,7 +82,22 @@ def _level(src: dict, where: str, cfd: dict | None):
     )
 
 
-def _simulate(
+@dataclass
+class _Job:
+    """One simulated history of a source: its maneuver at a condition, and where it is cached."""
+
+    model: object
+    name: str  # the maneuver's name (the cache file's)
+    label: str  # the history's name (NAME_M0.2 at a source's Mach number)
+    man: object
+    condition: Condition
+    sim_dt: float
+    dt_s: float  # the ROM step at this condition
+    start: str
+    path: Path | None
+
+
+def _jobs(
     src: dict,
     condition: Condition,
     dt_s: float,
@@ -89,70 +105,134 @@ def _simulate(
     where: str,
     time_base: str = "physical",
     cfd: dict | None = None,
-) -> list[History]:
-    if "mach" in src:
-        # a multi-condition source: the same maneuvers (their times and amplitudes in SI, so their
-        # reduced frequencies differ) at each Mach number, the rest of the condition the config's,
-        # each at the ROM step of its condition
-        one = {k: v for k, v in src.items() if k != "mach"}
-        out = []
-        for mach in src["mach"]:
-            at = Condition(**{**condition.to_dict(), "mach": float(mach)})
-            for h in _simulate(one, at, similarity.step(time_base, dt_s, condition, at), cache_dir, where, cfd=cfd):
-                h.meta["name"] = f"{h.name}_M{float(mach):g}"
-                out.append(h)
-        return out
+) -> list[_Job]:
+    """Every history a ``model`` source simulates, in order. A multi-condition source (``mach``)
+    flies the same maneuvers (their times and amplitudes in SI, so their reduced frequencies differ)
+    at each Mach number, the rest of the condition the config's, each at the ROM step of its
+    condition."""
     model = _level(src, where, cfd)
     items, where = _maneuver_items(src, where)
     named = mv.parse_list(items, condition, where=where)
-    sim_dt = float(src.get("sim_dt_s") or default_step(condition))
     start = src.get("start", "steady")
-    out: list[History] = []
-    todo: list[tuple[int, str, object, Path | None]] = []
-    for i, (name, man) in enumerate(named):
-        key = {
-            "v": __version__,
-            **model.cache_key(),
-            "spec": man.spec,
-            "condition": condition.to_dict(),
-            "sim_dt_s": sim_dt,
-            "dt_s": dt_s,
-            "start": start,
-        }
-        digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
-        path = cache_dir / f"{model.name}-{name}-{digest}.csv" if cache_dir else None
-        if path is not None and path.is_file():
-            h = read(path)
-            h.meta["name"] = name
-            out.append(h)
+    at = [(condition, dt_s, "")]
+    if "mach" in src:
+        at = []
+        for mach in src["mach"]:
+            c = Condition(**{**condition.to_dict(), "mach": float(mach)})
+            at.append((c, similarity.step(time_base, dt_s, condition, c), f"_M{float(mach):g}"))
+    out = []
+    for cond, dt, suffix in at:
+        sim_dt = float(src.get("sim_dt_s") or default_step(cond))
+        for name, man in named:
+            key = {
+                "v": __version__,
+                **model.cache_key(),
+                "spec": man.spec,
+                "condition": cond.to_dict(),
+                "sim_dt_s": sim_dt,
+                "dt_s": dt,
+                "start": start,
+            }
+            digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
+            path = cache_dir / f"{model.name}-{name}-{digest}.csv" if cache_dir else None
+            out.append(_Job(model, name, name + suffix, man, cond, sim_dt, dt, start, path))
+    return out
+
+
+def _cached(job: _Job) -> bool:
+    return job.path is not None and job.path.is_file()
+
+
+def _simulate(jobs: list[_Job]) -> list[History]:
+    """The histories of a source's jobs: read from the cache, or simulated (and cached)."""
+    out: list[History | None] = [None] * len(jobs)
+    todo = []
+    for i, job in enumerate(jobs):
+        if _cached(job):
+            out[i] = read(job.path)
         else:
-            out.append(None)  # type: ignore[arg-type]
-            todo.append((i, name, man, path))
-    motions = [man.sample(sim_dt, name=name) for _, name, man, _ in todo]
+            todo.append(i)
+    model = jobs[0].model if jobs else None
+    read_back: dict[int, dict] = {}
+    if todo and model.external:
+        # a CFD level gets every case of the source at once, every condition included: its executor
+        # runs them side by side; then each condition's batch is read from the finished cases
+        _run_campaign(model, [jobs[i] for i in todo])
+        by_cond: dict[str, list[int]] = {}
+        for i in todo:
+            by_cond.setdefault(json.dumps([jobs[i].condition.to_dict(), jobs[i].start], sort_keys=True), []).append(i)
+        for group in by_cond.values():
+            first = jobs[group[0]]
+            ms = [jobs[j].man.sample(jobs[j].sim_dt, name=jobs[j].name) for j in group]
+            loads = model.simulate(ms, first.condition, start=first.start)
+            read_back.update({j: loads.item(k) for k, j in enumerate(group)})
 
     def results():
-        if model.external and motions:
-            # a CFD level gets the whole campaign at once: its executor runs the cases side by side
-            loads = model.simulate(motions, condition, start=start)
-            yield from (loads.item(j) for j in range(len(motions)))
-        else:  # one at a time, each cached as soon as it is done, as the built-in levels always have
-            yield from (model.simulate([m], condition, start=start).item(0) for m in motions)
+        for i in todo:
+            job = jobs[i]
+            m = job.man.sample(job.sim_dt, name=job.name)
+            if model.external:
+                yield i, m, read_back.pop(i)
+            else:  # one at a time, each cached as soon as it is done, as the built-in levels always have
+                yield i, m, model.simulate([m], job.condition, start=job.start).item(0)
 
-    for (i, _, _, path), m, result in zip(todo, motions, results()):
-        if start == "impulsive":
+    for i, m, result in results():
+        job = jobs[i]
+        if job.start == "impulsive":
             m = m.with_rest()
         meta = {
-            "fidelity": model.fidelity,
-            "model": model.name,
-            "start": start,
-            "source": f"rbfnet {__version__} {model.name} at dt {sim_dt:g} s",
+            "fidelity": job.model.fidelity,
+            "model": job.model.name,
+            "start": job.start,
+            "source": f"rbfnet {__version__} {job.model.name} at dt {job.sim_dt:g} s",
         }
-        h = resample_to(from_simulation(m, result, condition, meta), dt_s)
-        if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write(path, h, float_format="%.17g")  # exact: a cached run equals a fresh one
+        h = resample_to(from_simulation(m, result, job.condition, meta), job.dt_s)
+        if job.path is not None:
+            job.path.parent.mkdir(parents=True, exist_ok=True)
+            write(job.path, h, float_format="%.17g")  # exact: a cached run equals a fresh one
         out[i] = h
+    for h, job in zip(out, jobs):
+        h.meta["name"] = job.label
     return out
+
+
+def _run_campaign(model, jobs: list[_Job]) -> int:
+    """Run the CFD cases of ``jobs`` (one level) at once, grouped into batches by condition."""
+    batches: dict[str, tuple[list, Condition, str]] = {}
+    for job in jobs:
+        key = json.dumps([job.condition.to_dict(), job.start], sort_keys=True)
+        batches.setdefault(key, ([], job.condition, job.start))[0].append(job.man.sample(job.sim_dt, name=job.name))
+    return model.run_campaign(list(batches.values()))
+
+
+def prefetch(
+    splits: list[list[dict]],
+    condition: Condition,
+    dt_s: float,
+    cache_dir: str | Path | None = None,
+    time_base: str = "physical",
+    cfd: dict | None = None,
+    where: list[str] | None = None,
+) -> int:
+    """Run the CFD cases of every source of every split at once, one campaign per level (and rank
+    count), so that the executor has all of a run's cases side by side rather than one source's at
+    a time. :func:`load_sources` then reads the finished cases. Returns the cases run."""
+    groups: dict[tuple[str, int], list[_Job]] = {}
+    for k, sources in enumerate(splits):
+        label = where[k] if where else f"data[{k}]"
+        for i, src in enumerate(sources):
+            if "model" not in src or not aero.get(src["model"]).external:
+                continue
+            jobs = [
+                j
+                for j in _jobs(
+                    src, condition, dt_s, Path(cache_dir) if cache_dir else None, f"{label}[{i}]", time_base, cfd
+                )
+                if not _cached(j)
+            ]
+            if jobs:
+                groups.setdefault((jobs[0].model.name, jobs[0].model.ranks), []).extend(jobs)
+    return sum(_run_campaign(jobs[0].model, jobs) for jobs in groups.values())
 
 
 def load_source(
@@ -181,7 +261,7 @@ def load_source(
         for h in hists:  # a file without a header condition is read at the config's
             check_step(h, condition)
         return [resample_to(h, at(h.condition(**condition.to_dict()))) for h in hists]
-    return _simulate(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where, time_base, cfd)
+    return _simulate(_jobs(src, condition, dt_s, Path(cache_dir) if cache_dir else None, where, time_base, cfd))
 
 
 def load_sources(

@@ -148,3 +148,40 @@ def solvers_under(folder: Path) -> list[int]:
         if comm in ("pimpleFoam", "simpleFoam") and cwd.startswith(str(folder.resolve())):
             out.append(int(pid))
     return out
+
+
+def signal_simulate_once_its_solver_runs(tmp_path: Path, sig, extra: tuple[str, ...] = ()) -> None:
+    """Start `rbfnet simulate --model openfoam-euler` on a maneuver of minutes (plus ``extra``
+    arguments), send it ``sig`` once its solver's process exists (synchronised on that, never on
+    elapsed time), and check that the command fails, that no solver outlives it, and that it
+    wrote nothing."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cache = tmp_path / "cache"
+    spec = "harmonic-pitch:amp_deg=2,k=0.1,cycles=3"  # minutes of solver time: it is stopped long before
+    argv = [sys.executable, "-c", "import sys; from rbfnet.cli import main; sys.exit(main())"]
+    argv += ["simulate", "--model", "openfoam-euler", "--mach", "0.3", "--maneuver", spec, *extra]
+    argv += ["--cache", str(cache), "--out", str(tmp_path / "out"), "--quiet"]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 240
+        while not solvers_under(cache):
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the solver never started"
+            time.sleep(0.2)
+        proc.send_signal(sig)
+        assert proc.wait(timeout=60) != 0
+        deadline = time.monotonic() + 30
+        while solvers_under(cache) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not solvers_under(cache), f"{signal.Signals(sig).name}: a solver outlived rbfnet simulate"
+        assert not (tmp_path / "out").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in solvers_under(cache):
+            os.kill(pid, signal.SIGKILL)

@@ -12,15 +12,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import openfoam_or_skip, solvers_under
+from conftest import openfoam_or_skip, signal_simulate_once_its_solver_runs, solvers_under
 
 from rbfnet import aero, config, executor
 from rbfnet import maneuvers as mv
@@ -153,32 +151,9 @@ def test_a_failed_case_is_reported_by_name_with_its_log_and_the_others_finish(tm
 
 def test_ctrl_c_on_the_caller_cancels_the_campaign_and_leaves_no_solver(tmp_path):
     openfoam_or_skip()
-    cache = tmp_path / "cache"
-    spec = "harmonic-pitch:amp_deg=2,k=0.1,cycles=3"  # minutes of solver time: it is stopped long before
     with _cluster(2) as cluster:
-        argv = [sys.executable, "-c", "import sys; from rbfnet.cli import main; sys.exit(main())"]
-        argv += ["simulate", "--model", "openfoam-euler", "--mach", "0.3", "--maneuver", spec, "--quiet"]
-        argv += ["--executor", "dask", "--scheduler", cluster.scheduler_address]
-        argv += ["--cache", str(cache), "--out", str(tmp_path / "out")]
-        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        try:
-            deadline = time.monotonic() + 240
-            while not solvers_under(cache):
-                assert proc.poll() is None, proc.stderr.read().decode()
-                assert time.monotonic() < deadline, "the solver never started"
-                time.sleep(0.2)
-            proc.send_signal(signal.SIGINT)
-            assert proc.wait(timeout=60) != 0
-            deadline = time.monotonic() + 30
-            while solvers_under(cache) and time.monotonic() < deadline:
-                time.sleep(0.2)
-            assert not solvers_under(cache), "a solver outlived the cancelled campaign"
-            assert not (tmp_path / "out").exists()
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-            for pid in solvers_under(cache):
-                os.kill(pid, signal.SIGKILL)
+        extra = ("--executor", "dask", "--scheduler", cluster.scheduler_address)
+        signal_simulate_once_its_solver_runs(tmp_path, signal.SIGINT, extra)
 
 
 def test_a_config_hands_its_executor_case_folder_and_ranks_to_the_cfd_level(tmp_path, monkeypatch):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import openfoam_or_skip, solvers_under
+from conftest import openfoam_or_skip, signal_simulate_once_its_solver_runs
 
 from rbfnet import aero
 from rbfnet import maneuvers as mv
@@ -229,20 +229,31 @@ def test_tmr_reader_names_file_and_line_of_a_bad_row(tmp_path):
         read_zones(f)
 
 
-def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp_path):
-    openfoam_or_skip()
+def _pitching_plan(fidelity: str) -> of.CasePlan:
+    """40 steps (1.6 c/V) of pitching at k = 0.2 on the coarse mesh, no spin-up, a write every 10."""
     cond = Condition(mach=0.3)
     tc = cond.chord_m / cond.velocity_mps
     m = mv.parse(f"harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.2,duration_s={1.6 * tc:.8f}", cond).sample(0.04 * tc)
-    p = of.plan(m, cond, "euler", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4))  # a write every 10 steps
+    return of.plan(m, cond, fidelity, COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4))
+
+
+def _end_at_step(case: Path, p: of.CasePlan, steps: int):
+    """Make the case's solver stop after ``steps`` steps; returns the function that undoes it."""
+    ctl = case / "system" / "controlDict"
+    full = ctl.read_text()
+    ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {steps * p.dt_s:.12g};"))
+    return lambda: ctl.write_text(full)
+
+
+def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp_path):
+    openfoam_or_skip()
+    p = _pitching_plan("euler")
     whole = of.write_case(tmp_path / "whole", p)
     of.run_case(whole)
     part = of.write_case(tmp_path / "part", p)
-    ctl = part / "system" / "controlDict"
-    full = ctl.read_text()
-    ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {20 * p.dt_s:.12g};"))
+    restore = _end_at_step(part, p, 20)
     of.foam("pimpleFoam", part, "log.pimpleFoam")  # stopped half-way, at a write
-    ctl.write_text(full)
+    restore()
     of.run_case(part)  # Allrun again: startFrom latestTime
     a, b = of.read_case(whole).frame, of.read_case(part).frame
     assert len(a) == len(b) and np.all(np.diff(b["t_s"]) > 0)  # the restart blocks merge without overlap
@@ -338,38 +349,11 @@ def test_stopping_rbfnet_simulate_stops_its_solver(tmp_path, how):
     kernel when its parent dies (PR_SET_PDEATHSIG) and passes it on. Synchronised on the solver's
     own process appearing, never on elapsed time."""
     import signal
-    import subprocess
-    import sys
-    import time
 
     openfoam_or_skip()
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
-    cache = tmp_path / "cache"
-    spec = "harmonic-pitch:amp_deg=2,k=0.1,cycles=3"  # minutes of solver time: it is stopped long before
-    argv = [sys.executable, "-c", "import sys; from rbfnet.cli import main; sys.exit(main())"]
-    argv += ["simulate", "--model", "openfoam-euler", "--mach", "0.3", "--maneuver", spec]
-    argv += ["--cache", str(cache), "--out", str(tmp_path / "out"), "--quiet"]
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 240
-        while not solvers_under(cache):
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "the solver never started"
-            time.sleep(0.2)
-        proc.send_signal(getattr(signal, how))
-        rc = proc.wait(timeout=60)
-        assert rc != 0
-        deadline = time.monotonic() + 30
-        while solvers_under(cache) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not solvers_under(cache), f"{how}: a solver outlived rbfnet"
-        assert not (tmp_path / "out").exists()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        for pid in solvers_under(cache):
-            os.kill(pid, signal.SIGKILL)
+    signal_simulate_once_its_solver_runs(tmp_path, getattr(signal, how))
 
 
 def test_a_case_on_two_mpi_ranks_gives_the_serial_loads_and_continues_on_one(tmp_path):
@@ -378,10 +362,7 @@ def test_a_case_on_two_mpi_ranks_gives_the_serial_loads_and_continues_on_one(tmp
     |dCN| 8e-4 on the impulsive first step's 12.2, at most 5e-5 after it). A run stopped on two
     ranks continues on one from its last write, reconstructed, to the same loads."""
     openfoam_or_skip()
-    cond = Condition(mach=0.3)
-    tc = cond.chord_m / cond.velocity_mps
-    m = mv.parse(f"harmonic-pitch:alpha0_deg=2,amp_deg=2,k=0.2,duration_s={1.6 * tc:.8f}", cond).sample(0.04 * tc)
-    p = of.plan(m, cond, "rans", COARSE, of.Settings(spinup_cv=0.0, write_cv=0.4))  # a write every 10 steps
+    p = _pitching_plan("rans")
     serial = of.write_case(tmp_path / "serial", p)
     of.run_case(serial)
     par = of.write_case(tmp_path / "par", p)
@@ -393,12 +374,10 @@ def test_a_case_on_two_mpi_ranks_gives_the_serial_loads_and_continues_on_one(tmp
     np.testing.assert_allclose(b["Cm"], a["Cm"], rtol=1e-3, atol=2e-4)
     # stopped at step 20 on two ranks, then continued on one
     mixed = of.write_case(tmp_path / "mixed", p)
-    ctl = mixed / "system" / "controlDict"
-    full = ctl.read_text()
-    ctl.write_text(full.replace(f"endTime {p.end_s:.12g};", f"endTime {20 * p.dt_s:.12g};"))
+    restore = _end_at_step(mixed, p, 20)
     with pytest.raises(of.OpenFOAMFailed, match="stopped at"):
         of.run_case(mixed, np_ranks=2)
-    ctl.write_text(full)
+    restore()
     of.run_case(mixed)
     assert not (mixed / "processor0").exists()  # reconstructed, then run serially
     c = of.read_case(mixed).frame

@@ -195,3 +195,13 @@ def test_the_batch_cluster_recipe_writes_one_single_threaded_worker_per_job(kind
     assert directive in script and "module load openfoam" in script
     assert "--nthreads 1" in script and "tcp://127.0.0.1:" in script
     assert script.index("module load openfoam") < script.index("dask_worker")  # the prologue first
+
+
+def test_train_takes_the_executor_from_the_command_line(capsys):
+    from rbfnet.cli import main
+
+    assert main(["train", "--print-config", "--scheduler", "tcp://head:8786"]) == 0
+    cfg = config.parse_yaml(capsys.readouterr().out)
+    assert cfg["data"]["executor"] == {"kind": "dask", "address": "tcp://head:8786", "jobs": 1}
+    assert main(["train", "--print-config", "--executor", "local", "--scheduler", "tcp://head:8786"]) == 2
+    assert "needs --executor dask" in capsys.readouterr().err

@@ -25,6 +25,7 @@ then re-raises.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import sys
 import time
 import uuid
 from collections.abc import Callable, Sequence
@@ -173,11 +174,21 @@ class Dask(Executor):
                 for i, it in enumerate(items)
             ]
             try:
+                waiting = True
                 while True:
                     if poll is not None:
                         poll()
                     if all(f.done() for f in futures):
                         break
+                    if waiting and not client.scheduler_info().get("workers"):
+                        # a batch cluster's workers may sit in its queue: say why nothing moves
+                        print(
+                            f"executor dask: no worker is connected to {client.scheduler.address} yet; "
+                            f"{len(items)} task(s) wait for one",
+                            file=sys.stderr,
+                            flush=True,
+                        )
+                    waiting = False
                     time.sleep(POLL_S)
             except BaseException:
                 client.cancel(futures, force=True)

@@ -205,3 +205,19 @@ def test_train_takes_the_executor_from_the_command_line(capsys):
     assert cfg["data"]["executor"] == {"kind": "dask", "address": "tcp://head:8786", "jobs": 1}
     assert main(["train", "--print-config", "--executor", "local", "--scheduler", "tcp://head:8786"]) == 2
     assert "needs --executor dask" in capsys.readouterr().err
+
+
+def test_a_cluster_without_workers_says_so_and_the_tasks_run_once_one_connects(tmp_path, capsys):
+    with distributed.LocalCluster(
+        n_workers=0, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        ex = executor.Dask(cluster.scheduler_address)
+        scaled = []
+
+        def poll():  # a worker joins once the caller has said that none is there
+            if "no worker is connected" in capsys.readouterr().err and not scaled:
+                cluster.scale(1)
+                scaled.append(True)
+
+        out = ex.map(square_or_fail, [(str(tmp_path), 3)], poll=poll)
+    assert scaled and out == [9]

@@ -5,7 +5,10 @@ A simulated source is generated at its own (fine) simulation step, then resample
 step, and cached on disk as a time-history CSV keyed by a hash of everything that determines it
 (model and its constants, maneuver spec, condition, both steps, start mode, rbfnet version), so a
 second run with the same data reads files instead of simulating. A long-running external solver
-plugs in the same way: its results are files in a folder source.
+plugs in the same way: its results are files in a folder source. The CFD levels (``openfoam-*``)
+run their cases in case folders of their own, through the run's executor (``data.executor``):
+:func:`prefetch` sends every case of a run's sources to it as one campaign, which the sources
+then read.
 """
 
 from __future__ import annotations

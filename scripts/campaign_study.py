@@ -192,7 +192,11 @@ def main() -> None:
     lines += [
         "",
         f"Speed-up of 2 workers over 1: **{speedup:.2f}x** in the first run (parallel efficiency {eff:.0%}), "
-        f"{ratios[1]:.2f}x in the second. The wall times include starting and closing the local cluster "
+        f"{ratios[1]:.2f}x in the second. On one worker the wall time was "
+        f"{runs['dask, 1 worker (run 1)'][0] / runs['dask, 1 worker (run 1)'][1]:.2f}x and "
+        f"{runs['dask, 1 worker (run 2)'][0] / runs['dask, 1 worker (run 2)'][1]:.2f}x the cases' CPU-seconds: the "
+        "rest is the cluster's start, the caller's own work and time the machine gave to other processes, which "
+        "makes these ratios vary from run to run. The wall times include starting and closing the local cluster "
         f"({overhead[1]:.1f} s with 1 worker, {overhead[2]:.1f} s with 2, measured on their own); without it the first "
         f"run's speed-up is {speedup_tasks:.2f}x. Two cases side by side took "
         f"{runs['dask, 2 workers (run 1)'][1] / runs['dask, 1 worker (run 1)'][1]:.2f}x the CPU-seconds of one at a "
@@ -204,8 +208,12 @@ def main() -> None:
         f"cluster: 1 rank {rans[1][0]:.1f} s wall ({rans[1][1]:.1f} CPU-s), 2 ranks {rans[2][0]:.1f} s wall "
         f"({rans[2][1]:.1f} CPU-s): **{ranks_speedup:.2f}x** faster for {rans[2][1] / rans[1][1]:.2f}x the CPU. "
         f"GAMG's pressure iterations over the run: {iters[1]:,} on 1 rank, {iters[2]:,} on 2 (its coarse levels "
-        "differ on the decomposed mesh), which is why two ranks can cost less CPU than one on this case; that is "
-        "this mesh and start, not a law.",
+        "differ on the decomposed mesh)"
+        + (
+            ", which is why two ranks can cost less CPU than one on this case; that is this mesh and start, not a law."
+            if rans[2][1] < rans[1][1] and iters[2] < iters[1]
+            else "."
+        ),
         "",
         "**The paper-size campaign, projected.** Table 1's six chirps (3 s, 306 c/V each) and the four test motions "
         "at both fidelities, plus the two short RANS maneuvers of the fusion study "

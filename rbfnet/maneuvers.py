@@ -23,7 +23,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -229,27 +229,64 @@ def smoothstep(x: np.ndarray, order: int = 0) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 
 
+#: factor from a key's file unit to SI, radians for angles ("Hz" keys are converted by Maneuver._freq)
+_TO_SI = {"": 1.0, "deg": _DEG, "deg/s": _DEG, "m": 1.0, "s": 1.0, "Hz": 1.0}
+
+
 @dataclass(frozen=True)
 class Param:
-    """One key of a maneuver spec: its default (``_REQUIRED`` if none) and what it means."""
+    """One key of a maneuver spec, declared once: default, meaning, unit, constraint, SI attribute.
+
+    :class:`Maneuver` converts and checks every key that names an ``attr``, in ``PARAMS`` order and
+    before :meth:`Maneuver._resolve`, so an ``auto`` default may use the keys resolved before it.
+
+    Attributes:
+        default: the value when the key is not given; ``_REQUIRED`` if none, ``None`` for ``auto``.
+        doc: what the key means and its unit, as the missing-key error shows it.
+        integer: a count, a whole number >= 1, resolved as an int.
+        unit: the file unit: "deg" or "deg/s" (to rad, rad/s), "m", "s", "" (a pure number), or "Hz"
+            (the frequency, or its reduced frequency ``alt`` converted with the flight condition).
+        check: "positive" (finite and > 0, an ``auto`` value too) or "" (none).
+        attr: the attribute that holds the SI value; "" for a key resolved with another (k, cycles).
+        alt: the key that may be given instead of this one; exactly one of the two must be
+            (the pairs make :attr:`Maneuver.ONE_OF`).
+        auto: with default ``None``: the SI value when the key is not given, from the maneuver.
+    """
 
     default: object
     doc: str
     integer: bool = False
+    unit: str = ""
+    check: str = ""
+    attr: str = ""
+    alt: str = ""
+    auto: Callable[[Maneuver], float] | None = None
+
+    def __post_init__(self) -> None:
+        # a misspelt unit or check would otherwise pass silently as "no conversion" or "no check"
+        if self.unit not in _TO_SI or self.check not in ("", "positive"):
+            raise ValueError(f"Param {self.doc!r}: unknown unit {self.unit!r} or check {self.check!r}")
 
 
 class Maneuver:
     """A motion defined in closed form over ``[0, duration_s]``.
 
-    Subclasses declare ``kind``, ``PARAMS`` (spec keys in file units) and implement
-    :meth:`_resolve` (turn the keys into SI attributes) and :meth:`evaluate`.
+    Subclasses declare ``kind``, ``PARAMS`` (spec keys in file units, each with its unit, check and SI
+    attribute, see :class:`Param`) and implement :meth:`evaluate`; :meth:`_resolve` holds only what
+    the declarations cannot say.
     """
 
     kind: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     PARAMS: ClassVar[dict[str, Param]] = {}
-    #: groups of keys of which exactly one must be given (e.g. freq_hz | k)
+    #: groups of keys of which exactly one must be given (e.g. freq_hz | k); unless a class sets
+    #: its own, the pairs of ``alt`` in its PARAMS
     ONE_OF: ClassVar[tuple[tuple[str, ...], ...]] = ()
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "ONE_OF" not in vars(cls):
+            cls.ONE_OF = tuple((key, par.alt) for key, par in cls.PARAMS.items() if par.alt)
 
     def __init__(self, params: Mapping[str, float], condition: Condition | None = None, spec: str = ""):
         self.given = dict(params)
@@ -274,6 +311,10 @@ class Maneuver:
                 )
         self.p = p
         self.condition = condition
+        for key, par in self.PARAMS.items():
+            # a frequency given as its reduced frequency alone still sets its attribute
+            if par.attr and (key in p or par.alt in p):
+                setattr(self, par.attr, self._si(key, par, p, condition))
         self._resolve(p, condition)
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ManeuverError(f"maneuver {self.spec!r}: duration must be positive, got {self.duration_s}")
@@ -281,14 +322,27 @@ class Maneuver:
     # -- to implement --------------------------------------------------------------------------
     duration_s: float = 0.0
 
-    def _resolve(self, p: dict, condition: Condition | None) -> None:  # pragma: no cover
-        raise NotImplementedError
+    def _resolve(self, p: dict, condition: Condition | None) -> None:
+        """What ``PARAMS`` cannot declare (a derived duration, bounds between keys); runs after every
+        declared key is resolved, with ``p`` the keys in file units, defaults filled in."""
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, ...]:  # pragma: no cover
         """(theta, theta_dot, theta_ddot, h, h_dot, h_ddot) at times t (s), SI and radians."""
         raise NotImplementedError
 
     # -- shared --------------------------------------------------------------------------------
+    def _si(self, key: str, par: Param, p: dict, condition: Condition | None) -> float | int:
+        """The SI value of key ``key``, converted and checked as ``par`` declares."""
+        if par.unit == "Hz":
+            return self._freq(p, key, par.alt, condition)
+        value = p[key]
+        if par.integer:
+            if value != int(value) or value < 1:
+                raise ManeuverError(f"maneuver {self.spec!r}: {key} must be a positive integer, got {value}")
+            return int(value)
+        value = par.auto(self) if value is None else float(value) * _TO_SI[par.unit]
+        return self._positive(key, value) if par.check == "positive" else value
+
     def _freq(self, p: dict, hz_key: str, k_key: str, condition: Condition | None) -> float:
         if hz_key in p:
             f = float(p[hz_key])
@@ -340,52 +394,66 @@ def _zeros(t: np.ndarray) -> np.ndarray:
     return np.zeros_like(np.asarray(t, dtype=float))
 
 
-class _Duration:
-    """Mixin: ``cycles | duration_s`` for periodic motions."""
+class _Periodic:
+    """Mixin: the angular frequency of a motion at one frequency ``freq_hz`` (Hz)."""
 
-    def _duration(self, p: dict, freq_hz: float) -> float:
-        if "duration_s" in p:
-            return float(p["duration_s"])
-        if freq_hz <= 0:
-            raise ManeuverError(f"maneuver {self.spec!r}: cycles needs a positive frequency")
-        return float(p["cycles"]) / freq_hz
+    freq_hz: float
+
+    @property
+    def omega(self) -> float:
+        """Angular frequency 2 pi freq_hz (rad/s)."""
+        return 2 * math.pi * self.freq_hz
 
 
-def _axis_params(amp_key: str, amp_doc: str, alpha_doc: str, timing: dict[str, Param]) -> dict[str, Param]:
-    """The keys of a motion on one axis: the pitch angle held, the amplitude, then its timing."""
-    return {"alpha0_deg": Param(0.0, alpha_doc), amp_key: Param(_REQUIRED, amp_doc), **timing}
+def _alpha0(doc: str) -> Param:
+    """The ``alpha0_deg`` key: the pitch angle a motion starts from or holds, ``alpha0`` (rad)."""
+    return Param(0.0, doc, unit="deg", attr="alpha0")
+
+
+def _duration(doc: str = "duration (s)") -> Param:
+    """A required, positive ``duration_s`` key (s)."""
+    return Param(_REQUIRED, doc, unit="s", check="positive", attr="duration_s")
+
+
+def _auto_s(doc: str, attr: str, auto: Callable[[Maneuver], float], check: str = "") -> Param:
+    """An optional time key (s) whose default, ``auto`` of the maneuver, follows from the keys before it."""
+    return Param(None, doc, unit="s", check=check, attr=attr, auto=auto)
+
+
+def _axis_params(axis: str, amp_doc: str, alpha_doc: str, timing: dict[str, Param]) -> dict[str, Param]:
+    """The keys of a motion on one axis, "pitch" (``amp_deg``) or "plunge" (``amp_m``): the pitch
+    angle held, the amplitude ``amp`` (rad or m), then its timing."""
+    amp_key, unit = ("amp_deg", "deg") if axis == "pitch" else ("amp_m", "m")
+    return {"alpha0_deg": _alpha0(alpha_doc), amp_key: Param(_REQUIRED, amp_doc, unit=unit, attr="amp"), **timing}
 
 
 _HARMONIC_TIMING = {
-    "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
+    "freq_hz": Param(_REQUIRED, "frequency (Hz)", unit="Hz", attr="freq_hz", alt="k"),
     "k": Param(_REQUIRED, "reduced frequency omega c / 2V"),
-    "cycles": Param(_REQUIRED, "number of cycles"),
-    "duration_s": Param(_REQUIRED, "duration (s)"),
-    "phase_deg": Param(0.0, "phase (deg)"),
+    "cycles": Param(_REQUIRED, "number of cycles", alt="duration_s"),
+    # no check of its own: given or derived from cycles, the duration is checked once, in Maneuver.__init__
+    "duration_s": Param(_REQUIRED, "duration (s)", unit="s", attr="duration_s"),
+    "phase_deg": Param(0.0, "phase (deg)", unit="deg", attr="phase"),
 }
 _CHIRP_TIMING = {
-    "f0_hz": Param(_REQUIRED, "start frequency (Hz)"),
+    "f0_hz": Param(_REQUIRED, "start frequency (Hz)", unit="Hz", attr="f0", alt="k0"),
     "k0": Param(_REQUIRED, "start reduced frequency"),
-    "f1_hz": Param(_REQUIRED, "end frequency (Hz)"),
+    "f1_hz": Param(_REQUIRED, "end frequency (Hz)", unit="Hz", attr="f1", alt="k1"),
     "k1": Param(_REQUIRED, "end reduced frequency"),
-    "duration_s": Param(_REQUIRED, "duration T (s)"),
+    "duration_s": _duration("duration T (s)"),
 }
 
 
-class _Harmonic(_Duration, Maneuver):
+class _Harmonic(_Periodic, Maneuver):
     """x = A sin(omega t + phase) on one axis (pitch or plunge) at pitch alpha0."""
 
-    ONE_OF = (("freq_hz", "k"), ("cycles", "duration_s"))
     axis: ClassVar[str] = "pitch"
-    amp_key: ClassVar[str] = "amp_deg"
 
     def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p[self.amp_key] * (_DEG if self.axis == "pitch" else 1.0)
-        self.freq_hz = self._freq(p, "freq_hz", "k", condition)
-        self.omega = 2 * math.pi * self.freq_hz
-        self.phase = p["phase_deg"] * _DEG
-        self.duration_s = self._duration(p, self.freq_hz)
+        if "duration_s" not in p:
+            if self.freq_hz <= 0:
+                raise ManeuverError(f"maneuver {self.spec!r}: cycles needs a positive frequency")
+            self.duration_s = float(p["cycles"]) / self.freq_hz
 
     def evaluate(self, t):
         ph = self.omega * t + self.phase
@@ -398,17 +466,16 @@ class _Harmonic(_Duration, Maneuver):
 class HarmonicPitch(_Harmonic):
     kind = "harmonic-pitch"
     summary = "theta = alpha0 + A sin(omega t + phase)"
-    PARAMS = _axis_params("amp_deg", "amplitude A (deg)", "mean angle (deg)", _HARMONIC_TIMING)
+    PARAMS = _axis_params("pitch", "amplitude A (deg)", "mean angle (deg)", _HARMONIC_TIMING)
 
 
 class HarmonicPlunge(_Harmonic):
     kind = "harmonic-plunge"
     summary = "h = H sin(omega t + phase) at pitch alpha0"
     PARAMS = _axis_params(
-        "amp_m", "plunge amplitude H (m)", "pitch angle held during the plunge (deg)", _HARMONIC_TIMING
+        "plunge", "plunge amplitude H (m)", "pitch angle held during the plunge (deg)", _HARMONIC_TIMING
     )
     axis = "plunge"
-    amp_key = "amp_m"
 
 
 def _on_axis(axis: str, alpha0: float, x: tuple, t: np.ndarray) -> tuple:
@@ -427,16 +494,7 @@ class _Chirp(Maneuver):
     we use the sine so that the motion starts at its initial state (alpha0, h = 0).
     """
 
-    ONE_OF = (("f0_hz", "k0"), ("f1_hz", "k1"))
     axis: ClassVar[str] = "pitch"
-    amp_key: ClassVar[str] = "amp_deg"
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p[self.amp_key] * (_DEG if self.axis == "pitch" else 1.0)
-        self.f0 = self._freq(p, "f0_hz", "k0", condition)
-        self.f1 = self._freq(p, "f1_hz", "k1", condition)
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
 
     def _phase(self, t):
         """(time,) -> the phase (rad), its rate (rad/s) and its acceleration (rad/s^2)."""
@@ -454,34 +512,26 @@ class _Chirp(Maneuver):
 class ChirpPitch(_Chirp):
     kind = "chirp-pitch"
     summary = "theta = alpha0 + A sin(2 pi (f0 t + (f1 - f0) t^2 / 2T))"
-    PARAMS = _axis_params("amp_deg", "amplitude (deg)", "starting angle (deg)", _CHIRP_TIMING)
+    PARAMS = _axis_params("pitch", "amplitude (deg)", "starting angle (deg)", _CHIRP_TIMING)
 
 
 class ChirpPlunge(_Chirp):
     kind = "chirp-plunge"
     summary = "h = H sin(2 pi (f0 t + (f1 - f0) t^2 / 2T)) at pitch alpha0"
-    PARAMS = _axis_params("amp_m", "plunge amplitude (m)", "pitch angle held (deg)", _CHIRP_TIMING)
+    PARAMS = _axis_params("plunge", "plunge amplitude (m)", "pitch angle held (deg)", _CHIRP_TIMING)
     axis = "plunge"
-    amp_key = "amp_m"
 
 
-class SpiralPitch(Maneuver):
+class SpiralPitch(_Periodic, Maneuver):
     kind = "spiral-pitch"
     summary = "theta = alpha0 + A t sin(omega t)  (Table 1)"
     PARAMS = {
-        "alpha0_deg": Param(0.0, "starting angle (deg)"),
-        "rate_deg_per_s": Param(_REQUIRED, "amplitude growth rate A (deg/s)"),
-        "freq_hz": Param(_REQUIRED, "frequency (Hz)"),
+        "alpha0_deg": _alpha0("starting angle (deg)"),
+        "rate_deg_per_s": Param(_REQUIRED, "amplitude growth rate A (deg/s)", unit="deg/s", attr="rate"),
+        "freq_hz": Param(_REQUIRED, "frequency (Hz)", unit="Hz", attr="freq_hz", alt="k"),
         "k": Param(_REQUIRED, "reduced frequency"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
+        "duration_s": _duration(),
     }
-    ONE_OF = (("freq_hz", "k"),)
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.rate = p["rate_deg_per_s"] * _DEG
-        self.omega = 2 * math.pi * self._freq(p, "freq_hz", "k", condition)
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
 
     def evaluate(self, t):
         w, a = self.omega, self.rate
@@ -497,22 +547,12 @@ class SchroederPitch(Maneuver):
     kind = "schroeder-pitch"
     summary = "theta = alpha0 + A sum_j sqrt(1/2N) cos(2 pi j t / T - pi j^2 / N)  (Table 1)"
     PARAMS = {
-        "alpha0_deg": Param(0.0, "mean angle (deg)"),
-        "amp_deg": Param(_REQUIRED, "amplitude A (deg)"),
-        "n_freq": Param(_REQUIRED, "number of harmonics N", integer=True),
-        "period_s": Param(_REQUIRED, "fundamental period T (s)"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
+        "alpha0_deg": _alpha0("mean angle (deg)"),
+        "amp_deg": Param(_REQUIRED, "amplitude A (deg)", unit="deg", attr="amp"),
+        "n_freq": Param(_REQUIRED, "number of harmonics N", integer=True, attr="n"),
+        "period_s": Param(_REQUIRED, "fundamental period T (s)", unit="s", check="positive", attr="period"),
+        "duration_s": _duration(),
     }
-
-    def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        n = p["n_freq"]
-        if n != int(n) or n < 1:
-            raise ManeuverError(f"maneuver {self.spec!r}: n_freq must be a positive integer, got {n}")
-        self.n = int(n)
-        self.period = self._positive("period_s", float(p["period_s"]))
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
 
     def sample(self, dt_s: float, name: str | None = None) -> Motion:
         # the top harmonic N / T must lie below the Nyquist frequency 1 / (2 dt), or the sampled
@@ -545,19 +585,14 @@ class RampPitch(Maneuver):
     kind = "ramp-pitch"
     summary = "theta = alpha0 + rate t, then an optional hold (corner rounded over smooth_s)"
     PARAMS = {
-        "alpha0_deg": Param(0.0, "starting angle (deg)"),
-        "rate_deg_per_s": Param(_REQUIRED, "pitch rate (deg/s)"),
-        "duration_s": Param(_REQUIRED, "total duration, ramp plus hold (s)"),
-        "hold_s": Param(0.0, "hold at the final angle for the last hold_s seconds"),
-        "smooth_s": Param(0.0, "round the ramp-to-hold corner over this time (s); 0 = sharp"),
+        "alpha0_deg": _alpha0("starting angle (deg)"),
+        "rate_deg_per_s": Param(_REQUIRED, "pitch rate (deg/s)", unit="deg/s", attr="rate"),
+        "duration_s": _duration("total duration, ramp plus hold (s)"),
+        "hold_s": Param(0.0, "hold at the final angle for the last hold_s seconds", unit="s", attr="hold"),
+        "smooth_s": Param(0.0, "round the ramp-to-hold corner over this time (s); 0 = sharp", unit="s", attr="smooth"),
     }
 
     def _resolve(self, p, condition):
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.rate = p["rate_deg_per_s"] * _DEG
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
-        self.hold = float(p["hold_s"])
-        self.smooth = float(p["smooth_s"])
         if not 0 <= self.hold < self.duration_s:
             raise ManeuverError(f"maneuver {self.spec!r}: hold_s must lie in [0, duration_s), got {self.hold}")
         self.t_end = self.duration_s - self.hold  # end of the ramp (s)
@@ -590,11 +625,6 @@ class _Steps(Maneuver):
         """(weight, start time) of each step."""
         raise NotImplementedError
 
-    def _common(self, p) -> None:
-        self.alpha0 = p["alpha0_deg"] * _DEG
-        self.amp = p["amp_deg"] * _DEG
-        self.duration_s = self._positive("duration_s", float(p["duration_s"]))
-
     def evaluate(self, t):
         t = np.asarray(t, dtype=float)
         z = _zeros(t)
@@ -610,17 +640,16 @@ class StepPitch(_Steps):
     kind = "step-pitch"
     summary = "theta = alpha0 + A s((t - t_step)/rise), s the C2 smooth step"
     PARAMS = {
-        "alpha0_deg": Param(0.0, "initial angle (deg)"),
-        "amp_deg": Param(_REQUIRED, "step size (deg)"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
-        "t_step_s": Param(None, "start of the step (s); default 10% of the duration"),
-        "rise_s": Param(None, "rise time (s); default 5% of the duration"),
+        "alpha0_deg": _alpha0("initial angle (deg)"),
+        "amp_deg": Param(_REQUIRED, "step size (deg)", unit="deg", attr="amp"),
+        "duration_s": _duration(),
+        "t_step_s": _auto_s("start of the step (s); default 10% of the duration", "t0", lambda m: 0.1 * m.duration_s),
+        "rise_s": _auto_s(
+            "rise time (s); default 5% of the duration", "rise", lambda m: 0.05 * m.duration_s, check="positive"
+        ),
     }
 
     def _resolve(self, p, condition):
-        self._common(p)
-        self.t0 = 0.1 * self.duration_s if p["t_step_s"] is None else float(p["t_step_s"])
-        self.rise = self._positive("rise_s", 0.05 * self.duration_s if p["rise_s"] is None else float(p["rise_s"]))
         if self.t0 < 0 or self.t0 + self.rise > self.duration_s:
             raise ManeuverError(f"maneuver {self.spec!r}: the step must fit inside the duration")
 
@@ -632,19 +661,19 @@ class DoubletPitch(_Steps):
     kind = "doublet-pitch"
     summary = "alpha0 + A for pulse_s, then alpha0 - A for pulse_s, then alpha0 (smoothed steps)"
     PARAMS = {
-        "alpha0_deg": Param(0.0, "trim angle (deg)"),
-        "amp_deg": Param(_REQUIRED, "doublet amplitude (deg)"),
-        "duration_s": Param(_REQUIRED, "duration (s)"),
-        "t_start_s": Param(None, "start of the doublet (s); default duration/8"),
-        "pulse_s": Param(None, "length of each half (s); default duration/4"),
-        "rise_s": Param(None, "rise time of each step (s); default pulse/5"),
+        "alpha0_deg": _alpha0("trim angle (deg)"),
+        "amp_deg": Param(_REQUIRED, "doublet amplitude (deg)", unit="deg", attr="amp"),
+        "duration_s": _duration(),
+        "t_start_s": _auto_s("start of the doublet (s); default duration/8", "t0", lambda m: m.duration_s / 8),
+        "pulse_s": _auto_s(
+            "length of each half (s); default duration/4", "pulse", lambda m: m.duration_s / 4, check="positive"
+        ),
+        "rise_s": _auto_s(
+            "rise time of each step (s); default pulse/5", "rise", lambda m: m.pulse / 5, check="positive"
+        ),
     }
 
     def _resolve(self, p, condition):
-        self._common(p)
-        self.t0 = self.duration_s / 8 if p["t_start_s"] is None else float(p["t_start_s"])
-        self.pulse = self._positive("pulse_s", self.duration_s / 4 if p["pulse_s"] is None else float(p["pulse_s"]))
-        self.rise = self._positive("rise_s", self.pulse / 5 if p["rise_s"] is None else float(p["rise_s"]))
         if self.rise > self.pulse:
             raise ManeuverError(f"maneuver {self.spec!r}: rise_s must not exceed pulse_s")
         if self.t0 < 0 or self.t0 + 2 * self.pulse + self.rise > self.duration_s:

@@ -96,7 +96,8 @@ def low_fidelity(
             if len(y) < len(u):
                 raise ValueError(f"fusion: a low-fidelity history has {len(y)} samples, the motion {len(u)}")
         return [np.asarray(y, dtype=float)[: len(u)] for u, y in zip(u_base, y_low)]
-    own = secondary.input_names()
+    # a fused secondary reads its base inputs and rolls out its own secondary itself
+    own = secondary.base_names()
     if names is not None and tuple(names) != own:
         cols = columns(names, own)
         u_base = [u[:, cols] for u in u_base]

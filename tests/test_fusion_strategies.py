@@ -135,6 +135,24 @@ def _every_path(rom, spec: str, tmp_path, y0=None) -> float:
     return float(worst)
 
 
+def test_a_cascade_of_three_stages_reads_its_fused_secondary_through_every_path(residual, tmp_path):
+    # the third stage's secondary is itself fused: it takes the base inputs and rolls out its own
+    # secondary (before the fix, fusion looked for the secondary's CN_low among the base inputs)
+    ck = checkpoint.save(residual, tmp_path / "two.pt")
+    rom = training.train(
+        _cfg(tmp_path, level="beddoes-leishman", secondary=str(ck), strategy="residual"), quiet=True
+    ).rom
+    assert rom.secondary.secondary is not None and "CN_low" not in rom.base_names()
+    m = mv.parse(TEST, rom.condition).sample(rom.dt_s)
+    ub = rom.base_inputs(m, rom.condition)
+    two = residual.predict(TEST, warn=False)[list(rom.outputs)].to_numpy()
+    np.testing.assert_array_equal(fusion.low_fidelity(rom.secondary, [ub], names=rom.base_names())[0], two)
+    ref = rom.predict(TEST, warn=False)[list(rom.outputs)].to_numpy()
+    d = rom.y_norm.inverse(rom.net.rollout_fast(rom.u_norm(fusion.augment([ub], [two])[0][None]), None))[0]
+    np.testing.assert_allclose(ref, two + d, rtol=0, atol=1e-12)
+    assert _every_path(rom, TEST, tmp_path) <= 1e-10
+
+
 def test_the_strategy_survives_the_checkpoint_and_old_checkpoints_fuse_by_inputs(residual, tmp_path):
     back = checkpoint.load(checkpoint.save(residual, tmp_path / "r.pt"))
     assert back.strategy == "residual"

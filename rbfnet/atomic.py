@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["replace", "write_text", "write_bytes"]
+__all__ = ["replace", "write_text", "write_bytes", "write_section"]
 
 
 def replace(path: str | os.PathLike, write: Callable[[IO], None], binary: bool = False) -> Path:
@@ -86,3 +86,20 @@ def write_text(path: str | os.PathLike, text: str) -> Path:
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return replace(path, lambda fh: fh.write(data), binary=True)
+
+
+def write_section(path: str | os.PathLike, section: str, begin: str, end: str) -> Path:
+    """Replace the text from ``begin`` to ``end`` (markers included, ``section`` must hold both) in
+    the file at ``path``, or append ``section`` if the file has no such pair; atomically.
+
+    For a report of which one script writes one section and another script the rest: each keeps
+    what the other wrote."""
+    if not (section.startswith(begin) and section.endswith(end)):
+        raise ValueError(f"write_section: the section must start with {begin!r} and end with {end!r}")
+    p = Path(path)
+    text = p.read_text() if p.is_file() else ""
+    if begin in text and end in text:
+        text = text[: text.index(begin)] + section + text[text.index(end) + len(end) :]
+    else:
+        text = (text.rstrip("\n") + "\n\n" if text.strip() else "") + section + "\n"
+    return write_text(p, text)

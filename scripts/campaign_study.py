@@ -247,14 +247,9 @@ def main() -> None:
     section = "\n".join(lines)
     print(section)
     out = Path(args.out)
-    text = out.read_text() if out.is_file() else ""
-    if BEGIN in text and END in text:
-        text = text[: text.index(BEGIN)] + section + text[text.index(END) + len(END) :]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    from rbfnet.atomic import write_text
+    from rbfnet.atomic import write_section, write_text
 
-    write_text(out, text)
+    write_section(out, section, BEGIN, END)
     json_out = out.parent / "openfoam" / "campaign.json"
     write_text(
         json_out,

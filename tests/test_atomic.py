@@ -59,3 +59,18 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_temp_file(tmp_path):
         atomic.replace(target, broken)
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["a.csv"]
+
+
+def test_a_section_between_markers_is_replaced_and_the_rest_kept(tmp_path):
+    report, b, e = tmp_path / "r.md", "<!-- s:begin -->", "<!-- s:end -->"
+    atomic.write_section(report, f"{b}\nfirst\n{e}", b, e)  # no file yet: the section alone
+    assert report.read_text() == f"{b}\nfirst\n{e}\n"
+    report.write_text(f"# head\n\n{b}\nold\n{e}\n\n## after\n")
+    atomic.write_section(report, f"{b}\nnew\n{e}", b, e)
+    assert report.read_text() == f"# head\n\n{b}\nnew\n{e}\n\n## after\n"
+    report.write_text("# no markers\n\n")
+    atomic.write_section(report, f"{b}\nx\n{e}", b, e)
+    assert report.read_text() == f"# no markers\n\n{b}\nx\n{e}\n"
+    with pytest.raises(ValueError, match="must start with"):
+        atomic.write_section(report, "x", b, e)
+    assert report.read_text() == f"# no markers\n\n{b}\nx\n{e}\n"

@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign
+.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign stall probes
 
 test:          ## the test suite (the README's command; about 7 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -22,6 +22,12 @@ mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measureme
 mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 40 minutes)
 	$(PYTHON) scripts/mach_study.py
 
+stall:         ## reports/stall.md: where the stall ROM misses, why, and every variant tried, the cascade among them (about 30 minutes)
+	$(PYTHON) scripts/stall_study.py
+
+probes:        ## reports/stall.md section 6: changes to the stall ROM measured before they enter the package (about 12 minutes)
+	$(PYTHON) scripts/stall_probes.py
+
 campaign:      ## reports/openfoam.md section 6: a CFD campaign on 1 and 2 Dask workers, MPI ranks, the paper-size campaign projected (about 7 minutes; OpenFOAM)
 	$(PYTHON) scripts/campaign_study.py
 
@@ -31,6 +37,7 @@ hierarchy:     ## reports/hierarchy/: the built-in levels against the measuremen
 bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's timings are checked against them)
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt
 	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall.yaml --batches 1 64 | tee reports/bench_rollout_stall.txt
+	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall_cascade.yaml --batches 1 64 | tee reports/bench_rollout_cascade.txt
 	$(PYTHON) benchmarks/bench_simulate.py | tee reports/bench_simulate.txt
 	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 	$(PYTHON) benchmarks/bench_fmu.py | tee reports/bench_fmu.txt

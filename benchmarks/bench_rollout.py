@@ -148,11 +148,24 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rom = _rom(args.checkpoint, args.config)
     dev = torch.device(args.device)
     net = rom.net.to(dev)
+    # a fused ROM (a cascade) predicts through its secondary first: only the ROM's own paths time
+    # it whole (the torch rollout and the plain loop below run one network)
+    stages, r = [], rom
+    while r is not None:
+        stages.append(r)
+        r = r.secondary
+    fused = len(stages) > 1
     print(
         f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs"
         f"{f' ({len(rom.memory)} of them memory)' if rom.memory else ''}, lead {net.lead}, "
         f"the RBF on {net.rbf_dim} of {net.dim} regressor entries; "
         f"{args.steps} steps of {rom.dt_s:g} s; torch on {dev}, {torch.get_num_threads()} threads"
+        + (
+            f"; {len(stages)} stages of {', '.join(str(s.net.n_centers) for s in stages[::-1])} centres "
+            "(first stage first; only rbfnet's own paths run them all)"
+            if fused
+            else ""
+        )
     )
     print(f"{'batch':>6} {'path':>14} {'seconds':>9} {'us/step':>9} {'maneuvers/s':>12} {'plain/this':>10}")
     rows = []
@@ -161,6 +174,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
         ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
         y0 = net.steady_state(ub[:, 0])
         times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}  # noqa: B023 (timed here, now)
+        if fused:
+            for path, s in times.items():
+                print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {'':>10}")
+                rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
+            continue
         with torch.no_grad():
             times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)  # noqa: B023
         if B <= args.plain_max_batch:
@@ -169,6 +187,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
             ratio = times.get("plain loop", float("nan")) / s
             print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {ratio:10.1f}")
             rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
+    if fused:
+        net.to("cpu")
+        for path, us in _per_call(rom, args.calls).items():
+            print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
+        return rows
     # the same free run, whichever path: a check that the timings compare like with like
     u = _inputs(rom, 2, 300)
     ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)

@@ -18,12 +18,16 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
 4. The variants tried: the first round's model (``configs/stall_paper.yaml``) rebuilt, this
    round's changes added one at a time, then taken back out of the chosen model one at a time;
    validation score (what the choice is made on), the held-out one-step (teacher-forced) error,
-   and the free-run errors on the training and the held-out motions.
+   and the free-run errors on the training and the held-out motions; among them the cascade
+   (``configs/stall_cascade.yaml``: a second ROM of the same data learning the first one's error).
+5. What the seed moves, where the targets stand, and the cascade against the chosen model.
+6. Kept as it is: ``scripts/stall_probes.py``'s section (changes measured before they enter the
+   package), between its markers.
 
     python scripts/stall_study.py [--config configs/stall.yaml] [--out reports/stall.md]
                                   [--only round1 chosen ...] [--skip-info]
 
-About 9 minutes on 2 idle cores (most of it the variants; the report says how long it took).
+About 30 minutes on 2 idle cores (most of it the variants; the report says how long it took).
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from rbfnet import aero, config, evaluation, training
+from rbfnet import aero, config, evaluation, fusion, training
 from rbfnet import maneuvers as mv
 from rbfnet.conditions import Condition
 from rbfnet.data.source import load_sources
@@ -52,6 +56,7 @@ GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
 TARGET = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "peak_CN": 0.10}
 
 EIGHT = str(ROOT / "configs" / "maneuvers" / "stall_training.yaml")
+CASCADE = str(ROOT / "configs" / "stall_cascade.yaml")
 #: this round's changes to the stall ROM, in the order they were made, each as the overrides of
 #: configs/stall.yaml that take it back out (the first round's setting)
 CHANGES = {
@@ -117,11 +122,42 @@ VARIANTS = {
     # the same model from other seeds (k-means++, batches): how far the seed alone moves each column
     "chosen-seed1": ("the chosen model, seed 1", ["seed=1"]),
     "chosen-seed2": ("the chosen model, seed 2", ["seed=2"]),
+    # two stages (configs/stall_cascade.yaml): the overrides apply to it, each stage's on its own
+    "cascade": (
+        "two stages of 300 centres: a second ROM of the same data with the first one's prediction among its "
+        "inputs, its Gaussians seeing it beside the motion (fusion inputs, Eq. 7): configs/stall_cascade.yaml",
+        [],
+        CASCADE,
+    ),
+    "cascade-residual": (
+        "the cascade with the second stage learning the first one's error y - y~ (fusion residual)",
+        ["fusion.strategy=residual"],
+        CASCADE,
+    ),
+    "cascade-200": (
+        "the cascade of two stages of 200 centres",
+        ["model.n_centers=200", "fusion.secondary.model.n_centers=200"],
+        CASCADE,
+    ),
+    "cascade-600": (
+        "the cascade of two stages of 600 centres",
+        ["model.n_centers=600", "fusion.secondary.model.n_centers=600"],
+        CASCADE,
+    ),
+    "cascade-three": (
+        "three stages of 300 centres: a third with the cascade's prediction among its inputs",
+        [f"fusion.secondary={CASCADE}"],
+        CASCADE,
+    ),
+    "cascade-seed1": ("the cascade, seed 1 (both stages)", ["seed=1", "fusion.secondary.seed=1"], CASCADE),
 }
 #: the variants that add capacity, data resolution or training to ``chosen``
 ADDITIONS = ("chosen+free", "chosen-1000", "chosen-lags6", "chosen-dim", "chosen-seeding", "chosen-2ms")
 #: the variants that differ from ``chosen`` only in the seed
 SEEDS = ("chosen", "chosen-seed1", "chosen-seed2")
+#: the cascade from two seeds, and its sizes
+CASCADE_SEEDS = ("cascade", "cascade-seed1")
+CASCADE_SIZES = ("cascade-200", "cascade", "cascade-600")
 
 
 def _histories(cfg: dict) -> tuple[list, list]:
@@ -163,8 +199,13 @@ def free_run_errors(rom, hists) -> pd.DataFrame:
 def one_step_errors(rom, hists) -> np.ndarray:
     """(2,) mean over motions of the teacher-forced (one-step, true lags) envelope NRMSE of CN, Cm."""
     seqs = rom.sequences(hists)
-    net, out = rom.net, []
-    for u, y in zip(seqs.u, seqs.y):
+    net, out, us, ys = rom.net, [], seqs.u, seqs.y
+    if rom.fused:
+        # a cascade's last stage from the true past of what it learns (y, or y - y~), with the
+        # previous stage's free-run prediction y~ among its inputs, as in its free run
+        low = fusion.low_fidelity(rom.secondary, seqs.u, names=rom.base_names())
+        us, ys = fusion.augment(seqs.u, low), fusion.target(seqs.y, low, rom.residual)
+    for u, y in zip(us, ys):
         U = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype)[None]
         Y = torch.as_tensor(rom.y_norm(y), dtype=rom.dtype)[None]
         x, target = regressors(Y, U, net.n_lags, net.lead)  # row r predicts y[r + n]
@@ -435,13 +476,78 @@ def _seed_lines(var: pd.DataFrame, results: dict) -> list[str]:
         f"more than the seed does ({_pct(cm_range)}). What limits it is the "
         "model class the output-error solve needs: the Gaussians see the motion's history alone and the loads "
         "enter through a fixed linear loop, so the vortex moment (the vortex lift, a state, times a centre of "
-        "pressure set by the vortex clock) must be a static function of the input memory. What would reach the "
-        "targets, untried here: a nonlinear state in the loop that the free-run fit can train, e.g. filtered "
+        "pressure set by the vortex clock) must be a static function of the input memory."
+        + (
+            " The cascade (below) gives the Gaussians of a second stage a state of the flow, the first stage's "
+            "prediction, which the first stage computes from the motion alone, so each stage's head is still one "
+            "exact output-error solve."
+            if "cascade" in v.index
+            else ""
+        )
+        + " Still untried: a nonlinear state in the loop that the free-run fit can train, e.g. filtered "
         "load channels (the B-L CN' that triggers the vortex) among the Gaussians' inputs with the centres and the "
         "head trained through whole free runs; `chosen-rbf1` shows the one-step Cm it gains and the free run it "
         "loses with today's windowed L-BFGS phase.",
     ]
     return out
+
+
+def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
+    """The cascade against the chosen model: its seeds, sizes, strategies and a third stage (computed)."""
+    v = var.set_index("variant")
+    if not {"cascade", "chosen"} <= set(v.index):
+        return []
+    c, ch = v.loc["cascade"], v.loc["chosen"]
+    s = _summary(results["cascade"][2])
+    met = sum(s[k] <= TARGET[k] for k in TARGET)
+    per_c = results["cascade"][2].set_index("motion")
+    per_ch = results["chosen"][2].set_index("motion")
+    wins = {o: int((per_c[f"nrmse_{o}"] < per_ch[f"nrmse_{o}"]).sum()) for o in ("CN", "Cm")}
+
+    def arrow(col: str, pct: bool = True) -> str:
+        f = _pct if pct else (lambda x: f"{x:.4g}")
+        return f"{f(ch[col])} -> {f(c[col])}"
+
+    out = [
+        f"`cascade` (`configs/stall_cascade.yaml`) against `chosen`: validation score {arrow('validation score', False)}; "
+        f"held-out mean CN {arrow('mean CN')}, Cm {arrow('mean Cm')}; worst motion CN {arrow('max CN')}, "
+        f"Cm {arrow('max Cm')}; peak CN error {ch['peak CN']:.3f} -> {c['peak CN']:.3f}; free run on the training "
+        f"motions CN {arrow('train CN')}, Cm {arrow('train Cm')}; trained in {c['fit s']:.0f} s (both stages). Its CN "
+        f"error is lower than the chosen model's on {wins['CN']} of {len(per_c)} held-out motions, its Cm error on "
+        f"{wins['Cm']}. Targets met: {met} of {len(TARGET)}.",
+    ]
+    seeds = [k for k in CASCADE_SEEDS if k in v.index]
+    if len(seeds) > 1:
+        sv, cv = v.loc[seeds], v.loc[[k for k in SEEDS if k in v.index]]
+        out.append(
+            f"From seeds 0 and 1 (`{'`, `'.join(seeds)}`): validation score {sv['validation score'].min():.4g}–"
+            f"{sv['validation score'].max():.4g}, held-out mean CN {_pct(sv['mean CN'].min())}–{_pct(sv['mean CN'].max())}, "
+            f"Cm {_pct(sv['mean Cm'].min())}–{_pct(sv['mean Cm'].max())} (the chosen model's seeds: "
+            f"{cv['validation score'].min():.4g}–{cv['validation score'].max():.4g}, "
+            f"{_pct(cv['mean CN'].min())}–{_pct(cv['mean CN'].max())}, {_pct(cv['mean Cm'].min())}–{_pct(cv['mean Cm'].max())})."
+        )
+    sizes = [k for k in CASCADE_SIZES if k in v.index]
+    if len(sizes) > 1:
+        out.append(
+            "Two stages of "
+            + ", ".join(
+                f"{k.split('-')[1] if '-' in k else 300} centres score {v.loc[k, 'validation score']:.4g}"
+                for k in sizes
+            )
+            + " on validation (held-out mean Cm "
+            + ", ".join(_pct(v.loc[k, "mean Cm"]) for k in sizes)
+            + ")."
+        )
+    for k, what in (
+        ("cascade-residual", "The second stage learning the first one's error (`cascade-residual`)"),
+        ("cascade-three", "A third stage (`cascade-three`)"),
+    ):
+        if k in v.index:
+            out.append(
+                f"{what} scores {v.loc[k, 'validation score']:.4g} on validation, held-out mean "
+                f"{_pct(v.loc[k, 'mean CN'])} / {_pct(v.loc[k, 'mean Cm'])}."
+            )
+    return [" ".join(out), ""]
 
 
 def _pct(x: float) -> str:
@@ -483,8 +589,8 @@ def main(argv: list[str] | None = None) -> None:
 
     results = {}
     for name in args.only or list(VARIANTS):
-        what, over = VARIANTS[name]
-        vcfg = config.load(args.config, base + over)
+        what, over, *own = VARIANTS[name]  # a third item: the variant's own config file
+        vcfg = config.load(own[0] if own else args.config, base + over)
         t0 = time.perf_counter()
         res = training.train(vcfg, quiet=True)
         fit_s = time.perf_counter() - t0
@@ -644,8 +750,15 @@ def main(argv: list[str] | None = None) -> None:
         ]
         if all(k in results for k in SEEDS):
             lines += ["## 5. What the seed moves, and where the targets stand", "", *_seed_lines(var, results), ""]
+        if "cascade" in results:
+            lines += ["### The cascade", "", *_cascade_lines(var, results)]
+    # section 6 is scripts/stall_probes.py's: kept as it is, between its markers
+    old = out.read_text() if out.is_file() else ""
+    begin, end = "<!-- probes:begin -->", "<!-- probes:end -->"
+    if begin in old and end in old:
+        lines += ["", old[old.index(begin) : old.index(end) + len(end)]]
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
+    out.write_text("\n".join(lines) + "\n")
     print(f"wrote {out} ({time.perf_counter() - t_start:.0f} s)")
     tmp.cleanup()
 

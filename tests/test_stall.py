@@ -86,3 +86,20 @@ def test_the_readme_quotes_the_stall_peers_as_the_committed_report_has_them():
     assert wins, para
     cn, n, cm = wins.groups()
     assert f"lower CN error on {cn} of {n} motions, lower Cm error on {cm}," in report
+
+
+def test_the_cascade_is_two_stages_of_the_stall_rom_on_the_stall_data():
+    from rbfnet import config
+
+    stall, cas = config.load(ROOT / "configs" / "stall.yaml"), config.load(ROOT / "configs" / "stall_cascade.yaml")
+    first = cas["fusion"]["secondary"]
+    assert cas["fusion"]["strategy"] == "inputs" and isinstance(first, dict)
+    for key in ("data", "training", "condition"):
+        assert cas[key] == stall[key] == config.resolve(first, "secondary")[key], key
+    # each stage is the stall ROM with half its centres (the same cost per step for the two)
+    for model in (cas["model"], config.resolve(first, "secondary")["model"]):
+        assert {**model, "n_centers": stall["model"]["n_centers"]} == stall["model"]
+        assert 2 * model["n_centers"] == stall["model"]["n_centers"]
+    # an override reaches one stage only, though the file writes the stages' settings once
+    over = config.load(ROOT / "configs" / "stall_cascade.yaml", ["model.n_centers=200"])
+    assert over["model"]["n_centers"] == 200 and over["fusion"]["secondary"]["model"]["n_centers"] == 300

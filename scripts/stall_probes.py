@@ -1,0 +1,358 @@
+"""Probes of the stall ROM (issue 15): changes measured before any of them enters the package.
+
+Each probe starts from the ROM of ``configs/stall.yaml`` (Gaussians of the motion's history, a
+linear feedback of the past loads, the head solved for the free-run error of whole training
+maneuvers: ``rbfnet.response``) and changes one thing, scored as ``scripts/stall_study.py`` scores
+its variants: the validation score that chooses (mean envelope NRMSE of the free runs on the
+validation maneuvers), the free run on the training maneuvers, and on the ten held-out stall
+motions. The probes:
+
+- ``filtered``: the output-error head over the Gaussians *and* first-order lags of them,
+  phi_f[r] = e phi_f[r - 1] + (1 - e) phi[r], e = exp(-ds / tau): every feature gets dynamics of
+  its own (the B-L vortex lift is a lag of a nonlinear function of the flow), and the free run
+  stays linear in the head, so the solve stays exact.
+- ``varpro``: the centres and widths moved by Adam on the training free-run error with the head
+  re-solved exactly at every step (variable projection; by the envelope theorem the gradient is
+  the loss's at the solved head). The teacher phase does the same on the one-step error.
+- ``broad``: twelve more training maneuvers (harmonic pitch and plunge, Schroeder sweeps and a mix
+  at angles, amplitudes and frequencies none of the held-out motions has).
+- ``differences``: the memory channels given to the Gaussians as differences of successive lags
+  (alpha_e - a_0.5, a_0.5 - a_1, ...), each standardised: the shape of the recent past at the
+  scale of the angle itself, where the lags alone differ from alpha_e by a fraction of its spread.
+
+The free run of a head over any features z is y = y_hom + H * (z Theta), H the feedback loop's
+impulse response (computed once per maneuver) and * a convolution (FFT), so the design matrix of
+the output-error solve, and its gradient, cost one FFT per maneuver. ``--out`` rewrites the
+section between the markers of ``reports/stall.md`` (``scripts/stall_study.py`` keeps it). About
+12 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import stall_study  # noqa: E402  (the held-out motions, as the study loads them)
+
+from rbfnet import config, inputs, response, training  # noqa: E402
+from rbfnet.atomic import write_section  # noqa: E402
+from rbfnet.conditions import Condition  # noqa: E402
+from rbfnet.data.source import load_sources  # noqa: E402
+
+BEGIN, END = "<!-- probes:begin -->", "<!-- probes:end -->"
+RIDGES = (1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3)
+FILTERS = ((2.0,), (1.0, 4.0), (2.0, 8.0))
+#: the probe ``broad``: none of these (angle, amplitude, frequency) is a held-out motion's
+BROAD = [
+    ("stall_harm_pitch_9_0p8", "harmonic-pitch:alpha0_deg=9,amp_deg=9,freq_hz=0.8,duration_s=3"),
+    ("stall_harm_pitch_13_2", "harmonic-pitch:alpha0_deg=13,amp_deg=5,freq_hz=2,duration_s=2"),
+    ("stall_harm_pitch_11_4", "harmonic-pitch:alpha0_deg=11,amp_deg=8,freq_hz=4,duration_s=1.5"),
+    ("stall_harm_pitch_7_1p2", "harmonic-pitch:alpha0_deg=7,amp_deg=11,freq_hz=1.2,duration_s=2.5"),
+    ("stall_harm_pitch_12_6", "harmonic-pitch:alpha0_deg=12,amp_deg=6,freq_hz=6,duration_s=1"),
+    ("stall_harm_pitch_14_1", "harmonic-pitch:alpha0_deg=14,amp_deg=5,freq_hz=1,duration_s=2"),
+    ("stall_harm_plunge_10_1p5", "harmonic-plunge:alpha0_deg=10,amp_m=0.35,freq_hz=1.5,duration_s=2"),
+    ("stall_harm_plunge_13_2p5", "harmonic-plunge:alpha0_deg=13,amp_m=0.25,freq_hz=2.5,duration_s=1.5"),
+    ("stall_harm_plunge_9_5", "harmonic-plunge:alpha0_deg=9,amp_m=0.3,freq_hz=5,duration_s=1"),
+    ("stall_schroeder_12_slow", "schroeder-pitch:alpha0_deg=12,amp_deg=6,n_freq=8,period_s=2,duration_s=3"),
+    ("stall_schroeder_8_fast", "schroeder-pitch:alpha0_deg=8,amp_deg=9,n_freq=6,period_s=1,duration_s=2"),
+    (
+        "stall_mix_harm",
+        "harmonic-pitch:alpha0_deg=11,amp_deg=5,freq_hz=1.2,duration_s=2+harmonic-plunge:amp_m=0.2,freq_hz=2.5,duration_s=2",
+    ),
+]
+
+
+class Probe:
+    """One trained ROM with its maneuvers prepared for exact output-error solves.
+
+    Per maneuver: the network's input part ``ui`` (T - 1, (n + lead) m) and the Gaussians' share of
+    it, the feedback loop's impulse response H[j] (p, p) (y[r + 1 + j] from a unit drive at r, in
+    the FFT domain), the steady start's response and the loads.
+    """
+
+    def __init__(self, rom, hists: dict[str, list], ds: float):
+        self.rom, self.net, self.ds = rom, rom.net, ds  # ds: semichords a ROM step
+        self.n, self.p, self.K = self.net.n_lags, self.net.n_out, self.net.n_centers
+        self.env = np.array([rom.envelope[o] for o in rom.outputs])
+        # each output's error in envelope units, as the validation score counts it
+        self.cw = torch.as_tensor(rom.y_norm.std / self.env)
+        self.ly = response._feedback(self.net, self.cw).detach()
+        self.runs = {k: [self._prepare(u, y) for u, y in zip(*_uy(rom, h))] for k, h in hists.items()}
+
+    def _prepare(self, u: np.ndarray, y: np.ndarray) -> dict:
+        n, p = self.n, self.p
+        u_t, yn = torch.as_tensor(self.rom.u_norm(u)), torch.as_tensor(self.rom.y_norm(y))
+        # the steady past: n - 1 copies of u[0] in front, as the rollout pads; row r drives y[r + 1]
+        up = torch.cat([u_t[:1].expand(n - 1, -1), u_t])[None]  # (1, T + n - 1, m)
+        with torch.no_grad():
+            ui = self.net._input_part(up)[0]  # (T - 1, (n + lead) m)
+        T = len(yn)
+        H = torch.zeros(T, p, p)
+        for i in range(p):
+            hist, nxt = torch.zeros(n * p), torch.zeros(p)
+            for j in range(T):
+                nxt = self.ly @ hist
+                if j == 0:
+                    nxt[i] += 1.0
+                H[j, :, i] = nxt
+                hist = torch.cat([nxt, hist[:-p]])  # newest first
+        hom = response.steady_response(self.ly, yn[0], T, n)
+        target = ((yn[1:] - hom[1:]) * self.cw).reshape(-1)  # ((T - 1) p,)
+        return dict(
+            ui=ui, ur=ui[:, : self.net._ru], Hf=torch.fft.rfft(H, n=2 * T, dim=0), T=T, hom=hom, y=y, target=target
+        )
+
+    def features(self, run: dict, taus=()) -> torch.Tensor:
+        """(T - 1, F) z: the Gaussians, their lags at ``taus`` (semichords), the input lags, 1."""
+        phi = self.net.rbf(run["ur"])  # (T - 1, K)
+        parts = [phi]
+        for tau in taus:
+            e = math.exp(-self.ds / tau)
+            f = [phi[0]]  # steady start: the lag holds phi[0]
+            for r in range(1, len(phi)):
+                f.append(e * f[-1] + (1 - e) * phi[r])
+            parts.append(torch.stack(f))
+        return torch.cat([*parts, run["ui"], torch.ones_like(run["ui"][:, :1])], dim=1)
+
+    def design(self, run: dict, z: torch.Tensor) -> torch.Tensor:
+        """((T - 1) p, p F) the free run's response to each feature driving each output, weighted."""
+        T, p = run["T"], self.p
+        Zf = torch.fft.rfft(z, n=2 * T, dim=0)  # (nf, F)
+        # y[r + 1] = sum_j H[j] g[r - j]: a causal convolution, the first T - 1 rows of the circular one
+        R = torch.fft.irfft(run["Hf"][:, :, :, None] * Zf[:, None, None, :], n=2 * T, dim=0)[: T - 1]
+        return (R * self.cw[None, :, None, None]).reshape((T - 1) * p, -1)  # rows (r, out), columns (in, F)
+
+    def normal(self, taus=()) -> tuple[torch.Tensor, torch.Tensor]:
+        G = b = None
+        with torch.no_grad():
+            for run in self.runs["train"]:
+                A = self.design(run, self.features(run, taus))
+                g, r = A.T @ A, A.T @ run["target"]
+                G, b = (g, r) if G is None else (G + g, b + r)
+        return G, b
+
+    def errors(self, split: str, theta: torch.Tensor, taus=()) -> np.ndarray:
+        """(runs, 3) envelope NRMSE of CN, Cm and the peak |CN error| of each free run."""
+        out = []
+        with torch.no_grad():
+            for run in self.runs[split]:
+                g = self.design(run, self.features(run, taus)) @ theta.T.reshape(-1)
+                yn = torch.cat([run["hom"][:1], g.reshape(-1, self.p) / self.cw + run["hom"][1:]])
+                pred, y = self.rom.y_norm.inverse(yn.numpy()), run["y"]
+                e = pred - y
+                out.append([*(np.sqrt((e**2).mean(0)) / self.env), np.abs(e[:, 0]).max()])
+        return np.asarray(out)
+
+    def head(self, taus=()) -> tuple[torch.Tensor, float]:
+        """The output-error head over the features, its ridge chosen on validation: (Theta, ridge)."""
+        G, b = self.normal(taus)
+        best = (math.inf, None, None)
+        for lam in RIDGES:
+            th = response.solve(G, b, lam, G.shape[0] // self.p)
+            score = float(self.errors("validation", th, taus)[:, :2].mean())
+            if score < best[0]:
+                best = (score, th, lam)
+        return best[1], best[2]
+
+    def row(self, name: str, what: str, theta: torch.Tensor, fit_s: float, taus=()) -> dict:
+        v, t, h = (self.errors(s, theta, taus) for s in ("validation", "train", "held"))
+        return {
+            "variant": name,
+            "change": what,
+            "validation": float(v[:, :2].mean()),
+            "train_CN": t[:, 0].mean(),
+            "train_Cm": t[:, 1].mean(),
+            "mean_CN": h[:, 0].mean(),
+            "mean_Cm": h[:, 1].mean(),
+            "max_CN": h[:, 0].max(),
+            "max_Cm": h[:, 1].max(),
+            "peak_CN": h[:, 2].max(),
+            "fit_s": fit_s,
+        }
+
+
+def _uy(rom, hists):
+    s = rom.sequences(hists)
+    return s.u, s.y
+
+
+def _train(cfg_path: str, over: list[str]):
+    cfg = config.load(cfg_path, over)
+    t0 = time.perf_counter()
+    res = training.train(cfg, quiet=True)
+    return cfg, res, time.perf_counter() - t0
+
+
+def _hists(cfg: dict, cache: str) -> dict[str, list]:
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
+    test, gen = stall_study._histories(cfg)
+    return {
+        "train": load_sources(cfg["data"]["train"], cond, dt, cache, "data.train"),
+        "validation": load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation"),
+        "held": test + gen,
+    }
+
+
+def _probe(cfg, res, cache: str) -> Probe:
+    c = Condition(**cfg["condition"])
+    return Probe(res.rom, _hists(cfg, cache), 2 * c.velocity_mps * float(cfg["data"]["dt_s"]) / c.chord_m)
+
+
+def varpro(pr: Probe, steps: int, lr: float, ridge: float, every: int):
+    """Adam on the centres and widths for the training free-run error, the head solved at each step.
+
+    Yields (step, head, seconds) every ``every`` steps, the network's centres (moved in place) at
+    that step while the caller scores them.
+    """
+    net = pr.net
+    params = [net.rbf.centers, net.rbf.log_beta]
+    for q in params:
+        q.requires_grad_(True)
+    opt = torch.optim.Adam(params, lr=lr)
+    t0 = time.perf_counter()
+    for step in range(1, steps + 1):
+        G, b = pr.normal()
+        th = response.solve(G, b, ridge, G.shape[0] // pr.p).T.reshape(-1)
+        opt.zero_grad()
+        for run in pr.runs["train"]:
+            # the loss at the solved head: its gradient in the centres is the projected loss's
+            r = pr.design(run, pr.features(run)) @ th - run["target"]
+            (r**2).sum().backward()
+        opt.step()
+        if step % every == 0:
+            for q in params:
+                q.requires_grad_(False)
+            G, b = pr.normal()
+            yield step, response.solve(G, b, ridge, G.shape[0] // pr.p), time.perf_counter() - t0
+            for q in params:
+                q.requires_grad_(True)
+    for q in params:
+        q.requires_grad_(False)
+
+
+_LAG = inputs.lag
+
+
+def _differences(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """The probe ``differences``: (T, J) angle - a_1, a_1 - a_2, ... of the memory lags (rad)."""
+    a = _LAG(angle, gains)
+    return np.concatenate([angle[:, None], a[:, :-1]], axis=1) - a
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default="configs/stall.yaml")
+    ap.add_argument("--out", default="reports/stall.md", help="report whose probes section is rewritten")
+    ap.add_argument("--varpro-steps", type=int, default=10)
+    ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
+    args = ap.parse_args(argv)
+    torch.set_default_dtype(torch.float64)
+    t_start = time.perf_counter()
+    tmp = tempfile.TemporaryDirectory()
+    cache = args.cache or tmp.name
+    base = ["tracking.tensorboard=false", f"data.cache_dir={cache}"]
+    rows = []
+
+    cfg, res, fit_s = _train(args.config, base)
+    pr = _probe(cfg, res, cache)
+    th, ref_lam = pr.head()
+    ref = pr.row("chosen", f"the ROM of {args.config}, its head re-solved here (ridge {ref_lam:.0e})", th, fit_s)
+    rows.append(ref)
+    print(f"chosen: validation {ref['validation']:.4g} (the trainer's: {res.best_score:.4g})", flush=True)
+    for taus in FILTERS:
+        t0 = time.perf_counter()
+        th, lam = pr.head(taus)
+        what = f"+ the Gaussians lagged by {', '.join(f'{t:g}' for t in taus)} semichords ({len(taus) + 1} x {pr.K} features; ridge {lam:.0e})"
+        rows.append(
+            pr.row(f"filtered-{'-'.join(f'{t:g}' for t in taus)}", what, th, fit_s + time.perf_counter() - t0, taus)
+        )
+        print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+    vp = copy.deepcopy(pr)  # its centres move
+    for step, th, s in varpro(vp, args.varpro_steps, 3e-3, ref_lam, max(1, args.varpro_steps // 2)):
+        what = (
+            f"centres and widths by {step} Adam steps (lr 3e-3) on the training free-run error, the head solved at each"
+        )
+        rows.append(vp.row(f"varpro-{step}", what, th, fit_s + s))
+        print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+
+    # more training maneuvers: the config's file and BROAD in one file of the run's folder
+    src = ROOT / "configs" / cfg["data"]["train"][0]["maneuvers"]
+    man = yaml.safe_load(src.read_text())["maneuvers"] + [{"name": n, "spec": s} for n, s in BROAD]
+    broad = Path(tmp.name) / "broad.yaml"
+    broad.write_text(yaml.safe_dump({"maneuvers": man}))
+    bcfg, bres, fit_s = _train(args.config, base + [f"data.train.0.maneuvers={broad}"])
+    bpr = _probe(bcfg, bres, cache)
+    th, lam = bpr.head()
+    rows.append(bpr.row("broad", f"+ {len(BROAD)} training maneuvers ({len(man)} in all; ridge {lam:.0e})", th, fit_s))
+    print("broad", f"{rows[-1]['validation']:.4g}", flush=True)
+
+    inputs.lag = _differences
+    try:
+        dcfg, dres, fit_s = _train(args.config, base)
+        dpr = _probe(dcfg, dres, cache)
+        th, lam = dpr.head()
+    finally:
+        inputs.lag = _LAG
+    rows.append(
+        dpr.row("differences", f"memory channels as differences of successive lags (ridge {lam:.0e})", th, fit_s)
+    )
+    print("differences", f"{rows[-1]['validation']:.4g}", flush=True)
+
+    lines = [
+        BEGIN,
+        "## 6. Probes: changes measured before they enter the package",
+        "",
+        f"Generated by `python scripts/stall_probes.py` ({time.perf_counter() - t_start:.0f} s on this machine); "
+        "each probe changes one thing of the chosen model, scored as the variants above (the held-out "
+        "motions are the ten of section 1; the validation score chooses).",
+        "",
+        "| probe | change | validation score | train CN | train Cm | mean CN | mean Cm | max CN | max Cm | peak CN | fit s |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['variant']} | {r['change']} | {r['validation']:.4g} | "
+            + " | ".join(_pct(r[k]) for k in ("train_CN", "train_Cm", "mean_CN", "mean_Cm", "max_CN", "max_Cm"))
+            + f" | {r['peak_CN']:.3f} | {r['fit_s']:.0f} |"
+        )
+    better = [r for r in rows[1:] if r["validation"] < ref["validation"]]
+    lower = [r for r in rows[1:] if r["train_CN"] < ref["train_CN"]]
+    closer = [r for r in lower if r not in better]
+    lines += [
+        "",
+        f"Better than the chosen model on validation ({ref['validation']:.4g}): "
+        + (", ".join(f"`{r['variant']}` ({r['validation']:.4g})" for r in better) if better else "none")
+        + f". Lower free-run CN error on the training maneuvers than the chosen model's {ref['train_CN'] * 100:.3f} %: "
+        + (", ".join(f"`{r['variant']}` ({r['train_CN'] * 100:.3f} %)" for r in lower) if lower else "none")
+        + "."
+        + (
+            f" {len(closer)} of the {len(rows) - 1} probes fit their training maneuvers closer and score no better on "
+            "validation: capacity the training maneuvers do not pin down."
+            if closer
+            else ""
+        ),
+        END,
+    ]
+    section = "\n".join(lines)
+    print(section)
+    write_section(args.out, section, BEGIN, END)
+
+
+if __name__ == "__main__":
+    main()

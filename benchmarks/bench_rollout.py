@@ -171,14 +171,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
     for B in args.batches:
         u = _inputs(rom, B, args.steps)
-        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
-        y0 = net.steady_state(ub[:, 0])
         times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}  # noqa: B023 (timed here, now)
         if fused:
             for path, s in times.items():
                 print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {'':>10}")
                 rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
             continue
+        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
+        y0 = net.steady_state(ub[:, 0])
         with torch.no_grad():
             times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)  # noqa: B023
         if B <= args.plain_max_batch:

@@ -4,7 +4,8 @@
 # the flow that the first stage computes from the motion alone, so the head of each stage is still
 # one exact output-error solve. Measured in reports/stall.md (variants cascade*,
 # scripts/stall_study.py): two stages of 300 centres score better on validation than one of 600
-# and evaluate as many Gaussians per step; a third stage scores about the same for 1.5x of them.
+# and evaluate as many Gaussians per step. A third stage scores better still (variant
+# cascade-three) but evaluates 1.5x the Gaussians, and issue 15 keeps prediction as fast as it was.
 name: stall_cascade
 data: &data
   dt_s: 4.0e-3            # 0.82 semichords a step

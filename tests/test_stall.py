@@ -103,3 +103,20 @@ def test_the_cascade_is_two_stages_of_the_stall_rom_on_the_stall_data():
     # an override reaches one stage only, though the file writes the stages' settings once
     over = config.load(ROOT / "configs" / "stall_cascade.yaml", ["model.n_centers=200"])
     assert over["model"]["n_centers"] == 200 and over["fusion"]["secondary"]["model"]["n_centers"] == 300
+
+
+def test_the_readme_quotes_the_cascade_as_the_committed_report_has_it():
+    _quoted("Two stages do better", "stall.md", r"\d+\.\d+ %|\d\.\d+e-\d+|0\.\d+", 10)
+
+
+def test_the_readme_quotes_the_cascade_speed_as_the_benchmarks_have_it():
+    para = _quoted("Two stages do better", "stall.md", r"\d+\.\d+ %", 8)
+
+    def figures(name: str) -> tuple[str, str, str]:
+        text = (ROOT / "reports" / name).read_text()
+        one, many = (re.search(rf"^\s+{b}\s+rbfnet\s+\S+\s+(\S+)", text, flags=re.M).group(1) for b in (1, 64))
+        return one, many, re.search(r"rom\.stepper\(\): (\d+) us", text).group(1)
+
+    cas, one = figures("bench_rollout_cascade.txt"), figures("bench_rollout_stall.txt")
+    assert f"{cas[0]} against {one[0]} us a step for one maneuver, {cas[1]} against {one[1]} for 64" in para
+    assert f"takes {cas[2]} against {one[2]} us" in para

@@ -172,36 +172,29 @@ def main(argv: list[str] | None = None) -> list[dict]:
     for B in args.batches:
         u = _inputs(rom, B, args.steps)
         times = {"rbfnet": _best(lambda: rom.predict_inputs(u), args.repeat)}  # noqa: B023 (timed here, now)
-        if fused:
-            for path, s in times.items():
-                print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {'':>10}")
-                rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
-            continue
-        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
-        y0 = net.steady_state(ub[:, 0])
-        with torch.no_grad():
-            times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)  # noqa: B023
-        if B <= args.plain_max_batch:
-            times["plain loop"] = _best(lambda: _plain_loop(net, ub, y0), max(1, args.repeat - 1))  # noqa: B023
+        if not fused:
+            ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)  # (B, T, m)
+            y0 = net.steady_state(ub[:, 0])
+            with torch.no_grad():
+                times["torch rollout"] = _best(lambda: net.rollout(ub, y0=y0), args.repeat)  # noqa: B023
+            if B <= args.plain_max_batch:
+                times["plain loop"] = _best(lambda: _plain_loop(net, ub, y0), max(1, args.repeat - 1))  # noqa: B023
         for path, s in times.items():
-            ratio = times.get("plain loop", float("nan")) / s
-            print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {ratio:10.1f}")
+            ratio = f"{'':>10}" if fused else f"{times.get('plain loop', float('nan')) / s:10.1f}"
+            print(f"{B:6d} {path:>14} {s:9.3f} {1e6 * s / args.steps:9.1f} {B / s:12.0f} {ratio}")
             rows.append({"batch": B, "path": path, "seconds": s, "us_per_step": 1e6 * s / args.steps})
-    if fused:
-        net.to("cpu")
-        for path, us in _per_call(rom, args.calls).items():
-            print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
-        return rows
-    # the same free run, whichever path: a check that the timings compare like with like
-    u = _inputs(rom, 2, 300)
-    ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)
-    y0 = net.steady_state(ub[:, 0])
-    a = rom.y_norm(np.stack(rom.predict_inputs(u)))
-    b = net.rollout(ub, y0=y0).detach().cpu().numpy()
-    c = _plain_loop(net, ub, y0).cpu().numpy()
-    print(
-        f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, plain {np.abs(a - c).max():.1e}"
-    )
+    if not fused:
+        # the same free run, whichever path: a check that the timings compare like with like
+        u = _inputs(rom, 2, 300)
+        ub = torch.as_tensor(rom.u_norm(np.stack(u)), dtype=rom.dtype, device=dev)
+        y0 = net.steady_state(ub[:, 0])
+        a = rom.y_norm(np.stack(rom.predict_inputs(u)))
+        b = net.rollout(ub, y0=y0).detach().cpu().numpy()
+        c = _plain_loop(net, ub, y0).cpu().numpy()
+        print(
+            f"max |difference| between paths (standardised): rollout {np.abs(a - b).max():.1e}, "
+            f"plain {np.abs(a - c).max():.1e}"
+        )
     net.to("cpu")
     for path, us in _per_call(rom, args.calls).items():
         print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")

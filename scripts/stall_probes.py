@@ -92,22 +92,17 @@ class Probe:
         self.runs = {k: [self._prepare(u, y) for u, y in zip(*_uy(rom, h))] for k, h in hists.items()}
 
     def _prepare(self, u: np.ndarray, y: np.ndarray) -> dict:
-        n, p = self.n, self.p
+        n = self.n
         u_t, yn = torch.as_tensor(self.rom.u_norm(u)), torch.as_tensor(self.rom.y_norm(y))
         # the steady past: n - 1 copies of u[0] in front, as the rollout pads; row r drives y[r + 1]
         up = torch.cat([u_t[:1].expand(n - 1, -1), u_t])[None]  # (1, T + n - 1, m)
         with torch.no_grad():
             ui = self.net._input_part(up)[0]  # (T - 1, (n + lead) m)
         T = len(yn)
-        H = torch.zeros(T, p, p)
-        for i in range(p):
-            hist, nxt = torch.zeros(n * p), torch.zeros(p)
-            for j in range(T):
-                nxt = self.ly @ hist
-                if j == 0:
-                    nxt[i] += 1.0
-                H[j, :, i] = nxt
-                hist = torch.cat([nxt, hist[:-p]])  # newest first
+        unit = torch.zeros(T, 1)
+        unit[0] = 1.0
+        # [j, o, i]: output o, j + 1 steps after a unit drive of output i (the loop from rest)
+        H = response.loop_responses(self.ly, unit, n)[1:].transpose(1, 2)  # (T, p, p)
         hom = response.steady_response(self.ly, yn[0], T, n)
         target = ((yn[1:] - hom[1:]) * self.cw).reshape(-1)  # ((T - 1) p,)
         return dict(
@@ -118,12 +113,10 @@ class Probe:
         """(T - 1, F) z: the Gaussians, their lags at ``taus`` (semichords), the input lags, 1."""
         phi = self.net.rbf(run["ur"])  # (T - 1, K)
         parts = [phi]
-        for tau in taus:
-            e = math.exp(-self.ds / tau)
-            f = [phi[0]]  # steady start: the lag holds phi[0]
-            for r in range(1, len(phi)):
-                f.append(e * f[-1] + (1 - e) * phi[r])
-            parts.append(torch.stack(f))
+        if taus:
+            # the lags as inputs.lag makes them (a steady start: each holds phi[0]); no gradient
+            # flows through them (only the centres' probe, without lags, differentiates)
+            parts += [torch.as_tensor(_lag(phi.detach().numpy(), math.exp(-self.ds / tau))) for tau in taus]
         return torch.cat([*parts, run["ui"], torch.ones_like(run["ui"][:, :1])], dim=1)
 
     def design(self, run: dict, z: torch.Tensor) -> torch.Tensor:
@@ -181,6 +174,13 @@ class Probe:
             "peak_CN": h[:, 2].max(),
             "fit_s": fit_s,
         }
+
+
+def _lag(x: np.ndarray, e: float) -> np.ndarray:
+    """(T, K) -> (T, K) first-order lags f[r] = e f[r - 1] + (1 - e) x[r], f[0] = x[0], per column."""
+    from scipy.signal import lfilter
+
+    return lfilter([1.0 - e], [1.0, -e], x, axis=0, zi=e * x[:1])[0]
 
 
 def _uy(rom, hists):

@@ -519,6 +519,17 @@ def apply_overrides(cfg_user: dict, overrides: list[str]) -> dict:
                 if part not in node:
                     # copy the default subtree so that list indices refer to real items
                     node[part] = copy.deepcopy(ref.get(part, {})) if isinstance(ref, dict) else {}
+                elif isinstance(node[part], str) and node[part].endswith((".yaml", ".yml")):
+                    # a config file where a mapping may stand (fusion.secondary): read it in, so that
+                    # the override reaches its keys; its own relative paths stay relative to its folder
+                    sub = Path(node[part])
+                    inner = read_yaml(sub, "config file") or {}
+                    if not isinstance(inner, dict):
+                        raise ConfigError(f"override {item!r}: {sub}: the top level must be a mapping")
+                    node[part] = _anchor(inner, sub.resolve().parent)
+                elif not isinstance(node[part], (dict, list)):
+                    where = ".".join(parts[: i + 1])
+                    raise ConfigError(f"override {item!r}: {where} is {node[part]!r}, which has no keys")
                 node = node[part]
                 ref = ref.get(part, {}) if isinstance(ref, dict) else {}
     return out

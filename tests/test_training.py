@@ -372,6 +372,29 @@ def test_every_key_has_its_defaults_type_and_a_bad_override_is_blamed_on_itself(
         config.load(p)
 
 
+def test_an_override_reaches_into_a_secondary_config_file_and_not_into_a_scalar(tmp_path, monkeypatch):
+    # fusion.secondary names a file: an override of its keys reads it in, its own relative paths
+    # (maneuvers beside it) still resolved from its folder, the file itself untouched
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "moves.yaml").write_text("maneuvers: [{name: a, spec: 'step-pitch:amp_deg=1,duration_s=0.1'}]\n")
+    low = sub / "low.yaml"
+    low.write_text("name: low\nmodel: {n_centers: 8}\ndata: {train: [{model: indicial, maneuvers: moves.yaml}]}\n")
+    p = tmp_path / "run.yaml"
+    p.write_text("fusion: {secondary: sub/low.yaml}\n")
+    monkeypatch.chdir(tmp_path / "sub")  # the file's path, not the current folder, anchors it
+    cfg = config.load(p, ["fusion.secondary.model.n_centers=5", "fusion.secondary.seed=2"])
+    sec = cfg["fusion"]["secondary"]
+    assert sec["model"]["n_centers"] == 5 and sec["seed"] == 2 and sec["name"] == "low"
+    assert sec["data"]["train"][0]["maneuvers"] == str((sub / "moves.yaml").resolve())
+    assert config.load(p)["fusion"]["secondary"] == str(low.resolve()) and "n_centers: 8" in low.read_text()
+    # an override given on the command line is relative to the current folder
+    cfg = config.load(None, ["fusion.secondary=low.yaml", "fusion.secondary.model.n_centers=6"])
+    assert cfg["fusion"]["secondary"]["model"]["n_centers"] == 6
+    with pytest.raises(config.ConfigError, match=re.escape("override 'model.n_centers.x=3': model.n_centers is 8")):
+        config.load(low, ["model.n_centers.x=3"])
+
+
 def test_print_defaults(capsys):
     assert cli.main(["train", "--print-defaults"]) == 0
     text = capsys.readouterr().out

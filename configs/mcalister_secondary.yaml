@@ -1,5 +1,7 @@
-# The cheap level of the McAlister study: a ROM of the `indicial` (attached-flow, "Euler") model
-# at the wind tunnel's condition (M = 0.3, c = 0.61 m), from chirps over the frames' envelope.
+# The attached-flow cheap level for the McAlister frames: a ROM of the `indicial` ("Euler") model
+# at the wind tunnel's condition (M = 0.3, c = 0.61 m), from chirps over the frames' envelope. The
+# study's secondary until issue 15; now one of those that "Which secondary" in reports/mcalister.md
+# sets beside the cascade of configs/mcalister_fusion.yaml (scripts/mcalister_study.py).
 name: mcalister_secondary
 condition: {mach: 0.3, chord_m: 0.61}
 data:

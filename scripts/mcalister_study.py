@@ -5,10 +5,13 @@ the 21 held-out validation frames against Beddoes-Leishman and an unfused ROM (i
     python scripts/mcalister_study.py --sweep         # also the settings comparison on held-out calibration frames
 
 What it does:
-1. Trains ``configs/mcalister_fusion.yaml``: the secondary ROM of the cheap ``indicial`` level on
-   chirps, then the primary on 37 calibration frames with the secondary's predictions as inputs
-   (Eq. 7); 8 further calibration frames select the model. The same config with
-   ``fusion.secondary=null`` gives the unfused ROM.
+1. Trains ``configs/mcalister_fusion.yaml``, a cascade: a first ROM of 37 calibration frames,
+   then a second with the first one's free-run predictions among its inputs (Eq. 7); 8 further
+   calibration frames select the model. The same config with ``fusion.secondary=null`` is the
+   first stage alone, the unfused ROM. With a ROM of the ``indicial`` level on chirps as the
+   secondary (``configs/mcalister_secondary.yaml``, attached flow) or of the ``beddoes-leishman``
+   level (``configs/mcalister_secondary_bl.yaml``) it gives the two ROMs that "Which secondary"
+   compares with the cascade on the held-out calibration frames.
 2. Predicts every validation frame from its motion alone: a free run from the ROM's own steady
    state at the frame's minimum angle, ``CYCLES`` cycles, the last compared with the measurement
    on a uniform phase grid (360 points). ``beddoes-leishman`` (its default constants: the M = 0.3
@@ -43,17 +46,34 @@ from rbfnet.validation import CYCLES, DS, last_cycle, rmse  # noqa: E402
 
 CONFIG = ROOT / "configs" / "mcalister_fusion.yaml"
 TARGET = {"CL": 0.08, "Cm": 0.025}
+#: issue 15's targets for the fused ROM's median on the validation frames
+TARGET_STALL = {"CL": 0.06, "Cm": 0.02}
+#: the other secondaries "Which secondary" compares: ROMs of a cheaper level, trained on chirps
+LEVELS = {
+    "indicial": ROOT / "configs" / "mcalister_secondary.yaml",
+    "beddoes-leishman": ROOT / "configs" / "mcalister_secondary_bl.yaml",
+}
 #: label -> how its last cycle of a frame is computed
 LABELS = ("B-L", "ROM (no fusion)", "ROM (fused)")
 #: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one seed)
 SWEEP = [
     ("config (4 ms, 256 centres, memory)", []),
-    ("no memory (the RBF on the newest loads)", ["model.memory=[]", "model.rbf_lags=1"]),
+    (
+        "no memory (the RBF on the newest loads)",
+        [
+            "model.memory=[]",
+            "model.rbf_lags=1",
+            "fusion.secondary.model.memory=[]",
+            "fusion.secondary.model.rbf_lags=1",
+        ],
+    ),
     ("2 ms", ["data.dt_s=2e-3"]),
     ("1 ms", ["data.dt_s=1e-3"]),
     ("96 centres", ["model.n_centers=96"]),
     ("n = 8 lags", ["model.n_lags=8"]),
     ("no fusion", ["fusion.secondary=null"]),
+    ("indicial secondary (attached flow)", [f"fusion.secondary={LEVELS['indicial']}"]),
+    ("B-L secondary", [f"fusion.secondary={LEVELS['beddoes-leishman']}"]),
 ]
 
 
@@ -81,24 +101,27 @@ def _table(frames, preds: dict[str, dict[str, pd.DataFrame]]) -> pd.DataFrame:
 
 
 def _train(overrides: list[str], out: Path | None, quiet: bool = True):
+    """(training result, seconds, config) of CONFIG with ``overrides``."""
     cfg = cfgmod.load(CONFIG, overrides)
     t0 = time.perf_counter()
     res = train(cfg, out, quiet=quiet, tensorboard=out is not None)
-    return res.rom, time.perf_counter() - t0, cfg
+    return res, time.perf_counter() - t0, cfg
 
 
 def sweep(secondary_ckpt: Path) -> pd.DataFrame:
-    """Initial (ridge) fits of a few settings, scored on the held-out calibration frames."""
+    """Initial (ridge) fits of a few settings of the second stage, the first as trained (its
+    checkpoint ``secondary_ckpt``), scored on the held-out calibration frames."""
     cal = mcalister.frames("calibration")
     init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
     rows = []
     for label, ov in SWEEP:
         dt = next((float(o.split("=")[1]) for o in ov if o.startswith("data.dt_s=")), None)
-        unfused = "fusion.secondary=null" in ov
-        cfg = cfgmod.load(CONFIG, ov + [init_only] + ([] if unfused or dt else [f"fusion.secondary={secondary_ckpt}"]))
-        if dt is not None and not unfused:
-            # the secondary samples y~ on the primary's grid: retrain it at that step
-            cfg["fusion"]["secondary"] = cfgmod.load(ROOT / "configs" / "mcalister_secondary.yaml", [f"data.dt_s={dt}"])
+        # none, another secondary, or a first stage of other settings: not the trained one
+        own = any(o.startswith("fusion.secondary") for o in ov)
+        if dt is not None:
+            # the first stage gives y~ on the second one's grid: retrained at that step (in full)
+            ov, own = ov + [f"fusion.secondary.data.dt_s={dt!r}"], True
+        cfg = cfgmod.load(CONFIG, ov + [init_only] + ([] if own else [f"fusion.secondary={secondary_ckpt}"]))
         t0 = time.perf_counter()
         rom = train(cfg, None, quiet=True, tensorboard=False).rom
         ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
@@ -228,11 +251,18 @@ def main(argv=None) -> int:
     t_all = time.perf_counter()
 
     print("training the fused ROM (secondary first) ...", flush=True)
-    fused, t_fused, cfg = _train([], out / "fused")
+    res_f, t_fused, cfg = _train([], out / "fused")
     print(f"  {t_fused:.0f} s", flush=True)
     print("training the unfused ROM ...", flush=True)
-    direct, t_direct, _ = _train(["fusion.secondary=null"], out / "direct")
+    res_d, t_direct, _ = _train(["fusion.secondary=null"], out / "direct")
     print(f"  {t_direct:.0f} s", flush=True)
+    others = {}  # level -> (result, seconds): the ROM with a ROM of that level as its secondary
+    for level, path in LEVELS.items():
+        print(f"training the ROM with a secondary of the {level} level ...", flush=True)
+        res, t_l, _ = _train([f"fusion.secondary={path}"], out / f"fused_{level}")
+        others[level] = (res, t_l)
+        print(f"  {t_l:.0f} s", flush=True)
+    fused, direct = res_f.rom, res_d.rom
 
     val = mcalister.frames("validation")
     meas = {fr.frame_id: mcalister.cycle(fr) for fr in val}
@@ -294,7 +324,7 @@ def main(argv=None) -> int:
     ]
     for seed in range(1, args.seeds):
         print(f"training the fused ROM with seed {seed} ...", flush=True)
-        rom_s, _, _ = _train([f"seed={seed}", f"fusion.secondary={out / 'fused' / 'secondary' / 'best.pt'}"], None)
+        rom_s = _train([f"seed={seed}", f"fusion.secondary={out / 'fused' / 'secondary' / 'best.pt'}"], None)[0].rom
         t_s = _table(val, {"s": _cycles(rom_s, val)})
         seed_rows.append(
             {
@@ -306,6 +336,31 @@ def main(argv=None) -> int:
             }
         )
     seeds = pd.DataFrame(seed_rows)
+
+    # which secondary: the four ROMs on the held-out calibration frames (what chooses) and,
+    # for information, on the validation frames
+    sel_ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
+    sel = [f for f in mcalister.frames("calibration") if f.frame_id in sel_ids]
+    sec_rows = []
+    for label, res in (
+        ("none (the first stage alone)", res_d),
+        *((f"a ROM of `{lv}` on chirps (`{LEVELS[lv].relative_to(ROOT)}`)", others[lv][0]) for lv in LEVELS),
+        ("the first stage (the config's cascade)", res_f),
+    ):
+        t_sel = _table(sel, {"s": _cycles(res.rom, sel)})
+        t_val = _table(val, {"s": _cycles(res.rom, val)})
+        sec_rows.append(
+            {
+                "secondary": label,
+                "validation score": res.best_score,
+                "held-out calibration median CL": t_sel["CL s"].median(),
+                "held-out calibration median Cm": t_sel["Cm s"].median(),
+                "validation frames median CL": t_val["CL s"].median(),
+                "validation frames median Cm": t_val["Cm s"].median(),
+            }
+        )
+    secs = pd.DataFrame(sec_rows)
+    best_sec = secs.loc[secs["validation score"].idxmin(), "secondary"]
 
     sw = sweep(out / "fused" / "secondary" / "best.pt") if args.sweep else None
 
@@ -362,8 +417,10 @@ def main(argv=None) -> int:
     for ch in ("CL", "Cm"):
         ok_t = m_f[ch] <= TARGET[ch]
         ok_b = m_f[ch] < m_bl[ch]
+        ok_s = m_f[ch] <= TARGET_STALL[ch]
         verdict.append(
-            f"- **{ch}**: fused median {m_f[ch]:.4f} (target <= {TARGET[ch]}: {'met' if ok_t else 'NOT met'}); "
+            f"- **{ch}**: fused median {m_f[ch]:.4f} (target <= {TARGET[ch]}: {'met' if ok_t else 'NOT met'}; "
+            f"issue 15's <= {TARGET_STALL[ch]}: {'met' if ok_s else 'NOT met'}); "
             f"B-L {m_bl[ch]:.4f} ({'beaten' if ok_b else 'NOT beaten'}); unfused ROM {m_d[ch]:.4f}; "
             f"the fused ROM is closer than B-L on {wins[ch]} of {len(tab)} frames."
         )
@@ -375,9 +432,11 @@ McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.
 `SPLIT.csv` into {n_cal} calibration and {len(all_frames) - n_cal} validation frames.
 
 ## Setup
-- **Secondary (cheap level):** a ROM of the `indicial` model (attached flow, no stall) trained on
-  {_secondary()}
-  (`configs/mcalister_secondary.yaml`).
+- **The cascade (`configs/mcalister_fusion.yaml`):** a first ROM of the calibration frames (the
+  unfused ROM below), then a second with the first one's free-run predictions y~ among its inputs
+  (Eq. 7), both with the settings that follow. "Which secondary" sets this beside a secondary of a
+  cheaper level: ROMs of `indicial` (attached flow) and of `beddoes-leishman`, each trained on
+  {_secondary()}.
 - **Primary (real data):** {n_train} calibration frames, each {cycles_train} cycles of the measured loop at a {dt_ms:g} ms
   step (`rbfnet.data.mcalister.to_history`: periodic linear interpolation of the digitized points,
   no smoothing), outputs CL and Cm (c/4), the secondary's predictions y~ as inputs (Eq. 7);
@@ -395,9 +454,17 @@ Median RMSE over the validation frames (CL, Cm about c/4):
 
 {_md(summary)}
 
-Seeds of the fused ROM (same data and config; seed 0 is the one above; B-L medians CL {m_bl["CL"]:.4f}, Cm {m_bl["Cm"]:.4f}):
+Seeds of the fused ROM's second stage (the first stage as trained; seed 0 is the one above; B-L medians CL {m_bl["CL"]:.4f}, Cm {m_bl["Cm"]:.4f}):
 
 {_md(seeds)}
+
+## Which secondary
+Each ROM trained in full (seed 0); the validation score is the training's own, on the {n_sel} held-out
+calibration frames, as are the next two columns; the validation frames play no part in choosing.
+
+{_md(secs)}
+
+Lowest validation score: {best_sec}.
 
 By reduced frequency:
 
@@ -422,9 +489,9 @@ Why, as measured here:
   {deep["Cm min fused"].median():.3f} for the ROM against {deep["Cm min measured"].median():.3f} measured (medians):
   {"too deep" if deep["Cm min fused"].median() < deep["Cm min measured"].median() else "too shallow"}, and it comes as a broader dip. The fused ROM is still closer than B-L there
   (median CL {tab[tab.regime == "deep stall"]["CL ROM (fused)"].median():.4f} against {tab[tab.regime == "deep stall"]["CL B-L"].median():.4f}).
-- **Secondary vs none.** The cheap level carries the attached-flow lag and rate response, so
-  that the primary only has to learn the separation: without it the same ROM's median CL error
-  is {m_d["CL"]:.4f} instead of {m_f["CL"]:.4f}.
+- **Secondary vs none.** The second stage's Gaussians see the first one's prediction, a state of
+  the stalled flow that the motion alone determines: without it (the first stage alone) the median
+  CL error is {m_d["CL"]:.4f} instead of {m_f["CL"]:.4f}, Cm {m_d["Cm"]:.4f} instead of {m_f["Cm"]:.4f}.
 
 ## Per frame
 {_md(tab.drop(columns=["alpha_max_deg"]))}
@@ -435,15 +502,17 @@ Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted 
 {chr(10).join(f"![loops]({figdir.name}/{n})" for n in figs)}
 
 ## Times
-- Training ({os.cpu_count()} cores): fused {t_fused:.0f} s (secondary included), unfused {t_direct:.0f} s.
+- Training ({os.cpu_count()} cores): fused {t_fused:.0f} s (both stages), unfused {t_direct:.0f} s;
+  with a secondary of a cheaper level {", ".join(f"`{lv}` {t:.0f} s" for lv, (_, t) in others.items())} (its secondary included).
 - Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times["ROM (fused)"]:.2f} s,
   unfused {times["ROM (no fusion)"]:.2f} s, B-L {times["B-L"]:.2f} s (at its own step ds = {DS:g}).
 """
     if sw is not None:
         text += f"""
 ## Settings compared on the held-out calibration frames
-Initial ridge fit only, seed 0; median and mean over the {n_sel} held-out calibration frames
-(the validation frames play no part in choosing).
+Initial ridge fit of the second stage only, seed 0, the first stage as trained (the rows that
+change the step retrain it at that step, those that change the secondary replace it); median and
+mean over the {n_sel} held-out calibration frames (the validation frames play no part in choosing).
 
 {_md(sw, "%.4f")}
 """

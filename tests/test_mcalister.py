@@ -118,19 +118,21 @@ def test_mcalister_source_of_a_config_reads_the_chosen_frames(tmp_path):
 
 
 def test_fused_rom_learns_stall_loops_from_calibration_frames_and_predicts_from_the_motion(tmp_path, split):
-    # the shipped study config, initial fit only and fewer frames (the full study is
-    # scripts/mcalister_study.py): trained on calibration frames, it predicts two held-out
-    # calibration frames from their motion alone, far closer than the attached-flow level
+    # the shipped study config (a cascade: its secondary is a first ROM of the same frames),
+    # initial fit only and fewer centres (the full study is scripts/mcalister_study.py): trained on
+    # calibration frames, it predicts two held-out calibration frames from their motion alone, far
+    # closer than the attached-flow level
     from pathlib import Path
 
     from rbfnet import config, training
 
     root = Path(__file__).resolve().parents[1] / "configs"
-    init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
-    cfg = config.load(root / "mcalister_fusion.yaml", [init_only, "model.n_centers=128", "tracking.tensorboard=false"])
-    sec = config.load(root / "mcalister_secondary.yaml", [init_only])
-    cfg["fusion"]["secondary"] = sec
+    phases = "phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
+    small = [f"training.{phases}", f"fusion.secondary.training.{phases}", "tracking.tensorboard=false"]
+    small += ["model.n_centers=128", "fusion.secondary.model.n_centers=128"]
+    cfg = config.load(root / "mcalister_fusion.yaml", small)
     cfg["data"]["cache_dir"] = str(tmp_path / "cache")
+    cfg["fusion"]["secondary"]["data"]["validation"][0]["frames"] = [9302, 10204]
     cfg["data"]["validation"][0]["frames"] = [9302, 10204]
     res = training.train(cfg, None, quiet=True, tensorboard=False)
     rom = res.rom

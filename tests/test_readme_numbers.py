@@ -311,6 +311,18 @@ def test_mcalister_table_follows_reports_mcalister():
     for bound, col in zip(m.groups(), ("CL", "Cm")):
         gap = 100 * (float(allrow[f"{col} ROM (no fusion)"]) / float(allrow[f"{col} ROM (fused)"]) - 1)
         assert int(bound) - 1 <= gap <= int(bound), (col, gap, bound)
+    # the choice of the secondary and the issue-15 verdict, as the report has them
+    readme = " ".join(_readme().split())
+    para = readme[readme.index("On the held-out calibration frames the cascade scores best") :]
+    para = para[: para.index("The report has the per-frame table")]
+    exempt = {"21", "4", "15", "0.06", "0.02", "8", "09210", "0.01", "10", "0.145"}
+    _every_number_is_reported(para, ("mcalister.md",), exempt, "README McAlister")
+    met = {
+        ch: _find(rf"\*\*{ch}\*\*: .*?issue 15's <= [0-9.]+: (met|NOT met)", rep, "mcalister.md").group(1)
+        for ch in ("CL", "Cm")
+    }
+    assert ("is met in Cm and not in CL" in para) == (met == {"CL": "NOT met", "Cm": "met"}), met
+    assert "Lowest validation score: the first stage (the config's cascade)." in rep
 
 
 # -- the OpenFOAM levels -------------------------------------------------------------------------

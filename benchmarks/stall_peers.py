@@ -6,7 +6,8 @@ Every model gets the same data: the fourteen stall training maneuvers of ``confi
 ``configs/maneuvers/stall_generalisation.yaml``). Each family is sized on validation, never held to
 rbfnet's size:
 
-* rbfnet: ``configs/stall.yaml`` with 200, 400 or 600 centres;
+* rbfnet: ``configs/stall.yaml`` with 200, 400 or 600 centres, and ``configs/stall_cascade.yaml``
+  (two stages of 300 centres, the second with the first one's prediction among its inputs);
 * the classical fixed-centre Gaussian RBF NARX (``peer_rbfinterp.py``: scipy's RBFInterpolator on
   3000 training regressors of the paper's lags, n = 4, no input memory), width and smoothing from a
   grid;
@@ -53,6 +54,7 @@ from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
 
 CONFIG = ROOT / "configs" / "stall.yaml"
+CASCADE = ROOT / "configs" / "stall_cascade.yaml"
 GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
 
 
@@ -107,14 +109,22 @@ def fit_recurrent(cell: str, hidden: int, lr: float, data: dict, iterations: int
     }
 
 
-def fit_rbfnet(centres: int, cache: str) -> dict:
-    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}", f"model.n_centers={centres}"])
+def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str | None = None) -> dict:
+    """rbfnet from the config at ``path`` (with ``centres`` centres, or the config's own: None)."""
+    over = ["tracking.tensorboard=false", f"data.cache_dir={cache}"] + (
+        [f"model.n_centers={centres}"] if centres else []
+    )
+    cfg = config.load(path, over)
     t0 = time.perf_counter()
     res = training.train(cfg, quiet=True)
     fit_s = time.perf_counter() - t0
     rom = res.rom
-    out = {"model": f"rbfnet ({centres} centres)", "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s}
-    out["weights"] = sum(p.numel() for p in rom.net.parameters())
+    label = label or f"rbfnet ({centres} centres)"
+    out = {"model": label, "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s, "weights": 0}
+    stage = rom
+    while stage is not None:  # a cascade's weights are all its stages'
+        out["weights"] += sum(p.numel() for p in stage.net.parameters())
+        stage = stage.secondary
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     for split, hists in (("held", _held(cfg, cache)), ("train", load_sources(cfg["data"]["train"], cond, dt, cache))):
         seqs = rom.sequences(hists)
@@ -257,6 +267,8 @@ def main(argv: list[str] | None = None) -> str:
     cache = args.cache or tmp.name
     data = _data(cache)
     rows = [fit_rbfnet(c, cache) for c in ((96,) if args.quick else (200, 400, 600))]
+    if not args.quick:
+        rows.append(fit_rbfnet(None, cache, CASCADE, "rbfnet cascade (2 x 300 centres)"))
     for r in rows:
         print(
             f"{r['model']:32s} val {r['validation']:.4g}  held CN {_pct(r['held'][:, 0].mean())}  ({r['fit_s']:.0f} s)"

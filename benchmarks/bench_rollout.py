@@ -150,10 +150,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     net = rom.net.to(dev)
     # a fused ROM (a cascade) predicts through its secondary first: only the ROM's own paths time
     # it whole (the torch rollout and the plain loop below run one network)
-    stages, r = [], rom
-    while r is not None:
-        stages.append(r)
-        r = r.secondary
+    stages = rom.stages()
     fused = len(stages) > 1
     print(
         f"ROM: n = {net.n_lags}, {net.n_centers} centres, {net.n_in} inputs"

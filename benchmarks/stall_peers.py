@@ -120,11 +120,9 @@ def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str 
     fit_s = time.perf_counter() - t0
     rom = res.rom
     label = label or f"rbfnet ({centres} centres)"
-    out = {"model": label, "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s, "weights": 0}
-    stage = rom
-    while stage is not None:  # a cascade's weights are all its stages'
-        out["weights"] += sum(p.numel() for p in stage.net.parameters())
-        stage = stage.secondary
+    out = {"model": label, "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s}
+    # a cascade's weights are all its stages'
+    out["weights"] = sum(p.numel() for stage in rom.stages() for p in stage.net.parameters())
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     for split, hists in (("held", _held(cfg, cache)), ("train", load_sources(cfg["data"]["train"], cond, dt, cache))):
         seqs = rom.sequences(hists)

@@ -118,16 +118,8 @@ def _identifier(stem: str) -> str:
 def motion_names(rom: ROM) -> tuple[str, ...]:
     """The FMU's motion inputs for ``rom``: theta, theta_dot, h, h_dot, and theta_ddot, h_ddot
     where an input set of the ROM (or of a secondary) needs them (the effective set's alpha_e rate)."""
-    n = 6 if any(r.inputs == "effective" for r in _chain(rom)) else 4
+    n = 6 if any(r.inputs == "effective" for r in rom.stages()) else 4
     return tuple(name for name, _, _ in MOTION[:n])
-
-
-def _chain(rom: ROM) -> list[ROM]:
-    """The ROM, its secondary, the secondary's secondary ...: index 0 is the primary."""
-    out = [rom]
-    while out[-1].secondary is not None:
-        out.append(out[-1].secondary)
-    return out
 
 
 def _c_array(name: str, values) -> str:
@@ -144,7 +136,7 @@ def _c_array(name: str, values) -> str:
 def model_header(rom: ROM) -> tuple[str, str]:
     """``model.h``, the constants of ``rom`` (and its secondaries) that ``fmu.c`` runs on, and the
     FMU's GUID (a hash of them: the same ROM exports with the same GUID)."""
-    roms = _chain(rom)
+    roms = rom.stages()
     lines = []  # the arrays, then the table of ROMs
     structs = []
     n_motion = len(motion_names(rom))

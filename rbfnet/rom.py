@@ -132,6 +132,14 @@ class ROM:
         """Channel names of the base inputs: the input set, its memory channels, M."""
         return inp.names(self.inputs, self.with_mach, self.memory, self.mach_order)
 
+    def stages(self) -> list[ROM]:
+        """This ROM, its secondary, the secondary's secondary ...: index 0 is this one (a cascade's
+        last stage), the last the first stage, which has no secondary."""
+        out = [self]
+        while out[-1].secondary is not None:
+            out.append(out[-1].secondary)
+        return out
+
     def dt_at(self, condition: Condition) -> float:
         """The ROM step (s) at ``condition``: ``dt_s`` at the reference condition, the same amount
         of the time base's time elsewhere (:func:`rbfnet.similarity.step`)."""

@@ -24,7 +24,7 @@ The free run of a head over any features z is y = y_hom + H * (z Theta), H the f
 impulse response (computed once per maneuver) and * a convolution (FFT), so the design matrix of
 the output-error solve, and its gradient, cost one FFT per maneuver. ``--out`` rewrites the
 section between the markers of ``reports/stall.md`` (``scripts/stall_study.py`` keeps it). About
-12 minutes on 2 cores.
+6 minutes on 2 idle cores (the report says how long it took).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from rbfnet.atomic import write_section  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
 
-BEGIN, END = "<!-- probes:begin -->", "<!-- probes:end -->"
+BEGIN, END = stall_study.PROBES_BEGIN, stall_study.PROBES_END
 RIDGES = (1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3)
 FILTERS = ((2.0,), (1.0, 4.0), (2.0, 8.0))
 #: the probe ``broad``: none of these (angle, amplitude, frequency) is a held-out motion's

@@ -19,7 +19,8 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
    round's changes added one at a time, then taken back out of the chosen model one at a time;
    validation score (what the choice is made on), the held-out one-step (teacher-forced) error,
    and the free-run errors on the training and the held-out motions; among them the cascade
-   (``configs/stall_cascade.yaml``: a second ROM of the same data learning the first one's error).
+   (``configs/stall_cascade.yaml``: a second ROM of the same data with the first one's prediction
+   among its inputs).
 5. What the seed moves, where the targets stand, and the cascade against the chosen model.
 6. Kept as it is: ``scripts/stall_probes.py``'s section (changes measured before they enter the
    package), between its markers.
@@ -57,6 +58,8 @@ TARGET = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "p
 
 EIGHT = str(ROOT / "configs" / "maneuvers" / "stall_training.yaml")
 CASCADE = str(ROOT / "configs" / "stall_cascade.yaml")
+#: the markers of section 6, which scripts/stall_probes.py writes and this script keeps
+PROBES_BEGIN, PROBES_END = "<!-- probes:begin -->", "<!-- probes:end -->"
 #: this round's changes to the stall ROM, in the order they were made, each as the overrides of
 #: configs/stall.yaml that take it back out (the first round's setting)
 CHANGES = {
@@ -754,9 +757,8 @@ def main(argv: list[str] | None = None) -> None:
             lines += ["### The cascade", "", *_cascade_lines(var, results)]
     # section 6 is scripts/stall_probes.py's: kept as it is, between its markers
     old = out.read_text() if out.is_file() else ""
-    begin, end = "<!-- probes:begin -->", "<!-- probes:end -->"
-    if begin in old and end in old:
-        lines += ["", old[old.index(begin) : old.index(end) + len(end)]]
+    if PROBES_BEGIN in old and PROBES_END in old:
+        lines += ["", old[old.index(PROBES_BEGIN) : old.index(PROBES_END) + len(PROBES_END)]]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
     print(f"wrote {out} ({time.perf_counter() - t_start:.0f} s)")

@@ -29,9 +29,9 @@ from .checkpoint import CheckpointError
 from .conditions import Condition
 from .config import ConfigError
 from .data import history
+from .data.forcecoeffs import read_force_coeffs, write_tabulated6dof
 from .data.history import DataError
 from .data.motionfile import motion_history
-from .data.openfoam import read_force_coeffs, write_tabulated6dof
 from .data.su2 import read_history
 from .evaluation import format_table, report
 from .maneuvers import ManeuverError

@@ -40,9 +40,9 @@ sys.path.insert(0, str(ROOT))
 
 from rbfnet import aero  # noqa: E402
 from rbfnet import config as cfgmod  # noqa: E402
+from rbfnet.cycles import CYCLES, DS, last_cycle, rmse  # noqa: E402
 from rbfnet.data import mcalister  # noqa: E402
 from rbfnet.training import train  # noqa: E402
-from rbfnet.validation import CYCLES, DS, last_cycle, rmse  # noqa: E402
 
 CONFIG = ROOT / "configs" / "mcalister_fusion.yaml"
 TARGET = {"CL": 0.08, "Cm": 0.025}

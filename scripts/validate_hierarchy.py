@@ -21,10 +21,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from rbfnet import aero, validation
+from rbfnet import aero, cycles
 from rbfnet.data import mcalister
 
-simulate_cycle, compare = validation.simulate_cycle, validation.compare_frames
+simulate_cycle, compare = cycles.simulate_cycle, cycles.compare_frames
 
 
 def score(table: pd.DataFrame) -> float:

@@ -398,3 +398,17 @@ def test_the_layer_table_is_parsed():
 def test_moved_names_stay_importable_where_they_were(name):
     mod, attr = name.rsplit(".", 1)
     assert hasattr(importlib.import_module(mod), attr)
+
+
+@pytest.mark.parametrize(
+    "old, new, name",
+    [
+        ("rbfnet.validation", "rbfnet.cycles", "compare_frames"),
+        ("rbfnet.data.openfoam", "rbfnet.data.forcecoeffs", "read_force_coeffs"),
+    ],
+)
+def test_a_renamed_module_warns_and_gives_the_same_functions(old, new, name):
+    with pytest.warns(DeprecationWarning, match=new.replace(".", r"\.")):
+        mod = importlib.reload(importlib.import_module(old))  # reload: the warning is on (re-)execution
+    assert getattr(mod, name) is getattr(importlib.import_module(new), name)
+    assert set(mod.__all__) == set(importlib.import_module(new).__all__)

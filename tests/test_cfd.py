@@ -21,13 +21,13 @@ from rbfnet import maneuvers as mv
 from rbfnet.aero.model import transfer_moment as chord_transfer
 from rbfnet.conditions import Condition
 from rbfnet.data import history as hf
-from rbfnet.data.history import DataError
-from rbfnet.data.motionfile import motion_history
-from rbfnet.data.openfoam import (
+from rbfnet.data.forcecoeffs import (
     read_force_coeffs,
     read_tabulated6dof,
     write_tabulated6dof,
 )
+from rbfnet.data.history import DataError
+from rbfnet.data.motionfile import motion_history
 from rbfnet.data.su2 import read_history
 
 # pivot and moment reference apart, chord not 1: a transfer that forgets either, or the 1/c, shows

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from rbfnet import aero, validation
+from rbfnet import aero, cycles
 from rbfnet.data import history as hf
 from rbfnet.data import mcalister
 
@@ -60,7 +60,7 @@ def test_frame_history_is_a_valid_periodic_time_history(tmp_path, split):
 
 
 def test_beddoes_leishman_on_the_calibration_frames(split):
-    tab = validation.compare_frames(aero.get("beddoes-leishman"), split["calibration"])
+    tab = cycles.compare_frames(aero.get("beddoes-leishman"), split["calibration"])
     # regression pin of the calibrated M = 0.3 constants (their tuning target): the median RMSE over
     # the 45 calibration frames as the code gives them now. A change to the model that moves them is
     # either a regression or, if intended, a new pin (and new numbers in the README and reports)
@@ -68,7 +68,7 @@ def test_beddoes_leishman_on_the_calibration_frames(split):
     assert tab["rmse_Cm"].median() == pytest.approx(0.0206818544, rel=1e-6)
     # physics, not a tuning target: the viscous level beats the inviscid one where the flow
     # separates (measured: median CL RMSE 0.102 against 0.435 over the 43 stall frames)
-    inv = validation.compare_frames(aero.get("indicial"), split["calibration"])
+    inv = cycles.compare_frames(aero.get("indicial"), split["calibration"])
     stall = tab["regime"] != "attached"
     assert stall.sum() == 43
     assert tab["rmse_CL"][stall].median() < 0.5 * inv["rmse_CL"][stall].median()
@@ -138,8 +138,8 @@ def test_fused_rom_learns_stall_loops_from_calibration_frames_and_predicts_from_
     rom = res.rom
     assert rom.fused and rom.outputs == ("CL", "Cm")
     held = [f for f in split["calibration"] if f.frame_id in ("09302", "10204")]
-    tab = validation.compare_frames(rom, held)
-    ind = validation.compare_frames(aero.get("indicial"), held)
+    tab = cycles.compare_frames(rom, held)
+    ind = cycles.compare_frames(aero.get("indicial"), held)
     # measured: CL 0.103 / 0.044, Cm 0.030 / 0.016 (indicial: CL 0.69 / 0.29)
     assert (tab["rmse_CL"] < 0.13).all(), tab
     assert (tab["rmse_Cm"] < 0.035).all(), tab

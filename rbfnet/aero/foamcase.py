@@ -21,7 +21,7 @@ import numpy as np
 
 from .._version import __version__
 from ..conditions import Condition
-from ..data.openfoam import write_tabulated6dof
+from ..data.forcecoeffs import write_tabulated6dof
 from ..maneuvers import Motion
 from .ogrid import OGrid, write_polymesh
 

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..conditions import Condition
+from ..data.forcecoeffs import read_force_coeffs, read_tabulated6dof
 from ..data.history import History
-from ..data.openfoam import read_force_coeffs, read_tabulated6dof
 from ..executor import Executor
 from .foamcase import FORCE_FILE, bashrc
 

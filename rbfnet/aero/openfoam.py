@@ -4,7 +4,7 @@ Behind the one ``simulate(motions, condition)`` interface, each motion becomes a
 a 2-D NACA 0012 O-grid (:mod:`rbfnet.aero.ogrid`), incompressible ``pimpleFoam`` on a mesh that
 moves as a rigid body (``dynamicMotionSolverFvMesh``, ``solidBody`` with a
 ``tabulated6DoFMotion`` table of the maneuver), ``forceCoeffs`` at every step, read back by
-:func:`rbfnet.data.openfoam.read_force_coeffs` into CN, Cm (about the moment reference, moving
+:func:`rbfnet.data.forcecoeffs.read_force_coeffs` into CN, Cm (about the moment reference, moving
 with the body), CL, CD.
 
 * ``openfoam-euler``: slip wall moving with the mesh (see :func:`_wall`), no turbulence model

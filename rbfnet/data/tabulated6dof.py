@@ -15,7 +15,7 @@ lift along +y, airfoil at rest on the x axis with its leading edge at the origin
 the project's OpenFOAM probe (``chirp.py``: rows ``(t ((0 h 0) (0 0 -alpha)))``, ``CofG (0.25 0 0)``,
 forceCoeffs ``pitchAxis (0 0 -1)``).
 
-:func:`rbfnet.data.openfoam.write_tabulated6dof` writes a table of any motion (a maneuver, a
+:func:`rbfnet.data.forcecoeffs.write_tabulated6dof` writes a table of any motion (a maneuver, a
 history, a file); :func:`rbfnet.data.motionfile.resolve_motion` reads one wherever a motion is asked
 for.
 """
@@ -56,7 +56,7 @@ def write_table(path: str | os.PathLike, motion: Motion, condition: Condition, c
     Args:
         path: the table file (e.g. ``constant/motion.dat``).
         motion: the sampled motion (SI, radians); any other motion via
-            :func:`rbfnet.data.openfoam.write_tabulated6dof`.
+            :func:`rbfnet.data.forcecoeffs.write_tabulated6dof`.
         condition: chord and pivot.
         cofg_xc: chord fraction of CofG (default: the pivot).
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 import ast
 import importlib
 import re
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+import rbfnet
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "ARCHITECTURE.md"
@@ -412,3 +415,15 @@ def test_a_renamed_module_warns_and_gives_the_same_functions(old, new, name):
         mod = importlib.reload(importlib.import_module(old))  # reload: the warning is on (re-)execution
     assert getattr(mod, name) is getattr(importlib.import_module(new), name)
     assert set(mod.__all__) == set(importlib.import_module(new).__all__)
+
+
+def test_every_data_file_of_the_package_is_declared_package_data():
+    # an editable install reads the source tree, so a file missing from package-data only shows
+    # in a built wheel: every non-Python file under rbfnet/ must match a package-data glob
+    root = Path(rbfnet.__file__).parent
+    globs = tomllib.loads((root.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["rbfnet"]
+    declared = {p for g in globs for p in root.glob(g) if p.is_file()}
+    data = {
+        p for p in root.rglob("*") if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    }
+    assert data - declared == set()

@@ -18,6 +18,7 @@ from conftest import openfoam_or_skip, signal_simulate_once_its_solver_runs
 
 from rbfnet import aero
 from rbfnet import maneuvers as mv
+from rbfnet.aero import foamcase
 from rbfnet.aero import openfoam as of
 from rbfnet.aero.ogrid import (
     OGrid,
@@ -124,6 +125,25 @@ def test_case_plan_spins_up_then_moves_on_whole_steps(tmp_path):
     assert "fixedNormalInletOutletVelocity" in u_wall and "movingWallVelocity" in u_wall
     assert "fixedFluxPressure" in (case / "0" / "p").read_text()
     assert os.access(case / "Allrun", os.X_OK)
+
+
+def test_the_case_templates_are_all_used_and_filled(tmp_path, monkeypatch):
+    # every template of rbfnet/aero/templates is written by some kind of case, and no field is left
+    used = []
+    fill = foamcase.template
+    monkeypatch.setattr(foamcase, "template", lambda name, **v: used.append(name) or fill(name, **v))
+    m = mv.parse("harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=5,duration_s=0.01").sample(1e-3)
+    cond, s = Condition(mach=0.3), of.Settings(spinup_cv=0.2)
+    for fid in ("euler", "rans"):
+        of.write_case(tmp_path / f"{fid}-m", of.plan(m, cond, fid, COARSE, s))
+        of.write_case(tmp_path / f"{fid}-s", of.steady_plan(0.1, cond, fid, COARSE, s, iterations=10))
+    shipped = {f.name for f in (Path(foamcase.__file__).parent / "templates").iterdir()}
+    assert set(used) == shipped
+    for f in tmp_path.rglob("*"):
+        if f.is_file() and "polyMesh" not in f.parts and f.name != "motion.dat":
+            assert "@{" not in f.read_text(), f
+    with pytest.raises(KeyError, match="nu"):
+        fill("transportProperties")  # a field left unfilled names itself
 
 
 def test_smoke_case_runs_and_its_force_coefficients_come_back(tmp_path):

@@ -13,8 +13,10 @@ import glob
 import json
 import math
 import os
+import string
 import time
 from dataclasses import asdict, dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -197,8 +199,23 @@ def _wall(rans: bool, steady: bool) -> tuple[str, str]:
     )
 
 
+class _Template(string.Template):
+    # "$" is OpenFOAM's macro and the shell's variable sign in these files; "@{name}" is ours
+    delimiter = "@"
+
+
+def template(name: str, **values) -> str:
+    """The case-file template ``name`` (package data, ``rbfnet/aero/templates/``) with its
+    ``@{key}`` fields filled from ``values`` (a KeyError names a field left unfilled)."""
+    text = (resources.files(__package__) / "templates" / name).read_text()
+    return _Template(text).substitute(values)
+
+
 def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
-    """Write a complete, restartable case for the plan into ``folder`` (created)."""
+    """Write a complete, restartable case for the plan into ``folder`` (created).
+
+    The dictionaries and ``Allrun`` are the templates of ``rbfnet/aero/templates/`` (the FoamFile
+    header added here), filled with the plan's numbers: what a case runs is read there, as files."""
     case = Path(folder)
     for d in ("0", "constant", "system"):
         (case / d).mkdir(parents=True, exist_ok=True)
@@ -212,253 +229,64 @@ def write_case(folder: str | os.PathLike, p: CasePlan) -> Path:
     a = p.steady_alpha or 0.0  # steady: the free stream turns; unsteady: the mesh moves
     U = _vec((V * math.cos(a), V * math.sin(a), 0.0))
     lift_dir, drag_dir = _vec((-math.sin(a), math.cos(a), 0.0)), _vec((math.cos(a), math.sin(a), 0.0))
+    solver = "simpleFoam" if steady else "pimpleFoam"
 
-    def W(rel: str, text: str) -> None:
-        (case / rel).write_text(text)
+    def W(rel: str, name: str | None = None, cls: str = "dictionary", **values) -> None:
+        # rel = "<folder>/<object>"; name: the template, by default the object's own name
+        location, obj = rel.split("/")
+        (case / rel).write_text(_header(cls, obj, location) + template(name or obj, **values))
 
-    W(
-        "constant/transportProperties",
-        _header("dictionary", "transportProperties", "constant") + f"transportModel Newtonian;\nnu {nu:.10g};\n",
-    )
-    W(
-        "constant/turbulenceProperties",
-        _header("dictionary", "turbulenceProperties", "constant")
-        + (
-            "simulationType RAS;\nRAS\n{\n    RASModel SpalartAllmaras;\n    turbulence on;\n    printCoeffs on;\n}\n"
-            if rans
-            else "simulationType laminar;\n"
-        ),
-    )
+    W("constant/transportProperties", nu=f"{nu:.10g}")
+    W("constant/turbulenceProperties", "turbulenceProperties." + ("rans" if rans else "laminar"))
     wall_u, wall_p = _wall(rans, steady)
-    W(
-        "0/U",
-        _header("volVectorField", "U", "0")
-        + f"""dimensions [0 1 -1 0 0 0 0];
-internalField uniform {U};
-boundaryField
-{{
-    wall {{ {wall_u} }}
-    farfield {{ type freestreamVelocity; freestreamValue uniform {U}; value uniform {U}; }}
-    frontAndBack {{ type empty; }}
-}}
-""",
-    )
-    W(
-        "0/p",
-        _header("volScalarField", "p", "0")
-        + f"""dimensions [0 2 -2 0 0 0 0];
-internalField uniform 0;
-boundaryField
-{{
-    wall {{ {wall_p} }}
-    farfield {{ type freestreamPressure; freestreamValue uniform 0; value uniform 0; }}
-    frontAndBack {{ type empty; }}
-}}
-""",
-    )
+    W("0/U", cls="volVectorField", U=U, wall=wall_u)
+    W("0/p", cls="volScalarField", wall=wall_p)
     if rans:
-        nt = s.nu_tilda_ratio * nu
-        W(
-            "0/nuTilda",
-            _header("volScalarField", "nuTilda", "0")
-            + f"""dimensions [0 2 -1 0 0 0 0];
-internalField uniform {nt:.10g};
-boundaryField
-{{
-    wall {{ type fixedValue; value uniform 0; }}
-    farfield {{ type freestream; freestreamValue uniform {nt:.10g}; value uniform {nt:.10g}; }}
-    frontAndBack {{ type empty; }}
-}}
-""",
-        )
-        W(
-            "0/nut",
-            _header("volScalarField", "nut", "0")
-            + """dimensions [0 2 -1 0 0 0 0];
-internalField uniform 0;
-boundaryField
-{
-    wall { type nutUSpaldingWallFunction; value uniform 0; }
-    farfield { type calculated; value uniform 0; }
-    frontAndBack { type empty; }
-}
-""",
-        )
-    pivot = p.condition.pivot_xc * c
+        W("0/nuTilda", cls="volScalarField", nu_tilda=f"{s.nu_tilda_ratio * nu:.10g}")
+        W("0/nut", cls="volScalarField")
     if not steady:
         write_tabulated6dof(case / "constant" / "motion.dat", p.motion, p.condition)
-    motion_dict = (
-        "dynamicFvMesh staticFvMesh;\n"
-        if steady
-        else f"""dynamicFvMesh dynamicMotionSolverFvMesh;
-motionSolver solidBody;
-solidBodyCoeffs
-{{
-    solidBodyMotionFunction tabulated6DoFMotion;
-    tabulated6DoFMotionCoeffs
-    {{
-        CofG ({pivot:.12g} 0 0);
-        timeDataFileName "<constant>/motion.dat";
-    }}
-}}
-"""
+    W(
+        "constant/dynamicMeshDict",
+        "dynamicMeshDict." + ("static" if steady else "moving"),
+        pivot=f"{p.condition.pivot_xc * c:.12g}",
     )
-    W("constant/dynamicMeshDict", _header("dictionary", "dynamicMeshDict", "constant") + motion_dict)
     write_every = p.iterations if steady else max(1, int(round(s.write_cv / s.dt_cv))) * p.dt_s
     W(
         "system/controlDict",
-        _header("dictionary", "controlDict", "system")
-        + f"""application {"simpleFoam" if steady else "pimpleFoam"};
-startFrom latestTime;
-startTime 0;
-stopAt endTime;
-endTime {p.end_s:.12g};
-deltaT {p.dt_s:.12g};
-writeControl {"timeStep" if steady else "runTime"};
-writeInterval {write_every:.12g};
-purgeWrite 2;
-writeFormat binary;
-writePrecision 12;
-writeCompression off;
-timeFormat general;
-timePrecision 12;
-runTimeModifiable false;
-adjustTimeStep no;
-functions
-{{
-    forceCoeffs1
-    {{
-        type forceCoeffs;
-        libs ("libforces.so");
-        writeControl timeStep;
-        writeInterval 1;
-        log false;
-        patches (wall);
-        rho rhoInf;
-        rhoInf 1;
-        CofR ({p.condition.moment_ref_xc * c:.12g} 0 0);
-        liftDir {lift_dir};
-        dragDir {drag_dir};
-        pitchAxis (0 0 -1);
-        magUInf {V:.12g};
-        lRef {c:.12g};
-        Aref {c * span:.12g};
-    }}
-}}
-""",
+        solver=solver,
+        end_time=f"{p.end_s:.12g}",
+        delta_t=f"{p.dt_s:.12g}",
+        write_control="timeStep" if steady else "runTime",
+        write_interval=f"{write_every:.12g}",
+        cofr=f"{p.condition.moment_ref_xc * c:.12g}",
+        lift_dir=lift_dir,
+        drag_dir=drag_dir,
+        mag_u=f"{V:.12g}",
+        l_ref=f"{c:.12g}",
+        a_ref=f"{c * span:.12g}",
     )
     bounded = "bounded " if steady else ""  # steady SIMPLE: the bounded form of the convection terms
-    nut_div = f"    div(phi,nuTilda) {bounded}Gauss linearUpwind grad(nuTilda);\n" if rans else ""
     W(
         "system/fvSchemes",
-        _header("dictionary", "fvSchemes", "system")
-        + f"""ddtSchemes {{ default {"steadyState" if steady else "Euler"}; }}
-gradSchemes {{ default Gauss linear; grad(U) cellLimited Gauss linear 1; }}
-divSchemes
-{{
-    default none;
-    div(phi,U) {bounded}Gauss linearUpwind grad(U);
-{nut_div}    div((nuEff*dev2(T(grad(U))))) Gauss linear;
-}}
-laplacianSchemes {{ default Gauss linear corrected; }}
-interpolationSchemes {{ default linear; }}
-snGradSchemes {{ default corrected; }}
-wallDist {{ method meshWave; }}
-""",
+        ddt="steadyState" if steady else "Euler",
+        bounded=bounded,
+        nu_tilda_div=f"    div(phi,nuTilda) {bounded}Gauss linearUpwind grad(nuTilda);\n" if rans else "",
     )
     W(
         "system/fvSolution",
-        _header("dictionary", "fvSolution", "system")
-        + f"""solvers
-{{
-    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-7; relTol {0.05 if steady else 0.01}; }}
-    pFinal {{ $p; relTol 0; tolerance 1e-6; }}
-    pcorr {{ $pFinal; }}
-    "(U|nuTilda)" {{ solver smoothSolver; smoother symGaussSeidel; nSweeps 1; tolerance 1e-9; relTol 0.1; }}
-    "(U|nuTilda)Final" {{ $U; relTol 0; tolerance 1e-7; }}
-}}
-SIMPLE
-{{
-    nNonOrthogonalCorrectors 0;
-    consistent yes;
-    residualControl {{ p 1e-5; U 1e-6; nuTilda 1e-6; }}
-}}
-PIMPLE
-{{
-    nOuterCorrectors {s.n_outer};
-    nCorrectors {s.n_correctors};
-    nNonOrthogonalCorrectors 0;
-    correctPhi no;
-    moveMeshOuterCorrectors no;
-}}
-relaxationFactors
-{{
-    {
-            "equations { U 0.9; nuTilda 0.9; }"
-            if steady
-            else f'equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }} fields {{ p {s.relax_p}; pFinal 1; }}'
-        }
-}}
-""",
+        p_rel_tol=0.05 if steady else 0.01,
+        n_outer=s.n_outer,
+        n_correctors=s.n_correctors,
+        relaxation="equations { U 0.9; nuTilda 0.9; }"
+        if steady
+        else f'equations {{ "(U|nuTilda)" {s.relax_u}; "(U|nuTilda)Final" 1; }} fields {{ p {s.relax_p}; pFinal 1; }}',
     )
     # scotch and metis are stubs in some distribution builds: simple decomposition always works
-    W(
-        "system/decomposeParDict",
-        _header("dictionary", "decomposeParDict", "system")
-        + "numberOfSubdomains 2;\nmethod simple;\nsimpleCoeffs { n (2 1 1); delta 0.001; }\n",
-    )
+    # (Allrun sets the rank count and the split with foamDictionary)
+    W("system/decomposeParDict")
     allrun = case / "Allrun"
-    solver = "simpleFoam" if steady else "pimpleFoam"
-    allrun.write_text(f"""#!/bin/bash
-# Run (or continue: startFrom latestTime) this rbfnet OpenFOAM case. NP=4 ./Allrun runs it on 4
-# ranks (decomposePar, mpirun, reconstructPar); submit this script to a cluster scheduler as it is.
-set -e
-# stopped (SIGTERM or SIGINT, to the process group or to this shell alone, as when its caller
-# dies): the solver is stopped too and reaped first, so its CPU time reaches whoever waits for
-# this script; it runs in the background so that the trap runs at once, not after the solver
-child=
-trap '[ -n "$child" ] && kill -TERM "$child" 2>/dev/null; [ -n "$child" ] && wait "$child"; exit 143' TERM INT
-cd "$(dirname "$0")"
-# one run of this case at a time: a second one (a task run again on another worker while the first
-# one's solver is still stopping) waits here; the solver inherits the lock, so it holds until the
-# solver is gone, and no lock outlives its processes
-exec 9>> .lock
-flock 9
-source "${{FOAM_BASHRC:-{bashrc_or_default()}}}" > /dev/null 2>&1 || true
-# stopped before its first write, a run starts again from 0 and computes its forces again: kept,
-# the earlier ones would make the solver write beside them (coefficient_0.dat) instead
-if ! ls -d [0-9]* processor0/[0-9]* 2> /dev/null | grep -q -v -E '(^|/)0$'; then
-    rm -rf {FORCE_FILE}
-fi
-NP=${{NP:-1}}
-DECOMPOSED=$(ls -d processor[0-9]* 2> /dev/null | wc -l)
-if [ "$NP" -gt 1 ]; then
-    foamDictionary -entry numberOfSubdomains -set "$NP" system/decomposeParDict > /dev/null
-    foamDictionary -entry simpleCoeffs.n -set "($NP 1 1)" system/decomposeParDict > /dev/null
-    if [ "$DECOMPOSED" -ne "$NP" ]; then
-        # not decomposed yet, or for another rank count: from the latest write, reconstructed first
-        if [ "$DECOMPOSED" -gt 0 ]; then
-            reconstructPar -latestTime > log.reconstructPar 2>&1
-            rm -rf processor[0-9]*
-        fi
-        decomposePar -force -latestTime > log.decomposePar 2>&1
-    fi
-    mpirun --allow-run-as-root -np "$NP" {solver} -parallel >> log.{solver} 2>&1 &
-    child=$!
-    wait "$child"
-    child=
-    reconstructPar -latestTime > log.reconstructPar 2>&1
-else
-    if [ "$DECOMPOSED" -gt 0 ]; then  # run on ranks before: continue from its latest write
-        reconstructPar -latestTime > log.reconstructPar 2>&1
-        rm -rf processor[0-9]*
-    fi
-    {solver} >> log.{solver} 2>&1 &
-    child=$!
-    wait "$child"
-    child=
-fi
-""")
+    allrun.write_text(template("Allrun", bashrc=bashrc_or_default(), force_file=FORCE_FILE, solver=solver))
     allrun.chmod(0o755)
     info = {
         "level": f"openfoam-{p.fidelity}",

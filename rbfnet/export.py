@@ -42,7 +42,7 @@ import torch
 from torch import nn
 
 from .atomic import replace, write_bytes
-from .inputs import INPUT_SETS, memory_gains
+from .inputs import INPUT_SETS, effective_channels, memory_gains, memory_step, paper_channels, schedule_terms
 from .rom import ROM
 from .similarity import TIME_BASE_CODES
 
@@ -120,14 +120,12 @@ class StepModule(nn.Module):
         ch = self.chord
         # (B,) speed: the ROM's, or M a of each row's Mach number (column 6)
         V = motion[:, 6] * self.sound if self.mach_in else torch.full_like(th, self.V)
-        if self.code == 0:
-            r = hd / V
-            lever = ch * (0.25 - self.pivot) / V
-            alpha = th - _atan(r) + thd * lever
-            alpha_dot = thd - (hdd / V) / (1.0 + r * r) + thdd * lever
-            u = torch.stack([alpha, alpha_dot * ch / (2 * V), thd * ch / (2 * V)], dim=-1)
+        if self.code == 0:  # the formulas of rbfnet.inputs, with the ONNX-safe atan
+            a, a_dot, q = effective_channels(th, thd, thdd, hd, hdd, _atan(hd / V), V, ch, self.pivot)
+            u = torch.stack([a, a_dot, q], dim=-1)
         else:
-            u = torch.stack([th, thd * ch / (2 * V), h / ch, hd / V], dim=-1)
+            th_, q, h_c, hd_v = paper_channels(th, thd, h, hd, V, ch)
+            u = torch.stack([th_, q, h_c, hd_v], dim=-1)
         own = u  # (B, m_set)
         if self.n_mem > 0:
             angle = u[:, :1]  # (B, 1)
@@ -139,12 +137,11 @@ class StepModule(nn.Module):
                 gain = self.mem_gain
                 if self.mach_in:
                     gain = torch.exp(-self._semichords(motion[:, 6]).unsqueeze(1) * self.inv_tau)  # (B, J)
-                mem = gain * prev + (1.0 - gain) * angle
+                mem = memory_step(prev, angle, gain)
             u = torch.cat([u, mem], dim=-1)
         if self.mach_order > 0:
             d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
-            for j in range(1, self.mach_order + 1):
-                u = torch.cat([u, own * d**j], dim=-1)  # the set's channels x (M - M_ref)^j
+            u = torch.cat([u] + schedule_terms(own, d, self.mach_order), dim=-1)  # the set's channels x (M - M_ref)^j
         if self.with_mach:
             u = torch.cat([u, motion[:, 6:7] if self.mach_in else torch.full_like(u[:, :1], self.mach)], dim=-1)
         return u

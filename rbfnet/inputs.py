@@ -37,25 +37,69 @@ import numpy as np
 from .conditions import Condition
 from .maneuvers import Motion
 
-__all__ = ["INPUT_SETS", "names", "compute", "n_inputs", "memory_gains", "lag", "scheduled", "MAX_MEMORY"]
+__all__ = [
+    "INPUT_SETS",
+    "names",
+    "compute",
+    "n_inputs",
+    "memory_gains",
+    "lag",
+    "scheduled",
+    "MAX_MEMORY",
+    "paper_channels",
+    "effective_channels",
+    "memory_step",
+    "schedule_terms",
+]
 
 #: memory channels a ROM may have
 MAX_MEMORY = 16
 
 
+# The formulas, once: plain arithmetic on numpy arrays or torch tensors alike, so that the
+# exported step (rbfnet.export, TorchScript and ONNX) computes its inputs with these very lines.
+def paper_channels(theta, theta_dot, h, h_dot, V, chord: float):
+    """The ``paper`` set from pitch theta (rad), its rate (rad/s), plunge h (m, up) and its rate
+    (m/s) at speed V (m/s): (theta, q^ = theta_dot c / (2V), h / c, h_dot / V), each of the
+    arguments' shape."""
+    return theta, theta_dot * chord / (2 * V), h / chord, h_dot / V
+
+
+def effective_channels(theta, theta_dot, theta_ddot, h_dot, h_ddot, atan_r, V, chord: float, pivot_xc: float):
+    """The ``effective`` set: (alpha_e (rad), alpha_e_dot c / (2V), q^), each of the arguments'
+    shape, from theta (rad) and its first two derivatives, the plunge rate and acceleration (m/s,
+    m/s^2) and ``atan_r`` = atan(h_dot / V), which the caller computes (numpy's, or the export's
+    ONNX-safe one)."""
+    r = h_dot / V
+    lever = chord * (0.25 - pivot_xc) / V
+    alpha = theta - atan_r + theta_dot * lever
+    # d/dt atan(h_dot / V) = (h_ddot / V) / (1 + r^2)
+    alpha_dot = theta_dot - (h_ddot / V) / (1.0 + r * r) + theta_ddot * lever
+    return alpha, alpha_dot * chord / (2 * V), theta_dot * chord / (2 * V)
+
+
+def memory_step(previous, angle, gain):
+    """One step of the input memory: a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] (:func:`lag` is
+    the same recursion over a whole motion)."""
+    return gain * previous + (1.0 - gain) * angle
+
+
+def schedule_terms(own, dmach, mach_order: int):
+    """The Mach-scheduled channels as a list: own (M - M_ref)^j for j = 1 ... ``mach_order``,
+    ``own`` (..., m_set) the set's channels and ``dmach`` M - M_ref (a number, or (..., 1))."""
+    return [own * dmach**j for j in range(1, mach_order + 1)]
+
+
 def _paper(m: Motion, c: Condition) -> np.ndarray:
-    V, ch = c.velocity_mps, c.chord_m
-    return np.stack([m.theta, m.theta_dot * ch / (2 * V), m.h / ch, m.h_dot / V], axis=-1)
+    return np.stack(paper_channels(m.theta, m.theta_dot, m.h, m.h_dot, c.velocity_mps, c.chord_m), axis=-1)
 
 
 def _effective(m: Motion, c: Condition) -> np.ndarray:
-    V, ch = c.velocity_mps, c.chord_m
-    r = m.h_dot / V
-    lever = ch * (0.25 - c.pivot_xc) / V
-    alpha = m.theta - np.arctan(r) + m.theta_dot * lever
-    # d/dt atan(h_dot / V) = (h_ddot / V) / (1 + r^2)
-    alpha_dot = m.theta_dot - (m.h_ddot / V) / (1.0 + r * r) + m.theta_ddot * lever
-    return np.stack([alpha, alpha_dot * ch / (2 * V), m.theta_dot * ch / (2 * V)], axis=-1)
+    V = c.velocity_mps
+    ch = effective_channels(
+        m.theta, m.theta_dot, m.theta_ddot, m.h_dot, m.h_ddot, np.arctan(m.h_dot / V), V, c.chord_m, c.pivot_xc
+    )
+    return np.stack(ch, axis=-1)
 
 
 #: name -> (channel names, function(motion, condition) -> (time, m))
@@ -90,8 +134,7 @@ def n_inputs(name: str, with_mach: bool = False, memory=(), mach_order: int = 0)
 def scheduled(u_set: np.ndarray, mach: float, mach_ref: float, mach_order: int) -> np.ndarray:
     """(..., m_set) channels of the set -> (..., q m_set) the Mach-scheduled ones, u_set (M - M_ref)^j
     for j = 1 ... q (the order :func:`names` gives them)."""
-    d = float(mach) - float(mach_ref)
-    return np.concatenate([u_set * d**j for j in range(1, int(mach_order) + 1)], axis=-1)
+    return np.concatenate(schedule_terms(u_set, float(mach) - float(mach_ref), int(mach_order)), axis=-1)
 
 
 def memory_gains(memory, dt_s: float, condition: Condition) -> np.ndarray:

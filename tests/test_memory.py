@@ -29,6 +29,19 @@ def test_lag_of_a_step_is_the_first_order_response_at_the_samples():
         np.testing.assert_allclose(a[:, j], 1 - np.exp(-k * ds / tau), rtol=0, atol=1e-14)
 
 
+def test_lag_is_the_recursion_of_one_memory_step_that_the_export_takes():
+    # the exported step (rbfnet.export) advances the memory with inputs.memory_step, the training
+    # data come from inputs.lag: the same recursion, to rounding
+    rng = np.random.default_rng(0)
+    angle, gains = rng.normal(size=300), inputs.memory_gains((0.5, 4.0, 16.0), 4e-3, COND)
+    a = inputs.lag(angle, gains)
+    step = np.empty_like(a)
+    step[0] = angle[0]
+    for k in range(1, len(angle)):
+        step[k] = inputs.memory_step(step[k - 1], angle[k], gains)
+    np.testing.assert_allclose(a, step, rtol=0, atol=1e-13)
+
+
 def test_memory_of_a_ramp_lags_it_by_tau():
     # for angle = r t the first-order lag settles at r (t - tau_t), tau_t = tau c / (2 V) seconds;
     # the discrete step (angle held at its new value) leads by dt / 2 on top, to O(dt^2)

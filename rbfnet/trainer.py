@@ -666,9 +666,10 @@ class Trainer:
                 self._finish_phase(pi, kind, t0)
                 bad = 0
                 continue
-            projection = kind == "teacher" and ph.get("solver", "ridge") == "ridge"
-            lbfgs = kind == "free" and ph.get("optimizer", "lbfgs") == "lbfgs"
-            params = self.net.rbf.parameters() if projection else self.net.parameters()
+            variant = _variant(ph)
+            epoch_of, lbfgs = EPOCHS[variant], variant == ("free", "lbfgs")
+            # variable projection moves the centres and widths alone: the head is their ridge solve
+            params = self.net.rbf.parameters() if variant == ("teacher", "ridge") else self.net.parameters()
             if lbfgs:
                 opt = torch.optim.LBFGS(
                     params, lr=1.0, max_iter=int(ph["steps_per_epoch"]), history_size=20, line_search_fn="strong_wolfe"
@@ -678,26 +679,18 @@ class Trainer:
             if pi == start_phase and opt_state is not None:
                 opt.load_state_dict(opt_state)
             if kind == "teacher":
-                x, y = self.teacher_data()
-                self._x_teacher, self._y_teacher = x, y
+                self._x_teacher, self._y_teacher = self.teacher_data()
             epochs = int(ph["epochs"])
             horizons = list(ph.get("horizons", [0]))
             first = start_epoch if pi == start_phase else 0
             for ep in range(first, epochs):
                 t_ep = time.perf_counter()
                 lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
-                if projection:
-                    loss = self._projection_epoch(opt, x, y, lr)
-                elif kind == "teacher":
-                    loss = self._teacher_epoch(opt, x, y, int(ph["batch_size"]), lr)
-                else:
-                    h = _horizon(ph, ep)
-                    if lbfgs:
-                        loss = self._free_lbfgs_epoch(opt, ph, h)
-                    else:
-                        loss = self._free_epoch(opt, ph, h, lr)
-                    if len(horizons) > 1:  # a curriculum: the loss grows with the windows, shown beside it
-                        self._scalar("free/horizon", h or max(self.len_tr))
+                loss = epoch_of(self, opt, ph, ep, lr)
+                if (
+                    kind == "free" and len(horizons) > 1
+                ):  # a curriculum: the loss grows with the windows, shown beside it
+                    self._scalar("free/horizon", _horizon(ph, ep) or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
                 if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1
@@ -805,3 +798,37 @@ class Trainer:
         self.phase_scores = list(st.get("phase_scores") or [])
         self.times = dict(st.get("times") or {})
         self.history = {k: [(int(s), float(v)) for s, v in vals] for k, vals in (st.get("history") or {}).items()}
+
+
+def _variant(ph: dict) -> tuple[str, str]:
+    """(kind, solver or optimizer) of a gradient phase: the key of :data:`EPOCHS`."""
+    if ph["kind"] == "teacher":
+        return "teacher", ph.get("solver", "ridge")
+    return "free", ph.get("optimizer", "lbfgs")
+
+
+# one epoch of each gradient phase: (trainer, optimizer, phase, epoch, scheduled lr) -> mean loss
+def _teacher_ridge(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
+    return tr._projection_epoch(opt, tr._x_teacher, tr._y_teacher, lr)
+
+
+def _teacher_adam(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
+    return tr._teacher_epoch(opt, tr._x_teacher, tr._y_teacher, int(ph["batch_size"]), lr)
+
+
+def _free_lbfgs(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
+    return tr._free_lbfgs_epoch(opt, ph, _horizon(ph, ep))  # the line search sets the step: no lr
+
+
+def _free_adam(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
+    return tr._free_epoch(opt, ph, _horizon(ph, ep), lr)
+
+
+#: one epoch of each gradient phase, by (kind, solver / optimizer), NaN after a restore; the
+#: ``output-error`` phase is one solve, not epochs (``Trainer._output_error``)
+EPOCHS = {
+    ("teacher", "ridge"): _teacher_ridge,
+    ("teacher", "adam"): _teacher_adam,
+    ("free", "lbfgs"): _free_lbfgs,
+    ("free", "adam"): _free_adam,
+}

@@ -29,7 +29,7 @@ import torch
 
 from .narx import NARX
 
-__all__ = ["features", "loop_responses", "steady_response", "normal_equations", "solve", "set_head"]
+__all__ = ["features", "loop_responses", "steady_response", "normal_equations", "ridge_solve", "solve", "set_head"]
 
 
 def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
@@ -130,13 +130,21 @@ def normal_equations(
     return G, b, base
 
 
+def ridge_solve(gram: torch.Tensor, rhs: torch.Tensor, shrink, unshrunk) -> torch.Tensor:
+    """The ridge solve of the project, every head's: x = (gram + shrink D)^-1 rhs for gram (F, F)
+    and rhs (F,) or (F, p), D the identity with zeros at the indices ``unshrunk`` (the biases,
+    which no penalty pulls to 0). ``shrink`` a number or a 0-d tensor; differentiable in gram,
+    rhs and shrink."""
+    d = torch.ones(gram.shape[0], dtype=gram.dtype, device=gram.device) * shrink
+    d = d.index_fill(0, torch.as_tensor(unshrunk, device=gram.device).reshape(-1), 0.0)
+    return torch.linalg.solve(gram + torch.diag(d), rhs)
+
+
 @torch.no_grad()
 def solve(G: torch.Tensor, b: torch.Tensor, ridge: float, n_features: int) -> torch.Tensor:
     """(F, p) Theta = argmin of the free-run error + ridge * mean(diag G) |Theta|^2 (biases not shrunk)."""
-    pF = G.shape[0]
-    reg = torch.full((pF,), float(ridge) * float(torch.diagonal(G).mean()), dtype=G.dtype, device=G.device)
-    reg[n_features - 1 :: n_features] = 0.0  # the bias of each output
-    theta = torch.linalg.solve(G + torch.diag(reg), b)
+    biases = torch.arange(n_features - 1, G.shape[0], n_features)  # the bias of each output
+    theta = ridge_solve(G, b, float(ridge) * float(torch.diagonal(G).mean()), biases)
     return theta.reshape(-1, n_features).T  # (F, p): block i is output i's column
 
 

@@ -69,10 +69,8 @@ def _horizon(ph: dict, ep: int) -> int:
 
 def _ridge(gram: torch.Tensor, rhs: torch.Tensor, shrink) -> torch.Tensor:
     """(F, F) Phi^T Phi, (F, p) Phi^T y -> (F, p) head coefficients minimising |Phi c - y|^2 +
-    shrink |c|^2, the last feature (the bias) not shrunk; differentiable in gram and rhs."""
-    reg = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device) * shrink
-    reg[-1, -1] = 0.0
-    return torch.linalg.solve(gram + reg, rhs)
+    shrink |c|^2, the last feature (the bias) not shrunk (:func:`rbfnet.response.ridge_solve`)."""
+    return response.ridge_solve(gram, rhs, shrink, [gram.shape[0] - 1])
 
 
 class Trainer:

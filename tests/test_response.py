@@ -142,3 +142,22 @@ def test_training_with_the_phase_keeps_the_better_model_and_resumes_past_it(tmp_
     again = training.train(cfg, tmp_path / "run", resume=True, quiet=True)
     assert again.best_score == pytest.approx(res.best_score, rel=1e-12)
     assert (tmp_path / "run" / "train.log").read_text().count("output-error: ridge 1e-08") == 1
+
+
+def test_ridge_solve_is_the_penalised_least_squares_with_the_biases_free():
+    # the one ridge solve of the project (every head): stationary point of |Phi c - y|^2 +
+    # s |c|^2 over the shrunk rows; a huge s leaves only the biases, at the means of y
+    g = torch.Generator().manual_seed(0)
+    phi = torch.cat([torch.randn(200, 5, generator=g, dtype=torch.float64), torch.ones(200, 1, dtype=torch.float64)], 1)
+    y = torch.randn(200, 2, generator=g, dtype=torch.float64) + torch.tensor([3.0, -1.0], dtype=torch.float64)
+    gram, rhs = phi.T @ phi, phi.T @ y
+    c = response.ridge_solve(gram, rhs, 7.0, [5])
+    d = torch.tensor([7.0] * 5 + [0.0], dtype=torch.float64)
+    grad = phi.T @ (phi @ c - y) + d[:, None] * c  # half the objective's gradient
+    torch.testing.assert_close(grad, torch.zeros_like(grad), rtol=0, atol=1e-10)
+    big = response.ridge_solve(gram, rhs, 1e12, [5])
+    torch.testing.assert_close(big[5], y.mean(0), rtol=0, atol=1e-8)
+    assert float(big[:5].abs().max()) < 1e-8
+    gram.requires_grad_(True)
+    rhs.requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda a, b: response.ridge_solve(a, b, 0.5, [5]), (gram, rhs))

@@ -587,6 +587,13 @@ def cmd_export(args) -> int:
 # ----------------------------------------------------------------------------------------------
 
 
+def _add_output_flags(p: argparse.ArgumentParser) -> None:
+    """--overwrite, --quiet and --debug: the same three on every command that writes files."""
+    p.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="rbfnet",
@@ -654,9 +661,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="CFD levels: case folders and results (default: $RBFNET_CACHE or ~/.cache/rbfnet)",
     )
-    s.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    s.add_argument("--quiet", action="store_true", help="print nothing on success")
-    s.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(s)
     s.set_defaults(func=cmd_simulate)
 
     t = sub.add_parser(
@@ -722,9 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(as simulate --start impulsive)",
     )
     pr.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
-    pr.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    pr.add_argument("--quiet", action="store_true", help="print nothing on success")
-    pr.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(pr)
     pr.set_defaults(func=cmd_predict)
 
     ev = sub.add_parser(
@@ -739,9 +742,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
     ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
     ev.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
-    ev.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    ev.add_argument("--quiet", action="store_true", help="print nothing on success")
-    ev.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(ev)
     ev.set_defaults(func=cmd_evaluate)
 
     cv = sub.add_parser(
@@ -783,9 +784,7 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--name", help="the history's name (default: the motion's)")
     cv.add_argument("--fidelity", help="fidelity header key (low / high for fusion; default su2 / openfoam)")
     cv.add_argument("--out", required=True, metavar="FILE.csv|DIR")
-    cv.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    cv.add_argument("--quiet", action="store_true", help="print nothing on success")
-    cv.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(cv)
     cv.set_defaults(func=cmd_convert)
 
     mo = sub.add_parser(
@@ -803,9 +802,7 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--dt-s", type=float, default=None, help="time step (s); default: as rbfnet simulate")
     mo.add_argument("--format", choices=("csv", "openfoam"), default="csv")
     mo.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    mo.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    mo.add_argument("--quiet", action="store_true", help="print nothing on success")
-    mo.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(mo)
     mo.set_defaults(func=cmd_motion)
 
     ex = sub.add_parser(
@@ -836,9 +833,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="default: from the suffix (.onnx: onnx, .fmu: fmu, else torchscript)",
     )
     ex.add_argument("--out", required=True, metavar="FILE", help="the module (.ts / .pt for TorchScript, .onnx, .fmu)")
-    ex.add_argument("--overwrite", action="store_true", help="replace output files that already exist")
-    ex.add_argument("--quiet", action="store_true", help="print nothing on success")
-    ex.add_argument("--debug", action="store_true", help="show tracebacks")
+    _add_output_flags(ex)
     ex.set_defaults(func=cmd_export)
     return p
 

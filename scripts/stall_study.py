@@ -78,6 +78,14 @@ def _without(*changes: str) -> list[str]:
 
 
 ROUND1 = _without(*CHANGES)
+#: overrides of configs/stall_cascade.yaml for three stages of 200 centres: its second stage, then
+#: the whole cascade (two stages) as the secondary of a third
+THREE_200 = [
+    "model.n_centers=200",
+    f"fusion.secondary={CASCADE}",
+    "fusion.secondary.model.n_centers=200",
+    "fusion.secondary.fusion.secondary.model.n_centers=200",
+]
 
 #: name -> (what it changes, overrides of --config); each variant is trained on the same
 #: validation motions and scored on the same held-out ones. The first rows rebuild the first
@@ -153,13 +161,26 @@ VARIANTS = {
         CASCADE,
     ),
     "cascade-seed1": ("the cascade, seed 1 (both stages)", ["seed=1", "fusion.secondary.seed=1"], CASCADE),
+    "cascade-seed2": ("the cascade, seed 2 (both stages)", ["seed=2", "fusion.secondary.seed=2"], CASCADE),
+    "cascade-narrow": (
+        "the cascade with narrower Gaussians in the second stage (width scale 1.0; the first stage's 1.5)",
+        ["training.width_scale=1.0"],
+        CASCADE,
+    ),
+    # three stages at the cascade's cost a step: 3 x 200 Gaussians, as 2 x 300
+    "cascade-three-200": ("three stages of 200 centres (as many Gaussians a step as two of 300)", THREE_200, CASCADE),
+    "cascade-three-200-seed1": (
+        "three stages of 200 centres, seed 1 (every stage)",
+        THREE_200 + ["seed=1", "fusion.secondary.seed=1", "fusion.secondary.fusion.secondary.seed=1"],
+        CASCADE,
+    ),
 }
 #: the variants that add capacity, data resolution or training to ``chosen``
 ADDITIONS = ("chosen+free", "chosen-1000", "chosen-lags6", "chosen-dim", "chosen-seeding", "chosen-2ms")
 #: the variants that differ from ``chosen`` only in the seed
 SEEDS = ("chosen", "chosen-seed1", "chosen-seed2")
-#: the cascade from two seeds, and its sizes
-CASCADE_SEEDS = ("cascade", "cascade-seed1")
+#: the cascade from three seeds, and its sizes
+CASCADE_SEEDS = ("cascade", "cascade-seed1", "cascade-seed2")
 CASCADE_SIZES = ("cascade-200", "cascade", "cascade-600")
 
 
@@ -523,7 +544,7 @@ def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
     if len(seeds) > 1:
         sv, cv = v.loc[seeds], v.loc[[k for k in SEEDS if k in v.index]]
         out.append(
-            f"From seeds 0 and 1 (`{'`, `'.join(seeds)}`): validation score {sv['validation score'].min():.4g}–"
+            f"From {len(seeds)} seeds (`{'`, `'.join(seeds)}`): validation score {sv['validation score'].min():.4g}–"
             f"{sv['validation score'].max():.4g}, held-out mean CN {_pct(sv['mean CN'].min())}–{_pct(sv['mean CN'].max())}, "
             f"Cm {_pct(sv['mean Cm'].min())}–{_pct(sv['mean Cm'].max())} (the chosen model's seeds: "
             f"{cv['validation score'].min():.4g}–{cv['validation score'].max():.4g}, "
@@ -544,6 +565,9 @@ def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
     for k, what in (
         ("cascade-residual", "The second stage learning the first one's error (`cascade-residual`)"),
         ("cascade-three", "A third stage (`cascade-three`)"),
+        ("cascade-narrow", "Narrower Gaussians in the second stage (`cascade-narrow`)"),
+        ("cascade-three-200", "Three stages of 200 centres (`cascade-three-200`)"),
+        ("cascade-three-200-seed1", "Its seed 1 (`cascade-three-200-seed1`)"),
     ):
         if k in v.index:
             out.append(

@@ -471,6 +471,26 @@ def test_stall_paragraph_follows_its_reports():
     _check(_find(rf"up to ({NUM})°", flat, "README stall paragraph").group(1), _value(top), "the stall maneuvers' peak")
 
 
+def test_the_stall_study_paragraphs_follow_reports_stall():
+    # "Where the stall-range ROM misses" and "Two stages do better": every result number is one of
+    # reports/stall.md's (the timings of the two stages' free runs: the bench_rollout reports)
+    text = " ".join(_readme().split())
+    start = text.index("Where the stall-range ROM misses, and why")
+    para = text[start : text.index("In the stall range rbfnet is not the best model today")]
+    # settings, not results: sizes, counts, rates, targets, the step, the batch of the timing
+    exempt = {"15", "1.00", "1.50", "2.00", "3.00", "0.10", "300", "600", "1000", "8", "10", "14", "64"}
+    exempt |= {"2", "5", "7", "1.5"}  # section numbers, a 2 ms step, seven more motions, 1.5 times
+    reports = ("stall.md", "bench_rollout_cascade.txt", "bench_rollout_stall.txt")
+    _every_number_is_reported(para, reports, exempt, "README stall study")
+    rep = _report("stall.md")
+    chosen = _find(rf"Trained in ({NUM}) s; validation score ({NUM})\.", rep, "stall.md")
+    m = _find(rf"Two stages of 300 centres .*? score ({NUM}) on validation against ({NUM})", para, "README")
+    _check(m.group(2), _value(chosen.group(2)), "the chosen model's validation score")
+    row = _table(rep, "| variant |")
+    cascade = next(r for r in row if r["variant"] == "cascade")
+    _check(m.group(1), float(cascade["validation score"]), "the cascade's validation score")
+
+
 def test_the_quickstart_remark_of_the_stall_paragraph_follows_reports_quickstart():
     qs = _report("quickstart.md")
     m = _find(

@@ -565,8 +565,8 @@ def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
     for k, what in (
         ("cascade-residual", "The second stage learning the first one's error (`cascade-residual`)"),
         ("cascade-three", "A third stage (`cascade-three`)"),
-        ("cascade-narrow", "Narrower Gaussians in the second stage (`cascade-narrow`)"),
-        ("cascade-three-200", "Three stages of 200 centres (`cascade-three-200`)"),
+        ("cascade-narrow", "The second stage with narrower Gaussians (`cascade-narrow`)"),
+        ("cascade-three-200", "The cascade of three stages of 200 centres (`cascade-three-200`)"),
         ("cascade-three-200-seed1", "Its seed 1 (`cascade-three-200-seed1`)"),
     ):
         if k in v.index:

@@ -398,6 +398,7 @@ def test_the_layer_table_is_parsed():
         "rbfnet.__version__",
     ],
 )
+@pytest.mark.filterwarnings("ignore:rbfnet.data.openfoam is renamed:DeprecationWarning")  # the old name warns
 def test_moved_names_stay_importable_where_they_were(name):
     mod, attr = name.rsplit(".", 1)
     assert hasattr(importlib.import_module(mod), attr)

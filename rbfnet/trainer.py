@@ -10,7 +10,12 @@
      ridge solution for them (differentiable through the linear solve), so a step can never leave
      the head off its optimum; ``solver: adam`` trains everything by minibatch Adam instead;
    - ``free``: closed-loop rollouts over windows with a horizon curriculum up to whole maneuvers,
-     backpropagation through time, gradient clipping, cosine learning rate.
+     backpropagation through time, gradient clipping, cosine learning rate (``optimizer: lbfgs``,
+     the default, or ``adam``);
+   - ``output-error``: one exact solve of the head for the free-run error of whole training
+     maneuvers (:mod:`rbfnet.response`; needs ``rbf_lags: 0``), the ridge chosen on validation.
+
+   The epochs of the gradient phases are :data:`EPOCHS`, by (kind, solver or optimizer).
 3. Validation is a free run from steady flow with the initial loads on held-out maneuvers
    (split by maneuver, never by time);
    the score is the mean over maneuvers and channels of RMSE / training envelope. The best state

@@ -32,6 +32,7 @@ from .data import history
 from .data.forcecoeffs import read_force_coeffs, write_tabulated6dof
 from .data.history import DataError
 from .data.motionfile import motion_history
+from .data.source import simulate_histories
 from .data.su2 import read_history
 from .evaluation import format_table, report
 from .maneuvers import ManeuverError
@@ -195,32 +196,15 @@ def cmd_simulate(args) -> int:
         options = {"executor": ex, "cache_dir": args.cache, "ranks": args.ranks}
         _stop_solvers_on_sigterm()
     model = aero.get(args.model, **options)
-    # simulate everything in memory first: nothing is written unless all of it succeeds; a CFD
-    # level gets every case at once (its executor runs them side by side)
-    by_len: dict = {}
-    for i, m in enumerate(motions):
-        by_len.setdefault(0 if external else len(m), []).append(i)
-    results: dict[int, dict] = {}
-    for idx in by_len.values():
-        loads = model.simulate([motions[i] for i in idx], cond, start=args.start)
-        for j, i in enumerate(idx):
-            results[i] = loads.item(j)
-    meta = {
-        "fidelity": model.fidelity,
-        "model": model.name,
-        "relative_cost": model.relative_cost,
-        "start": args.start,
-        "source": f"rbfnet {__version__} simulate --model {model.name}",
-    }
-    if args.start == "impulsive":
-        motions = [m.with_rest() for m in motions]  # the loads carry the rest sample at t = -dt
-    hists = [history.from_simulation(m, results[i], cond, meta) for i, m in enumerate(motions)]
+    # everything in memory first: nothing is written unless all of it succeeds
+    source = f"rbfnet {__version__} simulate --model {model.name}"
+    hists = simulate_histories(model, motions, cond, start=args.start, source=source)
     with out:
         for h in hists:
             _write_readable(out, h, "loads", f"maneuver {h.name!r}")
     paths = out.written
     if not args.quiet:
-        steps = sum(len(m) for m in motions)
+        steps = sum(len(h.frame) for h in hists)  # an impulsive start's rest sample included, as before
         print(
             f"wrote {len(paths)} file(s) to {out.folder} ({args.model}, M = {cond.mach:g}, dt = {dt:g} s, {steps} steps)"
         )

@@ -12,6 +12,7 @@ from rbfnet import aero
 from rbfnet import maneuvers as mv
 from rbfnet.conditions import Condition
 from rbfnet.data import history as hf
+from rbfnet.data import source
 
 
 @pytest.fixture
@@ -186,3 +187,27 @@ def test_atomic_writes_get_the_usual_file_mode(tmp_path):
     plain.write_text("hello")
     assert (p.stat().st_mode & 0o777) == (plain.stat().st_mode & 0o777)
     assert os.access(p, os.R_OK)
+
+
+@pytest.mark.parametrize("start", ["steady", "impulsive"])
+def test_simulated_histories_are_each_motions_own_simulation_in_order(start):
+    # rbfnet.data.source.simulate_histories (the `rbfnet simulate` command's): motions of two
+    # lengths, batched by length, come back in the given order, each equal to its own simulation
+    cond = Condition(mach=0.3)
+    specs = {
+        "a": "harmonic-pitch:alpha0_deg=2,amp_deg=3,freq_hz=4,duration_s=0.1",
+        "b": "chirp-plunge:amp_m=0.05,f0_hz=1,f1_hz=5,duration_s=0.15",
+        "c": "harmonic-pitch:alpha0_deg=-1,amp_deg=2,freq_hz=6,duration_s=0.1",
+    }
+    motions = [mv.parse(s).sample(1e-3, name=n) for n, s in specs.items()]
+    model = aero.get("indicial")
+    got = source.simulate_histories(model, motions, cond, start=start)
+    assert [h.name for h in got] == list(specs)
+    for m, h in zip(motions, got):
+        alone = model.simulate([m], cond, start=start).item(0)
+        want = hf.from_simulation(m.with_rest() if start == "impulsive" else m, alone, cond, {})
+        assert len(h.frame) == len(m) + (start == "impulsive")
+        np.testing.assert_allclose(
+            h.frame[["CN", "Cm"]].to_numpy(), want.frame[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-12
+        )
+        assert h.meta["model"] == "indicial" and h.meta["start"] == start

@@ -30,7 +30,38 @@ from ..config import ConfigError, read_yaml
 from . import mcalister
 from .history import DataError, History, check_step, from_simulation, read, read_dataset, write
 
-__all__ = ["load_source", "load_sources", "prefetch", "resample_to"]
+__all__ = ["load_source", "load_sources", "prefetch", "resample_to", "simulate_histories"]
+
+
+def simulate_histories(
+    model: aero.AeroModel, motions: list, condition: Condition, start: str = "steady", source: str | None = None
+) -> list[History]:
+    """Time histories of sampled ``motions`` (:class:`rbfnet.maneuvers.Motion`, each named) simulated
+    by the level ``model`` at ``condition``, in order, held in memory (nothing written).
+
+    A built-in level simulates the motions of one length as one batch; a CFD level gets every case
+    at once (its executor runs them side by side). With ``start`` "impulsive" each history begins
+    with the rest sample at t = -dt that the loads carry. ``source``: the files' ``source`` header
+    (default: the rbfnet version and the level's name).
+    """
+    by_len: dict[int, list[int]] = {}
+    for i, m in enumerate(motions):
+        by_len.setdefault(0 if model.external else len(m), []).append(i)
+    results: dict[int, dict] = {}
+    for idx in by_len.values():
+        loads = model.simulate([motions[i] for i in idx], condition, start=start)
+        for j, i in enumerate(idx):
+            results[i] = loads.item(j)
+    meta = {
+        "fidelity": model.fidelity,
+        "model": model.name,
+        "relative_cost": model.relative_cost,
+        "start": start,
+        "source": source or f"rbfnet {__version__} {model.name}",
+    }
+    if start == "impulsive":
+        motions = [m.with_rest() for m in motions]
+    return [from_simulation(m, results[i], condition, meta) for i, m in enumerate(motions)]
 
 
 def resample_to(hist: History, dt_s: float) -> History:

@@ -43,6 +43,7 @@ from torch import nn
 
 from .atomic import replace, write_bytes
 from .inputs import INPUT_SETS, effective_channels, memory_gains, memory_step, paper_channels, schedule_terms
+from .narx import FixedPoint
 from .rom import ROM
 from .similarity import TIME_BASE_CODES
 
@@ -67,8 +68,8 @@ class StepModule(nn.Module):
     Args:
         rom: a trained ROM (plain or fused); its network is copied.
         start_iterations: Newton steps of the steady start, after 10 plain fixed-point iterations
-            (the loaded ROM solves the same fixed point, :meth:`rbfnet.narx.NumpyMap.steady_state`;
-            Newton converges quadratically, 8 steps are ample).
+            (:class:`rbfnet.narx.FixedPoint`, the loaded ROM's solve with a fixed number of
+            steps; Newton converges quadratically, 8 steps are ample).
     """
 
     def __init__(self, rom: ROM, start_iterations: int = 8):
@@ -81,6 +82,7 @@ class StepModule(nn.Module):
         dt = net.head.weight.dtype
         self.n, self.p, self.lead, self.m = net.n_lags, net.n_out, net.lead, net.n_in
         self.iterations = int(start_iterations)
+        self.steady = FixedPoint(net, self.n, self.p, self.iterations)  # the same net: no copy
         c = rom.condition
         self.V, self.chord, self.pivot, self.mach = c.velocity_mps, c.chord_m, c.pivot_xc, c.mach
         self.sound = c.speed_of_sound_mps
@@ -206,23 +208,8 @@ class StepModule(nn.Module):
 
     def _steady(self, u_hist: torch.Tensor) -> torch.Tensor:
         """The fixed point y* = F(y*), F(y) = step([y, ..., y], u_hist), for u_hist (B, (n + lead) m):
-        10 plain iterations from 0, then Newton with a central-difference Jacobian."""
-        B, p = u_hist.shape[0], self.p
-        y = u_hist.new_zeros(B, p)
-        for _ in range(10):
-            y = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1))
-        # central differences: h ~ eps^(1/3) of the dtype keeps the Jacobian's error near eps^(2/3)
-        h = 1e-6 if u_hist.dtype == torch.float64 else 3e-3
-        eye = torch.eye(p, dtype=u_hist.dtype, device=u_hist.device)
-        u_probe = u_hist.unsqueeze(1).expand(B, 2 * p, u_hist.shape[1]).reshape(B * 2 * p, -1)  # (2 B p, nu)
-        for _ in range(self.iterations):
-            g = self.net(torch.cat([y.repeat(1, self.n), u_hist], dim=-1)) - y  # (B, p)
-            probe = (y.unsqueeze(1) + h * torch.cat([eye, -eye], dim=0).unsqueeze(0)).reshape(B * 2 * p, p)
-            fp = self.net(torch.cat([probe.repeat(1, self.n), u_probe], dim=-1)).reshape(B, 2 * p, p)
-            jac = ((fp[:, :p] - fp[:, p:]) / (2 * h)).transpose(1, 2) - eye  # (B, p, p): dg_i/dy_q
-            dy = _solve(jac, g)
-            y = torch.where(torch.isfinite(dy), y - dy, y)  # a singular Jacobian leaves the iterate
-        return y
+        the loaded ROM's solve (:class:`rbfnet.narx.FixedPoint`), its steps fixed."""
+        return self.steady(u_hist)
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
@@ -270,23 +257,6 @@ class _NoSecondary(nn.Module):
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return motion.new_zeros(motion.shape[0], 0), state
-
-
-def _solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """x (B, p) with a x = b for a (B, p, p), b (B, p): Gauss-Jordan elimination with partial
-    pivoting in elementwise ops and gathers (ONNX has no linear solve)."""
-    B, p = b.shape[0], b.shape[1]
-    m = torch.cat([a, b.unsqueeze(-1)], dim=-1)  # (B, p, p + 1)
-    rows = torch.arange(p, device=b.device).unsqueeze(0).expand(B, p)  # (B, p)
-    for k in range(p):
-        piv = torch.argmax(m[:, k:, k].abs(), dim=1).unsqueeze(1) + k  # (B, 1): the pivot row
-        kk = torch.full_like(rows, k)
-        perm = torch.where(rows == kk, piv.expand(B, p), torch.where(rows == piv, kk, rows))  # swap rows k, piv
-        m = torch.gather(m, 1, perm.unsqueeze(-1).expand(B, p, p + 1))
-        pivot_row = m[:, k : k + 1, :] / m[:, k : k + 1, k : k + 1]  # (B, 1, p + 1)
-        m = m - m[:, :, k : k + 1] * pivot_row  # clears column k, row k too
-        m = torch.where((rows == kk).unsqueeze(-1), pivot_row.expand(B, p, p + 1), m)
-    return m[:, :, p]
 
 
 class _Start(nn.Module):

@@ -220,66 +220,12 @@ static void map_call(const rbfnet_rom *R, const double *x, double *y, double *wo
                work + R->ry + R->ru, y);
 }
 
-/* F(y) = map([y, ..., y], [u0, ..., u0]) */
-static void steady_map(const rbfnet_rom *R, const double *us, const double *y, double *out, double *x, double *work)
-{
-    const long n = R->n, p = R->p, m = R->m;
-    for (long j = 0; j < n; j++) memcpy(x + j * p, y, sizeof(double) * (size_t)p);
-    for (long j = 0; j < n + R->lead; j++) memcpy(x + n * p + j * m, us, sizeof(double) * (size_t)m);
-    map_call(R, x, out, work);
-}
-
-/* The steady outputs at inputs us (standardised): the fixed point of F, as
- * rbfnet.narx.NumpyMap.steady_state solves it: 10 plain iterations from 0, then Newton on
- * g = F(y) - y with a central-difference Jacobian (h = 1e-6), at most 50 steps, to |g| < 1e-12. */
+/* The steady outputs at inputs us (standardised): kernel.c's solve, the loaded ROM's */
 static void steady(const rbfnet_rom *R, const double *us, double *y, double *work)
 {
-    const long p = R->p;
-    double *x = work, *w2 = work + RBFNET_MAX_D;
-    double g[RBFNET_MAX_P], f[RBFNET_MAX_P], fp[RBFNET_MAX_P], fm[RBFNET_MAX_P], probe[RBFNET_MAX_P];
-    double J[RBFNET_MAX_P][RBFNET_MAX_P + 1];
-    const double h = 1e-6;
-    for (long q = 0; q < p; q++) y[q] = 0.0;
-    for (int it = 0; it < 10; it++) {
-        steady_map(R, us, y, f, x, w2);
-        memcpy(y, f, sizeof(double) * (size_t)p);
-    }
-    for (int it = 0; it < 50; it++) {
-        double gmax = 0.0;
-        int finite = 1;
-        steady_map(R, us, y, f, x, w2);
-        for (long q = 0; q < p; q++) {
-            g[q] = f[q] - y[q];
-            if (!isfinite(g[q])) finite = 0;
-            if (fabs(g[q]) > gmax) gmax = fabs(g[q]);
-        }
-        if (!finite || gmax < 1e-12) break;
-        for (long q = 0; q < p; q++) { /* column q: dg_i / dy_q */
-            memcpy(probe, y, sizeof(double) * (size_t)p);
-            probe[q] = y[q] + h;
-            steady_map(R, us, probe, fp, x, w2);
-            probe[q] = y[q] - h;
-            steady_map(R, us, probe, fm, x, w2);
-            for (long i = 0; i < p; i++) J[i][q] = (fp[i] - fm[i]) / (2 * h) - (i == q ? 1.0 : 0.0);
-        }
-        for (long i = 0; i < p; i++) J[i][p] = g[i];
-        /* Gauss-Jordan with partial pivoting; a singular Jacobian takes the plain step */
-        int singular = 0;
-        for (long col = 0; col < p && !singular; col++) {
-            long piv = col;
-            for (long i = col + 1; i < p; i++)
-                if (fabs(J[i][col]) > fabs(J[piv][col])) piv = i;
-            if (J[piv][col] == 0.0 || !isfinite(J[piv][col])) { singular = 1; break; }
-            if (piv != col)
-                for (long j = 0; j <= p; j++) { double t = J[col][j]; J[col][j] = J[piv][j]; J[piv][j] = t; }
-            for (long i = 0; i < p; i++) {
-                if (i == col) continue;
-                const double fct = J[i][col] / J[col][col];
-                for (long j = col; j <= p; j++) J[i][j] -= fct * J[col][j];
-            }
-        }
-        for (long q = 0; q < p; q++) y[q] = singular ? y[q] + g[q] : y[q] - J[q][p] / J[q][q];
-    }
+    double t[RBFNET_MAX_P * (RBFNET_MAX_P + 6)];
+    rbfnet_steady_one(R->p, R->n, R->lead, R->m, R->ry, R->ru, R->K, us, R->c, R->w, R->W, R->L, R->bias, 50,
+                      1e-12, work, work + RBFNET_MAX_D, work + RBFNET_MAX_D + R->ry + R->ru, t, y);
 }
 
 /* Instant k of ROM r (and, first, of its secondary) into pend[r] from the committed state: the

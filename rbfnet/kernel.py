@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "rollout", "flags"]
+__all__ = ["available", "load", "rollout", "steady", "flags"]
 
 SOURCE = Path(__file__).with_name("kernel.c")
 # -ffast-math lets GCC vectorise exp() with glibc's libmvec and reassociate the head's sums; the
@@ -134,6 +134,8 @@ def load() -> ctypes.CDLL | None:
     d, lg = ctypes.POINTER(ctypes.c_double), ctypes.c_long
     lib.rbfnet_rollout.restype = ctypes.c_int
     lib.rbfnet_rollout.argtypes = [lg] * 9 + [d] * 7 + [ctypes.c_double, d, ctypes.POINTER(lg)]
+    lib.rbfnet_steady.restype = ctypes.c_int
+    lib.rbfnet_steady.argtypes = [lg] * 8 + [d] * 6 + [lg, ctypes.c_double, d]
     _lib = lib
     return _lib
 
@@ -240,3 +242,37 @@ def rollout(
     if any(codes):
         raise MemoryError("the rollout kernel could not allocate its work arrays")
     return out, bad
+
+
+def steady(
+    us: np.ndarray,
+    *,
+    n: int,
+    lead: int,
+    ry: int,
+    ru: int,
+    c: np.ndarray,
+    w: np.ndarray,
+    W: np.ndarray,
+    L: np.ndarray,
+    bias: np.ndarray,
+    iterations: int = 50,
+    tol: float = 1e-12,
+) -> np.ndarray:
+    """Steady outputs (B, p) at standardised inputs us (B, m): the map's fixed point, solved in C as
+    :class:`rbfnet.narx.FixedPoint` solves it (``kernel.c``, ``rbfnet_steady_one``: the FMU's too).
+    The weights are as :func:`rollout` takes them."""
+    lib = load()
+    if lib is None:
+        raise RuntimeError(f"the rollout kernel is unavailable: {why_unavailable()}")
+    f64 = np.float64
+    us = np.ascontiguousarray(us, f64)
+    c, w, W, L, bias = (np.ascontiguousarray(a, f64) for a in (c, w, W, L, bias))
+    B, m = us.shape
+    p, K = W.shape
+    y = np.empty((B, p))
+    if lib.rbfnet_steady(
+        B, m, p, n, lead, ry, ru, K, *map(_ptr, (us, c, w, W, L, bias)), int(iterations), float(tol), _ptr(y)
+    ):
+        raise MemoryError("rbfnet_steady: out of memory")
+    return y

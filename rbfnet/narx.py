@@ -358,11 +358,96 @@ class NARX(nn.Module):
     def steady_state(self, u0: torch.Tensor, iterations: int = 50, tol: float = 1e-12) -> torch.Tensor:
         """Fixed point y* = step([y*, ..., y*, u0, ..., u0]) for each row of u0 (B, m) -> (B, p).
 
-        Solved by Newton's method in float64 (:meth:`NumpyMap.steady_state`), returned on u0's
-        device and dtype.
+        Solved by :class:`FixedPoint` in float64 on the map's quadratic form (:class:`NumpyMap`),
+        returned on u0's device and dtype.
         """
         y = self.numpy_map().steady_state(u0.detach().cpu().double().numpy(), iterations, tol)
         return torch.as_tensor(y, dtype=u0.dtype, device=u0.device)
+
+
+class FixedPoint(nn.Module):
+    """Steady outputs of a one-step map: the fixed point y* = F(y*) of F(y) = step([y, ..., y], u_hist).
+
+    The one steady-state solve of the package, for the loaded ROM (:meth:`NARX.steady_state` and
+    :class:`NumpyMap`, its step the map's quadratic form) and the exported step
+    (:mod:`rbfnet.export`, TorchScript and ONNX, so elementwise ops and a fixed loop): 10 plain
+    iterations y <- F(y) from 0, then Newton on g(y) = F(y) - y with g's (p, p) Jacobian by central
+    differences. The plain iteration alone contracts by the sum of the lag coefficients, close to 1
+    for a slowly varying system: after 200 iterations a trained ROM can still be 3e-3 standard
+    deviations from its fixed point; Newton converges quadratically.
+
+    Args:
+        step: module, regressors (B, D) -> next outputs (B, p), D = n p + (n + lead) m.
+        n_lags: n; n_out: p.
+        iterations: Newton steps at most.
+        tol: stop once max |g| < tol (standardised) or g is not finite; 0 runs every step (a graph
+            of fixed size, as ONNX needs).
+    """
+
+    def __init__(self, step: nn.Module, n_lags: int, n_out: int, iterations: int, tol: float = 0.0):
+        super().__init__()
+        self.step = step
+        self.n, self.p = int(n_lags), int(n_out)
+        self.iterations, self.tol = int(iterations), float(tol)
+
+    def forward(self, u_hist: torch.Tensor) -> torch.Tensor:
+        """(B, (n + lead) m) standardised input lags (a steady past: u0 repeated) -> (B, p)
+        standardised outputs; a singular Jacobian takes the plain step y <- F(y), and rows whose
+        plain iteration runs off are not finite (an unstable map: the rollout's bound reports it)."""
+        B, p, n = u_hist.shape[0], self.p, self.n
+        y = u_hist.new_zeros(B, p)
+        for _ in range(10):
+            y = self.step(torch.cat([y.repeat(1, n), u_hist], dim=-1))
+        # central differences: h ~ eps^(1/3) of the dtype keeps the Jacobian's error near eps^(2/3)
+        # (1e-12 in float64), so convergence stays quadratic
+        h = 1e-6 if u_hist.dtype == torch.float64 else 3e-3
+        eye = torch.eye(p, dtype=u_hist.dtype, device=u_hist.device)
+        # one step call per Newton step: y, then y + h e_q and y - h e_q for q = 1 .. p, of each row
+        shifts = torch.cat([torch.zeros_like(eye[:1]), h * eye, -h * eye], dim=0)  # (2p + 1, p)
+        u_probe = u_hist.unsqueeze(1).expand(B, 2 * p + 1, u_hist.shape[1]).reshape(B * (2 * p + 1), -1)
+        for _ in range(self.iterations):
+            probe = (y.unsqueeze(1) + shifts.unsqueeze(0)).reshape(B * (2 * p + 1), p)  # (B (2p + 1), p)
+            fp = self.step(torch.cat([probe.repeat(1, n), u_probe], dim=-1)).reshape(B, 2 * p + 1, p)
+            g = fp[:, 0] - y  # (B, p)
+            if self.tol > 0.0:
+                if not bool(torch.isfinite(g).all()) or float(g.abs().max()) < self.tol:
+                    break
+            jac = ((fp[:, 1 : p + 1] - fp[:, p + 1 :]) / (2 * h)).transpose(1, 2) - eye  # (B, p, p): dg_i/dy_q
+            dy = solve(jac, g)
+            y = torch.where(torch.isfinite(dy), y - dy, y + g)  # singular: the plain step y <- F(y)
+        return y
+
+
+class _Quadratic(nn.Module):
+    """A :class:`NumpyMap`'s step in torch on its own arrays (no copy): ``[s^2, x, 1] @ G``."""
+
+    def __init__(self, m: NumpyMap):
+        super().__init__()
+        self.G, self.w_head = torch.from_numpy(m.G), torch.from_numpy(m.w_head)
+        self.K, self.ry, self.ny, self.ru, self.full = m.K, m.ry, m.ny, m.ru, m.full
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        s = x if self.full else torch.cat((x[:, : self.ry], x[:, self.ny : self.ny + self.ru]), dim=-1)
+        z = torch.cat((s * s, x, torch.ones_like(x[:, :1])), dim=-1) @ self.G  # (B, K + p): (-d, L x + b)
+        return torch.exp(z[:, : self.K]) @ self.w_head + z[:, self.K :]
+
+
+def solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x (B, p) with a x = b for a (B, p, p), b (B, p): Gauss-Jordan elimination with partial
+    pivoting in elementwise ops and gathers (ONNX has no linear solve); a singular ``a`` gives
+    rows that are not finite."""
+    B, p = b.shape[0], b.shape[1]
+    m = torch.cat([a, b.unsqueeze(-1)], dim=-1)  # (B, p, p + 1)
+    rows = torch.arange(p, device=b.device).unsqueeze(0).expand(B, p)  # (B, p)
+    for k in range(p):
+        piv = torch.argmax(m[:, k:, k].abs(), dim=1).unsqueeze(1) + k  # (B, 1): the pivot row
+        kk = torch.full_like(rows, k)
+        perm = torch.where(rows == kk, piv.expand(B, p), torch.where(rows == piv, kk, rows))  # swap rows k, piv
+        m = torch.gather(m, 1, perm.unsqueeze(-1).expand(B, p, p + 1))
+        pivot_row = m[:, k : k + 1, :] / m[:, k : k + 1, k : k + 1]  # (B, 1, p + 1)
+        m = m - m[:, :, k : k + 1] * pivot_row  # clears column k, row k too
+        m = torch.where((rows == kk).unsqueeze(-1), pivot_row.expand(B, p, p + 1), m)
+    return m[:, :, p]
 
 
 TORCH_BATCH = 32  # rollout_fast: batches this large run in torch (multithreaded kernels), smaller in NumPy
@@ -438,15 +523,12 @@ class NumpyMap:
         self.full = net.rbf_lags == net.n_lags
         self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
         self._one = np.ones(1)
+        self._arrays = net._kernel_arrays()  # the steady solve's, in C
 
     def steady_state(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:
-        """Steady outputs: the fixed point y* = F(y*) of F(y) = map([y, ..., y], [u0, ..., u0]).
-
-        Newton's method on g(y) = F(y) - y, with g's (p, p) Jacobian by central differences
-        (h = 1e-6, so its error is ~1e-12 and convergence stays quadratic), from y = 0 after
-        10 plain iterations y <- F(y). The plain iteration alone contracts by the sum of the lag
-        coefficients, close to 1 for a slowly varying system: after 200 iterations a trained ROM
-        can still be 3e-3 standard deviations from its fixed point.
+        """Steady outputs: the fixed point y* = F(y*) of F(y) = map([y, ..., y], [u0, ..., u0]),
+        by :class:`FixedPoint` on this map's float64 arrays, or the same solve in C
+        (:func:`rbfnet.kernel.steady`) where the kernel is available.
 
         Args:
             u0: (B, m) standardised inputs.
@@ -457,30 +539,21 @@ class NumpyMap:
             (B, p) standardised outputs; rows whose iteration runs off are not finite (an
             unstable map: the rollout's bound reports it).
         """
-        B, p, h = u0.shape[0], self.p, 1e-6
-        u_part = np.tile(u0, (1, self.n_lags + self.lead))  # (B, (n + lead) m)
-
-        def F(y):  # (..., B, p) -> (..., B, p)
-            lags = np.tile(y, (1,) * (y.ndim - 1) + (self.n_lags,))  # (..., B, n p)
-            return self(np.concatenate([lags, np.broadcast_to(u_part, y.shape[:-1] + u_part.shape[1:])], axis=-1))
-
-        eye = np.eye(p)
-        y = np.zeros((B, p))
-        with np.errstate(all="ignore"):
-            for _ in range(10):
-                y = F(y)
-            for _ in range(iterations):
-                g = F(y) - y  # (B, p)
-                if not np.isfinite(g).all() or float(np.abs(g).max()) < tol:
-                    break
-                probe = y + h * np.concatenate([eye, -eye])[:, None, :]  # (2 p, B, p): y +- h e_q
-                Fp = F(probe)
-                J = ((Fp[:p] - Fp[p:]) / (2 * h)).transpose(1, 2, 0) - eye  # (B, p, p): dg_i / dy_q
-                try:
-                    y = y - np.linalg.solve(J, g[..., None])[..., 0]
-                except np.linalg.LinAlgError:  # a singular Jacobian: plain step
-                    y = y + g
-        return y
+        u0 = np.asarray(u0, dtype=np.float64)
+        if kernel.available():  # the same solve in C (rbfnet_steady_one, the FMU's too)
+            return kernel.steady(
+                u0,
+                n=self.n_lags,
+                lead=self.lead,
+                ry=self.ry,
+                ru=self.ru,
+                iterations=iterations,
+                tol=tol,
+                **self._arrays,
+            )
+        u_hist = torch.from_numpy(np.tile(u0, (1, self.n_lags + self.lead)))
+        with torch.no_grad():
+            return FixedPoint(_Quadratic(self), self.n_lags, self.p, iterations, tol)(u_hist).numpy()  # (B, p)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""

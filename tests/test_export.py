@@ -200,7 +200,7 @@ def test_cli_export_writes_a_loadable_module(roms, tmp_path, capsys):
 
 
 def test_exported_linear_solve_pivots_and_matches_linalg():
-    from rbfnet.export import _solve
+    from rbfnet.narx import solve as _solve
 
     a = torch.randn(6, 3, 3)
     a[:, 0, 0] = 0.0  # without row exchanges the first pivot is zero

@@ -309,6 +309,29 @@ def test_steady_state_solves_a_slowly_contracting_map():
     assert float(ys.abs().max()) > 1.0  # the fixed point lies far from the start y = 0
 
 
+def test_the_three_steady_solves_are_one_algorithm(fast_path):
+    # the loaded ROM's solve (C kernel, or the torch fallback on the quadratic form) and the
+    # exported step's (FixedPoint on the network, fixed steps) reach the same fixed point of a
+    # slowly contracting map, where the plain iteration alone would be far off after 10 steps
+    from rbfnet.narx import FixedPoint
+
+    net = _random_narx().double()
+    with torch.no_grad():
+        net.lin.weight[:, : 2 * net.n_lags] = 0.0
+        net.lin.weight[0, 0] = net.lin.weight[1, 1] = 0.99
+    u0 = torch.randn(5, 2, dtype=torch.float64)
+    loaded = torch.from_numpy(net.numpy_map().steady_state(u0.numpy()))
+    u_hist = u0.repeat(1, net.n_lags + net.lead)  # (B, (n + lead) m)
+    with torch.no_grad():
+        exported = FixedPoint(net, net.n_lags, net.n_out, 8)(u_hist)
+        plain = FixedPoint(net, net.n_lags, net.n_out, 0)(u_hist)
+        x = torch.cat([loaded.repeat(1, net.n_lags), u_hist], dim=-1)
+        residual = net(x) - loaded
+    torch.testing.assert_close(residual, torch.zeros_like(residual), atol=1e-11, rtol=0)
+    torch.testing.assert_close(exported, loaded, atol=1e-10, rtol=0)
+    assert float((plain - loaded).abs().max()) > 1e-2  # Newton did the work
+
+
 def test_kernel_builds_where_a_compiler_exists():
     import shutil
 

@@ -7,6 +7,7 @@ code 2, no traceback (``--debug`` shows it) and no partial output.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import shutil
@@ -22,6 +23,7 @@ import yaml
 from . import aero, checkpoint, executor, export, fmu, tracking
 from . import config as cfgmod
 from . import maneuvers as mv
+from . import settings as typed
 from ._version import __version__
 from .aero.model import default_step
 from .aero.openfoam import OpenFOAMFailed, OpenFOAMMissing, stop_all
@@ -349,14 +351,16 @@ def _free_run_dir(name: str) -> Path:
 def _same_model(cfg: dict, stored_path: Path) -> None:
     """Refuse a --resume whose config builds another model than the run's own config.yaml (the
     checkpoint could not be loaded into it, and the run's config would be rewritten first)."""
-    stored = cfgmod.resolve(cfgmod.read_yaml(stored_path, "config file"), str(stored_path))
+    old = typed.of(cfgmod.resolve(cfgmod.read_yaml(stored_path, "config file"), str(stored_path)))
+    new = typed.of(cfg)
     diff = [
-        f"model.{k}: {stored['model'][k]!r} -> {cfg['model'][k]!r}"
-        for k in cfg["model"]
-        if cfg["model"][k] != stored["model"].get(k) and not (k == "n_lags" and cfg["model"][k] == "auto")
+        f"model.{f.name}: {getattr(old.model, f.name)!r} -> {getattr(new.model, f.name)!r}"
+        for f in dataclasses.fields(new.model)
+        if getattr(new.model, f.name) != getattr(old.model, f.name)
+        and not (f.name == "n_lags" and new.model.n_lags == "auto")
     ]
-    if cfg["data"]["outputs"] != stored["data"]["outputs"]:
-        diff.append(f"data.outputs: {stored['data']['outputs']!r} -> {cfg['data']['outputs']!r}")
+    if new.data.outputs != old.data.outputs:
+        diff.append(f"data.outputs: {list(old.data.outputs)!r} -> {list(new.data.outputs)!r}")
     if diff:
         raise UsageError(
             f"--resume: the config builds another model than the run in {stored_path.parent} ({'; '.join(diff[:3])}); "
@@ -386,11 +390,10 @@ def cmd_train(args) -> int:
         print(f"# resolved config of {path}" + (f" with {' '.join(overrides)}" if overrides else ""))
         print(cfgmod.dump(cfg), end="")
         return 0
+    name = typed.of(cfg).name
     if not args.out:
-        file_stem(cfg["name"], f"{path}: name (the run folder runs/NAME without --out)")
-    out = (
-        Path(args.out) if args.out else (_free_run_dir(cfg["name"]) if not args.resume else Path("runs") / cfg["name"])
-    )
+        file_stem(name, f"{path}: name (the run folder runs/NAME without --out)")
+    out = Path(args.out) if args.out else (_free_run_dir(name) if not args.resume else Path("runs") / name)
     if tracking.abandoned(out):
         # a fresh run killed before its first checkpoint (SIGKILL, power): nothing in it can be
         # resumed, and it must not block the same command run again

@@ -27,7 +27,7 @@ import pandas as pd
 
 from . import maneuvers as mv
 from . import plots
-from .conditions import Condition
+from . import settings as typed
 from .data.history import atomic_write_text, check_step, read_dataset
 from .data.source import load_sources, resample_to
 from .metrics import CHANNELS, _as_1d, _pair, envelope, loop_area, loop_area_error, rmse
@@ -288,17 +288,10 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
             check_step(h, rom.condition)
         hists = [resample_to(h, rom.dt_at(h.condition(**rom.condition.to_dict()))) for h in hists]
     else:
-        cfg = rom.config
-        if not cfg or not cfg.get("data", {}).get("test"):
+        st = typed.of(rom.config) if rom.config else None
+        if st is None or not st.data.test:
             raise ValueError("the checkpoint's config has no test set; give --data DIR")
-        hists = load_sources(
-            cfg["data"]["test"],
-            Condition(**cfg["condition"]),
-            rom.dt_s,
-            cfg["data"].get("cache_dir"),
-            "data.test",
-            rom.time_base,
-        )
+        hists = load_sources(list(st.data.test), st.condition, rom.dt_s, st.data.cache_dir, "data.test", rom.time_base)
     import warnings
 
     for h in hists:

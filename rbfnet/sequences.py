@@ -15,6 +15,7 @@ from . import inputs as inp
 from . import similarity
 from .conditions import Condition
 from .data.history import DataError, History
+from .settings import ModelSettings
 
 __all__ = ["Sequences", "prepare", "check_lengths", "pad"]
 
@@ -67,14 +68,14 @@ def prepare(
     return Sequences(names, us, ys, th, machs)
 
 
-def check_lengths(histories: list[History], model: dict, where: str) -> None:
+def check_lengths(histories: list[History], model: ModelSettings, where: str) -> None:
     """Refuse histories too short for the lag order: a training row needs ``n + lead + 1`` samples.
 
     Raises:
         DataError: naming the history's file (or name) and its length.
     """
-    n = max(model["lag_candidates"]) if model["n_lags"] == "auto" else int(model["n_lags"])
-    need = n + int(model["lead"]) + 1
+    n = max(model.lag_candidates) if model.n_lags == "auto" else int(model.n_lags)
+    need = n + int(model.lead) + 1
     for h in histories:
         if len(h.frame) < need:
             raise DataError(

@@ -44,7 +44,7 @@ import torch
 from . import config as cfgmod
 from . import fusion, plots, response, similarity
 from . import inputs as inp
-from .conditions import Condition
+from . import settings as typed
 from .data.history import History
 from .data.normalizer import Normalizer
 from .narx import NARX
@@ -65,13 +65,6 @@ class TrainingResult:
     times: dict[str, float]
 
 
-def _horizon(ph: dict, ep: int) -> int:
-    """The rollout horizon (steps; 0 = whole maneuvers) of epoch ``ep`` of a free phase: its
-    curriculum ``horizons`` in equal shares of the epochs, stage = ep * len(horizons) // epochs."""
-    horizons = list(ph.get("horizons", [0]))
-    return int(horizons[min(len(horizons) - 1, ep * len(horizons) // max(int(ph["epochs"]), 1))])
-
-
 def _ridge(gram: torch.Tensor, rhs: torch.Tensor, shrink) -> torch.Tensor:
     """(F, F) Phi^T Phi, (F, p) Phi^T y -> (F, p) head coefficients minimising |Phi c - y|^2 +
     shrink |c|^2, the last feature (the bias) not shrunk (:func:`rbfnet.response.ridge_solve`)."""
@@ -82,7 +75,8 @@ class Trainer:
     """Fits a ROM to training histories, validating on held-out ones.
 
     Args:
-        cfg: resolved config (:func:`rbfnet.config.resolve`).
+        cfg: resolved config (:func:`rbfnet.config.resolve`): stored with the ROM as it is, read
+            through its typed form ``self.settings`` (:mod:`rbfnet.settings`).
         train, val: training and validation histories (at the ROM step).
         run: a :class:`rbfnet.tracking.Run` for logs, TensorBoard and checkpoints (optional).
         secondary: low-fidelity ROM for fusion (its predictions join the inputs).
@@ -100,17 +94,18 @@ class Trainer:
         val_low: list[np.ndarray] | None = None,
     ):
         self.cfg = cfg
+        self.settings = st = typed.of(cfg)
         self.run = run
-        mc, tc = cfg["model"], cfg["training"]
-        self.dtype = torch.float64 if cfg["dtype"] == "float64" else torch.float32
-        dev = cfg["device"]
+        mc, tc = st.model, st.training
+        self.dtype = torch.float64 if st.dtype == "float64" else torch.float32
+        dev = st.device
         self.device = torch.device("cuda" if dev == "cuda" or (dev == "auto" and torch.cuda.is_available()) else "cpu")
         if dev == "cuda" and not torch.cuda.is_available():
             raise cfgmod.ConfigError("device: cuda requested but torch sees no CUDA device")
-        torch.manual_seed(cfg["seed"])
-        self.gen = torch.Generator().manual_seed(cfg["seed"])
-        self.condition = Condition(**cfg["condition"])
-        outputs = tuple(cfg["data"]["outputs"])
+        torch.manual_seed(st.seed)
+        self.gen = torch.Generator().manual_seed(st.seed)
+        self.condition = st.condition
+        outputs = st.data.outputs
         if not train:
             raise cfgmod.ConfigError("data.train: no training histories")
         if not val:
@@ -119,11 +114,11 @@ class Trainer:
             )
         check_lengths(train, mc, "data.train")
         check_lengths(val, mc, "data.validation")
-        dt, memory = float(cfg["data"]["dt_s"]), tuple(mc["memory"])
-        tb, order = mc["time_base"], int(mc["mach_order"])
-        tr = prepare(train, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
-        va = prepare(val, mc["inputs"], mc["with_mach"], outputs, self.condition, memory, dt, tb, order)
-        base_names = inp.names(mc["inputs"], mc["with_mach"], memory, order)
+        dt, memory = float(st.data.dt_s), mc.memory
+        tb, order = mc.time_base, int(mc.mach_order)
+        tr = prepare(train, mc.inputs, mc.with_mach, outputs, self.condition, memory, dt, tb, order)
+        va = prepare(val, mc.inputs, mc.with_mach, outputs, self.condition, memory, dt, tb, order)
+        base_names = inp.names(mc.inputs, mc.with_mach, memory, order)
         trained_machs = sorted({round(m, 9) for m in tr.mach})
         if order >= len(trained_machs):
             # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
@@ -143,13 +138,13 @@ class Trainer:
                 f"base), the primary {dt:g} s ({tb}); the time base and data.dt_s must match"
             )
         if secondary is not None and (
-            (secondary.inputs, secondary.with_mach) != (mc["inputs"], mc["with_mach"])
+            (secondary.inputs, secondary.with_mach) != (mc.inputs, mc.with_mach)
             or not set(secondary.memory) <= set(memory)
         ):
             # the secondary reads its columns of the primary's base inputs (rbfnet.fusion)
             raise cfgmod.ConfigError(
                 f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}, "
-                f"memory {list(secondary.memory)}), the primary {mc['inputs']!r} (with_mach {mc['with_mach']}, "
+                f"memory {list(secondary.memory)}), the primary {mc.inputs!r} (with_mach {mc.with_mach}, "
                 f"memory {list(memory)}); the input set and with_mach must match, and the secondary's memory "
                 "must be among the primary's"
             )
@@ -158,7 +153,7 @@ class Trainer:
         envelope = {
             o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)
         }
-        strat = fusion.strategy(cfg["fusion"]["strategy"]) if secondary is not None else fusion.STRATEGIES["inputs"]
+        strat = fusion.strategy(st.fusion.strategy) if secondary is not None else fusion.STRATEGIES["inputs"]
         self.strategy = strat
         if strat.residual and tuple(secondary.outputs) != outputs:
             raise cfgmod.ConfigError(
@@ -177,7 +172,7 @@ class Trainer:
             tr.y, va.y = fusion.target(tr.y, low_tr, strat.residual), fusion.target(va.y, low_va, strat.residual)
         # the network learns f(M) / f(M_ref) times the loads (rbfnet.similarity; 1 without scaling)
         scale = lambda seqs: [  # noqa: E731
-            similarity.load_factor(mc["load_scaling"], m, self.condition.mach) for m in seqs.mach
+            similarity.load_factor(mc.load_scaling, m, self.condition.mach) for m in seqs.mach
         ]
         self.f_va = scale(va)  # validation compares physical loads: divided back there
         tr.y = [y * f for y, f in zip(tr.y, scale(tr))]
@@ -190,23 +185,23 @@ class Trainer:
             net = NARX(
                 len(outputs),
                 len(names),
-                mc["n_lags"],
-                mc["n_centers"],
-                mc["width"],
-                mc["linear"],
-                mc["lead"],
-                mc["rbf_lags"],
+                mc.n_lags,
+                mc.n_centers,
+                mc.width,
+                mc.linear,
+                mc.lead,
+                mc.rbf_lags,
             )
         net.to(device=self.device, dtype=self.dtype)
         self.rom = ROM(
             net,
             u_norm,
             y_norm,
-            mc["inputs"],
+            mc.inputs,
             outputs,
-            cfg["data"]["dt_s"],
+            st.data.dt_s,
             self.condition,
-            mc["with_mach"],
+            mc.with_mach,
             feeds,
             envelope,
             input_range,
@@ -214,7 +209,7 @@ class Trainer:
             memory,
             strategy=strat.name if feeds is not None else "inputs",
             time_base=tb,
-            load_scaling=mc["load_scaling"],
+            load_scaling=mc.load_scaling,
             mach_order=order,
         )
         self.net = net
@@ -231,7 +226,7 @@ class Trainer:
         self.Y0v = t(np.stack([y_norm(y[0]) for y in va.y]))
         self.Lt = torch.as_tensor(self.len_tr, device=self.device)
         self.envelope = envelope
-        self.bound = float(tc["divergence_bound"])
+        self.bound = float(tc.divergence_bound)
         self.history: dict[str, list[tuple[int, float]]] = {}
         self.best_score = math.inf
         self.best_state = None
@@ -254,10 +249,13 @@ class Trainer:
                 f"{', '.join(secondary.outputs)}, the primary {', '.join(base_names)} -> {', '.join(outputs)}"
             )
         net = copy.deepcopy(secondary.net)
-        mc = self.cfg["model"]
+        mc = self.settings.model
         got = {"n_lags": net.n_lags, "n_centers": net.n_centers, "lead": net.lead, "rbf_lags": net.rbf_lags}
+        want = {k: getattr(mc, k) for k in got}
         differ = [
-            f"{k} {mc[k]} -> {v}" for k, v in got.items() if mc[k] != v and not (k == "rbf_lags" and mc[k] is None)
+            f"{k} {want[k]} -> {v}"
+            for k, v in got.items()
+            if want[k] != v and not (k == "rbf_lags" and want[k] is None)
         ]
         if differ:
             self.log(f"fusion: warm-start takes the secondary's network: {'; '.join(differ)}")
@@ -279,12 +277,12 @@ class Trainer:
         history (its start from steady flow, a handful of rows among thousands), 1 elsewhere."""
         x, y = regressors(self.Y, self.U, self.net.n_lags, self.net.lead)
         mask = valid_mask(self.Lt, self.U.shape[1], self.net.n_lags)
-        tc = self.cfg["training"]
+        tc = self.settings.training
         # row r predicts y[r + n] of the front-padded sequence, i.e. original sample r
         r = torch.arange(x.shape[1], device=x.device)
-        w = torch.where(r < int(tc["start_steps"]), float(tc["start_weight"]), 1.0).to(x.dtype)
+        w = torch.where(r < int(tc.start_steps), float(tc.start_weight), 1.0).to(x.dtype)
         w = w[None, :].expand(x.shape[0], -1)  # (B, T)
-        if tc.get("history_weight", "samples") == "equal":
+        if tc.history_weight == "equal":
             # history b's rows r < L_b scaled by mean(L) / L_b: each history's total weight is equal
             L = self.Lt.to(x.dtype)
             w = w * (L.mean() / L)[:, None]
@@ -345,7 +343,7 @@ class Trainer:
             self.best_state = copy.deepcopy(self.net.state_dict())
         if math.isfinite(score):
             self.good_state = copy.deepcopy(self.net.state_dict())
-        every = self.cfg["tracking"]["figure_every"]
+        every = self.settings.tracking.figure_every
         if self.run is not None and preds is not None and every and self.step % every == 0:
             self._figure(preds)
         self.log(
@@ -372,7 +370,7 @@ class Trainer:
     def initialise(self) -> None:
         t0 = time.perf_counter()
         x, y = self.teacher_data()
-        tc = self.cfg["training"]
+        tc = self.settings.training
         best = (math.inf, None, None)
         if self.strategy.transfer:
             # warm-start: the secondary's centres and widths stay; its head is the first candidate
@@ -386,16 +384,16 @@ class Trainer:
         else:
             self.net.rbf.initialise(
                 self.net.rbf_input(x),
-                seed=self.cfg["seed"],
-                width_scale=tc["width_scale"],
-                lloyd_steps=tc["lloyd_steps"],
+                seed=self.settings.seed,
+                width_scale=tc.width_scale,
+                lloyd_steps=tc.lloyd_steps,
             )
         phi, yw = self._weighted(self.net.features(x), y)  # (N, F), (N, p)
         gram = phi.T @ phi
         rhs = phi.T @ yw
         scale = torch.diagonal(gram).mean()
-        ridge_best = (math.inf, float(self.cfg["training"]["ridge"][0]))
-        for lam in self.cfg["training"]["ridge"]:
+        ridge_best = (math.inf, float(tc.ridge[0]))
+        for lam in tc.ridge:
             coef = _ridge(gram, rhs, float(lam) * scale)
             self.net.set_head(coef)
             score, per, _ = self.validate()
@@ -507,13 +505,13 @@ class Trainer:
         y = self.Y[b[:, None], t_idx]
         return u, y, torch.ones(y.shape[:2], dtype=torch.bool, device=self.device)
 
-    def _free_epoch(self, opt, ph: dict, horizon: int, sched_lr: float) -> float:
+    def _free_epoch(self, opt, ph: typed.FreePhase, horizon: int, sched_lr: float) -> float:
         for g in opt.param_groups:
             g["lr"] = sched_lr * self.lr_scale
         n = self.net.n_lags
         total = 0.0
-        for _ in range(int(ph["steps_per_epoch"])):
-            u, y, mask = self._windows(horizon, int(ph["windows"]))
+        for _ in range(ph.steps_per_epoch):
+            u, y, mask = self._windows(horizon, ph.windows)
             opt.zero_grad(set_to_none=True)
             pred = self.net.rollout(u, y[:, :n])
             m = mask[:, n:].unsqueeze(-1).to(pred.dtype)
@@ -522,19 +520,19 @@ class Trainer:
                 self._restore_good(opt, f"free (horizon {horizon or 'full'}): diverging rollout")
                 return math.nan
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(self.net.parameters(), float(ph["clip"]))
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), float(ph.clip))
             opt.step()
             total += float(loss.detach())
-        return total / int(ph["steps_per_epoch"])
+        return total / ph.steps_per_epoch
 
-    def _free_lbfgs_epoch(self, opt, ph: dict, horizon: int) -> float:
+    def _free_lbfgs_epoch(self, opt, ph: typed.FreePhase, horizon: int) -> float:
         """One L-BFGS solve (strong-Wolfe line search) of the free-run loss on one draw of windows.
 
         Second-order steps scale themselves to the curvature, where Adam's normalised steps of a
         fixed size knock a converged map off its optimum and its free runs with it.
         """
         n = self.net.n_lags
-        u, y, mask = self._windows(horizon, int(ph["windows"]))
+        u, y, mask = self._windows(horizon, ph.windows)
         m = mask[:, n:].unsqueeze(-1).to(y.dtype)
         denom = m.sum() * y.shape[-1]
 
@@ -574,8 +572,7 @@ class Trainer:
             resume: the ``training`` dict of a ``last.pt`` to continue from.
             save: callable(kind, training_state) that writes checkpoints ("last" / "best").
         """
-        tc = self.cfg["training"]
-        phases = tc["phases"]
+        phases = self.settings.training.phases
         start_phase, start_epoch = 0, 0
         self.lr_scale = 1.0
         bad = 0
@@ -620,10 +617,10 @@ class Trainer:
 
         plan = Plan(
             [
-                (f"{ph['kind']}_{pi}", self._epoch_work(ph, ep))
+                (f"{ph.kind}_{pi}", self._epoch_work(ph, ep))
                 for pi, ph in enumerate(phases)
                 if pi >= start_phase
-                for ep in range(first_epoch_of(pi), int(ph.get("epochs", 1)))
+                for ep in range(first_epoch_of(pi), ph.epochs)
             ]
         )
         # one bar over the whole fit, in seconds, so that its ETA covers every phase left
@@ -634,13 +631,13 @@ class Trainer:
             if bar is not None:
                 bar.close()
 
-    def _epoch_work(self, ph: dict, ep: int) -> float:
+    def _epoch_work(self, ph, ep: int) -> float:
         """Work of epoch ``ep`` of phase ``ph`` in that phase's unit (:class:`rbfnet.tracking.Plan`): 1 per
         teacher epoch or output-error solve; per free epoch the steps of its rollouts, n + horizon (the
         windows run as one batch, so a rollout's time grows with its length, far less with the batch)."""
-        if ph["kind"] != "free":
+        if not isinstance(ph, typed.FreePhase):
             return 1.0
-        return float(self.net.n_lags + (_horizon(ph, ep) or max(int(v) for v in self.len_tr)))
+        return float(self.net.n_lags + (ph.horizon(ep) or max(int(v) for v in self.len_tr)))
 
     def _tick(self, plan, bar, seconds: float, desc: str) -> None:
         plan.done(seconds)
@@ -650,11 +647,11 @@ class Trainer:
             bar.update(seconds)
 
     def _phases_loop(self, phases, start_phase, first_epoch_of, resume, opt_state, bad, save, plan, bar) -> None:
-        tc = self.cfg["training"]
+        tc = self.settings.training
         start_epoch = first_epoch_of(start_phase)
         for pi in range(start_phase, len(phases)):
             ph = phases[pi]
-            kind = ph["kind"]
+            kind = ph.kind
             t0 = time.perf_counter()
             fresh = not (pi == start_phase and resume is not None)
             if fresh and self.best_state is not None:
@@ -675,31 +672,29 @@ class Trainer:
             params = self.net.rbf.parameters() if variant == ("teacher", "ridge") else self.net.parameters()
             if lbfgs:
                 opt = torch.optim.LBFGS(
-                    params, lr=1.0, max_iter=int(ph["steps_per_epoch"]), history_size=20, line_search_fn="strong_wolfe"
+                    params, lr=1.0, max_iter=ph.steps_per_epoch, history_size=20, line_search_fn="strong_wolfe"
                 )
             else:
-                opt = torch.optim.Adam(params, lr=float(ph["lr"]))
+                opt = torch.optim.Adam(params, lr=float(ph.lr))
             if pi == start_phase and opt_state is not None:
                 opt.load_state_dict(opt_state)
             if kind == "teacher":
                 self._x_teacher, self._y_teacher = self.teacher_data()
-            epochs = int(ph["epochs"])
-            horizons = list(ph.get("horizons", [0]))
+            epochs = ph.epochs
             first = start_epoch if pi == start_phase else 0
             for ep in range(first, epochs):
                 t_ep = time.perf_counter()
-                lr = float(ph["lr"]) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
+                lr = float(ph.lr) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
                 loss = epoch_of(self, opt, ph, ep, lr)
-                if (
-                    kind == "free" and len(horizons) > 1
-                ):  # a curriculum: the loss grows with the windows, shown beside it
-                    self._scalar("free/horizon", _horizon(ph, ep) or max(self.len_tr))
+                if isinstance(ph, typed.FreePhase) and len(ph.horizons) > 1:
+                    # a curriculum: the loss grows with the windows, shown beside it
+                    self._scalar("free/horizon", ph.horizon(ep) or max(self.len_tr))
                 self.step += 1
                 self._scalar(f"{kind}/loss", loss)
                 if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1
                     self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
                 last_epoch = ep + 1 == epochs
-                validated = (ep + 1) % int(tc["validate_every"]) == 0 or last_epoch
+                validated = (ep + 1) % tc.validate_every == 0 or last_epoch
                 if validated:
                     improved = self._record_validation(f"{kind} epoch {ep + 1}/{epochs}")
                     self._histograms()
@@ -710,7 +705,7 @@ class Trainer:
                     self._save_validated(save, improved)
                 self._tick(plan, bar, time.perf_counter() - t_ep, f"{kind} {ep + 1}/{epochs}")
                 if validated:
-                    if bad >= int(tc["patience"]):
+                    if bad >= tc.patience:
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
                         plan.skip(f"{kind}_{pi}")
                         break
@@ -727,21 +722,21 @@ class Trainer:
             f"phase {pi} ({kind}) done in {self.times[f'{kind}_{pi}']:.1f} s; best validation score {self.best_score:.4g}"
         )
 
-    def _output_error(self, ph: dict, pi: int, save) -> None:
+    def _output_error(self, ph: typed.OutputErrorPhase, pi: int, save) -> None:
         """The head solved for the free-run error of whole training maneuvers (:mod:`rbfnet.response`),
-        each ridge of ``ph["ridge"]`` tried on validation; the best joins the kept models like an epoch."""
+        each ridge of ``ph.ridge`` tried on validation; the best joins the kept models like an epoch."""
         t = lambda a: torch.as_tensor(a, device=self.device, dtype=self.dtype)  # noqa: E731
         rom = self.rom
         runs = [(t(rom.u_norm(u)), t(rom.y_norm(y))) for u, y in zip(self.tr.u, self.tr.y)]
         # each output's error in the validation score's units: RMSE / envelope
         cw = t([rom.y_norm.std[j] / max(self.envelope[o], 1e-12) for j, o in enumerate(rom.outputs)])
         L = np.asarray(self.len_tr, dtype=float)
-        equal = self.cfg["training"].get("history_weight", "samples") == "equal"
+        equal = self.settings.training.history_weight == "equal"
         G, b, _ = response.normal_equations(self.net, runs, cw, L.mean() / L if equal else None)
         n_feat = G.shape[0] // self.net.n_out
         before = copy.deepcopy(self.net.state_dict())
         best = (math.inf, None, None)
-        for lam in ph["ridge"]:
+        for lam in ph.ridge:
             response.set_head(self.net, response.solve(G, b, float(lam), n_feat))
             score, _, _ = self.validate()
             self.log(f"output-error: ridge {float(lam):.0e}: validation score {score:.4g}")
@@ -803,28 +798,28 @@ class Trainer:
         self.history = {k: [(int(s), float(v)) for s, v in vals] for k, vals in (st.get("history") or {}).items()}
 
 
-def _variant(ph: dict) -> tuple[str, str]:
+def _variant(ph: typed.TeacherPhase | typed.FreePhase) -> tuple[str, str]:
     """(kind, solver or optimizer) of a gradient phase: the key of :data:`EPOCHS`."""
-    if ph["kind"] == "teacher":
-        return "teacher", ph.get("solver", "ridge")
-    return "free", ph.get("optimizer", "lbfgs")
+    if isinstance(ph, typed.TeacherPhase):
+        return "teacher", ph.solver
+    return "free", ph.optimizer
 
 
 # one epoch of each gradient phase: (trainer, optimizer, phase, epoch, scheduled lr) -> mean loss
-def _teacher_ridge(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
+def _teacher_ridge(tr: Trainer, opt, ph: typed.TeacherPhase, ep: int, lr: float) -> float:
     return tr._projection_epoch(opt, tr._x_teacher, tr._y_teacher, lr)
 
 
-def _teacher_adam(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
-    return tr._teacher_epoch(opt, tr._x_teacher, tr._y_teacher, int(ph["batch_size"]), lr)
+def _teacher_adam(tr: Trainer, opt, ph: typed.TeacherPhase, ep: int, lr: float) -> float:
+    return tr._teacher_epoch(opt, tr._x_teacher, tr._y_teacher, ph.batch_size, lr)
 
 
-def _free_lbfgs(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
-    return tr._free_lbfgs_epoch(opt, ph, _horizon(ph, ep))  # the line search sets the step: no lr
+def _free_lbfgs(tr: Trainer, opt, ph: typed.FreePhase, ep: int, lr: float) -> float:
+    return tr._free_lbfgs_epoch(opt, ph, ph.horizon(ep))  # the line search sets the step: no lr
 
 
-def _free_adam(tr: Trainer, opt, ph: dict, ep: int, lr: float) -> float:
-    return tr._free_epoch(opt, ph, _horizon(ph, ep), lr)
+def _free_adam(tr: Trainer, opt, ph: typed.FreePhase, ep: int, lr: float) -> float:
+    return tr._free_epoch(opt, ph, ph.horizon(ep), lr)
 
 
 #: one epoch of each gradient phase, by (kind, solver / optimizer), NaN after a restore; the

@@ -9,6 +9,7 @@ training does (initialisation, teacher forcing, free-running fine-tuning, valida
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import shutil
 import time
@@ -21,7 +22,7 @@ from . import checkpoint as ckpt
 from . import config as cfgmod
 from . import evaluation as ev
 from . import executor, plots
-from .conditions import Condition
+from . import settings as typed
 from .data.history import History
 from .data.source import load_sources, prefetch
 from .rom import ROM
@@ -64,40 +65,39 @@ def train(
         raise cfgmod.ConfigError(
             f"--resume: {last} holds a model but no training state (not written by a training run); nothing to resume"
         )
+    st = typed.of(cfg)
     if out_dir is not None:
-        tb = cfg["tracking"]["tensorboard"] if tensorboard is None else tensorboard
+        tb = st.tracking.tensorboard if tensorboard is None else tensorboard
         run = Run(out_dir, tensorboard=tb, quiet=quiet, resume=resume)
         run.write_config(cfgmod.dump(cfg))
         if not resume:
             run.layout(_layout(cfg))
     try:
-        cond = Condition(**cfg["condition"])
-        dt = float(cfg["data"]["dt_s"])
-        cache = cfg["data"].get("cache_dir") or (Path(out_dir) / "cache" if out_dir is not None else None)
+        cond, dt = st.condition, float(st.data.dt_s)
+        cache = st.data.cache_dir or (Path(out_dir) / "cache" if out_dir is not None else None)
         # the primary data first: a bad file is refused before the secondary ROM is trained
         t0 = time.perf_counter()
-        tb = cfg["model"]["time_base"]
+        tb = st.model.time_base
         # CFD levels: their cases run through the config's executor (threads here, or a Dask cluster)
-        cfd = {"executor": executor.from_config(cfg["data"]["executor"]), "case_dir": cfg["data"]["case_dir"]}
-        splits = [cfg["data"][k] for k in ("train", "validation", "test")]
+        cfd = {"executor": executor.from_config(dataclasses.asdict(st.data.executor)), "case_dir": st.data.case_dir}
+        splits = [list(st.data.train), list(st.data.validation), list(st.data.test)]
         ran = prefetch(splits, cond, dt, cache, tb, cfd, ["data.train", "data.validation", "data.test"])
         if run and ran:
             run.log(f"data: {ran} CFD case(s) run as one campaign ({time.perf_counter() - t0:.1f} s)")
-        train_h = load_sources(cfg["data"]["train"], cond, dt, cache, "data.train", tb, cfd)
-        val_h = load_sources(cfg["data"]["validation"], cond, dt, cache, "data.validation", tb, cfd)
-        test_h = load_sources(cfg["data"]["test"], cond, dt, cache, "data.test", tb, cfd)
+        train_h, val_h, test_h = (
+            load_sources(srcs, cond, dt, cache, where, tb, cfd)
+            for srcs, where in zip(splits, ("data.train", "data.validation", "data.test"))
+        )
         if run:
             run.log(
                 f"data: {len(train_h)} training, {len(val_h)} validation, {len(test_h)} test histories "
                 f"at dt = {dt:g} s ({time.perf_counter() - t0:.1f} s)"
             )
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
-            check_lengths(hs, cfg["model"], where)
-        secondary = secondary_from_config(
-            cfg["fusion"]["secondary"], out_dir, resume, quiet, tensorboard, run, cfg["data"]
-        )
-        if cfg["model"]["n_lags"] == "auto" and secondary is not None and cfg["fusion"]["strategy"] == "warm-start":
-            # a warm start takes the secondary's network, lag order included
+            check_lengths(hs, st.model, where)
+        secondary = secondary_from_config(st.fusion.secondary, out_dir, resume, quiet, tensorboard, run, cfg["data"])
+        if st.model.n_lags == "auto" and secondary is not None and st.fusion.strategy == "warm-start":
+            # a warm start takes the secondary's network, lag order included (the stored dict changes)
             cfg = {**cfg, "model": {**cfg["model"], "n_lags": secondary.n_lags}}
         if cfg["model"]["n_lags"] == "auto":
             cfg = pick_lags(cfg, train_h, val_h, run, secondary)
@@ -108,7 +108,7 @@ def train(
         if resume and run is not None and run.checkpoint_path("last").is_file():
             d = ckpt.read(run.checkpoint_path("last"))
             resume_state = d.get("training")
-            if resume_state is not None and int(resume_state["phase"]) >= len(cfg["training"]["phases"]):
+            if resume_state is not None and int(resume_state["phase"]) >= len(st.training.phases):
                 run.log("resume: training had already finished")
 
         def save(kind: str, state: dict) -> None:
@@ -183,7 +183,7 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
     score. The initial fit is the cheap proxy (about a second per candidate on the quickstart);
     ``scripts/ablation.py --only lags`` trains every candidate fully for comparison."""
     scores = {}
-    for n in cfg["model"]["lag_candidates"]:
+    for n in typed.of(cfg).model.lag_candidates:
         trial = copy.deepcopy(cfg)
         trial["model"]["n_lags"] = int(n)
         t = Trainer(trial, train_h, val_h, None, secondary)
@@ -204,8 +204,9 @@ def pick_lags(cfg: dict, train_h: list[History], val_h: list[History], run=None,
 def _layout(cfg: dict) -> dict:
     """TensorBoard's Custom Scalars page: validation first (what the kept model is chosen on),
     in % of the training envelope, then each phase's loss."""
-    outs = cfg["data"]["outputs"]
-    kinds = sorted({ph["kind"] for ph in cfg["training"]["phases"] if ph["kind"] != "output-error"})
+    st = typed.of(cfg)
+    outs = st.data.outputs
+    kinds = sorted({ph.kind for ph in st.training.phases if not isinstance(ph, typed.OutputErrorPhase)})
     return {
         "validation (free run on held-out maneuvers)": {
             "score: mean RMSE / envelope over maneuvers and channels": ["val/score"],
@@ -215,7 +216,7 @@ def _layout(cfg: dict) -> dict:
         | (
             # a free loss over windows that grow rises with them: the horizon beside it says so
             {"free rollout horizon (steps; the free loss grows with it)": ["free/horizon"]}
-            if any(ph["kind"] == "free" and len(ph.get("horizons", [])) > 1 for ph in cfg["training"]["phases"])
+            if any(isinstance(ph, typed.FreePhase) and len(ph.horizons) > 1 for ph in st.training.phases)
             else {}
         ),
     }

@@ -7,10 +7,8 @@ code 2, no traceback (``--debug`` shows it) and no partial output.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
-import shutil
 import signal
 import sys
 import traceback
@@ -20,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import aero, checkpoint, executor, export, fmu, tracking
+from . import aero, checkpoint, executor, export, fmu
 from . import config as cfgmod
 from . import maneuvers as mv
 from . import settings as typed
@@ -40,7 +38,7 @@ from .evaluation import format_table, report
 from .maneuvers import ManeuverError
 from .output import Output, file_stem, resolved
 from .rom import PredictionDiverged
-from .training import train
+from .training import check_run_folder, train
 
 EXIT_USAGE = 2
 
@@ -348,26 +346,6 @@ def _free_run_dir(name: str) -> Path:
     return Path("runs") / f"{name}-{i}"
 
 
-def _same_model(cfg: dict, stored_path: Path) -> None:
-    """Refuse a --resume whose config builds another model than the run's own config.yaml (the
-    checkpoint could not be loaded into it, and the run's config would be rewritten first)."""
-    old = typed.of(cfgmod.resolve(cfgmod.read_yaml(stored_path, "config file"), str(stored_path)))
-    new = typed.of(cfg)
-    diff = [
-        f"model.{f.name}: {getattr(old.model, f.name)!r} -> {getattr(new.model, f.name)!r}"
-        for f in dataclasses.fields(new.model)
-        if getattr(new.model, f.name) != getattr(old.model, f.name)
-        and not (f.name == "n_lags" and new.model.n_lags == "auto")
-    ]
-    if new.data.outputs != old.data.outputs:
-        diff.append(f"data.outputs: {list(old.data.outputs)!r} -> {list(new.data.outputs)!r}")
-    if diff:
-        raise UsageError(
-            f"--resume: the config builds another model than the run in {stored_path.parent} ({'; '.join(diff[:3])}); "
-            "resume with the run's own config.yaml, or start a new run"
-        )
-
-
 def cmd_train(args) -> int:
     if args.print_defaults:
         print(cfgmod.DEFAULTS_YAML, end="")
@@ -394,25 +372,13 @@ def cmd_train(args) -> int:
     if not args.out:
         file_stem(name, f"{path}: name (the run folder runs/NAME without --out)")
     out = Path(args.out) if args.out else (_free_run_dir(name) if not args.resume else Path("runs") / name)
-    if tracking.abandoned(out):
-        # a fresh run killed before its first checkpoint (SIGKILL, power): nothing in it can be
-        # resumed, and it must not block the same command run again
+    resume, restarted = check_run_folder(cfg, out, args.resume)
+    if restarted:
         print(
             f"rbfnet train: {out} holds a run killed before its first checkpoint; starting it afresh", file=sys.stderr
         )
-        for entry in out.iterdir():
-            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
-        args.resume = False
-    if args.resume and not (out / "last.pt").is_file():
-        raise UsageError(f"--resume: {out / 'last.pt'} does not exist")
-    if args.resume and tracking.in_use(out):
-        raise UsageError(f"--resume: {out}: another rbfnet process is writing this run folder")
-    if args.resume and (out / "config.yaml").is_file():
-        _same_model(cfg, out / "config.yaml")
-    if not args.resume and out.exists() and any(out.iterdir()):
-        raise UsageError(f"--out {out} already holds files; use --resume to continue that run or choose another --out")
     try:
-        res = train(cfg, out, resume=args.resume, quiet=args.quiet)
+        res = train(cfg, out, resume=resume, quiet=args.quiet)
     except KeyboardInterrupt:
         last = out / "last.pt"
         if last.is_file():
@@ -482,24 +448,10 @@ def cmd_predict(args) -> int:
             raise UsageError(f"--y0 needs {len(rom.outputs)} values ({', '.join(rom.outputs)}), got {len(y0)}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        frames = rom.predict(
-            [it for _, it in items], cond, y0=y0, start="rest" if args.start == "impulsive" else args.start
-        )
+        source = f"rbfnet {__version__} predict --checkpoint {args.checkpoint}"
+        hists = rom.predict_histories(items, cond, y0=y0, start=args.start, source=source)
     for w in caught:
         print(f"rbfnet predict: warning: {w.message}", file=sys.stderr)
-    hists = []
-    for (name, it), df in zip(items, frames):
-        c = it.condition() if isinstance(it, history.History) and "mach" in it.meta else cond
-        meta = {
-            "name": name,
-            **c.metadata(),
-            "dt_s": rom.dt_at(c),
-            "fidelity": "rom",
-            "source": f"rbfnet {__version__} predict --checkpoint {args.checkpoint}",
-        }
-        if isinstance(it, mv.Maneuver):
-            meta["maneuver"] = it.spec
-        hists.append(history.History(df, meta))
     with out:
         for h in hists:
             _write_readable(out, h, "loads", f"motion {h.name!r}")

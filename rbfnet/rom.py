@@ -261,6 +261,37 @@ class ROM:
 
     # -- prediction ---------------------------------------------------------------------------
     @torch.no_grad()
+    def predict_histories(
+        self,
+        named: list[tuple[str, object]],
+        condition: Condition | None = None,
+        y0=None,
+        start: str = "steady",
+        source: str = "rbfnet predict",
+    ) -> list[History]:
+        """:meth:`predict` of named motions as time histories, the file format's header filled.
+
+        Args:
+            named: (name, motion) pairs, a motion as :meth:`predict` takes it (a History's header
+                condition wins over ``condition``).
+            condition, y0, start: as in :meth:`predict`.
+            source: the header's ``source`` (the command that made the predictions).
+
+        Returns:
+            one History per motion, in order: its loads at the ROM step of its condition, with
+            ``fidelity: rom``, the condition, ``dt_s`` and, for a maneuver, its spec.
+        """
+        frames = self.predict([it for _, it in named], condition, y0=y0, start=start)
+        base = condition or self.condition
+        out = []
+        for (name, it), df in zip(named, frames):
+            c = it.condition() if isinstance(it, History) and "mach" in it.meta else base
+            meta = {"name": name, **c.metadata(), "dt_s": self.dt_at(c), "fidelity": "rom", "source": source}
+            if isinstance(it, mv.Maneuver):
+                meta["maneuver"] = it.spec
+            out.append(History(df, meta))
+        return out
+
     def predict_inputs(
         self,
         u_base: list[np.ndarray],

@@ -27,11 +27,12 @@ from .data.history import History
 from .data.source import load_sources, prefetch
 from .rom import ROM
 from .sequences import Sequences, check_lengths, pad, prepare
-from .tracking import Run
+from .tracking import Run, abandoned, in_use
 from .trainer import Trainer, TrainingResult
 
 __all__ = [
     "Trainer",
+    "check_run_folder",
     "Sequences",
     "train",
     "prepare",
@@ -145,6 +146,57 @@ def train(
     finally:
         if run is not None:
             run.close()
+
+
+def check_run_folder(cfg: dict, out: str | Path, resume: bool) -> tuple[bool, bool]:
+    """The checks of a run folder before :func:`train` writes to it: (resume, restarted).
+
+    A fresh run needs an empty or missing ``out``; ``resume`` needs its ``last.pt``, no other
+    process writing the folder, and a config that builds the same model as the folder's own
+    ``config.yaml`` (the checkpoint could not be loaded into another, and the run's config would
+    be rewritten first). A folder abandoned before its first checkpoint (SIGKILL, power) holds
+    nothing to resume and must not block the same command run again: it is emptied and the run
+    starts afresh (``restarted`` True, ``resume`` False).
+
+    Raises:
+        ConfigError: naming the folder and what is wrong with it.
+    """
+    out = Path(out)
+    restarted = abandoned(out)
+    if restarted:
+        for entry in out.iterdir():
+            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+        resume = False
+    if resume and not (out / "last.pt").is_file():
+        raise cfgmod.ConfigError(f"--resume: {out / 'last.pt'} does not exist")
+    if resume and in_use(out):
+        raise cfgmod.ConfigError(f"--resume: {out}: another rbfnet process is writing this run folder")
+    if resume and (out / "config.yaml").is_file():
+        _same_model(cfg, out / "config.yaml")
+    if not resume and out.exists() and any(out.iterdir()):
+        raise cfgmod.ConfigError(
+            f"--out {out} already holds files; use --resume to continue that run or choose another --out"
+        )
+    return resume, restarted
+
+
+def _same_model(cfg: dict, stored_path: Path) -> None:
+    """ConfigError when ``cfg`` builds another model than the resolved config at ``stored_path``."""
+    old = typed.of(cfgmod.resolve(cfgmod.read_yaml(stored_path, "config file"), str(stored_path)))
+    new = typed.of(cfg)
+    diff = [
+        f"model.{f.name}: {getattr(old.model, f.name)!r} -> {getattr(new.model, f.name)!r}"
+        for f in dataclasses.fields(new.model)
+        if getattr(new.model, f.name) != getattr(old.model, f.name)
+        and not (f.name == "n_lags" and new.model.n_lags == "auto")
+    ]
+    if new.data.outputs != old.data.outputs:
+        diff.append(f"data.outputs: {list(old.data.outputs)!r} -> {list(new.data.outputs)!r}")
+    if diff:
+        raise cfgmod.ConfigError(
+            f"--resume: the config builds another model than the run in {stored_path.parent} ({'; '.join(diff[:3])}); "
+            "resume with the run's own config.yaml, or start a new run"
+        )
 
 
 def secondary_from_config(

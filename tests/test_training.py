@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -171,6 +172,26 @@ def test_checkpoint_round_trip_gives_identical_predictions(trained, tmp_path):
     raw = torch.load(out / "best.pt", weights_only=True)  # tensors and plain types only
     assert raw["format"] == "rbfnet.rom" and raw["version"] == checkpoint.VERSION
     assert raw["net"]["hyper"]["n_lags"] == 3 and raw["config"]["name"] == "tiny"
+
+
+def test_predicted_histories_carry_their_motion_and_condition(trained):
+    # what `rbfnet predict` writes: each motion's predict() frame, its header naming the motion,
+    # the condition it was predicted at (a file's own wins) and the ROM step there
+    from rbfnet.data.history import History
+
+    out, _ = trained
+    rom = checkpoint.load(out / "best.pt")
+    man = mv.parse("harmonic-pitch:amp_deg=2,freq_hz=3,duration_s=0.3", rom.condition)
+    other = dataclasses.replace(rom.condition, mach=0.35)
+    frame = rom.predict(man, other).drop(columns=["CN", "Cm", "out_of_range"])
+    motion_file = History(frame, {"name": "file", **other.metadata()})
+    hs = rom.predict_histories([("man", man), ("file", motion_file)], y0=None, start="steady", source="test")
+    assert [h.name for h in hs] == ["man", "file"]
+    pd.testing.assert_frame_equal(hs[0].frame, rom.predict(man))
+    assert hs[0].meta["maneuver"] == man.spec and hs[0].meta["fidelity"] == "rom"
+    assert hs[0].meta["source"] == "test" and hs[0].meta["dt_s"] == pytest.approx(rom.dt_s)
+    assert hs[1].condition().mach == pytest.approx(0.35) and "maneuver" not in hs[1].meta
+    pd.testing.assert_frame_equal(hs[1].frame, rom.predict(motion_file))
 
 
 def test_predict_tensor_batches_motions_of_different_lengths(trained):

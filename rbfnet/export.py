@@ -42,10 +42,18 @@ import torch
 from torch import nn
 
 from .atomic import replace, write_bytes
-from .inputs import INPUT_SETS, effective_channels, memory_gains, memory_step, paper_channels, schedule_terms
+from .inputs import (
+    INPUT_SETS,
+    effective_channels,
+    memory_gains,
+    memory_step,
+    paper_channels,
+    schedule_terms,
+    semichords,
+)
 from .narx import FixedPoint
 from .rom import ROM
-from .similarity import TIME_BASE_CODES
+from .similarity import TIME_BASE_CODES, rate
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
 
@@ -96,6 +104,7 @@ class StepModule(nn.Module):
         self.dt_s = float(rom.dt_s)
         self.base_code = TIME_BASE_CODES[rom.time_base]
         self.beta2_ref = 1.0 - c.mach * c.mach
+        self.rate_ref = float(rate(self.base_code, c.velocity_mps, c.chord_m, self.beta2_ref))
         self.pg = rom.load_scaling == "prandtl-glauert"  # loads of the network = beta / beta_ref x physical
         self.mach_order = int(rom.mach_order)
         self.register_buffer("inv_tau", torch.tensor([1.0 / float(t) for t in rom.memory], dtype=dt))
@@ -149,14 +158,11 @@ class StepModule(nn.Module):
         return u
 
     def _semichords(self, mach: torch.Tensor) -> torch.Tensor:
-        """(B,) Mach numbers -> (B,) semichords 2 V dt(M) / c of one ROM step at each."""
-        v_ref = self.V
-        if self.base_code == 0:  # physical: dt(M) = dt_s
-            return 2.0 * mach * self.sound * self.dt_s / self.chord
-        if self.base_code == 1:  # convective: the reference's semichords
-            return torch.full_like(mach, 2.0 * v_ref * self.dt_s / self.chord)
-        # compressible: the reference's beta^2 semichords, over beta^2
-        return 2.0 * v_ref * self.dt_s / self.chord * self.beta2_ref / (1.0 - mach * mach)
+        """(B,) Mach numbers -> (B,) semichords 2 V dt(M) / c of one ROM step at each, with
+        dt(M) = dt_s rate(ref) / rate(M) (:func:`rbfnet.similarity.step`, its rates)."""
+        v = mach * self.sound  # (B,) m/s
+        dt = self.dt_s * self.rate_ref / rate(self.base_code, v, self.chord, 1.0 - mach * mach)  # (B,) s
+        return semichords(v, dt, self.chord)
 
     def _factor(self, motion: torch.Tensor) -> torch.Tensor:
         """(B, 1) f(M) / f(M_ref) of the load scaling (rbfnet.similarity): ones without one."""

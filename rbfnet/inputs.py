@@ -137,9 +137,15 @@ def scheduled(u_set: np.ndarray, mach: float, mach_ref: float, mach_order: int) 
     return np.concatenate(schedule_terms(u_set, float(mach) - float(mach_ref), int(mach_order)), axis=-1)
 
 
+def semichords(velocity, dt_s, chord: float):
+    """ds = 2 V dt / c: the semichords travelled in dt_s (s) at speed V (m/s), any shape (the
+    exported step's memory gains across Mach numbers use this line too)."""
+    return 2.0 * velocity * dt_s / chord
+
+
 def memory_gains(memory, dt_s: float, condition: Condition) -> np.ndarray:
     """(J,) e_j = exp(-ds / tau_j) of the memory lags at the ROM step ``dt_s`` (s)."""
-    ds = 2.0 * condition.velocity_mps * dt_s / condition.chord_m  # semichords per step
+    ds = semichords(condition.velocity_mps, dt_s, condition.chord_m)
     return np.exp(-ds / np.asarray(memory, dtype=float))
 
 

@@ -35,22 +35,35 @@ import math
 
 from .conditions import Condition
 
-__all__ = ["TIME_BASES", "TIME_BASE_CODES", "LOAD_SCALINGS", "step", "load_factor", "check"]
+__all__ = ["TIME_BASES", "TIME_BASE_CODES", "LOAD_SCALINGS", "rate", "step", "load_factor", "check"]
 
 
 def _beta2(mach: float) -> float:
     return 1.0 - mach * mach
 
 
-#: name -> rate(condition): the base's time per second (1/s, or any unit common to all conditions)
-TIME_BASES = {
-    "physical": lambda c: 1.0,
-    "convective": lambda c: c.velocity_mps / c.chord_m,
-    "compressible": lambda c: c.velocity_mps * _beta2(c.mach) / c.chord_m,
-}
-
 #: name -> the integer the compiled and exported steps know the time base by (rbfnet.export, fmu.c)
-TIME_BASE_CODES = {name: i for i, name in enumerate(TIME_BASES)}
+TIME_BASE_CODES = {"physical": 0, "convective": 1, "compressible": 2}
+
+
+def rate(code: int, velocity, chord: float, beta2):
+    """The time base's time per second (1/s, or any unit common to all conditions) at speed
+    ``velocity`` (m/s) and beta^2 = 1 - M^2, the base by its :data:`TIME_BASE_CODES` number.
+
+    Plain arithmetic on numbers, arrays and tensors alike: :data:`TIME_BASES` and the exported
+    step (:mod:`rbfnet.export`, TorchScript and ONNX, where M is an input) use these lines."""
+    if code == 1:  # convective: V / c
+        return velocity / chord
+    if code == 2:  # compressible: V beta^2 / c
+        return velocity * beta2 / chord
+    return velocity * 0.0 + 1.0  # physical: 1, of the argument's type
+
+
+#: name -> rate(condition): the base's time per second (:func:`rate`)
+TIME_BASES = {
+    name: (lambda c, code=code: float(rate(code, c.velocity_mps, c.chord_m, _beta2(c.mach))))
+    for name, code in TIME_BASE_CODES.items()
+}
 
 #: name -> f(M), the loads the network learns are f(M) / f(M_ref) times the physical ones
 LOAD_SCALINGS = {

@@ -71,6 +71,50 @@ def _ridge(gram: torch.Tensor, rhs: torch.Tensor, shrink) -> torch.Tensor:
     return response.ridge_solve(gram, rhs, shrink, [gram.shape[0] - 1])
 
 
+def _device(name: str) -> torch.device:
+    """The torch device of ``device: auto | cpu | cuda`` (auto: CUDA when torch sees one)."""
+    if name == "cuda" and not torch.cuda.is_available():
+        raise cfgmod.ConfigError("device: cuda requested but torch sees no CUDA device")
+    return torch.device("cuda" if name == "cuda" or (name == "auto" and torch.cuda.is_available()) else "cpu")
+
+
+def _range(columns: list[np.ndarray]) -> tuple[float, float]:
+    """(min, max) over the samples of every history's column."""
+    return float(min(c.min() for c in columns)), float(max(c.max() for c in columns))
+
+
+def _span(columns: list[np.ndarray]) -> float:
+    """max - min over the samples of every history's column."""
+    lo, hi = _range(columns)
+    return hi - lo
+
+
+def _check_secondary(secondary: ROM, st: typed.Settings, strat) -> None:
+    """ConfigError unless the secondary ROM of a fused model can run on the primary's samples."""
+    mc, dt, outputs = st.model, float(st.data.dt_s), st.data.outputs
+    if (secondary.time_base, secondary.dt_s) != (mc.time_base, dt):
+        # the secondary runs on the primary's samples: both ROMs must step alike at every Mach
+        raise cfgmod.ConfigError(
+            f"fusion: the secondary ROM steps {secondary.dt_s:g} s at its reference ({secondary.time_base} time "
+            f"base), the primary {dt:g} s ({mc.time_base}); the time base and data.dt_s must match"
+        )
+    if (secondary.inputs, secondary.with_mach) != (mc.inputs, mc.with_mach) or not set(secondary.memory) <= set(
+        mc.memory
+    ):
+        # the secondary reads its columns of the primary's base inputs (rbfnet.fusion)
+        raise cfgmod.ConfigError(
+            f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}, "
+            f"memory {list(secondary.memory)}), the primary {mc.inputs!r} (with_mach {mc.with_mach}, "
+            f"memory {list(mc.memory)}); the input set and with_mach must match, and the secondary's memory "
+            "must be among the primary's"
+        )
+    if strat.residual and tuple(secondary.outputs) != outputs:
+        raise cfgmod.ConfigError(
+            f"fusion.strategy residual: the secondary ROM predicts {', '.join(secondary.outputs)}, the primary "
+            f"{', '.join(outputs)}; a residual needs the same outputs"
+        )
+
+
 class Trainer:
     """Fits a ROM to training histories, validating on held-out ones.
 
@@ -98,10 +142,7 @@ class Trainer:
         self.run = run
         mc, tc = st.model, st.training
         self.dtype = torch.float64 if st.dtype == "float64" else torch.float32
-        dev = st.device
-        self.device = torch.device("cuda" if dev == "cuda" or (dev == "auto" and torch.cuda.is_available()) else "cpu")
-        if dev == "cuda" and not torch.cuda.is_available():
-            raise cfgmod.ConfigError("device: cuda requested but torch sees no CUDA device")
+        self.device = _device(st.device)
         torch.manual_seed(st.seed)
         self.gen = torch.Generator().manual_seed(st.seed)
         self.condition = st.condition
@@ -127,39 +168,14 @@ class Trainer:
                 f"model.mach_order {order} needs training data at more than {order} Mach numbers, got "
                 f"{len(trained_machs)} ({', '.join(f'{m:g}' for m in trained_machs)})"
             )
-        input_range = {
-            ch: (float(min(u[:, j].min() for u in tr.u)), float(max(u[:, j].max() for u in tr.u)))
-            for j, ch in enumerate(base_names)
-        }
-        if secondary is not None and (secondary.time_base, secondary.dt_s) != (tb, dt):
-            # the secondary runs on the primary's samples: both ROMs must step alike at every Mach
-            raise cfgmod.ConfigError(
-                f"fusion: the secondary ROM steps {secondary.dt_s:g} s at its reference ({secondary.time_base} time "
-                f"base), the primary {dt:g} s ({tb}); the time base and data.dt_s must match"
-            )
-        if secondary is not None and (
-            (secondary.inputs, secondary.with_mach) != (mc.inputs, mc.with_mach)
-            or not set(secondary.memory) <= set(memory)
-        ):
-            # the secondary reads its columns of the primary's base inputs (rbfnet.fusion)
-            raise cfgmod.ConfigError(
-                f"fusion: the secondary ROM uses inputs {secondary.inputs!r} (with_mach {secondary.with_mach}, "
-                f"memory {list(secondary.memory)}), the primary {mc.inputs!r} (with_mach {mc.with_mach}, "
-                f"memory {list(memory)}); the input set and with_mach must match, and the secondary's memory "
-                "must be among the primary's"
-            )
-        # the loads' training envelope (the score's scale and the divergence bound) is of the loads
-        # themselves, whatever the primary learns
-        envelope = {
-            o: float(max(y[:, j].max() for y in tr.y) - min(y[:, j].min() for y in tr.y)) for j, o in enumerate(outputs)
-        }
+        input_range = {ch: _range([u[:, j] for u in tr.u]) for j, ch in enumerate(base_names)}
         strat = fusion.strategy(st.fusion.strategy) if secondary is not None else fusion.STRATEGIES["inputs"]
         self.strategy = strat
-        if strat.residual and tuple(secondary.outputs) != outputs:
-            raise cfgmod.ConfigError(
-                f"fusion.strategy residual: the secondary ROM predicts {', '.join(secondary.outputs)}, the primary "
-                f"{', '.join(outputs)}; a residual needs the same outputs"
-            )
+        if secondary is not None:
+            _check_secondary(secondary, st, strat)
+        # the loads' training envelope (the score's scale and the divergence bound) is of the loads
+        # themselves, whatever the primary learns
+        envelope = {o: _span([y[:, j] for y in tr.y]) for j, o in enumerate(outputs)}
         if strat.transfer:
             net = self._transfer(secondary, base_names, outputs)
             u_norm, y_norm = copy.deepcopy(secondary.u_norm), copy.deepcopy(secondary.y_norm)

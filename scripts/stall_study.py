@@ -5,7 +5,8 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
 1. The ROM of ``configs/stall.yaml``, free-run from steady flow with the initial loads, on the
    config's test motions and on the stall generalisation set
    (``configs/maneuvers/stall_generalisation.yaml``): envelope NRMSE (RMSE / training range) and the
-   peak CN error per motion, against the targets of issue 15.
+   peak CN error per motion, against the targets of issue 15 (its peak-CN target is on the stall
+   pitch oscillations, the single harmonic-pitch motions; the peak over all motions is given beside it).
 2. Where the error lives. The truth's own state (the B-L vortex clock tau_v and separation point
    f'', re-simulated at the data's simulation step and decimated to the ROM step, checked against
    the loads) splits every sample into attached / trailing-edge flow (tau_v = 0), a leading-edge
@@ -203,16 +204,22 @@ def _specs(cfg: dict) -> dict[str, str]:
     return out
 
 
+def _pitch_oscillation(spec: str) -> bool:
+    """A single harmonic pitch oscillation (issue 15's "stall pitch motions" of the peak-CN target)."""
+    return spec.startswith("harmonic-pitch:") and "+" not in spec
+
+
 def free_run_errors(rom, hists) -> pd.DataFrame:
-    """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, from steady flow with the initial loads."""
+    """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, from steady flow with the initial
+    loads, and whether the motion is a pitch oscillation (its maneuver spec, from the history's header)."""
     seqs = rom.sequences(hists)
     try:
         preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     except Exception:  # a diverging free run scores as infinitely wrong
         preds = [np.full_like(y, np.inf) for y in seqs.y]
     rows = []
-    for name, p, y in zip(seqs.names, preds, seqs.y):
-        r = {"motion": name}
+    for h, name, p, y in zip(hists, seqs.names, preds, seqs.y):
+        r = {"motion": name, "pitch": _pitch_oscillation(str(h.meta.get("maneuver", "")))}
         for j, o in enumerate(rom.outputs):
             r[f"nrmse_{o}"] = evaluation.rmse(p[:, j], y[:, j]) / rom.envelope[o]
         r["peak_CN"] = float(np.abs(p[:, 0] - y[:, 0]).max())
@@ -406,7 +413,8 @@ def _targets_line(s: dict) -> str:
         f"Mean CN {_pct(s['mean_CN'])} (target {_pct(TARGET['mean_CN'])}), Cm {_pct(s['mean_Cm'])} "
         f"(target {_pct(TARGET['mean_Cm'])}); worst motion CN {_pct(s['max_CN'])} (target "
         f"{_pct(TARGET['max_CN'])}), Cm {_pct(s['max_Cm'])} (target {_pct(TARGET['max_Cm'])}); peak CN error "
-        f"{s['peak_CN']:.3f} (target {TARGET['peak_CN']:.2f}). Targets met: {met} of {len(TARGET)}."
+        f"on the pitch oscillations {s['peak_CN']:.3f} (target {TARGET['peak_CN']:.2f}; on all motions "
+        f"{s['peak_CN_all']:.3f}). Targets met: {met} of {len(TARGET)}."
     )
 
 
@@ -535,7 +543,7 @@ def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
     out = [
         f"`cascade` (`configs/stall_cascade.yaml`) against `chosen`: validation score {arrow('validation score', False)}; "
         f"held-out mean CN {arrow('mean CN')}, Cm {arrow('mean Cm')}; worst motion CN {arrow('max CN')}, "
-        f"Cm {arrow('max Cm')}; peak CN error {ch['peak CN']:.3f} -> {c['peak CN']:.3f}; free run on the training "
+        f"Cm {arrow('max Cm')}; peak CN error (pitch oscillations) {ch['peak CN']:.3f} -> {c['peak CN']:.3f}; free run on the training "
         f"motions CN {arrow('train CN')}, Cm {arrow('train Cm')}; trained in {c['fit s']:.0f} s (both stages). Its CN "
         f"error is lower than the chosen model's on {wins['CN']} of {len(per_c)} held-out motions, its Cm error on "
         f"{wins['Cm']}. Targets met: {met} of {len(TARGET)}.",
@@ -587,7 +595,9 @@ def _summary(df: pd.DataFrame) -> dict[str, float]:
         "mean_Cm": df["nrmse_Cm"].mean(),
         "max_CN": df["nrmse_CN"].max(),
         "max_Cm": df["nrmse_Cm"].max(),
-        "peak_CN": df["peak_CN"].max(),
+        # issue 15's target is on the stall pitch motions; the peak over every motion beside it
+        "peak_CN": df.loc[df["pitch"], "peak_CN"].max(),
+        "peak_CN_all": df["peak_CN"].max(),
     }
 
 
@@ -664,7 +674,7 @@ def main(argv: list[str] | None = None) -> None:
             lines += [
                 f"The first round's stall ROM (`round1` below) on the same motions: mean CN {_pct(r1['mean_CN'])}, "
                 f"Cm {_pct(r1['mean_Cm'])}; worst motion {_pct(r1['max_CN'])} / {_pct(r1['max_Cm'])}; peak CN error "
-                f"{r1['peak_CN']:.3f}.",
+                f"{r1['peak_CN']:.3f} on the pitch oscillations ({r1['peak_CN_all']:.3f} on all motions).",
                 "",
             ]
         test, gen = _histories(cfg)
@@ -754,7 +764,8 @@ def main(argv: list[str] | None = None) -> None:
             "",
             'Same validation and held-out motions; the choice is made on the validation score. "one-step" is the '
             'teacher-forced error on the held-out motions (every prediction from the true past loads), "train" the '
-            'free run on the variant\'s own training motions, "mean" and "max" the free runs on the held-out ones.',
+            'free run on the variant\'s own training motions, "mean" and "max" the free runs on the held-out ones, '
+            '"peak CN" the largest |CN error| on the held-out pitch oscillations (the target\'s motions).',
             "",
             evaluation.to_markdown(var.set_index("variant"), floatfmt=".3g"),
             "",

@@ -99,6 +99,7 @@ typedef struct {
 } rbfnet_rom;
 
 #include "model.h"
+#include "formulas.h" /* generated from rbfnet/inputs.py and rbfnet/similarity.py */
 
 /* the ROM's memory between steps, per ROM: lag buffers (standardised, newest first) and the memory
  * channels (physical) of the last instant */
@@ -171,7 +172,7 @@ static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category
 
 /* (m,) physical inputs of ROM r at a motion state mo (RBFNET_N_MOTION: theta rad, theta_dot
  * rad/s, h m, h_dot m/s[, theta_ddot rad/s^2, h_ddot m/s^2]): the input set's formula
- * (rbfnet/inputs.py), its memory channels continued from mem_prev (NULL: steady), M, and the
+ * (formulas.h, generated from rbfnet/inputs.py), its memory channels continued from mem_prev (NULL: steady), M, and the
  * secondary's loads low (physical, p of the secondary) of a fused ROM. */
 static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo, const double *mem_prev,
                        const double *low, double *u, double *mem)
@@ -181,23 +182,14 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
     long j = 0;
     if (R->code == 0) {
         const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
-        const double r = hd / V, lever = ch * (0.25 - R->pivot) / V;
-        const double alpha = th - atan(r) + thd * lever;
-        /* d/dt atan(h_dot / V) = (h_ddot / V) / (1 + r^2) */
-        const double alpha_dot = thd - (hdd / V) / (1.0 + r * r) + thdd * lever;
-        u[j++] = alpha;
-        u[j++] = alpha_dot * ch / (2 * V);
-        u[j++] = thd * ch / (2 * V);
+        rbfnet_effective(th, thd, thdd, hd, hdd, atan(hd / V), V, ch, R->pivot, u);
     } else {
-        u[j++] = th;
-        u[j++] = thd * ch / (2 * V);
-        u[j++] = h / ch;
-        u[j++] = hd / V;
+        rbfnet_paper(th, thd, h, hd, V, ch, u);
     }
+    j = R->m_set;
     for (long i = 0; i < R->n_mem; i++) {
         /* a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] */
-        const double e = C->gain[i];
-        mem[i] = mem_prev ? e * mem_prev[i] + (1.0 - e) * u[0] : u[0];
+        mem[i] = mem_prev ? rbfnet_memory_step(mem_prev[i], u[0], C->gain[i]) : u[0];
         u[j++] = mem[i];
     }
     /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */
@@ -372,10 +364,10 @@ static void set_condition(rbfnet_data *D, double mach)
         }
         const double b2 = 1.0 - mach * mach, b2ref = 1.0 - R->mach * R->mach;
         const double V = mach * R->sound;
-        double dt = R->dt_ref; /* physical */
-        if (R->time_base == 1) dt = R->dt_ref * R->V / V;
-        if (R->time_base == 2) dt = R->dt_ref * (R->V * b2ref) / (V * b2);
-        const double ds = 2.0 * V * dt / R->chord; /* semichords per ROM step */
+        /* dt(M) = dt_s rate(ref) / rate(M) (rbfnet.similarity.step) */
+        const double dt = R->dt_ref * rbfnet_rate(R->time_base, R->V, R->chord, b2ref) /
+                          rbfnet_rate(R->time_base, V, R->chord, b2);
+        const double ds = rbfnet_semichords(V, dt, R->chord); /* semichords per ROM step */
         C->V = V;
         C->mach = mach;
         C->fac = R->pg ? sqrt(b2) / sqrt(b2ref) : 1.0;

@@ -23,6 +23,8 @@ one batched product before the loop; the loop only handles the n p output lags.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import torch
 from torch import nn
@@ -358,7 +360,7 @@ class NARX(nn.Module):
     def steady_state(self, u0: torch.Tensor, iterations: int = 50, tol: float = 1e-12) -> torch.Tensor:
         """Fixed point y* = step([y*, ..., y*, u0, ..., u0]) for each row of u0 (B, m) -> (B, p).
 
-        Solved by :class:`FixedPoint` in float64 on the map's quadratic form (:class:`NumpyMap`),
+        Solved in float64 by :meth:`NumpyMap.steady_state` (the C kernel, or :class:`FixedPoint`),
         returned on u0's device and dtype.
         """
         y = self.numpy_map().steady_state(u0.detach().cpu().double().numpy(), iterations, tol)
@@ -368,8 +370,8 @@ class NARX(nn.Module):
 class FixedPoint(nn.Module):
     """Steady outputs of a one-step map: the fixed point y* = F(y*) of F(y) = step([y, ..., y], u_hist).
 
-    The one steady-state solve of the package, for the loaded ROM (:meth:`NARX.steady_state` and
-    :class:`NumpyMap`, its step the map's quadratic form) and the exported step
+    The one steady-state solve of the package: the loaded ROM's without the C kernel (which runs
+    the same steps, ``kernel.c``; :meth:`NumpyMap.steady_state`) and the exported step
     (:mod:`rbfnet.export`, TorchScript and ONNX, so elementwise ops and a fixed loop): 10 plain
     iterations y <- F(y) from 0, then Newton on g(y) = F(y) - y with g's (p, p) Jacobian by central
     differences. The plain iteration alone contracts by the sum of the lag coefficients, close to 1
@@ -416,20 +418,6 @@ class FixedPoint(nn.Module):
             dy = solve(jac, g)
             y = torch.where(torch.isfinite(dy), y - dy, y + g)  # singular: the plain step y <- F(y)
         return y
-
-
-class _Quadratic(nn.Module):
-    """A :class:`NumpyMap`'s step in torch on its own arrays (no copy): ``[s^2, x, 1] @ G``."""
-
-    def __init__(self, m: NumpyMap):
-        super().__init__()
-        self.G, self.w_head = torch.from_numpy(m.G), torch.from_numpy(m.w_head)
-        self.K, self.ry, self.ny, self.ru, self.full = m.K, m.ry, m.ny, m.ru, m.full
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        s = x if self.full else torch.cat((x[:, : self.ry], x[:, self.ny : self.ny + self.ru]), dim=-1)
-        z = torch.cat((s * s, x, torch.ones_like(x[:, :1])), dim=-1) @ self.G  # (B, K + p): (-d, L x + b)
-        return torch.exp(z[:, : self.K]) @ self.w_head + z[:, self.K :]
 
 
 def solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -524,11 +512,14 @@ class NumpyMap:
         self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
         self._one = np.ones(1)
         self._arrays = net._kernel_arrays()  # the steady solve's, in C
+        # without the kernel the steady solve is FixedPoint on a float64 copy of the network
+        self._in_c = kernel.available()
+        self._net = None if self._in_c else copy.deepcopy(net).to("cpu", torch.float64).requires_grad_(False)
 
     def steady_state(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:
         """Steady outputs: the fixed point y* = F(y*) of F(y) = map([y, ..., y], [u0, ..., u0]),
-        by :class:`FixedPoint` on this map's float64 arrays, or the same solve in C
-        (:func:`rbfnet.kernel.steady`) where the kernel is available.
+        by the same solve in C (:func:`rbfnet.kernel.steady`), or without the kernel by
+        :class:`FixedPoint` on a float64 copy of the network taken at construction.
 
         Args:
             u0: (B, m) standardised inputs.
@@ -540,7 +531,7 @@ class NumpyMap:
             unstable map: the rollout's bound reports it).
         """
         u0 = np.asarray(u0, dtype=np.float64)
-        if kernel.available():  # the same solve in C (rbfnet_steady_one, the FMU's too)
+        if self._in_c:  # the same solve in C (rbfnet_steady_one, the FMU's too)
             return kernel.steady(
                 u0,
                 n=self.n_lags,
@@ -553,7 +544,7 @@ class NumpyMap:
             )
         u_hist = torch.from_numpy(np.tile(u0, (1, self.n_lags + self.lead)))
         with torch.no_grad():
-            return FixedPoint(_Quadratic(self), self.n_lags, self.p, iterations, tol)(u_hist).numpy()  # (B, p)
+            return FixedPoint(self._net, self.n_lags, self.p, iterations, tol)(u_hist).numpy()  # (B, p)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""

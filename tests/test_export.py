@@ -207,3 +207,37 @@ def test_exported_linear_solve_pivots_and_matches_linalg():
     b = torch.randn(6, 3)
     torch.testing.assert_close(_solve(a, b), torch.linalg.solve(a, b), rtol=1e-10, atol=1e-10)
     torch.testing.assert_close(torch.jit.script(_solve)(a, b), torch.linalg.solve(a, b), rtol=1e-10, atol=1e-10)
+
+
+def test_the_fmu_formulas_are_generated_from_the_python_lines():
+    # formulas.h is the Python formulas run on symbols; its expressions are C and, being only
+    # parentheses and + - * / of doubles, Python too: evaluated at random numbers they give what
+    # rbfnet.inputs and rbfnet.similarity give, to the bit (the same operations in the same order)
+    import re
+
+    from rbfnet import fmu, similarity
+    from rbfnet import inputs as inp
+
+    text = fmu.formulas_header()
+    rng = np.random.default_rng(3)
+    env = dict(
+        zip(["th", "thd", "thdd", "h", "hd", "hdd", "atan_r", "prev", "angle", "gain", "dt"], rng.normal(size=11))
+    )
+    env.update(V=abs(rng.normal()) + 50.0, ch=0.7, pivot=0.3, beta2=0.8)
+
+    def body(fn: str) -> list[str]:
+        block = text[text.index(f" {fn}(") :].split("}\n", 1)[0]
+        return re.findall(r"(?:u\[\d\] = |return )(.+);", block)
+
+    want_eff = inp.effective_channels(
+        *(env[k] for k in ["th", "thd", "thdd", "hd", "hdd", "atan_r", "V", "ch", "pivot"])
+    )
+    assert [eval(e, {}, env) for e in body("rbfnet_effective")] == list(want_eff)
+    want_pap = inp.paper_channels(*(env[k] for k in ["th", "thd", "h", "hd", "V", "ch"]))
+    assert [eval(e, {}, env) for e in body("rbfnet_paper")] == list(want_pap)
+    assert eval(body("rbfnet_memory_step")[0], {}, env) == inp.memory_step(env["prev"], env["angle"], env["gain"])
+    assert eval(body("rbfnet_semichords")[0], {}, env) == inp.semichords(env["V"], env["dt"], env["ch"])
+    rates = body("rbfnet_rate")
+    assert len(rates) == len(similarity.TIME_BASE_CODES)
+    for code, expr in enumerate(rates):
+        assert eval(expr, {}, env) == similarity.rate(code, env["V"], env["ch"], env["beta2"])

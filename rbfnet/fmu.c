@@ -172,21 +172,20 @@ static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category
 
 /* (m,) physical inputs of ROM r at a motion state mo (RBFNET_N_MOTION: theta rad, theta_dot
  * rad/s, h m, h_dot m/s[, theta_ddot rad/s^2, h_ddot m/s^2]): the input set's formula
- * (formulas.h, generated from rbfnet/inputs.py), its memory channels continued from mem_prev (NULL: steady), M, and the
- * secondary's loads low (physical, p of the secondary) of a fused ROM. */
+ * (formulas.h, generated from rbfnet/inputs.py), its memory channels continued from mem_prev
+ * (NULL: steady), M, and the secondary's loads low (physical, p of the secondary) of a fused ROM. */
 static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo, const double *mem_prev,
                        const double *low, double *u, double *mem)
 {
     const double th = mo[0], thd = mo[1], h = mo[2], hd = mo[3];
     const double V = C->V, ch = R->chord;
-    long j = 0;
     if (R->code == 0) {
         const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
         rbfnet_effective(th, thd, thdd, hd, hdd, atan(hd / V), V, ch, R->pivot, u);
     } else {
         rbfnet_paper(th, thd, h, hd, V, ch, u);
     }
-    j = R->m_set;
+    long j = R->m_set; /* after the set's channels */
     for (long i = 0; i < R->n_mem; i++) {
         /* a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] */
         mem[i] = mem_prev ? rbfnet_memory_step(mem_prev[i], u[0], C->gain[i]) : u[0];

@@ -229,12 +229,13 @@ class NARX(nn.Module):
         B, T, m = u.shape
         n, p = self.n_lags, self.n_out
         u_t = torch.as_tensor(u, dtype=torch.float64)
+        arrays = self._kernel_arrays() if kernel.available() else None  # once, for the start and the run
         if y0 is not None:
             start = torch.as_tensor(np.asarray(y0, dtype=float))
         else:
-            start = torch.as_tensor(self.numpy_map().steady_state(u_t[:, 0].numpy()))
+            start = torch.as_tensor(self._steady_numpy(u_t[:, 0].numpy(), arrays=arrays))
         u_t = torch.cat([u_t[:, :1].expand(B, n - 1, m), u_t], dim=1)  # the steady past: n - 1 copies of u[0]
-        if kernel.available():
+        if arrays is not None:
             out, _ = kernel.rollout(
                 u_t.numpy(),
                 start.numpy(),
@@ -244,7 +245,7 @@ class NARX(nn.Module):
                 ru=self._ru,
                 bound=bound,
                 threads=torch.get_num_threads(),
-                **self._kernel_arrays(),
+                **arrays,
             )
             if bound is not None:  # the kernel stops a maneuver beyond the bound; NaN is found here
                 _check(out[:, 1:], 1, T, bound)
@@ -363,8 +364,20 @@ class NARX(nn.Module):
         Solved in float64 by :meth:`NumpyMap.steady_state` (the C kernel, or :class:`FixedPoint`),
         returned on u0's device and dtype.
         """
-        y = self.numpy_map().steady_state(u0.detach().cpu().double().numpy(), iterations, tol)
+        y = self._steady_numpy(u0.detach().cpu().double().numpy(), iterations, tol)
         return torch.as_tensor(y, dtype=u0.dtype, device=u0.device)
+
+    def _steady_numpy(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12, arrays=None) -> np.ndarray:
+        """:meth:`steady_state` of (B, m) float64 inputs: in C where the kernel is (on ``arrays``,
+        the :meth:`_kernel_arrays` when already made), else :class:`FixedPoint` in float64."""
+        if kernel.available():
+            arrays = arrays if arrays is not None else self._kernel_arrays()
+            return kernel.steady(
+                u0, n=self.n_lags, lead=self.lead, ry=self._ry, ru=self._ru, iterations=iterations, tol=tol, **arrays
+            )
+        p = next(self.parameters())
+        net = self if (p.dtype, p.device.type) == (torch.float64, "cpu") else _float64_copy(self)
+        return _fixed_point_numpy(net, u0, iterations, tol)
 
 
 class FixedPoint(nn.Module):
@@ -418,6 +431,18 @@ class FixedPoint(nn.Module):
             dy = solve(jac, g)
             y = torch.where(torch.isfinite(dy), y - dy, y + g)  # singular: the plain step y <- F(y)
         return y
+
+
+def _float64_copy(net: NARX) -> NARX:
+    """A frozen float64 CPU copy of ``net`` (the steady solve's without the kernel)."""
+    return copy.deepcopy(net).to("cpu", torch.float64).requires_grad_(False)
+
+
+@torch.no_grad()
+def _fixed_point_numpy(net: NARX, u0: np.ndarray, iterations: int, tol: float) -> np.ndarray:
+    """:class:`FixedPoint` of a float64 CPU ``net`` at (B, m) standardised inputs -> (B, p)."""
+    u_hist = torch.from_numpy(np.tile(u0, (1, net.n_lags + net.lead)))  # (B, (n + lead) m): a steady past
+    return FixedPoint(net, net.n_lags, net.n_out, iterations, tol)(u_hist).numpy()
 
 
 def solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -514,7 +539,7 @@ class NumpyMap:
         self._arrays = net._kernel_arrays()  # the steady solve's, in C
         # without the kernel the steady solve is FixedPoint on a float64 copy of the network
         self._in_c = kernel.available()
-        self._net = None if self._in_c else copy.deepcopy(net).to("cpu", torch.float64).requires_grad_(False)
+        self._net = None if self._in_c else _float64_copy(net)
 
     def steady_state(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:
         """Steady outputs: the fixed point y* = F(y*) of F(y) = map([y, ..., y], [u0, ..., u0]),
@@ -542,9 +567,7 @@ class NumpyMap:
                 tol=tol,
                 **self._arrays,
             )
-        u_hist = torch.from_numpy(np.tile(u0, (1, self.n_lags + self.lead)))
-        with torch.no_grad():
-            return FixedPoint(self._net, self.n_lags, self.p, iterations, tol)(u_hist).numpy()  # (B, p)
+        return _fixed_point_numpy(self._net, u0, iterations, tol)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""

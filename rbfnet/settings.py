@@ -193,21 +193,22 @@ def _section(cls, given: dict, default: dict, nested: dict | None = None):
     return cls(**kw)
 
 
-def _phase(ph: dict):
+def _phase(ph: dict, base: dict):
+    """The typed phase of ``ph``; a missing key from ``base``, the parsed defaults."""
     kind = ph["kind"]
     if kind not in PHASES:
         raise ValueError(f"training.phases: unknown kind {kind!r} (choose from {', '.join(PHASES)})")
     default = (
         OUTPUT_ERROR_DEFAULTS
         if kind == "output-error"
-        else next(p for p in defaults()["training"]["phases"] if p["kind"] == kind)
+        else next(p for p in base["training"]["phases"] if p["kind"] == kind)
     )
     return _section(PHASES[kind], ph, default)
 
 
 def of(cfg: dict) -> Settings:
     """The :class:`Settings` of a resolved config (:func:`rbfnet.config.resolve`)."""
-    base = defaults()
+    base = defaults()  # parsed once: every section's and phase's missing keys come from it
     data = _section(
         DataSettings,
         cfg.get("data", {}),
@@ -221,7 +222,7 @@ def of(cfg: dict) -> Settings:
         TrainingSettings,
         cfg.get("training", {}),
         base["training"],
-        {"phases": lambda phases: tuple(_phase(p) for p in phases)},
+        {"phases": lambda phases: tuple(_phase(p, base) for p in phases)},
     )
     return _section(
         Settings,

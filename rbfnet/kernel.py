@@ -9,7 +9,7 @@ else ``~/.cache/rbfnet``), keyed by a hash of the source, the flags and the CPU,
 :mod:`ctypes`. Batches are split over threads (the call releases the GIL).
 
 Without a compiler, or with ``RBFNET_KERNEL=0``, :func:`load` returns None and
-:meth:`rbfnet.narx.NARX.rollout_fast` uses its NumPy / torch loop: the same results, slower. A
+:meth:`rbfnet.narx.NARX.rollout_fast` runs :class:`rbfnet.narx.NumpyMap`: the same results, slower. A
 kernel that cannot be built says so once, with the compiler's reason (a ``RuntimeWarning``); one
 disabled by ``RBFNET_KERNEL=0`` does not. The tuning flags are probed: each is used only where the
 compiler accepts it (GCC and clang, x86 and ARM).
@@ -144,7 +144,7 @@ def _warn() -> None:
     """Once per process (load() builds once): free runs go on, slower, and the user is told why."""
     warnings.warn(
         f"rbfnet: the compiled rollout kernel is not used ({_error.splitlines()[0][:300]}); free runs take "
-        "the slower NumPy / torch path with the same results (RBFNET_KERNEL=0 silences this)",
+        "the slower NumPy path with the same results (RBFNET_KERNEL=0 silences this)",
         RuntimeWarning,
         stacklevel=3,
     )

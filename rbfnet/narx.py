@@ -211,12 +211,9 @@ class NARX(nn.Module):
     def rollout_fast(self, u: np.ndarray, y0: np.ndarray | None = None, bound: float | None = None) -> np.ndarray:
         """The same free run as :meth:`rollout` (steady start) in float64, for inference.
 
-        One product ``f @ G`` gives minus every centre's squared distance and the linear term
-        together, with ``f = [y_r^2, y_hist, u_r^2, u_lags, 1]`` and ``G`` built once
-        (:meth:`_quadratic`). The inputs' share is one matrix product per block of steps; each step
-        adds the outputs' share (two small products), then one exp and one product with the head.
-        The bound is checked once per block. One maneuver runs in NumPy; a batch of
-        ``TORCH_BATCH`` or more runs the same algebra in torch (multithreaded kernels).
+        Runs in the compiled kernel (:func:`rbfnet.kernel.rollout`, one C loop per maneuver, the
+        batch over threads), or without it in :meth:`NumpyMap.rollout`: the one fast path and the
+        one fallback of the reference map :meth:`forward`, both tested equal to :meth:`rollout`.
 
         Args:
             u: (B, T, m) standardised inputs.
@@ -227,72 +224,34 @@ class NARX(nn.Module):
             (B, T, p) standardised outputs; row 0 is the steady start.
         """
         B, T, m = u.shape
-        n, p = self.n_lags, self.n_out
-        u_t = torch.as_tensor(u, dtype=torch.float64)
+        n = self.n_lags
+        u = np.asarray(u, dtype=np.float64)
         arrays = self._kernel_arrays() if kernel.available() else None  # once, for the start and the run
+        fallback = None if arrays is not None else self.numpy_map()
         if y0 is not None:
-            start = torch.as_tensor(np.asarray(y0, dtype=float))
+            start = np.asarray(y0, dtype=np.float64)
+        elif arrays is not None:
+            start = self._steady_numpy(u[:, 0], arrays=arrays)
         else:
-            start = torch.as_tensor(self._steady_numpy(u_t[:, 0].numpy(), arrays=arrays))
-        u_t = torch.cat([u_t[:, :1].expand(B, n - 1, m), u_t], dim=1)  # the steady past: n - 1 copies of u[0]
-        if arrays is not None:
-            out, _ = kernel.rollout(
-                u_t.numpy(),
-                start.numpy(),
-                n=n,
-                lead=self.lead,
-                ry=self._ry,
-                ru=self._ru,
-                bound=bound,
-                threads=torch.get_num_threads(),
-                **arrays,
-            )
-            if bound is not None:  # the kernel stops a maneuver beyond the bound; NaN is found here
-                _check(out[:, 1:], 1, T, bound)
-            return out
-        # windows[:, r] = u_pad[r ... r + n + lead - 1] (a view): step r + 1 predicts y[r + 1] from
-        # the input lags u[r + lead], ..., u[r - n + 1] (unpadded indices) = windows[:, r] newest first
-        lags = n + self.lead
-        windows = u_t.unfold(1, lags, 1)  # (B, T - lead, m, n + lead)
-        S = T - 1
-        G, wh = self._quadratic()
-        use_torch = B >= TORCH_BATCH
-        if not use_torch:
-            G, wh = G.numpy(), wh.numpy()
-        xp_cat = torch.cat if use_torch else np.concatenate
-        K, ry, ru = wh.shape[0], self._ry, self._ru
-        out = torch.empty(B, S + 1, p, dtype=torch.float64) if use_torch else np.empty((B, S + 1, p))
-        out[:, 0] = start if use_torch else start.numpy()
-        y_hist = start.repeat(1, n) if use_torch else np.tile(start.numpy(), (1, n))  # (B, n p), newest first
-        ones = torch.ones(B, 1, 1, dtype=torch.float64) if use_torch else np.ones((B, 1, 1))
-        ny = n * p
-        block = max(1, min(S, int(2**23 // max(B * (K + p), 1))))  # bounds the (B, b, K + p) buffer
-        for r0 in range(0, S, block):
-            # (B, b, (n + lead) m): the input part of the regressors of steps r0 + 1 ... r0 + b
-            blk = windows[:, r0 : r0 + block].flip(-1).transpose(2, 3).reshape(B, -1, lags * m)
-            if not use_torch:
-                blk = blk.numpy()
-            b = blk.shape[1]
-            f_u = xp_cat(
-                [
-                    blk[..., :ru] * blk[..., :ru],
-                    blk,
-                    ones.repeat(1, b, 1) if use_torch else np.broadcast_to(ones, (B, b, 1)),
-                ],
-                2,
-            )  # (B, b, ru + (n + lead) m + 1)
-            if use_torch:
-                # time-major (b, B, .), the distances apart from the linear term: every step then
-                # reads and exps contiguous memory
-                f_t = f_u.transpose(0, 1)
-                z_d, z_l = f_t @ G[ry + ny :, :K], f_t @ G[ry + ny :, K:]  # (b, B, K), (b, B, p)
-                y_hist = _steps_torch(y_hist, z_d, z_l, G[:ry], G[ry : ry + ny], wh, out, r0 + 1, ry, K)
-            else:
-                z_u = f_u @ G[ry + ny :]  # (B, b, K + p): the inputs' share
-                y_hist = _steps_numpy(y_hist, z_u, G[:ry], G[ry : ry + ny], wh, out, r0 + 1, ry, K)
-            if bound is not None:
-                _check(out[:, r0 + 1 : r0 + 1 + b], r0 + 1, T, bound)
-        return out.numpy() if use_torch else out
+            start = fallback.steady_state(u[:, 0])
+        # u_pad[:, j] = u[:, j - (n - 1)]: the steady past, n - 1 copies of u[:, 0], then the motion
+        u_pad = np.concatenate([np.broadcast_to(u[:, :1], (B, n - 1, m)), u], axis=1)  # (B, T + n - 1, m)
+        if fallback is not None:
+            return fallback.rollout(u_pad, start, bound)
+        out, _ = kernel.rollout(
+            np.ascontiguousarray(u_pad),
+            start,
+            n=n,
+            lead=self.lead,
+            ry=self._ry,
+            ru=self._ru,
+            bound=bound,
+            threads=torch.get_num_threads(),
+            **arrays,
+        )
+        if bound is not None:  # the kernel stops a maneuver beyond the bound; NaN is found here
+            _check(out[:, 1:], 1, T, bound)
+        return out
 
     def _kernel_arrays(self) -> dict[str, np.ndarray]:
         """The weights as :func:`rbfnet.kernel.rollout` takes them, float64."""
@@ -463,45 +422,6 @@ def solve(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return m[:, :, p]
 
 
-TORCH_BATCH = 32  # rollout_fast: batches this large run in torch (multithreaded kernels), smaller in NumPy
-
-
-def _steps_numpy(y_hist, z_u, g_sq, g_hist, wh, out, first: int, ry: int, K: int):
-    """Steps ``first ...`` of :meth:`NARX.rollout_fast` for one block, in NumPy; returns y_hist.
-
-    Step i predicts y[first + i] from y_hist = y[first + i - 1], ..., y[first + i - n] (newest
-    first): z = y_r^2 g_sq + y_hist g_hist + z_u[:, i] = (-d_1 ... -d_K, L x + b).
-    """
-    p = wh.shape[1]
-    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is caught by the bound check
-        for i in range(z_u.shape[1]):
-            yr = y_hist[:, :ry]
-            z = (yr * yr) @ g_sq + y_hist @ g_hist + z_u[:, i]  # (B, K + p)
-            y = np.exp(z[:, :K]) @ wh + z[:, K:]  # (B, p)
-            out[:, first + i] = y
-            y_hist = np.concatenate((y, y_hist[:, :-p]), axis=1)
-    return y_hist
-
-
-def _steps_torch(y_hist, z_d, z_l, g_sq, g_hist, wh, out, first: int, ry: int, K: int):
-    """The same as :func:`_steps_numpy` with torch tensors (large batches), the inputs' share
-    time-major: ``z_d`` (b, B, K) of the distances, ``z_l`` (b, B, p) of the linear term."""
-    p = wh.shape[1]
-    B = y_hist.shape[0]
-    d = torch.empty(B, K, dtype=z_d.dtype)
-    lin = torch.empty(B, p, dtype=z_d.dtype)
-    gd_sq, gd_hist, gl_hist = g_sq[:, :K].contiguous(), g_hist[:, :K].contiguous(), g_hist[:, K:].contiguous()
-    for i in range(z_d.shape[0]):
-        yr = y_hist[:, :ry]
-        torch.addmm(z_d[i], yr * yr, gd_sq, out=d)
-        d.addmm_(y_hist, gd_hist).exp_()  # (B, K): phi = exp(-distance)
-        torch.addmm(z_l[i], y_hist, gl_hist, out=lin)  # (B, p): L x + b
-        y = torch.addmm(lin, d, wh)
-        out[:, first + i] = y
-        y_hist = torch.cat([y, y_hist[:, :-p]], dim=1)
-    return y_hist
-
-
 def _check(block, first: int, T: int, bound: float) -> None:
     """RolloutDiverged at the first step of ``block`` (B, b, p) that is not finite or beyond ``bound``."""
     a = np.asarray(block)
@@ -513,28 +433,30 @@ def _check(block, first: int, T: int, bound: float) -> None:
 
 
 class NumpyMap:
-    """The one-step map ``y = W^T phi(x_rbf) + b + L x`` of a :class:`NARX` in float64 NumPy.
+    """The one-step map ``y = W^T phi(x_rbf) + b + L x`` of a :class:`NARX` in float64 NumPy: the
+    fallback of the compiled kernel (the stepper's per-call map, and the free run and steady solve
+    where no kernel is built).
 
-    A copy of the weights at construction, arranged as in :meth:`NARX._quadratic` so that one
-    product ``[s^2, x, 1] @ G`` (s: the RBF part of the regressor x) gives minus every centre's
-    squared distance and the linear term together. One call on a (D,) regressor costs a few
-    microseconds, where the torch module pays its dispatch overhead on every small op: what a
-    simulator calling the ROM once per step needs.
+    A copy of the weights at construction, arranged as in :meth:`NARX._quadratic`: one product
+    ``f @ G`` with ``f = [y_r^2, y_hist, u_r^2, u_lags, 1]`` gives minus every centre's squared
+    distance and the linear term together (y_r, u_r: the RBF part of the regressor x = [y_hist,
+    u_lags]). One call on a (D,) regressor costs a few microseconds, where the torch module pays
+    its dispatch overhead on every small op: what a simulator calling the ROM once per step needs.
     """
 
     def __init__(self, net: NARX):
         G, wh = net._quadratic()
-        G, wh = G.numpy(), wh.numpy()
-        ry, ru, ny = net._ry, net._ru, net.n_lags * net.n_out
-        # rows of G: [y_r^2, y_hist, u_r^2, u_lags, 1] -> [s^2 = (y_r^2, u_r^2), x = (y_hist, u_lags), 1]
-        sq = np.r_[0:ry, ry + ny : ry + ny + ru]
-        lin = np.r_[ry : ry + ny, ry + ny + ru : G.shape[0] - 1]
-        self.G = np.concatenate([G[sq], G[lin], G[-1:]])  # (D_rbf + D + 1, K + p)
-        self.w_head = wh  # (K, p)
-        self.K = wh.shape[0]
-        self.ny, self.ry, self.ru = ny, ry, ru
-        self.full = net.rbf_lags == net.n_lags
+        self.G, self.w_head = G.numpy(), wh.numpy()  # (ry + n p + ru + (n + lead) m + 1, K + p), (K, p)
+        self.K = self.w_head.shape[0]
         self.n_lags, self.lead, self.p = net.n_lags, net.lead, net.n_out
+        self.ny, self.ry, self.ru = net.n_lags * net.n_out, net._ry, net._ru
+        # the per-call form: rows [y_r^2, u_r^2 | y_hist, u_lags | 1], so that f = [s^2, x, 1] with
+        # s = (y_r, u_r) and x the regressor, in one concatenation of three parts
+        ny, ry, ru = self.ny, self.ry, self.ru
+        sq = np.r_[0:ry, ry + ny : ry + ny + ru]
+        lin = np.r_[ry : ry + ny, ry + ny + ru : self.G.shape[0] - 1]
+        self._G_call = np.concatenate([self.G[sq], self.G[lin], self.G[-1:]])  # (D_rbf + D + 1, K + p)
+        self._full = net.rbf_lags == net.n_lags  # s = x
         self._one = np.ones(1)
         self._arrays = net._kernel_arrays()  # the steady solve's, in C
         # without the kernel the steady solve is FixedPoint on a float64 copy of the network
@@ -571,7 +493,54 @@ class NumpyMap:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """(..., D) regressors (standardised) -> (..., p) next outputs (standardised)."""
-        s = x if self.full else np.concatenate((x[..., : self.ry], x[..., self.ny : self.ny + self.ru]), axis=-1)
+        s = x if self._full else np.concatenate((x[..., : self.ry], x[..., self.ny : self.ny + self.ru]), axis=-1)
         one = self._one if x.ndim == 1 else np.ones(x.shape[:-1] + (1,))
-        z = np.concatenate((s * s, x, one), axis=-1) @ self.G  # (..., K + p): (-d, L x + b)
+        z = np.concatenate((s * s, x, one), axis=-1) @ self._G_call  # (..., K + p): (-d, L x + b)
         return np.exp(z[..., : self.K]) @ self.w_head + z[..., self.K :]
+
+    def rollout(self, u_pad: np.ndarray, start: np.ndarray, bound: float | None = None) -> np.ndarray:
+        """The free run of :meth:`NARX.rollout_fast` from ``start``.
+
+        The inputs' share of ``f @ G`` is one matrix product per block of steps; each step adds the
+        outputs' share (two small products), then one exp and one product with the head. The
+        bound is checked once per block.
+
+        Args:
+            u_pad: (B, T + n - 1, m) standardised inputs, u_pad[:, j] = u[:, j - (n - 1)] (the
+                first n - 1 rows: the steady past).
+            start: (B, p) standardised outputs at step 0.
+            bound: as in :meth:`NARX.rollout`.
+
+        Returns:
+            (B, T, p) standardised outputs; row 0 is ``start``.
+        """
+        n, lead, p, K, ry, ru, ny = self.n_lags, self.lead, self.p, self.K, self.ry, self.ru, self.ny
+        B, m = u_pad.shape[0], u_pad.shape[2]
+        T = u_pad.shape[1] - (n - 1)
+        lags = n + lead
+        # windows[:, r] = u_pad[:, r ... r + n + lead - 1] (a view): step r + 1 predicts y[r + 1]
+        # from the input lags u[r + lead], ..., u[r - n + 1] = windows[:, r] newest first
+        windows = np.lib.stride_tricks.sliding_window_view(u_pad, lags, axis=1)  # (B, T - lead, m, n + lead)
+        g_sq, g_hist, g_u = self.G[:ry], self.G[ry : ry + ny], self.G[ry + ny :]
+        S = T - 1
+        out = np.empty((B, T, p))
+        out[:, 0] = start
+        y_hist = np.tile(start, (1, n))  # (B, n p): y[k], ..., y[k - n + 1], newest first
+        block = max(1, min(S, int(2**23 // max(B * (K + p), 1))))  # bounds the (B, b, K + p) buffer
+        for r0 in range(0, S, block):
+            # (B, b, (n + lead) m): the input part of the regressors of steps r0 + 1 ... r0 + b
+            blk = windows[:, r0 : r0 + block, :, ::-1].transpose(0, 1, 3, 2).reshape(B, -1, lags * m)
+            b = blk.shape[1]
+            f_u = np.concatenate([blk[..., :ru] * blk[..., :ru], blk, np.ones((B, b, 1))], axis=2)
+            z_u = f_u @ g_u  # (B, b, K + p): the inputs' share
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is caught by the bound
+                for i in range(b):
+                    # step r0 + 1 + i: z = y_r^2 g_sq + y_hist g_hist + z_u[:, i] = (-d_1 ... -d_K, L x + b)
+                    yr = y_hist[:, :ry]
+                    z = (yr * yr) @ g_sq + y_hist @ g_hist + z_u[:, i]  # (B, K + p)
+                    y = np.exp(z[:, :K]) @ self.w_head + z[:, K:]  # (B, p)
+                    out[:, r0 + 1 + i] = y
+                    y_hist = np.concatenate((y, y_hist[:, :-p]), axis=1)
+            if bound is not None:
+                _check(out[:, r0 + 1 : r0 + 1 + b], r0 + 1, T, bound)
+        return out

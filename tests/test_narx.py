@@ -236,7 +236,7 @@ def test_diverging_rollout_is_stopped():
 
 @pytest.fixture(params=["kernel", "python"])
 def fast_path(request, monkeypatch):
-    """rollout_fast through the compiled kernel, and through its NumPy / torch fallback."""
+    """rollout_fast through the compiled kernel, and through its NumPy fallback (NumpyMap)."""
     from rbfnet import kernel
 
     if request.param == "python":
@@ -263,10 +263,8 @@ def test_fast_rollout_equals_the_torch_rollout(width, rbf_lags, lead, linear, fa
 
 @pytest.mark.parametrize("width", ["center", "dim"])
 def test_fast_rollout_of_a_large_batch_equals_the_rollout(width, fast_path):
-    from rbfnet import narx
-
     net = _random_narx(width, True, 1, rbf_lags=1)
-    u = torch.randn(narx.TORCH_BATCH + 3, 30, 2)  # the fallback runs this in torch, the kernel on 2 threads
+    u = torch.randn(35, 30, 2)  # the kernel splits it over 2 threads
     ref = net.rollout(u).detach().numpy()
     np.testing.assert_allclose(net.rollout_fast(u.numpy()), ref, rtol=1e-10, atol=1e-11)
 

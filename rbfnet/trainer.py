@@ -15,7 +15,8 @@
    - ``output-error``: one exact solve of the head for the free-run error of whole training
      maneuvers (:mod:`rbfnet.response`; needs ``rbf_lags: 0``), the ridge chosen on validation.
 
-   The epochs of the gradient phases are :data:`EPOCHS`, by (kind, solver or optimizer).
+   The epochs of the gradient phases are :data:`rbfnet.epochs.EPOCHS`, by (kind, solver or
+   optimizer).
 3. Validation is a free run from steady flow with the initial loads on held-out maneuvers
    (split by maneuver, never by time);
    the score is the mean over maneuvers and channels of RMSE / training envelope. The best state
@@ -42,7 +43,7 @@ import numpy as np
 import torch
 
 from . import config as cfgmod
-from . import plots, problem, response
+from . import epochs, plots, problem, response
 from . import settings as typed
 from .data.history import History
 from .rom import ROM
@@ -300,139 +301,12 @@ class Trainer:
         gram = phi.T @ phi
         return _ridge(gram, phi.T @ yw, float(self.ridge) * torch.diagonal(gram).mean().detach()), phi
 
-    def _projection_epoch(self, opt, x, y, sched_lr: float) -> float:
-        """One variable-projection step: gradient on centres and widths through the ridge head."""
-        for g in opt.param_groups:
-            g["lr"] = sched_lr * self.lr_scale
-        opt.zero_grad(set_to_none=True)
-        coef, phi = self._ridge_solve(x, y)
-        _, yw = self._weighted(phi, y)
-        loss = torch.mean((phi @ coef - yw) ** 2)
-        if not torch.isfinite(loss):
-            self._restore_good(opt, "teacher: non-finite loss")
-            return math.nan
-        loss.backward()
-        opt.step()
-        self._head_stale = True  # re-solved lazily, before the head is used (validation, phase end)
-        return float(loss.detach())
-
     @torch.no_grad()
     def _refresh_head(self) -> None:
         if getattr(self, "_head_stale", False):
             coef, _ = self._ridge_solve(self._x_teacher, self._y_teacher)
             self.net.set_head(coef)
             self._head_stale = False
-
-    def _teacher_epoch(self, opt, x, y, batch: int, sched_lr: float) -> float:
-        for g in opt.param_groups:
-            g["lr"] = sched_lr * self.lr_scale
-        scale = self._scale_for(len(x))  # start_weight and history_weight, as in the ridge solves
-        perm = torch.randperm(len(x), generator=self.gen).to(self.device)
-        total, count = 0.0, 0
-        for i in range(0, len(x), batch):
-            idx = perm[i : i + batch]
-            opt.zero_grad(set_to_none=True)
-            loss = torch.mean(((self.net(x[idx]) - y[idx]) * scale[idx]) ** 2)
-            if not torch.isfinite(loss):
-                self._restore_good(opt, "teacher: non-finite loss")
-                return math.nan
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
-            count += len(idx)
-        return total / max(count, 1)
-
-    def _windows(self, horizon: int, count: int):
-        """Training windows: (u (W, n + H, m), y (W, n + H, p), mask (W, n + H)); ``count``
-        random ones, or with ``count <= 0`` a fixed tiling of all training data."""
-        n = self.net.n_lags
-        if horizon <= 0:
-            T = self.U.shape[1]
-            mask = torch.arange(T, device=self.device)[None, :] < self.Lt[:, None]
-            return self.U, self.Y, mask
-        starts = torch.as_tensor(self.len_tr - n - horizon + 1)  # number of valid starts per sequence
-        ok = starts > 0
-        if not bool(ok.any()):
-            return self._windows(0, count)
-        if count <= 0:
-            # tile every training sequence with windows overlapping by half: a fixed objective
-            # (what L-BFGS assumes) that covers all of the training data
-            step = max(1, horizon // 2)
-            pairs = [(bi, s0) for bi in range(len(self.len_tr)) for s0 in range(0, int(starts[bi]), step)]
-            b = torch.tensor([p[0] for p in pairs])
-            s = torch.tensor([p[1] for p in pairs])
-            t_idx = (s[:, None] + torch.arange(n + horizon)[None, :]).to(self.device)
-            b = b.to(self.device)
-            y = self.Y[b[:, None], t_idx]
-            return self.U[b[:, None], t_idx], y, torch.ones(y.shape[:2], dtype=torch.bool, device=self.device)
-        weights = torch.where(ok, starts, torch.zeros_like(starts)).double()
-        b = torch.multinomial(weights, count, replacement=True, generator=self.gen)
-        s = (torch.rand(count, generator=self.gen, dtype=torch.float64) * starts[b]).long()
-        t_idx = s[:, None] + torch.arange(n + horizon)[None, :]
-        b, t_idx = b.to(self.device), t_idx.to(self.device)
-        u = self.U[b[:, None], t_idx]
-        y = self.Y[b[:, None], t_idx]
-        return u, y, torch.ones(y.shape[:2], dtype=torch.bool, device=self.device)
-
-    def _free_epoch(self, opt, ph: typed.FreePhase, horizon: int, sched_lr: float) -> float:
-        for g in opt.param_groups:
-            g["lr"] = sched_lr * self.lr_scale
-        n = self.net.n_lags
-        total = 0.0
-        for _ in range(ph.steps_per_epoch):
-            u, y, mask = self._windows(horizon, ph.windows)
-            opt.zero_grad(set_to_none=True)
-            pred = self.net.rollout(u, y[:, :n])
-            m = mask[:, n:].unsqueeze(-1).to(pred.dtype)
-            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / (m.sum() * pred.shape[-1]) + self._shrinkage()
-            if not torch.isfinite(loss) or float(pred.detach().abs().max()) > self.bound:
-                self._restore_good(opt, f"free (horizon {horizon or 'full'}): diverging rollout")
-                return math.nan
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(self.net.parameters(), float(ph.clip))
-            opt.step()
-            total += float(loss.detach())
-        return total / ph.steps_per_epoch
-
-    def _free_lbfgs_epoch(self, opt, ph: typed.FreePhase, horizon: int) -> float:
-        """One L-BFGS solve (strong-Wolfe line search) of the free-run loss on one draw of windows.
-
-        Second-order steps scale themselves to the curvature, where Adam's normalised steps of a
-        fixed size knock a converged map off its optimum and its free runs with it.
-        """
-        n = self.net.n_lags
-        u, y, mask = self._windows(horizon, ph.windows)
-        m = mask[:, n:].unsqueeze(-1).to(y.dtype)
-        denom = m.sum() * y.shape[-1]
-
-        def closure():
-            opt.zero_grad(set_to_none=True)
-            pred = self.net.rollout(u, y[:, :n])
-            loss = (((pred[:, n:] - y[:, n:]) ** 2) * m).sum() / denom + self._shrinkage()
-            if torch.isfinite(loss):
-                loss.backward()
-            return loss
-
-        before = copy.deepcopy(self.net.state_dict())
-        try:
-            loss = opt.step(closure)
-        except (IndexError, RuntimeError):  # the line search met a diverging rollout (non-finite loss)
-            loss = torch.tensor(math.nan)
-        loss = loss.detach() if isinstance(loss, torch.Tensor) else torch.as_tensor(loss)
-        if not torch.isfinite(loss) or any(not torch.isfinite(p).all() for p in self.net.parameters()):
-            self.net.load_state_dict(before)
-            self.log(f"free (horizon {horizon or 'full'}): L-BFGS step failed; kept the previous state")
-            return math.nan
-        return float(loss)
-
-    def _shrinkage(self) -> torch.Tensor:
-        """The ridge penalty of the initialisation on the head (bias excluded), per sample: free-run
-        fine-tuning keeps the regularisation that validation chose instead of fitting it away."""
-        pen = getattr(self, "penalty", 0.0)
-        w = self.net.head.weight.pow(2).sum()
-        if self.net.lin is not None:
-            w = w + self.net.lin.weight.pow(2).sum()
-        return pen * w
 
     def fit(self, resume: dict | None = None, save=None) -> TrainingResult:
         """Run initialisation (unless resuming) and every phase.
@@ -535,8 +409,8 @@ class Trainer:
                 self._finish_phase(pi, kind, t0)
                 bad = 0
                 continue
-            variant = _variant(ph)
-            epoch_of, lbfgs = EPOCHS[variant], variant == ("free", "lbfgs")
+            variant = epochs.variant(ph)
+            epoch_of, lbfgs = epochs.EPOCHS[variant], variant == ("free", "lbfgs")
             # variable projection moves the centres and widths alone: the head is their ridge solve
             params = self.net.rbf.parameters() if variant == ("teacher", "ridge") else self.net.parameters()
             if lbfgs:
@@ -549,11 +423,11 @@ class Trainer:
                 opt.load_state_dict(opt_state)
             if kind == "teacher":
                 self._x_teacher, self._y_teacher = self.teacher_data()
-            epochs = ph.epochs
+            n_epochs = ph.epochs
             first = start_epoch if pi == start_phase else 0
-            for ep in range(first, epochs):
+            for ep in range(first, n_epochs):
                 t_ep = time.perf_counter()
-                lr = float(ph.lr) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(epochs, 1))))
+                lr = float(ph.lr) * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * ep / max(n_epochs, 1))))
                 loss = epoch_of(self, opt, ph, ep, lr)
                 if isinstance(ph, typed.FreePhase) and len(ph.horizons) > 1:
                     # a curriculum: the loss grows with the windows, shown beside it
@@ -562,17 +436,17 @@ class Trainer:
                 self._scalar(f"{kind}/loss", loss)
                 if not lbfgs:  # L-BFGS's step length is its line search's, not a schedule: no flat 1
                     self._scalar(f"{kind}/lr", opt.param_groups[0]["lr"])
-                last_epoch = ep + 1 == epochs
+                last_epoch = ep + 1 == n_epochs
                 validated = (ep + 1) % tc.validate_every == 0 or last_epoch
                 if validated:
-                    improved = self._record_validation(f"{kind} epoch {ep + 1}/{epochs}")
+                    improved = self._record_validation(f"{kind} epoch {ep + 1}/{n_epochs}")
                     self._histograms()
                     bad = 0 if improved else bad + 1
                 # the state after every epoch: written at validations, and on Ctrl-C in between
                 self._unsaved = self._state(pi, ep + 1, opt, bad)
                 if validated:
                     self._save_validated(save, improved)
-                self._tick(plan, bar, time.perf_counter() - t_ep, f"{kind} {ep + 1}/{epochs}")
+                self._tick(plan, bar, time.perf_counter() - t_ep, f"{kind} {ep + 1}/{n_epochs}")
                 if validated:
                     if bad >= tc.patience:
                         self.log(f"{kind}: early stopping after {bad} validations without improvement")
@@ -665,37 +539,3 @@ class Trainer:
         self.phase_scores = list(st.get("phase_scores") or [])
         self.times = dict(st.get("times") or {})
         self.history = {k: [(int(s), float(v)) for s, v in vals] for k, vals in (st.get("history") or {}).items()}
-
-
-def _variant(ph: typed.TeacherPhase | typed.FreePhase) -> tuple[str, str]:
-    """(kind, solver or optimizer) of a gradient phase: the key of :data:`EPOCHS`."""
-    if isinstance(ph, typed.TeacherPhase):
-        return "teacher", ph.solver
-    return "free", ph.optimizer
-
-
-# one epoch of each gradient phase: (trainer, optimizer, phase, epoch, scheduled lr) -> mean loss
-def _teacher_ridge(tr: Trainer, opt, ph: typed.TeacherPhase, ep: int, lr: float) -> float:
-    return tr._projection_epoch(opt, tr._x_teacher, tr._y_teacher, lr)
-
-
-def _teacher_adam(tr: Trainer, opt, ph: typed.TeacherPhase, ep: int, lr: float) -> float:
-    return tr._teacher_epoch(opt, tr._x_teacher, tr._y_teacher, ph.batch_size, lr)
-
-
-def _free_lbfgs(tr: Trainer, opt, ph: typed.FreePhase, ep: int, lr: float) -> float:
-    return tr._free_lbfgs_epoch(opt, ph, ph.horizon(ep))  # the line search sets the step: no lr
-
-
-def _free_adam(tr: Trainer, opt, ph: typed.FreePhase, ep: int, lr: float) -> float:
-    return tr._free_epoch(opt, ph, ph.horizon(ep), lr)
-
-
-#: one epoch of each gradient phase, by (kind, solver / optimizer), NaN after a restore; the
-#: ``output-error`` phase is one solve, not epochs (``Trainer._output_error``)
-EPOCHS = {
-    ("teacher", "ridge"): _teacher_ridge,
-    ("teacher", "adam"): _teacher_adam,
-    ("free", "lbfgs"): _free_lbfgs,
-    ("free", "adam"): _free_adam,
-}

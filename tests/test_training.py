@@ -13,7 +13,7 @@ import torch
 import yaml
 from conftest import revalidate_best
 
-from rbfnet import checkpoint, cli, config, training
+from rbfnet import checkpoint, cli, config, epochs, training
 from rbfnet import inputs as inp
 from rbfnet import maneuvers as mv
 from rbfnet.conditions import Condition
@@ -649,11 +649,11 @@ def test_adam_teacher_loss_weights_its_rows_as_the_ridge_solves_do(mode):
         r2 = (tr.net(x) - y) ** 2
     opt = torch.optim.Adam(tr.net.parameters(), lr=0.0)
     tr.lr_scale = 1.0  # as fit() sets it
-    got = tr._teacher_epoch(opt, x, y, len(x), 0.0)  # one batch of all rows, no step
+    got = epochs.minibatch_epoch(tr, opt, x, y, len(x), 0.0)  # one batch of all rows, no step
     assert got == pytest.approx(float((w * r2).mean()), rel=1e-12)
     assert got > 2 * float(r2.mean())  # the start rows weigh 30
     # minibatches: the mean of the batches' weighted losses, the same total
-    assert tr._teacher_epoch(opt, x, y, 64, 0.0) == pytest.approx(got, rel=1e-10)
+    assert epochs.minibatch_epoch(tr, opt, x, y, 64, 0.0) == pytest.approx(got, rel=1e-10)
 
 
 def test_row_weights_are_refused_for_rows_they_are_not_for():

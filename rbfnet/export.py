@@ -53,7 +53,7 @@ from .inputs import (
 )
 from .narx import FixedPoint
 from .rom import ROM
-from .similarity import TIME_BASE_CODES, rate
+from .similarity import LOAD_SCALING_CODES, TIME_BASE_CODES, rate, scale
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
 
@@ -105,7 +105,9 @@ class StepModule(nn.Module):
         self.base_code = TIME_BASE_CODES[rom.time_base]
         self.beta2_ref = 1.0 - c.mach * c.mach
         self.rate_ref = float(rate(self.base_code, c.velocity_mps, c.chord_m, self.beta2_ref))
-        self.pg = rom.load_scaling == "prandtl-glauert"  # loads of the network = beta / beta_ref x physical
+        # the network's loads are f(M) / f(M_ref) times the physical ones (rbfnet.similarity.scale)
+        self.scaling = LOAD_SCALING_CODES[rom.load_scaling]
+        self.scale_ref = float(scale(self.scaling, self.beta2_ref))
         self.mach_order = int(rom.mach_order)
         self.register_buffer("inv_tau", torch.tensor([1.0 / float(t) for t in rom.memory], dtype=dt))
         # input memory (rbfnet.inputs): a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k], its previous
@@ -166,10 +168,10 @@ class StepModule(nn.Module):
 
     def _factor(self, motion: torch.Tensor) -> torch.Tensor:
         """(B, 1) f(M) / f(M_ref) of the load scaling (rbfnet.similarity): ones without one."""
-        if self.pg:
-            m = motion[:, 6:7]
-            return torch.sqrt((1.0 - m * m) / self.beta2_ref)
-        return motion.new_ones(motion.shape[0], 1)
+        if self.scaling == 0:
+            return motion.new_ones(motion.shape[0], 1)
+        m = motion[:, 6:7]
+        return scale(self.scaling, 1.0 - m * m) / self.scale_ref
 
     def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
         u = self._base(motion, u_prev, steady)

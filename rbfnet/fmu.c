@@ -92,7 +92,7 @@ typedef struct {
     const double *W, *L, *bias;    /* (p, K), (p, D), (p,) */
     /* a ROM across Mach numbers (rbfnet.similarity): the Mach number is the parameter `mach` */
     int time_base;                 /* 0 physical, 1 convective, 2 compressible: the ROM step at M */
-    int pg;                        /* the map's loads are beta(M) / beta(M_ref) x the physical ones */
+    int scaling;                   /* load scaling code: the map's loads are f(M) / f(M_ref) x the physical ones */
     long mach_order;               /* channels u_set (M - M_ref)^j, j = 1 .. mach_order, after memory */
     double sound, dt_ref;          /* speed of sound m/s; the ROM step at M_ref, s */
     const double *inv_tau;         /* (n_mem,) 1 / tau_j, semichords^-1 */
@@ -192,10 +192,8 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
         u[j++] = mem[i];
     }
     /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */
-    for (long q = 1; q <= R->mach_order; q++) {
-        const double d = pow(C->mach - R->mach, (double)q);
-        for (long i = 0; i < R->m_set; i++) u[j++] = u[i] * d;
-    }
+    for (long q = 1; q <= R->mach_order; q++)
+        for (long i = 0; i < R->m_set; i++) u[j++] = rbfnet_schedule_term(u[i], C->mach - R->mach, (double)q);
     if (R->with_mach) u[j++] = C->mach;
     if (R->secondary >= 0) {
         const long ps = RBFNET_ROMS[R->secondary].p;
@@ -369,7 +367,7 @@ static void set_condition(rbfnet_data *D, double mach)
         const double ds = rbfnet_semichords(V, dt, R->chord); /* semichords per ROM step */
         C->V = V;
         C->mach = mach;
-        C->fac = R->pg ? sqrt(b2) / sqrt(b2ref) : 1.0;
+        C->fac = rbfnet_scale(R->scaling, b2) / rbfnet_scale(R->scaling, b2ref);
         for (long i = 0; i < R->n_mem; i++) C->gain[i] = exp(-ds * R->inv_tau[i]);
         if (r == 0) {
             D->dt = dt;

@@ -49,6 +49,7 @@ __all__ = [
     "paper_channels",
     "effective_channels",
     "memory_step",
+    "schedule_term",
     "schedule_terms",
 ]
 
@@ -84,10 +85,16 @@ def memory_step(previous, angle, gain):
     return gain * previous + (1.0 - gain) * angle
 
 
+def schedule_term(own, dmach, j: int):
+    """own (M - M_ref)^j: one Mach-scheduled channel of order j (plain arithmetic: numbers, arrays,
+    tensors, and the FMU's generated C)."""
+    return own * dmach**j
+
+
 def schedule_terms(own, dmach, mach_order: int):
     """The Mach-scheduled channels as a list: own (M - M_ref)^j for j = 1 ... ``mach_order``,
     ``own`` (..., m_set) the set's channels and ``dmach`` M - M_ref (a number, or (..., 1))."""
-    return [own * dmach**j for j in range(1, mach_order + 1)]
+    return [schedule_term(own, dmach, j) for j in range(1, mach_order + 1)]
 
 
 def _paper(m: Motion, c: Condition) -> np.ndarray:

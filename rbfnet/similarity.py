@@ -35,7 +35,17 @@ import math
 
 from .conditions import Condition
 
-__all__ = ["TIME_BASES", "TIME_BASE_CODES", "LOAD_SCALINGS", "rate", "step", "load_factor", "check"]
+__all__ = [
+    "TIME_BASES",
+    "TIME_BASE_CODES",
+    "LOAD_SCALINGS",
+    "LOAD_SCALING_CODES",
+    "rate",
+    "scale",
+    "step",
+    "load_factor",
+    "check",
+]
 
 
 def _beta2(mach: float) -> float:
@@ -65,11 +75,30 @@ TIME_BASES = {
     for name, code in TIME_BASE_CODES.items()
 }
 
+#: name -> the integer the compiled and exported steps know the load scaling by (rbfnet.export, fmu.c)
+LOAD_SCALING_CODES = {"none": 0, "prandtl-glauert": 1}
+
+
+def _sqrt(x):
+    """The square root of a number (``math.sqrt``, exact), or of a tensor or a C expression
+    (rbfnet.fmu's symbols) by its own ``sqrt()``."""
+    if isinstance(x, (int, float)):
+        return math.sqrt(x)
+    return x.sqrt()
+
+
+def scale(code: int, beta2):
+    """f(M) of the load scaling by its :data:`LOAD_SCALING_CODES` number at beta^2 = 1 - M^2.
+
+    Plain arithmetic on numbers, tensors and C symbols alike: :data:`LOAD_SCALINGS`, the exported
+    step (TorchScript, ONNX) and the FMU (its generated ``formulas.h``) use these lines."""
+    if code == 1:  # prandtl-glauert: beta
+        return _sqrt(beta2)
+    return beta2 * 0.0 + 1.0  # none: 1, of the argument's type
+
+
 #: name -> f(M), the loads the network learns are f(M) / f(M_ref) times the physical ones
-LOAD_SCALINGS = {
-    "none": lambda mach: 1.0,
-    "prandtl-glauert": lambda mach: math.sqrt(_beta2(mach)),
-}
+LOAD_SCALINGS = {name: (lambda mach, code=code: scale(code, _beta2(mach))) for name, code in LOAD_SCALING_CODES.items()}
 
 
 def check(kind: str, name: str) -> None:

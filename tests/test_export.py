@@ -6,6 +6,8 @@ ROMs with input memory (plain, and fused with a secondary that has none)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -241,3 +243,10 @@ def test_the_fmu_formulas_are_generated_from_the_python_lines():
     assert len(rates) == len(similarity.TIME_BASE_CODES)
     for code, expr in enumerate(rates):
         assert eval(expr, {}, env) == similarity.rate(code, env["V"], env["ch"], env["beta2"])
+    # the load scalings and a scheduled channel: C's sqrt and pow are Python's math.sqrt and math.pow
+    env.update(sqrt=math.sqrt, pow=math.pow, own=env["th"], dmach=0.15, j=2.0)
+    scales = body("rbfnet_scale")
+    assert len(scales) == len(similarity.LOAD_SCALING_CODES)
+    for code in similarity.LOAD_SCALING_CODES.values():
+        assert eval(scales[code], {}, env) == similarity.scale(code, env["beta2"])
+    assert eval(body("rbfnet_schedule_term")[0], {}, env) == inp.schedule_term(env["th"], 0.15, 2)

@@ -533,6 +533,20 @@ def _add_output_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
+def _add_checkpoint(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
+
+
+def _add_device(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
+
+
+def _add_maneuver_flags(p: argparse.ArgumentParser) -> None:
+    """--maneuver SPEC and --maneuvers FILE.yaml, read by :func:`_named_maneuvers`."""
+    p.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
+    p.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="rbfnet",
@@ -562,8 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
         + "\n".join(f"  {n:17s} {c.relative_cost:<5g} {c.description}" for n, c in aero.REGISTRY.items()),
     )
     s.add_argument("--model", required=True, metavar="NAME", help=f"one of: {', '.join(aero.REGISTRY)}")
-    s.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
-    s.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
+    _add_maneuver_flags(s)
     _add_condition_args(s)
     s.add_argument("--dt-s", type=float, default=None, help="time step (s); default: 1/2/5e-j s below 0.01 c/V")
     s.add_argument(
@@ -646,7 +659,7 @@ def build_parser() -> argparse.ArgumentParser:
         "  rbfnet predict --checkpoint runs/mach_sweep/best.pt --mach 0.45 --out pred "
         "--maneuver harmonic-pitch:amp_deg=5,freq_hz=2.5,duration_s=3\n",
     )
-    pr.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
+    _add_checkpoint(pr)
     pr.add_argument("--motion", action="append", metavar="FILE.csv", help="a motion file (repeatable)")
     pr.add_argument("--maneuver", action="append", metavar="SPEC", help="a maneuver spec (repeatable)")
     pr.add_argument("--out", required=True, metavar="DIR", help="output folder: one CSV per motion (created)")
@@ -665,7 +678,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="steady (default): from steady flow at the initial state; impulsive: at rest until t = 0 "
         "(as simulate --start impulsive)",
     )
-    pr.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
+    _add_device(pr)
     _add_output_flags(pr)
     pr.set_defaults(func=cmd_predict)
 
@@ -677,10 +690,10 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  python evaluate.py --checkpoint runs/quickstart/best.pt\n"
         "  rbfnet evaluate --checkpoint runs/quickstart/best.pt --data data/rans_test --out eval\n",
     )
-    ev.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
+    _add_checkpoint(ev)
     ev.add_argument("--data", metavar="DIR", help="folder of time histories (default: the run config's test set)")
     ev.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/eval)")
-    ev.add_argument("--device", choices=("auto", "cpu", "cuda"), default=None, help="default: cpu")
+    _add_device(ev)
     _add_output_flags(ev)
     ev.set_defaults(func=cmd_evaluate)
 
@@ -735,8 +748,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=MOTION_EXAMPLES,
     )
-    mo.add_argument("--maneuver", action="append", metavar="SPEC", help="KIND:key=value,... (repeatable)")
-    mo.add_argument("--maneuvers", action="append", metavar="FILE.yaml", help="a YAML list of maneuvers (repeatable)")
+    _add_maneuver_flags(mo)
     _add_condition_args(mo)
     mo.add_argument("--dt-s", type=float, default=None, help="time step (s); default: as rbfnet simulate")
     mo.add_argument("--format", choices=("csv", "openfoam"), default="csv")
@@ -757,7 +769,7 @@ def build_parser() -> argparse.ArgumentParser:
         "  rbfnet export --checkpoint runs/quickstart/best.pt --out rom.fmu\n"
         "  python examples/flight_loop.py --checkpoint runs/quickstart/best.pt --module rom.ts\n",
     )
-    ex.add_argument("--checkpoint", required=True, metavar="CKPT", help="a trained ROM (best.pt of a run)")
+    _add_checkpoint(ex)
     ex.add_argument(
         "--dtype",
         choices=("float64", "float32"),

@@ -28,7 +28,8 @@ import pandas as pd
 from . import maneuvers as mv
 from . import plots
 from . import settings as typed
-from .data.history import atomic_write_text, check_step, read_dataset
+from .atomic import write_text
+from .data.history import check_step, read_dataset
 from .data.source import load_sources, resample_to
 from .metrics import CHANNELS, _as_1d, _pair, envelope, loop_area, loop_area_error, rmse
 from .output import Output, file_stem
@@ -307,8 +308,8 @@ def report(rom, data: str | None, out, quiet: bool = False, overwrite: bool = Fa
         dest.check(f"{h.name}_loops.png", where)
     df, curves = evaluate(rom, hists)
     with dest:
-        atomic_write_text(dest.path("metrics.csv"), df.to_csv(index=False))
-        atomic_write_text(dest.path("metrics.md"), to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
+        write_text(dest.path("metrics.csv"), df.to_csv(index=False))
+        write_text(dest.path("metrics.md"), to_markdown(df) + "\n\n" + to_markdown(summary(df)) + "\n")
         ref = rom.condition.moment_ref_xc
         for name, t, truth, pred, th, period in curves:
             plots.save(

@@ -584,7 +584,8 @@ def read_dataset(
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write a text file so that readers see the old file or the whole new one (:mod:`rbfnet.atomic`)."""
+    """Write a text file so that readers see the old file or the whole new one: the public name
+    this module always had for :func:`rbfnet.atomic.write_text`."""
     write_text(path, text)
 
 
@@ -597,7 +598,7 @@ def to_text(hist: History, float_format: str = "%.10g") -> str:
 def write(path: str | os.PathLike, hist: History, float_format: str = "%.10g") -> Path:
     """Write atomically; returns the path. ``float_format="%.17g"`` round-trips float64 exactly."""
     path = Path(path)
-    atomic_write_text(path, to_text(hist, float_format))
+    write_text(path, to_text(hist, float_format))
     return path
 
 

@@ -2,7 +2,7 @@
 # the project installed (pip install -e ".[dev]"); PYTHON picks another interpreter.
 PYTHON ?= python
 
-.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign stall probes
+.PHONY: test quickstart paper fusion mcalister mach hierarchy bench peers campaign stall probes lpv
 
 test:          ## the test suite (the README's command; about 7 minutes on 2 cores)
 	$(PYTHON) -m pytest -q
@@ -27,6 +27,9 @@ stall:         ## reports/stall.md: where the stall ROM misses, why, and every v
 
 probes:        ## reports/stall.md section 6: changes to the stall ROM measured before they enter the package (about 12 minutes)
 	$(PYTHON) scripts/stall_probes.py
+
+lpv:           ## reports/lpv_probe.md: the loop on the past loads scheduled by M (Mach sweep) and by the angle (stall), issues 15 and 17 (about 11 minutes)
+	$(PYTHON) scripts/lpv_probe.py --all --out reports/lpv_probe.md
 
 campaign:      ## reports/openfoam.md section 6: a CFD campaign on 1 and 2 Dask workers, MPI ranks, the paper-size campaign projected (about 7 minutes; OpenFOAM)
 	$(PYTHON) scripts/campaign_study.py

@@ -24,7 +24,7 @@ Two studies, each against ``--order 0`` (the package's NARX) run the same way:
   separation and vortex states of Beddoes-Leishman have time constants that change with the flow.
 
 Each run takes 2-6 minutes on one core; the figures print. ``--all --out reports/lpv_probe.md``
-runs every probe of :data:`ALL`, two at a time.
+runs every probe of :data:`ALL`, two at a time (``make lpv``).
 """
 
 from __future__ import annotations

@@ -458,9 +458,10 @@ class NumpyMap:
         self._G_call = np.concatenate([self.G[sq], self.G[lin], self.G[-1:]])  # (D_rbf + D + 1, K + p)
         self._full = net.rbf_lags == net.n_lags  # s = x
         self._one = np.ones(1)
-        self._arrays = net._kernel_arrays()  # the steady solve's, in C
-        # without the kernel the steady solve is FixedPoint on a float64 copy of the network
+        # the steady solve: in C on the kernel's arrays, or without the kernel FixedPoint on a
+        # float64 copy of the network (each form only where it is used)
         self._in_c = kernel.available()
+        self._arrays = net._kernel_arrays() if self._in_c else None
         self._net = None if self._in_c else _float64_copy(net)
 
     def steady_state(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:

@@ -13,7 +13,7 @@ quickstart:    ## reports/quickstart.md: python train.py as a new user runs it, 
 paper:         ## reports/paper.md: the paper's studies side by side with ours (about 5 minutes on idle cores)
 	$(PYTHON) scripts/reproduce_paper.py
 
-fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion strategy (about 15 minutes)
+fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion strategy, three studies (about half an hour)
 	$(PYTHON) scripts/fusion_curves.py
 
 mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 20 minutes)

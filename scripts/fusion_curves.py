@@ -1,24 +1,32 @@
 """Cost-accuracy curves of fidelity fusion (issue 16): reports/fusion_curves.md.
 
-For the paper's study at M = 0.3 and for the stall range (the two studies of reports/paper.md on
-the built-in levels), the expensive level's training data grow step by step: the fused config's
-one, then its two short maneuvers, then the first 1, 2, 3 ... maneuvers of the expensive
-reference. At each step it trains a ROM of the expensive data alone ("high only") and one fused
-ROM per strategy of ``fusion.strategy`` (rbfnet.fusion.STRATEGIES) on the same data, with each of
-two secondary ROMs (the config's, and a cheaper one of two of its maneuvers), and measures the free-run RMSE on the study's held-out expensive-level test motions
-(averaged over them). Cost: simulated seconds of training and validation data x each level's
-declared relative cost; a fused ROM pays for the cheap data too. The reference is the high-only
-ROM on all the expensive maneuvers.
+Three studies: the paper's at M = 0.3 and the stall range (reports/paper.md, on the built-in
+levels), and real CFD (the committed OpenFOAM runs of data/openfoam, reports/openfoam_fusion.md).
+In each, the expensive level's training data grow step by step: on the built-in levels the fused
+config's one, then its two short maneuvers, then the first 1, 2, 3 ... maneuvers of the expensive
+reference; on real CFD one and two short RANS runs, then one and two RANS chirps. At each step it
+trains a ROM of the expensive data alone ("high only") and one fused ROM per strategy of
+``fusion.strategy`` (rbfnet.fusion.STRATEGIES) on the same data, with each of two secondary ROMs
+(the config's, and a cheaper one), and measures the free-run RMSE on the study's held-out
+expensive-level test motions (averaged over them). Cost: simulated seconds of training and
+validation data x each level's declared relative cost, or on real CFD the runs' measured CPU
+seconds; a fused ROM pays for the cheap data too. The reference is the high-only ROM on all the
+expensive maneuvers.
+
+On the built-in levels it also compares designs of the expensive runs to buy (DESIGNS), each 3 s
+of simulated training data, fused with the cheaper secondary.
 
 Per study: a table (RMSE CN and Cm of each ROM at each step, and its cost relative to the
 reference's), a figure (reports/fusion_curves/STUDY.png: each ROM's RMSE over the reference's
-against the data cost) and the verdict against issue 16's target, computed: the best fusion
-strategy at no more than 40 % of the reference's cost within 1.5x of the reference's RMSE in both
-channels and at least 1.5x better than high only on the same expensive data.
+against the data cost), how far the two levels' own histories differ on the test motions, and the
+verdict against issue 16's target, computed: a fused ROM at no more than 40 % of the reference's
+cost within 1.5x of the reference's RMSE in both channels and at least 1.5x better than high only
+on the same expensive data. The verdict names the fused ROM that validation picks (the same
+validation maneuvers and scale for every ROM of the study) and the one closest on the test.
 
-    python scripts/fusion_curves.py [--studies m03 stall] [--quick] [--out reports/fusion_curves.md]
+    python scripts/fusion_curves.py [--studies m03 stall openfoam] [--quick] [--out reports/fusion_curves.md]
 
-About 15 minutes on 2 cores (--quick: fewer epochs, a smoke run).
+About half an hour on 2 cores (--quick: fewer epochs, a smoke run).
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -45,7 +54,83 @@ STUDIES = {
     "m03": ("paper_m03_fusion", "paper_m03_euler", "paper_training.yaml", "The paper's study at M = 0.3"),
     "stall": ("stall_fusion", "stall_euler", "stall_training.yaml", "The stall range"),
 }
+#: study -> more held-out test motions beside the config's (one test motion makes a noisy ratio)
+MORE_TESTS = {"m03": ["paper_tests.yaml"], "stall": []}
+#: study -> design -> (what it is, the maneuver specs): which expensive runs to buy, each 3 s of
+#: simulated expensive training data, the budget of the fused config's two short maneuvers
+DESIGNS = {
+    "m03": {
+        "paper": (
+            "the paper's (Fig. 11): a 1-s pitch chirp (5 deg) and a 2-s ramp from -10 deg",
+            [
+                "chirp-pitch:alpha0_deg=0,amp_deg=5,f0_hz=1,f1_hz=6,duration_s=1",
+                "ramp-pitch:alpha0_deg=-10,rate_deg_per_s=10,duration_s=2",
+            ],
+        ),
+        "schroeder": (
+            "one 3-s Schroeder sweep, 10 deg, 6 harmonics of 1 Hz",
+            ["schroeder-pitch:alpha0_deg=0,amp_deg=10,n_freq=6,period_s=1,duration_s=3"],
+        ),
+        "chirps": (
+            "a 1.5-s pitch chirp (10 deg) and a 1.5-s plunge chirp (0.5 m), 1-6 Hz",
+            [
+                "chirp-pitch:alpha0_deg=0,amp_deg=10,f0_hz=1,f1_hz=6,duration_s=1.5",
+                "chirp-plunge:alpha0_deg=0,amp_m=0.5,f0_hz=1,f1_hz=6,duration_s=1.5",
+            ],
+        ),
+        "harmonics": (
+            "a 1.5-s pitch harmonic (10 deg, 1 Hz) and a 1.5-s plunge harmonic (0.5 m, 2 Hz)",
+            [
+                "harmonic-pitch:alpha0_deg=0,amp_deg=10,freq_hz=1,duration_s=1.5",
+                "harmonic-plunge:alpha0_deg=0,amp_m=0.5,freq_hz=2,duration_s=1.5",
+            ],
+        ),
+        "ramp-schroeder": (
+            "the paper's 2-s ramp and a 1-s Schroeder sweep (5 deg)",
+            [
+                "ramp-pitch:alpha0_deg=-10,rate_deg_per_s=10,duration_s=2",
+                "schroeder-pitch:alpha0_deg=0,amp_deg=5,n_freq=6,period_s=1,duration_s=1",
+            ],
+        ),
+    },
+    "stall": {
+        "paper": (
+            "the config's: a 1-s pitch chirp (10 +- 9 deg) and a 2-s ramp to 20 deg",
+            [
+                "chirp-pitch:alpha0_deg=10,amp_deg=9,f0_hz=1,f1_hz=6,duration_s=1",
+                "ramp-pitch:alpha0_deg=0,rate_deg_per_s=10,duration_s=2",
+            ],
+        ),
+        "schroeder": (
+            "one 3-s Schroeder sweep, 10 +- 9 deg, 6 harmonics of 1 Hz",
+            ["schroeder-pitch:alpha0_deg=10,amp_deg=9,n_freq=6,period_s=1,duration_s=3"],
+        ),
+        "chirps": (
+            "a 1.5-s pitch chirp (10 +- 9 deg) and a 1.5-s plunge chirp (0.3 m at 10 deg), 1-6 Hz",
+            [
+                "chirp-pitch:alpha0_deg=10,amp_deg=9,f0_hz=1,f1_hz=6,duration_s=1.5",
+                "chirp-plunge:alpha0_deg=10,amp_m=0.3,f0_hz=1,f1_hz=6,duration_s=1.5",
+            ],
+        ),
+        "harmonics": (
+            "a 1.5-s pitch harmonic (10 +- 9 deg, 2 Hz) and a 1.5-s plunge harmonic (0.3 m at 11 deg, 2.5 Hz)",
+            [
+                "harmonic-pitch:alpha0_deg=10,amp_deg=9,freq_hz=2,duration_s=1.5",
+                "harmonic-plunge:alpha0_deg=11,amp_m=0.3,freq_hz=2.5,duration_s=1.5",
+            ],
+        ),
+    },
+}
 TARGET_COST, TARGET_RATIO = 0.40, 1.5
+#: the real-CFD study (data/openfoam): the RANS training files of each step, smallest first (the
+#: last is the reference), and the Euler training files of each secondary
+OPENFOAM_STEPS = (
+    ("1 short (short_pitch)", ["short_pitch.csv"]),
+    ("2 short", ["short_pitch.csv", "short_plunge.csv"]),
+    ("1 chirp (chirp_pitch)", ["chirp_pitch.csv"]),
+    ("2 chirps (the reference)", ["chirp_pitch.csv", "chirp_plunge.csv"]),
+)
+OPENFOAM_SECONDARIES = {"full": ["chirp_pitch.csv", "chirp_plunge.csv"], "cheap": ["chirp_pitch.csv"]}
 
 
 def _maneuver_files(fused_cfg: str, reference: str, work: Path) -> list[tuple[str, Path]]:
@@ -81,12 +166,20 @@ def _cheap_maneuvers(euler_cfg: str, work: Path) -> tuple[str, Path]:
 
 def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     fused_cfg, euler_cfg, reference, title = STUDIES[key]
-    truth = rp._test_histories(fused_cfg, "beddoes-leishman", st.work)
+    truth = rp._test_histories(fused_cfg, "beddoes-leishman", st.work) + _more_tests(fused_cfg, key, st.work)
     names = [h.name for h in truth]
 
+    val = _validation(fused_cfg, st.work)
+    span = {c: float(max(h.frame[c].max() for h in val) - min(h.frame[c].min() for h in val)) for c in ("CN", "Cm")}
+
     def mean_rmse(rom) -> dict[str, float]:
-        err = rp._rmse(rom, truth)
-        return {c: float(sum(err[m][c] for m in names) / len(names)) for c in ("CN", "Cm")}
+        """Mean test RMSE by channel, and "val": the validation score that picks (mean RMSE over the
+        validation maneuvers and channels / each channel's range there: the same scale for every ROM,
+        unlike a ROM's own score, which divides by its training envelope)."""
+        err, ev = rp._rmse(rom, truth), rp._rmse(rom, val)
+        out = {c: float(sum(err[m][c] for m in names) / len(names)) for c in ("CN", "Cm")}
+        out["val"] = float(sum(ev[m][c] / span[c] for m in ev for c in span) / (len(ev) * len(span)))
+        return out
 
     # two secondaries: the config's, and one of two of its maneuvers (cheaper: it leaves room under 40 %)
     cheap_label, cheap_file = _cheap_maneuvers(euler_cfg, st.work)
@@ -119,6 +212,7 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
         print(f"{key}: {label} done", flush=True)
     ref = rows[-1]["high"]
     ref_cost = rows[-1]["high_cost"]
+    designs = _designs(st, key, fused_cfg, secondaries["cheap"], mean_rmse)
     lines += [
         f"## {title} (`configs/{fused_cfg}.yaml`)",
         "",
@@ -133,6 +227,16 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
             f"- {skey}: {sec['label']}, data cost {sec['cost']:.1f} ({sec['cost'] / ref_cost:.0%} of the reference's); "
             f"alone it is off by CN {sec['err']['CN']:.2e}, Cm {sec['err']['Cm']:.2e}."
         )
+    # how far the two levels are apart on the test motions: the cheap level's own histories
+    low = rp._test_histories(fused_cfg, "indicial", st.work) + _more_tests(fused_cfg, key, st.work, "indicial")
+    gap = {
+        c: float(np.mean([np.sqrt(np.mean((lo.frame[c] - hi.frame[c]) ** 2)) for lo, hi in zip(low, truth)]))
+        for c in ("CN", "Cm")
+    }
+    lines.append(
+        f"- The two levels themselves differ on the test motions by CN {gap['CN']:.2e}, Cm {gap['Cm']:.2e} (RMSE of "
+        "`indicial` against `beddoes-leishman`, averaged over them)."
+    )
     lines += [
         "",
         "| expensive data | high only: cost, CN, Cm | secondary | fused cost | "
@@ -147,33 +251,232 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
             cells = [r["step"] if i == 0 else "", high if i == 0 else "", skey, f"{fc:.0%}"]
             cells += [f"{r[(skey, s)]['CN']:.2e}, {r[(skey, s)]['Cm']:.2e}" for s in STRATEGIES]
             lines.append("| " + " | ".join(cells) + " |")
+    lines += _design_table(key, designs, ref, ref_cost, secondaries["cheap"])
     # the verdict: fused points at <= 40 % of the reference's cost
-    meets, best = [], None
+    points = []  # (where, cost / the reference's, fused RMSE and "val", high only's on the same data)
     for r in rows:
         for skey, sec in secondaries.items():
             fc = (r["high_cost"] + sec["cost"]) / ref_cost
             for s in STRATEGIES:
-                e = r[(skey, s)]
-                to_ref = max(e[c] / ref[c] for c in ("CN", "Cm"))
-                gain = min(r["high"][c] / e[c] for c in ("CN", "Cm"))
-                where = f"{s} with the {skey} secondary on {r['step']} ({fc:.0%} of the cost)"
-                if fc <= TARGET_COST and (best is None or to_ref < best[0]):
-                    best = (to_ref, gain, where)
-                if fc <= TARGET_COST and to_ref <= TARGET_RATIO and gain >= TARGET_RATIO:
-                    meets.append(where)
-    if best is None:
-        verdict = f"No fused ROM costs {TARGET_COST:.0%} of the reference's or less."
-    elif meets:
-        verdict = f"Issue 16's target is met by: {'; '.join(meets)}."
-    else:
-        to_ref, gain, where = best
-        verdict = (
-            f"Issue 16's target is not met: at {TARGET_COST:.0%} of the reference's cost or less the closest is "
-            f"{where}, {to_ref:.2f}x the reference's RMSE in its worse channel and {gain:.2f}x better than high only "
-            "in its worse channel (targets: 1.5x and 1.5x)."
-        )
-    lines += ["", verdict, "", f"![{key}](fusion_curves/{key}.png)", ""]
+                where = f"{s} with the {skey} secondary on {r['step']}"
+                points.append((where, fc, r[(skey, s)], r["high"]))
+    for d, r in designs.items():
+        fc = (r["high_cost"] + secondaries["cheap"]["cost"]) / ref_cost
+        for s in STRATEGIES:
+            points.append((f"{s} with the cheap secondary on design {d}", fc, r[s], r["high"]))
+    lines += ["", _verdict(points, ref), "", f"![{key}](fusion_curves/{key}.png)", ""]
     _figure(rows, secondaries, ref, ref_cost, figs / f"{key}.png", title)
+    return {"rows": rows, "ref": ref}
+
+
+def _more_tests(fused_cfg: str, key: str, work: Path, model: str = "beddoes-leishman") -> list:
+    """The study's extra held-out test motions (MORE_TESTS) on a level (the expensive one)."""
+    cfg = rp.config.load(CONFIGS / f"{fused_cfg}.yaml", [f"data.cache_dir={work / 'cache'}"])
+    src = [{"model": model, "maneuvers": str(CONFIGS / "maneuvers" / f)} for f in MORE_TESTS[key]]
+    if not src:
+        return []
+    cond, dt = rp.Condition(**cfg["condition"]), cfg["data"]["dt_s"]
+    return rp.load_sources(src, cond, dt, cfg["data"]["cache_dir"], "test")
+
+
+def _validation(fused_cfg: str, work: Path) -> list:
+    """The fused config's validation histories (the same for every ROM of the study)."""
+    cfg = rp.config.load(CONFIGS / f"{fused_cfg}.yaml", [f"data.cache_dir={work / 'cache'}"])
+    cond, dt = rp.Condition(**cfg["condition"]), cfg["data"]["dt_s"]
+    return rp.load_sources(cfg["data"]["validation"], cond, dt, cfg["data"]["cache_dir"], "validation")
+
+
+def _designs(st: rp.Study, key: str, fused_cfg: str, sec: dict, mean_rmse) -> dict:
+    """Each expensive design of DESIGNS[key] at the same expensive cost: high only and each strategy
+    with the (cheap) secondary; RMSE on the test motions and each ROM's validation score."""
+    out = {}
+    for d, (_, specs) in DESIGNS[key].items():
+        f = st.work / f"design_{key}_{d}.yaml"
+        entries = [{"name": f"{d}_{i}", "spec": sp} for i, sp in enumerate(specs)]
+        f.write_text(yaml.safe_dump({"maneuvers": entries}, sort_keys=False))
+        data = [f"data.train.0.maneuvers={f}"]
+        res, _, _ = st.train(fused_cfg, data + ["fusion.secondary=null"])
+        r = {"high_cost": rp._cost(fused_cfg, data + ["fusion.secondary=null"], st.work), "high": mean_rmse(res.rom)}
+        for s in STRATEGIES:
+            res, _, _ = st.train(fused_cfg, data + [f"fusion.secondary={sec['ckpt']}", f"fusion.strategy={s}"])
+            r[s] = mean_rmse(res.rom)
+        out[d] = r
+        print(f"{key}: design {d} done", flush=True)
+    return out
+
+
+def _design_table(key: str, designs: dict, ref: dict, ref_cost: float, sec: dict) -> list[str]:
+    """Markdown: which expensive runs to buy, at equal expensive cost."""
+    costs = {round(r["high_cost"], 6) for r in designs.values()}
+    fc = (next(iter(designs.values()))["high_cost"] + sec["cost"]) / ref_cost
+    lines = [
+        "",
+        f"Which expensive runs to buy: {len(designs)} designs of the same expensive cost "
+        f"({', '.join(f'{c:.1f}' for c in sorted(costs))}: 3 s of training data and the validation run), each "
+        f"fused with the cheap secondary ({fc:.0%} of the reference's cost). RMSE CN, Cm on the test motions over the "
+        "reference's, and each ROM's validation score (mean RMSE over the validation maneuvers / each channel's range "
+        "there; lower is better; it picks, the test does not):",
+        "",
+        "| design | high only | "
+        + " | ".join(STRATEGIES)
+        + " | validation: high only, "
+        + ", ".join(STRATEGIES)
+        + " |",
+        "|---|---|" + "---|" * len(STRATEGIES) + "---|",
+    ]
+    for d, r in designs.items():
+        cells = [f"{d}: {DESIGNS[key][d][0]}"]
+        cells += [f"{r[k]['CN'] / ref['CN']:.2f}x, {r[k]['Cm'] / ref['Cm']:.2f}x" for k in ("high", *STRATEGIES)]
+        cells.append(", ".join(f"{r[k]['val']:.3g}" for k in ("high", *STRATEGIES)))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _verdict(points: list, ref: dict) -> str:
+    """Issue 16's target over the fused points at <= 40 % of the reference's cost: the one that
+    validation picks, and the closest on the test."""
+    cheap = [p for p in points if p[1] <= TARGET_COST]
+    if not cheap:
+        return f"No fused ROM costs {TARGET_COST:.0%} of the reference's or less."
+
+    def judge(p) -> tuple[float, float, bool]:
+        to_ref = max(p[2][c] / ref[c] for c in ("CN", "Cm"))
+        gain = min(p[3][c] / p[2][c] for c in ("CN", "Cm"))
+        return to_ref, gain, to_ref <= TARGET_RATIO and gain >= TARGET_RATIO
+
+    def say(p) -> str:
+        to_ref, gain, _ = judge(p)
+        return (
+            f"{p[0]} ({p[1]:.0%} of the cost): {to_ref:.2f}x the reference's RMSE in its worse channel, {gain:.2f}x "
+            "better than high only on the same expensive data in its worse channel"
+        )
+
+    picked = min(cheap, key=lambda p: p[2]["val"])
+    closest = min(cheap, key=lambda p: judge(p)[0])
+    meets = [p for p in cheap if judge(p)[2]]
+    head = "met" if judge(picked)[2] else "not met"
+    text = (
+        f"Issue 16's target (within {TARGET_RATIO}x of the reference, at least {TARGET_RATIO}x better than high only, "
+        f"at {TARGET_COST:.0%} of the reference's cost or less) is {head} by the fused ROM that validation picks "
+        f"among those {len(cheap)}: {say(picked)}. The closest to the reference on the test: {say(closest)}."
+    )
+    if meets:
+        text += f" {len(meets)} of the {len(cheap)} meet it on the test: {'; '.join(p[0] for p in meets)}."
+    return text
+
+
+def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dict:
+    """The curve on real CFD: the committed OpenFOAM runs, cost in their measured CPU seconds."""
+    import openfoam_study as ofs  # its centre candidates and the CPU seconds of a file
+
+    from rbfnet import config, training
+    from rbfnet.data.history import read_dataset
+    from rbfnet.data.source import resample_to
+
+    data = ROOT / "data" / "openfoam"
+    hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans")}
+    cpu = {fid: {n: ofs._cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
+    val_name, test_name = "test_plunge_k018", "test_pitch_k015"
+    quick_o = ["training.phases.0.epochs=12", "training.phases.1.epochs=2"] if quick else []
+    n = [0]
+
+    def train(cfg_name: str, files: list[str], extra: list[str]):
+        fid = "euler" if cfg_name == "openfoam_euler" else "rans"
+        where = [f"data.{split}.0.folder={data / fid}" for split in ("train", "validation", "test")]
+        o = where + [f"data.train.0.files=[{', '.join(files)}]", "tracking.tensorboard=false"] + extra + quick_o
+        n[0] += 1
+        return training.train(config.load(CONFIGS / f"{cfg_name}.yaml", o), work / f"of{n[0]:03d}", quiet=True)
+
+    def select(files: list[str], extra: list[str]):
+        """The best of the centre candidates by validation (as reports/openfoam_fusion.md's ROMs)."""
+        runs = [train("openfoam_fusion", files, extra + [f"model.n_centers={nc}"]) for nc in ofs.CENTRES]
+        return min(runs, key=lambda r: r.best_score).rom
+
+    def rmse(rom) -> dict[str, float]:
+        """Test RMSE by channel, and "val": the validation RMSE over each channel's range there."""
+        h_te, h_va = (resample_to(hists["rans"][m], rom.dt_s) for m in (test_name, val_name))
+        err = rp._rmse(rom, [h_te, h_va])
+        out = {c: err[test_name][c] for c in ("CN", "Cm")}
+        out["val"] = sum(err[val_name][c] / float(np.ptp(h_va.frame[c])) for c in ("CN", "Cm")) / 2
+        return out
+
+    secondaries = {}
+    for skey, files in OPENFOAM_SECONDARIES.items():
+        res = train("openfoam_euler", files, [])
+        own = rp._rmse(res.rom, [resample_to(hists["euler"][test_name], res.rom.dt_s)])[test_name]
+        secondaries[skey] = {
+            "ckpt": work / f"of{n[0]:03d}" / "best.pt",
+            "files": files,
+            "train": sum(cpu["euler"][f[:-4]] for f in files),
+            "cost": sum(cpu["euler"][f[:-4]] for f in files) + cpu["euler"][val_name],
+            "err": rmse(res.rom),
+            "own": own,
+        }
+    rows = []
+    for label, files in OPENFOAM_STEPS:
+        train_cpu = sum(cpu["rans"][f[:-4]] for f in files)
+        row = {"step": label, "train": train_cpu, "high_cost": train_cpu + cpu["rans"][val_name]}
+        row["high"] = rmse(select(files, ["fusion.secondary=null"]))
+        for skey, sec in secondaries.items():
+            for s in STRATEGIES:
+                extra = [f"fusion.secondary={sec['ckpt']}", f"fusion.strategy={s}"]
+                # warm-start keeps the secondary's network, centres included: nothing to pick
+                rom = train("openfoam_fusion", files, extra).rom if s == "warm-start" else select(files, extra)
+                row[(skey, s)] = rmse(rom)
+        rows.append(row)
+        print(f"openfoam: {label} done", flush=True)
+    ref, ref_cost, ref_train = rows[-1]["high"], rows[-1]["high_cost"], rows[-1]["train"]
+    # how far the two levels are apart on the test motion: the CFD histories themselves
+    e_te, r_te = hists["euler"][test_name].frame, hists["rans"][test_name].frame
+    gap = {
+        c: float(np.sqrt(np.mean((np.interp(r_te["t_s"], e_te["t_s"], e_te[c]) - r_te[c]) ** 2))) for c in ("CN", "Cm")
+    }
+    lines += [
+        "## Real CFD (`configs/openfoam_fusion.yaml`, `data/openfoam`)",
+        "",
+        f"Test: `{test_name}` on `openfoam-rans`; validation (which picks each ROM's centres from "
+        f"{', '.join(map(str, ofs.CENTRES))}, and the verdict's ROM): `{val_name}`. Cost: the measured CPU seconds of "
+        "each ROM's training runs and its validation run (a fused ROM pays for the Euler runs too); the training runs "
+        f"alone in brackets. The reference: high only on the 2 RANS chirps (CPU s {ref_cost:.0f}, {ref_train:.0f} "
+        "training). Two secondaries of `configs/openfoam_euler.yaml` on `openfoam-euler`:",
+        "",
+    ]
+    for skey, sec in secondaries.items():
+        lines.append(
+            f"- {skey}: {', '.join(sec['files'])}, CPU s {sec['cost']:.0f} ({sec['cost'] / ref_cost:.0%} of the "
+            f"reference's; training {sec['train'] / ref_train:.0%}); on the RANS test it is off by CN "
+            f"{sec['err']['CN']:.2e}, Cm {sec['err']['Cm']:.2e}, on its own Euler test by CN {sec['own']['CN']:.2e}, "
+            f"Cm {sec['own']['Cm']:.2e}."
+        )
+    lines += [
+        f"- The two levels themselves differ on the test motion by CN {gap['CN']:.2e}, Cm {gap['Cm']:.2e} (RMSE of "
+        "the Euler run against the RANS run).",
+        "",
+        "| RANS data | high only: cost, CN, Cm | secondary | fused cost | "
+        + " | ".join(f"{s}: CN, Cm" for s in STRATEGIES)
+        + " |",
+        "|---|---|---|---|" + "---|" * len(STRATEGIES),
+    ]
+    points = []
+    for r in rows:
+        for i, (skey, sec) in enumerate(secondaries.items()):
+            fc, ft = (r["high_cost"] + sec["cost"]) / ref_cost, (r["train"] + sec["train"]) / ref_train
+            high = f"{r['high_cost'] / ref_cost:.0%} ({r['train'] / ref_train:.0%}), {r['high']['CN']:.2e}, {r['high']['Cm']:.2e}"
+            cells = [r["step"] if i == 0 else "", high if i == 0 else "", skey, f"{fc:.0%} ({ft:.0%})"]
+            cells += [f"{r[(skey, s)]['CN']:.2e}, {r[(skey, s)]['Cm']:.2e}" for s in STRATEGIES]
+            lines.append("| " + " | ".join(cells) + " |")
+            for s in STRATEGIES:
+                points.append((f"{s} with the {skey} secondary on {r['step']}", fc, r[(skey, s)], r["high"]))
+    cheapest = min(points, key=lambda p: p[1])
+    lines += [
+        "",
+        _verdict(points, ref),
+        f"The cheapest fused ROM costs {cheapest[1]:.0%} of the reference's CPU seconds ({cheapest[0]}).",
+        "",
+        "![openfoam](fusion_curves/openfoam.png)",
+        "",
+    ]
+    _figure(rows, secondaries, ref, ref_cost, figs / "openfoam.png", "Real CFD (openfoam-euler -> openfoam-rans)")
     return {"rows": rows, "ref": ref}
 
 
@@ -205,7 +508,7 @@ def _figure(rows, secondaries, ref, ref_cost, path: Path, title: str) -> None:
 
 def main(argv: list[str] | None = None) -> Path:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--studies", nargs="+", choices=list(STUDIES), default=list(STUDIES))
+    ap.add_argument("--studies", nargs="+", choices=[*STUDIES, "openfoam"], default=[*STUDIES, "openfoam"])
     ap.add_argument("--quick", action="store_true", help="fewer epochs (a smoke run; numbers not for the report)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "fusion_curves.md"))
     ap.add_argument("--work", help="keep the runs here (default: a temporary folder)")
@@ -226,7 +529,10 @@ def main(argv: list[str] | None = None) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         st = rp.Study(Path(args.work) if args.work else Path(tmp), args.quick)
         for key in args.studies:
-            study(st, key, lines, figs)
+            if key == "openfoam":
+                study_openfoam(lines, figs, st.work, args.quick)
+            else:
+                study(st, key, lines, figs)
     lines.append(f"Whole report: {time.perf_counter() - t0:.0f} s.")
     path = write_text(out, "\n".join(lines) + "\n")
     print("\n".join(lines))

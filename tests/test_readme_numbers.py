@@ -330,10 +330,14 @@ def test_mcalister_table_follows_reports_mcalister():
 
 def test_fusion_curves_sentence_follows_reports_fusion_curves():
     readme = " ".join(_readme().split())
-    para = readme[readme.index("How each pays as the expensive data grow") :].split("(CN 6.21e-03")[0]
-    para += readme[readme.index("(CN 6.21e-03") :].split(")")[0]
-    _every_number_is_reported(para, ("fusion_curves.md",), {"16", "0.3"}, "README fusion curves")
-    assert "Issue 16's target is met" not in _report("fusion_curves.md")  # the README says it is not
+    para = readme[readme.index("How each pays as the expensive data grow") :].split("Across flight conditions")[0]
+    # the issue's number and target, the study's Mach number: settings, not results
+    _every_number_is_reported(para, ("fusion_curves.md",), {"16", "0.3", "1.5x", "40 %"}, "README fusion curves")
+    rep = _report("fusion_curves.md")
+    verdicts = re.findall(r"^(?:Issue 16's target \(.*?\) is (?:not )?met by|No fused ROM costs)", rep, flags=re.M)
+    assert len(verdicts) == 3, verdicts  # one a study
+    assert "No study meets issue 16's target yet" in para
+    assert all(" is not met by" in v or v.startswith("No fused") for v in verdicts), verdicts
 
 
 def test_openfoam_fusion_strategies_follow_reports_openfoam_fusion():

@@ -1,0 +1,57 @@
+"""scripts/fusion_curves.py's verdict on issue 16's target: computed from the points, picked by
+validation, never by the test."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def fc():
+    spec = importlib.util.spec_from_file_location("fusion_curves", ROOT / "scripts" / "fusion_curves.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("fusion_curves", mod)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+REF = {"CN": 1.0e-3, "Cm": 1.0e-4}
+
+
+def _point(where, cost, cn, cm, val, high_cn=4.0e-3, high_cm=4.0e-4):
+    return (where, cost, {"CN": cn, "Cm": cm, "val": val}, {"CN": high_cn, "Cm": high_cm})
+
+
+def test_the_verdict_is_the_validation_pick_and_names_what_meets_on_the_test(fc):
+    points = [
+        _point("a", 0.35, 3.0e-3, 3.0e-4, val=0.001),  # validation's pick: 3x the reference
+        _point("b", 0.35, 1.2e-3, 1.4e-4, val=0.002),  # within 1.4x, 2.9x better than high only
+        _point("c", 0.60, 1.0e-3, 1.0e-4, val=0.0001),  # best everywhere, but too dear
+    ]
+    text = fc._verdict(points, REF)
+    assert "is not met by the fused ROM that validation picks among those 2: a (35% of the cost): 3.00x" in text
+    assert "The closest to the reference on the test: b (35% of the cost): 1.40x" in text
+    assert "2.86x better than high only" in text
+    assert text.endswith("1 of the 2 meet it on the test: b.")
+
+
+def test_a_pick_within_both_ratios_meets_it_and_one_ratio_alone_does_not(fc):
+    assert "is met by the fused ROM" in fc._verdict([_point("b", 0.40, 1.5e-3, 1.5e-4, val=0.1)], REF)
+    # within 1.5x of the reference, but only 1.33x better than high only in Cm
+    near = _point("d", 0.2, 1.0e-3, 1.5e-4, val=0.1, high_cm=2.0e-4)
+    assert "is not met by" in fc._verdict([near], REF)
+    assert fc._verdict([_point("e", 0.41, 1.0e-3, 1.0e-4, val=0.1)], REF).startswith("No fused ROM costs 40%")
+
+
+def test_every_design_of_a_study_buys_the_same_expensive_seconds(fc):
+    from rbfnet import maneuvers as mv
+
+    for key, designs in fc.DESIGNS.items():
+        seconds = {d: sum(mv.parse(s).duration_s for s in specs) for d, (_, specs) in designs.items()}
+        assert set(seconds.values()) == {3.0}, (key, seconds)

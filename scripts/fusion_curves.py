@@ -230,7 +230,11 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     # how far the two levels are apart on the test motions: the cheap level's own histories
     low = rp._test_histories(fused_cfg, "indicial", st.work) + _more_tests(fused_cfg, key, st.work, "indicial")
     gap = {
-        c: float(np.mean([np.sqrt(np.mean((lo.frame[c] - hi.frame[c]) ** 2)) for lo, hi in zip(low, truth)]))
+        c: float(
+            np.mean(
+                [np.sqrt(np.mean((lo.frame[c].to_numpy() - hi.frame[c].to_numpy()) ** 2)) for lo, hi in zip(low, truth)]
+            )
+        )
         for c in ("CN", "Cm")
     }
     lines.append(

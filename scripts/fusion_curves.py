@@ -268,7 +268,11 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
         fc = (r["high_cost"] + secondaries["cheap"]["cost"]) / ref_cost
         for s in STRATEGIES:
             points.append((f"{s} with the cheap secondary on design {d}", fc, r[s], r["high"]))
-    lines += ["", _verdict(points, ref), "", f"![{key}](fusion_curves/{key}.png)", ""]
+    # the high-only ROMs short of the reference's data: every step but the last, and the designs
+    highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]]
+    highs += [(f"design {d}", r["high_cost"] / ref_cost, r["high"]) for d, r in designs.items()]
+    lines += ["", _verdict(points, ref), "", _where_it_pays(points, highs, ref)]
+    lines += ["", f"![{key}](fusion_curves/{key}.png)", ""]
     _figure(rows, secondaries, ref, ref_cost, figs / f"{key}.png", title)
     return {"rows": rows, "ref": ref}
 
@@ -472,16 +476,38 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
             for s in STRATEGIES:
                 points.append((f"{s} with the {skey} secondary on {r['step']}", fc, r[(skey, s)], r["high"]))
     cheapest = min(points, key=lambda p: p[1])
+    highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]]
     lines += [
         "",
         _verdict(points, ref),
         f"The cheapest fused ROM costs {cheapest[1]:.0%} of the reference's CPU seconds ({cheapest[0]}).",
+        "",
+        _where_it_pays(points, highs, ref),
         "",
         "![openfoam](fusion_curves/openfoam.png)",
         "",
     ]
     _figure(rows, secondaries, ref, ref_cost, figs / "openfoam.png", "Real CFD (openfoam-euler -> openfoam-rans)")
     return {"rows": rows, "ref": ref}
+
+
+def _where_it_pays(points: list, highs: list, ref: dict) -> str:
+    """Where fusion starts to pay: the cheapest fused ROM, and the cheapest high-only one short of
+    the reference's data, within the target ratio of the reference's RMSE in both channels (on the
+    test). ``highs``: (where, cost / the reference's, RMSE) of the high-only ROMs."""
+
+    def near(e) -> bool:
+        return all(e[c] <= TARGET_RATIO * ref[c] for c in ("CN", "Cm"))
+
+    def say(where, cost, e) -> str:
+        return f"{where} at {cost:.0%} of the cost ({e['CN'] / ref['CN']:.2f}x, {e['Cm'] / ref['Cm']:.2f}x)"
+
+    fused = sorted((p for p in points if near(p[2])), key=lambda p: p[1])
+    high = sorted((h for h in highs if near(h[2])), key=lambda h: h[1])
+    text = f"Within {TARGET_RATIO}x of the reference's RMSE in both channels, the cheapest fused ROM: "
+    text += say(*fused[0][:3]) if fused else "none"
+    text += "; the cheapest high-only ROM on less than all the expensive data: "
+    return text + (say(*high[0]) if high else "none") + "."
 
 
 def _figure(rows, secondaries, ref, ref_cost, path: Path, title: str) -> None:

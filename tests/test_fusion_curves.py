@@ -55,3 +55,18 @@ def test_every_design_of_a_study_buys_the_same_expensive_seconds(fc):
     for key, designs in fc.DESIGNS.items():
         seconds = {d: sum(mv.parse(s).duration_s for s in specs) for d, (_, specs) in designs.items()}
         assert set(seconds.values()) == {3.0}, (key, seconds)
+
+
+def test_where_fusion_pays_is_the_cheapest_rom_near_the_reference_in_both_channels(fc):
+    points = [
+        _point("dear", 0.8, 1.0e-3, 1.0e-4, val=0.1),
+        _point("cheap but off in Cm", 0.3, 1.0e-3, 1.6e-4, val=0.1),
+        _point("cheapest near", 0.5, 1.4e-3, 1.5e-4, val=0.1),
+    ]
+    highs = [("all but one", 0.9, {"CN": 1.2e-3, "Cm": 1.1e-4}), ("few", 0.2, {"CN": 9e-3, "Cm": 9e-4})]
+    text = fc._where_it_pays(points, highs, REF)
+    assert "the cheapest fused ROM: cheapest near at 50% of the cost (1.40x, 1.50x)" in text
+    assert text.endswith("less than all the expensive data: all but one at 90% of the cost (1.20x, 1.10x).")
+    assert fc._where_it_pays(points[:2], highs[1:], REF).endswith(
+        "cheapest high-only ROM on less than all the expensive data: none."
+    )

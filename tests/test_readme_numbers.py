@@ -338,6 +338,9 @@ def test_fusion_curves_sentence_follows_reports_fusion_curves():
     assert len(verdicts) == 3, verdicts  # one a study
     assert "No study meets issue 16's target yet" in para
     assert all(" is not met by" in v or v.startswith("No fused") for v in verdicts), verdicts
+    pays = re.findall(r"^Within 1\.5x of the reference's RMSE in both channels, .*$", rep, flags=re.M)
+    assert len(pays) == 3, pays  # M = 0.3 first
+    assert ("where no high-only ROM short of all the data gets there" in para) == pays[0].endswith("data: none.")
 
 
 def test_openfoam_fusion_strategies_follow_reports_openfoam_fusion():

@@ -166,10 +166,10 @@ def _cheap_maneuvers(euler_cfg: str, work: Path) -> tuple[str, Path]:
 
 def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     fused_cfg, euler_cfg, reference, title = STUDIES[key]
-    truth = rp._test_histories(fused_cfg, "beddoes-leishman", st.work) + _more_tests(fused_cfg, key, st.work)
+    truth = _tests(fused_cfg, key, st.work, "beddoes-leishman")
     names = [h.name for h in truth]
 
-    val = _validation(fused_cfg, st.work)
+    val = _histories(fused_cfg, st.work, "validation")
     span = {c: float(max(h.frame[c].max() for h in val) - min(h.frame[c].min() for h in val)) for c in ("CN", "Cm")}
 
     def mean_rmse(rom) -> dict[str, float]:
@@ -228,7 +228,7 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
             f"alone it is off by CN {sec['err']['CN']:.2e}, Cm {sec['err']['Cm']:.2e}."
         )
     # how far the two levels are apart on the test motions: the cheap level's own histories
-    low = rp._test_histories(fused_cfg, "indicial", st.work) + _more_tests(fused_cfg, key, st.work, "indicial")
+    low = _tests(fused_cfg, key, st.work, "indicial")
     gap = {
         c: float(
             np.mean(
@@ -277,21 +277,19 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     return {"rows": rows, "ref": ref}
 
 
-def _more_tests(fused_cfg: str, key: str, work: Path, model: str = "beddoes-leishman") -> list:
-    """The study's extra held-out test motions (MORE_TESTS) on a level (the expensive one)."""
+def _histories(fused_cfg: str, work: Path, split: str, sources: list[dict] | None = None) -> list:
+    """Histories of the fused config's condition and step: its ``split`` sources, or ``sources``."""
     cfg = rp.config.load(CONFIGS / f"{fused_cfg}.yaml", [f"data.cache_dir={work / 'cache'}"])
-    src = [{"model": model, "maneuvers": str(CONFIGS / "maneuvers" / f)} for f in MORE_TESTS[key]]
-    if not src:
-        return []
-    cond, dt = rp.Condition(**cfg["condition"]), cfg["data"]["dt_s"]
-    return rp.load_sources(src, cond, dt, cfg["data"]["cache_dir"], "test")
+    src = cfg["data"][split] if sources is None else sources
+    return rp.load_sources(src, rp.Condition(**cfg["condition"]), cfg["data"]["dt_s"], cfg["data"]["cache_dir"], split)
 
 
-def _validation(fused_cfg: str, work: Path) -> list:
-    """The fused config's validation histories (the same for every ROM of the study)."""
+def _tests(fused_cfg: str, key: str, work: Path, model: str) -> list:
+    """The study's held-out test motions on a level: the config's, then MORE_TESTS[key]."""
     cfg = rp.config.load(CONFIGS / f"{fused_cfg}.yaml", [f"data.cache_dir={work / 'cache'}"])
-    cond, dt = rp.Condition(**cfg["condition"]), cfg["data"]["dt_s"]
-    return rp.load_sources(cfg["data"]["validation"], cond, dt, cfg["data"]["cache_dir"], "validation")
+    src = [{**s, "model": model} for s in cfg["data"]["test"]]
+    src += [{"model": model, "maneuvers": str(CONFIGS / "maneuvers" / f)} for f in MORE_TESTS[key]]
+    return _histories(fused_cfg, work, "test", src)
 
 
 def _designs(st: rp.Study, key: str, fused_cfg: str, sec: dict, mean_rmse) -> dict:

@@ -191,14 +191,17 @@ class NARX(nn.Module):
         # y_hist[:, j] = y[k - j]: newest first
         y_hist = y_init.flip(1).reshape(B, d_y)  # (B, n p)
         outs = [y_init[:, j] for j in range(n)]
+        # per-step views by unbind, not du[:, r]: the backward of T indexings would scatter T
+        # full-size zero gradients (O(T^2 K)), the one of unbind stacks them once
+        du_r, base_r = du.unbind(1), base.unbind(1)  # T - n tensors of (B, K) and (B, p)
         for r in range(T - n):  # r = k - (n - 1): predicts y[k + 1] = y[r + n]
             yr = y_hist[:, :ry]
             if self.width == "center":
                 dy = ((yr * yr).sum(-1, keepdim=True) - 2.0 * yr @ cy.T + c2y) * w2y
             else:
                 dy = (yr * yr) @ w2y.T - 2.0 * yr @ (cy * w2y).T + c2y
-            phi = torch.exp(-(dy + du[:, r]).clamp_min(0.0))  # (B, K)
-            y_next = phi @ wh.T + base[:, r]
+            phi = torch.exp(-(dy + du_r[r]).clamp_min(0.0))  # (B, K)
+            y_next = phi @ wh.T + base_r[r]
             if ly is not None:
                 y_next = y_next + y_hist @ ly.T
             if bound is not None and not bool(torch.isfinite(y_next).all() and y_next.abs().max() <= bound):

@@ -8,7 +8,11 @@ for each phase its wall time and its throughput:
   regressor, with the ridge re-solve of the head);
 * free running: predicted rollout steps x optimiser iterations / s (each L-BFGS iteration
   backpropagates through ``windows`` rollouts of the epoch's horizon; line-search evaluations
-  come on top and are not counted, so this is a lower bound on the work done).
+  come on top and are not counted, so this is a lower bound on the work done);
+* backpropagation through time over whole maneuvers: one rollout of every training maneuver in
+  one batch from its first n true outputs, forward and backward, steps x maneuvers / s (what a
+  free phase with ``horizons: [0]`` costs per iteration; long horizons are where the cost of the
+  backward pass shows).
 
     python benchmarks/bench_training.py [--teacher-epochs 20] [--free-epochs 4] [--device cpu]
 """
@@ -79,7 +83,22 @@ def main(argv: list[str] | None = None) -> dict:
         f"{free['windows']} windows of {mean_h:.0f} steps (mean of {horizons}) in {t_free:.1f} s = "
         f"{free_rate:,.0f} rollout steps/s (line-search evaluations not counted)"
     )
-    return {"teacher_samples_per_s": teacher_rate, "free_steps_per_s": free_rate}
+    # one gradient of the whole-maneuver free-run loss (the free phase's own loss, horizon 0)
+    from rbfnet import epochs
+
+    u, y, mask = epochs.windows(trainer, 0, 0)  # (B, T, m), (B, T, p), (B, T)
+    trainer.net.zero_grad(set_to_none=True)
+    t0 = time.perf_counter()
+    loss, _ = epochs.free_loss(trainer, u, y, mask)
+    loss.backward()
+    t_bptt = time.perf_counter() - t0
+    steps = int(mask[:, n:].sum())  # predicted steps of the batch
+    bptt_rate = steps / t_bptt
+    print(
+        f"whole maneuvers: {u.shape[0]} rollouts of up to {u.shape[1] - n} steps, forward + backward in "
+        f"{t_bptt:.2f} s = {bptt_rate:,.0f} rollout steps/s"
+    )
+    return {"teacher_samples_per_s": teacher_rate, "free_steps_per_s": free_rate, "bptt_steps_per_s": bptt_rate}
 
 
 if __name__ == "__main__":

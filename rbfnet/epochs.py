@@ -23,7 +23,7 @@ import torch
 
 from . import settings as typed
 
-__all__ = ["EPOCHS", "variant", "projection_step", "minibatch_epoch", "windows", "adam_free_epoch", "lbfgs_epoch"]
+__all__ = ["EPOCHS", "variant", "projection_step", "minibatch_epoch", "windows", "free_loss", "adam_free_epoch", "lbfgs_epoch"]
 
 
 def _set_lr(tr, opt, lr: float) -> None:
@@ -132,7 +132,7 @@ def shrinkage(tr) -> torch.Tensor:
     return getattr(tr, "penalty", 0.0) * w
 
 
-def _free_loss(tr, u, y, mask) -> tuple[torch.Tensor, torch.Tensor]:
+def free_loss(tr, u, y, mask) -> tuple[torch.Tensor, torch.Tensor]:
     """(loss, prediction) of the closed-loop rollout of windows from their true first n outputs:
     the masked mean squared error of steps n ... plus the shrinkage."""
     n = tr.net.n_lags
@@ -149,7 +149,7 @@ def adam_free_epoch(tr, opt, ph: typed.FreePhase, horizon: int, lr: float) -> fl
     for _ in range(ph.steps_per_epoch):
         u, y, mask = windows(tr, horizon, ph.windows)
         opt.zero_grad(set_to_none=True)
-        loss, pred = _free_loss(tr, u, y, mask)
+        loss, pred = free_loss(tr, u, y, mask)
         if not torch.isfinite(loss) or float(pred.detach().abs().max()) > tr.bound:
             tr._restore_good(opt, f"free (horizon {horizon or 'full'}): diverging rollout")
             return math.nan
@@ -171,7 +171,7 @@ def lbfgs_epoch(tr, opt, ph: typed.FreePhase, horizon: int) -> float:
 
     def closure():
         opt.zero_grad(set_to_none=True)
-        loss, _ = _free_loss(tr, u, y, mask)
+        loss, _ = free_loss(tr, u, y, mask)
         if torch.isfinite(loss):
             loss.backward()
         return loss

@@ -23,7 +23,16 @@ import torch
 
 from . import settings as typed
 
-__all__ = ["EPOCHS", "variant", "projection_step", "minibatch_epoch", "windows", "free_loss", "adam_free_epoch", "lbfgs_epoch"]
+__all__ = [
+    "EPOCHS",
+    "variant",
+    "projection_step",
+    "minibatch_epoch",
+    "windows",
+    "free_loss",
+    "adam_free_epoch",
+    "lbfgs_epoch",
+]
 
 
 def _set_lr(tr, opt, lr: float) -> None:

@@ -660,10 +660,14 @@ def test_training_speed_follows_reports_bench_training():
     m = _find(rf"teacher forcing runs at ({NUM})k samples/s; free running at ({NUM})k rollout steps/s", text, "README")
     _within_two(str(1e3 * _value(m.group(1))), teacher, "teacher forcing (samples/s)")
     _within_two(str(1e3 * _value(m.group(2))), free, "free running (rollout steps/s)")
-    whole = _find(r"whole maneuvers: \d+ rollouts of up to (\d+) steps.*= ([\d,]+) rollout steps/s", rep, "bench_training.txt")
+    whole = _find(
+        r"whole maneuvers: \d+ rollouts of up to (\d+) steps.*= ([\d,]+) rollout steps/s", rep, "bench_training.txt"
+    )
     w = _find(rf"backpropagation through whole (\d+)-step maneuvers at ({NUM})k rollout steps/s", text, "README")
     assert w.group(1) == whole.group(1), "README: the whole maneuvers' length"
-    _within_two(str(1e3 * _value(w.group(2))), _value(whole.group(2).replace(",", "")), "whole maneuvers (rollout steps/s)")
+    _within_two(
+        str(1e3 * _value(w.group(2))), _value(whole.group(2).replace(",", "")), "whole maneuvers (rollout steps/s)"
+    )
 
 
 def test_the_independent_channel_sysidentpy_remark_follows_reports_peers():

@@ -88,6 +88,13 @@ THREE_200 = [
     "fusion.secondary.fusion.secondary.model.n_centers=200",
 ]
 
+#: the phases of the variants trained through free runs: teacher forcing, then Adam on the free-run
+#: error of ``windows`` rollouts of ``horizon`` steps (0: whole maneuvers) from their true first lags
+BPTT = (
+    "training.phases=[{{kind: teacher}}, {{kind: free, optimizer: adam, epochs: {epochs}, lr: 3.0e-3, "
+    "horizons: [{horizon}], windows: {windows}, steps_per_epoch: {steps}}}]"
+)
+
 #: name -> (what it changes, overrides of --config); each variant is trained on the same
 #: validation motions and scored on the same held-out ones. The first rows rebuild the first
 #: round's model and add this round's changes one at a time; the last rows take one change back
@@ -119,6 +126,17 @@ VARIANTS = {
     "chosen-rbf1": (
         "the chosen model with y[k] in the RBF (rbf_lags = 1; then the L-BFGS free phase)",
         _without("rbf0", "oe"),
+    ),
+    # a nonlinear state in the loop that the free-run fit trains: y[k] among the Gaussians' inputs,
+    # then Adam on the free-run error through whole training maneuvers (backpropagation through time)
+    "chosen-bptt": (
+        "the chosen model with y[k] in the RBF (rbf_lags = 1), centres, widths and head then trained by Adam "
+        "through free runs of whole training maneuvers (300 epochs, lr 3e-3) in place of the output-error solve",
+        ["model.rbf_lags=1", BPTT.format(epochs=300, horizon=0, windows=0, steps=1), "training.patience=40"],
+    ),
+    "chosen-bptt-256": (
+        "the same through free runs of 256-step windows (32 a step, 4 steps an epoch, 100 epochs)",
+        ["model.rbf_lags=1", BPTT.format(epochs=100, horizon=256, windows=32, steps=4)],
     ),
     "chosen-memory3": ("the chosen model with three memory lags (1, 3, 10 semichords)", ["model.memory=[1,3,10]"]),
     "chosen-lags6": ("the chosen model with n = 6 output and input lags", ["model.n_lags=6"]),
@@ -159,6 +177,12 @@ VARIANTS = {
     "cascade-three": (
         "three stages of 300 centres: a third with the cascade's prediction among its inputs",
         [f"fusion.secondary={CASCADE}"],
+        CASCADE,
+    ),
+    "cascade-bptt": (
+        "the cascade with y[k] in the second stage's RBF, that stage trained by Adam through free runs of whole "
+        "training maneuvers (120 epochs, lr 3e-3)",
+        ["model.rbf_lags=1", BPTT.format(epochs=120, horizon=0, windows=0, steps=1)],
         CASCADE,
     ),
     "cascade-seed1": ("the cascade, seed 1 (both stages)", ["seed=1", "fusion.secondary.seed=1"], CASCADE),
@@ -516,12 +540,48 @@ def _seed_lines(var: pd.DataFrame, results: dict) -> list[str]:
             if "cascade" in v.index
             else ""
         )
-        + " Still untried: a nonlinear state in the loop that the free-run fit can train, e.g. filtered "
-        "load channels (the B-L CN' that triggers the vortex) among the Gaussians' inputs with the centres and the "
-        "head trained through whole free runs; `chosen-rbf1` shows the one-step Cm it gains and the free run it "
-        "loses with today's windowed L-BFGS phase.",
+        + _bptt_sentence(v, results),
     ]
     return out
+
+
+#: the variants with a nonlinear state in the loop trained through free runs
+BPTT_VARIANTS = ("chosen-bptt", "chosen-bptt-256", "cascade-bptt")
+
+
+def _bptt_sentence(v: pd.DataFrame, results: dict) -> str:
+    """What a nonlinear state in the loop trained through free runs does (computed), or that it is untried."""
+    runs = [k for k in BPTT_VARIANTS if k in v.index]
+    if not runs:
+        return (
+            " Untried here: a nonlinear state in the loop that the free-run fit trains (the Gaussians seeing the "
+            "fed-back loads, trained through whole free runs: variants "
+            + ", ".join(f"`{k}`" for k in BPTT_VARIANTS)
+            + ")."
+        )
+    ref = "cascade" if "cascade" in v.index else "chosen"
+
+    def one(k: str) -> str:
+        r, df = v.loc[k], results[k][2]
+        worst = df.loc[df["nrmse_CN"].idxmax()]
+        return (
+            f"`{k}` {r['validation score']:.4g} (held-out mean {_pct(r['mean CN'])} / {_pct(r['mean Cm'])}, worst CN "
+            f"{_pct(worst['nrmse_CN'])} on `{worst['motion']}`; {r['fit s']:.0f} s)"
+        )
+
+    better = [k for k in runs if v.loc[k, "validation score"] < v.loc[ref, "validation score"]]
+    return (
+        " A nonlinear state in the loop that the free-run fit trains: the Gaussians see y[k] (`rbf_lags: 1`) and "
+        "Adam trains the centres, widths and head by backpropagation through free runs. Validation score "
+        + "; ".join(one(k) for k in runs)
+        + f", against `{ref}`'s {v.loc[ref, 'validation score']:.4g} ({_pct(v.loc[ref, 'mean CN'])} / "
+        f"{_pct(v.loc[ref, 'mean Cm'])}, {v.loc[ref, 'fit s']:.0f} s): "
+        + (
+            f"none scores better than `{ref}`."
+            if not better
+            else "better than it: " + ", ".join(f"`{k}`" for k in better) + "."
+        )
+    )
 
 
 def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:

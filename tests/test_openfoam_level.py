@@ -404,3 +404,35 @@ def test_a_case_on_two_mpi_ranks_gives_the_serial_loads_and_continues_on_one(tmp
     assert len(c) == len(a) and np.all(np.diff(c["t_s"]) > 0)
     np.testing.assert_allclose(c["CN"], a["CN"], rtol=1e-3, atol=2e-4)
     np.testing.assert_allclose(c["Cm"], a["Cm"], rtol=1e-3, atol=2e-4)
+
+
+def test_a_write_cut_short_by_a_stop_is_dropped_and_the_last_whole_one_kept(tmp_path):
+    """A solver stopped while writing leaves its newest time folder half-written (a field missing,
+    or one cut off before OpenFOAM's closing divider); startFrom latestTime would fail on it. The
+    newest whole write is kept, in the case and in each processor folder."""
+    from rbfnet.aero import foamrun
+
+    footer = b"\n// ************************************************************************* //\n"
+
+    def write(folder: Path, fields: dict[str, bytes]) -> None:
+        folder.mkdir(parents=True)
+        for name, body in fields.items():
+            (folder / name).write_bytes(body)
+
+    case = tmp_path / "c"
+    whole = {"U": b"FoamFile {}\n(binary \x00\x01)" + footer, "p": b"FoamFile {}\n(\x02)" + footer}
+    write(case / "0", whole)
+    write(case / "0.1", whole)
+    write(case / "0.2", {"U": whole["U"]})  # p never written
+    write(case / "0.3", {"U": whole["U"], "p": b"FoamFile {}\n(\x02\x03"})  # p cut short
+    write(case / "processor0" / "0", whole)
+    write(case / "processor0" / "0.1", whole)
+    write(case / "processor0" / "0.2", {"U": whole["U"][:20], "p": whole["p"]})
+    write(case / "processor0" / "0.1" / "uniform", {"time": b"FoamFile {}\nvalue 0.1;" + footer})
+    write(case / "0.4", {**whole, "phi": b"FoamFile {}\n(\x04"})  # a field beyond 0/'s cut short
+    (case / "postProcessing").mkdir()
+    removed = foamrun.drop_partial_writes(case)
+    assert removed == [case / "0.4", case / "0.3", case / "0.2", case / "processor0" / "0.2"]
+    assert sorted(d.name for d in case.iterdir()) == ["0", "0.1", "postProcessing", "processor0"]
+    assert sorted(d.name for d in (case / "processor0").iterdir()) == ["0", "0.1"]
+    assert foamrun.drop_partial_writes(case) == []  # whole writes are left alone

@@ -13,6 +13,7 @@ import glob
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import time
@@ -35,6 +36,7 @@ __all__ = [
     "stop_cases",
     "simulated_time",
     "finished",
+    "drop_partial_writes",
     "read_case",
     "read_steady",
 ]
@@ -77,6 +79,52 @@ def simulated_time(case: Path) -> float:
 def finished(case: Path) -> bool:
     """A case written completely and run to its end (``run_case`` writes DONE last)."""
     return (case / "case.json").is_file() and (case / "DONE").is_file()
+
+
+#: the closing divider every OpenFOAM file ends with (ASCII, also after binary data)
+_FOOTER = b"// ****"
+
+
+def _complete_write(folder: Path, fields: list[str]) -> bool:
+    """Whether a time folder holds every field of the case's 0/ and every file in it (fields,
+    uniform/, polyMesh/) ends in the closing divider (a solver stopped while writing leaves a field
+    missing or cut short)."""
+    files = {folder / name for name in fields} | {f for f in folder.rglob("*") if f.is_file()}
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                fh.seek(0, os.SEEK_END)
+                fh.seek(max(0, fh.tell() - 256))
+                if _FOOTER not in fh.read():
+                    return False
+        except OSError:
+            return False
+    return True
+
+
+def drop_partial_writes(case: str | os.PathLike) -> list[Path]:
+    """Remove the latest time folders that a stopped solver left half-written, in the case and in
+    each of its processor folders, so that ``startFrom latestTime`` continues from the last
+    complete write (a run stopped mid-write would otherwise fail on its next start: "cannot find
+    file .../p"). Returns the folders removed, newest first."""
+    case = Path(case)
+    fields = sorted(p.name for p in (case / "0").iterdir() if p.is_file()) if (case / "0").is_dir() else []
+    removed = []
+    for root in [case, *sorted(case.glob("processor[0-9]*"))]:
+        times = []
+        for d in root.iterdir():
+            try:
+                t = float(d.name)
+            except ValueError:
+                continue
+            if d.is_dir() and t > 0:
+                times.append((t, d))
+        for _, d in sorted(times, reverse=True):
+            if _complete_write(d, fields):
+                break
+            shutil.rmtree(d)
+            removed.append(d)
+    return removed
 
 
 #: process groups of the cases running in this process now (their Allrun shells' pids) and their
@@ -153,6 +201,7 @@ def run_case(case: str | os.PathLike, progress=None, np_ranks: int = 1) -> float
     case = Path(case).resolve()
     info = json.loads((case / "case.json").read_text())
     end = float(info["end_s"])
+    drop_partial_writes(case)  # an earlier run stopped mid-write continues from its last whole write
     env = {**os.environ, "NP": str(np_ranks), "FOAM_BASHRC": str(bashrc())}
     t0 = time.perf_counter()
     proc = subprocess.Popen(

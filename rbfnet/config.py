@@ -111,6 +111,9 @@ fusion:
                           # the map sees y~[k+1] too)
   strategy: inputs        # inputs: y~ joins the inputs (Eq. 7) | residual: the primary learns y - y~ |
                           # warm-start: the primary starts from the secondary's network (rbfnet.fusion)
+  stages: 1               # a cascade of this many ROMs of this config, each with the previous one's
+                          # prediction y~ among its inputs (the first with fusion.secondary's, or none):
+                          # trained first to last into secondary/secondary/... (rbfnet.training)
 
 training:
   ridge: [1.0e-10, 1.0e-8, 1.0e-6, 1.0e-4, 1.0e-2]   # head initialisation; chosen on validation
@@ -426,7 +429,10 @@ def resolve(user: dict | None, where: str = "config") -> dict:
         fusion_strategy(cfg["fusion"]["strategy"])
     except ValueError as exc:
         raise ConfigError(f"{where}: fusion.strategy: {exc}") from None
-    if sec is None and cfg["fusion"]["strategy"] != "inputs":
+    stages = cfg["fusion"]["stages"]
+    if isinstance(stages, bool) or not isinstance(stages, int) or not 1 <= stages <= MAX_STAGES:
+        raise ConfigError(f"{where}: fusion.stages must be an integer in [1, {MAX_STAGES}], got {stages!r}")
+    if sec is None and stages == 1 and cfg["fusion"]["strategy"] != "inputs":
         raise ConfigError(
             f"{where}: fusion.strategy {cfg['fusion']['strategy']!r} needs a secondary ROM (fusion.secondary)"
         )
@@ -445,6 +451,10 @@ def resolve(user: dict | None, where: str = "config") -> dict:
     if cfg["data"]["case_dir"] is not None and not isinstance(cfg["data"]["case_dir"], str):
         raise ConfigError(f"{where}: data.case_dir must be a folder name, got {cfg['data']['case_dir']!r}")
     return cfg
+
+
+#: the most ROMs a ``fusion.stages`` cascade chains (each is trained in turn, nested a folder deeper)
+MAX_STAGES = 16
 
 
 #: keys whose value may have another type than their default (checked on their own above)

@@ -83,10 +83,12 @@ class ModelSettings:
 
 @dataclass(frozen=True)
 class FusionSettings:
-    """``fusion``: the low-fidelity ROM (a checkpoint path, a config path or an inline mapping)."""
+    """``fusion``: the low-fidelity ROM (a checkpoint path, a config path or an inline mapping),
+    how the primary uses it, and how many ROMs of this config chain into a cascade."""
 
     secondary: Any
     strategy: str
+    stages: int
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 import shutil
 import time
 from pathlib import Path
@@ -40,6 +41,7 @@ __all__ = [
     "check_lengths",
     "TrainingResult",
     "secondary_from_config",
+    "previous_stage",
 ]
 
 
@@ -96,7 +98,8 @@ def train(
             )
         for hs, where in ((train_h, "data.train"), (val_h, "data.validation"), (test_h, "data.test")):
             check_lengths(hs, st.model, where)
-        secondary = secondary_from_config(st.fusion.secondary, out_dir, resume, quiet, tensorboard, run, cfg["data"])
+        spec = previous_stage(cfg) if st.fusion.stages > 1 else st.fusion.secondary
+        secondary = secondary_from_config(spec, out_dir, resume, quiet, tensorboard, run, cfg["data"])
         if st.model.n_lags == "auto" and secondary is not None and st.fusion.strategy == "warm-start":
             # a warm start takes the secondary's network, lag order included (the stored dict changes)
             cfg = {**cfg, "model": {**cfg["model"], "n_lags": secondary.n_lags}}
@@ -197,6 +200,24 @@ def _same_model(cfg: dict, stored_path: Path) -> None:
             f"--resume: the config builds another model than the run in {stored_path.parent} ({'; '.join(diff[:3])}); "
             "resume with the run's own config.yaml, or start a new run"
         )
+
+
+def previous_stage(cfg: dict) -> dict:
+    """The config of the ROM before this one in a ``fusion.stages`` cascade of N > 1 stages: the
+    same config (data, model, training, seed) with N - 1 stages, named ``NAME_stageN-1``.
+
+    By recursion stage k takes stage k - 1's prediction among its inputs, and stage 1 takes
+    ``fusion.secondary``'s (or, with none, is a ROM of the data alone, fused by ``inputs``).
+    """
+    n = int(cfg["fusion"]["stages"])
+    if n < 2:
+        raise ValueError(f"previous_stage needs fusion.stages >= 2, got {n}")
+    prev = copy.deepcopy(cfg)
+    prev["name"] = f"{re.sub(r'_stage[0-9]+$', '', str(cfg['name']))}_stage{n - 1}"
+    prev["fusion"]["stages"] = n - 1
+    if n - 1 == 1 and prev["fusion"]["secondary"] is None:
+        prev["fusion"]["strategy"] = "inputs"  # the first stage has no y~ to use otherwise
+    return prev
 
 
 def secondary_from_config(

@@ -188,3 +188,39 @@ def test_warm_start_begins_as_the_secondary_and_ends_a_plain_rom(low):
     other = _cfg(tmp, level="beddoes-leishman", secondary=str(ck), strategy="warm-start", memory=[2.0], rbf_lags=0)
     with pytest.raises(ConfigError, match="same inputs and outputs"):
         Trainer(other, tr, va, None, sec)
+
+
+def test_fusion_stages_chain_roms_of_the_config_as_checkpoints_chained_by_hand(tmp_path):
+    # fusion.stages: 3 is the config's ROM with, as its secondary, the same config of 2 stages,
+    # whose secondary is the ROM of the data alone; trained one by one through checkpoints the
+    # same three ROMs give the same loads
+    cfg = _cfg(tmp_path, level="beddoes-leishman")
+    cfg["fusion"]["stages"] = 3
+    rom = training.train(cfg, tmp_path / "run", quiet=True).rom
+    assert rom.secondary.secondary is not None and rom.secondary.secondary.secondary is None
+    assert (tmp_path / "run" / "secondary" / "secondary" / "best.pt").is_file()
+    assert checkpoint.load(tmp_path / "run" / "best.pt").secondary.secondary is not None
+    prev = None
+    for k in (1, 2, 3):
+        step = _cfg(tmp_path, level="beddoes-leishman", secondary=prev)
+        prev = str(checkpoint.save(training.train(step, quiet=True).rom, tmp_path / f"stage{k}.pt"))
+    by_hand = checkpoint.load(prev)
+    np.testing.assert_allclose(
+        rom.predict(TEST, warn=False)[["CN", "Cm"]].to_numpy(),
+        by_hand.predict(TEST, warn=False)[["CN", "Cm"]].to_numpy(),
+        rtol=0,
+        atol=1e-10,
+    )
+    two = training.previous_stage(cfg)
+    assert (two["name"], two["fusion"]["stages"]) == ("x_stage2", 2)
+    assert training.previous_stage(two)["name"] == "x_stage1"
+
+
+@pytest.mark.parametrize("bad", [0, 17, 2.5, True, "two"])
+def test_fusion_stages_is_a_whole_number_of_roms(tmp_path, bad):
+    from rbfnet import config
+
+    with pytest.raises(ConfigError, match="fusion.stages"):
+        config.resolve({"fusion": {"stages": bad}})
+    # a cascade needs no secondary: its first stage fuses by inputs with nothing, the later ones as asked
+    assert config.resolve({"fusion": {"stages": 2, "strategy": "residual"}})["fusion"]["stages"] == 2

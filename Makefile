@@ -16,7 +16,7 @@ paper:         ## reports/paper.md: the paper's studies side by side with ours (
 fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion strategy, three studies (about half an hour)
 	$(PYTHON) scripts/fusion_curves.py
 
-mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 20 minutes)
+mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 12 minutes)
 	$(PYTHON) scripts/mcalister_study.py --sweep
 
 mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 40 minutes)

@@ -1,17 +1,18 @@
 """Real experiments: a fused ROM trained on the McAlister (1982) calibration frames, validated on
 the 21 held-out validation frames against Beddoes-Leishman and an unfused ROM (issue 5).
 
-    python scripts/mcalister_study.py                 # trains two ROMs (~3 min), writes reports/mcalister.md
+    python scripts/mcalister_study.py                 # trains the ROMs (~10 min), writes reports/mcalister.md
     python scripts/mcalister_study.py --sweep         # also the settings comparison on held-out calibration frames
 
 What it does:
-1. Trains ``configs/mcalister_fusion.yaml``, a cascade: a first ROM of 37 calibration frames,
-   then a second with the first one's free-run predictions among its inputs (Eq. 7); 8 further
-   calibration frames select the model. The same config with ``fusion.secondary=null`` is the
-   first stage alone, the unfused ROM. With a ROM of the ``indicial`` level on chirps as the
-   secondary (``configs/mcalister_secondary.yaml``, attached flow) or of the ``beddoes-leishman``
-   level (``configs/mcalister_secondary_bl.yaml``) it gives the two ROMs that "Which secondary"
-   compares with the cascade on the held-out calibration frames.
+1. Trains ``configs/mcalister_fusion.yaml``, a cascade (``fusion.stages``): a first ROM of 37
+   calibration frames, then each later one with the previous one's free-run predictions among its
+   inputs (Eq. 7); 8 further calibration frames select the model. The same config with
+   ``fusion.stages=1`` is the first stage alone, the unfused ROM. With a ROM of the ``indicial``
+   level on chirps as the secondary of one stage (``configs/mcalister_secondary.yaml``, attached
+   flow) or of the ``beddoes-leishman`` level (``configs/mcalister_secondary_bl.yaml``) it gives the
+   two ROMs that "Which secondary, and how many stages" compares on the held-out calibration
+   frames with cascades of 2 to ``DEPTH`` stages (each a stage more on the previous one's checkpoint).
 2. Predicts every validation frame from its motion alone: a free run from the ROM's own steady
    state at the frame's minimum angle, ``CYCLES`` cycles, the last compared with the measurement
    on a uniform phase grid (360 points). ``beddoes-leishman`` (its default constants: the M = 0.3
@@ -28,6 +29,7 @@ import argparse
 import os
 import re
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -38,7 +40,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rbfnet import aero  # noqa: E402
+from rbfnet import aero, checkpoint  # noqa: E402
 from rbfnet import config as cfgmod  # noqa: E402
 from rbfnet.cycles import CYCLES, DS, last_cycle, rmse  # noqa: E402
 from rbfnet.data import mcalister  # noqa: E402
@@ -56,24 +58,24 @@ LEVELS = {
 #: label -> how its last cycle of a frame is computed
 LABELS = ("B-L", "ROM (no fusion)", "ROM (fused)")
 #: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one seed)
+#: the deepest cascade "Which secondary, and how many stages" trains (one past the config's)
+DEPTH = 6
+
+#: label, overrides of the last stage (its initial fit), and what it stands on: "chain" the
+#: config's earlier stages as trained, "first" the first stage alone (with overrides, retrained
+#: in full with them: a step or the inputs the next stage must share), None nothing or the
+#: secondary its overrides name
 SWEEP = [
-    ("config (4 ms, 256 centres, memory)", []),
-    (
-        "no memory (the RBF on the newest loads)",
-        [
-            "model.memory=[]",
-            "model.rbf_lags=1",
-            "fusion.secondary.model.memory=[]",
-            "fusion.secondary.model.rbf_lags=1",
-        ],
-    ),
-    ("2 ms", ["data.dt_s=2e-3"]),
-    ("1 ms", ["data.dt_s=1e-3"]),
-    ("96 centres", ["model.n_centers=96"]),
-    ("n = 8 lags", ["model.n_lags=8"]),
-    ("no fusion", ["fusion.secondary=null"]),
-    ("indicial secondary (attached flow)", [f"fusion.secondary={LEVELS['indicial']}"]),
-    ("B-L secondary", [f"fusion.secondary={LEVELS['beddoes-leishman']}"]),
+    ("config (4 ms, 256 centres, memory)", [], "chain"),
+    ("96 centres", ["model.n_centers=96"], "chain"),
+    ("n = 8 lags", ["model.n_lags=8"], "chain"),
+    ("two stages, 4 ms", [], "first"),
+    ("two stages, no memory (the RBF on the newest loads)", ["model.memory=[]", "model.rbf_lags=1"], "first"),
+    ("two stages, 2 ms", ["data.dt_s=2e-3"], "first"),
+    ("two stages, 1 ms", ["data.dt_s=1e-3"], "first"),
+    ("no fusion", [], None),
+    ("indicial secondary (attached flow)", [f"fusion.secondary={LEVELS['indicial']}"], None),
+    ("B-L secondary", [f"fusion.secondary={LEVELS['beddoes-leishman']}"], None),
 ]
 
 
@@ -108,21 +110,25 @@ def _train(overrides: list[str], out: Path | None, quiet: bool = True):
     return res, time.perf_counter() - t0, cfg
 
 
-def sweep(secondary_ckpt: Path) -> pd.DataFrame:
-    """Initial (ridge) fits of a few settings of the second stage, the first as trained (its
-    checkpoint ``secondary_ckpt``), scored on the held-out calibration frames."""
+def sweep(chain_ckpt: Path, first_ckpt: Path) -> pd.DataFrame:
+    """Initial (ridge) fits of a few settings of the last stage, on the config's earlier stages as
+    trained (their checkpoint ``chain_ckpt``), on the first stage alone (``first_ckpt``, retrained
+    in full at another step: it gives y~ on the next one's grid), or on nothing; scored on the
+    held-out calibration frames."""
     cal = mcalister.frames("calibration")
     init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
     rows = []
-    for label, ov in SWEEP:
-        dt = next((float(o.split("=")[1]) for o in ov if o.startswith("data.dt_s=")), None)
-        # none, another secondary, or a first stage of other settings: not the trained one
-        own = any(o.startswith("fusion.secondary") for o in ov)
-        if dt is not None:
-            # the first stage gives y~ on the second one's grid: retrained at that step (in full)
-            ov, own = ov + [f"fusion.secondary.data.dt_s={dt!r}"], True
-        cfg = cfgmod.load(CONFIG, ov + [init_only] + ([] if own else [f"fusion.secondary={secondary_ckpt}"]))
+    tmp = tempfile.TemporaryDirectory()  # the first stages retrained with a row's settings
+    for i, (label, ov, base) in enumerate(SWEEP):
         t0 = time.perf_counter()
+        if base == "chain":
+            ov = ov + [f"fusion.secondary={chain_ckpt}"]
+        elif base == "first" and not ov:
+            ov = ov + [f"fusion.secondary={first_ckpt}"]
+        elif base == "first":
+            first = train(cfgmod.load(CONFIG, ov + ["fusion.stages=1"]), None, quiet=True, tensorboard=False).rom
+            ov = ov + [f"fusion.secondary={checkpoint.save(first, Path(tmp.name) / f'first_{i}.pt')}"]
+        cfg = cfgmod.load(CONFIG, ov + [init_only, "fusion.stages=1"])
         rom = train(cfg, None, quiet=True, tensorboard=False).rom
         ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
         tune = [f for f in cal if f.frame_id in ids]
@@ -138,7 +144,25 @@ def sweep(secondary_ckpt: Path) -> pd.DataFrame:
             }
         )
         print(f"  sweep {label:28s} median CL {rows[-1]['median CL']:.4f} Cm {rows[-1]['median Cm']:.4f}", flush=True)
+    tmp.cleanup()
     return pd.DataFrame(rows)
+
+
+def depth(first_ckpt: Path, out: Path) -> dict[int, tuple]:
+    """Cascades of 2 ... DEPTH stages, each one stage on the previous one's checkpoint (the first:
+    ``first_ckpt``), trained in full into ``out/stages_K``: {K: (training result, seconds)}."""
+    runs, prev = {}, first_ckpt
+    for k in range(2, DEPTH + 1):
+        print(f"training a cascade of {k} stages (one on the previous one) ...", flush=True)
+        res, t, _ = _train([f"fusion.secondary={prev}", "fusion.stages=1"], out / f"stages_{k}")
+        runs[k], prev = (res, t), out / f"stages_{k}" / "best.pt"
+    return runs
+
+
+def _stages_label(k: int, n_config: int) -> str:
+    """Row label of a cascade of k stages in "Which secondary, and how many stages"."""
+    what = "the first stage" if k == 2 else f"a cascade of {k - 1} stages"
+    return f"{what}{' (the config)' if k == n_config else ''}: {k} stages"
 
 
 def _loops(frames, preds, meas, path: Path, title: str) -> None:
@@ -254,15 +278,17 @@ def main(argv=None) -> int:
     res_f, t_fused, cfg = _train([], out / "fused")
     print(f"  {t_fused:.0f} s", flush=True)
     print("training the unfused ROM ...", flush=True)
-    res_d, t_direct, _ = _train(["fusion.secondary=null"], out / "direct")
+    res_d, t_direct, _ = _train(["fusion.stages=1"], out / "direct")
     print(f"  {t_direct:.0f} s", flush=True)
     others = {}  # level -> (result, seconds): the ROM with a ROM of that level as its secondary
     for level, path in LEVELS.items():
         print(f"training the ROM with a secondary of the {level} level ...", flush=True)
-        res, t_l, _ = _train([f"fusion.secondary={path}"], out / f"fused_{level}")
+        res, t_l, _ = _train([f"fusion.secondary={path}", "fusion.stages=1"], out / f"fused_{level}")
         others[level] = (res, t_l)
         print(f"  {t_l:.0f} s", flush=True)
     fused, direct = res_f.rom, res_d.rom
+    n_stages = int(cfg["fusion"]["stages"])
+    chain = depth(out / "direct" / "best.pt", out)
 
     val = mcalister.frames("validation")
     meas = {fr.frame_id: mcalister.cycle(fr) for fr in val}
@@ -324,7 +350,8 @@ def main(argv=None) -> int:
     ]
     for seed in range(1, args.seeds):
         print(f"training the fused ROM with seed {seed} ...", flush=True)
-        rom_s = _train([f"seed={seed}", f"fusion.secondary={out / 'fused' / 'secondary' / 'best.pt'}"], None)[0].rom
+        sec = out / "fused" / "secondary" / "best.pt"
+        rom_s = _train([f"seed={seed}", f"fusion.secondary={sec}", "fusion.stages=1"], None)[0].rom
         t_s = _table(val, {"s": _cycles(rom_s, val)})
         seed_rows.append(
             {
@@ -337,15 +364,15 @@ def main(argv=None) -> int:
         )
     seeds = pd.DataFrame(seed_rows)
 
-    # which secondary: the four ROMs on the held-out calibration frames (what chooses) and,
-    # for information, on the validation frames
+    # which secondary, and how many stages: the ROMs on the held-out calibration frames (what
+    # chooses) and, for information, on the validation frames
     sel_ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
     sel = [f for f in mcalister.frames("calibration") if f.frame_id in sel_ids]
     sec_rows = []
     for label, res in (
         ("none (the first stage alone)", res_d),
         *((f"a ROM of `{lv}` on chirps (`{LEVELS[lv].relative_to(ROOT)}`)", others[lv][0]) for lv in LEVELS),
-        ("the first stage (the config's cascade)", res_f),
+        *((_stages_label(k, n_stages), chain[k][0]) for k in sorted(chain)),
     ):
         t_sel = _table(sel, {"s": _cycles(res.rom, sel)})
         t_val = _table(val, {"s": _cycles(res.rom, val)})
@@ -361,8 +388,24 @@ def main(argv=None) -> int:
         )
     secs = pd.DataFrame(sec_rows)
     best_sec = secs.loc[secs["validation score"].idxmin(), "secondary"]
+    # the ROMs whose score is within 1 % of the lowest: what eight held-out frames cannot tell apart
+    near = secs[secs["validation score"] <= 1.01 * secs["validation score"].min()]
+    spread = (
+        f"Within 1 % of the lowest score ({len(near)} ROMs: {', '.join(f'`{r}`' for r in near['secondary'])}), the "
+        f"validation frames' median CL is {near['validation frames median CL'].min():.4f} to "
+        f"{near['validation frames median CL'].max():.4f} and Cm {near['validation frames median Cm'].min():.4f} to "
+        f"{near['validation frames median Cm'].max():.4f}."
+    )
+    # five digits: the cascades' scores differ in the fourth
+    secs_md = secs.assign(**{"validation score": secs["validation score"].map(lambda v: f"{v:.5f}")})
+    # the config's cascade, trained nested, against the same stages trained one on another
+    same = chain.get(n_stages, (None,))[0]
+    nested = (
+        f"The config's cascade, its {n_stages} stages trained nested, scores {res_f.best_score:.5g} on validation; "
+        + (f"the same stages trained one on another's checkpoint {same.best_score:.5g}." if same else "")
+    )
 
-    sw = sweep(out / "fused" / "secondary" / "best.pt") if args.sweep else None
+    sw = sweep(out / "fused" / "secondary" / "best.pt", out / "direct" / "best.pt") if args.sweep else None
 
     # figures: the 21 frames in three sheets of 7, sorted by maximum angle
     order = sorted(val, key=lambda f: (f.alpha0_deg + f.alpha1_deg, f.k))
@@ -432,16 +475,17 @@ McCroskey & Carr 1982, NASA TM-84245; provenance in `rbfnet/measurements/README.
 `SPLIT.csv` into {n_cal} calibration and {len(all_frames) - n_cal} validation frames.
 
 ## Setup
-- **The cascade (`configs/mcalister_fusion.yaml`):** a first ROM of the calibration frames (the
-  unfused ROM below), then a second with the first one's free-run predictions y~ among its inputs
-  (Eq. 7), both with the settings that follow. "Which secondary" sets this beside a secondary of a
+- **The cascade (`configs/mcalister_fusion.yaml`, `fusion.stages: {n_stages}`):** a first ROM of the
+  calibration frames (the unfused ROM below), then {n_stages - 1} more, each with the previous one's free-run
+  predictions y~ among its inputs (Eq. 7), all with the settings that follow. "Which secondary, and
+  how many stages" sets this beside cascades of other depths and beside one ROM with a secondary of a
   cheaper level: ROMs of `indicial` (attached flow) and of `beddoes-leishman`, each trained on
   {_secondary()}.
 - **Primary (real data):** {n_train} calibration frames, each {cycles_train} cycles of the measured loop at a {dt_ms:g} ms
   step (`rbfnet.data.mcalister.to_history`: periodic linear interpolation of the digitized points,
   no smoothing), outputs CL and Cm (c/4), the secondary's predictions y~ as inputs (Eq. 7);
   {n_sel} further calibration frames are the held-out set that selects ridge and epochs
-  (`configs/mcalister_fusion.yaml`). The unfused ROM is the same config without the secondary.
+  (`configs/mcalister_fusion.yaml`). The unfused ROM is the same config with `fusion.stages: 1`.
 - **Prediction:** every validation frame from its motion alone: the free run starts from the ROM's
   own steady state at the minimum angle and runs {CYCLES} cycles; the last is compared with the
   measurement on 360 phase points. `beddoes-leishman` ({_bl_constants(bl_model)}) and `indicial` are
@@ -454,17 +498,18 @@ Median RMSE over the validation frames (CL, Cm about c/4):
 
 {_md(summary)}
 
-Seeds of the fused ROM's second stage (the first stage as trained; seed 0 is the one above; B-L medians CL {m_bl["CL"]:.4f}, Cm {m_bl["Cm"]:.4f}):
+Seeds of the fused ROM's last stage (the {n_stages - 1} before it as trained; seed 0 is the one above; B-L medians CL {m_bl["CL"]:.4f}, Cm {m_bl["Cm"]:.4f}):
 
 {_md(seeds)}
 
-## Which secondary
+## Which secondary, and how many stages
 Each ROM trained in full (seed 0); the validation score is the training's own, on the {n_sel} held-out
 calibration frames, as are the next two columns; the validation frames play no part in choosing.
+A cascade of k stages is one ROM with the cascade of k - 1 stages as its secondary.
 
-{_md(secs)}
+{_md(secs_md)}
 
-Lowest validation score: {best_sec}.
+Lowest validation score: {best_sec}. {nested} {spread}
 
 By reduced frequency:
 
@@ -489,7 +534,7 @@ Why, as measured here:
   {deep["Cm min fused"].median():.3f} for the ROM against {deep["Cm min measured"].median():.3f} measured (medians):
   {"too deep" if deep["Cm min fused"].median() < deep["Cm min measured"].median() else "too shallow"}, and it comes as a broader dip. The fused ROM is still closer than B-L there
   (median CL {tab[tab.regime == "deep stall"]["CL ROM (fused)"].median():.4f} against {tab[tab.regime == "deep stall"]["CL B-L"].median():.4f}).
-- **Secondary vs none.** The second stage's Gaussians see the first one's prediction, a state of
+- **Secondary vs none.** Each later stage's Gaussians see the previous one's prediction, a state of
   the stalled flow that the motion alone determines: without it (the first stage alone) the median
   CL error is {m_d["CL"]:.4f} instead of {m_f["CL"]:.4f}, Cm {m_d["Cm"]:.4f} instead of {m_f["Cm"]:.4f}.
 
@@ -502,7 +547,7 @@ Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted 
 {chr(10).join(f"![loops]({figdir.name}/{n})" for n in figs)}
 
 ## Times
-- Training ({os.cpu_count()} cores): fused {t_fused:.0f} s (both stages), unfused {t_direct:.0f} s;
+- Training ({os.cpu_count()} cores): fused {t_fused:.0f} s (all {n_stages} stages), unfused {t_direct:.0f} s;
   with a secondary of a cheaper level {", ".join(f"`{lv}` {t:.0f} s" for lv, (_, t) in others.items())} (its secondary included).
 - Predicting the {len(val)} validation frames ({CYCLES} cycles each): fused ROM {times["ROM (fused)"]:.2f} s,
   unfused {times["ROM (no fusion)"]:.2f} s, B-L {times["B-L"]:.2f} s (at its own step ds = {DS:g}).
@@ -510,9 +555,10 @@ Measured (dots), B-L (grey dashed), unfused ROM (blue), fused ROM (red); sorted 
     if sw is not None:
         text += f"""
 ## Settings compared on the held-out calibration frames
-Initial ridge fit of the second stage only, seed 0, the first stage as trained (the rows that
-change the step retrain it at that step, those that change the secondary replace it); median and
-mean over the {n_sel} held-out calibration frames (the validation frames play no part in choosing).
+Initial ridge fit of the last stage only, seed 0, on the config's {n_stages - 1} earlier stages as trained; the
+"two stages" rows on the first stage alone (retrained in full with the row's settings, which both
+stages share), those that name a secondary or none on it alone; median and mean over the {n_sel}
+held-out calibration frames (the validation frames play no part in choosing).
 
 {_md(sw, "%.4f")}
 """

@@ -118,25 +118,26 @@ def test_mcalister_source_of_a_config_reads_the_chosen_frames(tmp_path):
 
 
 def test_fused_rom_learns_stall_loops_from_calibration_frames_and_predicts_from_the_motion(tmp_path, split):
-    # the shipped study config (a cascade: its secondary is a first ROM of the same frames),
-    # initial fit only and fewer centres (the full study is scripts/mcalister_study.py): trained on
-    # calibration frames, it predicts two held-out calibration frames from their motion alone, far
-    # closer than the attached-flow level
+    # the shipped study config (a cascade: fusion.stages ROMs of the same frames, each on the
+    # previous one's prediction), initial fit only and fewer centres (the full study is
+    # scripts/mcalister_study.py): trained on calibration frames, it predicts two held-out
+    # calibration frames from their motion alone, far closer than the attached-flow level
     from pathlib import Path
 
     from rbfnet import config, training
 
     root = Path(__file__).resolve().parents[1] / "configs"
     phases = "phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
-    small = [f"training.{phases}", f"fusion.secondary.training.{phases}", "tracking.tensorboard=false"]
-    small += ["model.n_centers=128", "fusion.secondary.model.n_centers=128"]
+    small = [f"training.{phases}", "tracking.tensorboard=false", "model.n_centers=128"]
     cfg = config.load(root / "mcalister_fusion.yaml", small)
     cfg["data"]["cache_dir"] = str(tmp_path / "cache")
-    cfg["fusion"]["secondary"]["data"]["validation"][0]["frames"] = [9302, 10204]
-    cfg["data"]["validation"][0]["frames"] = [9302, 10204]
+    cfg["data"]["validation"][0]["frames"] = [9302, 10204]  # every stage's, as the stages copy the config
     res = training.train(cfg, None, quiet=True, tensorboard=False)
     rom = res.rom
-    assert rom.fused and rom.outputs == ("CL", "Cm")
+    depth, r = 1, rom
+    while r.secondary is not None:
+        depth, r = depth + 1, r.secondary
+    assert rom.fused and rom.outputs == ("CL", "Cm") and depth == cfg["fusion"]["stages"] > 1
     held = [f for f in split["calibration"] if f.frame_id in ("09302", "10204")]
     tab = cycles.compare_frames(rom, held)
     ind = cycles.compare_frames(aero.get("indicial"), held)

@@ -283,7 +283,12 @@ def test_hierarchy_validation_numbers_follow_reports_hierarchy():
 # -- the McAlister study -------------------------------------------------------------------------
 
 
+_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
+
+
 def test_mcalister_table_follows_reports_mcalister():
+    from rbfnet import config
+
     rep = _report("mcalister.md")
     allrow = next(r for r in _table(rep, "| frames | CL B-L") if r["frames"].startswith("all"))
     seeds = {r["seed"]: r for r in _table(rep, "| seed | median CL")}
@@ -313,7 +318,7 @@ def test_mcalister_table_follows_reports_mcalister():
         assert int(bound) - 1 <= gap <= int(bound), (col, gap, bound)
     # the choice of the secondary and the issue-15 verdict, as the report has them
     readme = " ".join(_readme().split())
-    para = readme[readme.index("On the held-out calibration frames the cascade scores best") :]
+    para = readme[readme.index("On the held-out calibration frames the cascade of") :]
     para = para[: para.index("The report has the per-frame table")]
     exempt = {"21", "4", "15", "0.06", "0.02", "8", "09210", "0.01", "10", "0.145"}
     _every_number_is_reported(para, ("mcalister.md",), exempt, "README McAlister")
@@ -322,7 +327,12 @@ def test_mcalister_table_follows_reports_mcalister():
         for ch in ("CL", "Cm")
     }
     assert ("is met in Cm and not in CL" in para) == (met == {"CL": "NOT met", "Cm": "met"}), met
-    assert "Lowest validation score: the first stage (the config's cascade)." in rep
+    # the config is the cascade that validation picks, of the depth the README names
+    best = _find(r"Lowest validation score: ([^.:]+?)(?: \(the config\))?: (\d+) stages\.", rep, "mcalister.md")
+    assert "(the config)" in best.group(0), best.group(0)
+    stages = config.load(ROOT / "configs" / "mcalister_fusion.yaml")["fusion"]["stages"]
+    assert int(best.group(2)) == stages, (best.group(0), stages)
+    assert f"a cascade of {_WORDS[stages]}" in " ".join(_readme().split()), stages
 
 
 # -- the OpenFOAM levels -------------------------------------------------------------------------

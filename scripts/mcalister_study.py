@@ -57,11 +57,11 @@ LEVELS = {
 }
 #: label -> how its last cycle of a frame is computed
 LABELS = ("B-L", "ROM (no fusion)", "ROM (fused)")
-#: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one seed)
 #: the deepest cascade "Which secondary, and how many stages" trains (one past the config's)
 DEPTH = 6
 
-#: label, overrides of the last stage (its initial fit), and what it stands on: "chain" the
+#: settings compared by --sweep on the held-out calibration frames (initial ridge fit only, one
+#: seed): label, overrides of the last stage, and what it stands on: "chain" the
 #: config's earlier stages as trained, "first" the first stage alone (with overrides, retrained
 #: in full with them: a step or the inputs the next stage must share), None nothing or the
 #: secondary its overrides name
@@ -112,9 +112,9 @@ def _train(overrides: list[str], out: Path | None, quiet: bool = True):
 
 def sweep(chain_ckpt: Path, first_ckpt: Path) -> pd.DataFrame:
     """Initial (ridge) fits of a few settings of the last stage, on the config's earlier stages as
-    trained (their checkpoint ``chain_ckpt``), on the first stage alone (``first_ckpt``, retrained
-    in full at another step: it gives y~ on the next one's grid), or on nothing; scored on the
-    held-out calibration frames."""
+    trained (their checkpoint ``chain_ckpt``), on the first stage alone (``first_ckpt``; retrained
+    in full with a row's settings, which both stages share: y~ comes on the next one's grid, and a
+    stage's inputs include its secondary's), or on nothing; scored on the held-out calibration frames."""
     cal = mcalister.frames("calibration")
     init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
     rows = []

@@ -283,15 +283,9 @@ def test_an_interrupted_case_continues_from_its_last_write_to_the_same_loads(tmp
 
 def _written_times(case: Path) -> list[float]:
     """The time folders the solver has written, after the initial 0."""
-    out = []
-    for d in case.iterdir():
-        try:
-            t = float(d.name)
-        except ValueError:
-            continue
-        if d.is_dir() and t > 0:
-            out.append(t)
-    return sorted(out)
+    from rbfnet.aero import foamrun
+
+    return [t for t, _ in foamrun.written_times(case)]
 
 
 def test_a_run_stopped_by_its_caller_stops_the_solver_and_its_cpu_time_adds_up(tmp_path):

@@ -37,6 +37,7 @@ __all__ = [
     "simulated_time",
     "finished",
     "drop_partial_writes",
+    "written_times",
     "read_case",
     "read_steady",
 ]
@@ -102,6 +103,20 @@ def _complete_write(folder: Path, fields: list[str]) -> bool:
     return True
 
 
+def written_times(root: str | os.PathLike) -> list[tuple[float, Path]]:
+    """The time folders a solver has written in ``root`` (a case or one of its processor folders),
+    after the initial 0: (time in s, folder), earliest first."""
+    out = []
+    for d in Path(root).iterdir():
+        try:
+            t = float(d.name)
+        except ValueError:
+            continue
+        if d.is_dir() and t > 0:
+            out.append((t, d))
+    return sorted(out)
+
+
 def drop_partial_writes(case: str | os.PathLike) -> list[Path]:
     """Remove the latest time folders that a stopped solver left half-written, in the case and in
     each of its processor folders, so that ``startFrom latestTime`` continues from the last
@@ -111,15 +126,7 @@ def drop_partial_writes(case: str | os.PathLike) -> list[Path]:
     fields = sorted(p.name for p in (case / "0").iterdir() if p.is_file()) if (case / "0").is_dir() else []
     removed = []
     for root in [case, *sorted(case.glob("processor[0-9]*"))]:
-        times = []
-        for d in root.iterdir():
-            try:
-                t = float(d.name)
-            except ValueError:
-                continue
-            if d.is_dir() and t > 0:
-                times.append((t, d))
-        for _, d in sorted(times, reverse=True):
+        for _, d in reversed(written_times(root)):
             if _complete_write(d, fields):
                 break
             shutil.rmtree(d)

@@ -19,7 +19,7 @@ fusion:        ## reports/fusion_curves.md: cost-accuracy curves of each fusion 
 mcalister:     ## reports/mcalister.md: the fused ROM on the McAlister measurements (about 12 minutes)
 	$(PYTHON) scripts/mcalister_study.py --sweep
 
-mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 40 minutes)
+mach:          ## reports/mach.md: one ROM across Mach numbers beside single-Mach ROMs, and on the measurements (about 35 minutes)
 	$(PYTHON) scripts/mach_study.py
 
 stall:         ## reports/stall.md: where the stall ROM misses, why, and every variant tried, the cascade among them (about 30 minutes)

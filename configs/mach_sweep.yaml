@@ -26,7 +26,17 @@ model:
   time_base: compressible
   load_scaling: prandtl-glauert   # the network learns beta CN: one lift slope 2 pi instead of 2 pi / beta
   mach_order: 2           # the motion's gains quadratic in M - M_ref (needs data at 3 or more Mach numbers)
-  # per-dimension widths (M and the angle vary on different scales) and 300 centres for the four
-  # Mach numbers' data scored better on validation than 96 or 300 centres of one width each
-  width: dim
-  n_centers: 300
+  n_centers: 300          # for the four Mach numbers' data; 600 scored no better on validation (below)
+  # the stall recipe of configs/stall.yaml (input memory in semichords, Gaussians that see the
+  # motion alone, the output-error head): validation 0.00412 against 0.00878 for the default
+  # recipe (with per-dimension widths, its best then); with it one width per centre scored better
+  # than per-dimension widths (0.00446) and 600 centres no better (0.00492). With this recipe M as
+  # a plain input (time base physical, no load scaling, mach_order 0) scored 0.00395: reports/mach.md
+  memory: [0.5, 1, 2, 4, 8, 16]
+  rbf_lags: 0
+training:
+  width_scale: 1.5
+  start_weight: 1.0
+  phases:
+    - kind: teacher
+    - kind: output-error

@@ -9,8 +9,9 @@ For each level of the Mach-sweep configs (``configs/mach_sweep_euler.yaml``, ind
   inputs): what the multi-condition settings gain;
 - at each test Mach number M, a **single-Mach ROM** trained on the same maneuvers at M alone (the
   same amount of data per Mach), at the Mach-sweep ROM's step there, validated on the validation
-  maneuvers at M, its number of centres and width mode chosen on that validation among the
-  default's and the config's;
+  maneuvers at M, its number of centres, width mode and training recipe (``RECIPE``: memory,
+  rbf_lags, width scale, start weight, phases) chosen on that validation among the default's and
+  the config's;
 
 and measures each one's free-run RMSE on the config's test motions at M = 0.35, 0.45, 0.55
 (attached flow: the paper's four; light stall: the three ``light_*``). The verdict is issue 17's
@@ -57,6 +58,12 @@ LEVELS = {
 }
 TARGET = 1.5
 PLAIN = {"time_base": "physical", "load_scaling": "none", "mach_order": 0}
+# what a training recipe is (the stall recipe of configs/stall.yaml sets all of them): the single-Mach
+# ROMs are tried with the default's and with the Mach-sweep config's
+RECIPE = {
+    "model": ("memory", "rbf_lags"),
+    "training": ("width_scale", "start_weight", "phases"),
+}
 
 
 def _regime(name: str) -> str:
@@ -69,10 +76,18 @@ def _quick(cfg: dict) -> dict:
     return cfg
 
 
-def _single(cfg: dict, mach: float, dt_s: float, n_centers: int, width: str) -> dict:
+def _recipe(cfg: dict) -> dict:
+    """The training recipe of a resolved config: its ``RECIPE`` keys, {section: {key: value}}."""
+    return {sec: {k: copy.deepcopy(cfg[sec][k]) for k in keys} for sec, keys in RECIPE.items()}
+
+
+def _single(cfg: dict, mach: float, dt_s: float, n_centers: int, width: str, recipe: dict | None = None) -> dict:
     """The config of a single-Mach ROM at ``mach``: the Mach-sweep config's maneuvers at that Mach
-    alone, no Mach input, the step ``dt_s`` (the Mach-sweep ROM's there)."""
+    alone, no Mach input, the step ``dt_s`` (the Mach-sweep ROM's there), with ``recipe`` (of
+    :func:`_recipe`) in place of the config's where given."""
     out = copy.deepcopy(cfg)
+    for sec, values in (recipe or {}).items():
+        out[sec].update(copy.deepcopy(values))
     out["name"] = f"{cfg['name']}_single_M{mach:g}"
     out["condition"]["mach"] = mach
     out["data"]["dt_s"] = dt_s
@@ -130,28 +145,34 @@ def study(level: str, quick: bool, work: Path, pool: ProcessPoolExecutor) -> dic
         Condition(**{**multi["condition"], "mach": m}),
     )
     # the single-Mach ROM is sized and tuned on its validation like the Mach-sweep ROM: the
-    # default's and the config's number of centres and widths
-    defaults = config.defaults()["model"]
+    # default's and the config's number of centres, widths and training recipe
+    defaults = config.defaults()
+    recipes = {"default": _recipe(defaults), "config": _recipe(multi)}
+    if recipes["default"] == recipes["config"]:
+        del recipes["config"]
     variants = sorted(
         {
-            (n, w)
-            for n in (defaults["n_centers"], int(multi["model"]["n_centers"]))
-            for w in (defaults["width"], multi["model"]["width"])
+            (n, w, r)
+            for n in (defaults["model"]["n_centers"], int(multi["model"]["n_centers"]))
+            for w in (defaults["model"]["width"], multi["model"]["width"])
+            for r in recipes
         }
     )
-    label = lambda m, n, w: f"single M = {m:g}, {n} centres, width {w}"  # noqa: E731
-    singles = {(m, n, w): _single(multi, m, rom_step(m), n, w) for m in test_machs for n, w in variants}
+    label = lambda m, n, w, r: f"single M = {m:g}, {n} centres, width {w}, {r} recipe"  # noqa: E731
+    singles = {
+        (m, n, w, r): _single(multi, m, rom_step(m), n, w, recipes[r]) for m in test_machs for n, w, r in variants
+    }
     _warm(multi)
     for c in singles.values():
         _warm(c)
     jobs = [("Mach sweep", multi, multi["data"]["test"]), ("M as a plain input", plain, multi["data"]["test"])]
-    jobs += [(label(m, n, w), c, c["data"]["test"]) for (m, n, w), c in singles.items()]
+    jobs += [(label(*key), c, c["data"]["test"]) for key, c in singles.items()]
     out = {r["label"]: r for r in pool.map(_job, jobs)}
-    # the single-Mach ROM at each M: the size with the better validation score
+    # the single-Mach ROM at each M: the variant with the lowest validation score
     chosen = {}
     for m in test_machs:
-        n, w = min(variants, key=lambda v: out[label(m, *v)]["val"])
-        chosen[m] = out[label(m, n, w)] | {"n_centers": n, "width": w}
+        n, w, r = min(variants, key=lambda v: out[label(m, *v)]["val"])
+        chosen[m] = out[label(m, n, w, r)] | {"n_centers": n, "width": w, "recipe": r}
     return {
         "level": level,
         "title": title,
@@ -249,7 +270,7 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
         "tested at M = 0.35, 0.45, 0.55 (0.55 outside the trained range). Beside it: the same data with M "
         "as a plain input (physical time base, no load scaling, no scheduled inputs), and at each test "
         "Mach number a single-Mach ROM trained on the same maneuvers at that Mach number alone (its "
-        "centres and width mode chosen on validation). Free-run RMSE from steady flow, mean over the test motions of "
+        "centres, width mode and training recipe chosen on validation among the default's and the config's). Free-run RMSE from steady flow, mean over the test motions of "
         "each regime (attached: the paper's four test motions; light stall: up to 13 deg).",
         "",
     ]
@@ -264,7 +285,9 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             f"## {r['title']}: `configs/{r['config']}.yaml`",
             "",
             f"Mach-sweep ROM: time base `{mc['time_base']}`, load scaling `{mc['load_scaling']}`, mach_order "
-            f"{mc['mach_order']}, {mc['n_centers']} centres, width {mc['width']}; validation score {runs['Mach sweep']['val']:.3g} "
+            f"{mc['mach_order']}, {mc['n_centers']} centres, width {mc['width']}, input memory "
+            f"{list(mc['memory']) or 'none'} semichords, rbf_lags {mc['rbf_lags']}, phases "
+            f"{' then '.join(ph['kind'] for ph in r['multi']['training']['phases'])}; validation score {runs['Mach sweep']['val']:.3g} "
             f"(M as a plain input: {runs['M as a plain input']['val']:.3g}). Trained in "
             f"{runs['Mach sweep']['time']:.0f} s.",
             "",
@@ -287,7 +310,8 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             "",
             "Single-Mach ROMs: "
             + "; ".join(
-                f"M = {m:g}: {single[m]['n_centers']} centres, width {single[m]['width']} (validation "
+                f"M = {m:g}: {single[m]['n_centers']} centres, width {single[m]['width']}, the "
+                f"{single[m]['recipe']}'s training recipe (validation "
                 f"{single[m]['val']:.3g}; its worst test motion {_worst(single[m]['rmse'])})"
                 for m in r["machs"]
             )

@@ -134,10 +134,7 @@ def test_fused_rom_learns_stall_loops_from_calibration_frames_and_predicts_from_
     cfg["data"]["validation"][0]["frames"] = [9302, 10204]  # every stage's, as the stages copy the config
     res = training.train(cfg, None, quiet=True, tensorboard=False)
     rom = res.rom
-    depth, r = 1, rom
-    while r.secondary is not None:
-        depth, r = depth + 1, r.secondary
-    assert rom.fused and rom.outputs == ("CL", "Cm") and depth == cfg["fusion"]["stages"] > 1
+    assert rom.fused and rom.outputs == ("CL", "Cm") and len(rom.stages()) == cfg["fusion"]["stages"] > 1
     held = [f for f in split["calibration"] if f.frame_id in ("09302", "10204")]
     tab = cycles.compare_frames(rom, held)
     ind = cycles.compare_frames(aero.get("indicial"), held)

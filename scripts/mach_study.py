@@ -286,7 +286,7 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             "",
             f"Mach-sweep ROM: time base `{mc['time_base']}`, load scaling `{mc['load_scaling']}`, mach_order "
             f"{mc['mach_order']}, {mc['n_centers']} centres, width {mc['width']}, input memory "
-            f"{list(mc['memory']) or 'none'} semichords, rbf_lags {mc['rbf_lags']}, phases "
+            f"{(str(list(mc['memory'])) + ' semichords') if mc['memory'] else 'none'}, rbf_lags {mc['rbf_lags']}, phases "
             f"{' then '.join(ph['kind'] for ph in r['multi']['training']['phases'])}; validation score {runs['Mach sweep']['val']:.3g} "
             f"(M as a plain input: {runs['M as a plain input']['val']:.3g}). Trained in "
             f"{runs['Mach sweep']['time']:.0f} s.",

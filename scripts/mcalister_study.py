@@ -118,33 +118,35 @@ def sweep(chain_ckpt: Path, first_ckpt: Path) -> pd.DataFrame:
     cal = mcalister.frames("calibration")
     init_only = "training.phases=[{kind: teacher, epochs: 0}, {kind: free, epochs: 0}]"
     rows = []
-    tmp = tempfile.TemporaryDirectory()  # the first stages retrained with a row's settings
-    for i, (label, ov, base) in enumerate(SWEEP):
-        t0 = time.perf_counter()
-        if base == "chain":
-            ov = ov + [f"fusion.secondary={chain_ckpt}"]
-        elif base == "first" and not ov:
-            ov = ov + [f"fusion.secondary={first_ckpt}"]
-        elif base == "first":
-            first = train(cfgmod.load(CONFIG, ov + ["fusion.stages=1"]), None, quiet=True, tensorboard=False).rom
-            ov = ov + [f"fusion.secondary={checkpoint.save(first, Path(tmp.name) / f'first_{i}.pt')}"]
-        cfg = cfgmod.load(CONFIG, ov + [init_only, "fusion.stages=1"])
-        rom = train(cfg, None, quiet=True, tensorboard=False).rom
-        ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
-        tune = [f for f in cal if f.frame_id in ids]
-        tab = _table(tune, {"ROM": _cycles(rom, tune)})
-        rows.append(
-            {
-                "setting": label,
-                "median CL": tab["CL ROM"].median(),
-                "median Cm": tab["Cm ROM"].median(),
-                "mean CL": tab["CL ROM"].mean(),
-                "mean Cm": tab["Cm ROM"].mean(),
-                "time_s": time.perf_counter() - t0,
-            }
-        )
-        print(f"  sweep {label:28s} median CL {rows[-1]['median CL']:.4f} Cm {rows[-1]['median Cm']:.4f}", flush=True)
-    tmp.cleanup()
+    # the first stages retrained with a row's settings: removed with the folder, also on an error
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, (label, ov, base) in enumerate(SWEEP):
+            t0 = time.perf_counter()
+            if base == "chain":
+                ov = ov + [f"fusion.secondary={chain_ckpt}"]
+            elif base == "first" and not ov:
+                ov = ov + [f"fusion.secondary={first_ckpt}"]
+            elif base == "first":
+                first = train(cfgmod.load(CONFIG, ov + ["fusion.stages=1"]), None, quiet=True, tensorboard=False).rom
+                ov = ov + [f"fusion.secondary={checkpoint.save(first, Path(tmp) / f'first_{i}.pt')}"]
+            cfg = cfgmod.load(CONFIG, ov + [init_only, "fusion.stages=1"])
+            rom = train(cfg, None, quiet=True, tensorboard=False).rom
+            ids = {str(i).zfill(5) for i in cfg["data"]["validation"][0]["frames"]}
+            tune = [f for f in cal if f.frame_id in ids]
+            tab = _table(tune, {"ROM": _cycles(rom, tune)})
+            rows.append(
+                {
+                    "setting": label,
+                    "median CL": tab["CL ROM"].median(),
+                    "median Cm": tab["Cm ROM"].median(),
+                    "mean CL": tab["CL ROM"].mean(),
+                    "mean Cm": tab["Cm ROM"].mean(),
+                    "time_s": time.perf_counter() - t0,
+                }
+            )
+            print(
+                f"  sweep {label:28s} median CL {rows[-1]['median CL']:.4f} Cm {rows[-1]['median Cm']:.4f}", flush=True
+            )
     return pd.DataFrame(rows)
 
 

@@ -46,6 +46,11 @@ def _net_dict(net: NARX) -> dict:
             "linear": net.linear,
             "lead": net.lead,
             "rbf_lags": net.rbf_lags,
+            # a Mach-scheduled head (checkpoints from before it had none: the defaults, 0 and -1)
+            "head_order": net.head_order,
+            "mach_index": net.mach_index,
+            "mach_scale": net.mach_scale,
+            "mach_offset": net.mach_offset,
         },
         "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }

@@ -94,6 +94,8 @@ model:
   load_scaling: none      # none | prandtl-glauert: the network learns beta(M)/beta(M_ref) x the loads
   mach_order: 0           # Mach-scheduled inputs: the set's channels x (M - M_ref)^j, j = 1 .. mach_order;
                           # the scaling and these need with_mach (rbfnet.similarity)
+  head_order: 0           # the head's RBF weights and bias polynomials of this order in M - M_ref (rbfnet.narx);
+                          # needs with_mach and data at more Mach numbers than the order
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
@@ -383,12 +385,13 @@ def _check_model(cfg: dict, where: str) -> None:
             similarity.check(key, m[key])
         except ValueError as exc:
             raise ConfigError(f"{where}: model.{key}: {exc}") from None
-    q = m["mach_order"]
-    if isinstance(q, bool) or not isinstance(q, int) or not 0 <= q <= 3:
-        raise ConfigError(f"{where}: model.mach_order must be an integer in [0, 3], got {q!r}")
+    for key in ("mach_order", "head_order"):
+        q = m[key]
+        if isinstance(q, bool) or not isinstance(q, int) or not 0 <= q <= 3:
+            raise ConfigError(f"{where}: model.{key} must be an integer in [0, 3], got {q!r}")
     # a time base alone is a ROM of one condition applied at others in its time (Mach effects
     # ignored); the load scaling and the scheduled inputs read M from the inputs
-    multi = [k for k, off in (("load_scaling", "none"), ("mach_order", 0)) if m[k] != off]
+    multi = [k for k, off in (("load_scaling", "none"), ("mach_order", 0), ("head_order", 0)) if m[k] != off]
     if multi and not m["with_mach"]:
         raise ConfigError(
             f"{where}: model.{multi[0]} {m[multi[0]]!r} is for a ROM across Mach numbers: it needs model.with_mach: true"

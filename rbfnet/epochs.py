@@ -136,6 +136,8 @@ def shrinkage(tr) -> torch.Tensor:
     """The ridge penalty of the initialisation on the head (bias excluded), per sample: free-run
     fine-tuning keeps the regularisation that validation chose instead of fitting it away."""
     w = tr.net.head.weight.pow(2).sum()
+    if tr.net.head_order:
+        w = w + tr.net.head_s.pow(2).sum()
     if tr.net.lin is not None:
         w = w + tr.net.lin.weight.pow(2).sum()
     return getattr(tr, "penalty", 0.0) * w

@@ -96,6 +96,8 @@ typedef struct {
     long mach_order;               /* channels u_set (M - M_ref)^j, j = 1 .. mach_order, after memory */
     double sound, dt_ref;          /* speed of sound m/s; the ROM step at M_ref, s */
     const double *inv_tau;         /* (n_mem,) 1 / tau_j, semichords^-1 */
+    long head_order;               /* q: the head W + sum_j (M - M_ref)^j W_j, j = 1 .. q (rbfnet.narx) */
+    const double *W_s, *bias_s;    /* (q, p, K), (q, p) */
 } rbfnet_rom;
 
 #include "model.h"
@@ -113,6 +115,7 @@ typedef struct {
 typedef struct {
     double V, mach, fac;           /* m/s; -; load factor f(M) / f(M_ref) */
     double gain[RBFNET_MAX_M];     /* e_j = exp(-ds(M) / tau_j) */
+    double W[RBFNET_MAX_P * RBFNET_MAX_K], bias[RBFNET_MAX_P]; /* the head at M: (p, K), (p,) */
 } rom_cond;
 
 /* what instant k computes before it is committed */
@@ -201,20 +204,35 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
     }
 }
 
-/* y = map(x) for ROM R (kernel.c); work holds ry + ru + K doubles */
-static void map_call(const rbfnet_rom *R, const double *x, double *y, double *work)
+/* y = map(x) for ROM R at its condition C (kernel.c); work holds ry + ru + K doubles */
+static void map_call(const rbfnet_rom *R, const rom_cond *C, const double *x, double *y, double *work)
 {
     const long D = R->n * R->p + (R->n + R->lead) * R->m;
-    rbfnet_map(R->p, R->n * R->p, R->ry, R->ru, R->K, D, x, R->c, R->w, R->W, R->L, R->bias, INFINITY, work,
+    rbfnet_map(R->p, R->n * R->p, R->ry, R->ru, R->K, D, x, R->c, R->w, C->W, R->L, C->bias, INFINITY, work,
                work + R->ry + R->ru, y);
 }
 
 /* The steady outputs at inputs us (standardised): kernel.c's solve, the loaded ROM's */
-static void steady(const rbfnet_rom *R, const double *us, double *y, double *work)
+static void steady(const rbfnet_rom *R, const rom_cond *C, const double *us, double *y, double *work)
 {
     double t[RBFNET_MAX_P * (RBFNET_MAX_P + 6)];
-    rbfnet_steady_one(R->p, R->n, R->lead, R->m, R->ry, R->ru, R->K, us, R->c, R->w, R->W, R->L, R->bias, 50,
+    rbfnet_steady_one(R->p, R->n, R->lead, R->m, R->ry, R->ru, R->K, us, R->c, R->w, C->W, R->L, C->bias, 50,
                       1e-12, work, work + RBFNET_MAX_D, work + RBFNET_MAX_D + R->ry + R->ru, t, y);
+}
+
+/* The head at the condition's Mach number: W + sum_j dM^j W_j, b + sum_j dM^j b_j (NARX.specialise) */
+static void set_head(const rbfnet_rom *R, rom_cond *C)
+{
+    const long pk = R->p * R->K;
+    const double dm = C->mach - R->mach;
+    memcpy(C->W, R->W, sizeof(double) * (size_t)pk);
+    memcpy(C->bias, R->bias, sizeof(double) * (size_t)R->p);
+    double f = 1.0;
+    for (long q = 0; q < R->head_order; q++) {
+        f *= dm; /* dM^(q + 1) */
+        for (long i = 0; i < pk; i++) C->W[i] += f * R->W_s[q * pk + i];
+        for (long i = 0; i < R->p; i++) C->bias[i] += f * R->bias_s[q * R->p + i];
+    }
 }
 
 /* Instant k of ROM r (and, first, of its secondary) into pend[r] from the committed state: the
@@ -240,7 +258,7 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
             for (long q = 0; q < p; q++)
                 P->y[q] = ((D->real[VR_TRIM + q] - (R->residual ? low[q] : 0.0)) * C->fac - R->y_mean[q]) / R->y_std[q];
         else
-            steady(R, P->us, P->y, work);
+            steady(R, C, P->us, P->y, work);
     } else {
         /* x_k = [y[k-1..k-n], u[k..k-n] (lead 1) or u[k-1..k-n] (lead 0)] */
         double *x = work, *w2 = work + RBFNET_MAX_D;
@@ -251,7 +269,7 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
         } else {
             memcpy(x + n * p, S->u_hist, sizeof(double) * (size_t)(n * m));
         }
-        map_call(R, x, P->y, w2);
+        map_call(R, C, x, P->y, w2);
     }
     for (long q = 0; q < p; q++) {
         if (!isfinite(P->y[q]) || fabs(P->y[q]) > R->bound) return (int)r + 1;
@@ -356,6 +374,7 @@ static void set_condition(rbfnet_data *D, double mach)
             C->mach = R->mach;
             C->fac = 1.0;
             for (long i = 0; i < R->n_mem; i++) C->gain[i] = R->mem_gain[i];
+            set_head(R, C);
             if (r == 0) D->dt = RBFNET_DT;
             continue;
         }
@@ -369,6 +388,7 @@ static void set_condition(rbfnet_data *D, double mach)
         C->mach = mach;
         C->fac = rbfnet_scale(R->scaling, b2) / rbfnet_scale(R->scaling, b2ref);
         for (long i = 0; i < R->n_mem; i++) C->gain[i] = exp(-ds * R->inv_tau[i]);
+        set_head(R, C);
         if (r == 0) {
             D->dt = dt;
             D->real[VR_STEP] = dt;

@@ -262,7 +262,8 @@ def model_header(rom: ROM) -> tuple[str, str]:
         if r.inputs not in _INPUT_CODES:
             raise ValueError(f"the FMU export knows the input sets {', '.join(_INPUT_CODES)}, not {r.inputs!r}")
         net, c = r.net, r.condition
-        arr = net._kernel_arrays()
+        # a Mach-scheduled head: W (at M_ref) here, W_j below; the FMU adds them up at its Mach number
+        arr = (net.specialise(0.0) if net.head_order else net)._kernel_arrays()
         n, p, lead, m = net.n_lags, net.n_out, net.lead, net.n_in
         K = arr["W"].shape[1]
         D = n * p + (n + lead) * m
@@ -280,6 +281,8 @@ def model_header(rom: ROM) -> tuple[str, str]:
             "W": arr["W"],
             "L": arr["L"],
             "bias": arr["bias"],
+            "W_s": net.head_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p, K)
+            "bias_s": net.bias_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p)
         }
         for key, val in named.items():
             lines.append(_c_array(f"rom{i}_{key}", val))
@@ -305,6 +308,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
                     str(int(r.mach_order)),
                     f"{float(c.speed_of_sound_mps)!r}, {float(r.dt_s)!r}",
                     f"rom{i}_inv_tau",
+                    f"{int(net.head_order)}, rom{i}_W_s, rom{i}_bias_s",
                 ]
             )
             + "}"

@@ -14,6 +14,17 @@ loads enter the map only linearly. In the stall range, with input memory, that m
 than Gaussians on the loads (reports/stall.md). Everything here is in standardised units and
 knows nothing of files.
 
+A ROM across Mach numbers may schedule the head in M (``head_order`` q >= 1): the RBF weights and
+the bias become polynomials in dM = M - M_ref,
+
+    W(dM) = W_0 + sum_j dM^j W_j,   b(dM) = b_0 + sum_j dM^j b_j,   j = 1 ... q,
+
+so that every Gaussian's share of the loads varies smoothly with M: with one head for every M the
+Gaussians must tell the Mach numbers apart by their own width along the Mach channel, shared with
+every other dimension (reports/mach.md measures both). dM is read off the standardised Mach input channel
+(``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant over a
+maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head at that M).
+
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
 rollout is warm-started with the first n outputs (given, or the steady state of the map) and then
 for k = n-1, ..., T-2 computes y^[k+1] = step(x^_k). Because the input part of every regressor is
@@ -56,7 +67,14 @@ class NARX(nn.Module):
         linear: include the linear term L x.
         lead: 1 to give the map u[k+1] as well (default), 0 for the paper's Eq. (4).
         rbf_lags: lags the RBF layer sees (0 ... n_lags; None = n_lags; 0 needs lead = 1).
+        head_order: q, the head's polynomial order in dM = M - M_ref (0: one head for every M).
+        mach_index: with q >= 1, the input channel that holds M (standardised).
+        mach_scale, mach_offset: a, b of dM = a u + b for that channel's u (:meth:`set_mach_affine`).
     """
+
+    # a compile-time constant of TorchScript (rbfnet.export): the scheduled branches of a plain
+    # network, whose head_s / bias_s do not exist, are never compiled
+    __constants__ = ["scheduled"]
 
     def __init__(
         self,
@@ -68,6 +86,10 @@ class NARX(nn.Module):
         linear: bool = True,
         lead: int = 1,
         rbf_lags: int | None = None,
+        head_order: int = 0,
+        mach_index: int = -1,
+        mach_scale: float = 1.0,
+        mach_offset: float = 0.0,
     ):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
@@ -89,6 +111,61 @@ class NARX(nn.Module):
         nn.init.zeros_(self.head.bias)
         if self.lin is not None:
             nn.init.zeros_(self.lin.weight)
+        self.head_order, self.mach_index = int(head_order), int(mach_index)
+        self.scheduled = self.head_order > 0
+        if self.head_order < 0 or (self.head_order and not 0 <= self.mach_index < n_in):
+            raise ValueError(
+                f"head_order {head_order} needs the Mach input channel's index in [0, {n_in}), got {mach_index}"
+            )
+        if self.head_order:
+            self.head_s = nn.Parameter(torch.zeros(self.head_order, n_out, n_centers))  # W_j, j = 1 .. q
+            self.bias_s = nn.Parameter(torch.zeros(self.head_order, n_out))  # b_j
+        # dM = mach_scale u + mach_offset: plain floats, exact whatever the network's dtype
+        self.mach_scale, self.mach_offset = float(mach_scale), float(mach_offset)
+
+    # -- the Mach schedule of the head ---------------------------------------------------------
+    def set_mach_affine(self, scale: float, offset: float) -> None:
+        """dM = scale * u + offset for the standardised Mach channel u (scale = its std, offset =
+        its mean - M_ref)."""
+        self.mach_scale, self.mach_offset = float(scale), float(offset)
+
+    def _powers(self, u_mach: torch.Tensor) -> torch.Tensor:
+        """(...,) standardised M -> (..., q): dM^1 ... dM^q."""
+        dm = u_mach * self.mach_scale + self.mach_offset
+        return torch.stack([dm**j for j in range(1, self.head_order + 1)], dim=-1)
+
+    def _powers_x(self, x: torch.Tensor) -> torch.Tensor:
+        """(..., D) regressors -> (..., q): M from the newest input block u[k + lead]."""
+        return self._powers(x[..., self.n_lags * self.n_out + self.mach_index])
+
+    def dmach(self, u: np.ndarray) -> np.ndarray:
+        """(..., m) standardised inputs -> (...,) dM = M - M_ref (float64)."""
+        return np.asarray(u, dtype=np.float64)[..., self.mach_index] * self.mach_scale + self.mach_offset
+
+    @torch.no_grad()
+    def specialise(self, dmach: float) -> NARX:
+        """A plain network (``head_order`` 0) with this one's head at dM = ``dmach``: the same map
+        for every input whose Mach channel says dM, on this one's device and dtype."""
+        out = NARX(
+            self.n_out, self.n_in, self.n_lags, self.n_centers, self.width, self.linear, self.lead, self.rbf_lags
+        )
+        p = self.rbf.centers
+        out.to(device=p.device, dtype=p.dtype)
+        keep = {k: v for k, v in self.state_dict().items() if k.split(".")[0] in ("rbf", "head", "lin")}
+        out.load_state_dict(keep)
+        if self.head_order:
+            pw = torch.tensor(
+                [float(dmach) ** j for j in range(1, self.head_order + 1)], dtype=p.dtype, device=p.device
+            )
+            out.head.weight.add_(torch.einsum("j,jpk->pk", pw, self.head_s))
+            out.head.bias.add_(pw @ self.bias_s)
+        return out.requires_grad_(False)
+
+    def _by_mach(self, u_first: np.ndarray):
+        """Rows of a batch grouped by their dM (from (B, m) standardised inputs): [(dM, rows)]."""
+        dm = self.dmach(u_first)
+        key = np.round(dm, 12)  # rows of one Mach number, whatever the last bits of their standardisation
+        return [(float(dm[rows[0]]), rows) for rows in (np.nonzero(key == v)[0] for v in np.unique(key))]
 
     # -- the map ------------------------------------------------------------------------------
     def rbf_input(self, x: torch.Tensor) -> torch.Tensor:
@@ -99,28 +176,56 @@ class NARX(nn.Module):
         return torch.cat([x[..., : self._ry], x[..., ny : ny + self._ru]], dim=-1)
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., D) -> (..., K [+ D] + 1): what the head combines linearly (for ridge fits)."""
-        parts = [self.rbf(self.rbf_input(x))]
+        """(..., D) -> (..., K (q + 1) [+ D] + q + 1): what the head combines linearly (for ridge
+        fits): phi, phi dM^j (j = 1 .. q), x, dM^j, 1."""
+        phi = self.rbf(self.rbf_input(x))
+        parts = [phi]
+        if self.head_order:
+            pw = self._powers_x(x)  # (..., q)
+            parts += [phi * pw[..., j : j + 1] for j in range(self.head_order)]
         if self.linear:
             parts.append(x)
+        if self.head_order:
+            parts.append(pw)
         parts.append(torch.ones_like(x[..., :1]))
         return torch.cat(parts, dim=-1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """One step: regressors (..., D) -> next outputs (..., p)."""
-        y = self.head(self.rbf(self.rbf_input(x)))
+        phi = self.rbf(self.rbf_input(x))
+        y = self.head(phi)
+        if self.scheduled:
+            pw = self._powers_x(x)  # (..., q)
+            y = y + torch.einsum("...k,jpk,...j->...p", phi, self.head_s, pw) + pw @ self.bias_s
         if self.lin is not None:
             y = y + self.lin(x)
         return y
 
     @torch.no_grad()
     def set_head(self, coef: torch.Tensor) -> None:
-        """Load head weights from a (K [+ D] + 1, p) coefficient matrix of :meth:`features`."""
-        k = self.n_centers
+        """Load head weights from a coefficient matrix (F, p) of :meth:`features`."""
+        k, q = self.n_centers, self.head_order
         self.head.weight.copy_(coef[:k].T)
+        for j in range(q):
+            self.head_s[j].copy_(coef[k * (j + 1) : k * (j + 2)].T)
+        o = k * (q + 1)
         if self.linear:
-            self.lin.weight.copy_(coef[k : k + self.dim].T)
+            self.lin.weight.copy_(coef[o : o + self.dim].T)
+            o += self.dim
+        if q:
+            self.bias_s.copy_(coef[o : o + q])
         self.head.bias.copy_(coef[-1])
+
+    def head_coef(self) -> torch.Tensor:
+        """The (F, p) coefficient matrix of :meth:`features` that :meth:`set_head` takes."""
+        parts = [self.head.weight.T]
+        if self.head_order:
+            parts += [w.T for w in self.head_s]
+        if self.linear:
+            parts.append(self.lin.weight.T)
+        if self.head_order:
+            parts.append(self.bias_s)
+        return torch.cat(parts + [self.head.bias[None]])
 
     # -- closed loop --------------------------------------------------------------------------
     def _input_part(self, u: torch.Tensor) -> torch.Tensor:
@@ -183,11 +288,13 @@ class NARX(nn.Module):
             cy, cu = c[:, :ry], c[:, ry:]
             du = (ur * ur) @ w2u.T - 2.0 * ur @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
             c2y = (cy * cy * w2y).sum(-1)
-        base = self.head.bias + (
-            ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p)
-        )  # (B, T - n, p)
+        bias, wh = self.head.bias, self.head.weight  # (p,), (p, K)
+        if self.head_order:  # each maneuver's head at its own M: (B, 1, p), (B, p, K)
+            pw = self._powers(u[:, 0, self.mach_index])  # (B, q)
+            bias = (bias + pw @ self.bias_s)[:, None]
+            wh = wh + torch.einsum("bj,jpk->bpk", pw, self.head_s)
+        base = bias + (ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p))  # (B, T - n, p)
         ly = self.lin.weight[:, :d_y] if self.linear else None  # (p, n p)
-        wh = self.head.weight  # (p, K)
         # y_hist[:, j] = y[k - j]: newest first
         y_hist = y_init.flip(1).reshape(B, d_y)  # (B, n p)
         outs = [y_init[:, j] for j in range(n)]
@@ -201,7 +308,7 @@ class NARX(nn.Module):
             else:
                 dy = (yr * yr) @ w2y.T - 2.0 * yr @ (cy * w2y).T + c2y
             phi = torch.exp(-(dy + du_r[r]).clamp_min(0.0))  # (B, K)
-            y_next = phi @ wh.T + base_r[r]
+            y_next = (phi @ wh.T if wh.dim() == 2 else torch.einsum("bk,bpk->bp", phi, wh)) + base_r[r]
             if ly is not None:
                 y_next = y_next + y_hist @ ly.T
             if bound is not None and not bool(torch.isfinite(y_next).all() and y_next.abs().max() <= bound):
@@ -229,6 +336,13 @@ class NARX(nn.Module):
         B, T, m = u.shape
         n = self.n_lags
         u = np.asarray(u, dtype=np.float64)
+        if self.head_order:  # one plain network per Mach number of the batch
+            out = np.empty((B, T, self.n_out))
+            for dm, rows in self._by_mach(u[:, 0]):
+                out[rows] = self.specialise(dm).rollout_fast(
+                    u[rows], None if y0 is None else np.asarray(y0)[rows], bound
+                )
+            return out
         arrays = self._kernel_arrays() if kernel.available() else None  # once, for the start and the run
         fallback = None if arrays is not None else self.numpy_map()
         if y0 is not None:
@@ -256,8 +370,15 @@ class NARX(nn.Module):
             _check(out[:, 1:], 1, T, bound)
         return out
 
+    def _plain(self, what: str) -> None:
+        if self.head_order:
+            raise ValueError(
+                f"{what}: a network with a Mach-scheduled head has one map per Mach number; specialise(dM) first"
+            )
+
     def _kernel_arrays(self) -> dict[str, np.ndarray]:
         """The weights as :func:`rbfnet.kernel.rollout` takes them, float64."""
+        self._plain("the kernel's arrays")
         c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
         w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf): 1 / beta^2
         lin = (
@@ -284,6 +405,7 @@ class NARX(nn.Module):
         ``G`` ((ry + n p + ru + (n + lead) m + 1), (K + p)) maps ``f = [y_r^2, y_hist, u_r^2,
         u_lags, 1]`` to ``(-d_1, ..., -d_K, L x + b)``: y_hist and u_lags begin with y_r and u_r.
         """
+        self._plain("the quadratic form")
         n, p, ry, ru = self.n_lags, self.n_out, self._ry, self._ru
         c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
         w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf)
@@ -326,7 +448,13 @@ class NARX(nn.Module):
         Solved in float64 by :meth:`NumpyMap.steady_state` (the C kernel, or :class:`FixedPoint`),
         returned on u0's device and dtype.
         """
-        y = self._steady_numpy(u0.detach().cpu().double().numpy(), iterations, tol)
+        u0n = u0.detach().cpu().double().numpy()
+        if self.head_order:  # each row at its own Mach number
+            y = np.empty((u0n.shape[0], self.n_out))
+            for dm, rows in self._by_mach(u0n):
+                y[rows] = self.specialise(dm)._steady_numpy(u0n[rows], iterations, tol)
+        else:
+            y = self._steady_numpy(u0n, iterations, tol)
         return torch.as_tensor(y, dtype=u0.dtype, device=u0.device)
 
     def _steady_numpy(self, u0: np.ndarray, iterations: int = 50, tol: float = 1e-12, arrays=None) -> np.ndarray:

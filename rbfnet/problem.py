@@ -82,11 +82,17 @@ def build(
     check_lengths(train, mc, "data.train")
     check_lengths(val, mc, "data.validation")
     dt, memory = float(st.data.dt_s), mc.memory
-    tb, order = mc.time_base, int(mc.mach_order)
+    tb, order, head_order = mc.time_base, int(mc.mach_order), int(mc.head_order)
     tr = prepare(train, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
     va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
     base_names = inp.names(mc.inputs, mc.with_mach, memory, order)
     trained_machs = sorted({round(m, 9) for m in tr.mach})
+    if head_order >= len(trained_machs):
+        # a polynomial of order q through q or fewer Mach numbers: the head between them is arbitrary
+        raise cfgmod.ConfigError(
+            f"model.head_order {head_order} needs training data at more than {head_order} Mach numbers, "
+            f"got {len(trained_machs)}"
+        )
     if order >= len(trained_machs):
         # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
         # training data: their weights, and the ROM between the trained Mach numbers, are arbitrary
@@ -131,7 +137,14 @@ def build(
             mc.linear,
             mc.lead,
             mc.rbf_lags,
+            head_order,
+            names.index("mach") if head_order else -1,
         )
+        if head_order:  # dM = M - M_ref from the standardised Mach channel
+            j = names.index("mach")
+            net.set_mach_affine(float(u_norm.std[j]), float(u_norm.mean[j]) - float(st.condition.mach))
+    elif head_order:
+        raise cfgmod.ConfigError("model.head_order: a warm-started network keeps its secondary's head (head_order 0)")
     net.to(device=device, dtype=dtype)
     rom = ROM(
         net,

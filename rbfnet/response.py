@@ -35,8 +35,9 @@ __all__ = ["features", "loop_responses", "steady_response", "normal_equations", 
 def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
     """(T, m) standardised inputs -> (T - 1, F) z_r, r = 0 ... T - 2, driving y[r + 1].
 
-    F = K + (n + lead) m + 1: the Gaussians of u[r + lead] (``rbf_lags = 0``), the input lags (with
-    the linear term only: F = K + 1 without), 1.
+    F = K (q + 1) + (n + lead) m + q + 1: the Gaussians of u[r + lead] (``rbf_lags = 0``), with a
+    Mach-scheduled head (``head_order`` q) the Gaussians times dM^j, the input lags (with the linear
+    term only), dM^j, 1 (the order of :meth:`NARX.features`).
     """
     if net.rbf_lags != 0:
         raise ValueError(f"the free run is linear in the head only with rbf_lags = 0 (this network: {net.rbf_lags})")
@@ -46,7 +47,14 @@ def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
     up = torch.cat([u[:1].expand(n - 1, -1), u])[None]  # (1, T + n - 1, m)
     ui = net._input_part(up)[0]  # (T - 1, (n + lead) m)
     phi = net.rbf(ui[:, : net._ru])  # (T - 1, K)
-    parts = [phi, ui] if net.linear else [phi]
+    parts = [phi]
+    if net.head_order:  # M is constant over a run: dM^j of its first sample
+        pw = net._powers(u[0, net.mach_index]).expand(ui.shape[0], -1)  # (T - 1, q)
+        parts += [phi * pw[:, j : j + 1] for j in range(net.head_order)]
+    if net.linear:
+        parts.append(ui)
+    if net.head_order:
+        parts.append(pw)
     return torch.cat([*parts, torch.ones_like(ui[:, :1])], dim=1)  # (T - 1, F)
 
 
@@ -151,8 +159,15 @@ def solve(G: torch.Tensor, b: torch.Tensor, ridge: float, n_features: int) -> to
 @torch.no_grad()
 def set_head(net: NARX, theta: torch.Tensor) -> None:
     """Write Theta (F, p) into the head, the input part of the linear term and the bias; Ly stays."""
-    K, d_y = net.n_centers, net.n_lags * net.n_out
+    K, d_y, q = net.n_centers, net.n_lags * net.n_out, net.head_order
     net.head.weight.copy_(theta[:K].T)
+    for j in range(q):
+        net.head_s[j].copy_(theta[K * (j + 1) : K * (j + 2)].T)
+    o = K * (q + 1)
     if net.lin is not None:
-        net.lin.weight[:, d_y:] = theta[K:-1].T
+        d_u = net.dim - d_y
+        net.lin.weight[:, d_y:] = theta[o : o + d_u].T
+        o += d_u
+    if q:
+        net.bias_s.copy_(theta[o : o + q])
     net.head.bias.copy_(theta[-1])

@@ -518,7 +518,9 @@ class Stepper:
         self.rom, self.condition = rom, condition
         self.low = Stepper(rom.secondary, condition) if rom.fused else None
         self._y0 = y0
-        self._map = rom.net.numpy_map()
+        # a Mach-scheduled head (rbfnet.narx): the map at this condition's Mach number
+        net = rom.net.specialise(condition.mach - rom.condition.mach) if rom.net.head_order else rom.net
+        self._map = net.numpy_map()
         self._n, self._p, self._lead = rom.net.n_lags, rom.net.n_out, rom.net.lead
         self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std
         self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std

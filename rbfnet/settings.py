@@ -71,6 +71,7 @@ class ModelSettings:
     time_base: str
     load_scaling: str
     mach_order: int
+    head_order: int
     memory: tuple[float, ...]
     n_lags: int | str
     lag_candidates: tuple[int, ...]

@@ -244,10 +244,7 @@ class Trainer:
         best = (math.inf, None, None)
         if self.strategy.transfer:
             # warm-start: the secondary's centres and widths stay; its head is the first candidate
-            lin = self.net.linear
-            coef = torch.cat(
-                [self.net.head.weight.T, *([self.net.lin.weight.T] if lin else []), self.net.head.bias[None]]
-            )  # (K [+ D] + 1, p), as set_head takes it
+            coef = self.net.head_coef()  # (F, p), as set_head takes it
             score, _, _ = self.validate()
             self.log(f"init: the secondary's network as it is: validation score {score:.4g}")
             best = (score, coef.clone(), None)

@@ -50,8 +50,9 @@ def roms(tmp_path_factory):
     multi = training.train(_cfg(tmp, {**MULTI, "memory": [1.0, 4.0]}), quiet=True).rom
     plain = training.train(_cfg(tmp, {"with_mach": True, "memory": [1.0, 4.0]}), quiet=True).rom
     single = training.train(_cfg(tmp, {}, machs=(0.3,), val_machs=(0.3,)), quiet=True).rom
-    assert not single.across_mach and multi.across_mach and plain.across_mach
-    return {"multi": multi, "plain-mach": plain, "single": single, "tmp": tmp}
+    sched = training.train(_cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 2}), quiet=True).rom
+    assert not single.across_mach and multi.across_mach and plain.across_mach and sched.net.head_order == 2
+    return {"multi": multi, "plain-mach": plain, "single": single, "sched": sched, "tmp": tmp}
 
 
 def _truth(rom, spec: str, mach: float) -> history.History:
@@ -116,6 +117,8 @@ def test_a_source_at_several_mach_numbers_gives_each_maneuver_at_each_with_its_s
         ({"with_mach": True, "time_base": "compresible"}, {}, "did you mean 'compressible'"),
         ({"with_mach": True, "load_scaling": "glauert"}, {}, "did you mean 'prandtl-glauert'"),
         ({"with_mach": True, "mach_order": 4}, {}, "mach_order must be an integer in"),
+        ({"head_order": 1}, {}, "needs model.with_mach"),
+        ({"with_mach": True, "head_order": 1.5}, {}, "head_order must be an integer in"),
     ],
 )
 def test_bad_multi_condition_settings_get_one_clear_error(model, data, match):
@@ -182,9 +185,10 @@ def test_predict_at_a_mach_number_equals_predict_at_that_condition(roms):
         rom.predict(TEST, condition=rom.condition, mach=0.3)
 
 
+@pytest.mark.parametrize("name", ["multi", "sched"])
 @pytest.mark.parametrize("mach", [0.25, 0.38])
-def test_the_stepper_at_a_mach_number_equals_predict(roms, mach):
-    rom = roms["multi"]
+def test_the_stepper_at_a_mach_number_equals_predict(roms, mach, name):
+    rom = roms[name]
     st = rom.stepper(mach=mach)
     m = mv.parse(TEST, rom.at_mach(mach)).sample(st.dt)
     got = np.array(
@@ -212,12 +216,25 @@ def test_outside_the_trained_mach_range_predict_and_the_stepper_warn(roms):
         rom.stepper(mach=0.1)
 
 
-def test_a_checkpoint_keeps_the_similarity_laws(roms, tmp_path):
-    rom = roms["multi"]
+@pytest.mark.parametrize("name", ["multi", "sched"])
+def test_a_checkpoint_keeps_the_similarity_laws(roms, name, tmp_path):
+    rom = roms[name]
     back = checkpoint.load(checkpoint.save(rom, tmp_path / "m.pt"))
     assert (back.time_base, back.load_scaling, back.mach_order) == ("compressible", "prandtl-glauert", 2)
+    assert back.net.head_order == rom.net.head_order
     a, b = rom.predict(TEST, mach=0.35, warn=False), back.predict(TEST, mach=0.35, warn=False)
     np.testing.assert_allclose(a[["CN", "Cm"]].to_numpy(), b[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-14)
+
+
+def test_a_mach_scheduled_head_is_one_head_per_mach_number(roms, tmp_path):
+    """At each Mach number the scheduled ROM is the plain map with its head at that M (between the
+    trained Mach numbers too); a polynomial of order q needs data at more than q Mach numbers."""
+    rom = roms["sched"]
+    assert float(rom.net.head_s.abs().max()) > 0  # the training used the schedule
+    preds = {m: rom.predict(TEST, mach=m, warn=False)[["CN", "Cm"]].to_numpy() for m in (0.25, 0.35)}
+    assert np.abs(preds[0.25][-50:] - preds[0.35][-50:]).max() > 1e-3  # the loads change with M
+    with pytest.raises(config.ConfigError, match="head_order 3 needs training data at more than 3 Mach numbers"):
+        training.train(_cfg(tmp_path, {**MULTI, "head_order": 3}), quiet=True)
 
 
 def _mach_motions(rom, machs):
@@ -233,7 +250,7 @@ def _mach_motions(rom, machs):
     return np.stack([r[:T] for r in rows]), np.stack([r[:T] for r in refs])
 
 
-@pytest.mark.parametrize("name", ["multi", "plain-mach"])
+@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched"])
 def test_one_torchscript_export_serves_the_mach_range(roms, name, tmp_path):
     rom = roms[name]
     M, ref = _mach_motions(rom, (0.22, 0.3, 0.37))
@@ -245,9 +262,10 @@ def test_one_torchscript_export_serves_the_mach_range(roms, name, tmp_path):
     np.testing.assert_allclose(y.numpy(), ref[:, 0] + 0.01, rtol=0, atol=1e-14)
 
 
-def test_one_onnx_export_serves_the_mach_range(roms, tmp_path):
+@pytest.mark.parametrize("name", ["multi", "sched"])
+def test_one_onnx_export_serves_the_mach_range(roms, name, tmp_path):
     ort = pytest.importorskip("onnxruntime")
-    rom = roms["multi"]
+    rom = roms[name]
     M, ref = _mach_motions(rom, (0.22, 0.3, 0.37))
     step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
     step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
@@ -277,7 +295,7 @@ def test_cli_predict_at_a_mach_number(roms, tmp_path, capsys):
     assert "outside the trained Mach range" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["multi", "plain-mach"])
+@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched"])
 def test_one_fmu_serves_the_mach_range(roms, name, tmp_path):
     """The FMU's parameter ``mach`` sets the condition (the step rom_step, the memory gains, the
     load scaling, the scheduled inputs): a free run through FMPy's FMI API equals rom.predict there."""

@@ -389,3 +389,55 @@ def test_kernel_falls_back_with_its_reason_when_the_build_fails(monkeypatch, tmp
     net = _random_narx()
     u = torch.randn(2, 30, 2)
     np.testing.assert_allclose(net.rollout_fast(u.numpy()), net.rollout(u).detach().numpy(), rtol=1e-10, atol=1e-11)
+
+
+def _scheduled_narx(rbf_lags, width: str = "center") -> tuple[NARX, torch.Tensor]:
+    """A random network with a head quadratic in dM (channel 2 holds M) and inputs at three Mach numbers."""
+    net = NARX(2, 3, 3, 7, width, True, 1, rbf_lags, head_order=2, mach_index=2)
+    net.set_mach_affine(0.1, -0.05)  # dM = 0.1 u - 0.05
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0.0, 0.3)
+        net.lin.weight.mul_(0.3)
+    u = torch.randn(3, 40, 3) * 0.3
+    u[..., 2] = torch.tensor([0.0, 1.0, -1.0])[:, None]  # M constant over each run: dM = -0.05, 0.05, -0.15
+    return net, u
+
+
+@pytest.mark.parametrize("rbf_lags,width", [(0, "center"), (2, "center"), (1, "dim")])
+def test_a_mach_scheduled_head_is_the_plain_map_of_its_mach_number(rbf_lags, width, fast_path):
+    """W(dM) = W0 + dM W1 + dM^2 W2: each run's rollout is that of the specialised plain network at
+    its own dM, in the torch loop, the fast path (one plain kernel run per Mach number) and the
+    one-step map; the ridge features reproduce the map; the steady state is each row's own."""
+    net, u = _scheduled_narx(rbf_lags, width)
+    y0 = torch.randn(3, 2) * 0.1
+    with torch.no_grad():
+        ref = net.rollout(u, y0=y0)
+        dm = net.dmach(u[:, 0].numpy())
+        np.testing.assert_allclose(dm, [-0.05, 0.05, -0.15], rtol=0, atol=1e-15)
+        own = torch.cat([net.specialise(float(d)).rollout(u[i : i + 1], y0=y0[i : i + 1]) for i, d in enumerate(dm)])
+        torch.testing.assert_close(ref, own, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(net.rollout_fast(u.numpy(), y0.numpy()), ref.numpy(), rtol=1e-11, atol=1e-12)
+        # the head at dM is the polynomial, written out
+        d = float(dm[1])
+        want = net.head.weight + d * net.head_s[0] + d * d * net.head_s[1]
+        torch.testing.assert_close(net.specialise(d).head.weight, want, rtol=0, atol=1e-15)
+        x, _ = regressors(ref, u, 3, 1)
+        torch.testing.assert_close(net.features(x) @ net.head_coef(), net(x), rtol=0, atol=1e-13)
+        steady = net.steady_state(u[:, 0])
+        for i, d in enumerate(dm):
+            torch.testing.assert_close(
+                steady[i], net.specialise(float(d)).steady_state(u[i : i + 1, 0])[0], rtol=0, atol=1e-12
+            )
+    with pytest.raises(ValueError, match="specialise"):
+        net.numpy_map()  # one map per Mach number: never silently the M_ref head
+
+
+def test_a_mach_scheduled_head_scripts_and_a_plain_one_still_does():
+    net, u = _scheduled_narx(0)
+    x, _ = regressors(torch.zeros(3, 40, 2), u, 3, 1)
+    torch.testing.assert_close(torch.jit.script(net)(x), net(x), rtol=0, atol=0)
+    plain = _random_narx("center", True, 1)
+    torch.jit.script(plain)  # the scheduled branch is compiled out (a TorchScript constant)
+    with pytest.raises(ValueError, match="Mach input channel"):
+        NARX(2, 3, 3, 7, head_order=1)

@@ -161,3 +161,31 @@ def test_ridge_solve_is_the_penalised_least_squares_with_the_biases_free():
     gram.requires_grad_(True)
     rhs.requires_grad_(True)
     assert torch.autograd.gradcheck(lambda a, b: response.ridge_solve(a, b, 0.5, [5]), (gram, rhs))
+
+
+def test_the_solve_recovers_a_mach_scheduled_heads_free_runs():
+    """A head quadratic in dM, runs at three Mach numbers: the output-error solve finds a head whose
+    free runs are the truth's (the scheduled columns are in the features of every run)."""
+    truth = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=2, mach_index=2)
+    truth.set_mach_affine(0.1, 0.0)
+    with torch.no_grad():
+        truth.rbf.centers.normal_()
+        truth.rbf.log_beta.fill_(0.3)
+        for w in (truth.head.weight, truth.head_s, truth.bias_s):
+            w.normal_(0.0, 0.3)
+        truth.lin.weight.normal_(0.0, 0.1)
+        truth.lin.weight[:, :6] *= 0.5
+    runs = []
+    for j, (u, y0) in enumerate(_runs(3, 80)):
+        u = u.clone()
+        u[:, 2] = float(j - 1)  # M fixed over a run, three Mach numbers
+        runs.append((u, truth.rollout(u[None], None, y0=y0[None])[0].detach()))
+    net = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=2, mach_index=2)
+    net.load_state_dict(truth.state_dict())
+    with torch.no_grad():
+        net.head.weight.zero_(), net.head_s.zero_(), net.bias_s.zero_()
+    G, b, _ = response.normal_equations(net, runs, torch.ones(2))
+    # the Mach channel's own lags repeat dM and the bias: a tiny ridge picks one of the equal heads
+    response.set_head(net, response.solve(G, b, 1e-12, G.shape[0] // 2))
+    for u, y in runs:
+        assert torch.allclose(net.rollout(u[None], None, y0=y[:1])[0], y, atol=1e-6)

@@ -22,7 +22,7 @@ For the McAlister (1982) measurements (``configs/mcalister_mach.yaml``) it train
 frames at M = 0.07, 0.18 and 0.3 and the same ROM of the M = 0.3 frames alone, and measures both on
 the held-out frames at the Mach numbers in between (0.10-0.11, 0.20-0.28).
 
-    python scripts/mach_study.py [--levels euler viscous mcalister] [--quick] [--out reports/mach.md]
+    python scripts/mach_study.py [--levels euler viscous mcalister] [--quick] [--set KEY=VALUE] [--out reports/mach.md]
 
 About 25 minutes on 2 cores (two trainings at a time; --quick: short phases, a smoke run).
 """
@@ -57,7 +57,7 @@ LEVELS = {
     "mcalister": ("mcalister_mach", "McAlister (1982) measurements"),
 }
 TARGET = 1.5
-PLAIN = {"time_base": "physical", "load_scaling": "none", "mach_order": 0}
+PLAIN = {"time_base": "physical", "load_scaling": "none", "mach_order": 0, "head_order": 0}
 # what a training recipe is (the stall recipe of configs/stall.yaml sets all of them): the single-Mach
 # ROMs are tried with the default's and with the Mach-sweep config's
 RECIPE = {
@@ -127,9 +127,9 @@ def _warm(cfg: dict) -> None:
         load_sources(cfg["data"][split], ref, dt, cfg["data"]["cache_dir"], split, tb)
 
 
-def study(level: str, quick: bool, work: Path, pool: ProcessPoolExecutor) -> dict:
+def study(level: str, quick: bool, work: Path, pool: ProcessPoolExecutor, overrides: list[str] = ()) -> dict:
     name, title = LEVELS[level]
-    cfg = config.load(ROOT / "configs" / f"{name}.yaml")
+    cfg = config.load(ROOT / "configs" / f"{name}.yaml", list(overrides))
     cfg["data"]["cache_dir"] = str(work / "cache")
     cfg["tracking"]["tensorboard"] = False
     if quick:
@@ -257,11 +257,13 @@ def _mean(rmse: dict, mach: float, regime: str, j: int) -> float:
     return float(np.mean(vals)) if vals else float("nan")
 
 
-def report(results: list[dict], wall: float, quick: bool) -> str:
+def report(results: list[dict], wall: float, quick: bool, overrides: list[str] = ()) -> str:
     lines = [
         "# One ROM across Mach numbers (issue 17)",
         "",
-        "Written by `python scripts/mach_study.py`"
+        "Written by `python scripts/mach_study.py"
+        + "".join(f" --set {o}" for o in overrides)
+        + "`"
         + (" --quick (a smoke run: short training)" if quick else "")
         + f"; every number below comes from that run ({wall / 60:.0f} min on {os.cpu_count()} cores, "
         f"{platform.machine()}, Python {platform.python_version()}).",
@@ -285,7 +287,7 @@ def report(results: list[dict], wall: float, quick: bool) -> str:
             f"## {r['title']}: `configs/{r['config']}.yaml`",
             "",
             f"Mach-sweep ROM: time base `{mc['time_base']}`, load scaling `{mc['load_scaling']}`, mach_order "
-            f"{mc['mach_order']}, {mc['n_centers']} centres, width {mc['width']}, input memory "
+            f"{mc['mach_order']}, head_order {mc['head_order']}, {mc['n_centers']} centres, width {mc['width']}, input memory "
             f"{(str(list(mc['memory'])) + ' semichords') if mc['memory'] else 'none'}, rbf_lags {mc['rbf_lags']}, phases "
             f"{' then '.join(ph['kind'] for ph in r['multi']['training']['phases'])}; validation score {runs['Mach sweep']['val']:.3g} "
             f"(M as a plain input: {runs['M as a plain input']['val']:.3g}). Trained in "
@@ -345,16 +347,23 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--quick", action="store_true", help="short training (a smoke run)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "mach.md"))
     ap.add_argument("--jobs", type=int, default=2, help="trainings at a time")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an override of both Mach-sweep configs, as train.py takes it (e.g. model.head_order=2); repeatable",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.jobs) as pool:
         results = [
             mcalister_study(args.quick, Path(tmp), pool)
             if level == "mcalister"
-            else study(level, args.quick, Path(tmp), pool)
+            else study(level, args.quick, Path(tmp), pool, args.set)
             for level in args.levels
         ]
-    text = report(results, time.perf_counter() - t0, args.quick)
+    text = report(results, time.perf_counter() - t0, args.quick, args.set)
     print(text)
     return write_text(Path(args.out), text + "\n")
 

@@ -51,7 +51,10 @@ def projection_step(tr, opt, x: torch.Tensor, y: torch.Tensor, lr: float) -> flo
     """
     _set_lr(tr, opt, lr)
     opt.zero_grad(set_to_none=True)
-    coef, phi = tr._ridge_solve(x, y)
+    # a Mach-scheduled head (model.head_order q) has (q + 1) times the Gaussian columns and costs
+    # (q + 1)^2 times as much a solve: the centres and widths move for one head for every M, and
+    # the scheduled head is solved on them (when it is next used, and by the output-error phase)
+    coef, phi = tr._ridge_solve(x, y, schedule=False)
     _, yw = tr._weighted(phi, y)
     loss = torch.mean((phi @ coef - yw) ** 2)
     if not torch.isfinite(loss):

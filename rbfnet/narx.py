@@ -175,17 +175,19 @@ class NARX(nn.Module):
         ny = self.n_lags * self.n_out
         return torch.cat([x[..., : self._ry], x[..., ny : ny + self._ru]], dim=-1)
 
-    def features(self, x: torch.Tensor) -> torch.Tensor:
+    def features(self, x: torch.Tensor, schedule: bool = True) -> torch.Tensor:
         """(..., D) -> (..., K (q + 1) [+ D] + q + 1): what the head combines linearly (for ridge
-        fits): phi, phi dM^j (j = 1 .. q), x, dM^j, 1."""
+        fits): phi, phi dM^j (j = 1 .. q), x, dM^j, 1. ``schedule=False``: those of one head for
+        every M, (..., K [+ D] + 1)."""
         phi = self.rbf(self.rbf_input(x))
         parts = [phi]
-        if self.head_order:
+        schedule = schedule and self.head_order > 0
+        if schedule:
             pw = self._powers_x(x)  # (..., q)
             parts += [phi * pw[..., j : j + 1] for j in range(self.head_order)]
         if self.linear:
             parts.append(x)
-        if self.head_order:
+        if schedule:
             parts.append(pw)
         parts.append(torch.ones_like(x[..., :1]))
         return torch.cat(parts, dim=-1)

@@ -291,10 +291,11 @@ class Trainer:
         self.lr_scale *= 0.5
         self.log(f"{why}: restored the last good state and halved the learning rate (scale {self.lr_scale:g})")
 
-    def _ridge_solve(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _ridge_solve(self, x: torch.Tensor, y: torch.Tensor, schedule: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
         """Head coefficients (F, p) by ridge on the features of x, and the features (N, F);
-        differentiable in the RBF parameters."""
-        phi, yw = self._weighted(self.net.features(x), y)  # rows scaled by sqrt(weight)
+        differentiable in the RBF parameters. ``schedule=False``: one head for every Mach number
+        (:meth:`NARX.features`)."""
+        phi, yw = self._weighted(self.net.features(x, schedule), y)  # rows scaled by sqrt(weight)
         gram = phi.T @ phi
         return _ridge(gram, phi.T @ yw, float(self.ridge) * torch.diagonal(gram).mean().detach()), phi
 

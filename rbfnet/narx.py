@@ -180,17 +180,22 @@ class NARX(nn.Module):
         fits): phi, phi dM^j (j = 1 .. q), x, dM^j, 1. ``schedule=False``: those of one head for
         every M, (..., K [+ D] + 1)."""
         phi = self.rbf(self.rbf_input(x))
+        pw = self._powers_x(x) if schedule and self.head_order else None  # (..., q)
+        return self.columns(phi, x if self.linear else None, pw)
+
+    @staticmethod
+    def columns(phi: torch.Tensor, linear: torch.Tensor | None, pw: torch.Tensor | None) -> torch.Tensor:
+        """The head's columns in the one order :meth:`set_head` and :func:`rbfnet.response.set_head`
+        read: phi (..., K), phi dM^j, the linear term's entries (..., L) if any, dM^j (..., q) if
+        ``pw`` is given, 1."""
         parts = [phi]
-        schedule = schedule and self.head_order > 0
-        if schedule:
-            pw = self._powers_x(x)  # (..., q)
-            parts += [phi * pw[..., j : j + 1] for j in range(self.head_order)]
-        if self.linear:
-            parts.append(x)
-        if schedule:
+        if pw is not None:
+            parts += [phi * pw[..., j : j + 1] for j in range(pw.shape[-1])]
+        if linear is not None:
+            parts.append(linear)
+        if pw is not None:
             parts.append(pw)
-        parts.append(torch.ones_like(x[..., :1]))
-        return torch.cat(parts, dim=-1)
+        return torch.cat([*parts, torch.ones_like(phi[..., :1])], dim=-1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """One step: regressors (..., D) -> next outputs (..., p)."""

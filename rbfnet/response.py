@@ -47,15 +47,9 @@ def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
     up = torch.cat([u[:1].expand(n - 1, -1), u])[None]  # (1, T + n - 1, m)
     ui = net._input_part(up)[0]  # (T - 1, (n + lead) m)
     phi = net.rbf(ui[:, : net._ru])  # (T - 1, K)
-    parts = [phi]
-    if net.head_order:  # M is constant over a run: dM^j of its first sample
-        pw = net._powers(u[0, net.mach_index]).expand(ui.shape[0], -1)  # (T - 1, q)
-        parts += [phi * pw[:, j : j + 1] for j in range(net.head_order)]
-    if net.linear:
-        parts.append(ui)
-    if net.head_order:
-        parts.append(pw)
-    return torch.cat([*parts, torch.ones_like(ui[:, :1])], dim=1)  # (T - 1, F)
+    # M is constant over a run: dM^j of its first sample, (T - 1, q)
+    pw = net._powers(u[0, net.mach_index]).expand(ui.shape[0], -1) if net.head_order else None
+    return net.columns(phi, ui if net.linear else None, pw)  # (T - 1, F)
 
 
 def _feedback(net: NARX, like: torch.Tensor) -> torch.Tensor:

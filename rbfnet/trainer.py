@@ -291,7 +291,9 @@ class Trainer:
         self.lr_scale *= 0.5
         self.log(f"{why}: restored the last good state and halved the learning rate (scale {self.lr_scale:g})")
 
-    def _ridge_solve(self, x: torch.Tensor, y: torch.Tensor, schedule: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+    def _ridge_solve(
+        self, x: torch.Tensor, y: torch.Tensor, schedule: bool = True
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Head coefficients (F, p) by ridge on the features of x, and the features (N, F);
         differentiable in the RBF parameters. ``schedule=False``: one head for every Mach number
         (:meth:`NARX.features`)."""

@@ -21,7 +21,8 @@ the bias become polynomials in dM = M - M_ref,
 
 so that every Gaussian's share of the loads varies smoothly with M: with one head for every M the
 Gaussians must tell the Mach numbers apart by their own width along the Mach channel, shared with
-every other dimension (reports/mach.md measures both). dM is read off the standardised Mach input channel
+every other dimension. Gaussians that see M are each active near one trained Mach number, which
+leaves their scheduled weights free between: scripts/mach_probes.py measures both. dM is read off the standardised Mach input channel
 (``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant over a
 maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head at that M).
 

@@ -212,14 +212,21 @@ class NARX(nn.Module):
     @torch.no_grad()
     def set_head(self, coef: torch.Tensor) -> None:
         """Load head weights from a coefficient matrix (F, p) of :meth:`features`."""
+        self.load_columns(coef, 0)
+
+    @torch.no_grad()
+    def load_columns(self, coef: torch.Tensor, lin_from: int) -> None:
+        """Write coefficients (F, p) of :meth:`columns` into the head, their linear-term entries
+        into ``lin.weight[:, lin_from:]`` (0: the whole regressor; n p: its input part alone)."""
         k, q = self.n_centers, self.head_order
         self.head.weight.copy_(coef[:k].T)
         for j in range(q):
             self.head_s[j].copy_(coef[k * (j + 1) : k * (j + 2)].T)
         o = k * (q + 1)
         if self.linear:
-            self.lin.weight.copy_(coef[o : o + self.dim].T)
-            o += self.dim
+            d = self.dim - lin_from
+            self.lin.weight[:, lin_from:] = coef[o : o + d].T
+            o += d
         if q:
             self.bias_s.copy_(coef[o : o + q])
         self.head.bias.copy_(coef[-1])

@@ -128,6 +128,7 @@ def build(
     if not strat.transfer:
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
+        j = names.index("mach") if head_order else -1  # the Mach channel a scheduled head reads dM from
         net = NARX(
             len(outputs),
             len(names),
@@ -138,10 +139,9 @@ def build(
             mc.lead,
             mc.rbf_lags,
             head_order,
-            names.index("mach") if head_order else -1,
+            j,
         )
         if head_order:  # dM = M - M_ref from the standardised Mach channel
-            j = names.index("mach")
             net.set_mach_affine(float(u_norm.std[j]), float(u_norm.mean[j]) - float(st.condition.mach))
     elif head_order:
         raise cfgmod.ConfigError("model.head_order: a warm-started network keeps its secondary's head (head_order 0)")

@@ -153,15 +153,4 @@ def solve(G: torch.Tensor, b: torch.Tensor, ridge: float, n_features: int) -> to
 @torch.no_grad()
 def set_head(net: NARX, theta: torch.Tensor) -> None:
     """Write Theta (F, p) into the head, the input part of the linear term and the bias; Ly stays."""
-    K, d_y, q = net.n_centers, net.n_lags * net.n_out, net.head_order
-    net.head.weight.copy_(theta[:K].T)
-    for j in range(q):
-        net.head_s[j].copy_(theta[K * (j + 1) : K * (j + 2)].T)
-    o = K * (q + 1)
-    if net.lin is not None:
-        d_u = net.dim - d_y
-        net.lin.weight[:, d_y:] = theta[o : o + d_u].T
-        o += d_u
-    if q:
-        net.bias_s.copy_(theta[o : o + q])
-    net.head.bias.copy_(theta[-1])
+    net.load_columns(theta, net.n_lags * net.n_out)

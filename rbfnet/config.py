@@ -96,6 +96,8 @@ model:
                           # the scaling and these need with_mach (rbfnet.similarity)
   head_order: 0           # the head's RBF weights and bias polynomials of this order in M - M_ref (rbfnet.narx);
                           # needs with_mach and data at more Mach numbers than the order
+  mach_rbf: true          # the Gaussians see the Mach channel; false: they are blind to it and M enters
+                          # through head_order, mach_order and the linear term (needs with_mach)
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
@@ -377,7 +379,7 @@ def _check_model(cfg: dict, where: str) -> None:
         )
     if len(set(map(float, mem))) != len(mem):
         raise ConfigError(f"{where}: model.memory repeats a time constant: {mem!r}")
-    for key in ("linear", "with_mach"):
+    for key in ("linear", "with_mach", "mach_rbf"):
         if not isinstance(m[key], bool):
             raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")
     for key in ("time_base", "load_scaling"):
@@ -391,7 +393,11 @@ def _check_model(cfg: dict, where: str) -> None:
             raise ConfigError(f"{where}: model.{key} must be an integer in [0, 3], got {q!r}")
     # a time base alone is a ROM of one condition applied at others in its time (Mach effects
     # ignored); the load scaling and the scheduled inputs read M from the inputs
-    multi = [k for k, off in (("load_scaling", "none"), ("mach_order", 0), ("head_order", 0)) if m[k] != off]
+    multi = [
+        k
+        for k, off in (("load_scaling", "none"), ("mach_order", 0), ("head_order", 0), ("mach_rbf", True))
+        if m[k] != off
+    ]
     if multi and not m["with_mach"]:
         raise ConfigError(
             f"{where}: model.{multi[0]} {m[multi[0]]!r} is for a ROM across Mach numbers: it needs model.with_mach: true"

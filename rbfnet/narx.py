@@ -25,6 +25,9 @@ every other dimension. Gaussians that see M are each active near one trained Mac
 leaves their scheduled weights free between: scripts/mach_probes.py measures both. dM is read off the standardised Mach input channel
 (``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant over a
 maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head at that M).
+With ``mach_rbf`` false the Gaussians are blind to the Mach channel (:class:`RBFLayer` ``blind``):
+they live in the motion and the loads, and M enters through the scheduled head, the linear term and
+the scheduled inputs only, so that one Gaussian serves every Mach number.
 
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
 rollout is warm-started with the first n outputs (given, or the steady state of the map) and then
@@ -71,6 +74,7 @@ class NARX(nn.Module):
         head_order: q, the head's polynomial order in dM = M - M_ref (0: one head for every M).
         mach_index: with q >= 1, the input channel that holds M (standardised).
         mach_scale, mach_offset: a, b of dM = a u + b for that channel's u (:meth:`set_mach_affine`).
+        mach_rbf: the Gaussians see the Mach channel (True); False needs ``mach_index``.
     """
 
     # a compile-time constant of TorchScript (rbfnet.export): the scheduled branches of a plain
@@ -91,6 +95,7 @@ class NARX(nn.Module):
         mach_index: int = -1,
         mach_scale: float = 1.0,
         mach_offset: float = 0.0,
+        mach_rbf: bool = True,
     ):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
@@ -105,19 +110,24 @@ class NARX(nn.Module):
         self._ry = self.rbf_lags * n_out
         self._ru = (self.rbf_lags + lead) * n_in
         self.rbf_dim = self._ry + self._ru
-        self.rbf = RBFLayer(self.rbf_dim, n_centers, width)
+        self.head_order, self.mach_index, self.mach_rbf = int(head_order), int(mach_index), bool(mach_rbf)
+        if (self.head_order or not self.mach_rbf) and not 0 <= self.mach_index < n_in:
+            raise ValueError(
+                f"head_order {head_order} / mach_rbf {mach_rbf} needs the Mach input channel's index in "
+                f"[0, {n_in}), got {mach_index}"
+            )
+        # the RBF part's Mach entries, u[k + lead .. k - r + 1] at channel mach_index: s[ry + j m + i]
+        blind = () if self.mach_rbf else tuple(self._ry + j * n_in + self.mach_index for j in range(self.rbf_lags + lead))
+        self.rbf = RBFLayer(self.rbf_dim, n_centers, width, blind)
         self.head = nn.Linear(n_centers, n_out)
         self.lin = nn.Linear(self.dim, n_out, bias=False) if linear else None
         nn.init.zeros_(self.head.weight)
         nn.init.zeros_(self.head.bias)
         if self.lin is not None:
             nn.init.zeros_(self.lin.weight)
-        self.head_order, self.mach_index = int(head_order), int(mach_index)
         self.scheduled = self.head_order > 0
-        if self.head_order < 0 or (self.head_order and not 0 <= self.mach_index < n_in):
-            raise ValueError(
-                f"head_order {head_order} needs the Mach input channel's index in [0, {n_in}), got {mach_index}"
-            )
+        if self.head_order < 0:
+            raise ValueError(f"head_order must be >= 0, got {head_order}")
         if self.head_order:
             self.head_s = nn.Parameter(torch.zeros(self.head_order, n_out, n_centers))  # W_j, j = 1 .. q
             self.bias_s = nn.Parameter(torch.zeros(self.head_order, n_out))  # b_j
@@ -148,7 +158,16 @@ class NARX(nn.Module):
         """A plain network (``head_order`` 0) with this one's head at dM = ``dmach``: the same map
         for every input whose Mach channel says dM, on this one's device and dtype."""
         out = NARX(
-            self.n_out, self.n_in, self.n_lags, self.n_centers, self.width, self.linear, self.lead, self.rbf_lags
+            self.n_out,
+            self.n_in,
+            self.n_lags,
+            self.n_centers,
+            self.width,
+            self.linear,
+            self.lead,
+            self.rbf_lags,
+            mach_index=self.mach_index,
+            mach_rbf=self.mach_rbf,
         )
         p = self.rbf.centers
         out.to(device=p.device, dtype=p.dtype)
@@ -289,7 +308,9 @@ class NARX(nn.Module):
         d_y = n * p
         ry = self._ry  # output lags the RBF sees: y_hist[:, :ry]
         ur = ui[..., : self._ru]  # input lags the RBF sees
-        c = self.rbf.centers  # (K, D_rbf)
+        c = self.rbf.seen_centers()  # (K, D_rbf)
+        if self.rbf.masked:  # blind entries (the Mach channel's) are inputs: zeroed like the centres'
+            ur = ur * self.rbf.sees[ry:]
         inv2 = torch.exp(-2.0 * self.rbf.log_beta)  # (K, 1 | D_rbf)
         if self.width == "center":
             w2y = inv2[:, 0]  # (K,)
@@ -298,7 +319,7 @@ class NARX(nn.Module):
             du = ((ur * ur).sum(-1, keepdim=True) - 2.0 * ur @ c[:, ry:].T + (c[:, ry:] ** 2).sum(-1)) * w2y
             c2y = (cy * cy).sum(-1)  # (K,)
         else:
-            w2 = inv2  # (K, D_rbf)
+            w2 = self.rbf.inv_width2()  # (K, D_rbf), 0 along blind entries
             w2y, w2u = w2[:, :ry], w2[:, ry:]
             cy, cu = c[:, :ry], c[:, ry:]
             du = (ur * ur) @ w2u.T - 2.0 * ur @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
@@ -394,8 +415,8 @@ class NARX(nn.Module):
     def _kernel_arrays(self) -> dict[str, np.ndarray]:
         """The weights as :func:`rbfnet.kernel.rollout` takes them, float64."""
         self._plain("the kernel's arrays")
-        c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
-        w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf): 1 / beta^2
+        c = self.rbf.seen_centers().detach().cpu().double()  # (K, D_rbf)
+        w = self.rbf.inv_width2().detach().cpu().double()  # (K, D_rbf): 1 / beta^2, 0 along blind entries
         lin = (
             self.lin.weight.detach().cpu().double()
             if self.lin is not None
@@ -422,8 +443,8 @@ class NARX(nn.Module):
         """
         self._plain("the quadratic form")
         n, p, ry, ru = self.n_lags, self.n_out, self._ry, self._ru
-        c = self.rbf.centers.detach().cpu().double()  # (K, D_rbf)
-        w = torch.exp(-2.0 * self.rbf.log_beta.detach().cpu().double()).expand_as(c)  # (K, D_rbf)
+        c = self.rbf.seen_centers().detach().cpu().double()  # (K, D_rbf)
+        w = self.rbf.inv_width2().detach().cpu().double()  # (K, D_rbf), 0 along blind entries
         K, ny = c.shape[0], n * p
         nu = self.dim - ny  # (n + lead) m
         lin = (

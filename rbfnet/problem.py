@@ -128,7 +128,8 @@ def build(
     if not strat.transfer:
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
-        j = names.index("mach") if head_order else -1  # the Mach channel a scheduled head reads dM from
+        # the Mach channel a scheduled head reads dM from, and the one Gaussians blind to M leave out
+        j = names.index("mach") if head_order or not mc.mach_rbf else -1
         net = NARX(
             len(outputs),
             len(names),
@@ -140,11 +141,15 @@ def build(
             mc.rbf_lags,
             head_order,
             j,
+            mach_rbf=mc.mach_rbf,
         )
         if head_order:  # dM = M - M_ref from the standardised Mach channel
             net.set_mach_affine(float(u_norm.std[j]), float(u_norm.mean[j]) - float(st.condition.mach))
-    elif head_order:
-        raise cfgmod.ConfigError("model.head_order: a warm-started network keeps its secondary's head (head_order 0)")
+    elif head_order or not mc.mach_rbf:
+        raise cfgmod.ConfigError(
+            "model.head_order / mach_rbf: a warm-started network keeps its secondary's head and Gaussians "
+            "(head_order 0, mach_rbf true)"
+        )
     net.to(device=device, dtype=dtype)
     rom = ROM(
         net,

@@ -3,7 +3,9 @@
     phi_k(x) = exp(-|| (x - c_k) / beta_k ||^2)          (Ghoreyshi et al. 2013, Eq. 12)
 
 with one width per centre (``width="center"``, Eq. 12 with beta per node) or one per centre and
-input dimension (``width="dim"``, an axis-aligned ellipsoid). Widths are positive by
+input dimension (``width="dim"``, an axis-aligned ellipsoid). Input dimensions named ``blind``
+are left out of every distance (a width of infinity along them): a ROM across Mach numbers may
+keep its Gaussians in the motion and loads and bring M in elsewhere (rbfnet.narx). Widths are positive by
 parameterisation, beta = exp(log_beta). Centres are initialised by seeded k-means++ on training
 regressors, widths from the distance to the nearest other centres.
 
@@ -28,9 +30,13 @@ class RBFLayer(nn.Module):
         n_in: input dimension D.
         n_centers: number of centres K.
         width: "center" (beta_k) or "dim" (beta_kd).
+        blind: input dimensions the distances leave out.
     """
 
-    def __init__(self, n_in: int, n_centers: int, width: str = "center"):
+    # TorchScript (rbfnet.export) compiles the blind branches only where ``sees`` exists
+    __constants__ = ["masked"]
+
+    def __init__(self, n_in: int, n_centers: int, width: str = "center", blind: tuple[int, ...] = ()):
         super().__init__()
         if width not in WIDTH_MODES:
             raise ValueError(f"width must be one of {WIDTH_MODES}, got {width!r}")
@@ -40,27 +46,49 @@ class RBFLayer(nn.Module):
         self.centers = nn.Parameter(torch.zeros(n_centers, n_in))
         shape = (n_centers, 1) if width == "center" else (n_centers, n_in)
         self.log_beta = nn.Parameter(torch.zeros(shape))
+        self.blind = tuple(sorted({int(d) for d in blind}))
+        if any(not 0 <= d < n_in for d in self.blind) or len(self.blind) == n_in:
+            raise ValueError(f"RBFLayer: blind dimensions {blind} must lie in [0, {n_in}) and leave one seen")
+        self.masked = bool(self.blind)
+        if self.masked:
+            sees = torch.ones(n_in)
+            sees[list(self.blind)] = 0.0
+            # 1 where the distances see the dimension, 0 where blind: rebuilt from ``blind``, so
+            # not saved; absent from a layer that sees everything, whose buffers stay as before
+            self.register_buffer("sees", sees, persistent=False)
 
     @property
     def beta(self) -> torch.Tensor:
         """Widths, (K, 1) or (K, D), positive."""
         return torch.exp(self.log_beta)
 
+    def seen_centers(self) -> torch.Tensor:
+        """(K, D) centres with their blind coordinates zeroed (which no distance reads)."""
+        return self.centers * self.sees if self.masked else self.centers
+
+    def inv_width2(self) -> torch.Tensor:
+        """(K, D) 1 / beta^2 along each dimension, 0 along the blind ones."""
+        w = torch.exp(-2.0 * self.log_beta).expand_as(self.centers)
+        return w * self.sees if self.masked else w
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., K)."""
         inv = torch.exp(-self.log_beta)  # (K, 1 | D)
+        centers = self.centers
+        if self.masked:  # sum over seen d of (x_d - c_d)^2 = || sees x - sees c ||^2 (sees in {0, 1})
+            x, centers = x * self.sees, centers * self.sees
         # || (x - c) / beta ||^2 = sum_d (x_d w_kd - c_kd w_kd)^2, w = 1/beta; expanded so that a
         # batch of N inputs costs one (N, D) x (D, K) product instead of an (N, K, D) tensor
         if self.width == "center":
             x2 = (x * x).sum(-1, keepdim=True)  # (..., 1)
-            c2 = (self.centers * self.centers).sum(-1)  # (K,)
-            cross = x @ self.centers.T  # (..., K)
+            c2 = (centers * centers).sum(-1)  # (K,)
+            cross = x @ centers.T  # (..., K)
             d2 = (x2 - 2.0 * cross + c2).clamp_min(0.0) * (inv[:, 0] ** 2)  # (..., K)
         else:
             w2 = inv * inv  # (K, D)
             x2 = (x * x) @ w2.T  # (..., K)
-            cross = x @ (self.centers * w2).T  # (..., K)
-            c2 = (self.centers * self.centers * w2).sum(-1)  # (K,)
+            cross = x @ (centers * w2).T  # (..., K)
+            c2 = (centers * centers * w2).sum(-1)  # (K,)
             d2 = (x2 - 2.0 * cross + c2).clamp_min(0.0)
         return torch.exp(-d2)
 
@@ -76,6 +104,8 @@ class RBFLayer(nn.Module):
         """Centres by k-means++ seeding plus ``lloyd_steps`` Lloyd steps on ``x`` (N, D); widths from
         the mean distance to the ``neighbours`` nearest other centres, times ``width_scale``."""
         xs = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x, dtype=float)
+        if self.masked:  # clusters of what the distances see; the blind coordinates stay 0
+            xs = xs * self.sees.cpu().numpy()
         c = kmeans_pp(xs, self.n_centers, seed=seed, lloyd_steps=lloyd_steps)
         b = neighbour_widths(c, neighbours) * width_scale
         self.centers.copy_(torch.as_tensor(c, dtype=self.centers.dtype))

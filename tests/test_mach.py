@@ -51,8 +51,13 @@ def roms(tmp_path_factory):
     plain = training.train(_cfg(tmp, {"with_mach": True, "memory": [1.0, 4.0]}), quiet=True).rom
     single = training.train(_cfg(tmp, {}, machs=(0.3,), val_machs=(0.3,)), quiet=True).rom
     sched = training.train(_cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 2}), quiet=True).rom
+    # Gaussians blind to M: the schedule, the scheduled inputs and the linear term carry it
+    blind = training.train(
+        _cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 1, "mach_rbf": False}), quiet=True
+    ).rom
     assert not single.across_mach and multi.across_mach and plain.across_mach and sched.net.head_order == 2
-    return {"multi": multi, "plain-mach": plain, "single": single, "sched": sched, "tmp": tmp}
+    assert blind.net.rbf.masked and sched.net.mach_rbf and not sched.net.rbf.masked
+    return {"multi": multi, "plain-mach": plain, "single": single, "sched": sched, "blind": blind, "tmp": tmp}
 
 
 def _truth(rom, spec: str, mach: float) -> history.History:
@@ -119,6 +124,8 @@ def test_a_source_at_several_mach_numbers_gives_each_maneuver_at_each_with_its_s
         ({"with_mach": True, "mach_order": 4}, {}, "mach_order must be an integer in"),
         ({"head_order": 1}, {}, "needs model.with_mach"),
         ({"with_mach": True, "head_order": 1.5}, {}, "head_order must be an integer in"),
+        ({"mach_rbf": False}, {}, "model.mach_rbf False is for a ROM across Mach numbers"),
+        ({"with_mach": True, "mach_rbf": "no"}, {}, "mach_rbf must be true or false"),
     ],
 )
 def test_bad_multi_condition_settings_get_one_clear_error(model, data, match):
@@ -185,7 +192,7 @@ def test_predict_at_a_mach_number_equals_predict_at_that_condition(roms):
         rom.predict(TEST, condition=rom.condition, mach=0.3)
 
 
-@pytest.mark.parametrize("name", ["multi", "sched"])
+@pytest.mark.parametrize("name", ["multi", "sched", "blind"])
 @pytest.mark.parametrize("mach", [0.25, 0.38])
 def test_the_stepper_at_a_mach_number_equals_predict(roms, mach, name):
     rom = roms[name]
@@ -216,12 +223,12 @@ def test_outside_the_trained_mach_range_predict_and_the_stepper_warn(roms):
         rom.stepper(mach=0.1)
 
 
-@pytest.mark.parametrize("name", ["multi", "sched"])
+@pytest.mark.parametrize("name", ["multi", "sched", "blind"])
 def test_a_checkpoint_keeps_the_similarity_laws(roms, name, tmp_path):
     rom = roms[name]
     back = checkpoint.load(checkpoint.save(rom, tmp_path / "m.pt"))
     assert (back.time_base, back.load_scaling, back.mach_order) == ("compressible", "prandtl-glauert", 2)
-    assert back.net.head_order == rom.net.head_order
+    assert back.net.head_order == rom.net.head_order and back.net.rbf.blind == rom.net.rbf.blind
     a, b = rom.predict(TEST, mach=0.35, warn=False), back.predict(TEST, mach=0.35, warn=False)
     np.testing.assert_allclose(a[["CN", "Cm"]].to_numpy(), b[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-14)
 
@@ -250,7 +257,7 @@ def _mach_motions(rom, machs):
     return np.stack([r[:T] for r in rows]), np.stack([r[:T] for r in refs])
 
 
-@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched"])
+@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched", "blind"])
 def test_one_torchscript_export_serves_the_mach_range(roms, name, tmp_path):
     rom = roms[name]
     M, ref = _mach_motions(rom, (0.22, 0.3, 0.37))
@@ -262,7 +269,7 @@ def test_one_torchscript_export_serves_the_mach_range(roms, name, tmp_path):
     np.testing.assert_allclose(y.numpy(), ref[:, 0] + 0.01, rtol=0, atol=1e-14)
 
 
-@pytest.mark.parametrize("name", ["multi", "sched"])
+@pytest.mark.parametrize("name", ["multi", "sched", "blind"])
 def test_one_onnx_export_serves_the_mach_range(roms, name, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     rom = roms[name]
@@ -295,7 +302,7 @@ def test_cli_predict_at_a_mach_number(roms, tmp_path, capsys):
     assert "outside the trained Mach range" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched"])
+@pytest.mark.parametrize("name", ["multi", "plain-mach", "sched", "blind"])
 def test_one_fmu_serves_the_mach_range(roms, name, tmp_path):
     """The FMU's parameter ``mach`` sets the condition (the step rom_step, the memory gains, the
     load scaling, the scheduled inputs): a free run through FMPy's FMI API equals rom.predict there."""

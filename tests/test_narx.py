@@ -441,3 +441,78 @@ def test_a_mach_scheduled_head_scripts_and_a_plain_one_still_does():
     torch.jit.script(plain)  # the scheduled branch is compiled out (a TorchScript constant)
     with pytest.raises(ValueError, match="Mach input channel"):
         NARX(2, 3, 3, 7, head_order=1)
+
+
+@pytest.mark.parametrize("width", ["center", "dim"])
+def test_blind_dimensions_are_a_layer_on_the_seen_ones(width):
+    """Distances that leave out dimensions 1 and 3 are those of a layer built on the other three
+    (whatever the blind inputs and centre coordinates); the masked layer passes gradcheck, and its
+    centres' blind coordinates get no gradient."""
+    layer = RBFLayer(5, 4, width, blind=(3, 1))
+    seen = RBFLayer(3, 4, width)
+    with torch.no_grad():
+        layer.centers.normal_()
+        layer.log_beta.uniform_(-0.5, 0.5)
+        seen.centers.copy_(layer.centers[:, [0, 2, 4]])
+        seen.log_beta.copy_(layer.log_beta if width == "center" else layer.log_beta[:, [0, 2, 4]])
+    x = torch.randn(6, 5, requires_grad=True)
+    torch.testing.assert_close(layer(x), seen(x[:, [0, 2, 4]]), rtol=1e-13, atol=1e-14)
+    x2 = x.detach().clone()
+    x2[:, [1, 3]] += 10.0 * torch.randn(6, 2)
+    torch.testing.assert_close(layer(x2), layer(x), rtol=0, atol=1e-14)
+    assert torch.autograd.gradcheck(lambda z: layer(z), (x,))
+    layer(x).sum().backward()
+    assert float(layer.centers.grad[:, [1, 3]].abs().max()) == 0.0 and float(layer.centers.grad.abs().max()) > 0
+    layer.initialise(torch.randn(200, 5), seed=1)
+    assert float(layer.centers.detach()[:, [1, 3]].abs().max()) == 0.0  # k-means on what the distances see
+    assert "sees" not in layer.state_dict() and "sees" not in RBFLayer(5, 4, width).state_dict()
+    with pytest.raises(ValueError, match="blind"):
+        RBFLayer(2, 3, width, blind=(0, 1))
+
+
+def _blind_narx(rbf_lags, width, head_order):
+    """A random network whose Gaussians are blind to the Mach channel (2), centres and widths random
+    along it too, inputs at three Mach numbers."""
+    net = NARX(2, 3, 3, 7, width, True, 1, rbf_lags, head_order=head_order, mach_index=2, mach_rbf=False)
+    net.set_mach_affine(0.1, -0.05)
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0.0, 0.3)
+        net.lin.weight.mul_(0.3)
+    u = torch.randn(3, 40, 3) * 0.3
+    u[..., 2] = torch.tensor([0.0, 1.0, -1.0])[:, None]
+    return net, u
+
+
+@pytest.mark.parametrize("rbf_lags,width,head_order", [(0, "center", 0), (2, "center", 2), (1, "dim", 1), (3, "dim", 0)])
+def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width, head_order, fast_path):
+    """mach_rbf false: the torch rollout, the fast path (kernel or NumPy), the one-step map, the
+    ridge features and the steady state agree, and with the linear term's Mach columns and the
+    schedule at zero the loads do not depend on M at all (every Gaussian is the same at every M)."""
+    net, u = _blind_narx(rbf_lags, width, head_order)
+    assert net.rbf.blind == tuple(net._ry + j * 3 + 2 for j in range(rbf_lags + 1))
+    y0 = torch.randn(3, 2) * 0.1
+    with torch.no_grad():
+        ref = net.rollout(u, y0=y0)
+        np.testing.assert_allclose(net.rollout_fast(u.numpy(), y0.numpy()), ref.numpy(), rtol=1e-11, atol=1e-12)
+        x, target = regressors(ref, u, 3, 1)  # target[:, r] = ref[:, r + 3], from x[:, r]
+        torch.testing.assert_close(net(x), target, rtol=0, atol=1e-12)
+        torch.testing.assert_close(net.features(x) @ net.head_coef(), net(x), rtol=0, atol=1e-13)
+        if not head_order:
+            np.testing.assert_allclose(net.numpy_map()(x.numpy()), net(x).numpy(), rtol=1e-12, atol=1e-13)
+        steady = net.steady_state(u[:, 0])
+        torch.testing.assert_close(net(torch.cat([steady.repeat(1, 3), u[:, 0].repeat(1, 4)], -1)), steady, atol=1e-10, rtol=0)
+        # M only in the linear term and the schedule: zero both and M is gone from the map
+        ny = net.n_lags * net.n_out
+        net.lin.weight[:, ny + 2 :: 3] = 0.0
+        if head_order:
+            net.head_s.zero_()
+            net.bias_s.zero_()
+        out = net.rollout(u, y0=y0[:1].expand(3, 2))
+        v = u.clone()
+        v[..., 2] = 0.0  # all at one Mach number
+        torch.testing.assert_close(out, net.rollout(v, y0=y0[:1].expand(3, 2)), rtol=0, atol=1e-13)
+        s = net.specialise(0.0)
+        assert not s.mach_rbf and s.rbf.blind == net.rbf.blind
+    with pytest.raises(ValueError, match="Mach input channel"):
+        NARX(2, 3, 3, 7, mach_rbf=False)

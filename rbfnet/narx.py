@@ -117,7 +117,9 @@ class NARX(nn.Module):
                 f"[0, {n_in}), got {mach_index}"
             )
         # the RBF part's Mach entries, u[k + lead .. k - r + 1] at channel mach_index: s[ry + j m + i]
-        blind = () if self.mach_rbf else tuple(self._ry + j * n_in + self.mach_index for j in range(self.rbf_lags + lead))
+        blind = (
+            () if self.mach_rbf else tuple(self._ry + j * n_in + self.mach_index for j in range(self.rbf_lags + lead))
+        )
         self.rbf = RBFLayer(self.rbf_dim, n_centers, width, blind)
         self.head = nn.Linear(n_centers, n_out)
         self.lin = nn.Linear(self.dim, n_out, bias=False) if linear else None

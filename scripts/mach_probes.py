@@ -16,11 +16,9 @@ scripts/mach_study.py trains them. If (a) reaches the single-Mach ROMs where one
 numbers does not, the loss is the shared head, not the Gaussians.
 
 ``--blind`` instead trains the config's ROM with a Mach-scheduled head (``model.head_order 2``, no
-scheduled inputs) on Gaussians that cannot tell the Mach numbers apart: the Mach channel's
-standard deviation in the normalisation is inflated 1e6-fold, so its standardised value varies by
-~1e-7 (the head still reads dM exactly, in float64), and prints its validation score and its
-free-run RMSE on the config's test maneuvers at M = 0.35, 0.45, 0.55 (a probe of a setting the
-package does not offer yet; scripts/mach_study.py has the config's and the single-Mach ROMs).
+scheduled inputs) on Gaussians blind to the Mach channel (``model.mach_rbf false``), and prints
+its validation score and its free-run RMSE on the config's test maneuvers at M = 0.35, 0.45, 0.55
+(scripts/mach_study.py --set ... has the same beside the single-Mach ROMs).
 
     python scripts/mach_probes.py            # about 15 minutes on 2 cores
     python scripts/mach_probes.py --blind    # about 12 minutes
@@ -152,21 +150,9 @@ def main() -> None:
 
 
 def blind() -> None:
-    from rbfnet import problem
-    from rbfnet.data.normalizer import Normalizer
-
-    fit = Normalizer.fit.__func__
-
-    def inflated(cls, arrays, names=()):
-        n = fit(cls, arrays, names)
-        if "mach" in tuple(names):  # the inputs' normaliser: M out of the Gaussians' sight
-            n.std = n.std.copy()
-            n.std[tuple(names).index("mach")] *= 1e6
-        return n
-
-    problem.Normalizer.fit = classmethod(inflated)
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = config.load(ROOT / "configs" / "mach_sweep.yaml", ["model.mach_order=0", "model.head_order=2"])
+        overrides = ["model.mach_order=0", "model.head_order=2", "model.mach_rbf=false"]
+        cfg = config.load(ROOT / "configs" / "mach_sweep.yaml", overrides)
         cfg["data"]["cache_dir"] = str(Path(tmp) / "cache")
         cfg["tracking"]["tensorboard"] = False
         cfg = config.resolve(cfg, "mach_sweep")

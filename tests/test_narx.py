@@ -484,7 +484,9 @@ def _blind_narx(rbf_lags, width, head_order):
     return net, u
 
 
-@pytest.mark.parametrize("rbf_lags,width,head_order", [(0, "center", 0), (2, "center", 2), (1, "dim", 1), (3, "dim", 0)])
+@pytest.mark.parametrize(
+    "rbf_lags,width,head_order", [(0, "center", 0), (2, "center", 2), (1, "dim", 1), (3, "dim", 0)]
+)
 def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width, head_order, fast_path):
     """mach_rbf false: the torch rollout, the fast path (kernel or NumPy), the one-step map, the
     ridge features and the steady state agree, and with the linear term's Mach columns and the
@@ -501,7 +503,9 @@ def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width,
         if not head_order:
             np.testing.assert_allclose(net.numpy_map()(x.numpy()), net(x).numpy(), rtol=1e-12, atol=1e-13)
         steady = net.steady_state(u[:, 0])
-        torch.testing.assert_close(net(torch.cat([steady.repeat(1, 3), u[:, 0].repeat(1, 4)], -1)), steady, atol=1e-10, rtol=0)
+        torch.testing.assert_close(
+            net(torch.cat([steady.repeat(1, 3), u[:, 0].repeat(1, 4)], -1)), steady, atol=1e-10, rtol=0
+        )
         # M only in the linear term and the schedule: zero both and M is gone from the map
         ny = net.n_lags * net.n_out
         net.lin.weight[:, ny + 2 :: 3] = 0.0

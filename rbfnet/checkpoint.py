@@ -51,8 +51,8 @@ def _net_dict(net: NARX) -> dict:
             "mach_index": net.mach_index,
             "mach_scale": net.mach_scale,
             "mach_offset": net.mach_offset,
-            # Gaussians blind to M (checkpoints from before: they saw it)
-            "mach_rbf": net.mach_rbf,
+            # input channels the Gaussians do not see (checkpoints from before: none)
+            "blind_inputs": list(net.blind_inputs),
         },
         "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }

@@ -96,8 +96,8 @@ model:
                           # the scaling and these need with_mach (rbfnet.similarity)
   head_order: 0           # the head's RBF weights and bias polynomials of this order in M - M_ref (rbfnet.narx);
                           # needs with_mach and data at more Mach numbers than the order
-  mach_rbf: true          # the Gaussians see the Mach channel; false: they are blind to it and M enters
-                          # through head_order, mach_order and the linear term (needs with_mach)
+  mach_rbf: true          # the Gaussians see the Mach channel; false: blind to it and to the scheduled
+                          # inputs, M enters through head_order and the linear term (needs with_mach)
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose

@@ -25,9 +25,10 @@ every other dimension. Gaussians that see M are each active near one trained Mac
 leaves their scheduled weights free between: scripts/mach_probes.py measures both. dM is read off the standardised Mach input channel
 (``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant over a
 maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head at that M).
-With ``mach_rbf`` false the Gaussians are blind to the Mach channel (:class:`RBFLayer` ``blind``):
-they live in the motion and the loads, and M enters through the scheduled head, the linear term and
-the scheduled inputs only, so that one Gaussian serves every Mach number.
+The Gaussians may be blind to some input channels (``blind_inputs``, :class:`RBFLayer` ``blind``):
+a ROM across Mach numbers (config ``model.mach_rbf: false``) keeps them off the Mach channel and the
+Mach-scheduled inputs, so that they live in the motion and the loads and one Gaussian serves every
+Mach number, while M enters through the scheduled head and the linear term.
 
 Closed loop: the prediction y^[k+1] becomes the newest output lag of the next regressor. The
 rollout is warm-started with the first n outputs (given, or the steady state of the map) and then
@@ -74,7 +75,7 @@ class NARX(nn.Module):
         head_order: q, the head's polynomial order in dM = M - M_ref (0: one head for every M).
         mach_index: with q >= 1, the input channel that holds M (standardised).
         mach_scale, mach_offset: a, b of dM = a u + b for that channel's u (:meth:`set_mach_affine`).
-        mach_rbf: the Gaussians see the Mach channel (True); False needs ``mach_index``.
+        blind_inputs: input channels (indices in [0, m)) the Gaussians do not see.
     """
 
     # a compile-time constant of TorchScript (rbfnet.export): the scheduled branches of a plain
@@ -95,7 +96,7 @@ class NARX(nn.Module):
         mach_index: int = -1,
         mach_scale: float = 1.0,
         mach_offset: float = 0.0,
-        mach_rbf: bool = True,
+        blind_inputs: tuple[int, ...] = (),
     ):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
@@ -110,16 +111,17 @@ class NARX(nn.Module):
         self._ry = self.rbf_lags * n_out
         self._ru = (self.rbf_lags + lead) * n_in
         self.rbf_dim = self._ry + self._ru
-        self.head_order, self.mach_index, self.mach_rbf = int(head_order), int(mach_index), bool(mach_rbf)
-        if (self.head_order or not self.mach_rbf) and not 0 <= self.mach_index < n_in:
+        self.head_order, self.mach_index = int(head_order), int(mach_index)
+        if self.head_order and not 0 <= self.mach_index < n_in:
             raise ValueError(
-                f"head_order {head_order} / mach_rbf {mach_rbf} needs the Mach input channel's index in "
-                f"[0, {n_in}), got {mach_index}"
+                f"head_order {head_order} needs the Mach input channel's index in [0, {n_in}), got {mach_index}"
             )
+        self.blind_inputs = tuple(sorted({int(i) for i in blind_inputs}))
+        if any(not 0 <= i < n_in for i in self.blind_inputs):
+            raise ValueError(f"blind_inputs {blind_inputs} must be input channels in [0, {n_in})")
         # the RBF part's Mach entries, u[k + lead .. k - r + 1] at channel mach_index: s[ry + j m + i]
-        blind = (
-            () if self.mach_rbf else tuple(self._ry + j * n_in + self.mach_index for j in range(self.rbf_lags + lead))
-        )
+        # the RBF part's entries of channel i, u[k + lead .. k - r + 1]: s[ry + j m + i]
+        blind = tuple(self._ry + j * n_in + i for j in range(self.rbf_lags + lead) for i in self.blind_inputs)
         self.rbf = RBFLayer(self.rbf_dim, n_centers, width, blind)
         self.head = nn.Linear(n_centers, n_out)
         self.lin = nn.Linear(self.dim, n_out, bias=False) if linear else None
@@ -168,8 +170,7 @@ class NARX(nn.Module):
             self.linear,
             self.lead,
             self.rbf_lags,
-            mach_index=self.mach_index,
-            mach_rbf=self.mach_rbf,
+            blind_inputs=self.blind_inputs,
         )
         p = self.rbf.centers
         out.to(device=p.device, dtype=p.dtype)
@@ -311,7 +312,7 @@ class NARX(nn.Module):
         ry = self._ry  # output lags the RBF sees: y_hist[:, :ry]
         ur = ui[..., : self._ru]  # input lags the RBF sees
         c = self.rbf.seen_centers()  # (K, D_rbf)
-        if self.rbf.masked:  # blind entries (the Mach channel's) are inputs: zeroed like the centres'
+        if self.rbf.masked:  # blind entries are inputs' (blind_inputs): zeroed like the centres'
             ur = ur * self.rbf.sees[ry:]
         inv2 = torch.exp(-2.0 * self.rbf.log_beta)  # (K, 1 | D_rbf)
         if self.width == "center":

@@ -128,8 +128,9 @@ def build(
     if not strat.transfer:
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
-        # the Mach channel a scheduled head reads dM from, and the one Gaussians blind to M leave out
-        j = names.index("mach") if head_order or not mc.mach_rbf else -1
+        j = names.index("mach") if head_order else -1  # the Mach channel a scheduled head reads dM from
+        # Gaussians blind to M see neither it nor the channels scheduled in it (rbfnet.inputs names)
+        blind = () if mc.mach_rbf else tuple(i for i, c in enumerate(names) if c == "mach" or "*dM" in c)
         net = NARX(
             len(outputs),
             len(names),
@@ -141,7 +142,7 @@ def build(
             mc.rbf_lags,
             head_order,
             j,
-            mach_rbf=mc.mach_rbf,
+            blind_inputs=blind,
         )
         if head_order:  # dM = M - M_ref from the standardised Mach channel
             net.set_mach_affine(float(u_norm.std[j]), float(u_norm.mean[j]) - float(st.condition.mach))

@@ -56,7 +56,11 @@ def roms(tmp_path_factory):
         _cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 1, "mach_rbf": False}), quiet=True
     ).rom
     assert not single.across_mach and multi.across_mach and plain.across_mach and sched.net.head_order == 2
-    assert blind.net.rbf.masked and sched.net.mach_rbf and not sched.net.rbf.masked
+    assert not sched.net.blind_inputs and not sched.net.rbf.masked
+    # blind to M and to the channels scheduled in it: the Gaussians see the motion and its memory
+    names = blind.u_norm.names
+    assert [names[i] for i in blind.net.blind_inputs] == [c for c in names if c == "mach" or "*dM" in c]
+    assert len(blind.net.blind_inputs) == 1 + 2 * 3  # M, and the 3 channels of the set times dM and dM^2
     return {"multi": multi, "plain-mach": plain, "single": single, "sched": sched, "blind": blind, "tmp": tmp}
 
 

@@ -473,7 +473,7 @@ def test_blind_dimensions_are_a_layer_on_the_seen_ones(width):
 def _blind_narx(rbf_lags, width, head_order):
     """A random network whose Gaussians are blind to the Mach channel (2), centres and widths random
     along it too, inputs at three Mach numbers."""
-    net = NARX(2, 3, 3, 7, width, True, 1, rbf_lags, head_order=head_order, mach_index=2, mach_rbf=False)
+    net = NARX(2, 3, 3, 7, width, True, 1, rbf_lags, head_order=head_order, mach_index=2, blind_inputs=(2,))
     net.set_mach_affine(0.1, -0.05)
     with torch.no_grad():
         for prm in net.parameters():
@@ -488,7 +488,7 @@ def _blind_narx(rbf_lags, width, head_order):
     "rbf_lags,width,head_order", [(0, "center", 0), (2, "center", 2), (1, "dim", 1), (3, "dim", 0)]
 )
 def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width, head_order, fast_path):
-    """mach_rbf false: the torch rollout, the fast path (kernel or NumPy), the one-step map, the
+    """Gaussians blind to M (blind_inputs): the torch rollout, the fast path (kernel or NumPy), the one-step map, the
     ridge features and the steady state agree, and with the linear term's Mach columns and the
     schedule at zero the loads do not depend on M at all (every Gaussian is the same at every M)."""
     net, u = _blind_narx(rbf_lags, width, head_order)
@@ -517,6 +517,6 @@ def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width,
         v[..., 2] = 0.0  # all at one Mach number
         torch.testing.assert_close(out, net.rollout(v, y0=y0[:1].expand(3, 2)), rtol=0, atol=1e-13)
         s = net.specialise(0.0)
-        assert not s.mach_rbf and s.rbf.blind == net.rbf.blind
-    with pytest.raises(ValueError, match="Mach input channel"):
-        NARX(2, 3, 3, 7, mach_rbf=False)
+        assert s.blind_inputs == (2,) and s.rbf.blind == net.rbf.blind
+    with pytest.raises(ValueError, match="blind_inputs"):
+        NARX(2, 3, 3, 7, blind_inputs=(3,))

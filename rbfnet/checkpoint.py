@@ -53,6 +53,7 @@ def _net_dict(net: NARX) -> dict:
             "mach_offset": net.mach_offset,
             # input channels the Gaussians do not see (checkpoints from before: none)
             "blind_inputs": list(net.blind_inputs),
+            "linear_order": net.linear_order,
         },
         "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }

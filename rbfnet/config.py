@@ -96,6 +96,8 @@ model:
                           # the scaling and these need with_mach (rbfnet.similarity)
   head_order: 0           # the head's RBF weights and bias polynomials of this order in M - M_ref (rbfnet.narx);
                           # needs with_mach and data at more Mach numbers than the order
+  linear_order: 0         # the linear term (its feedback too: the map's poles) polynomial of this order in
+                          # M - M_ref; needs with_mach, linear and data at more Mach numbers than the order
   mach_rbf: true          # the Gaussians see the Mach channel; false: blind to it and to the scheduled
                           # inputs, M enters through head_order and the linear term (needs with_mach)
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
@@ -387,7 +389,7 @@ def _check_model(cfg: dict, where: str) -> None:
             similarity.check(key, m[key])
         except ValueError as exc:
             raise ConfigError(f"{where}: model.{key}: {exc}") from None
-    for key in ("mach_order", "head_order"):
+    for key in ("mach_order", "head_order", "linear_order"):
         q = m[key]
         if isinstance(q, bool) or not isinstance(q, int) or not 0 <= q <= 3:
             raise ConfigError(f"{where}: model.{key} must be an integer in [0, 3], got {q!r}")
@@ -395,12 +397,22 @@ def _check_model(cfg: dict, where: str) -> None:
     # ignored); the load scaling and the scheduled inputs read M from the inputs
     multi = [
         k
-        for k, off in (("load_scaling", "none"), ("mach_order", 0), ("head_order", 0), ("mach_rbf", True))
+        for k, off in (
+            ("load_scaling", "none"),
+            ("mach_order", 0),
+            ("head_order", 0),
+            ("linear_order", 0),
+            ("mach_rbf", True),
+        )
         if m[k] != off
     ]
     if multi and not m["with_mach"]:
         raise ConfigError(
             f"{where}: model.{multi[0]} {m[multi[0]]!r} is for a ROM across Mach numbers: it needs model.with_mach: true"
+        )
+    if m["linear_order"] and not m["linear"]:
+        raise ConfigError(
+            f"{where}: model.linear_order {m['linear_order']} schedules the linear term: it needs model.linear: true"
         )
     if m["inputs"] not in INPUT_SETS:
         raise ConfigError(f"{where}: model.inputs {m['inputs']!r} unknown{_hint(str(m['inputs']), INPUT_SETS)}")

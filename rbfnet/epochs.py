@@ -141,6 +141,8 @@ def shrinkage(tr) -> torch.Tensor:
     w = tr.net.head.weight.pow(2).sum()
     if tr.net.head_order:
         w = w + tr.net.head_s.pow(2).sum()
+    if tr.net.linear_order:
+        w = w + tr.net.lin_s.pow(2).sum()
     if tr.net.lin is not None:
         w = w + tr.net.lin.weight.pow(2).sum()
     return getattr(tr, "penalty", 0.0) * w

@@ -98,6 +98,8 @@ typedef struct {
     const double *inv_tau;         /* (n_mem,) 1 / tau_j, semichords^-1 */
     long head_order;               /* q: the head W + sum_j (M - M_ref)^j W_j, j = 1 .. q (rbfnet.narx) */
     const double *W_s, *bias_s;    /* (q, p, K), (q, p) */
+    long linear_order;             /* r: the linear term L + sum_j (M - M_ref)^j L_j, j = 1 .. r */
+    const double *L_s;             /* (r, p, D) */
 } rbfnet_rom;
 
 #include "model.h"
@@ -116,6 +118,7 @@ typedef struct {
     double V, mach, fac;           /* m/s; -; load factor f(M) / f(M_ref) */
     double gain[RBFNET_MAX_M];     /* e_j = exp(-ds(M) / tau_j) */
     double W[RBFNET_MAX_P * RBFNET_MAX_K], bias[RBFNET_MAX_P]; /* the head at M: (p, K), (p,) */
+    double L[RBFNET_MAX_P * RBFNET_MAX_D];                     /* the linear term at M: (p, D) */
 } rom_cond;
 
 /* what instant k computes before it is committed */
@@ -208,7 +211,7 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
 static void map_call(const rbfnet_rom *R, const rom_cond *C, const double *x, double *y, double *work)
 {
     const long D = R->n * R->p + (R->n + R->lead) * R->m;
-    rbfnet_map(R->p, R->n * R->p, R->ry, R->ru, R->K, D, x, R->c, R->w, C->W, R->L, C->bias, INFINITY, work,
+    rbfnet_map(R->p, R->n * R->p, R->ry, R->ru, R->K, D, x, R->c, R->w, C->W, C->L, C->bias, INFINITY, work,
                work + R->ry + R->ru, y);
 }
 
@@ -216,22 +219,30 @@ static void map_call(const rbfnet_rom *R, const rom_cond *C, const double *x, do
 static void steady(const rbfnet_rom *R, const rom_cond *C, const double *us, double *y, double *work)
 {
     double t[RBFNET_MAX_P * (RBFNET_MAX_P + 6)];
-    rbfnet_steady_one(R->p, R->n, R->lead, R->m, R->ry, R->ru, R->K, us, R->c, R->w, C->W, R->L, C->bias, 50,
+    rbfnet_steady_one(R->p, R->n, R->lead, R->m, R->ry, R->ru, R->K, us, R->c, R->w, C->W, C->L, C->bias, 50,
                       1e-12, work, work + RBFNET_MAX_D, work + RBFNET_MAX_D + R->ry + R->ru, t, y);
 }
 
-/* The head at the condition's Mach number: W + sum_j dM^j W_j, b + sum_j dM^j b_j (NARX.specialise) */
+/* The head and the linear term at the condition's Mach number: W + sum_j dM^j W_j,
+ * b + sum_j dM^j b_j, L + sum_j dM^j L_j (NARX.specialise) */
 static void set_head(const rbfnet_rom *R, rom_cond *C)
 {
     const long pk = R->p * R->K;
+    const long pd = R->p * (R->n * R->p + (R->n + R->lead) * R->m);
     const double dm = C->mach - R->mach;
     memcpy(C->W, R->W, sizeof(double) * (size_t)pk);
     memcpy(C->bias, R->bias, sizeof(double) * (size_t)R->p);
+    memcpy(C->L, R->L, sizeof(double) * (size_t)pd);
     double f = 1.0;
     for (long q = 0; q < R->head_order; q++) {
         f *= dm; /* dM^(q + 1) */
         for (long i = 0; i < pk; i++) C->W[i] += f * R->W_s[q * pk + i];
         for (long i = 0; i < R->p; i++) C->bias[i] += f * R->bias_s[q * R->p + i];
+    }
+    f = 1.0;
+    for (long q = 0; q < R->linear_order; q++) {
+        f *= dm;
+        for (long i = 0; i < pd; i++) C->L[i] += f * R->L_s[q * pd + i];
     }
 }
 

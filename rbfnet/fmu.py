@@ -262,8 +262,9 @@ def model_header(rom: ROM) -> tuple[str, str]:
         if r.inputs not in _INPUT_CODES:
             raise ValueError(f"the FMU export knows the input sets {', '.join(_INPUT_CODES)}, not {r.inputs!r}")
         net, c = r.net, r.condition
-        # a Mach-scheduled head: W (at M_ref) here, W_j below; the FMU adds them up at its Mach number
-        arr = (net.specialise(0.0) if net.head_order else net)._kernel_arrays()
+        # a Mach-scheduled head and linear term: W, L (at M_ref) here, W_j, L_j below; the FMU adds
+        # them up at its Mach number
+        arr = (net.specialise(0.0) if net.n_powers else net)._kernel_arrays()
         n, p, lead, m = net.n_lags, net.n_out, net.lead, net.n_in
         K = arr["W"].shape[1]
         D = n * p + (n + lead) * m
@@ -283,6 +284,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
             "bias": arr["bias"],
             "W_s": net.head_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p, K)
             "bias_s": net.bias_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p)
+            "L_s": net.lin_s.detach().cpu().double().numpy() if net.linear_order else np.zeros(0),  # (r, p, D)
         }
         for key, val in named.items():
             lines.append(_c_array(f"rom{i}_{key}", val))
@@ -309,6 +311,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
                     f"{float(c.speed_of_sound_mps)!r}, {float(r.dt_s)!r}",
                     f"rom{i}_inv_tau",
                     f"{int(net.head_order)}, rom{i}_W_s, rom{i}_bias_s",
+                    f"{int(net.linear_order)}, rom{i}_L_s",
                 ]
             )
             + "}"

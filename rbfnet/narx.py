@@ -19,7 +19,11 @@ the bias become polynomials in dM = M - M_ref,
 
     W(dM) = W_0 + sum_j dM^j W_j,   b(dM) = b_0 + sum_j dM^j b_j,   j = 1 ... q,
 
-so that every Gaussian's share of the loads varies smoothly with M: with one head for every M the
+and the linear term may follow (``linear_order`` r >= 1): L(dM) = L_0 + sum_j dM^j L_j, j = 1 ... r,
+its feedback part too, so that the map's poles move with M (the non-circulatory and circulatory
+time constants of attached flow do, whatever the time base), which fixed poles and Mach-scheduled
+input gains (``mach_order``) cannot follow. Either way every Gaussian's share of the loads varies
+smoothly with M: with one head for every M the
 Gaussians must tell the Mach numbers apart by their own width along the Mach channel, shared with
 every other dimension. Gaussians that see M are each active near one trained Mach number, which
 leaves their scheduled weights free between: scripts/mach_probes.py measures both. dM is read off the standardised Mach input channel
@@ -73,14 +77,15 @@ class NARX(nn.Module):
         lead: 1 to give the map u[k+1] as well (default), 0 for the paper's Eq. (4).
         rbf_lags: lags the RBF layer sees (0 ... n_lags; None = n_lags; 0 needs lead = 1).
         head_order: q, the head's polynomial order in dM = M - M_ref (0: one head for every M).
-        mach_index: with q >= 1, the input channel that holds M (standardised).
+        mach_index: with q >= 1 or r >= 1, the input channel that holds M (standardised).
         mach_scale, mach_offset: a, b of dM = a u + b for that channel's u (:meth:`set_mach_affine`).
         blind_inputs: input channels (indices in [0, m)) the Gaussians do not see.
+        linear_order: r, the linear term's polynomial order in dM (needs ``linear``).
     """
 
-    # a compile-time constant of TorchScript (rbfnet.export): the scheduled branches of a plain
-    # network, whose head_s / bias_s do not exist, are never compiled
-    __constants__ = ["scheduled"]
+    # compile-time constants of TorchScript (rbfnet.export): the scheduled branches of a plain
+    # network, whose head_s / bias_s / lin_s do not exist, are never compiled
+    __constants__ = ["scheduled", "lin_scheduled", "mach_scheduled"]
 
     def __init__(
         self,
@@ -97,6 +102,7 @@ class NARX(nn.Module):
         mach_scale: float = 1.0,
         mach_offset: float = 0.0,
         blind_inputs: tuple[int, ...] = (),
+        linear_order: int = 0,
     ):
         super().__init__()
         self.n_out, self.n_in, self.n_lags, self.lead = n_out, n_in, n_lags, lead
@@ -111,10 +117,18 @@ class NARX(nn.Module):
         self._ry = self.rbf_lags * n_out
         self._ru = (self.rbf_lags + lead) * n_in
         self.rbf_dim = self._ry + self._ru
-        self.head_order, self.mach_index = int(head_order), int(mach_index)
-        if self.head_order and not 0 <= self.mach_index < n_in:
+        self.head_order, self.mach_index, self.linear_order = int(head_order), int(mach_index), int(linear_order)
+        if self.head_order < 0 or self.linear_order < 0 or (self.linear_order and not linear):
             raise ValueError(
-                f"head_order {head_order} needs the Mach input channel's index in [0, {n_in}), got {mach_index}"
+                f"head_order and linear_order must be >= 0 (linear_order with a linear term), got "
+                f"{head_order}, {linear_order}"
+            )
+        # Q: the highest power of dM the map reads
+        self.n_powers = max(self.head_order, self.linear_order)
+        if self.n_powers and not 0 <= self.mach_index < n_in:
+            raise ValueError(
+                f"head_order {head_order} / linear_order {linear_order} needs the Mach input channel's index "
+                f"in [0, {n_in}), got {mach_index}"
             )
         self.blind_inputs = tuple(sorted({int(i) for i in blind_inputs}))
         if any(not 0 <= i < n_in for i in self.blind_inputs):
@@ -129,12 +143,13 @@ class NARX(nn.Module):
         nn.init.zeros_(self.head.bias)
         if self.lin is not None:
             nn.init.zeros_(self.lin.weight)
-        self.scheduled = self.head_order > 0
-        if self.head_order < 0:
-            raise ValueError(f"head_order must be >= 0, got {head_order}")
+        self.scheduled, self.lin_scheduled = self.head_order > 0, self.linear_order > 0
+        self.mach_scheduled = self.n_powers > 0
         if self.head_order:
             self.head_s = nn.Parameter(torch.zeros(self.head_order, n_out, n_centers))  # W_j, j = 1 .. q
             self.bias_s = nn.Parameter(torch.zeros(self.head_order, n_out))  # b_j
+        if self.linear_order:
+            self.lin_s = nn.Parameter(torch.zeros(self.linear_order, n_out, self.dim))  # L_j, j = 1 .. r
         # dM = mach_scale u + mach_offset: plain floats, exact whatever the network's dtype
         self.mach_scale, self.mach_offset = float(mach_scale), float(mach_offset)
 
@@ -145,12 +160,12 @@ class NARX(nn.Module):
         self.mach_scale, self.mach_offset = float(scale), float(offset)
 
     def _powers(self, u_mach: torch.Tensor) -> torch.Tensor:
-        """(...,) standardised M -> (..., q): dM^1 ... dM^q."""
+        """(...,) standardised M -> (..., Q): dM^1 ... dM^Q, Q = max(q, r)."""
         dm = u_mach * self.mach_scale + self.mach_offset
-        return torch.stack([dm**j for j in range(1, self.head_order + 1)], dim=-1)
+        return torch.stack([dm**j for j in range(1, self.n_powers + 1)], dim=-1)
 
     def _powers_x(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., D) regressors -> (..., q): M from the newest input block u[k + lead]."""
+        """(..., D) regressors -> (..., Q): M from the newest input block u[k + lead]."""
         return self._powers(x[..., self.n_lags * self.n_out + self.mach_index])
 
     def dmach(self, u: np.ndarray) -> np.ndarray:
@@ -159,8 +174,9 @@ class NARX(nn.Module):
 
     @torch.no_grad()
     def specialise(self, dmach: float) -> NARX:
-        """A plain network (``head_order`` 0) with this one's head at dM = ``dmach``: the same map
-        for every input whose Mach channel says dM, on this one's device and dtype."""
+        """A plain network (``head_order`` and ``linear_order`` 0) with this one's head and linear
+        term at dM = ``dmach``: the same map for every input whose Mach channel says dM, on this
+        one's device and dtype."""
         out = NARX(
             self.n_out,
             self.n_in,
@@ -176,12 +192,13 @@ class NARX(nn.Module):
         out.to(device=p.device, dtype=p.dtype)
         keep = {k: v for k, v in self.state_dict().items() if k.split(".")[0] in ("rbf", "head", "lin")}
         out.load_state_dict(keep)
+        pw = torch.tensor([float(dmach) ** j for j in range(1, self.n_powers + 1)], dtype=p.dtype, device=p.device)
         if self.head_order:
-            pw = torch.tensor(
-                [float(dmach) ** j for j in range(1, self.head_order + 1)], dtype=p.dtype, device=p.device
-            )
-            out.head.weight.add_(torch.einsum("j,jpk->pk", pw, self.head_s))
-            out.head.bias.add_(pw @ self.bias_s)
+            q = self.head_order
+            out.head.weight.add_(torch.einsum("j,jpk->pk", pw[:q], self.head_s))
+            out.head.bias.add_(pw[:q] @ self.bias_s)
+        if self.linear_order:
+            out.lin.weight.add_(torch.einsum("j,jpd->pd", pw[: self.linear_order], self.lin_s))
         return out.requires_grad_(False)
 
     def _by_mach(self, u_first: np.ndarray):
@@ -199,36 +216,38 @@ class NARX(nn.Module):
         return torch.cat([x[..., : self._ry], x[..., ny : ny + self._ru]], dim=-1)
 
     def features(self, x: torch.Tensor, schedule: bool = True) -> torch.Tensor:
-        """(..., D) -> (..., K (q + 1) [+ D] + q + 1): what the head combines linearly (for ridge
-        fits): phi, phi dM^j (j = 1 .. q), x, dM^j, 1. ``schedule=False``: those of one head for
-        every M, (..., K [+ D] + 1)."""
+        """(..., D) -> (..., K (q + 1) [+ D (r + 1)] + q + 1): what the head combines linearly (for
+        ridge fits): phi, phi dM^j (j = 1 .. q), x, x dM^j (j = 1 .. r), dM^j (j = 1 .. q), 1.
+        ``schedule=False``: those of one head for every M, (..., K [+ D] + 1)."""
         phi = self.rbf(self.rbf_input(x))
-        pw = self._powers_x(x) if schedule and self.head_order else None  # (..., q)
+        pw = self._powers_x(x) if schedule and self.n_powers else None  # (..., Q)
         return self.columns(phi, x if self.linear else None, pw)
 
-    @staticmethod
-    def columns(phi: torch.Tensor, linear: torch.Tensor | None, pw: torch.Tensor | None) -> torch.Tensor:
-        """The head's columns in the one order :meth:`set_head` and :func:`rbfnet.response.set_head`
-        read: phi (..., K), phi dM^j, the linear term's entries (..., L) if any, dM^j (..., q) if
-        ``pw`` is given, 1."""
-        parts = [phi]
-        if pw is not None:
-            parts += [phi * pw[..., j : j + 1] for j in range(pw.shape[-1])]
+    def columns(self, phi: torch.Tensor, linear: torch.Tensor | None, pw: torch.Tensor | None) -> torch.Tensor:
+        """The head's columns in the one order :meth:`load_columns` reads: phi (..., K), phi dM^j
+        (j = 1 .. q), the linear term's entries (..., L) if any, those times dM^j (j = 1 .. r),
+        dM^j (j = 1 .. q), 1; the scheduled ones only if ``pw`` (..., Q) is given."""
+        q, r = (self.head_order, self.linear_order) if pw is not None else (0, 0)
+        parts = [phi] + [phi * pw[..., j : j + 1] for j in range(q)]
         if linear is not None:
-            parts.append(linear)
-        if pw is not None:
-            parts.append(pw)
+            parts += [linear] + [linear * pw[..., j : j + 1] for j in range(r)]
+        if q:
+            parts.append(pw[..., :q])
         return torch.cat([*parts, torch.ones_like(phi[..., :1])], dim=-1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """One step: regressors (..., D) -> next outputs (..., p)."""
         phi = self.rbf(self.rbf_input(x))
         y = self.head(phi)
-        if self.scheduled:
-            pw = self._powers_x(x)  # (..., q)
-            y = y + torch.einsum("...k,jpk,...j->...p", phi, self.head_s, pw) + pw @ self.bias_s
         if self.lin is not None:
             y = y + self.lin(x)
+        if self.mach_scheduled:
+            pw = self._powers_x(x)  # (..., Q)
+            if self.scheduled:
+                pq = pw[..., : self.head_order]
+                y = y + torch.einsum("...k,jpk,...j->...p", phi, self.head_s, pq) + pq @ self.bias_s
+            if self.lin_scheduled:
+                y = y + torch.einsum("...d,jpd,...j->...p", x, self.lin_s, pw[..., : self.linear_order])
         return y
 
     @torch.no_grad()
@@ -249,6 +268,9 @@ class NARX(nn.Module):
             d = self.dim - lin_from
             self.lin.weight[:, lin_from:] = coef[o : o + d].T
             o += d
+            for j in range(self.linear_order):
+                self.lin_s[j, :, lin_from:] = coef[o : o + d].T
+                o += d
         if q:
             self.bias_s.copy_(coef[o : o + q])
         self.head.bias.copy_(coef[-1])
@@ -259,7 +281,7 @@ class NARX(nn.Module):
         if self.head_order:
             parts += [w.T for w in self.head_s]
         if self.linear:
-            parts.append(self.lin.weight.T)
+            parts += [self.lin.weight.T] + [w.T for w in (self.lin_s if self.linear_order else ())]
         if self.head_order:
             parts.append(self.bias_s)
         return torch.cat(parts + [self.head.bias[None]])
@@ -328,12 +350,21 @@ class NARX(nn.Module):
             du = (ur * ur) @ w2u.T - 2.0 * ur @ (cu * w2u).T + (cu * cu * w2u).sum(-1)
             c2y = (cy * cy * w2y).sum(-1)
         bias, wh = self.head.bias, self.head.weight  # (p,), (p, K)
+        lw = self.lin.weight if self.linear else None  # (p, D)
+        pw = self._powers(u[:, 0, self.mach_index]) if self.n_powers else None  # (B, Q): M is constant per run
         if self.head_order:  # each maneuver's head at its own M: (B, 1, p), (B, p, K)
-            pw = self._powers(u[:, 0, self.mach_index])  # (B, q)
-            bias = (bias + pw @ self.bias_s)[:, None]
-            wh = wh + torch.einsum("bj,jpk->bpk", pw, self.head_s)
-        base = bias + (ui @ self.lin.weight[:, d_y:].T if self.linear else ui.new_zeros(B, T - n, p))  # (B, T - n, p)
-        ly = self.lin.weight[:, :d_y] if self.linear else None  # (p, n p)
+            pq = pw[:, : self.head_order]
+            bias = (bias + pq @ self.bias_s)[:, None]
+            wh = wh + torch.einsum("bj,jpk->bpk", pq, self.head_s)
+        if self.linear_order:  # and its own linear term: (B, p, D)
+            lw = lw + torch.einsum("bj,jpd->bpd", pw[:, : self.linear_order], self.lin_s)
+        if lw is None:
+            base = bias + ui.new_zeros(B, T - n, p)  # (B, T - n, p)
+        elif lw.dim() == 2:
+            base = bias + ui @ lw[:, d_y:].T
+        else:
+            base = bias + torch.einsum("btd,bpd->btp", ui, lw[:, :, d_y:])
+        ly = lw[..., :d_y] if lw is not None else None  # (p, n p) or (B, p, n p)
         # y_hist[:, j] = y[k - j]: newest first
         y_hist = y_init.flip(1).reshape(B, d_y)  # (B, n p)
         outs = [y_init[:, j] for j in range(n)]
@@ -349,7 +380,7 @@ class NARX(nn.Module):
             phi = torch.exp(-(dy + du_r[r]).clamp_min(0.0))  # (B, K)
             y_next = (phi @ wh.T if wh.dim() == 2 else torch.einsum("bk,bpk->bp", phi, wh)) + base_r[r]
             if ly is not None:
-                y_next = y_next + y_hist @ ly.T
+                y_next = y_next + (y_hist @ ly.T if ly.dim() == 2 else torch.einsum("bd,bpd->bp", y_hist, ly))
             if bound is not None and not bool(torch.isfinite(y_next).all() and y_next.abs().max() <= bound):
                 raise RolloutDiverged(r + n, f"free run diverged at step {r + n} of {T}: |y| > {bound:g} or NaN")
             outs.append(y_next)
@@ -375,7 +406,7 @@ class NARX(nn.Module):
         B, T, m = u.shape
         n = self.n_lags
         u = np.asarray(u, dtype=np.float64)
-        if self.head_order:  # one plain network per Mach number of the batch
+        if self.n_powers:  # one plain network per Mach number of the batch
             out = np.empty((B, T, self.n_out))
             for dm, rows in self._by_mach(u[:, 0]):
                 out[rows] = self.specialise(dm).rollout_fast(
@@ -410,7 +441,7 @@ class NARX(nn.Module):
         return out
 
     def _plain(self, what: str) -> None:
-        if self.head_order:
+        if self.n_powers:
             raise ValueError(
                 f"{what}: a network with a Mach-scheduled head has one map per Mach number; specialise(dM) first"
             )
@@ -488,7 +519,7 @@ class NARX(nn.Module):
         returned on u0's device and dtype.
         """
         u0n = u0.detach().cpu().double().numpy()
-        if self.head_order:  # each row at its own Mach number
+        if self.n_powers:  # each row at its own Mach number
             y = np.empty((u0n.shape[0], self.n_out))
             for dm, rows in self._by_mach(u0n):
                 y[rows] = self.specialise(dm)._steady_numpy(u0n[rows], iterations, tol)

@@ -82,17 +82,17 @@ def build(
     check_lengths(train, mc, "data.train")
     check_lengths(val, mc, "data.validation")
     dt, memory = float(st.data.dt_s), mc.memory
-    tb, order, head_order = mc.time_base, int(mc.mach_order), int(mc.head_order)
+    tb, order, head_order, lin_order = mc.time_base, int(mc.mach_order), int(mc.head_order), int(mc.linear_order)
     tr = prepare(train, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
     va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
     base_names = inp.names(mc.inputs, mc.with_mach, memory, order)
     trained_machs = sorted({round(m, 9) for m in tr.mach})
-    if head_order >= len(trained_machs):
-        # a polynomial of order q through q or fewer Mach numbers: the head between them is arbitrary
-        raise cfgmod.ConfigError(
-            f"model.head_order {head_order} needs training data at more than {head_order} Mach numbers, "
-            f"got {len(trained_machs)}"
-        )
+    for key, q in (("head_order", head_order), ("linear_order", lin_order)):
+        if q >= len(trained_machs):
+            # a polynomial of order q through q or fewer Mach numbers: the map between them is arbitrary
+            raise cfgmod.ConfigError(
+                f"model.{key} {q} needs training data at more than {q} Mach numbers, got {len(trained_machs)}"
+            )
     if order >= len(trained_machs):
         # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
         # training data: their weights, and the ROM between the trained Mach numbers, are arbitrary
@@ -128,7 +128,7 @@ def build(
     if not strat.transfer:
         u_norm = Normalizer.fit(tr.u, names)
         y_norm = Normalizer.fit(tr.y, outputs)
-        j = names.index("mach") if head_order else -1  # the Mach channel a scheduled head reads dM from
+        j = names.index("mach") if head_order or lin_order else -1  # the channel a scheduled map reads dM from
         # Gaussians blind to M see neither it nor the channels scheduled in it (rbfnet.inputs names)
         blind = () if mc.mach_rbf else tuple(i for i, c in enumerate(names) if c == "mach" or "*dM" in c)
         net = NARX(
@@ -143,13 +143,14 @@ def build(
             head_order,
             j,
             blind_inputs=blind,
+            linear_order=lin_order,
         )
-        if head_order:  # dM = M - M_ref from the standardised Mach channel
+        if head_order or lin_order:  # dM = M - M_ref from the standardised Mach channel
             net.set_mach_affine(float(u_norm.std[j]), float(u_norm.mean[j]) - float(st.condition.mach))
-    elif head_order or not mc.mach_rbf:
+    elif head_order or lin_order or not mc.mach_rbf:
         raise cfgmod.ConfigError(
-            "model.head_order / mach_rbf: a warm-started network keeps its secondary's head and Gaussians "
-            "(head_order 0, mach_rbf true)"
+            "model.head_order / linear_order / mach_rbf: a warm-started network keeps its secondary's head and "
+            "Gaussians (head_order 0, linear_order 0, mach_rbf true)"
         )
     net.to(device=device, dtype=dtype)
     rom = ROM(

@@ -35,9 +35,10 @@ __all__ = ["features", "loop_responses", "steady_response", "normal_equations", 
 def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
     """(T, m) standardised inputs -> (T - 1, F) z_r, r = 0 ... T - 2, driving y[r + 1].
 
-    F = K (q + 1) + (n + lead) m + q + 1: the Gaussians of u[r + lead] (``rbf_lags = 0``), with a
-    Mach-scheduled head (``head_order`` q) the Gaussians times dM^j, the input lags (with the linear
-    term only), dM^j, 1 (the order of :meth:`NARX.features`).
+    F = K (q + 1) + (n + lead) m (r + 1) + q + 1: the Gaussians of u[r + lead] (``rbf_lags = 0``),
+    with a Mach-scheduled head (``head_order`` q) the Gaussians times dM^j, the input lags (with the
+    linear term only), with a scheduled linear term (``linear_order`` r) those times dM^j, dM^j, 1
+    (the order of :meth:`NARX.columns`).
     """
     if net.rbf_lags != 0:
         raise ValueError(f"the free run is linear in the head only with rbf_lags = 0 (this network: {net.rbf_lags})")
@@ -48,16 +49,21 @@ def features(net: NARX, u: torch.Tensor) -> torch.Tensor:
     ui = net._input_part(up)[0]  # (T - 1, (n + lead) m)
     phi = net.rbf(ui[:, : net._ru])  # (T - 1, K)
     # M is constant over a run: dM^j of its first sample, (T - 1, q)
-    pw = net._powers(u[0, net.mach_index]).expand(ui.shape[0], -1) if net.head_order else None
+    pw = net._powers(u[0, net.mach_index]).expand(ui.shape[0], -1) if net.n_powers else None
     return net.columns(phi, ui if net.linear else None, pw)  # (T - 1, F)
 
 
-def _feedback(net: NARX, like: torch.Tensor) -> torch.Tensor:
-    """(p, n p) Ly, zeros without a linear term (then the free run is the map itself)."""
+def _feedback(net: NARX, u: torch.Tensor) -> torch.Tensor:
+    """(p, n p) Ly of a run with inputs u (T, m): at its Mach number with a scheduled linear term,
+    zeros without a linear term (then the free run is the map itself)."""
     d_y = net.n_lags * net.n_out
     if net.lin is None:
-        return like.new_zeros(net.n_out, d_y)
-    return net.lin.weight[:, :d_y]
+        return u.new_zeros(net.n_out, d_y)
+    ly = net.lin.weight[:, :d_y]
+    if net.linear_order:  # M is constant over a run: Ly + sum_j dM^j Ly_j
+        pw = net._powers(u[0, net.mach_index])[: net.linear_order]  # (r,)
+        ly = ly + torch.einsum("j,jpd->pd", pw, net.lin_s[:, :, :d_y])
+    return ly
 
 
 def loop_responses(ly: torch.Tensor, drive: torch.Tensor, n: int) -> torch.Tensor:
@@ -115,12 +121,12 @@ def normal_equations(
         G (p F, p F), b (p F,) with Theta flattened output by output (Theta[:, 0] first), and the
         weighted sum of squares of the steady responses' errors (the loss at Theta = 0).
     """
-    ly = _feedback(net, runs[0][0])
     n = net.n_lags
     G = b = None
     base = 0.0
     for j, (u, y) in enumerate(runs):
         w = 1.0 if run_weight is None else float(run_weight[j])
+        ly = _feedback(net, u)
         z = features(net, u)  # (T - 1, F)
         R = loop_responses(ly, z, n)[1:] * channel_weight  # (T - 1, p F, p): y[0] is given
         hom = steady_response(ly, y[0], len(y), n)[1:]
@@ -152,5 +158,6 @@ def solve(G: torch.Tensor, b: torch.Tensor, ridge: float, n_features: int) -> to
 
 @torch.no_grad()
 def set_head(net: NARX, theta: torch.Tensor) -> None:
-    """Write Theta (F, p) into the head, the input part of the linear term and the bias; Ly stays."""
+    """Write Theta (F, p) into the head, the input part of the linear term (scheduled too) and the
+    bias; Ly (and its schedule) stays."""
     net.load_columns(theta, net.n_lags * net.n_out)

@@ -519,7 +519,7 @@ class Stepper:
         self.low = Stepper(rom.secondary, condition) if rom.fused else None
         self._y0 = y0
         # a Mach-scheduled head (rbfnet.narx): the map at this condition's Mach number
-        net = rom.net.specialise(condition.mach - rom.condition.mach) if rom.net.head_order else rom.net
+        net = rom.net.specialise(condition.mach - rom.condition.mach) if rom.net.n_powers else rom.net
         self._map = net.numpy_map()
         self._n, self._p, self._lead = rom.net.n_lags, rom.net.n_out, rom.net.lead
         self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std

@@ -72,6 +72,7 @@ class ModelSettings:
     load_scaling: str
     mach_order: int
     head_order: int
+    linear_order: int
     mach_rbf: bool
     memory: tuple[float, ...]
     n_lags: int | str

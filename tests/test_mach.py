@@ -51,9 +51,10 @@ def roms(tmp_path_factory):
     plain = training.train(_cfg(tmp, {"with_mach": True, "memory": [1.0, 4.0]}), quiet=True).rom
     single = training.train(_cfg(tmp, {}, machs=(0.3,), val_machs=(0.3,)), quiet=True).rom
     sched = training.train(_cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 2}), quiet=True).rom
-    # Gaussians blind to M: the schedule, the scheduled inputs and the linear term carry it
+    # Gaussians blind to M: the head's schedule, the scheduled inputs and the linear term (with
+    # its feedback, scheduled too: poles that move with M) carry it
     blind = training.train(
-        _cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 1, "mach_rbf": False}), quiet=True
+        _cfg(tmp, {**MULTI, "memory": [1.0, 4.0], "head_order": 1, "linear_order": 2, "mach_rbf": False}), quiet=True
     ).rom
     assert not single.across_mach and multi.across_mach and plain.across_mach and sched.net.head_order == 2
     assert not sched.net.blind_inputs and not sched.net.rbf.masked
@@ -129,6 +130,8 @@ def test_a_source_at_several_mach_numbers_gives_each_maneuver_at_each_with_its_s
         ({"head_order": 1}, {}, "needs model.with_mach"),
         ({"with_mach": True, "head_order": 1.5}, {}, "head_order must be an integer in"),
         ({"mach_rbf": False}, {}, "model.mach_rbf False is for a ROM across Mach numbers"),
+        ({"linear_order": 1}, {}, "needs model.with_mach"),
+        ({"with_mach": True, "linear": False, "linear_order": 1}, {}, "it needs model.linear: true"),
         ({"with_mach": True, "mach_rbf": "no"}, {}, "mach_rbf must be true or false"),
     ],
 )
@@ -233,6 +236,7 @@ def test_a_checkpoint_keeps_the_similarity_laws(roms, name, tmp_path):
     back = checkpoint.load(checkpoint.save(rom, tmp_path / "m.pt"))
     assert (back.time_base, back.load_scaling, back.mach_order) == ("compressible", "prandtl-glauert", 2)
     assert back.net.head_order == rom.net.head_order and back.net.rbf.blind == rom.net.rbf.blind
+    assert back.net.linear_order == rom.net.linear_order
     a, b = rom.predict(TEST, mach=0.35, warn=False), back.predict(TEST, mach=0.35, warn=False)
     np.testing.assert_allclose(a[["CN", "Cm"]].to_numpy(), b[["CN", "Cm"]].to_numpy(), rtol=0, atol=1e-14)
 
@@ -246,6 +250,10 @@ def test_a_mach_scheduled_head_is_one_head_per_mach_number(roms, tmp_path):
     assert np.abs(preds[0.25][-50:] - preds[0.35][-50:]).max() > 1e-3  # the loads change with M
     with pytest.raises(config.ConfigError, match="head_order 3 needs training data at more than 3 Mach numbers"):
         training.train(_cfg(tmp_path, {**MULTI, "head_order": 3}), quiet=True)
+    with pytest.raises(config.ConfigError, match="linear_order 3 needs training data at more than 3 Mach numbers"):
+        training.train(_cfg(tmp_path, {**MULTI, "linear_order": 3}), quiet=True)
+    poles = roms["blind"].net
+    assert float(poles.lin_s[:, :, : poles.n_lags * poles.n_out].abs().max()) > 0  # the feedback follows M
 
 
 def _mach_motions(rom, machs):

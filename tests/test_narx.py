@@ -520,3 +520,44 @@ def test_gaussians_blind_to_mach_are_the_same_map_on_every_path(rbf_lags, width,
         assert s.blind_inputs == (2,) and s.rbf.blind == net.rbf.blind
     with pytest.raises(ValueError, match="blind_inputs"):
         NARX(2, 3, 3, 7, blind_inputs=(3,))
+
+
+@pytest.mark.parametrize("head_order,linear_order,width", [(0, 2, "center"), (1, 2, "dim"), (2, 1, "center")])
+def test_a_mach_scheduled_linear_term_is_the_plain_map_of_its_mach_number(head_order, linear_order, width, fast_path):
+    """L(dM) = L0 + dM L1 (+ dM^2 L2), the feedback too: every path (the torch loop, the fast path,
+    the one-step map, the ridge features, the steady state, TorchScript) is at each run the plain
+    network specialised at that run's dM, whose linear term is the polynomial written out."""
+    net = NARX(2, 3, 3, 7, width, True, 1, 1, head_order=head_order, mach_index=2, linear_order=linear_order)
+    net.set_mach_affine(0.1, -0.05)
+    with torch.no_grad():
+        for prm in net.parameters():
+            prm.normal_(0.0, 0.3)
+        net.lin.weight.mul_(0.3)
+        net.lin_s.mul_(0.5)
+    u = torch.randn(3, 40, 3) * 0.3
+    u[..., 2] = torch.tensor([0.0, 1.0, -1.0])[:, None]
+    y0 = torch.randn(3, 2) * 0.1
+    with torch.no_grad():
+        ref = net.rollout(u, y0=y0)
+        dm = net.dmach(u[:, 0].numpy())
+        own = [net.specialise(float(d)) for d in dm]
+        torch.testing.assert_close(
+            ref, torch.cat([s.rollout(u[i : i + 1], y0=y0[i : i + 1]) for i, s in enumerate(own)]), rtol=0, atol=1e-13
+        )
+        d = float(dm[2])
+        want = net.lin.weight + sum(d ** (j + 1) * net.lin_s[j] for j in range(linear_order))
+        torch.testing.assert_close(own[2].lin.weight, want, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(net.rollout_fast(u.numpy(), y0.numpy()), ref.numpy(), rtol=1e-11, atol=1e-12)
+        x, target = regressors(ref, u, 3, 1)
+        torch.testing.assert_close(net(x), target, rtol=0, atol=1e-12)
+        torch.testing.assert_close(net.features(x) @ net.head_coef(), net(x), rtol=0, atol=1e-13)
+        torch.testing.assert_close(torch.jit.script(net)(x), net(x), rtol=0, atol=1e-14)
+        steady = net.steady_state(u[:, 0])
+        for i, s in enumerate(own):
+            torch.testing.assert_close(steady[i], s.steady_state(u[i : i + 1, 0])[0], rtol=0, atol=1e-12)
+        back = NARX(2, 3, 3, 7, width, True, 1, 1, head_order=head_order, mach_index=2, linear_order=linear_order)
+        back.set_head(net.head_coef())  # the columns' writer and reader agree
+        for name in ("head.weight", "lin.weight", "lin_s", "head.bias"):
+            torch.testing.assert_close(back.state_dict()[name], net.state_dict()[name], rtol=0, atol=0)
+    with pytest.raises(ValueError, match="linear_order"):
+        NARX(2, 3, 3, 7, linear=False, linear_order=1, mach_index=2)

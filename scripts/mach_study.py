@@ -57,7 +57,14 @@ LEVELS = {
     "mcalister": ("mcalister_mach", "McAlister (1982) measurements"),
 }
 TARGET = 1.5
-PLAIN = {"time_base": "physical", "load_scaling": "none", "mach_order": 0, "head_order": 0, "mach_rbf": True}
+PLAIN = {
+    "time_base": "physical",
+    "load_scaling": "none",
+    "mach_order": 0,
+    "head_order": 0,
+    "linear_order": 0,
+    "mach_rbf": True,
+}
 # what a training recipe is (the stall recipe of configs/stall.yaml sets all of them): the single-Mach
 # ROMs are tried with the default's and with the Mach-sweep config's
 RECIPE = {
@@ -287,7 +294,7 @@ def report(results: list[dict], wall: float, quick: bool, overrides: list[str] =
             f"## {r['title']}: `configs/{r['config']}.yaml`",
             "",
             f"Mach-sweep ROM: time base `{mc['time_base']}`, load scaling `{mc['load_scaling']}`, mach_order "
-            f"{mc['mach_order']}, head_order {mc['head_order']}, Gaussians {'see' if mc['mach_rbf'] else 'blind to'} M, {mc['n_centers']} centres, width {mc['width']}, input memory "
+            f"{mc['mach_order']}, head_order {mc['head_order']}, linear_order {mc['linear_order']}, Gaussians {'see' if mc['mach_rbf'] else 'blind to'} M, {mc['n_centers']} centres, width {mc['width']}, input memory "
             f"{(str(list(mc['memory'])) + ' semichords') if mc['memory'] else 'none'}, rbf_lags {mc['rbf_lags']}, phases "
             f"{' then '.join(ph['kind'] for ph in r['multi']['training']['phases'])}; validation score {runs['Mach sweep']['val']:.3g} "
             f"(M as a plain input: {runs['M as a plain input']['val']:.3g}). Trained in "

@@ -23,12 +23,13 @@ and the linear term may follow (``linear_order`` r >= 1): L(dM) = L_0 + sum_j dM
 its feedback part too, so that the map's poles move with M (the non-circulatory and circulatory
 time constants of attached flow do, whatever the time base), which fixed poles and Mach-scheduled
 input gains (``mach_order``) cannot follow. Either way every Gaussian's share of the loads varies
-smoothly with M: with one head for every M the
-Gaussians must tell the Mach numbers apart by their own width along the Mach channel, shared with
-every other dimension. Gaussians that see M are each active near one trained Mach number, which
-leaves their scheduled weights free between: scripts/mach_probes.py measures both. dM is read off the standardised Mach input channel
-(``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant over a
-maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head at that M).
+smoothly with M: with one head for every M the Gaussians must tell the Mach numbers apart by their
+own width along the Mach channel, shared with every other dimension. Gaussians that see M are each
+active near one trained Mach number, which leaves their scheduled weights free between
+(scripts/mach_probes.py measures both). dM is read off the standardised Mach input channel
+(``mach_index``, mapped back by ``mach_scale`` and ``mach_offset``: dM = a u + b). M is constant
+over a maneuver, so the fast paths run :meth:`NARX.specialise` (a plain network with the head and
+the linear term at that M).
 The Gaussians may be blind to some input channels (``blind_inputs``, :class:`RBFLayer` ``blind``):
 a ROM across Mach numbers (config ``model.mach_rbf: false``) keeps them off the Mach channel and the
 Mach-scheduled inputs, so that they live in the motion and the loads and one Gaussian serves every
@@ -133,7 +134,6 @@ class NARX(nn.Module):
         self.blind_inputs = tuple(sorted({int(i) for i in blind_inputs}))
         if any(not 0 <= i < n_in for i in self.blind_inputs):
             raise ValueError(f"blind_inputs {blind_inputs} must be input channels in [0, {n_in})")
-        # the RBF part's Mach entries, u[k + lead .. k - r + 1] at channel mach_index: s[ry + j m + i]
         # the RBF part's entries of channel i, u[k + lead .. k - r + 1]: s[ry + j m + i]
         blind = tuple(self._ry + j * n_in + i for j in range(self.rbf_lags + lead) for i in self.blind_inputs)
         self.rbf = RBFLayer(self.rbf_dim, n_centers, width, blind)
@@ -443,7 +443,8 @@ class NARX(nn.Module):
     def _plain(self, what: str) -> None:
         if self.n_powers:
             raise ValueError(
-                f"{what}: a network with a Mach-scheduled head has one map per Mach number; specialise(dM) first"
+                f"{what}: a network with a Mach-scheduled head or linear term has one map per Mach number; "
+                "specialise(dM) first"
             )
 
     def _kernel_arrays(self) -> dict[str, np.ndarray]:

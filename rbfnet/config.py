@@ -49,6 +49,7 @@ __all__ = [
     "dump",
     "SOURCE_KEYS",
     "PHASE_KEYS",
+    "ACROSS_MACH",
 ]
 
 
@@ -168,6 +169,9 @@ PHASE_KEYS = {
     "output-error": {"kind", "ridge"},
 }
 #: defaults of the phase kind that the default phase list does not hold (see DEFAULTS_YAML)
+# the model keys of a ROM across Mach numbers (each needs model.with_mach) and the value that turns
+# each off: a ROM of one condition has these
+ACROSS_MACH = {"load_scaling": "none", "mach_order": 0, "head_order": 0, "linear_order": 0, "mach_rbf": True}
 OUTPUT_ERROR_DEFAULTS = {"ridge": [1.0e-5, 3.0e-5, 1.0e-4, 3.0e-4, 1.0e-3]}
 _LIST_SCHEMAS = {("data", "train"), ("data", "validation"), ("data", "test"), ("training", "phases")}
 
@@ -395,17 +399,7 @@ def _check_model(cfg: dict, where: str) -> None:
             raise ConfigError(f"{where}: model.{key} must be an integer in [0, 3], got {q!r}")
     # a time base alone is a ROM of one condition applied at others in its time (Mach effects
     # ignored); the load scaling and the scheduled inputs read M from the inputs
-    multi = [
-        k
-        for k, off in (
-            ("load_scaling", "none"),
-            ("mach_order", 0),
-            ("head_order", 0),
-            ("linear_order", 0),
-            ("mach_rbf", True),
-        )
-        if m[k] != off
-    ]
+    multi = [k for k, off in ACROSS_MACH.items() if m[k] != off]
     if multi and not m["with_mach"]:
         raise ConfigError(
             f"{where}: model.{multi[0]} {m[multi[0]]!r} is for a ROM across Mach numbers: it needs model.with_mach: true"

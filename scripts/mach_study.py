@@ -57,14 +57,7 @@ LEVELS = {
     "mcalister": ("mcalister_mach", "McAlister (1982) measurements"),
 }
 TARGET = 1.5
-PLAIN = {
-    "time_base": "physical",
-    "load_scaling": "none",
-    "mach_order": 0,
-    "head_order": 0,
-    "linear_order": 0,
-    "mach_rbf": True,
-}
+PLAIN = {"time_base": "physical", **config.ACROSS_MACH}  # M as a plain input: every Mach-specific setting off
 # what a training recipe is (the stall recipe of configs/stall.yaml sets all of them): the single-Mach
 # ROMs are tried with the default's and with the Mach-sweep config's
 RECIPE = {
@@ -205,7 +198,7 @@ def mcalister_study(quick: bool, work: Path, pool: ProcessPoolExecutor) -> dict:
     alone = copy.deepcopy(multi)
     for split in ("train", "validation"):
         alone["data"][split] = [s for s in alone["data"][split] if s["mcalister"] != "low-mach"]
-    alone["model"].update(with_mach=False, mach_order=0, load_scaling="none")
+    alone["model"].update(config.ACROSS_MACH, with_mach=False)
     jobs = [
         ("across Mach numbers", multi, multi["data"]["test"]),
         ("M = 0.3 frames alone", alone, multi["data"]["test"]),

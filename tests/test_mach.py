@@ -376,3 +376,14 @@ def test_the_shipped_multi_condition_configs_resolve_to_data_at_their_mach_numbe
         trained = {round(h.condition().mach, 3) for h in train}
         assert not trained & {round(h.condition().mach, 3) for h in test}
         assert all(h.meta["split"] == "low-mach" for h in test)
+
+
+def test_the_settings_across_mach_numbers_are_off_by_default():
+    """config.ACROSS_MACH (what scripts/mach_study.py turns off for M as a plain input and for the
+    single-Mach ROMs) lists every key that needs with_mach, each at its default."""
+    model = config.defaults()["model"]
+    for key, off in config.ACROSS_MACH.items():
+        assert model[key] == off, key
+        on = {"load_scaling": "prandtl-glauert", "mach_rbf": False}.get(key, 1)
+        with pytest.raises(config.ConfigError, match="needs model.with_mach"):
+            config.resolve({"data": {"train": [{"model": "indicial", "maneuvers": TRAIN}]}, "model": {key: on}})

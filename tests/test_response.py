@@ -163,11 +163,20 @@ def test_ridge_solve_is_the_penalised_least_squares_with_the_biases_free():
     assert torch.autograd.gradcheck(lambda a, b: response.ridge_solve(a, b, 0.5, [5]), (gram, rhs))
 
 
-def test_the_solve_recovers_a_mach_scheduled_heads_free_runs():
-    """A head quadratic in dM, runs at three Mach numbers: the output-error solve finds a head whose
-    free runs are the truth's (the scheduled columns are in the features of every run)."""
-    truth = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=2, mach_index=2)
-    truth.set_mach_affine(0.1, 0.0)
+def _scheduled(head_order: int, linear_order: int) -> NARX:
+    """An rbf_lags = 0 network whose head (and linear term) are polynomials in dM = 0.1 u_2."""
+    net = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=head_order, mach_index=2, linear_order=linear_order)
+    net.set_mach_affine(0.1, 0.0)  # load_state_dict does not carry dM's map
+    return net
+
+
+@pytest.mark.parametrize("head_order,linear_order", [(2, 0), (1, 2)])
+def test_the_solve_recovers_the_free_runs_of_a_mach_scheduled_map(head_order, linear_order):
+    """The head polynomial in dM, and with linear_order 2 the linear term too (its feedback: each
+    Mach number's loop has its own poles), runs at three Mach numbers: with the truth's Gaussians
+    and feedback kept, the output-error solve finds a head (and scheduled input part) whose free
+    runs are the truth's at every Mach number."""
+    truth = _scheduled(head_order, linear_order)
     with torch.no_grad():
         truth.rbf.centers.normal_()
         truth.rbf.log_beta.fill_(0.3)
@@ -175,54 +184,26 @@ def test_the_solve_recovers_a_mach_scheduled_heads_free_runs():
             w.normal_(0.0, 0.3)
         truth.lin.weight.normal_(0.0, 0.1)
         truth.lin.weight[:, :6] *= 0.5
+        if linear_order:
+            truth.lin_s.normal_(0.0, 0.5)  # dM = +-0.1: the poles move by a few per cent
     runs = []
     for j, (u, y0) in enumerate(_runs(3, 80)):
         u = u.clone()
         u[:, 2] = float(j - 1)  # M fixed over a run, three Mach numbers
         runs.append((u, truth.rollout(u[None], None, y0=y0[None])[0].detach()))
-    net = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=2, mach_index=2)
-    net.load_state_dict(truth.state_dict())
-    with torch.no_grad():
-        net.head.weight.zero_(), net.head_s.zero_(), net.bias_s.zero_()
-    G, b, _ = response.normal_equations(net, runs, torch.ones(2))
-    # the Mach channel's own lags repeat dM and the bias: a tiny ridge picks one of the equal heads
-    response.set_head(net, response.solve(G, b, 1e-12, G.shape[0] // 2))
-    for u, y in runs:
-        assert torch.allclose(net.rollout(u[None], None, y0=y[:1])[0], y, atol=1e-6)
-
-
-def test_the_solve_recovers_the_free_runs_of_mach_scheduled_poles():
-    """The linear term quadratic in dM (linear_order 2, its feedback too: each Mach number's loop
-    has its own poles) and the head linear in dM: with the truth's Gaussians and scheduled feedback
-    kept, the output-error solve of the head and the scheduled input part finds free runs equal to
-    the truth's at all three Mach numbers."""
-    truth = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=1, mach_index=2, linear_order=2)
-    truth.set_mach_affine(0.1, 0.0)
-    with torch.no_grad():
-        truth.rbf.centers.normal_()
-        truth.rbf.log_beta.fill_(0.3)
-        for w in (truth.head.weight, truth.head_s, truth.bias_s):
-            w.normal_(0.0, 0.3)
-        truth.lin.weight.normal_(0.0, 0.1)
-        truth.lin.weight[:, :6] *= 0.5
-        truth.lin_s.normal_(0.0, 0.5)  # dM = +-0.1: the poles move by a few per cent
-    runs = []
-    for j, (u, y0) in enumerate(_runs(3, 80)):
-        u = u.clone()
-        u[:, 2] = float(j - 1)
-        runs.append((u, truth.rollout(u[None], None, y0=y0[None])[0].detach()))
-    # three different loops: the feedback of each run is its own
-    lys = [response._feedback(truth, u) for u, _ in runs]
-    assert float((lys[0] - lys[2]).abs().max()) > 1e-2
-    net = NARX(2, 3, n_lags=3, n_centers=6, rbf_lags=0, head_order=1, mach_index=2, linear_order=2)
-    net.set_mach_affine(0.1, 0.0)  # the truth's dM: its scheduled feedback holds there
+    lys = [response._feedback(truth, u) for u, _ in runs]  # each run's loop
+    assert (float((lys[0] - lys[2]).abs().max()) > 1e-2) == bool(linear_order)
+    net = _scheduled(head_order, linear_order)
     net.load_state_dict(truth.state_dict())
     with torch.no_grad():
         net.head.weight.zero_(), net.head_s.zero_(), net.bias_s.zero_()
         net.lin.weight[:, 6:] = 0.0
-        net.lin_s[:, :, 6:] = 0.0
+        if linear_order:
+            net.lin_s[:, :, 6:] = 0.0
     G, b, _ = response.normal_equations(net, runs, torch.ones(2))
+    # the Mach channel's own lags repeat dM and the bias: a tiny ridge picks one of the equal heads
     response.set_head(net, response.solve(G, b, 1e-12, G.shape[0] // 2))
-    torch.testing.assert_close(net.lin_s[:, :, :6], truth.lin_s[:, :, :6], rtol=0, atol=0)  # the feedback stays
+    if linear_order:
+        torch.testing.assert_close(net.lin_s[:, :, :6], truth.lin_s[:, :, :6], rtol=0, atol=0)  # the feedback stays
     for u, y in runs:
         assert torch.allclose(net.rollout(u[None], None, y0=y[:1])[0], y, atol=1e-6)

@@ -25,13 +25,12 @@ model:
   # are then one set of poles, which the linear term of the map can hold
   time_base: compressible
   load_scaling: prandtl-glauert   # the network learns beta CN: one lift slope 2 pi instead of 2 pi / beta
-  # M enters through schedules, the Gaussians blind to it: the head's weights and bias and the
-  # linear term (its feedback too: poles that move with M) quadratic in M - M_ref (data at 3 or
-  # more Mach numbers). Validation 0.00377 with the head's schedule alone, against 0.00412 for
-  # Gaussians that see M with the motion's gains scheduled (mach_order 2): reports/mach.md
+  # M enters through the head, the Gaussians blind to it: the head's weights and bias quadratic in
+  # M - M_ref (data at 3 or more Mach numbers). On validation 0.00377, against 0.00412 for Gaussians
+  # that see M with the motion's gains scheduled (mach_order 2) and 0.00446 with the linear term
+  # quadratic in M as well (linear_order 2; scripts/mach_study.py --set model.linear_order=2)
   mach_rbf: false
   head_order: 2
-  linear_order: 2
   n_centers: 300          # for the four Mach numbers' data; 600 scored no better on validation (below)
   # the stall recipe of configs/stall.yaml (input memory in semichords, Gaussians that see the
   # motion alone, the output-error head): validation 0.00412 against 0.00878 for the default

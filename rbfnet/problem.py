@@ -87,19 +87,15 @@ def build(
     va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
     base_names = inp.names(mc.inputs, mc.with_mach, memory, order)
     trained_machs = sorted({round(m, 9) for m in tr.mach})
-    for key, q in (("head_order", head_order), ("linear_order", lin_order)):
+    for key, q in (("mach_order", order), ("head_order", head_order), ("linear_order", lin_order)):
         if q >= len(trained_machs):
-            # a polynomial of order q through q or fewer Mach numbers: the map between them is arbitrary
+            # a polynomial of order q through q or fewer Mach numbers (the channels u dM^j, the head,
+            # the linear term) is arbitrary between them: on the training data its top terms are
+            # combinations of the lower ones
             raise cfgmod.ConfigError(
-                f"model.{key} {q} needs training data at more than {q} Mach numbers, got {len(trained_machs)}"
+                f"model.{key} {q} needs training data at more than {q} Mach numbers, got "
+                f"{len(trained_machs)} ({', '.join(f'{m:g}' for m in trained_machs)})"
             )
-    if order >= len(trained_machs):
-        # the channels u dM^j of q >= (distinct M) are combinations of the lower ones on the
-        # training data: their weights, and the ROM between the trained Mach numbers, are arbitrary
-        raise cfgmod.ConfigError(
-            f"model.mach_order {order} needs training data at more than {order} Mach numbers, got "
-            f"{len(trained_machs)} ({', '.join(f'{m:g}' for m in trained_machs)})"
-        )
     input_range = {ch: _range([u[:, j] for u in tr.u]) for j, ch in enumerate(base_names)}
     strat = fusion.strategy(st.fusion.strategy) if secondary is not None else fusion.STRATEGIES["inputs"]
     if secondary is not None:

@@ -74,9 +74,9 @@ class RBFLayer(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., K)."""
         inv = torch.exp(-self.log_beta)  # (K, 1 | D)
-        centers = self.centers
+        centers = self.seen_centers()
         if self.masked:  # sum over seen d of (x_d - c_d)^2 = || sees x - sees c ||^2 (sees in {0, 1})
-            x, centers = x * self.sees, centers * self.sees
+            x = x * self.sees
         # || (x - c) / beta ||^2 = sum_d (x_d w_kd - c_kd w_kd)^2, w = 1/beta; expanded so that a
         # batch of N inputs costs one (N, D) x (D, K) product instead of an (N, K, D) tensor
         if self.width == "center":

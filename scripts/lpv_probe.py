@@ -7,10 +7,11 @@ An LPV NARX schedules the output-lag part of the linear term by one input channe
 
 with s[k+1] the channel in the newest input lag (the regressor's u[k + lead]). The L_j join the
 head: the ridge fits of the initialisation and of variable projection solve them with the rest,
-and the free-run phase moves them by gradient. Scheduling by M is now the package's
-``model.linear_order`` (the whole linear term, input lags too, on every path); scheduling by any
-other channel is not, and for both this probe patches ``rbfnet.problem.NARX`` with a subclass whose free runs are a plain torch loop (the C
-kernel and ``rbfnet.response`` know only the fixed loop), so it trains and predicts more slowly.
+and the free-run phase moves them by gradient. The probe patches ``rbfnet.problem.NARX`` with a
+subclass whose free runs are a plain torch loop, so it trains and predicts more slowly. Scheduling
+by M has since become the package's ``model.linear_order`` (the whole linear term, input lags
+too, in the C kernel, ``rbfnet.response`` and the exports); scheduling by any other channel is
+only here.
 
 Two studies, each against ``--order 0`` (the package's NARX) run the same way:
 

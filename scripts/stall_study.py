@@ -185,6 +185,11 @@ VARIANTS = {
         ["model.rbf_lags=1", BPTT.format(epochs=120, horizon=0, windows=0, steps=1)],
         CASCADE,
     ),
+    "cascade-equal": (
+        "the cascade with every training maneuver weighing the same in total (history_weight equal, both stages)",
+        ["training.history_weight=equal", "fusion.secondary.training.history_weight=equal"],
+        CASCADE,
+    ),
     "cascade-seed1": ("the cascade, seed 1 (both stages)", ["seed=1", "fusion.secondary.seed=1"], CASCADE),
     "cascade-seed2": ("the cascade, seed 2 (both stages)", ["seed=2", "fusion.secondary.seed=2"], CASCADE),
     "cascade-narrow": (
@@ -233,14 +238,21 @@ def _pitch_oscillation(spec: str) -> bool:
     return spec.startswith("harmonic-pitch:") and "+" not in spec
 
 
-def free_run_errors(rom, hists) -> pd.DataFrame:
-    """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, from steady flow with the initial
-    loads, and whether the motion is a pitch oscillation (its maneuver spec, from the history's header)."""
+def free_runs(rom, hists) -> list[np.ndarray]:
+    """(time, p) free run of every history from steady flow with its initial loads (inf where it diverges)."""
     seqs = rom.sequences(hists)
     try:
-        preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
+        return rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     except Exception:  # a diverging free run scores as infinitely wrong
-        preds = [np.full_like(y, np.inf) for y in seqs.y]
+        return [np.full_like(y, np.inf) for y in seqs.y]
+
+
+def free_run_errors(rom, hists, preds: list[np.ndarray] | None = None) -> pd.DataFrame:
+    """Per motion: envelope NRMSE of CN and Cm, peak |CN error|, of the free runs ``preds`` (default:
+    :func:`free_runs`), and whether the motion is a pitch oscillation (its maneuver spec, from the
+    history's header)."""
+    seqs = rom.sequences(hists)
+    preds = free_runs(rom, hists) if preds is None else preds
     rows = []
     for h, name, p, y in zip(hists, seqs.names, preds, seqs.y):
         r = {"motion": name, "pitch": _pitch_oscillation(str(h.meta.get("maneuver", "")))}
@@ -584,8 +596,9 @@ def _bptt_sentence(v: pd.DataFrame, results: dict) -> str:
     )
 
 
-def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
-    """The cascade against the chosen model: its seeds, sizes, strategies and a third stage (computed)."""
+def _cascade_lines(var: pd.DataFrame, results: dict, hists=None) -> list[str]:
+    """The cascade against the chosen model: its seeds, sizes, strategies, a third stage and the mean
+    of its seeds' free runs on ``hists`` (the held-out histories; computed)."""
     v = var.set_index("variant")
     if not {"cascade", "chosen"} <= set(v.index):
         return []
@@ -636,12 +649,31 @@ def _cascade_lines(var: pd.DataFrame, results: dict) -> list[str]:
         ("cascade-narrow", "The second stage with narrower Gaussians (`cascade-narrow`)"),
         ("cascade-three-200", "The cascade of three stages of 200 centres (`cascade-three-200`)"),
         ("cascade-three-200-seed1", "Its seed 1 (`cascade-three-200-seed1`)"),
+        ("cascade-equal", "Every training maneuver weighing the same in total (`cascade-equal`)"),
     ):
         if k in v.index:
             out.append(
                 f"{what} scores {v.loc[k, 'validation score']:.4g} on validation, held-out mean "
                 f"{_pct(v.loc[k, 'mean CN'])} / {_pct(v.loc[k, 'mean Cm'])}."
             )
+    if hists is not None and all(k in results for k in CASCADE_SEEDS):
+        # the mean of the seeds' free runs: what of the error the seed alone puts there averages out
+        runs = [free_runs(results[k][1].rom, hists) for k in CASCADE_SEEDS]
+        mean_run = [np.mean(r, axis=0) for r in zip(*runs)]
+        a = _summary(free_run_errors(results["cascade"][1].rom, hists, mean_run))
+        sv = v.loc[list(CASCADE_SEEDS)]
+        out.append(
+            f"The mean of the {len(CASCADE_SEEDS)} seeds' free runs (an ensemble, at {len(CASCADE_SEEDS)} times the "
+            f"cost a step) is off by a held-out mean of {_pct(a['mean_CN'])} in CN and {_pct(a['mean_Cm'])} in Cm "
+            f"(worst motion {_pct(a['max_CN'])} / {_pct(a['max_Cm'])}, peak CN error on the pitch oscillations "
+            f"{a['peak_CN']:.3f}), against the seeds' {_pct(sv['mean CN'].min())}–{_pct(sv['mean CN'].max())} and "
+            f"{_pct(sv['mean Cm'].min())}–{_pct(sv['mean Cm'].max())}: "
+            + (
+                "the error the cascade leaves is the same from every seed, not what the seed puts there."
+                if a["mean_CN"] > 0.9 * sv["mean CN"].min() and a["mean_Cm"] > 0.9 * sv["mean Cm"].min()
+                else "averaging removes a share of it."
+            )
+        )
     return [" ".join(out), ""]
 
 
@@ -849,7 +881,8 @@ def main(argv: list[str] | None = None) -> None:
         if all(k in results for k in SEEDS):
             lines += ["## 5. What the seed moves, and where the targets stand", "", *_seed_lines(var, results), ""]
         if "cascade" in results:
-            lines += ["### The cascade", "", *_cascade_lines(var, results)]
+            test, gen = _histories(cfg)
+            lines += ["### The cascade", "", *_cascade_lines(var, results, test + gen)]
     # section 6 is scripts/stall_probes.py's: kept as it is, between its markers
     old = out.read_text() if out.is_file() else ""
     if PROBES_BEGIN in old and PROBES_END in old:

@@ -506,6 +506,23 @@ def test_the_stall_study_paragraphs_follow_reports_stall():
     row = _table(rep, "| variant |")
     cascade = next(r for r in row if r["variant"] == "cascade")
     _check(m.group(1), float(cascade["validation score"]), "the cascade's validation score")
+    # the training times, each against the sentence of the report that states it (a number that
+    # merely appears somewhere in the report would let a stale timing through)
+    flat = " ".join(rep.split())
+    t_chosen = _find(
+        r"output-error phase in place of the L-BFGS free phase, [^()]*\(trained in (\d+) s\)", para, "README"
+    )
+    _check(t_chosen.group(1), _value(chosen.group(1)), "the chosen model's training time, s")
+    t_cas = _find(r"trained in (\d+) s \(both stages\)", flat, "stall.md")
+    _check(
+        _find(r"error on the pitch oscillations [0-9.]+\), trained in (\d+) s;", para, "README").group(1),
+        _value(t_cas.group(1)),
+        "the cascade's training time, s",
+    )
+    t_bptt = _find(r"`chosen-bptt` [0-9.]+ \([^)]*; (\d+) s\)", flat, "stall.md")
+    _check(
+        _find(r"\(`chosen-bptt`, (\d+) s\)", para, "README").group(1), _value(t_bptt.group(1)), "chosen-bptt's time, s"
+    )
 
 
 def test_the_quickstart_remark_of_the_stall_paragraph_follows_reports_quickstart():

@@ -596,9 +596,9 @@ def _bptt_sentence(v: pd.DataFrame, results: dict) -> str:
     )
 
 
-def _cascade_lines(var: pd.DataFrame, results: dict, hists=None) -> list[str]:
+def _cascade_lines(var: pd.DataFrame, results: dict, hists=None, held_runs=None) -> list[str]:
     """The cascade against the chosen model: its seeds, sizes, strategies, a third stage and the mean
-    of its seeds' free runs on ``hists`` (the held-out histories; computed)."""
+    of its seeds' free runs ``held_runs[name]`` on ``hists`` (the held-out histories; computed)."""
     v = var.set_index("variant")
     if not {"cascade", "chosen"} <= set(v.index):
         return []
@@ -658,8 +658,7 @@ def _cascade_lines(var: pd.DataFrame, results: dict, hists=None) -> list[str]:
             )
     if hists is not None and all(k in results for k in CASCADE_SEEDS):
         # the mean of the seeds' free runs: what of the error the seed alone puts there averages out
-        runs = [free_runs(results[k][1].rom, hists) for k in CASCADE_SEEDS]
-        mean_run = [np.mean(r, axis=0) for r in zip(*runs)]
+        mean_run = [np.mean(r, axis=0) for r in zip(*(held_runs[k] for k in CASCADE_SEEDS))]
         a = _summary(free_run_errors(results["cascade"][1].rom, hists, mean_run))
         sv = v.loc[list(CASCADE_SEEDS)]
         out.append(
@@ -717,6 +716,7 @@ def main(argv: list[str] | None = None) -> None:
     figdir = out.with_suffix("")
 
     results = {}
+    held_runs = {}  # name -> its free runs of the held-out motions (the seed mean of section 5 reads them)
     for name in args.only or list(VARIANTS):
         what, over, *own = VARIANTS[name]  # a third item: the variant's own config file
         vcfg = config.load(own[0] if own else args.config, base + over)
@@ -724,7 +724,8 @@ def main(argv: list[str] | None = None) -> None:
         res = training.train(vcfg, quiet=True)
         fit_s = time.perf_counter() - t0
         test, gen = _histories(vcfg)
-        df = free_run_errors(res.rom, test + gen)
+        held_runs[name] = free_runs(res.rom, test + gen)
+        df = free_run_errors(res.rom, test + gen, held_runs[name])
         df["set"] = ["test"] * len(test) + ["generalisation"] * len(gen)
         # the same free runs on the motions it was trained on: an under-fitted model misses these too
         train_h = load_sources(vcfg["data"]["train"], cond, float(vcfg["data"]["dt_s"]), cache, "data.train")
@@ -882,7 +883,7 @@ def main(argv: list[str] | None = None) -> None:
             lines += ["## 5. What the seed moves, and where the targets stand", "", *_seed_lines(var, results), ""]
         if "cascade" in results:
             test, gen = _histories(cfg)
-            lines += ["### The cascade", "", *_cascade_lines(var, results, test + gen)]
+            lines += ["### The cascade", "", *_cascade_lines(var, results, test + gen, held_runs)]
     # section 6 is scripts/stall_probes.py's: kept as it is, between its markers
     old = out.read_text() if out.is_file() else ""
     if PROBES_BEGIN in old and PROBES_END in old:

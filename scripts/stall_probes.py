@@ -19,17 +19,22 @@ motions. The probes:
 - ``differences``: the memory channels given to the Gaussians as differences of successive lags
   (alpha_e - a_0.5, a_0.5 - a_1, ...), each standardised: the shape of the recent past at the
   scale of the angle itself, where the lags alone differ from alpha_e by a fraction of its spread.
+- ``weighted``: more centres where the residual is largest. The k-means that places the centres
+  (before the teacher phase moves them) weighs each training sample by the one-step residual of a
+  linear fit of the loads on the regressor (the part the Gaussians are there to explain):
+  w = (1 - beta) + beta e / mean(e), e = (sum_o (r_o / std r_o)^2)^power.
 
 The free run of a head over any features z is y = y_hom + H * (z Theta), H the feedback loop's
 impulse response (computed once per maneuver) and * a convolution (FFT), so the design matrix of
 the output-error solve, and its gradient, cost one FFT per maneuver. ``--out`` rewrites the
 section between the markers of ``reports/stall.md`` (``scripts/stall_study.py`` keeps it). About
-6 minutes on 2 idle cores (the report says how long it took).
+8 minutes on 2 idle cores (the report says how long it took).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import math
 import sys
@@ -46,7 +51,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import stall_study  # noqa: E402  (the held-out motions, as the study loads them)
 
-from rbfnet import config, inputs, response, training  # noqa: E402
+from rbfnet import config, inputs, rbf, response, trainer, training  # noqa: E402
 from rbfnet.atomic import write_section  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
@@ -54,6 +59,8 @@ from rbfnet.data.source import load_sources  # noqa: E402
 BEGIN, END = stall_study.PROBES_BEGIN, stall_study.PROBES_END
 RIDGES = (1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3)
 FILTERS = ((2.0,), (1.0, 4.0), (2.0, 8.0))
+#: the probe ``weighted``: (beta, power) of the sample weights
+WEIGHTINGS = ((0.9, 1.0), (0.99, 0.5))
 #: the probe ``broad``: none of these (angle, amplitude, frequency) is a held-out motion's
 BROAD = [
     ("stall_harm_pitch_9_0p8", "harmonic-pitch:alpha0_deg=9,amp_deg=9,freq_hz=0.8,duration_s=3"),
@@ -251,6 +258,69 @@ def _differences(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
     return np.concatenate([angle[:, None], a[:, :-1]], axis=1) - a
 
 
+def weighted_kmeans(x: np.ndarray, w: np.ndarray, k: int, seed: int = 0, lloyd_steps: int = 10) -> np.ndarray:
+    """k-means++ seeding with P(pick j) proportional to w_j d_j^2, then Lloyd steps to the weighted
+    means of the clusters: (N, D) points, (N,) weights > 0 -> (k, D) centres. With equal weights it
+    is the seeding and the steps of :func:`rbfnet.rbf.kmeans_pp` (drawn from other random numbers)."""
+    x, w = np.asarray(x, dtype=float), np.asarray(w, dtype=float)
+    if w.shape != (len(x),) or not np.all(w > 0):
+        raise ValueError(f"weighted_kmeans: need {len(x)} positive weights, got shape {w.shape}")
+    rng = np.random.default_rng(seed)
+    c = np.empty((k, x.shape[1]))
+    c[0] = x[rng.choice(len(x), p=w / w.sum())]
+    d2 = ((x - c[0]) ** 2).sum(1)
+    for i in range(1, k):
+        q = w * d2
+        c[i] = x[rng.choice(len(x), p=q / q.sum())] if q.sum() > 0 else x[rng.integers(len(x))]
+        d2 = np.minimum(d2, ((x - c[i]) ** 2).sum(1))
+    for _ in range(lloyd_steps):
+        lab = ((x * x).sum(1)[:, None] - 2 * x @ c.T + (c * c).sum(1)[None, :]).argmin(1)
+        mass = np.bincount(lab, weights=w, minlength=k)
+        sums = np.zeros_like(c)
+        np.add.at(sums, lab, x * w[:, None])
+        nz = mass > 0  # an empty cluster keeps its centre
+        c[nz] = sums[nz] / mass[nz, None]
+    return c
+
+
+def residual_weights(x: np.ndarray, y: np.ndarray, beta: float, power: float) -> np.ndarray:
+    """(N,) sample weights w = (1 - beta) + beta e / mean(e) from the regressors x (N, D) and loads
+    y (N, p): e = (sum_o (r_o / std r_o)^2)^power, r the residual of the least-squares fit of y on
+    [x, 1] (the linear part of the map)."""
+    X = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+    r = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
+    e = (((r / r.std(0)) ** 2).sum(1)) ** power
+    return (1.0 - beta) + beta * e / e.mean()
+
+
+@contextlib.contextmanager
+def residual_placement(beta: float, power: float):
+    """While open, every trainer places its centres by :func:`weighted_kmeans` with the weights of
+    :func:`residual_weights` on its own teacher data (the same rows its k-means sees)."""
+    original, kmeans = trainer.Trainer.initialise, rbf.kmeans_pp
+
+    def initialise(self):
+        x, y = self.teacher_data()  # (N, D), (N, p)
+        w = residual_weights(x.numpy(), y.numpy(), beta, power)
+
+        def placed(xs, k, seed=0, lloyd_steps=10, max_points=20000):
+            if len(xs) != len(w):  # kmeans_pp would subsample these rows: the weights would not match
+                raise ValueError(f"residual_placement: {len(xs)} rows for {len(w)} weights")
+            return weighted_kmeans(xs, w, k, seed, lloyd_steps)
+
+        rbf.kmeans_pp = placed
+        try:
+            return original(self)
+        finally:
+            rbf.kmeans_pp = kmeans
+
+    trainer.Trainer.initialise = initialise
+    try:
+        yield
+    finally:
+        trainer.Trainer.initialise = original
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
@@ -314,6 +384,24 @@ def main(argv: list[str] | None = None) -> None:
     )
     print("differences", f"{rows[-1]['validation']:.4g}", flush=True)
 
+    # the first weighting from three seeds: where the centres go moves more with the seed here
+    for (beta, power), seed in [
+        (WEIGHTINGS[0], 0),
+        *[(WEIGHTINGS[0], s) for s in (1, 2)],
+        *[(w, 0) for w in WEIGHTINGS[1:]],
+    ]:
+        with residual_placement(beta, power):
+            wcfg, wres, fit_s = _train(args.config, base + [f"seed={seed}"])
+        wpr = _probe(wcfg, wres, cache)
+        th, lam = wpr.head()
+        e = "squared residual" if power == 1 else f"squared residual to the power {power:g}"
+        what = (
+            f"centres by k-means with each sample weighted by a linear fit's {e} ({100 * beta:g} % of the "
+            f"weight; ridge {lam:.0e})" + (f", seed {seed}" if seed else "")
+        )
+        rows.append(wpr.row(f"weighted-{beta:g}-{power:g}" + (f"-seed{seed}" if seed else ""), what, th, fit_s))
+        print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+
     lines = [
         BEGIN,
         "## 6. Probes: changes measured before they enter the package",
@@ -347,8 +435,17 @@ def main(argv: list[str] | None = None) -> None:
             if closer
             else ""
         ),
-        END,
     ]
+    w0 = f"weighted-{WEIGHTINGS[0][0]:g}-{WEIGHTINGS[0][1]:g}"
+    ws = [r for r in rows if r["variant"] == w0 or r["variant"].startswith(w0 + "-seed")]
+    if len(ws) > 1:
+        rng = lambda k, f: f"{f(min(r[k] for r in ws))}–{f(max(r[k] for r in ws))}"  # noqa: E731
+        lines[-1] += (
+            f" `{w0}` from {len(ws)} seeds: validation score {rng('validation', lambda v: f'{v:.4g}')}, held-out "
+            f"mean CN {rng('mean_CN', _pct)}, Cm {rng('mean_Cm', _pct)}, peak CN error {rng('peak_CN', lambda v: f'{v:.3f}')} "
+            f"(the chosen model's {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, {ref['peak_CN']:.3f}; its seeds in section 5)."
+        )
+    lines.append(END)
     section = "\n".join(lines)
     print(section)
     write_section(args.out, section, BEGIN, END)

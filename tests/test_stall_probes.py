@@ -1,0 +1,118 @@
+"""scripts/stall_probes.py's residual-weighted centre placement (the probe ``weighted``): the maths
+of weighted k-means and of the weights, and the patch that leaves the package as it found it."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def sp():
+    spec = importlib.util.spec_from_file_location("stall_probes", ROOT / "scripts" / "stall_probes.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("stall_probes", mod)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_one_centre_is_the_weighted_mean(sp):
+    rng = np.random.default_rng(1)
+    x, w = rng.normal(size=(200, 3)), rng.uniform(0.1, 5.0, 200)
+    c = sp.weighted_kmeans(x, w, 1, lloyd_steps=1)
+    np.testing.assert_allclose(c[0], (w[:, None] * x).sum(0) / w.sum(), rtol=1e-12, atol=1e-14)
+
+
+def test_converged_centres_are_the_weighted_means_of_their_clusters(sp):
+    rng = np.random.default_rng(2)
+    # three far-apart blobs: Lloyd converges to one centre per blob
+    x = np.concatenate([rng.normal(m, 0.1, size=(150, 2)) for m in ((0, 0), (5, 0), (0, 5))])
+    w = rng.uniform(0.5, 2.0, len(x))
+    c = sp.weighted_kmeans(x, w, 3, seed=0, lloyd_steps=50)
+    lab = ((x[:, None, :] - c[None]) ** 2).sum(-1).argmin(1)
+    assert sorted(np.bincount(lab, minlength=3)) == [150, 150, 150]
+    for j in range(3):
+        m = lab == j
+        np.testing.assert_allclose(c[j], (w[m, None] * x[m]).sum(0) / w[m].sum(), rtol=1e-12, atol=1e-12)
+
+
+def test_weights_pull_the_centres_where_they_are_large(sp):
+    rng = np.random.default_rng(3)
+    big = rng.normal((0, 0), 1.0, size=(1000, 2))  # dense, as the attached-flow samples are
+    small = rng.normal((8, 0), 1.0, size=(100, 2))  # sparse, as the vortex events are
+    x = np.concatenate([big, small])
+    in_small = lambda c: int((c[:, 0] > 4).sum())  # noqa: E731
+    even = sp.weighted_kmeans(x, np.ones(len(x)), 20, seed=0)
+    w = np.concatenate([np.full(1000, 0.1), np.full(100, 50.0)])
+    heavy = sp.weighted_kmeans(x, w, 20, seed=0)
+    assert in_small(even) <= 6
+    assert in_small(heavy) >= 14
+
+
+def test_weighted_kmeans_refuses_weights_that_do_not_match(sp):
+    x = np.zeros((10, 2))
+    with pytest.raises(ValueError, match="10 positive weights"):
+        sp.weighted_kmeans(x, np.ones(9), 2)
+    with pytest.raises(ValueError, match="10 positive weights"):
+        sp.weighted_kmeans(x, np.r_[np.ones(9), 0.0], 2)
+
+
+def test_residual_weights_follow_what_a_linear_fit_misses(sp):
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(500, 4))
+    y = x @ rng.normal(size=(4, 2)) + 0.3
+    y[:25, 0] += 3.0 * np.tanh(5 * x[:25, 1])  # the nonlinear part lives in the first 25 rows
+    for beta, power in ((0.9, 1.0), (0.99, 0.5), (0.0, 1.0)):
+        w = sp.residual_weights(x, y, beta, power)
+        assert w.shape == (500,) and np.all(w > 0)
+        assert w.mean() == pytest.approx(1.0, rel=1e-12)  # (1 - beta) + beta e / mean(e) averages to 1
+        if beta:
+            assert w[:25].mean() > 5 * w[25:].mean()
+        else:
+            np.testing.assert_allclose(w, 1.0)
+    # an exactly linear map: every residual is round-off, no row is singled out beyond it
+    lin = x @ rng.normal(size=(4, 2))
+    assert np.isfinite(sp.residual_weights(x, lin + 1e-6 * rng.normal(size=lin.shape), 0.9, 1.0)).all()
+
+
+def test_residual_placement_restores_the_package(sp):
+    from rbfnet import rbf, trainer
+
+    init, km = trainer.Trainer.initialise, rbf.kmeans_pp
+    with sp.residual_placement(0.9, 1.0):
+        assert trainer.Trainer.initialise is not init
+        assert rbf.kmeans_pp is km  # replaced only while a trainer initialises
+    assert trainer.Trainer.initialise is init and rbf.kmeans_pp is km
+    with pytest.raises(RuntimeError):
+        with sp.residual_placement(0.9, 1.0):
+            raise RuntimeError("a failed run")
+    assert trainer.Trainer.initialise is init and rbf.kmeans_pp is km
+
+
+def test_a_trainer_inside_places_its_centres_by_the_weighted_kmeans(sp, tmp_path, monkeypatch):
+    from test_training import _tiny_cfg
+
+    from rbfnet import training
+
+    calls = []
+    real = sp.weighted_kmeans
+
+    def spy(x, w, k, seed=0, lloyd_steps=10):
+        calls.append((x.shape, w.copy(), k))
+        return real(x, w, k, seed, lloyd_steps)
+
+    monkeypatch.setattr(sp, "weighted_kmeans", spy)
+    cfg = _tiny_cfg(tmp_path, [{"kind": "teacher", "epochs": 1}])
+    with sp.residual_placement(0.9, 1.0):
+        res = training.train(cfg, tmp_path / "run", quiet=True)
+    assert len(calls) == 1
+    (rows, dim), w, k = calls[0]
+    assert k == 4 and len(w) == rows and dim == res.rom.net.rbf_dim
+    assert w.mean() == pytest.approx(1.0) and w.max() > 1.5 * w.min()
+    # outside the context the trainer is the package's again: no call of the probe's k-means
+    training.train(cfg, tmp_path / "run2", quiet=True)
+    assert len(calls) == 1

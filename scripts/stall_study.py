@@ -179,6 +179,17 @@ VARIANTS = {
         [f"fusion.secondary={CASCADE}"],
         CASCADE,
     ),
+    # deeper cascades: the config's ROM (300 centres) as the last of N, each stage's Gaussians seeing
+    # the previous one's prediction (fusion.stages; two stages of it are `cascade` exactly)
+    "cascade-four": (
+        "four stages of 300 centres (fusion.stages: 4 on configs/stall.yaml), each with the previous one's prediction "
+        "among its inputs",
+        ["model.n_centers=300", "fusion.stages=4"],
+    ),
+    "cascade-five": (
+        "five stages of 300 centres (fusion.stages: 5)",
+        ["model.n_centers=300", "fusion.stages=5"],
+    ),
     "cascade-bptt": (
         "the cascade with y[k] in the second stage's RBF, that stage trained by Adam through free runs of whole "
         "training maneuvers (120 epochs, lr 3e-3)",
@@ -212,6 +223,8 @@ SEEDS = ("chosen", "chosen-seed1", "chosen-seed2")
 #: the cascade from three seeds, and its sizes
 CASCADE_SEEDS = ("cascade", "cascade-seed1", "cascade-seed2")
 CASCADE_SIZES = ("cascade-200", "cascade", "cascade-600")
+#: cascades of 2, 3, 4, 5 stages of 300 centres
+CASCADE_DEPTHS = {"cascade": 2, "cascade-three": 3, "cascade-four": 4, "cascade-five": 5}
 
 
 def _histories(cfg: dict) -> tuple[list, list]:
@@ -643,9 +656,26 @@ def _cascade_lines(var: pd.DataFrame, results: dict, hists=None, held_runs=None)
             + ", ".join(_pct(v.loc[k, "mean Cm"]) for k in sizes)
             + ")."
         )
+    depths = [k for k in CASCADE_DEPTHS if k in v.index]
+    if len(depths) > 2:
+        d = v.loc[depths]
+        out.append(
+            "By depth (stages of 300 centres): "
+            + ", ".join(f"{CASCADE_DEPTHS[k]} stages (`{k}`) score {d.loc[k, 'validation score']:.4g}" for k in depths)
+            + " on validation; held-out mean CN "
+            + ", ".join(_pct(x) for x in d["mean CN"])
+            + ", Cm "
+            + ", ".join(_pct(x) for x in d["mean Cm"])
+            + "; worst motion CN "
+            + ", ".join(_pct(x) for x in d["max CN"])
+            + "; peak CN error on the pitch oscillations "
+            + ", ".join(f"{x:.3f}" for x in d["peak CN"])
+            + f"; free run on the training motions CN {_pct(d['train CN'].iloc[0])} -> {_pct(d['train CN'].iloc[-1])}, "
+            f"Cm {_pct(d['train Cm'].iloc[0])} -> {_pct(d['train Cm'].iloc[-1])}."
+        )
     for k, what in (
         ("cascade-residual", "The second stage learning the first one's error (`cascade-residual`)"),
-        ("cascade-three", "A third stage (`cascade-three`)"),
+        *([] if len(depths) > 2 else [("cascade-three", "A third stage (`cascade-three`)")]),
         ("cascade-narrow", "The second stage with narrower Gaussians (`cascade-narrow`)"),
         ("cascade-three-200", "The cascade of three stages of 200 centres (`cascade-three-200`)"),
         ("cascade-three-200-seed1", "Its seed 1 (`cascade-three-200-seed1`)"),
@@ -673,7 +703,41 @@ def _cascade_lines(var: pd.DataFrame, results: dict, hists=None, held_runs=None)
                 else "averaging removes a share of it."
             )
         )
-    return [" ".join(out), ""]
+    return [" ".join(out), "", *_would_lines(v)]
+
+
+def _would_lines(v: pd.DataFrame) -> list[str]:
+    """Where the mean targets stand against the fit of the training maneuvers (computed): how the
+    held-out error follows the training free run across the variants, and what training free run
+    the targets would need at the held-out / training ratio of the variant best on validation."""
+    if len(v) < 3:
+        return []
+    rho = {o: v[f"train {o}"].corr(v[f"mean {o}"], method="spearman") for o in ("CN", "Cm")}
+    best = v["validation score"].idxmin()
+    ratio = {o: v.loc[best, f"mean {o}"] / v.loc[best, f"train {o}"] for o in ("CN", "Cm")}
+    need = {o: TARGET[f"mean_{o}"] / ratio[o] for o in ("CN", "Cm")}
+    low = {o: v[f"train {o}"].idxmin() for o in ("CN", "Cm")}
+    short = [o for o in ("CN", "Cm") if v.loc[low[o], f"train {o}"] > need[o]]
+    return [
+        "### What would reach the mean targets",
+        "",
+        f"Across the {len(v)} variants the held-out mean error follows the free run on each variant's own training "
+        f"maneuvers (Spearman rank correlation CN {rho['CN']:.2f}, Cm {rho['Cm']:.2f}). The best on validation, "
+        f"`{best}`, is off by {ratio['CN']:.2f} times (CN) and {ratio['Cm']:.2f} times (Cm) as much on the held-out "
+        f"motions as on its training maneuvers; at those ratios the mean targets ({_pct(TARGET['mean_CN'])} / "
+        f"{_pct(TARGET['mean_Cm'])}) need a training free run of {_pct(need['CN'])} / {_pct(need['Cm'])}. The lowest of "
+        f"any variant: CN {_pct(v.loc[low['CN'], 'train CN'])} (`{low['CN']}`), Cm {_pct(v.loc[low['Cm'], 'train Cm'])} "
+        f"(`{low['Cm']}`). "
+        + (
+            "No variant fits its training maneuvers that closely in "
+            + " or ".join(short)
+            + f": reaching the targets needs a model that fits the training maneuvers closer than any here while "
+            f"generalising as `{best}` does."
+            if short
+            else "Some variant fits its training maneuvers that closely in both: the gap is its generalisation."
+        ),
+        "",
+    ]
 
 
 def _pct(x: float) -> str:

@@ -289,7 +289,13 @@ def residual_weights(x: np.ndarray, y: np.ndarray, beta: float, power: float) ->
     [x, 1] (the linear part of the map)."""
     X = np.concatenate([x, np.ones((len(x), 1))], axis=1)
     r = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
-    e = (((r / r.std(0)) ** 2).sum(1)) ** power
+    sd = r.std(0)
+    # an output the linear fit holds to round-off has nothing to weigh by; if every output is so
+    # held, every sample weighs the same
+    held = sd <= 1e-10 * np.abs(y).max(0)
+    if held.all():
+        return np.ones(len(x))
+    e = (((r[:, ~held] / sd[~held]) ** 2).sum(1)) ** power
     return (1.0 - beta) + beta * e / e.mean()
 
 

@@ -74,9 +74,12 @@ def test_residual_weights_follow_what_a_linear_fit_misses(sp):
             assert w[:25].mean() > 5 * w[25:].mean()
         else:
             np.testing.assert_allclose(w, 1.0)
-    # an exactly linear map: every residual is round-off, no row is singled out beyond it
+    # a map the linear fit holds: no residual to weigh by (an exact one), or noise alone, which
+    # singles out no row by much
     lin = x @ rng.normal(size=(4, 2))
-    assert np.isfinite(sp.residual_weights(x, lin + 1e-6 * rng.normal(size=lin.shape), 0.9, 1.0)).all()
+    np.testing.assert_allclose(sp.residual_weights(x[:, :1], np.ones((500, 2)), 0.9, 1.0), 1.0)
+    noisy = sp.residual_weights(x, lin + 1e-6 * rng.normal(size=lin.shape), 0.9, 1.0)
+    assert np.isfinite(noisy).all() and noisy.mean() == pytest.approx(1.0)
 
 
 def test_residual_placement_restores_the_package(sp):

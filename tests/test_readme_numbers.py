@@ -525,6 +525,54 @@ def test_the_stall_study_paragraphs_follow_reports_stall():
     )
 
 
+def test_the_cascade_depths_and_the_targets_arithmetic_follow_reports_stall():
+    # each number against the sentence of reports/stall.md that states it: the depth study of the
+    # cascade and "What would reach the mean targets"
+    text = " ".join(_readme().split())
+    para = text[
+        text.index("Two stages do better") : text.index("In the stall range rbfnet is not the best model today")
+    ]
+    flat = " ".join(_report("stall.md").split())
+    depth = {
+        int(n): v
+        for n, v in re.findall(rf"(\d) stages \(`cascade[-a-z]*`\) score ({NUM})", flat[flat.index("By depth") :])
+    }
+    m = _find(rf"four and five stages score ({NUM}) and ({NUM})", para, "README")
+    _check(m.group(1), _value(depth[4]), "four stages' validation score")
+    _check(m.group(2), _value(depth[5]), "five stages' validation score")
+    would = flat[flat.index("### What would reach the mean targets") :]
+    r = _find(
+        rf"Across the (\d+) variants .*?rank correlation CN ({NUM}), Cm ({NUM})\)\. The best on validation, `([-a-z]+)`, "
+        rf"is off by ({NUM}) times \(CN\) and ({NUM}) times \(Cm\).*?need a training free run of ({NUM}) % / ({NUM}) %\. "
+        rf"The lowest of any variant: CN ({NUM}) % \(`[-a-z0-9]+`\), Cm ({NUM}) %",
+        would,
+        "stall.md",
+    )
+    m = _find(
+        rf"Across the (\d+) variants .*?\(rank correlation ({NUM}) in CN, ({NUM}) in Cm\); at the held-out / training "
+        rf"ratio of the best on validation \(`([-a-z]+)`: ({NUM}) and ({NUM})\), the mean targets need a training free "
+        rf"run of ({NUM}) % / ({NUM}) %, below every variant's \(lowest ({NUM}) % in CN, ({NUM}) % in Cm",
+        para,
+        "README",
+    )
+    assert m.group(4) == r.group(4), f"README names {m.group(4)} the best on validation; the report {r.group(4)}"
+    for i, what in zip(
+        (1, 2, 3, 5, 6, 7, 8, 9, 10),
+        (
+            "variants",
+            "CN rank correlation",
+            "Cm rank correlation",
+            "CN ratio",
+            "Cm ratio",
+            "CN need",
+            "Cm need",
+            "lowest training CN",
+            "lowest training Cm",
+        ),
+    ):
+        _check(m.group(i), _value(r.group(i)), f"the targets' arithmetic: {what}")
+
+
 def test_the_quickstart_remark_of_the_stall_paragraph_follows_reports_quickstart():
     qs = _report("quickstart.md")
     m = _find(

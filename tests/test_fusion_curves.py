@@ -3,22 +3,13 @@ validation, never by the test."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import load_script
 
 
 @pytest.fixture(scope="module")
 def fc():
-    spec = importlib.util.spec_from_file_location("fusion_curves", ROOT / "scripts" / "fusion_curves.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("fusion_curves", mod)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("fusion_curves")
 
 
 REF = {"CN": 1.0e-3, "Cm": 1.0e-4}

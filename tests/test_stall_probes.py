@@ -3,21 +3,14 @@ of weighted k-means and of the weights, and the patch that leaves the package as
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import load_script
 
 
 @pytest.fixture(scope="module")
 def sp():
-    spec = importlib.util.spec_from_file_location("stall_probes", ROOT / "scripts" / "stall_probes.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("stall_probes", mod)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("stall_probes")
 
 
 def test_one_centre_is_the_weighted_mean(sp):

@@ -391,11 +391,8 @@ def main(argv: list[str] | None = None) -> None:
     print("differences", f"{rows[-1]['validation']:.4g}", flush=True)
 
     # the first weighting from three seeds: where the centres go moves more with the seed here
-    for (beta, power), seed in [
-        (WEIGHTINGS[0], 0),
-        *[(WEIGHTINGS[0], s) for s in (1, 2)],
-        *[(w, 0) for w in WEIGHTINGS[1:]],
-    ]:
+    seeded = []  # its rows, one a seed
+    for (beta, power), seed in [(WEIGHTINGS[0], s) for s in (0, 1, 2)] + [(w, 0) for w in WEIGHTINGS[1:]]:
         with residual_placement(beta, power):
             wcfg, wres, fit_s = _train(args.config, base + [f"seed={seed}"])
         wpr = _probe(wcfg, wres, cache)
@@ -406,6 +403,8 @@ def main(argv: list[str] | None = None) -> None:
             f"weight; ridge {lam:.0e})" + (f", seed {seed}" if seed else "")
         )
         rows.append(wpr.row(f"weighted-{beta:g}-{power:g}" + (f"-seed{seed}" if seed else ""), what, th, fit_s))
+        if (beta, power) == WEIGHTINGS[0]:
+            seeded.append(rows[-1])
         print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
     lines = [
@@ -442,8 +441,7 @@ def main(argv: list[str] | None = None) -> None:
             else ""
         ),
     ]
-    w0 = f"weighted-{WEIGHTINGS[0][0]:g}-{WEIGHTINGS[0][1]:g}"
-    ws = [r for r in rows if r["variant"] == w0 or r["variant"].startswith(w0 + "-seed")]
+    ws, w0 = seeded, seeded[0]["variant"]
     if len(ws) > 1:
         rng = lambda k, f: f"{f(min(r[k] for r in ws))}–{f(max(r[k] for r in ws))}"  # noqa: E731
         lines[-1] += (

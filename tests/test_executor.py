@@ -182,13 +182,9 @@ def test_the_cli_refuses_executor_options_where_they_mean_nothing(tmp_path, caps
 def test_the_batch_cluster_recipe_writes_one_single_threaded_worker_per_job(kind, directive, capsys):
     """scripts/dask_cluster.py --dry-run: the job script dask-jobqueue would submit."""
     pytest.importorskip("dask_jobqueue")
-    import importlib.util
+    from conftest import load_script
 
-    spec = importlib.util.spec_from_file_location(
-        "dask_cluster", Path(__file__).parents[1] / "scripts" / "dask_cluster.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("dask_cluster")
     argv = ["--kind", kind, "--walltime", "02:30:00", "--queue", "cfd", "--host", "127.0.0.1", "--dry-run"]
     assert mod.main(argv + ["--prologue", "module load openfoam"]) == 0
     script = capsys.readouterr().out

@@ -23,12 +23,19 @@ motions. The probes:
   (before the teacher phase moves them) weighs each training sample by the one-step residual of a
   linear fit of the loads on the regressor (the part the Gaussians are there to explain):
   w = (1 - beta) + beta e / mean(e), e = (sum_o (r_o / std r_o)^2)^power.
+- ``gated``: memory channels that say how long the angle has stood above a threshold: first-order
+  lags (time constant tau, semichords) of s = sigmoid((|alpha_e| - alpha_c) / w), beside the six
+  lags of alpha_e, in the Gaussians' inputs and the linear term. A step of |alpha_e| across alpha_c
+  gives 1 - exp(-t / tau): a clock of the time since stall onset, as the B-L vortex clock starts
+  when the lagged normal force crosses its critical value, known from the motion alone.
+- ``ensemble``: the free runs of a ROM trained from three seeds, averaged: what of the error is
+  the seed's (variance), and what every seed makes alike (the model class and the data).
 
 The free run of a head over any features z is y = y_hom + H * (z Theta), H the feedback loop's
 impulse response (computed once per maneuver) and * a convolution (FFT), so the design matrix of
 the output-error solve, and its gradient, cost one FFT per maneuver. ``--out`` rewrites the
 section between the markers of ``reports/stall.md`` (``scripts/stall_study.py`` keeps it). About
-8 minutes on 2 idle cores (the report says how long it took).
+11 minutes on 2 idle cores (the report says how long it took).
 """
 
 from __future__ import annotations
@@ -61,6 +68,17 @@ RIDGES = (1e-7, 1e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3)
 FILTERS = ((2.0,), (1.0, 4.0), (2.0, 8.0))
 #: the probe ``weighted``: (beta, power) of the sample weights
 WEIGHTINGS = ((0.9, 1.0), (0.99, 0.5))
+#: the probe ``gated``: per set, (threshold alpha_c (deg), time constant tau (semichords)) of each
+#: channel; the sigmoid's width is GATE_WIDTH_DEG. The taus differ from the six plain lags' (a
+#: memory list may not repeat one)
+GATES = (
+    ((13.0, 2.5), (13.0, 6.0)),
+    ((11.0, 3.0), (15.0, 5.0)),
+    ((11.0, 1.5), (11.0, 5.0), (13.0, 2.5), (13.0, 6.0), (15.0, 3.0), (15.0, 10.0)),
+)
+GATE_WIDTH_DEG = 1.0
+#: the probe ``ensemble``: the seeds of its members
+ENSEMBLE_SEEDS = (0, 1, 2)
 #: the probe ``broad``: none of these (angle, amplitude, frequency) is a held-out motion's
 BROAD = [
     ("stall_harm_pitch_9_0p8", "harmonic-pitch:alpha0_deg=9,amp_deg=9,freq_hz=0.8,duration_s=3"),
@@ -258,6 +276,66 @@ def _differences(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
     return np.concatenate([angle[:, None], a[:, :-1]], axis=1) - a
 
 
+def gate(angle: np.ndarray, threshold: float, width: float) -> np.ndarray:
+    """The probe ``gated``'s nonlinearity: (T,) angle (rad) -> (T,) sigmoid((|angle| - threshold) / width)
+    in (0, 1), threshold and width in rad."""
+    # the two branches of the logistic keep exp's argument <= 0 (no overflow far from the threshold)
+    z = (np.abs(angle) - threshold) / width
+    ez = np.exp(-np.abs(z))
+    return np.where(z >= 0, 1.0 / (1.0 + ez), ez / (1.0 + ez))
+
+
+@contextlib.contextmanager
+def gated_memory(n_plain: int, gates):
+    """While open, :func:`rbfnet.inputs.lag` makes the first ``n_plain`` memory channels as it does
+    (lags of the angle) and the rest lags of :func:`gate` (angle): ``gates`` a sequence of
+    (threshold (deg), tau (semichords)), one a channel past the plain ones, in the order of the
+    config's memory list (whose gains carry the taus)."""
+
+    def lag(angle: np.ndarray, gains: np.ndarray) -> np.ndarray:
+        if len(gains) != n_plain + len(gates):
+            raise ValueError(f"gated_memory: {len(gains)} memory gains for {n_plain} + {len(gates)} channels")
+        g = [
+            _LAG(gate(angle, math.radians(c), math.radians(GATE_WIDTH_DEG)), gains[n_plain + j : n_plain + j + 1])
+            for j, (c, _) in enumerate(gates)
+        ]
+        return np.concatenate([_LAG(angle, gains[:n_plain]), *g], axis=1)  # (T, n_plain + len(gates))
+
+    inputs.lag = lag
+    try:
+        yield
+    finally:
+        inputs.lag = _LAG
+
+
+def averaged(runs: list[list[np.ndarray]]) -> list[np.ndarray]:
+    """The probe ``ensemble``: per motion, the mean of the members' free runs; ``runs[i][j]`` member
+    i's (time, p) free run of motion j."""
+    return [np.mean([member[j] for member in runs], axis=0) for j in range(len(runs[0]))]
+
+
+def ensemble_row(name: str, what: str, roms: list, hists: dict[str, list], fit_s: float) -> dict:
+    """A row of the probes' table for the mean of the free runs of ``roms`` (their own heads)."""
+    s = {}
+    for split, h in hists.items():
+        preds = averaged([stall_study.free_runs(r, h) for r in roms])
+        s[split] = stall_study.free_run_errors(roms[0], h, preds)
+    v, t, held = s["validation"], s["train"], s["held"]
+    return {
+        "variant": name,
+        "change": what,
+        "validation": float((v["nrmse_CN"].mean() + v["nrmse_Cm"].mean()) / 2),
+        "train_CN": t["nrmse_CN"].mean(),
+        "train_Cm": t["nrmse_Cm"].mean(),
+        "mean_CN": held["nrmse_CN"].mean(),
+        "mean_Cm": held["nrmse_Cm"].mean(),
+        "max_CN": held["nrmse_CN"].max(),
+        "max_Cm": held["nrmse_Cm"].max(),
+        "peak_CN": held["peak_CN"].max(),
+        "fit_s": fit_s,
+    }
+
+
 def weighted_kmeans(x: np.ndarray, w: np.ndarray, k: int, seed: int = 0, lloyd_steps: int = 10) -> np.ndarray:
     """k-means++ seeding with P(pick j) proportional to w_j d_j^2, then Lloyd steps to the weighted
     means of the clusters: (N, D) points, (N,) weights > 0 -> (k, D) centres. With equal weights it
@@ -331,6 +409,11 @@ def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
 
+def _span(rows: list[dict], key: str, fmt) -> str:
+    """'lo–hi' of ``key`` over ``rows``, each end formatted by ``fmt``."""
+    return f"{fmt(min(r[key] for r in rows))}–{fmt(max(r[key] for r in rows))}"
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/stall.yaml")
@@ -346,6 +429,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
 
     cfg, res, fit_s = _train(args.config, base)
+    fit_s_chosen = fit_s
     pr = _probe(cfg, res, cache)
     th, ref_lam = pr.head()
     ref = pr.row("chosen", f"the ROM of {args.config}, its head re-solved here (ridge {ref_lam:.0e})", th, fit_s)
@@ -407,6 +491,44 @@ def main(argv: list[str] | None = None) -> None:
             seeded.append(rows[-1])
         print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
+    plain = list(cfg["model"]["memory"])
+    for gates in GATES:
+        taus = plain + [t for _, t in gates]
+        with gated_memory(len(plain), gates):
+            gcfg, gres, fit_s = _train(args.config, base + [f"model.memory=[{','.join(f'{t:g}' for t in taus)}]"])
+            gpr = _probe(gcfg, gres, cache)  # its histories' inputs are made while the patch is open
+            th, lam = gpr.head()
+        chans = ", ".join(f"{c:g} deg / {t:g}" for c, t in gates)
+        what = (
+            f"+ {len(gates)} memory channels of sigmoid((abs(alpha_e) - alpha_c) / {GATE_WIDTH_DEG:g} deg) "
+            f"lagged by tau (alpha_c / tau: {chans} semichords; ridge {lam:.0e})"
+        )
+        name = "gated-" + "-".join(sorted({f"{c:g}" for c, _ in gates}, key=float))
+        rows.append(gpr.row(name + (f"-x{len(gates)}" if len(gates) > 2 else ""), what, th, fit_s))
+        print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+
+    # the seeds' ensembles: the chosen model's (seed 0 is the one above) and the cascade's
+    hists = _hists(cfg, cache)
+    members, fit_s = [res.rom], fit_s_chosen
+    for seed in ENSEMBLE_SEEDS[1:]:
+        _, mres, s = _train(args.config, base + [f"seed={seed}"])
+        members.append(mres.rom)
+        fit_s += s
+    seeds = ", ".join(str(s) for s in ENSEMBLE_SEEDS)
+    what = f"the free runs of the chosen model from seeds {seeds} averaged (each its trainer's head)"
+    rows.append(ensemble_row(f"ensemble-{len(members)}", what, members, hists, fit_s))
+    ensembles = [(rows[-1], [ensemble_row("", "", [m], hists, 0.0) for m in members])]
+    print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+    members, fit_s = [], 0.0
+    for seed in ENSEMBLE_SEEDS:
+        _, mres, s = _train(stall_study.CASCADE, base + [f"seed={seed}", f"fusion.secondary.seed={seed}"])
+        members.append(mres.rom)
+        fit_s += s
+    what = f"the free runs of the cascade (configs/stall_cascade.yaml) from seeds {seeds} averaged"
+    rows.append(ensemble_row(f"ensemble-cascade-{len(members)}", what, members, hists, fit_s))
+    ensembles.append((rows[-1], [ensemble_row("", "", [m], hists, 0.0) for m in members]))
+    print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+
     lines = [
         BEGIN,
         "## 6. Probes: changes measured before they enter the package",
@@ -448,6 +570,14 @@ def main(argv: list[str] | None = None) -> None:
             f" `{w0}` from {len(ws)} seeds: validation score {rng('validation', lambda v: f'{v:.4g}')}, held-out "
             f"mean CN {rng('mean_CN', _pct)}, Cm {rng('mean_Cm', _pct)}, peak CN error {rng('peak_CN', lambda v: f'{v:.3f}')} "
             f"(the chosen model's {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, {ref['peak_CN']:.3f}; its seeds in section 5)."
+        )
+    for ens, alone in ensembles:
+        lines[-1] += (
+            f" `{ens['variant']}`: validation score {ens['validation']:.4g}, held-out mean CN {_pct(ens['mean_CN'])}, "
+            f"Cm {_pct(ens['mean_Cm'])}, worst motion {_pct(ens['max_CN'])} / {_pct(ens['max_Cm'])}; its "
+            f"{len(alone)} members alone {_span(alone, 'validation', lambda v: f'{v:.4g}')}, "
+            f"{_span(alone, 'mean_CN', _pct)}, {_span(alone, 'mean_Cm', _pct)}, "
+            f"{_span(alone, 'max_CN', _pct)} / {_span(alone, 'max_Cm', _pct)}."
         )
     lines.append(END)
     section = "\n".join(lines)

@@ -788,3 +788,33 @@ def test_campaign_paragraph_follows_reports_openfoam_section_6():
     row64 = next(r for r in _table(section, "| cores |") if r["cores"] == "64")
     two = _find(r"with 2 ranks per case it is (\S+) h", measured, "README").group(1)
     _check(two, _value(list(row64.values())[2]), "64 cores on 2 ranks")
+
+
+def test_the_gated_and_ensemble_probes_follow_reports_stall():
+    # each number against the probes table or the sentence of reports/stall.md that states it
+    text = " ".join(_readme().split())
+    rep = _report("stall.md")
+    rows = {r["probe"]: r for r in _table(rep, "| probe |")}
+    gated = rows["gated-13"]
+    m = _find(
+        rf"probe `gated`\) score ({NUM}) on validation and hold the held-out mean at ({NUM}) % / ({NUM}) %",
+        text,
+        "README",
+    )
+    _check(m.group(1), float(gated["validation score"]), "gated-13's validation score")
+    _check(m.group(2), _value(gated["mean CN"].rstrip(" %")), "gated-13's held-out mean CN, %")
+    _check(m.group(3), _value(gated["mean Cm"].rstrip(" %")), "gated-13's held-out mean Cm, %")
+    flat = " ".join(rep.split())
+    s = _find(
+        rf"`ensemble-cascade-3`: validation score {NUM}, held-out mean CN ({NUM}) %, Cm ({NUM}) %, worst motion "
+        rf"{NUM} % / {NUM} %; its 3 members alone {NUM}–{NUM}, ({NUM}) %–({NUM}) %, ({NUM}) %–({NUM}) %",
+        flat,
+        "stall.md",
+    )
+    r = _find(
+        rf"leaves the cascade at ({NUM}) % / ({NUM}) %, against its members' ({NUM}) %–({NUM}) % / ({NUM}) %–({NUM}) %",
+        text,
+        "README",
+    )
+    for i, what in enumerate(("mean CN", "mean Cm", "members' lowest CN", "highest CN", "lowest Cm", "highest Cm")):
+        _check(r.group(i + 1), _value(s.group(i + 1)), f"the cascade ensemble's {what}, %")

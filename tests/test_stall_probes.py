@@ -112,3 +112,45 @@ def test_a_trainer_inside_places_its_centres_by_the_weighted_kmeans(sp, tmp_path
     # outside the context the trainer is the package's again: no call of the probe's k-means
     training.train(cfg, tmp_path / "run2", quiet=True)
     assert len(calls) == 1
+
+
+def test_the_gate_is_the_logistic_of_the_distance_above_the_threshold(sp):
+    a = np.radians(np.array([-30.0, -13.0, 0.0, 12.0, 13.0, 14.0, 90.0]))
+    g = sp.gate(a, np.radians(13.0), np.radians(1.0))
+    z = (np.abs(np.degrees(a)) - 13.0) / 1.0
+    np.testing.assert_allclose(g, 1.0 / (1.0 + np.exp(-z)), rtol=1e-13)
+    assert g[4] == 0.5 and g[1] == 0.5  # |alpha| at the threshold, either sign
+    # far from the threshold: no overflow, and the limits 0 and 1
+    far = sp.gate(np.array([0.0, 1e3]), 0.2, 1e-4)
+    assert far[0] == 0.0 and far[1] == 1.0
+
+
+def test_gated_memory_is_a_clock_of_the_time_above_the_threshold(sp):
+    from rbfnet import inputs
+
+    original = inputs.lag
+    # |alpha| steps from 5 deg to 20 deg at sample 10 and stays: the gated channel is the lag of a
+    # step from gate(5 deg) ~ 0 to gate(20 deg) ~ 1, 1 - e^(k - 9) after it
+    angle = np.radians(np.r_[np.full(10, 5.0), np.full(40, 20.0)])
+    e = np.array([0.9, 0.8])  # one plain lag, one gated
+    with sp.gated_memory(1, [(13.0, 4.0)]):
+        out = inputs.lag(angle, e)
+        with pytest.raises(ValueError, match="3 memory gains for 1 \\+ 1"):
+            inputs.lag(angle, np.r_[e, 0.5])
+    assert inputs.lag is original
+    np.testing.assert_allclose(out[:, 0], original(angle, e[:1])[:, 0], rtol=0, atol=0)
+    lo, hi = sp.gate(np.radians(5.0), np.radians(13.0), np.radians(1.0)), sp.gate(
+        np.radians(20.0), np.radians(13.0), np.radians(1.0)
+    )
+    k = np.arange(50)
+    exact = np.where(k < 10, lo, hi + (lo - hi) * 0.8 ** (k - 9))
+    np.testing.assert_allclose(out[:, 1], exact, rtol=1e-12, atol=1e-15)
+
+
+def test_the_ensemble_is_the_mean_of_its_members_free_runs(sp):
+    rng = np.random.default_rng(5)
+    runs = [[rng.normal(size=(t, 2)) for t in (7, 11)] for _ in range(3)]  # 3 members, 2 motions
+    mean = sp.averaged(runs)
+    assert [m.shape for m in mean] == [(7, 2), (11, 2)]
+    np.testing.assert_allclose(mean[1], (runs[0][1] + runs[1][1] + runs[2][1]) / 3, rtol=1e-14)
+    assert sp.averaged(runs[:1])[0] is not runs[0][0] and np.array_equal(sp.averaged(runs[:1])[0], runs[0][0])

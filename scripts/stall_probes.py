@@ -28,8 +28,17 @@ motions. The probes:
   lags of alpha_e, in the Gaussians' inputs and the linear term. A step of |alpha_e| across alpha_c
   gives 1 - exp(-t / tau): a clock of the time since stall onset, as the B-L vortex clock starts
   when the lagged normal force crosses its critical value, known from the motion alone.
-- ``ensemble``: the free runs of a ROM trained from three seeds, averaged: what of the error is
-  the seed's (variance), and what every seed makes alike (the model class and the data).
+- ``oracle``: the head given what no user's data carry, the truth's hidden B-L states at each
+  step (f'', the vortex clock tau_v capped at 15 semichords, the vortex lift CN_v): Gaussians of
+  them (ORACLE_CENTRES k-means centres, widths as section 3's), the states themselves and, in
+  ``oracle-alpha``, those Gaussians times alpha_e, beside the chosen model's features. How close a
+  ROM of this kind gets once it knows the state of the flow: what a state estimate would be worth.
+  ``physics`` and ``physics-alpha``: the same with the states of the B-L model of the printed
+  table (``constants: published``: T_vl, T_f, T_p, T_v 13-43 % off the truth's calibrated ones): a
+  state estimate a user could compute beside the ROM, for milliseconds a maneuver.
+- ``ensemble``: the free runs of the chosen model trained from three seeds, averaged: what of the
+  error is the seed's (variance), and what every seed makes alike (the model class and the data);
+  the cascade's ensemble is section 5's.
 
 The free run of a head over any features z is y = y_hom + H * (z Theta), H the feedback loop's
 impulse response (computed once per maneuver) and * a convolution (FFT), so the design matrix of
@@ -77,6 +86,8 @@ GATES = (
     ((11.0, 1.5), (11.0, 5.0), (13.0, 2.5), (13.0, 6.0), (15.0, 3.0), (15.0, 10.0)),
 )
 GATE_WIDTH_DEG = 1.0
+#: the probe ``oracle``: Gaussians of the truth's hidden states
+ORACLE_CENTRES = 300
 #: the probe ``ensemble``: the seeds of its members
 ENSEMBLE_SEEDS = (0, 1, 2)
 #: the probe ``broad``: none of these (angle, amplitude, frequency) is a held-out motion's
@@ -115,6 +126,10 @@ class Probe:
         self.cw = torch.as_tensor(rom.y_norm.std / self.env)
         self.ly = response._feedback(self.net, self.cw).detach()
         self.runs = {k: [self._prepare(u, y) for u, y in zip(*_uy(rom, h))] for k, h in hists.items()}
+        # the held-out pitch oscillations: the motions of the target's peak CN error
+        self.pitch = np.array([stall_study._pitch_oscillation(str(h.meta.get("maneuver", ""))) for h in hists["held"]])
+        #: run -> (T - 1, E) more feature columns (the probe ``oracle``), or None
+        self.extra = None
 
     def _prepare(self, u: np.ndarray, y: np.ndarray) -> dict:
         n = self.n
@@ -142,6 +157,8 @@ class Probe:
             # the lags as inputs.lag makes them (a steady start: each holds phi[0]); no gradient
             # flows through them (only the centres' probe, without lags, differentiates)
             parts += [torch.as_tensor(_lag(phi.detach().numpy(), math.exp(-self.ds / tau))) for tau in taus]
+        if self.extra is not None:
+            parts.append(self.extra(run))
         return torch.cat([*parts, run["ui"], torch.ones_like(run["ui"][:, :1])], dim=1)
 
     def design(self, run: dict, z: torch.Tensor) -> torch.Tensor:
@@ -197,6 +214,7 @@ class Probe:
             "max_CN": h[:, 0].max(),
             "max_Cm": h[:, 1].max(),
             "peak_CN": h[:, 2].max(),
+            "peak_pitch": h[self.pitch, 2].max(),
             "fit_s": fit_s,
         }
 
@@ -332,8 +350,49 @@ def ensemble_row(name: str, what: str, roms: list, hists: dict[str, list], fit_s
         "max_CN": held["nrmse_CN"].max(),
         "max_Cm": held["nrmse_Cm"].max(),
         "peak_CN": held["peak_CN"].max(),
+        "peak_pitch": held.loc[held["pitch"], "peak_CN"].max(),
         "fit_s": fit_s,
     }
+
+
+def truth_states(
+    pr: Probe, hists: dict[str, list], cond: Condition, sim_dt: float, dt: float, constants: str = "calibrated"
+) -> None:
+    """Store in each of ``pr``'s runs, as ``S`` (T - 1, 3), the B-L truth's f'', min(tau_v, 15) and
+    CN_v at r + 1 (row r drives y[r + 1]), re-simulated from the maneuver (checked against the data);
+    with ``constants`` "published", the states of the B-L model of the printed table instead (a
+    physics model a user can run beside the ROM, whose time constants are not the truth's)."""
+    for split, hs in hists.items():
+        for run, h in zip(pr.runs[split], hs):
+            st = stall_study.bl_states(str(h.meta["maneuver"]), cond, sim_dt, dt, constants)
+            T = run["T"]
+            if len(st["CN"]) < T:
+                raise SystemExit(f"{h.meta['maneuver']}: the re-simulated run is shorter than the data")
+            if constants == "calibrated" and not np.allclose(st["CN"][:T], run["y"][:, 0], atol=1e-9):
+                raise SystemExit(f"{h.meta['maneuver']}: the re-simulated truth does not match the data")
+            S = np.stack([st["f2"][:T], np.minimum(st["tau_v"][:T], 15.0), st["cn_v"][:T]], -1)  # (T, 3)
+            run["S"] = S[1:]
+
+
+def oracle_basis(S: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """(mu, sd, centres (k, 3), widths (k,)) of Gaussians of the states S (N, 3), standardised:
+    k-means++ centres, each width twice its mean distance to the three nearest others (section 3's)."""
+    mu, sd = S.mean(0), S.std(0) + 1e-12
+    c = rbf.kmeans_pp((S - mu) / sd, k, seed=seed)
+    d2 = ((c[:, None] - c[None]) ** 2).sum(-1)  # (k, k)
+    np.fill_diagonal(d2, np.inf)
+    return mu, sd, c, 2.0 * np.sqrt(np.sort(d2, 1)[:, :3].mean(1))
+
+
+def oracle_columns(S: np.ndarray, basis, angle: torch.Tensor | None = None) -> torch.Tensor:
+    """(T - 1, k + 3 [+ k]): the Gaussians of the states S (T - 1, 3), the standardised states, and
+    with ``angle`` (T - 1, 1) the Gaussians times it."""
+    mu, sd, c, w = basis
+    Z = (S - mu) / sd
+    D = (Z * Z).sum(1)[:, None] - 2 * Z @ c.T + (c * c).sum(1)  # (T - 1, k) squared distances
+    psi = torch.as_tensor(np.exp(-np.maximum(D, 0.0) / w**2))
+    parts = [psi, torch.as_tensor(Z)] + ([psi * angle] if angle is not None else [])
+    return torch.cat(parts, dim=1)
 
 
 def weighted_kmeans(x: np.ndarray, w: np.ndarray, k: int, seed: int = 0, lloyd_steps: int = 10) -> np.ndarray:
@@ -507,8 +566,42 @@ def main(argv: list[str] | None = None) -> None:
         rows.append(gpr.row(name + (f"-x{len(gates)}" if len(gates) > 2 else ""), what, th, fit_s))
         print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
-    # the seeds' ensembles: the chosen model's (seed 0 is the one above) and the cascade's
+    # the oracle: the chosen model's features and the truth's hidden states
+    from rbfnet.aero.model import default_step
+
+    cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     hists = _hists(cfg, cache)
+    sim_dt = float(cfg["data"]["test"][0].get("sim_dt_s") or default_step(cond))
+    oracles = []
+    for constants, stem, whose in (
+        ("calibrated", "oracle", "the truth's hidden states f'', tau_v, CN_v"),
+        ("published", "physics", "the hidden states f'', tau_v, CN_v of the B-L model of the printed table"),
+    ):
+        t0 = time.perf_counter()
+        truth_states(pr, hists, cond, sim_dt, dt, constants)
+        basis = oracle_basis(np.concatenate([r["S"] for r in pr.runs["train"]]), ORACLE_CENTRES, int(cfg["seed"]))
+        for with_angle in (False, True):
+            # run["ui"][:, :1]: u[k + 1]'s first channel, alpha_e (standardised), of the row's step
+            pr.extra = lambda run, a=with_angle, b=basis: oracle_columns(run["S"], b, run["ui"][:, :1] if a else None)
+            th, lam = pr.head()
+            what = (
+                f"+ {ORACLE_CENTRES} Gaussians of {whose} and the states"
+                + (" and those Gaussians times alpha_e" if with_angle else "")
+                + (
+                    " (an oracle: no user's data carry them"
+                    if constants == "calibrated"
+                    else " (no oracle: its time constants are not the truth's"
+                )
+                + f"; ridge {lam:.0e})"
+            )
+            rows.append(
+                pr.row(stem + ("-alpha" if with_angle else ""), what, th, fit_s_chosen + time.perf_counter() - t0)
+            )
+            oracles.append(rows[-1])
+            print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+    pr.extra = None
+
+    # the seeds' ensemble of the chosen model (seed 0 is the one above; the cascade's: section 5)
     members, fit_s = [res.rom], fit_s_chosen
     for seed in ENSEMBLE_SEEDS[1:]:
         _, mres, s = _train(args.config, base + [f"seed={seed}"])
@@ -518,15 +611,6 @@ def main(argv: list[str] | None = None) -> None:
     what = f"the free runs of the chosen model from seeds {seeds} averaged (each its trainer's head)"
     rows.append(ensemble_row(f"ensemble-{len(members)}", what, members, hists, fit_s))
     ensembles = [(rows[-1], [ensemble_row("", "", [m], hists, 0.0) for m in members])]
-    print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
-    members, fit_s = [], 0.0
-    for seed in ENSEMBLE_SEEDS:
-        _, mres, s = _train(stall_study.CASCADE, base + [f"seed={seed}", f"fusion.secondary.seed={seed}"])
-        members.append(mres.rom)
-        fit_s += s
-    what = f"the free runs of the cascade (configs/stall_cascade.yaml) from seeds {seeds} averaged"
-    rows.append(ensemble_row(f"ensemble-cascade-{len(members)}", what, members, hists, fit_s))
-    ensembles.append((rows[-1], [ensemble_row("", "", [m], hists, 0.0) for m in members]))
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
     lines = [
@@ -570,6 +654,16 @@ def main(argv: list[str] | None = None) -> None:
             f" `{w0}` from {len(ws)} seeds: validation score {rng('validation', lambda v: f'{v:.4g}')}, held-out "
             f"mean CN {rng('mean_CN', _pct)}, Cm {rng('mean_Cm', _pct)}, peak CN error {rng('peak_CN', lambda v: f'{v:.3f}')} "
             f"(the chosen model's {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, {ref['peak_CN']:.3f}; its seeds in section 5)."
+        )
+    for o in oracles:
+        met = [k for k in ("mean_CN", "mean_Cm", "max_CN", "max_Cm") if o[k] <= stall_study.TARGET[k]]
+        met += ["peak_CN"] if o["peak_pitch"] <= stall_study.TARGET["peak_CN"] else []
+        lines[-1] += (
+            f" `{o['variant']}` holds the held-out mean at {_pct(o['mean_CN'])} / "
+            f"{_pct(o['mean_Cm'])}, the worst motion at {_pct(o['max_CN'])} / {_pct(o['max_Cm'])}, the peak CN "
+            f"error on the pitch oscillations at {o['peak_pitch']:.3f}: {len(met)} of 5 targets"
+            f" (the chosen model's features alone: {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, "
+            f"{_pct(ref['max_CN'])} / {_pct(ref['max_Cm'])}, {ref['peak_pitch']:.3f})."
         )
     for ens, alone in ensembles:
         lines[-1] += (

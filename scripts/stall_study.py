@@ -295,13 +295,16 @@ def one_step_errors(rom, hists) -> np.ndarray:
     return np.mean(out, axis=0)
 
 
-def bl_states(spec: str, cond: Condition, sim_dt: float, dt: float) -> dict[str, np.ndarray]:
-    """The B-L truth's CN, Cm and hidden states at the ROM step (decimated, as the data are)."""
+def bl_states(
+    spec: str, cond: Condition, sim_dt: float, dt: float, constants: str = "calibrated"
+) -> dict[str, np.ndarray]:
+    """The B-L truth's CN, Cm and hidden states at the ROM step (decimated, as the data are); with
+    ``constants`` "published", those of the B-L model of the printed table (not the truth)."""
     r = round(dt / sim_dt)
     if not math.isclose(dt / sim_dt, r, rel_tol=1e-9):
         raise SystemExit(f"the ROM step {dt:g} s is not a multiple of the simulation step {sim_dt:g} s")
     m = mv.parse(spec, cond).sample(sim_dt)
-    loads = aero.get("beddoes-leishman").simulate([m], cond)
+    loads = aero.get("beddoes-leishman", constants=constants).simulate([m], cond)
     out = {k: loads.states[k][0, ::r] for k in ("f2", "tau_v", "cn_v")}
     out["CN"], out["Cm"] = loads.CN[0, ::r], loads.Cm[0, ::r]
     return out

@@ -806,15 +806,33 @@ def test_the_gated_and_ensemble_probes_follow_reports_stall():
     _check(m.group(3), _value(gated["mean Cm"].rstrip(" %")), "gated-13's held-out mean Cm, %")
     flat = " ".join(rep.split())
     s = _find(
-        rf"`ensemble-cascade-3`: validation score {NUM}, held-out mean CN ({NUM}) %, Cm ({NUM}) %, worst motion "
+        rf"`ensemble-3`: validation score {NUM}, held-out mean CN ({NUM}) %, Cm ({NUM}) %, worst motion "
         rf"{NUM} % / {NUM} %; its 3 members alone {NUM}–{NUM}, ({NUM}) %–({NUM}) %, ({NUM}) %–({NUM}) %",
         flat,
         "stall.md",
     )
     r = _find(
-        rf"leaves the cascade at ({NUM}) % / ({NUM}) %, against its members' ({NUM}) %–({NUM}) % / ({NUM}) %–({NUM}) %",
+        rf"leaves the chosen model at ({NUM}) % / ({NUM}) %, against its members' ({NUM}) %–({NUM}) % / ({NUM}) %–({NUM}) %",
         text,
         "README",
     )
     for i, what in enumerate(("mean CN", "mean Cm", "members' lowest CN", "highest CN", "lowest Cm", "highest Cm")):
-        _check(r.group(i + 1), _value(s.group(i + 1)), f"the cascade ensemble's {what}, %")
+        _check(r.group(i + 1), _value(s.group(i + 1)), f"the chosen model's ensemble's {what}, %")
+
+
+@pytest.mark.parametrize("probe", ["oracle", "physics-alpha"])
+def test_the_state_probes_follow_reports_stall(probe):
+    # the README's sentence on each against the sentence of the probes section that states it
+    text = " ".join(_readme().split())
+    flat = " ".join(_report("stall.md").split())
+    tail = rf"({NUM}) % / ({NUM}) %, the worst motion at ({NUM}) % / ({NUM}) %, the peak CN error on the pitch oscillations at ({NUM}): (\d) of 5 targets"
+    s = _find(rf"`{re.escape(probe)}` holds the held-out mean at {tail}", flat, "stall.md")
+    r = _find(
+        rf"held-out mean at ({NUM}) % / ({NUM}) %, worst motion ({NUM}) % / ({NUM}) %, peak CN error ({NUM}) on "
+        rf"the pitch oscillations, (\d) of 5 targets \(probe `{re.escape(probe)}`\)",
+        text,
+        "README",
+    )
+    for i, what in enumerate(("mean CN", "mean Cm", "worst CN", "worst Cm", "peak CN")):
+        _check(r.group(i + 1), _value(s.group(i + 1)), f"{probe}'s {what}")
+    assert r.group(6) == s.group(6), (probe, "targets met", r.group(6), s.group(6))

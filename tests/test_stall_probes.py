@@ -154,3 +154,23 @@ def test_the_ensemble_is_the_mean_of_its_members_free_runs(sp):
     assert [m.shape for m in mean] == [(7, 2), (11, 2)]
     np.testing.assert_allclose(mean[1], (runs[0][1] + runs[1][1] + runs[2][1]) / 3, rtol=1e-14)
     assert sp.averaged(runs[:1])[0] is not runs[0][0] and np.array_equal(sp.averaged(runs[:1])[0], runs[0][0])
+
+
+def test_the_oracle_columns_are_gaussians_of_the_standardised_states(sp):
+    import torch
+
+    rng = np.random.default_rng(6)
+    S = rng.normal([0.5, 4.0, 0.3], [0.3, 5.0, 0.2], size=(400, 3))  # f'', tau_v, CN_v
+    mu, sd, c, w = basis = sp.oracle_basis(S, 12, seed=0)
+    np.testing.assert_allclose(mu, S.mean(0), rtol=1e-12)
+    assert c.shape == (12, 3) and w.shape == (12,) and np.all(w > 0)
+    # a state at a centre: that Gaussian is 1, the others exp(-d^2 / w^2)
+    at = c[3] * sd + mu
+    angle = torch.tensor([[2.0]])
+    z = sp.oracle_columns(at[None], basis, angle).numpy()[0]
+    d2 = ((c - c[3]) ** 2).sum(1)
+    np.testing.assert_allclose(z[:12], np.exp(-d2 / w**2), rtol=1e-9, atol=1e-12)
+    assert z[3] == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(z[12:15], c[3], rtol=1e-9, atol=1e-12)  # the standardised state
+    np.testing.assert_allclose(z[15:], 2.0 * z[:12], rtol=1e-14)  # the Gaussians times the angle
+    assert sp.oracle_columns(S[:5], basis).shape == (5, 15)

@@ -36,6 +36,10 @@ motions. The probes:
   ``physics`` and ``physics-alpha``: the same with the states of the B-L model of the printed
   table (``constants: published``: T_vl, T_f, T_p, T_v 13-43 % off the truth's calibrated ones): a
   state estimate a user could compute beside the ROM, for milliseconds a maneuver.
+- ``physics-inputs``: those states of the B-L model of the printed table as three more input
+  channels (after the memory), simulated on each motion at the ROM step: the Gaussians see them
+  and the package's trainer fits the ROM as configured (teacher phase, output-error phase), the
+  trainer's own head scored.
 - ``ensemble``: the free runs of the chosen model trained from three seeds, averaged: what of the
   error is the seed's (variance), and what every seed makes alike (the model class and the data);
   the cascade's ensemble is section 5's.
@@ -326,6 +330,41 @@ def gated_memory(n_plain: int, gates):
         inputs.lag = _LAG
 
 
+#: the hidden states the probe ``physics-inputs`` appends, in this order
+STATE_CHANNELS = ("f2", "tau_v", "cn_v")
+
+
+def model_states(motion, condition: Condition, constants: str = "published") -> np.ndarray:
+    """(T, 3) f'', min(tau_v, 15) (semichords) and CN_v of the B-L model with ``constants``,
+    simulated on ``motion`` (at its own step) from steady flow."""
+    from rbfnet import aero
+
+    st = aero.get("beddoes-leishman", constants=constants).simulate([motion], condition).states
+    return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], 15.0), st["cn_v"][0]], -1)
+
+
+@contextlib.contextmanager
+def physics_inputs(n_plain: int, constants: str = "published"):
+    """While open, :func:`rbfnet.inputs.compute` overwrites the memory channels past the first
+    ``n_plain`` (the config lists three placeholders there) with :func:`model_states` of the motion."""
+    compute = inputs.compute
+
+    def patched(name, motion, condition, with_mach=False, memory=(), dt_s=None, mach_order=0, mach_ref=None):
+        u = compute(name, motion, condition, with_mach, memory, dt_s, mach_order, mach_ref)
+        if len(memory) != n_plain + len(STATE_CHANNELS):
+            raise ValueError(f"physics_inputs: {len(memory)} memory channels for {n_plain} + {len(STATE_CHANNELS)}")
+        k = inputs.n_inputs(name) + n_plain  # the first placeholder's column
+        u = u.copy()
+        u[:, k : k + len(STATE_CHANNELS)] = model_states(motion, condition, constants)[: len(u)]
+        return u
+
+    inputs.compute = patched
+    try:
+        yield
+    finally:
+        inputs.compute = compute
+
+
 def averaged(runs: list[list[np.ndarray]]) -> list[np.ndarray]:
     """The probe ``ensemble``: per motion, the mean of the members' free runs; ``runs[i][j]`` member
     i's (time, p) free run of motion j."""
@@ -600,6 +639,19 @@ def main(argv: list[str] | None = None) -> None:
             oracles.append(rows[-1])
             print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
     pr.extra = None
+
+    # the published B-L model's states as inputs the Gaussians see: three placeholder memory lags
+    # (time constants the plain ones do not use) whose columns the patch overwrites
+    holders = [1000.0 + j for j in range(len(STATE_CHANNELS))]
+    with physics_inputs(len(plain)):
+        _, pres, pfit = _train(args.config, base + [f"model.memory=[{','.join(f'{t:g}' for t in plain + holders)}]"])
+        what = (
+            "+ the hidden states f'', tau_v, CN_v of the B-L model of the printed table as 3 input channels "
+            "(the Gaussians see them), trained as configured; the trainer's head"
+        )
+        rows.append(ensemble_row("physics-inputs", what, [pres.rom], _hists(cfg, cache), pfit))
+    oracles.append(rows[-1])
+    print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
     # the seeds' ensemble of the chosen model (seed 0 is the one above; the cascade's: section 5)
     members, fit_s = [res.rom], fit_s_chosen

@@ -820,7 +820,7 @@ def test_the_gated_and_ensemble_probes_follow_reports_stall():
         _check(r.group(i + 1), _value(s.group(i + 1)), f"the chosen model's ensemble's {what}, %")
 
 
-@pytest.mark.parametrize("probe", ["oracle", "physics-alpha"])
+@pytest.mark.parametrize("probe", ["oracle", "physics-alpha", "physics-inputs"])
 def test_the_state_probes_follow_reports_stall(probe):
     # the README's sentence on each against the sentence of the probes section that states it
     text = " ".join(_readme().split())

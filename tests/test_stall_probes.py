@@ -139,8 +139,9 @@ def test_gated_memory_is_a_clock_of_the_time_above_the_threshold(sp):
             inputs.lag(angle, np.r_[e, 0.5])
     assert inputs.lag is original
     np.testing.assert_allclose(out[:, 0], original(angle, e[:1])[:, 0], rtol=0, atol=0)
-    lo, hi = sp.gate(np.radians(5.0), np.radians(13.0), np.radians(1.0)), sp.gate(
-        np.radians(20.0), np.radians(13.0), np.radians(1.0)
+    lo, hi = (
+        sp.gate(np.radians(5.0), np.radians(13.0), np.radians(1.0)),
+        sp.gate(np.radians(20.0), np.radians(13.0), np.radians(1.0)),
     )
     k = np.arange(50)
     exact = np.where(k < 10, lo, hi + (lo - hi) * 0.8 ** (k - 9))
@@ -174,3 +175,26 @@ def test_the_oracle_columns_are_gaussians_of_the_standardised_states(sp):
     np.testing.assert_allclose(z[12:15], c[3], rtol=1e-9, atol=1e-12)  # the standardised state
     np.testing.assert_allclose(z[15:], 2.0 * z[:12], rtol=1e-14)  # the Gaussians times the angle
     assert sp.oracle_columns(S[:5], basis).shape == (5, 15)
+
+
+def test_physics_inputs_put_the_published_models_states_after_the_plain_memory(sp):
+    from rbfnet import inputs
+    from rbfnet import maneuvers as mv
+    from rbfnet.conditions import Condition
+
+    cond = Condition(mach=0.3, chord_m=1.0)
+    m = mv.parse("harmonic-pitch:alpha0_deg=12,amp_deg=7,freq_hz=3,duration_s=0.6", cond).sample(4e-3)
+    plain, holders = [1.0, 4.0], [1000.0, 1001.0, 1002.0]
+    original = inputs.compute
+    bare = inputs.compute("effective", m, cond, memory=plain, dt_s=4e-3)  # (T, 3 + 2)
+    with sp.physics_inputs(len(plain)):
+        u = inputs.compute("effective", m, cond, memory=plain + holders, dt_s=4e-3)
+        with pytest.raises(ValueError, match="2 memory channels for 2 \\+ 3"):
+            inputs.compute("effective", m, cond, memory=plain, dt_s=4e-3)
+    assert inputs.compute is original
+    assert u.shape == (len(m), 8)
+    np.testing.assert_array_equal(u[:, :5], bare)  # the set's channels and the plain lags, untouched
+    st = sp.model_states(m, cond)
+    np.testing.assert_array_equal(u[:, 5:], st)
+    # the stall motion separates and sheds: f'' leaves 1, the clock runs (capped at 15), CN_v builds
+    assert st[:, 0].min() < 0.5 and 0 < st[:, 1].max() <= 15.0 and np.abs(st[:, 2]).max() > 0.05

@@ -371,8 +371,9 @@ def averaged(runs: list[list[np.ndarray]]) -> list[np.ndarray]:
     return [np.mean([member[j] for member in runs], axis=0) for j in range(len(runs[0]))]
 
 
-def ensemble_row(name: str, what: str, roms: list, hists: dict[str, list], fit_s: float) -> dict:
-    """A row of the probes' table for the mean of the free runs of ``roms`` (their own heads)."""
+def free_run_row(name: str, what: str, roms: list, hists: dict[str, list], fit_s: float) -> dict:
+    """A row of the probes' table for the mean of the free runs of ``roms``, each with its trainer's
+    head (one ROM: its own free runs)."""
     s = {}
     for split, h in hists.items():
         preds = averaged([stall_study.free_runs(r, h) for r in roms])
@@ -394,7 +395,7 @@ def ensemble_row(name: str, what: str, roms: list, hists: dict[str, list], fit_s
     }
 
 
-def truth_states(
+def hidden_states(
     pr: Probe, hists: dict[str, list], cond: Condition, sim_dt: float, dt: float, constants: str = "calibrated"
 ) -> None:
     """Store in each of ``pr``'s runs, as ``S`` (T - 1, 3), the B-L truth's f'', min(tau_v, 15) and
@@ -507,6 +508,13 @@ def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
 
+def _met(row: dict) -> list[str]:
+    """The targets of issue 15 (``stall_study.TARGET``) that a probe's row meets; the peak CN error
+    on the held-out pitch oscillations."""
+    met = [k for k in ("mean_CN", "mean_Cm", "max_CN", "max_Cm") if row[k] <= stall_study.TARGET[k]]
+    return met + (["peak_CN"] if row["peak_pitch"] <= stall_study.TARGET["peak_CN"] else [])
+
+
 def _span(rows: list[dict], key: str, fmt) -> str:
     """'lo–hi' of ``key`` over ``rows``, each end formatted by ``fmt``."""
     return f"{fmt(min(r[key] for r in rows))}–{fmt(max(r[key] for r in rows))}"
@@ -617,7 +625,7 @@ def main(argv: list[str] | None = None) -> None:
         ("published", "physics", "the hidden states f'', tau_v, CN_v of the B-L model of the printed table"),
     ):
         t0 = time.perf_counter()
-        truth_states(pr, hists, cond, sim_dt, dt, constants)
+        hidden_states(pr, hists, cond, sim_dt, dt, constants)
         basis = oracle_basis(np.concatenate([r["S"] for r in pr.runs["train"]]), ORACLE_CENTRES, int(cfg["seed"]))
         for with_angle in (False, True):
             # run["ui"][:, :1]: u[k + 1]'s first channel, alpha_e (standardised), of the row's step
@@ -649,7 +657,7 @@ def main(argv: list[str] | None = None) -> None:
             "+ the hidden states f'', tau_v, CN_v of the B-L model of the printed table as 3 input channels "
             "(the Gaussians see them), trained as configured; the trainer's head"
         )
-        rows.append(ensemble_row("physics-inputs", what, [pres.rom], _hists(cfg, cache), pfit))
+        rows.append(free_run_row("physics-inputs", what, [pres.rom], _hists(cfg, cache), pfit))
     oracles.append(rows[-1])
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
@@ -661,8 +669,8 @@ def main(argv: list[str] | None = None) -> None:
         fit_s += s
     seeds = ", ".join(str(s) for s in ENSEMBLE_SEEDS)
     what = f"the free runs of the chosen model from seeds {seeds} averaged (each its trainer's head)"
-    rows.append(ensemble_row(f"ensemble-{len(members)}", what, members, hists, fit_s))
-    ensembles = [(rows[-1], [ensemble_row("", "", [m], hists, 0.0) for m in members])]
+    rows.append(free_run_row(f"ensemble-{len(members)}", what, members, hists, fit_s))
+    ensembles = [(rows[-1], [free_run_row("", "", [m], hists, 0.0) for m in members])]
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 
     lines = [
@@ -707,15 +715,17 @@ def main(argv: list[str] | None = None) -> None:
             f"mean CN {rng('mean_CN', _pct)}, Cm {rng('mean_Cm', _pct)}, peak CN error {rng('peak_CN', lambda v: f'{v:.3f}')} "
             f"(the chosen model's {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, {ref['peak_CN']:.3f}; its seeds in section 5)."
         )
+    lines[-1] += (
+        f" Against issue 15's targets (the chosen model: held-out mean {_pct(ref['mean_CN'])} / "
+        f"{_pct(ref['mean_Cm'])}, worst motion {_pct(ref['max_CN'])} / {_pct(ref['max_Cm'])}, peak CN error on "
+        f"the pitch oscillations {ref['peak_pitch']:.3f}, {len(_met(ref))} of 5 targets):"
+    )
     for o in oracles:
-        met = [k for k in ("mean_CN", "mean_Cm", "max_CN", "max_Cm") if o[k] <= stall_study.TARGET[k]]
-        met += ["peak_CN"] if o["peak_pitch"] <= stall_study.TARGET["peak_CN"] else []
         lines[-1] += (
             f" `{o['variant']}` holds the held-out mean at {_pct(o['mean_CN'])} / "
             f"{_pct(o['mean_Cm'])}, the worst motion at {_pct(o['max_CN'])} / {_pct(o['max_Cm'])}, the peak CN "
-            f"error on the pitch oscillations at {o['peak_pitch']:.3f}: {len(met)} of 5 targets"
-            f" (the chosen model's features alone: {_pct(ref['mean_CN'])} / {_pct(ref['mean_Cm'])}, "
-            f"{_pct(ref['max_CN'])} / {_pct(ref['max_Cm'])}, {ref['peak_pitch']:.3f})."
+            f"error on the pitch oscillations at {o['peak_pitch']:.3f}: {len(_met(o))} of 5 targets"
+            + (";" if o is not oracles[-1] else ".")
         )
     for ens, alone in ensembles:
         lines[-1] += (

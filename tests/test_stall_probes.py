@@ -198,3 +198,10 @@ def test_physics_inputs_put_the_published_models_states_after_the_plain_memory(s
     np.testing.assert_array_equal(u[:, 5:], st)
     # the stall motion separates and sheds: f'' leaves 1, the clock runs (capped at 15), CN_v builds
     assert st[:, 0].min() < 0.5 and 0 < st[:, 1].max() <= 15.0 and np.abs(st[:, 2]).max() > 0.05
+
+
+def test_the_targets_met_are_counted_at_issue_15s_levels(sp):
+    at = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "peak_pitch": 0.10}
+    assert sp._met(at) == ["mean_CN", "mean_Cm", "max_CN", "max_Cm", "peak_CN"]  # at the target meets it
+    over = dict(at, mean_Cm=0.0152, peak_pitch=0.109, peak_CN=0.05)  # peak_CN (every motion) does not count
+    assert sp._met(over) == ["mean_CN", "max_CN", "max_Cm"]

@@ -28,7 +28,8 @@ __all__ = ["FORMAT", "VERSION", "CheckpointError", "to_dict", "from_dict", "save
 
 FORMAT = "rbfnet.rom"
 #: 2: input memory channels (``memory``); version-1 files load as ROMs without them
-VERSION = 2
+#: 3: a physics model's hidden states as inputs (``states``); older files load as ROMs without them
+VERSION = 3
 
 
 class CheckpointError(ValueError):
@@ -70,6 +71,7 @@ def to_dict(rom: ROM) -> dict:
         "inputs": rom.inputs,
         "with_mach": rom.with_mach,
         "memory": list(rom.memory),
+        "states": rom.states,
         "outputs": list(rom.outputs),
         "dt_s": rom.dt_s,
         "condition": rom.condition.to_dict(),
@@ -122,6 +124,7 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             time_base=d.get("time_base", "physical"),
             load_scaling=d.get("load_scaling", "none"),
             mach_order=int(d.get("mach_order", 0)),
+            states=d.get("states"),
         )
         _check_consistent(rom, where)
         return rom

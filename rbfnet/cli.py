@@ -494,18 +494,18 @@ def cmd_export(args) -> int:
             raise UsageError(f"{p}: exists; nothing was written (--overwrite replaces it)")
     if args.dtype != "float64" and args.format != "onnx":
         raise UsageError(f"--dtype float32 is for --format onnx; the {args.format} export is float64")
-    if args.format == "torchscript":
-        paths = [export.to_torchscript(rom, out)]
-    elif args.format == "fmu":
-        try:
+    try:
+        if args.format == "torchscript":
+            paths = [export.to_torchscript(rom, out)]
+        elif args.format == "fmu":
             paths = [fmu.to_fmu(rom, out)]
-        except (OSError, ValueError) as exc:
-            raise UsageError(f"--out {out}: {exc}; nothing was written") from None
-    else:
-        try:
+        else:
             paths = list(export.to_onnx(rom, out, dtype=args.dtype))
-        except ImportError as exc:
-            raise UsageError(str(exc)) from None
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None
+    except (OSError, ValueError) as exc:
+        # a compiler that failed, weights that are not finite, a ROM the step cannot run (model.states)
+        raise UsageError(f"--out {out}: {exc}; nothing was written") from None
     if not args.quiet:
         if args.format == "fmu":
             print(

@@ -35,7 +35,7 @@ import yaml
 from . import limits, similarity
 from .executor import EXECUTORS
 from .fusion import strategy as fusion_strategy
-from .inputs import INPUT_SETS, MAX_MEMORY
+from .inputs import INPUT_SETS, MAX_MEMORY, check_states
 from .metrics import LOADS
 from .output import resolved
 
@@ -103,6 +103,8 @@ model:
                           # inputs, M enters through head_order and the linear term (needs with_mach)
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
+  states: null            # null | beddoes-leishman: a physics model's hidden states (separation f'', vortex
+                          # clock and lift; published constants) as input channels (rbfnet.aero.states)
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
   lag_candidates: [1, 2, 3, 4, 5, 6, 7, 8]  # initial (ridge) fit has the best free-run validation score
   n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)
@@ -385,6 +387,10 @@ def _check_model(cfg: dict, where: str) -> None:
         )
     if len(set(map(float, mem))) != len(mem):
         raise ConfigError(f"{where}: model.memory repeats a time constant: {mem!r}")
+    try:
+        check_states(m["states"])
+    except ValueError as exc:
+        raise ConfigError(f"{where}: model.states: {exc}") from None
     for key in ("linear", "with_mach", "mach_rbf"):
         if not isinstance(m[key], bool):
             raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")

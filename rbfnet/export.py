@@ -52,7 +52,7 @@ from .inputs import (
     semichords,
 )
 from .narx import FixedPoint
-from .rom import ROM
+from .rom import ROM, refuse_stepping
 from .similarity import LOAD_SCALING_CODES, TIME_BASE_CODES, rate, scale
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
@@ -83,6 +83,8 @@ class StepModule(nn.Module):
     def __init__(self, rom: ROM, start_iterations: int = 8):
         super().__init__()
         import copy
+
+        refuse_stepping(rom.stages(), "the TorchScript and ONNX export")
 
         net = copy.deepcopy(rom.net).cpu()
         net.requires_grad_(False)  # inference only

@@ -72,7 +72,7 @@ from . import _version, similarity
 from . import inputs as inp
 from .atomic import write_bytes
 from .inputs import memory_gains
-from .rom import ROM
+from .rom import ROM, refuse_stepping
 from .similarity import TIME_BASE_CODES
 
 __all__ = ["to_fmu", "fmpy_instance", "motion_names", "platform_folder", "compiler", "MOTION"]
@@ -254,6 +254,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
     """``model.h``, the constants of ``rom`` (and its secondaries) that ``fmu.c`` runs on, and the
     FMU's GUID (a hash of them: the same ROM exports with the same GUID)."""
     roms = rom.stages()
+    refuse_stepping(roms, "the FMU export")
     lines = []  # the arrays, then the table of ROMs
     structs = []
     n_motion = len(motion_names(rom))

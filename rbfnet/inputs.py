@@ -21,6 +21,10 @@ respond to (the Beddoes-Leishman lags are 1.7 to 11 semichords), known from the 
 never corrupted by the ROM's own errors in a free run. Channels follow the set's own, named
 ``alpha_e_mem3`` (tau = 3).
 
+Hidden states of a physics model (``states``: a name of :data:`STATE_CHANNELS`) follow the memory
+channels: ``beddoes-leishman`` adds ``bl_f2``, ``bl_tau_v``, ``bl_cn_v``. The model runs in the
+aero layer (:mod:`rbfnet.aero.states`), so :func:`compute` takes its columns computed.
+
 Optionally the Mach number is appended as a last channel (``with_mach``), and before it, for a
 ROM across flight conditions, the Mach-scheduled channels (``mach_order`` q >= 1): each channel of
 the set times (M - M_ref)^j, j = 1 ... q, named ``alpha_e*dM``, ``alpha_e*dM^2``. Through the
@@ -46,6 +50,8 @@ __all__ = [
     "lag",
     "scheduled",
     "MAX_MEMORY",
+    "STATE_CHANNELS",
+    "check_states",
     "paper_channels",
     "effective_channels",
     "memory_step",
@@ -55,6 +61,16 @@ __all__ = [
 
 #: memory channels a ROM may have
 MAX_MEMORY = 16
+
+#: physics models whose hidden states a ROM may read (model.states) -> their channel names; the
+#: models themselves are :data:`rbfnet.aero.states.STATE_MODELS`
+STATE_CHANNELS = {"beddoes-leishman": ("bl_f2", "bl_tau_v", "bl_cn_v")}
+
+
+def check_states(name) -> None:
+    """ValueError unless ``name`` is None or a key of :data:`STATE_CHANNELS`."""
+    if name is not None and (not isinstance(name, str) or name not in STATE_CHANNELS):
+        raise ValueError(f"unknown state model {name!r} (choose from {', '.join(STATE_CHANNELS)}, or none)")
 
 
 # The formulas, once: plain arithmetic on numpy arrays or torch tensors alike, so that the
@@ -125,17 +141,22 @@ def _check(name: str) -> None:
         raise ValueError(f"unknown input set {name!r}{hint} (choose from {', '.join(INPUT_SETS)})")
 
 
-def names(name: str, with_mach: bool = False, memory=(), mach_order: int = 0) -> tuple[str, ...]:
-    """Channel names of an input set, its memory channels, its Mach-scheduled channels, then M."""
+def names(
+    name: str, with_mach: bool = False, memory=(), mach_order: int = 0, states: str | None = None
+) -> tuple[str, ...]:
+    """Channel names of an input set, its memory channels, the physics model's states, its
+    Mach-scheduled channels, then M."""
     _check(name)
     own = INPUT_SETS[name][0]
     mem = tuple(f"{own[0]}_mem{float(t):g}" for t in memory)
     sched = tuple(f"{ch}*dM" + (f"^{j}" if j > 1 else "") for j in range(1, int(mach_order) + 1) for ch in own)
-    return own + mem + sched + (("mach",) if with_mach else ())
+    check_states(states)
+    st = STATE_CHANNELS[states] if states is not None else ()
+    return own + mem + st + sched + (("mach",) if with_mach else ())
 
 
-def n_inputs(name: str, with_mach: bool = False, memory=(), mach_order: int = 0) -> int:
-    return len(names(name, with_mach, memory, mach_order))
+def n_inputs(name: str, with_mach: bool = False, memory=(), mach_order: int = 0, states: str | None = None) -> int:
+    return len(names(name, with_mach, memory, mach_order, states))
 
 
 def scheduled(u_set: np.ndarray, mach: float, mach_ref: float, mach_order: int) -> np.ndarray:
@@ -176,11 +197,14 @@ def compute(
     dt_s: float | None = None,
     mach_order: int = 0,
     mach_ref: float | None = None,
+    state_columns: np.ndarray | None = None,
 ) -> np.ndarray:
     """(time, m) inputs of one motion, sampled at the ROM step.
 
     ``memory`` needs the step: ``dt_s`` (s), or the motion's own sample interval. ``mach_order``
-    needs ``with_mach`` and the reference Mach number ``mach_ref``."""
+    needs ``with_mach`` and the reference Mach number ``mach_ref``. ``state_columns`` (time, k): a
+    physics model's hidden states on this motion (:func:`rbfnet.aero.states.compute`), placed
+    after the memory channels."""
     _check(name)
     u = INPUT_SETS[name][1](motion, condition)
     own = u
@@ -192,6 +216,11 @@ def compute(
                 raise ValueError(f"motion {motion.name!r}: memory channels need the ROM step (dt_s)")
             dt_s = motion.dt
         u = np.concatenate([u, lag(u[:, 0], memory_gains(memory, dt_s, condition))], axis=-1)
+    if state_columns is not None:
+        sc = np.asarray(state_columns, dtype=float)
+        if sc.ndim != 2 or len(sc) != len(u):
+            raise ValueError(f"motion {motion.name!r}: state columns of shape {sc.shape} for {len(u)} samples")
+        u = np.concatenate([u, sc], axis=-1)
     if mach_order:
         u = np.concatenate([u, scheduled(own, condition.mach, mach_ref, mach_order)], axis=-1)
     if with_mach:

@@ -11,6 +11,7 @@ secondary's for a warm start) and the loads' envelope. Nothing here trains or wr
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ from . import config as cfgmod
 from . import fusion, similarity
 from . import inputs as inp
 from . import settings as typed
+from .aero import states as aero_states
 from .data.history import History
 from .data.normalizer import Normalizer
 from .narx import NARX
@@ -83,9 +85,11 @@ def build(
     check_lengths(val, mc, "data.validation")
     dt, memory = float(st.data.dt_s), mc.memory
     tb, order, head_order, lin_order = mc.time_base, int(mc.mach_order), int(mc.head_order), int(mc.linear_order)
-    tr = prepare(train, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
-    va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order)
-    base_names = inp.names(mc.inputs, mc.with_mach, memory, order)
+    # the physics model's hidden states on each motion (model.states), computed here, in the workflow layer
+    sfun = functools.partial(aero_states.compute, mc.states) if mc.states is not None else None
+    tr = prepare(train, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order, sfun)
+    va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order, sfun)
+    base_names = inp.names(mc.inputs, mc.with_mach, memory, order, mc.states)
     trained_machs = sorted({round(m, 9) for m in tr.mach})
     for key, q in (("mach_order", order), ("head_order", head_order), ("linear_order", lin_order)):
         if q >= len(trained_machs):
@@ -167,6 +171,7 @@ def build(
         time_base=tb,
         load_scaling=mc.load_scaling,
         mach_order=order,
+        states=mc.states,
     )
     return Problem(strat, tr, va, f_va, rom, net, envelope)
 
@@ -200,6 +205,11 @@ def _check_secondary(secondary: ROM, st: typed.Settings, strat) -> None:
             f"memory {list(secondary.memory)}), the primary {mc.inputs!r} (with_mach {mc.with_mach}, "
             f"memory {list(mc.memory)}); the input set and with_mach must match, and the secondary's memory "
             "must be among the primary's"
+        )
+    if secondary.states not in (None, mc.states):
+        raise cfgmod.ConfigError(
+            f"fusion: the secondary ROM reads the states of {secondary.states!r}, the primary "
+            f"{mc.states or 'none'}; a secondary with states needs a primary with the same (model.states)"
         )
     if strat.residual and tuple(secondary.outputs) != outputs:
         raise cfgmod.ConfigError(

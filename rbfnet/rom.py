@@ -28,6 +28,7 @@ import torch
 from . import fusion, similarity
 from . import inputs as inp
 from . import maneuvers as mv
+from .aero import states as aero_states
 from .conditions import Condition
 from .data.history import DataError, History
 from .data.normalizer import Normalizer
@@ -51,6 +52,8 @@ class ROM:
         u_norm, y_norm: input and output normalisers (inputs include y~ for a fused ROM).
         inputs: name of the input set (:mod:`rbfnet.inputs`); ``with_mach`` appends M.
         memory: time constants (semichords) of the input memory channels (:mod:`rbfnet.inputs`).
+        states: the physics model whose hidden states are input channels (:mod:`rbfnet.aero.states`),
+            or None.
         outputs: output channel names, e.g. ("CN", "Cm").
         dt_s: the ROM's time step (s) at its reference condition; at another, :meth:`dt_at`.
         condition: the flight condition of the training data (default for predictions); for a
@@ -85,7 +88,9 @@ class ROM:
         time_base: str = "physical",
         load_scaling: str = "none",
         mach_order: int = 0,
+        states: str | None = None,
     ):
+        inp.check_states(states)
         if strategy not in ("inputs", "residual"):
             raise ValueError(f"a ROM's fusion strategy is 'inputs' or 'residual', got {strategy!r}")
         similarity.check("time_base", time_base)
@@ -96,6 +101,7 @@ class ROM:
         self.net = net
         self.strategy = strategy
         self.memory = tuple(float(t) for t in memory)
+        self.states = states
         self.u_norm, self.y_norm = u_norm, y_norm
         self.inputs, self.with_mach = inputs, with_mach
         self.outputs = tuple(outputs)
@@ -129,8 +135,8 @@ class ROM:
         return self.net.rbf.centers.dtype
 
     def base_names(self) -> tuple[str, ...]:
-        """Channel names of the base inputs: the input set, its memory channels, M."""
-        return inp.names(self.inputs, self.with_mach, self.memory, self.mach_order)
+        """Channel names of the base inputs: the input set, its memory channels, the states, M."""
+        return inp.names(self.inputs, self.with_mach, self.memory, self.mach_order, self.states)
 
     def stages(self) -> list[ROM]:
         """This ROM, its secondary, the secondary's secondary ...: index 0 is this one (a cascade's
@@ -196,7 +202,12 @@ class ROM:
             self.dt_at(condition),
             self.mach_order,
             self.condition.mach,
+            self.state_columns(motion, condition),
         )
+
+    def state_columns(self, motion: mv.Motion, condition: Condition) -> np.ndarray | None:
+        """(time, k) hidden states of the ROM's physics model on ``motion`` (None without one)."""
+        return aero_states.compute(self.states, motion, condition) if self.states is not None else None
 
     def sequences(self, histories: list[History]) -> Sequences:
         """Input and output arrays of histories with this ROM's input channels, each history
@@ -216,6 +227,7 @@ class ROM:
             self.dt_s,
             self.time_base,
             self.mach_order,
+            self.state_columns if self.states is not None else None,
         )
 
     def check_length(self, n_samples: int, where: str) -> None:
@@ -496,6 +508,7 @@ class ROM:
         construction, when that Mach number is outside what the ROM was trained on."""
         if mach is not None and condition is not None:
             raise ValueError("give condition or mach, not both")
+        refuse_stepping(self.stages(), "a step-by-step run (stepper)")
         c = self.at_mach(mach) if mach is not None else (condition or self.condition)
         msg = self.mach_mismatch(c, "stepper") or (
             self.range_report(np.full((1, 1), c.mach), "stepper", only="mach") if self.with_mach else None
@@ -503,6 +516,18 @@ class ROM:
         if msg:
             warnings.warn(msg, stacklevel=2)
         return Stepper(self, c, y0)
+
+
+def refuse_stepping(roms, what: str) -> None:
+    """ValueError naming ``what`` (a step-by-step run, an export) when a ROM of ``roms`` (a ROM's
+    stages) reads a physics model's states: they are simulated on a whole motion."""
+    for r in roms:
+        if r.states is not None:
+            raise ValueError(
+                f"{what}: the ROM reads the hidden states of the {r.states!r} model (model.states), which is "
+                "simulated on a whole motion (its chain looks one sample ahead); predict whole motions with "
+                "ROM.predict (rbfnet predict)"
+            )
 
 
 class Stepper:

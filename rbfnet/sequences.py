@@ -44,20 +44,25 @@ def prepare(
     dt_s: float | None = None,
     time_base: str = "physical",
     mach_order: int = 0,
+    states=None,
 ) -> Sequences:
     """Input and output arrays of histories (each history's header condition wins).
 
     ``memory`` (semichords) adds the input memory channels of :mod:`rbfnet.inputs` at the step
     ``dt_s`` (s) of ``condition`` (the ROM's reference; a history at another condition at the step
     ``similarity.step(time_base, ...)`` of its own), default each history's own sample interval.
-    ``mach_order`` adds the Mach-scheduled channels about ``condition.mach``. The outputs are the
-    physical loads (the load scaling of :mod:`rbfnet.similarity` is the trainer's and the ROM's)."""
+    ``mach_order`` adds the Mach-scheduled channels about ``condition.mach``. ``states``, a function
+    (motion, condition) -> (time, k), adds a physics model's hidden states on each motion
+    (:func:`rbfnet.aero.states.compute` of the ROM's model, bound by the caller: the model runs in
+    a layer above this one). The outputs are the physical loads (the load scaling of
+    :mod:`rbfnet.similarity` is the trainer's and the ROM's)."""
     names, us, ys, th, machs = [], [], [], [], []
     for h in histories:
         cond = h.condition(**condition.to_dict()) if h.meta else condition
         m = h.motion()
         step = None if dt_s is None else similarity.step(time_base, dt_s, condition, cond)
-        us.append(inp.compute(inputs, m, cond, with_mach, memory, step, mach_order, condition.mach))
+        sc = states(m, cond) if states is not None else None
+        us.append(inp.compute(inputs, m, cond, with_mach, memory, step, mach_order, condition.mach, sc))
         missing = [o for o in outputs if o not in h.frame]
         if missing:
             raise DataError(h.path or h.name, f"missing output column(s) {missing}", missing[0])

@@ -64,7 +64,8 @@ class DataSettings:
 @dataclass(frozen=True)
 class ModelSettings:
     """``model``: the input set and the network (``n_lags`` an int, or "auto" before the lag
-    search; ``rbf_lags`` None for all n; ``memory`` time constants in semichords)."""
+    search; ``rbf_lags`` None for all n; ``memory`` time constants in semichords; ``states`` a physics model's name of
+    :data:`rbfnet.inputs.STATE_CHANNELS`, or None)."""
 
     inputs: str
     with_mach: bool
@@ -75,6 +76,7 @@ class ModelSettings:
     linear_order: int
     mach_rbf: bool
     memory: tuple[float, ...]
+    states: str | None
     n_lags: int | str
     lag_candidates: tuple[int, ...]
     n_centers: int

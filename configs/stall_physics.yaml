@@ -1,0 +1,43 @@
+# configs/stall.yaml with the hidden states of a physics model among the inputs (model.states):
+# the Leishman-Beddoes model with the constants of the printed NACA 0012 table (not the calibrated
+# ones of the data's truth: T_vl 7 against 5.95, T_f 3 against 2.1 semichords) is simulated on each
+# motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v join the inputs the
+# Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
+# with states predicts whole motions: the step-by-step run and the exports refuse it (rbfnet.states).
+name: stall_physics
+data:
+  dt_s: 4.0e-3            # 0.82 semichords a step
+  train:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/stall_training_wide.yaml   # fourteen: eight left the held-out motions under-covered
+  validation:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/stall_validation.yaml
+  test:
+    - model: beddoes-leishman
+      maneuvers: maneuvers/stall_tests.yaml
+model:
+  # alpha_e lagged by 0.5 to 16 semichords (the B-L lags span 1.7-11): the separation and vortex
+  # state follow the motion's recent past, which these carry without the ROM's own errors; six
+  # lags scored better on validation than three (1, 3, 10: variant chosen-memory3 of the report)
+  memory: [0.5, 1, 2, 4, 8, 16]
+  # f'', tau_v and CN_v of the B-L model of the printed table: the separation and vortex state that
+  # the lags above carry only linearly (stall onset switches them on)
+  states: beddoes-leishman
+  # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
+  # free run; they still enter through the linear term): variant chosen-rbf1 of the report
+  rbf_lags: 0
+  # 1000 centres score better on validation (0.00967 against 0.0108: variant chosen-1000 of the
+  # report) but cost 1.8x the time per free-run step (benchmarks/bench_rollout.py --checkpoint on
+  # each: 4.6 against 2.5 us a step), and issue 15 keeps prediction as fast as it was
+  n_centers: 600
+training:
+  width_scale: 1.5        # narrower than the default: the vortex loads are sharp
+  start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)
+  phases:
+    - kind: teacher       # the default: 60 epochs, centres and widths by Adam, the head by ridge
+    # the free-running fine-tuning: with rbf_lags 0 the head that minimises the free-run error of
+    # whole training maneuvers is one ridge solve (rbfnet.response), where the default L-BFGS
+    # phase takes gradient steps on windows; it scored better on validation, and an L-BFGS phase
+    # after it changed nothing (variants +start and chosen+free of the report)
+    - kind: output-error

@@ -1,0 +1,64 @@
+"""Hidden states of a model of the hierarchy as input channels of the ROM (``model.states``).
+
+In the stall range the loads follow states that the motion's recent past sets only through a
+nonlinear, history-dependent chain: how far the trailing-edge separation point has moved (f''),
+how long ago the leading-edge vortex formed (tau_v, semichords) and how much vortex lift has built
+up (CN_v). The input memory channels (:mod:`rbfnet.inputs`) are linear lags of the angle and cannot
+switch on at stall onset; the Gaussians of the ROM can place centres on these states instead. A
+physics model run beside the ROM on the same motion gives them, from the motion alone (never from
+the ROM's own free run, so they carry no feedback error).
+
+- ``beddoes-leishman``: the Leishman-Beddoes dynamic-stall model (:mod:`rbfnet.aero.beddoes`)
+  with the NACA 0012 constants of the *published* table (``constants="published"``, Leishman &
+  Crouse 1989), not the calibrated ones of the built-in hierarchy's truth: a model a user can run
+  on any motion, whose time constants differ from the data's (T_vl 7 against 5.95, T_f 3 against
+  2.1 semichords). Channels ``bl_f2`` (f'', 0 ... 1), ``bl_tau_v`` (min(tau_v, 15), semichords:
+  the vortex clock, 0 in attached flow, counting from the leading-edge separation; past the
+  vortex's passage, about 2 T_vl, its value no longer matters) and ``bl_cn_v`` (the vortex normal
+  force, nondimensional).
+
+The names are :data:`rbfnet.inputs.STATE_CHANNELS` (the config checks them there); the model is
+simulated on the motion at the motion's own sample interval, started from steady flow, at the
+motion's flight condition. Its discrete chain looks one sample ahead (the "moving back toward
+alpha0" test takes a centred difference of the angle), so a ROM with states predicts whole motions;
+a step-by-step run (:meth:`rbfnet.rom.ROM.stepper`) and the exports refuse it. Arrays are
+(time, channel) for one motion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..conditions import Condition
+from ..inputs import STATE_CHANNELS, check_states
+from ..maneuvers import Motion
+from .beddoes import BeddoesLeishman
+
+__all__ = ["STATE_MODELS", "TAU_V_CAP_SEMICHORDS", "compute"]
+
+#: the vortex clock tau_v is capped here (semichords): past about 2 T_vl the vortex has left
+TAU_V_CAP_SEMICHORDS = 15.0
+
+
+def _beddoes(motion: Motion, condition: Condition) -> np.ndarray:
+    st = BeddoesLeishman(constants="published").simulate([motion], condition).states
+    # (batch = 1, time) each -> (time, 3), in the order of STATE_CHANNELS["beddoes-leishman"]
+    return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], TAU_V_CAP_SEMICHORDS), st["cn_v"][0]], axis=-1)
+
+
+#: name -> function(motion, condition) -> (time, channels); the names' channels are STATE_CHANNELS
+STATE_MODELS = {"beddoes-leishman": _beddoes}
+if set(STATE_MODELS) != set(STATE_CHANNELS):  # one list of names, two homes: keep them one
+    raise ImportError(f"rbfnet.aero.states: models {sorted(STATE_MODELS)} but channels for {sorted(STATE_CHANNELS)}")
+
+
+def compute(name: str, motion: Motion, condition: Condition) -> np.ndarray:
+    """(time, channels) hidden states of the model ``name`` on ``motion`` at ``condition``, one row
+    per sample of the motion (row k the states at t[k], after the step that reaches it)."""
+    check_states(name)
+    if name is None:
+        raise ValueError("aero.states.compute: no state model named")
+    out = STATE_MODELS[name](motion, condition)[: len(motion)]
+    if out.shape[1] != len(STATE_CHANNELS[name]):
+        raise RuntimeError(f"state model {name!r}: {out.shape[1]} columns for {len(STATE_CHANNELS[name])} channels")
+    return out

@@ -57,24 +57,35 @@ def foam(command: str, case: Path, log: str, check: bool = True) -> subprocess.C
     return proc
 
 
-def simulated_time(case: Path) -> float:
-    """The last time in the case's forceCoeffs output (s), or 0 before the first step."""
+def _forces_reached(case: Path) -> float | None:
+    """The time of the last whole row (ended by its newline) in the case's forceCoeffs output (s),
+    or None where it has no row yet."""
     files = sorted(
         glob.glob(str(case / FORCE_FILE / "*" / "coefficient.dat"))
         + glob.glob(str(case / FORCE_FILE / "*" / "forceCoeffs.dat"))
     )
-    last = 0.0
+    last = None
     for f in files:
         try:
             with open(f, "rb") as fh:
                 fh.seek(0, os.SEEK_END)
                 fh.seek(max(0, fh.tell() - 4096))
-                lines = [ln for ln in fh.read().decode(errors="replace").splitlines() if ln and not ln.startswith("#")]
+                text = fh.read().decode(errors="replace")
+            # a row without its newline is one still being written (or cut short by a kill)
+            whole = text[: text.rfind("\n") + 1].splitlines()
+            lines = [ln for ln in whole if ln.strip() and not ln.startswith("#")]
             if lines:
-                last = max(last, float(lines[-1].split()[0]))
+                t = float(lines[-1].split()[0])
+                last = t if last is None else max(last, t)
         except (OSError, ValueError, IndexError):
             continue
     return last
+
+
+def simulated_time(case: Path) -> float:
+    """The last time in the case's forceCoeffs output (s), or 0 before the first step."""
+    reached = _forces_reached(case)
+    return 0.0 if reached is None else reached
 
 
 def finished(case: Path) -> bool:
@@ -121,13 +132,29 @@ def drop_partial_writes(case: str | os.PathLike) -> list[Path]:
     """Remove the latest time folders that a stopped solver left half-written, in the case and in
     each of its processor folders, so that ``startFrom latestTime`` continues from the last
     complete write (a run stopped mid-write would otherwise fail on its next start: "cannot find
-    file .../p"). Returns the folders removed, newest first."""
+    file .../p"). Returns the folders removed, newest first.
+
+    A write is complete only once its step's forceCoeffs row is there too: the solver writes a
+    step's fields first and runs the function objects after (at the top of its next loop, in
+    ``Time::run``), and a run continued from a time starts at the step after it, so a solver
+    killed in between (measured: 2 of 8 SIGKILLs sent as soon as the first write was whole) would
+    leave that step without loads for good (read back, they were interpolated: |dCN| 1.8e-4), and
+    a case killed so at its end time could never finish. Such a write is dropped and the case
+    continues from the write before (or from 0), computing that step and its row again. In a
+    parallel run the master writes the row after a reduction over every rank, so every processor
+    folder's write of that time is whole by then as well."""
     case = Path(case)
     fields = sorted(p.name for p in (case / "0").iterdir() if p.is_file()) if (case / "0").is_dir() else []
+    reached = _forces_reached(case)  # None: no forceCoeffs output to check against
+
+    def with_forces(t: float) -> bool:
+        # the row's time and the folder's name are both written with timePrecision 12
+        return reached is None or t <= reached + 1e-9 * max(1.0, abs(reached))
+
     removed = []
     for root in [case, *sorted(case.glob("processor[0-9]*"))]:
-        for _, d in reversed(written_times(root)):
-            if _complete_write(d, fields):
+        for t, d in reversed(written_times(root)):
+            if with_forces(t) and _complete_write(d, fields):
                 break
             shutil.rmtree(d)
             removed.append(d)
@@ -287,6 +314,18 @@ def read_case(case: str | os.PathLike, times_s: np.ndarray | None = None):
         case / FORCE_FILE, motion, cond, pitch_axis=(0, 0, -1), name=info["name"], fidelity=info["level"]
     )
     df = hist.frame.copy()
+    # forceCoeffs writes a row every step (dt fixed): a step missing is a lost row, which the
+    # interpolation to ``times_s`` below would fill silently with the mean of its neighbours
+    t_rows = df["t_s"].to_numpy(float)
+    gaps = np.flatnonzero(np.diff(t_rows) > 1.5 * float(info["dt_s"]))
+    if len(gaps):
+        missing = ", ".join(f"{t_rows[i] + float(info['dt_s']):.6g}" for i in gaps[:5])
+        raise OpenFOAMFailed(
+            f"{case}: steps missing in its forceCoeffs output ({case / FORCE_FILE}) at t = {missing} s "
+            f"({len(gaps)} gap(s)): a run stopped between a write and that step's row was continued "
+            "past it (by an rbfnet before 'drop_partial_writes' checked the rows); delete the case "
+            "folder to run it again"
+        )
     df = df[df["t_s"] >= float(info["t_start_s"]) - 1e-9].reset_index(drop=True)
     df["t_s"] = df["t_s"] - float(info["t_start_s"])
     if info["settings"].get("prandtl_glauert", True):

@@ -17,12 +17,14 @@ rbfnet's size:
   grid, up to about 20k weights.
 
 The recurrent peers read rbfnet's input channels (its memory channels included), standardised as
-rbfnet standardises them. The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
+rbfnet standardises them. With ``--states`` every model reads the hidden states of the published-
+constants B-L model too (``configs/stall_physics.yaml``, ``model.states``): rbfnet at 48, 96, 200,
+400 and 600 centres, and every peer, on the same channels (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
 CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
 envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
 
     python benchmarks/stall_peers.py [--out reports/stall_peers.md] [--hidden 24 48 64] [--lr 1e-2 3e-3]
-                                     [--iterations 800] [--quick]
+                                     [--iterations 800] [--states] [--quick]
 
 About 14 minutes on 2 idle cores (each recurrent fit about a minute; the report says how long it took).
 """
@@ -55,6 +57,8 @@ from rbfnet.data.source import load_sources  # noqa: E402
 
 CONFIG = ROOT / "configs" / "stall.yaml"
 CASCADE = ROOT / "configs" / "stall_cascade.yaml"
+#: the same data and model with the B-L model's hidden states among the inputs (--states)
+STATES = ROOT / "configs" / "stall_physics.yaml"
 GENERALISATION = ROOT / "configs" / "maneuvers" / "stall_generalisation.yaml"
 
 
@@ -131,10 +135,11 @@ def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str 
     return out
 
 
-def fit_rbfinterp(cache: str, centres: int = 3000) -> dict:
-    """The classical RBF NARX: the paper's regressors (n = 4 lags of loads and inputs, no memory),
-    every k-th training regressor a fixed Gaussian centre, width and smoothing on validation."""
-    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}", "model.memory=[]"])
+def fit_rbfinterp(cache: str, centres: int = 3000, path: Path = CONFIG) -> dict:
+    """The classical RBF NARX: the paper's regressors (n = 4 lags of loads and inputs, no memory;
+    the states of the config at ``path``, if it has them), every k-th training regressor a fixed
+    Gaussian centre, width and smoothing on validation."""
+    cfg = config.load(path, ["tracking.tensorboard=false", f"data.cache_dir={cache}", "model.memory=[]"])
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     tr = load_sources(cfg["data"]["train"], cond, dt, cache)
     va = load_sources(cfg["data"]["validation"], cond, dt, cache)
@@ -230,9 +235,9 @@ def _held(cfg: dict, cache: str) -> list:
     return load_sources(cfg["data"]["test"], cond, dt, cache) + load_sources(gen, cond, dt, cache)
 
 
-def _data(cache: str) -> dict:
-    """The shared data, standardised as rbfnet's ROM of the same config standardises them."""
-    cfg = config.load(CONFIG, ["tracking.tensorboard=false", f"data.cache_dir={cache}"])
+def _data(cache: str, path: Path = CONFIG) -> dict:
+    """The shared data, standardised as rbfnet's ROM of the config at ``path`` standardises them."""
+    cfg = config.load(path, ["tracking.tensorboard=false", f"data.cache_dir={cache}"])
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
     tr = load_sources(cfg["data"]["train"], cond, dt, cache)
     va = load_sources(cfg["data"]["validation"], cond, dt, cache)
@@ -250,29 +255,37 @@ def _pct(x: float) -> str:
 
 def main(argv: list[str] | None = None) -> str:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(ROOT / "reports" / "stall_peers.md"))
+    ap.add_argument("--out", default=None, help="default reports/stall_peers.md (with --states: _states.md)")
     ap.add_argument("--hidden", type=int, nargs="+", default=[24, 48, 64])
     ap.add_argument("--lr", type=float, nargs="+", default=[1e-2, 3e-3])
     ap.add_argument("--iterations", type=int, default=800)
     ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
     ap.add_argument("--quick", action="store_true", help="a smoke run: one small size each, 40 iterations")
+    ap.add_argument(
+        "--states", action="store_true", help="every model reads the B-L model's hidden states (stall_physics.yaml)"
+    )
     args = ap.parse_args(argv)
+    path = STATES if args.states else CONFIG
+    if args.out is None:
+        args.out = str(ROOT / "reports" / ("stall_peers_states.md" if args.states else "stall_peers.md"))
     if args.quick:
         args.hidden, args.lr, args.iterations = [8], [1e-2], 40
     torch.set_default_dtype(torch.float64)
     t_start = time.perf_counter()
     tmp = tempfile.TemporaryDirectory()
     cache = args.cache or tmp.name
-    data = _data(cache)
-    rows = [fit_rbfnet(c, cache) for c in ((96,) if args.quick else (200, 400, 600))]
-    if not args.quick:
+    data = _data(cache, path)
+    # with the states fewer centres may do (a smoke run scored 96 better than 600): smaller sizes too
+    sizes = (96,) if args.quick else ((48, 96, 200, 400, 600) if args.states else (200, 400, 600))
+    rows = [fit_rbfnet(c, cache, path) for c in sizes]
+    if not args.quick and not args.states:  # the cascade has no configuration with states
         rows.append(fit_rbfnet(None, cache, CASCADE, "rbfnet cascade (2 x 300 centres)"))
     for r in rows:
         print(
             f"{r['model']:32s} val {r['validation']:.4g}  held CN {_pct(r['held'][:, 0].mean())}  ({r['fit_s']:.0f} s)"
         )
     if not args.quick:
-        rows.append(fit_rbfinterp(cache))
+        rows.append(fit_rbfinterp(cache, path=path))
         print(f"{rows[-1]['model']:32s} val {rows[-1]['validation']:.4g}  ({rows[-1]['fit_s']:.0f} s)", flush=True)
     try:
         import sysidentpy  # noqa: F401
@@ -299,11 +312,20 @@ def main(argv: list[str] | None = None) -> str:
     ours = chosen["rbfnet"]
     names = data["names"]
     lines = [
-        "# The stall range: rbfnet beside recurrent peers sized on validation",
+        "# The stall range: rbfnet beside recurrent peers sized on validation"
+        + (", every model given the B-L model's hidden states" if args.states else ""),
         "",
-        f"Written by `python benchmarks/stall_peers.py` ({time.perf_counter() - t_start:.0f} s on this machine; "
-        f"{platform.machine()}, torch {torch.__version__}). Data: `configs/stall.yaml` (fourteen B-L stall "
-        "maneuvers, M = 0.3, 4 ms step); held-out: its three test motions and the seven of "
+        f"Written by `python benchmarks/stall_peers.py{' --states' if args.states else ''}` "
+        f"({time.perf_counter() - t_start:.0f} s on this machine; "
+        f"{platform.machine()}, torch {torch.__version__}). Data: `{path.relative_to(ROOT)}` (fourteen B-L stall "
+        "maneuvers, M = 0.3, 4 ms step"
+        + (
+            "; every model, peers included, reads the hidden states f'', tau_v, CN_v of the B-L model of the "
+            "printed table, `model.states`"
+            if args.states
+            else ""
+        )
+        + "); held-out: its three test motions and the seven of "
         "`configs/maneuvers/stall_generalisation.yaml`. Free runs from steady flow with the initial loads; envelope "
         "NRMSE (RMSE / range of the training loads). Each family's size and learning rate are chosen on the "
         f"validation score; recurrent peers get {args.iterations} Adam iterations.",

@@ -27,10 +27,10 @@ model:
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # 1000 centres score better on validation (0.00967 against 0.0108: variant chosen-1000 of the
-  # report) but cost 1.8x the time per free-run step (benchmarks/bench_rollout.py --checkpoint on
-  # each: 4.6 against 2.5 us a step), and issue 15 keeps prediction as fast as it was
-  n_centers: 600
+  # with the states fewer centres do: on validation 48, 96, 200, 400, 600 centres score 0.006337,
+  # 0.005912, 0.005865, 0.006218, 0.006095 (reports/stall_peers_states.md); 200 is the best and
+  # evaluates a third of stall.yaml's Gaussians per step
+  n_centers: 200
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp
   start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)

@@ -1,4 +1,4 @@
-"""Probes of the stall ROM (issue 15): changes measured before any of them enters the package.
+"""Probes of the stall ROM (issue 15): changes measured before they enter the package.
 
 Each probe starts from the ROM of ``configs/stall.yaml`` (Gaussians of the motion's history, a
 linear feedback of the past loads, the head solved for the free-run error of whole training
@@ -39,7 +39,10 @@ motions. The probes:
 - ``physics-inputs``: those states of the B-L model of the printed table as three more input
   channels (after the memory), simulated on each motion at the ROM step: the Gaussians see them
   and the package's trainer fits the ROM as configured (teacher phase, output-error phase), the
-  trainer's own head scored.
+  trainer's own head scored. Since measured here it is a setting of the package (``model.states:
+  beddoes-leishman``, :mod:`rbfnet.aero.states`; ``configs/stall_physics.yaml``), which this probe
+  now trains; ``stall-physics`` is ``configs/stall_physics.yaml``, the same with the centres
+  chosen on validation with the states (``benchmarks/stall_peers.py --states``).
 - ``ensemble``: the free runs of the chosen model trained from three seeds, averaged: what of the
   error is the seed's (variance), and what every seed makes alike (the model class and the data);
   the cascade's ensemble is section 5's.
@@ -330,41 +333,6 @@ def gated_memory(n_plain: int, gates):
         inputs.lag = _LAG
 
 
-#: the hidden states the probe ``physics-inputs`` appends, in this order
-STATE_CHANNELS = ("f2", "tau_v", "cn_v")
-
-
-def model_states(motion, condition: Condition, constants: str = "published") -> np.ndarray:
-    """(T, 3) f'', min(tau_v, 15) (semichords) and CN_v of the B-L model with ``constants``,
-    simulated on ``motion`` (at its own step) from steady flow."""
-    from rbfnet import aero
-
-    st = aero.get("beddoes-leishman", constants=constants).simulate([motion], condition).states
-    return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], 15.0), st["cn_v"][0]], -1)
-
-
-@contextlib.contextmanager
-def physics_inputs(n_plain: int, constants: str = "published"):
-    """While open, :func:`rbfnet.inputs.compute` overwrites the memory channels past the first
-    ``n_plain`` (the config lists three placeholders there) with :func:`model_states` of the motion."""
-    compute = inputs.compute
-
-    def patched(name, motion, condition, with_mach=False, memory=(), dt_s=None, mach_order=0, mach_ref=None):
-        u = compute(name, motion, condition, with_mach, memory, dt_s, mach_order, mach_ref)
-        if len(memory) != n_plain + len(STATE_CHANNELS):
-            raise ValueError(f"physics_inputs: {len(memory)} memory channels for {n_plain} + {len(STATE_CHANNELS)}")
-        k = inputs.n_inputs(name) + n_plain  # the first placeholder's column
-        u = u.copy()
-        u[:, k : k + len(STATE_CHANNELS)] = model_states(motion, condition, constants)[: len(u)]
-        return u
-
-    inputs.compute = patched
-    try:
-        yield
-    finally:
-        inputs.compute = compute
-
-
 def averaged(runs: list[list[np.ndarray]]) -> list[np.ndarray]:
     """The probe ``ensemble``: per motion, the mean of the members' free runs; ``runs[i][j]`` member
     i's (time, p) free run of motion j."""
@@ -523,6 +491,7 @@ def _span(rows: list[dict], key: str, fmt) -> str:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default="configs/stall.yaml")
+    ap.add_argument("--physics-config", default="configs/stall_physics.yaml", help="the probe stall-physics")
     ap.add_argument("--out", default="reports/stall.md", help="report whose probes section is rewritten")
     ap.add_argument("--varpro-steps", type=int, default=10)
     ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
@@ -648,16 +617,20 @@ def main(argv: list[str] | None = None) -> None:
             print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
     pr.extra = None
 
-    # the published B-L model's states as inputs the Gaussians see: three placeholder memory lags
-    # (time constants the plain ones do not use) whose columns the patch overwrites
-    holders = [1000.0 + j for j in range(len(STATE_CHANNELS))]
-    with physics_inputs(len(plain)):
-        _, pres, pfit = _train(args.config, base + [f"model.memory=[{','.join(f'{t:g}' for t in plain + holders)}]"])
-        what = (
-            "+ the hidden states f'', tau_v, CN_v of the B-L model of the printed table as 3 input channels "
-            "(the Gaussians see them), trained as configured; the trainer's head"
-        )
-        rows.append(free_run_row("physics-inputs", what, [pres.rom], _hists(cfg, cache), pfit))
+    # the published B-L model's states as inputs the Gaussians see: the package's setting
+    # model.states (configs/stall_physics.yaml is this config with it)
+    _, pres, pfit = _train(args.config, base + ["model.states=beddoes-leishman"])
+    what = (
+        "+ the hidden states f'', tau_v, CN_v of the B-L model of the printed table as 3 input channels "
+        "(the Gaussians see them; model.states), trained as configured; the trainer's head"
+    )
+    rows.append(free_run_row("physics-inputs", what, [pres.rom], hists, pfit))
+    oracles.append(rows[-1])
+    print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
+    # and the package's configuration of it, its centres chosen on validation with the states
+    _, sres, sfit = _train(args.physics_config, base)
+    what = f"{args.physics_config}: the same with {sres.rom.net.n_centers} centres (chosen on validation)"
+    rows.append(free_run_row("stall-physics", what, [sres.rom], hists, sfit))
     oracles.append(rows[-1])
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
 

@@ -177,29 +177,6 @@ def test_the_oracle_columns_are_gaussians_of_the_standardised_states(sp):
     assert sp.oracle_columns(S[:5], basis).shape == (5, 15)
 
 
-def test_physics_inputs_put_the_published_models_states_after_the_plain_memory(sp):
-    from rbfnet import inputs
-    from rbfnet import maneuvers as mv
-    from rbfnet.conditions import Condition
-
-    cond = Condition(mach=0.3, chord_m=1.0)
-    m = mv.parse("harmonic-pitch:alpha0_deg=12,amp_deg=7,freq_hz=3,duration_s=0.6", cond).sample(4e-3)
-    plain, holders = [1.0, 4.0], [1000.0, 1001.0, 1002.0]
-    original = inputs.compute
-    bare = inputs.compute("effective", m, cond, memory=plain, dt_s=4e-3)  # (T, 3 + 2)
-    with sp.physics_inputs(len(plain)):
-        u = inputs.compute("effective", m, cond, memory=plain + holders, dt_s=4e-3)
-        with pytest.raises(ValueError, match="2 memory channels for 2 \\+ 3"):
-            inputs.compute("effective", m, cond, memory=plain, dt_s=4e-3)
-    assert inputs.compute is original
-    assert u.shape == (len(m), 8)
-    np.testing.assert_array_equal(u[:, :5], bare)  # the set's channels and the plain lags, untouched
-    st = sp.model_states(m, cond)
-    np.testing.assert_array_equal(u[:, 5:], st)
-    # the stall motion separates and sheds: f'' leaves 1, the clock runs (capped at 15), CN_v builds
-    assert st[:, 0].min() < 0.5 and 0 < st[:, 1].max() <= 15.0 and np.abs(st[:, 2]).max() > 0.05
-
-
 def test_the_targets_met_are_counted_at_issue_15s_levels(sp):
     at = {"mean_CN": 0.010, "mean_Cm": 0.015, "max_CN": 0.02, "max_Cm": 0.03, "peak_pitch": 0.10}
     assert sp._met(at) == ["mean_CN", "mean_Cm", "max_CN", "max_Cm", "peak_CN"]  # at the target meets it

@@ -41,6 +41,7 @@ bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's 
 	$(PYTHON) benchmarks/bench_rollout.py | tee reports/bench_rollout.txt
 	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall.yaml --batches 1 64 | tee reports/bench_rollout_stall.txt
 	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall_cascade.yaml --batches 1 64 | tee reports/bench_rollout_cascade.txt
+	$(PYTHON) benchmarks/bench_rollout.py --config configs/stall_physics.yaml --batches 1 64 | tee reports/bench_rollout_stall_physics.txt
 	$(PYTHON) benchmarks/bench_simulate.py | tee reports/bench_simulate.txt
 	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 	$(PYTHON) benchmarks/bench_fmu.py | tee reports/bench_fmu.txt

@@ -10,9 +10,10 @@ frequency inside the quickstart's training range). For each batch it times, best
 
 and prints microseconds per step (wall time / steps) and maneuvers per second, with the plain
 loop's time over rbfnet's in the same run. On a GPU (``--device cuda``) the torch paths run there.
-Then the cost of one call inside a simulator's loop (``examples/flight_loop.py``), one maneuver,
+Then one maneuver from its motion to its loads (``rom.predict``: the input channels, a physics model's
+states included where the ROM has them, and the free run), and the cost of one call inside a simulator's loop (``examples/flight_loop.py``), one maneuver,
 one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (NumPy) and
-the TorchScript export's ``forward(motion, state)``.
+the TorchScript export's ``forward(motion, state)`` (none for a ROM with ``model.states``, which both refuse).
 
     python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt | --config configs/stall.yaml]
                                        [--repeat 3] [--steps 3000]
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -193,6 +195,22 @@ def main(argv: list[str] | None = None) -> list[dict]:
             f"plain {np.abs(a - c).max():.1e}"
         )
     net.to("cpu")
+    # one maneuver from its motion to its loads: the input channels (a physics model's states
+    # included, model.states), then the free run, as `rbfnet predict` does it
+    m = mv.parse(f"harmonic-pitch:amp_deg=3,freq_hz=2,duration_s={(args.steps - 1) * rom.dt_s:.6f}", rom.condition)
+    motion = m.sample(rom.dt_s)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a range warning of the stall ROM's: the timing is what counts here
+        t_pred = _best(lambda: rom.predict(motion), args.repeat)
+    share = ""
+    if rom.states is not None:
+        t_states = _best(lambda: rom.state_columns(motion, rom.condition), args.repeat)
+        share = f", of which the {rom.states} model's states {1e6 * t_states / len(motion):.1f}"
+    print(f"motion to loads, rom.predict of one maneuver: {1e6 * t_pred / len(motion):.1f} us a step{share}")
+    rows.append({"batch": 1, "path": "predict", "seconds": t_pred, "us_per_step": 1e6 * t_pred / len(motion)})
+    if any(r.states is not None for r in stages):
+        print("one step call: none (a ROM with model.states predicts whole motions; its stepper and exports refuse)")
+        return rows
     for path, us in _per_call(rom, args.calls).items():
         print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
     return rows

@@ -820,7 +820,7 @@ def test_the_gated_and_ensemble_probes_follow_reports_stall():
         _check(r.group(i + 1), _value(s.group(i + 1)), f"the chosen model's ensemble's {what}, %")
 
 
-@pytest.mark.parametrize("probe", ["oracle", "physics-alpha", "physics-inputs"])
+@pytest.mark.parametrize("probe", ["oracle", "physics-alpha", "physics-inputs", "stall-physics"])
 def test_the_state_probes_follow_reports_stall(probe):
     # the README's sentence on each against the sentence of the probes section that states it
     text = " ".join(_readme().split())
@@ -836,3 +836,122 @@ def test_the_state_probes_follow_reports_stall(probe):
     for i, what in enumerate(("mean CN", "mean Cm", "worst CN", "worst Cm", "peak CN")):
         _check(r.group(i + 1), _value(s.group(i + 1)), f"{probe}'s {what}")
     assert r.group(6) == s.group(6), (probe, "targets met", r.group(6), s.group(6))
+
+
+# -- a physics model's states as inputs (model.states) -------------------------------------------
+
+
+def _paragraph(first_words: str) -> str:
+    text = _readme()
+    return " ".join(text[text.index(first_words) :].split("\n\n")[0].split())
+
+
+def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
+    para = _paragraph("Given a physics model's states, rbfnet is the best of these models")
+    # sizes, the motions' count and the win counts (checked below against the report's sentences)
+    exempt = {"200", "48", "600", "10", "9", "7", "6"}
+    _every_number_is_reported(para, ("stall_peers_states.md", "stall_peers.md"), exempt, "README states peers")
+    rep = _report("stall_peers_states.md")
+    rows = _table(rep, "| model |")
+    chosen = {r["model"].split(" (")[0]: r for r in rows if r["model"].endswith("(chosen)")}
+    ours = next(r for r in rows if r["model"].startswith("rbfnet") and r["model"].endswith("(chosen)"))
+    assert "rbfnet (200 centres) (chosen)" == ours["model"] and "best at 200 centres" in para
+    # rbfnet's validation score is the lowest of every fit's
+    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in rows)
+    m = _find(
+        rf"best at 200 centres, ({NUM}) \(48 to 600 centres: ({NUM})–({NUM})\), the LSTM chosen ({NUM}), the GRU ({NUM})",
+        para,
+        "README",
+    )
+    ours_rows = [float(r["validation score"]) for r in rows if r["model"].startswith("rbfnet (")]
+    for tok, v, what in zip(
+        m.groups(),
+        (
+            float(ours["validation score"]),
+            min(ours_rows),
+            max(ours_rows),
+            float(chosen["LSTM"]["validation score"]),
+            float(chosen["GRU"]["validation score"]),
+        ),
+        ("rbfnet", "lowest rbfnet", "highest rbfnet", "LSTM", "GRU"),
+    ):
+        _check(tok, v, f"{what} validation score")
+    lstm = _find(
+        r"rbfnet against the LSTM [^:]*: lower CN error on (\d+) of (\d+) motions, lower Cm error on (\d+),",
+        rep,
+        "report",
+    )
+    gru = _find(
+        r"rbfnet against the GRU [^:]*: lower CN error on (\d+) of (\d+) motions, lower Cm error on (\d+),",
+        rep,
+        "report",
+    )
+    w = _find(
+        r"CN error is lower on (\d+) of (\d+) motions against each, its Cm error on (\d+) against the LSTM and on (\d+) against the GRU",
+        para,
+        "README",
+    )
+    assert w.group(1) == lstm.group(1) == gru.group(1) and w.group(2) == lstm.group(2), (
+        w.groups(),
+        lstm.groups(),
+        gru.groups(),
+    )
+    assert (w.group(3), w.group(4)) == (lstm.group(3), gru.group(3)), (w.groups(), lstm.groups(), gru.groups())
+    # "whose mean Cm is the lower": the GRU's held-out mean Cm below rbfnet's
+    pct = lambda r, c: float(r[f"held-out mean {c}"].rstrip(" %"))  # noqa: E731
+    means = _find(
+        rf"rbfnet's mean is ({NUM}) % in CN and\s*({NUM}) % in Cm, the LSTM's ({NUM}) % and ({NUM}) %, the GRU's "
+        rf"({NUM}) % and ({NUM}) %",
+        para,
+        "README",
+    )
+    want = [pct(r, c) for r in (ours, chosen["LSTM"], chosen["GRU"]) for c in ("CN", "Cm")]
+    for tok, v in zip(means.groups(), want):
+        _check(tok, v, "a chosen model's held-out mean, %")
+    assert ("whose mean Cm is the lower" in para) == (pct(chosen["GRU"], "Cm") < pct(ours, "Cm"))
+
+
+def test_the_states_speed_follows_the_rollout_benchmarks():
+    para = _paragraph("Hidden states of a physics model, beyond the paper")
+
+    def bench(name: str) -> dict:
+        rep = _report(name)
+        one = next(ln.split() for ln in rep.splitlines() if ln.split()[:2] == ["1", "rbfnet"])
+        m = _find(
+            rf"rom\.predict of one maneuver: ({NUM}) us a step(?:, of which the \S+ model's states ({NUM}))?", rep, name
+        )
+        return {"free": float(one[3]), "predict": float(m.group(1)), "states": m.group(2)}
+
+    phys, stall = bench("bench_rollout_stall_physics.txt"), bench("bench_rollout_stall.txt")
+    m = _find(
+        rf"takes ({NUM}) us a step with `configs/stall_physics\.yaml`, ({NUM}) of them the states, against ({NUM}) with "
+        rf"`configs/stall\.yaml`.*?the free run alone ({NUM}) against ({NUM}): 200 centres against 600",
+        para,
+        "README states",
+    )
+    for tok, v, what in zip(
+        m.groups(),
+        (phys["predict"], float(phys["states"]), stall["predict"], phys["free"], stall["free"]),
+        ("predict with states", "the states' share", "predict of stall.yaml", "free run with states", "free run"),
+    ):
+        _check(tok, v, what)
+    assert stall["states"] is None and "3000-step" in para
+
+
+def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():
+    para = _paragraph("With the published-constants B-L model's states among every ROM's inputs")
+    _every_number_is_reported(para, ("mcalister_states.md", "mcalister.md"), {"15"}, "README McAlister states")
+    rows = {
+        name: {r["secondary"]: r for r in _table(_report(name), "| secondary | validation score")}
+        for name in ("mcalister.md", "mcalister_states.md")
+    }
+    score = lambda name, key: float(rows[name][key]["validation score"])  # noqa: E731
+    first = "none (the first stage alone)"
+    config = "a cascade of 4 stages (the config): 5 stages"
+    assert score("mcalister_states.md", first) < score("mcalister.md", first)  # "the first stage alone improves"
+    best_states = min(float(r["validation score"]) for r in rows["mcalister_states.md"].values())
+    # "validation keeps the cascade without them"
+    assert score("mcalister.md", config) < best_states
+    m = _find(rf"the best with the states, three stages,\s*({NUM})", para, "README")
+    _check(m.group(1), best_states, "the best validation score with the states")
+    assert rows["mcalister_states.md"]["a cascade of 2 stages: 3 stages"]["validation score"] == m.group(1)

@@ -120,3 +120,32 @@ def test_the_readme_quotes_the_cascade_speed_as_the_benchmarks_have_it():
     cas, one = figures("bench_rollout_cascade.txt"), figures("bench_rollout_stall.txt")
     assert f"{cas[0]} against {one[0]} us a step for one maneuver, {cas[1]} against {one[1]} for 64" in para
     assert f"takes {cas[2]} against {one[2]} us" in para
+
+
+def test_stall_physics_is_the_stall_rom_with_the_published_models_states():
+    from rbfnet import config
+
+    stall, phys = config.load(ROOT / "configs" / "stall.yaml"), config.load(ROOT / "configs" / "stall_physics.yaml")
+    assert phys["model"]["states"] == "beddoes-leishman" and stall["model"]["states"] is None
+    for key in ("data", "training", "condition", "fusion"):
+        assert phys[key] == stall[key], key
+    assert {**phys["model"], "states": None, "n_centers": stall["model"]["n_centers"]} == stall["model"]
+
+
+def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_report():
+    text = (ROOT / "configs" / "stall_physics.yaml").read_text()
+    comment = re.search(
+        r"on validation ([\d, ]+) centres score ([\d., ]+?) \(reports/stall_peers_states\.md\)",
+        " ".join(ln.strip().lstrip("#").strip() for ln in text.splitlines()),
+    )
+    assert comment, "the config's comment on its centres"
+    sizes = [int(x) for x in comment.group(1).split(",")]
+    scores = [x.strip() for x in comment.group(2).split(",")]
+    report = (ROOT / "reports" / "stall_peers_states.md").read_text()
+    rows = dict(re.findall(r"^\| rbfnet \((\d+) centres\)(?: \(chosen\))? \| \d+ \| ([\d.]+) \|", report, re.M))
+    assert {int(k): v for k, v in rows.items()} == dict(zip(sizes, scores))
+    best = min(rows, key=lambda k: float(rows[k]))
+    from rbfnet import config
+
+    assert config.load(ROOT / "configs" / "stall_physics.yaml")["model"]["n_centers"] == int(best)
+    assert f"| rbfnet ({best} centres) (chosen) |" in report

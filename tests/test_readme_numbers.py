@@ -493,7 +493,7 @@ def test_the_stall_study_paragraphs_follow_reports_stall():
     # reports/stall.md's (the timings of the two stages' free runs: the bench_rollout reports)
     text = " ".join(_readme().split())
     start = text.index("Where the stall-range ROM misses, and why")
-    para = text[start : text.index("In the stall range rbfnet is not the best model today")]
+    para = text[start : text.index("Without a physics model's states rbfnet is not the best model in the stall range")]
     # settings, not results: sizes, counts, rates, targets, the step, the batch of the timing
     exempt = {"15", "1.00", "1.50", "2.00", "3.00", "0.10", "300", "600", "1000", "8", "10", "14", "64"}
     exempt |= {"2", "5", "7", "1.5"}  # section numbers, a 2 ms step, seven more motions, 1.5 times
@@ -530,7 +530,7 @@ def test_the_cascade_depths_and_the_targets_arithmetic_follow_reports_stall():
     # cascade and "What would reach the mean targets"
     text = " ".join(_readme().split())
     para = text[
-        text.index("Two stages do better") : text.index("In the stall range rbfnet is not the best model today")
+        text.index("Two stages do better") : text.index("Without a physics model's states rbfnet is not the best model in the stall range")
     ]
     flat = " ".join(_report("stall.md").split())
     depth = {

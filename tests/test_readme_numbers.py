@@ -530,7 +530,9 @@ def test_the_cascade_depths_and_the_targets_arithmetic_follow_reports_stall():
     # cascade and "What would reach the mean targets"
     text = " ".join(_readme().split())
     para = text[
-        text.index("Two stages do better") : text.index("Without a physics model's states rbfnet is not the best model in the stall range")
+        text.index("Two stages do better") : text.index(
+            "Without a physics model's states rbfnet is not the best model in the stall range"
+        )
     ]
     flat = " ".join(_report("stall.md").split())
     depth = {

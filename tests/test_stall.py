@@ -79,7 +79,10 @@ def test_the_readme_quotes_the_stall_study_as_the_committed_report_has_it():
 
 def test_the_readme_quotes_the_stall_peers_as_the_committed_report_has_them():
     para = _quoted(
-        "Without a physics model's states rbfnet is not the best model in the stall range", "stall_peers.md", r"\d+\.\d+ %|\b\d{4,}\b", 5
+        "Without a physics model's states rbfnet is not the best model in the stall range",
+        "stall_peers.md",
+        r"\d+\.\d+ %|\b\d{4,}\b",
+        5,
     )
     report = " ".join((ROOT / "reports" / "stall_peers.md").read_text().split())
     wins = re.search(r"CN error is lower on (\d+) of (\d+) motions, its Cm error on (\d+)", para)

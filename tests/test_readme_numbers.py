@@ -911,6 +911,16 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     for tok, v in zip(means.groups(), want):
         _check(tok, v, "a chosen model's held-out mean, %")
     assert ("whose mean Cm is the lower" in para) == (pct(chosen["GRU"], "Cm") < pct(ours, "Cm"))
+    # "lower the held-out error of every family but SysIdentPy's": each family's chosen model, CN
+    without = {
+        r["model"].split(" (")[0]: r
+        for r in _table(_report("stall_peers.md"), "| model |")
+        if r["model"].endswith("(chosen)")
+    }
+    without["rbfnet"] = next(r for k, r in without.items() if k.startswith("rbfnet"))
+    chosen["rbfnet"] = ours
+    worse = {f for f in chosen if f in without and pct(chosen[f], "CN") >= pct(without[f], "CN")}
+    assert "every family but SysIdentPy's" in para and worse == {"SysIdentPy polynomial NARX"}, worse
 
 
 def test_the_states_speed_follows_the_rollout_benchmarks():

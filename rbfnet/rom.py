@@ -227,7 +227,7 @@ class ROM:
             self.dt_s,
             self.time_base,
             self.mach_order,
-            self.state_columns if self.states is not None else None,
+            self.state_columns,  # None for each history of a ROM without states
         )
 
     def check_length(self, n_samples: int, where: str) -> None:

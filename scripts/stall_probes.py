@@ -75,6 +75,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import stall_study  # noqa: E402  (the held-out motions, as the study loads them)
 
 from rbfnet import config, inputs, rbf, response, trainer, training  # noqa: E402
+from rbfnet.aero.states import TAU_V_CAP_SEMICHORDS  # noqa: E402
 from rbfnet.atomic import write_section  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
@@ -378,7 +379,9 @@ def hidden_states(
                 raise SystemExit(f"{h.meta['maneuver']}: the re-simulated run is shorter than the data")
             if constants == "calibrated" and not np.allclose(st["CN"][:T], run["y"][:, 0], atol=1e-9):
                 raise SystemExit(f"{h.meta['maneuver']}: the re-simulated truth does not match the data")
-            S = np.stack([st["f2"][:T], np.minimum(st["tau_v"][:T], 15.0), st["cn_v"][:T]], -1)  # (T, 3)
+            S = np.stack(
+                [st["f2"][:T], np.minimum(st["tau_v"][:T], TAU_V_CAP_SEMICHORDS), st["cn_v"][:T]], -1
+            )  # (T, 3)
             run["S"] = S[1:]
 
 

@@ -508,7 +508,6 @@ class ROM:
         construction, when that Mach number is outside what the ROM was trained on."""
         if mach is not None and condition is not None:
             raise ValueError("give condition or mach, not both")
-        refuse_stepping(self.stages(), "a step-by-step run (stepper)")
         c = self.at_mach(mach) if mach is not None else (condition or self.condition)
         msg = self.mach_mismatch(c, "stepper") or (
             self.range_report(np.full((1, 1), c.mach), "stepper", only="mach") if self.with_mach else None
@@ -519,14 +518,14 @@ class ROM:
 
 
 def refuse_stepping(roms, what: str) -> None:
-    """ValueError naming ``what`` (a step-by-step run, an export) when a ROM of ``roms`` (a ROM's
-    stages) reads a physics model's states: they are simulated on a whole motion."""
+    """ValueError naming ``what`` (an export) when a ROM of ``roms`` (a ROM's stages) reads a physics
+    model's states: the exported graph does not carry the physics model that computes them."""
     for r in roms:
         if r.states is not None:
             raise ValueError(
-                f"{what}: the ROM reads the hidden states of the {r.states!r} model (model.states), which is "
-                "simulated on a whole motion (its chain looks one sample ahead); predict whole motions with "
-                "ROM.predict (rbfnet predict)"
+                f"{what}: the ROM reads the hidden states of the {r.states!r} model (model.states), which the "
+                "exported graph does not carry; in Python, ROM.stepper runs it step by step and ROM.predict "
+                "(rbfnet predict) on whole motions"
             )
 
 
@@ -537,6 +536,8 @@ class Stepper:
     The first call sets the lag buffers to steady flow at that motion state, with loads ``y0``
     ((p,) physical) or the map's fixed point, and returns the loads there. Runs in float64 NumPy
     (:class:`rbfnet.narx.NumpyMap`): tens of microseconds a step, for use inside a simulator loop.
+    A ROM with a physics model's states (``model.states``) runs that model beside the map, one
+    sample at a time (:func:`rbfnet.aero.states.stream`), on the same motion states.
     """
 
     def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None):
@@ -556,6 +557,8 @@ class Stepper:
         self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
         self._fac = rom.load_factor(condition.mach)  # 1 without a load scaling
         self._mem = None  # (J,) the memory channels at the last step
+        # the physics model's hidden states, run beside the map on the same motion samples
+        self._states = aero_states.stream(rom.states, condition, self.dt) if rom.states is not None else None
         self._u_hist = None  # (n + lead, m) standardised, newest first
         self._y_hist = None  # (n, p) standardised, newest first
         self._bound = rom.divergence_bound()
@@ -575,6 +578,8 @@ class Stepper:
             )
             self._mem = mem
             u = np.concatenate([u, mem])
+        if self._states is not None:  # after the memory, as rbfnet.inputs.compute places them
+            u = np.concatenate([u, self._states(state.theta, state.theta_dot, state.h_dot)])
         if self.rom.mach_order:
             u = np.concatenate(
                 [u, inp.scheduled(own, self.condition.mach, self.rom.condition.mach, self.rom.mach_order)]

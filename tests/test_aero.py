@@ -9,7 +9,7 @@ import pytest
 
 from rbfnet import aero
 from rbfnet import maneuvers as mv
-from rbfnet.aero import beddoes, indicial, theodorsen
+from rbfnet.aero import beddoes, indicial, lag, theodorsen
 from rbfnet.conditions import Condition
 
 
@@ -323,3 +323,65 @@ def test_impulsive_start_is_a_rest_sample_then_the_motion(name):
     st = model.simulate([m], cond, start="steady")
     diff = np.abs(imp.CN[0, 1:] - st.CN[0])
     assert diff[-200:].max() <= 0.1 * diff[:50].max() + 1e-12
+
+
+# the causal chain (model.states' physics model) and its step-by-step form
+CAUSAL_MOTIONS = (
+    "harmonic-pitch:alpha0_deg=12,amp_deg=7,freq_hz=1.5,duration_s=1.5",
+    "harmonic-pitch:alpha0_deg=-12,amp_deg=8,freq_hz=2.5,duration_s=1",
+    "harmonic-plunge:alpha0_deg=11,amp_m=1,freq_hz=2,duration_s=1.5",
+    "harmonic-pitch:alpha0_deg=8,amp_deg=10,freq_hz=2.5,duration_s=1+harmonic-plunge:amp_m=0.2,freq_hz=3,duration_s=1",
+)
+
+
+@pytest.mark.parametrize("spec", CAUSAL_MOTIONS)
+def test_the_causal_chain_one_sample_at_a_time_equals_the_batch(spec):
+    cond, dt = Condition(mach=0.3, chord_m=1.0), 4e-3
+    m = mv.parse(spec).sample(dt)
+    model = aero.get("beddoes-leishman", constants="published", causal=True)
+    batch = model.simulate([m], cond)
+    att = indicial.attached_flow(
+        mv.Kinematics.stack([m]), cond, cna=model.params(cond).cna, alpha0=model.params(cond).alpha0
+    )
+    a_st = indicial.AttachedStream(cond, dt, cna=model.params(cond).cna, alpha0=model.params(cond).alpha0)
+    st = model.stream(cond, dt)
+    got = np.array([a_st.step(m.theta[k], m.theta_dot[k], m.h_dot[k]) for k in range(len(m))])  # (time, 3)
+    np.testing.assert_allclose(got[:, 0], att.frame.alpha_34[0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got[:, 1], att.alpha_e[0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(got[:, 2], att.cn_pot[0], rtol=0, atol=1e-13)
+    # the Duhamel recurrence alone, against lfilter's
+    d = lag.Deficiency(0.3, 0.7)
+    np.testing.assert_allclose([d.step(x) for x in m.theta], lag.deficiency(m.theta, 0.3, 0.7)[0], rtol=0, atol=1e-15)
+    s = np.array([st.step(m.theta[k], m.theta_dot[k], m.h_dot[k]) for k in range(len(m))])  # (time, 3)
+    for j, key in enumerate(("f2", "tau_v", "cn_v")):
+        np.testing.assert_allclose(s[:, j], batch.states[key][0], rtol=0, atol=1e-12, err_msg=key)
+    assert s[:, 0].min() < 0.5 and s[:, 2].__abs__().max() > 0.1  # the motions do stall
+
+
+def test_the_causal_chain_reads_the_past_only_and_converges_to_the_centred_one():
+    cond = Condition(mach=0.3, chord_m=1.0)
+    spec = CAUSAL_MOTIONS[0]
+    causal = aero.get("beddoes-leishman", constants="published", causal=True)
+    centred = aero.get("beddoes-leishman", constants="published")
+    m = mv.parse(spec).sample(4e-3)
+    # a motion that follows m up to sample k - 1, on the upstroke past stall, and drops 3 deg at k
+    k = int(np.argmax((causal.simulate([m], cond).states["f2"][0] < 0.8) & (m.theta_dot > 0)))
+    assert k > 0
+    theta, theta_dot = m.theta.copy(), m.theta_dot.copy()
+    theta[k:], theta_dot[k:] = m.theta[k - 1] - math.radians(3), 0.0
+    other = mv.Motion.from_samples(m.t, theta, m.h, theta_dot=theta_dot, h_dot=m.h_dot)
+    for name, model, same in (("causal", causal, True), ("centred", centred, False)):
+        a, b = model.simulate([m], cond), model.simulate([other], cond)
+        # the loads before sample k, which the two motions share
+        differ = np.abs(a.CN[0, :k] - b.CN[0, :k]).max()
+        assert (differ == 0) == same, (name, differ)
+    # the two tests of "toward alpha0" differ by one sample at a turning point: the loads differ at
+    # first order in the step, 0.054 in CN at 4 ms, 0.004 at 0.2 ms on this 5-19 deg stall cycle
+    gaps = []
+    for dt in (4e-3, 1e-3, 2e-4):
+        m = mv.parse(spec).sample(dt)
+        gaps.append(np.abs(causal.simulate([m], cond).CN - centred.simulate([m], cond).CN).max())
+    assert gaps[0] < 0.08 and gaps[2] < 0.006 and gaps[0] > gaps[1] > gaps[2]
+    assert causal.cache_key() != centred.cache_key() and "causal" not in centred.cache_key()
+    with pytest.raises(ValueError, match="causal chain"):
+        centred.stream(cond, 4e-3)

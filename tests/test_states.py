@@ -1,6 +1,7 @@
 """A physics model's hidden states as inputs (rbfnet.aero.states, model.states): the channels' place and
 physics (attached flow below stall, separation and a vortex above it, the published constants and
-not the truth's), and what config, training, checkpoints, the stepper and the exports do with them."""
+not the truth's), their step-by-step form, and what config, training, checkpoints, the stepper and the
+exports do with them."""
 
 from __future__ import annotations
 
@@ -62,7 +63,7 @@ def test_above_stall_the_flow_separates_and_sheds_a_vortex_whose_lift_lives_on_i
 def test_the_states_are_the_published_constants_not_the_calibrated_truths():
     m = _motion(STALL)
     s = states.compute("beddoes-leishman", m, COND)
-    pub = aero.get("beddoes-leishman", constants="published").simulate([m], COND).states
+    pub = aero.get("beddoes-leishman", constants="published", causal=True).simulate([m], COND).states
     cal = aero.get("beddoes-leishman").simulate([m], COND).states
     np.testing.assert_array_equal(s[:, 0], pub["f2"][0])
     np.testing.assert_array_equal(s[:, 2], pub["cn_v"][0])
@@ -121,11 +122,36 @@ def test_a_checkpoint_keeps_the_states_and_older_files_load_without_them(trained
         checkpoint.from_dict(d)
 
 
-def test_step_by_step_runs_and_exports_refuse_a_rom_with_states(trained, tmp_path, capsys):
+def test_the_states_one_sample_at_a_time_equal_the_whole_motions():
+    m = _motion(STALL)
+    whole = states.compute("beddoes-leishman", m, COND)
+    step = states.stream("beddoes-leishman", COND, m.dt)
+    s = np.array([step(m.theta[k], m.theta_dot[k], m.h_dot[k]) for k in range(len(m))])  # (time, 3)
+    np.testing.assert_allclose(s, whole, rtol=0, atol=1e-12)
+    assert s[:, 1].max() == states.TAU_V_CAP_SEMICHORDS  # the clock capped as in compute
+    with pytest.raises(ValueError, match="unknown state model 'beddoes'"):
+        states.stream("beddoes", COND, m.dt)
+
+
+def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(trained):
     _, _, rom, ck = trained
-    with pytest.raises(ValueError, match="stepper.*beddoes-leishman.*whole motion"):
-        rom.stepper()
-    with pytest.raises(ValueError, match="TorchScript and ONNX export"):
+    m = _motion(INSIDE + "+harmonic-plunge:amp_m=0.3,freq_hz=2,duration_s=1")
+    y0 = np.array([1.0, -0.01])
+    full = rom.predict(m, y0=y0)[["CN", "Cm"]].to_numpy()
+    for r in (rom, checkpoint.load(ck)):
+        sim = r.stepper(y0=y0)
+        steps = np.array(
+            [
+                sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k])
+                for k in range(len(m))
+            ]
+        )
+        np.testing.assert_allclose(steps, full, rtol=1e-10, atol=1e-11)
+
+
+def test_the_exports_refuse_a_rom_with_states(trained, tmp_path, capsys):
+    _, _, rom, ck = trained
+    with pytest.raises(ValueError, match="TorchScript and ONNX export.*beddoes-leishman.*ROM.stepper"):
         export.StepModule(rom)
     with pytest.raises(ValueError, match="FMU export"):
         fmu.model_header(rom)

@@ -51,11 +51,11 @@ import numpy as np
 
 from ..conditions import Condition
 from ..maneuvers import Kinematics
-from .indicial import attached_flow, body_to_wind
-from .lag import deficiency, ramp_gain
+from .indicial import AttachedStream, attached_flow, body_to_wind
+from .lag import Deficiency, deficiency, ramp_gain
 from .model import AeroModel, Loads, transfer_moment
 
-__all__ = ["BeddoesLeishman", "Params", "Rules", "NACA0012_TABLE", "params_at", "static_separation"]
+__all__ = ["BeddoesLeishman", "Params", "Rules", "Stream", "NACA0012_TABLE", "params_at", "static_separation"]
 
 _DEG = math.pi / 180.0
 
@@ -229,72 +229,88 @@ def _delay_weight(fpp_prev, start: float, full: float):
     return np.clip((start - fpp_prev) / (start - full), 0.0, 1.0)
 
 
-def _chain_python(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
-    """Steps 4, 5 and 7 for each motion in turn, scalar Python (fast for small batches).
+class _Chain:
+    """Steps 4, 5 and 7 of one motion, one sample at a time (scalar Python): the sequential core of
+    :func:`_chain_python` and of a step-by-step run (:class:`Stream`).
 
-    ``d_f_arr`` is |alpha_f - alpha0| (rad). The static separation point f' uses alpha1 lowered
-    by w dalpha1 with w = :func:`_delay_weight` of the previous f'' while moving toward alpha0.
-    sigma1 index k: 0 sep, 1 sep + LE separated (f'' <= 0.7), 2 sep + LE (f'' > 0.7), 3 sep toward
-    alpha0, 4 reattach with vortex on chord, 5 reattach toward alpha0, 6 reattach away.
-    sigma3 index j: 0 on chord, 1 on chord toward alpha0, 2 wake, 3 wake toward alpha0.
-    Returns (f', f'', tau_v, CN_v), (batch, time) each. Must equal :func:`_chain_numpy`.
+    Inputs of a sample: ``d`` = |alpha_f - alpha0| (rad), ``tw`` moving toward alpha0, ``le``
+    leading-edge separation, ``c`` the attached circulatory normal force. The static separation
+    point f' uses alpha1 lowered by w dalpha1 with w = :func:`_delay_weight` of the previous f''
+    while moving toward alpha0. sigma1 index k: 0 sep, 1 sep + LE separated (f'' <= 0.7), 2 sep + LE
+    (f'' > 0.7), 3 sep toward alpha0, 4 reattach with vortex on chord, 5 reattach toward alpha0,
+    6 reattach away. sigma3 index j: 0 on chord, 1 on chord toward alpha0, 2 wake, 3 wake toward
+    alpha0. :meth:`step` returns (f', f'', tau_v, CN_v) of the sample; the first one starts the lags
+    in equilibrium with it.
     """
-    B, N = d_f_arr.shape
-    out = np.empty((4, B, N))
-    e_f, g_f, e_v, g_v = (list(map(float, x)) for x in (e_f, g_f, e_v, g_v))
-    sqrt, exp = math.sqrt, math.exp
-    tvl, st_sh = p.tvl, p.st_sh
-    two_tvl = 2.0 * tvl
-    da1, dal, s1, s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
-    w_start, w_span = r.delay_start, r.delay_start - r.delay_full
-    for b in range(B):
-        dl, tw_l, le_l, cc_l = d_f_arr[b].tolist(), toward[b].tolist(), lesf[b].tolist(), cn_circ[b].tolist()
-        fp_o, fpp_o, tau_o, cnv_o = [0.0] * N, [0.0] * N, [0.0] * N, [0.0] * N
-        d = dl[0]
-        fp = 1.0 - 0.3 * exp((d - da1) / s1) if d <= da1 else 0.04 + 0.66 * exp((da1 - d) / s2)
-        f_prev = fpp = fp
-        d_f = 0.0
-        tau = ds if le_l[0] else 0.0
-        cnv = 0.0
-        kn = 0.5 * (1.0 + sqrt(fpp))
-        cv_prev = cc_l[0] * (1.0 - kn * kn)
-        fp_o[0], fpp_o[0], tau_o[0] = fp, fpp, tau
-        for n in range(1, N):
-            d, tw, le = dl[n], tw_l[n], le_l[n]
-            a1 = da1
-            if tw:
-                w = (w_start - fpp) / w_span
-                a1 = da1 - dal * (0.0 if w < 0.0 else (1.0 if w > 1.0 else w))
-            fp = 1.0 - 0.3 * exp((d - a1) / s1) if d <= a1 else 0.04 + 0.66 * exp((a1 - d) / s2)
-            if fp < fpp:
-                k = 3 if tw else ((1 if fpp <= 0.7 else 2) if le else 0)
-            else:
-                k = 4 if 0.0 < tau <= tvl else (5 if tw else 6)
-            d_f = e_f[k] * d_f + g_f[k] * (fp - f_prev)
-            f2 = fp - d_f
-            f2 = 0.0 if f2 < 0.0 else (1.0 if f2 > 1.0 else f2)
-            if le or 0.0 < tau < two_tvl:
-                tau += ds
-                if le and tau > tvl + 2.0 * (1.0 - f2) / st_sh:
-                    tau = 0.0
-            else:
+
+    __slots__ = ("ds", "tvl", "two_tvl", "st_sh", "da1", "dal", "s1", "s2", "w_start", "w_span")
+    __slots__ += ("e_f", "g_f", "e_v", "g_v", "started", "f_prev", "fpp", "d_f", "tau", "cnv", "cv_prev")
+
+    def __init__(self, ds: float, p: Params, r: Rules, e_f, g_f, e_v, g_v):
+        self.ds, self.tvl, self.two_tvl, self.st_sh = ds, p.tvl, 2.0 * p.tvl, p.st_sh
+        self.da1, self.dal, self.s1, self.s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
+        self.w_start, self.w_span = r.delay_start, r.delay_start - r.delay_full
+        self.e_f, self.g_f, self.e_v, self.g_v = (list(map(float, x)) for x in (e_f, g_f, e_v, g_v))
+        self.started = False
+
+    def step(self, d: float, tw: bool, le: bool, c: float) -> tuple[float, float, float, float]:
+        exp, s1, s2 = math.exp, self.s1, self.s2
+        if not self.started:
+            da1 = self.da1
+            fp = 1.0 - 0.3 * exp((d - da1) / s1) if d <= da1 else 0.04 + 0.66 * exp((da1 - d) / s2)
+            self.started = True
+            self.f_prev = self.fpp = fp
+            self.d_f, self.cnv = 0.0, 0.0
+            self.tau = self.ds if le else 0.0
+            kn = 0.5 * (1.0 + math.sqrt(fp))
+            self.cv_prev = c * (1.0 - kn * kn)
+            return fp, fp, self.tau, 0.0
+        fpp, tau, tvl = self.fpp, self.tau, self.tvl
+        a1 = self.da1
+        if tw:
+            w = (self.w_start - fpp) / self.w_span
+            a1 = a1 - self.dal * (0.0 if w < 0.0 else (1.0 if w > 1.0 else w))
+        fp = 1.0 - 0.3 * exp((d - a1) / s1) if d <= a1 else 0.04 + 0.66 * exp((a1 - d) / s2)
+        if fp < fpp:
+            k = 3 if tw else ((1 if fpp <= 0.7 else 2) if le else 0)
+        else:
+            k = 4 if 0.0 < tau <= tvl else (5 if tw else 6)
+        d_f = self.e_f[k] * self.d_f + self.g_f[k] * (fp - self.f_prev)
+        f2 = fp - d_f
+        f2 = 0.0 if f2 < 0.0 else (1.0 if f2 > 1.0 else f2)
+        if le or 0.0 < tau < self.two_tvl:
+            tau += self.ds
+            if le and tau > tvl + 2.0 * (1.0 - f2) / self.st_sh:
                 tau = 0.0
-            kn = 0.5 * (1.0 + sqrt(f2))
-            c = cc_l[n]
-            cv = c * (1.0 - kn * kn)
-            if tau > tvl:
-                cnv = e_v[3 if tw else 2] * cnv
-            else:
-                j = 1 if tw else 0
-                cnv = e_v[j] * cnv
-                if tau > 0.0:
-                    cnv += g_v[j] * (cv - cv_prev)
-            if cnv * c < 0.0:
-                cnv = 0.0
-            fp_o[n], fpp_o[n], tau_o[n], cnv_o[n] = fp, f2, tau, cnv
-            f_prev, fpp, cv_prev = fp, f2, cv
-        out[0, b], out[1, b], out[2, b], out[3, b] = fp_o, fpp_o, tau_o, cnv_o
-    return out[0], out[1], out[2], out[3]
+        else:
+            tau = 0.0
+        kn = 0.5 * (1.0 + math.sqrt(f2))
+        cv = c * (1.0 - kn * kn)
+        cnv = self.cnv
+        if tau > tvl:
+            cnv = self.e_v[3 if tw else 2] * cnv
+        else:
+            j = 1 if tw else 0
+            cnv = self.e_v[j] * cnv
+            if tau > 0.0:
+                cnv += self.g_v[j] * (cv - self.cv_prev)
+        if cnv * c < 0.0:
+            cnv = 0.0
+        self.f_prev, self.fpp, self.d_f, self.tau, self.cnv, self.cv_prev = fp, f2, d_f, tau, cnv, cv
+        return fp, f2, tau, cnv
+
+
+def _chain_python(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
+    """:class:`_Chain` for each motion in turn (fast for small batches). Returns (f', f'', tau_v,
+    CN_v), (batch, time) each. Must equal :func:`_chain_numpy`."""
+    B, N = d_f_arr.shape
+    out = np.empty((B, N, 4))
+    for b in range(B):
+        chain = _Chain(ds, p, r, e_f, g_f, e_v, g_v)
+        step = chain.step
+        out[b] = [step(*x) for x in zip(d_f_arr[b].tolist(), toward[b].tolist(), lesf[b].tolist(), cn_circ[b].tolist())]
+    # (batch, time, 4) -> four (batch, time)
+    return out[..., 0], out[..., 1], out[..., 2], out[..., 3]
 
 
 def _chain_numpy(d_f_arr, toward, lesf, cn_circ, ds, p, r, e_f, g_f, e_v, g_v):
@@ -364,6 +380,7 @@ class BeddoesLeishman(AeroModel):
         rules: Rules | dict | None = None,
         rule: str = "exact",
         constants: str = "calibrated",
+        causal: bool = False,
     ):
         if constants not in CONSTANT_SETS:
             raise ValueError(f"beddoes-leishman: constants must be one of {CONSTANT_SETS}, got {constants!r}")
@@ -374,6 +391,7 @@ class BeddoesLeishman(AeroModel):
         if self.rules.moment_force not in ("separated", "attached"):
             raise ValueError(f"moment_force must be 'separated' or 'attached', got {self.rules.moment_force!r}")
         self.rule = rule
+        self.causal = bool(causal)
 
     def cache_key(self) -> dict:
         key = super().cache_key()
@@ -382,6 +400,8 @@ class BeddoesLeishman(AeroModel):
             rules=self.rules.to_dict(),
             params=self._params.to_dict() if self._params is not None else dict(sorted(self._overrides.items())),
         )
+        if self.causal:  # only when set, so that the default's cached simulations keep their keys
+            key["causal"] = True
         return key
 
     def params(self, cond: Condition) -> Params:
@@ -409,18 +429,20 @@ class BeddoesLeishman(AeroModel):
         cn_prime = cn_pot - deficiency(cn_pot, ds / p.tp, rule=self.rule)
         alpha_f = cn_prime / p.cna + p.alpha0
         rel = fr.alpha_34 - p.alpha0
-        toward = rel * np.gradient(fr.alpha_34, axis=1) < 0.0  # moving back toward alpha0
+        # moving back toward alpha0: the centred difference of the angle looks one sample ahead; the
+        # causal chain takes the backward one (alpha_34[n] - alpha_34[n-1], 0 at n = 0)
+        rate = (
+            np.diff(fr.alpha_34, axis=1, prepend=fr.alpha_34[:, :1])
+            if self.causal
+            else np.gradient(fr.alpha_34, axis=1)
+        )
+        toward = rel * rate < 0.0
         lesf = np.abs(cn_prime) > p.cn1
         cn_circ = p.cna * (att.alpha_e - p.alpha0)  # attached circulatory normal force
 
         # steps 5 and 7: the state-dependent lags, one step at a time
-        # sigma1 and sigma3 take a few values: tabulate their (E, G) once and index them per step
-        s1_vals = np.array(
-            [r.sep, r.sep_le_separated, r.sep_le_attached, r.sep_toward, r.reattach_vortex, r.reattach, r.reattach_away]
-        )
-        s3_vals = np.array([r.vortex_on_chord, r.vortex_on_chord_toward, r.vortex_wake, r.vortex_wake_toward])
-        tables = ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
         chain = _chain_python if B <= PYTHON_CHAIN_MAX_BATCH else _chain_numpy
+        tables = self._tables(p, ds)
         f_prime, fpp, tau, cnv = chain(np.abs(alpha_f - p.alpha0), toward, lesf, cn_circ, ds, p, r, *tables)
 
         # steps 6, 8, 9: outputs, vectorised
@@ -445,8 +467,58 @@ class BeddoesLeishman(AeroModel):
             states={"f2": fpp, "f1": f_prime, "tau_v": tau, "cn_v": cnv, "cn_prime": cn_prime, "alpha_e": att.alpha_e},
         )
 
+    def _tables(self, p: Params, ds: float) -> tuple:
+        """(E_f, G_f, E_v, G_v): sigma1 and sigma3 take a few values (:class:`Rules`), so their
+        ramp gains are tabulated once and indexed per step (:class:`_Chain`'s k and j)."""
+        r = self.rules
+        s1_vals = np.array(
+            [r.sep, r.sep_le_separated, r.sep_le_attached, r.sep_toward, r.reattach_vortex, r.reattach, r.reattach_away]
+        )
+        s3_vals = np.array([r.vortex_on_chord, r.vortex_on_chord_toward, r.vortex_wake, r.vortex_wake_toward])
+        return ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
+
+    def stream(self, cond: Condition, dt: float) -> Stream:
+        """The states f'', tau_v, CN_v one sample at a time (:class:`Stream`); needs a causal model,
+        whose chain does not look ahead."""
+        return Stream(self, cond, dt)
+
     def with_params(self, **changes) -> BeddoesLeishman:
         """A copy with some constants replaced (for tuning on calibration data)."""
         if self._params is not None:
-            return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule, self.constants)
-        return BeddoesLeishman({**self._overrides, **changes}, self.rules, self.rule, self.constants)
+            return BeddoesLeishman(replace(self._params, **changes), self.rules, self.rule, self.constants, self.causal)
+        return BeddoesLeishman({**self._overrides, **changes}, self.rules, self.rule, self.constants, self.causal)
+
+
+class Stream:
+    """The chain of a causal :class:`BeddoesLeishman` one sample at a time, for a step-by-step run.
+
+    :meth:`step` takes the motion at t_n (theta rad, theta_dot rad/s, h_dot m/s) and returns
+    (f'', tau_v, CN_v) there: the ``states`` of :meth:`BeddoesLeishman.run` on the motion sampled
+    every ``dt`` seconds from the first call (steady start), to round-off. The "toward alpha0" test
+    takes the backward difference of alpha_34, which is why the model must be causal.
+    """
+
+    def __init__(self, model: BeddoesLeishman, cond: Condition, dt: float):
+        if not model.causal:
+            raise ValueError(
+                "beddoes-leishman: a step-by-step run needs the causal chain (BeddoesLeishman(causal=True)); "
+                "the default one takes a centred difference of the angle, which looks one sample ahead"
+            )
+        p = self.p = model.params(cond)
+        ds = 2.0 * cond.velocity_mps * dt / cond.chord_m
+        self._att = AttachedStream(cond, dt, cna=p.cna, alpha0=p.alpha0, rule=model.rule)
+        self._dp = Deficiency(ds / p.tp, rule=model.rule)
+        self._chain = _Chain(ds, p, model.rules, *model._tables(p, ds))
+        self._a34: float | None = None  # alpha_34 at the previous sample
+
+    def step(self, theta: float, theta_dot: float, h_dot: float) -> tuple[float, float, float]:
+        p = self.p
+        a34, alpha_e, cn_pot = self._att.step(theta, theta_dot, h_dot)
+        cn_prime = cn_pot - self._dp.step(cn_pot)
+        alpha_f = cn_prime / p.cna + p.alpha0  # the batch's arithmetic, for the same round-off
+        tw = self._a34 is not None and (a34 - p.alpha0) * (a34 - self._a34) < 0.0
+        self._a34 = a34
+        _, f2, tau, cnv = self._chain.step(
+            abs(alpha_f - p.alpha0), tw, abs(cn_prime) > p.cn1, p.cna * (alpha_e - p.alpha0)
+        )
+        return f2, tau, cnv

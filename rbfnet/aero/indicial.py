@@ -42,10 +42,10 @@ import numpy as np
 
 from ..conditions import Condition
 from ..maneuvers import Kinematics
-from .lag import deficiency
+from .lag import Deficiency, deficiency
 from .model import AeroModel, Frame, Loads, transfer_moment
 
-__all__ = ["Indicial", "Attached", "attached_flow"]
+__all__ = ["Indicial", "Attached", "AttachedStream", "attached_flow"]
 
 #: compressible indicial constants (OpenFAST AirfoilInfo.f90 defaults)
 A1, A2, B1, B2 = 0.3, 0.7, 0.14, 0.53
@@ -114,6 +114,39 @@ def attached_flow(
     q_lag = fr.q - deficiency(fr.q, B5 * b2 * fr.ds, A5, rule=rule)
     cm_qc = -cna / 16.0 * q_lag
     return Attached(fr, alpha_e, cn_c, cn_nc, cm_nc, cm_qc)
+
+
+class AttachedStream:
+    """:func:`attached_flow`'s angles and normal force one sample at a time (a step-by-step run):
+    :meth:`step` of the motion at t_n returns (alpha_34, alpha_E, CN_pot) there (rad, rad, -), equal
+    to the batch solution of the motion sampled at the same instants, started at the first call.
+
+    Args:
+        cond: flight condition.
+        dt: the sample interval (s).
+        cna, alpha0, rule: as :func:`attached_flow`.
+    """
+
+    def __init__(self, cond: Condition, dt: float, cna: float | None = None, alpha0: float = 0.0, rule: str = "exact"):
+        self.cond, self.alpha0 = cond, float(alpha0)
+        m, beta = cond.mach, cond.beta
+        self.cna = 2.0 * math.pi / beta if cna is None else float(cna)
+        ds = 2.0 * cond.velocity_mps * dt / cond.chord_m
+        b2 = beta * beta
+        self._x = [Deficiency(b_i * b2 * ds, a_i, rule) for a_i, b_i in ((A1, B1), (A2, B2))]
+        tc = time_constants(cond)
+        self._d_a = Deficiency(dt / tc["T_alpha"], rule=rule)
+        self._d_q = Deficiency(dt / tc["T_q"], rule=rule)
+        self._m = m
+
+    def step(self, theta: float, theta_dot: float, h_dot: float) -> tuple[float, float, float]:
+        alpha_c4, q, alpha_34 = Frame.angles(theta, theta_dot, h_dot, self.cond)
+        alpha_e = alpha_34
+        for x in self._x:  # the same order of subtraction as attached_flow
+            alpha_e = alpha_e - x.step(alpha_34)
+        cn_c = self.cna * (alpha_e - self.alpha0)
+        cn_nc = 4.0 / self._m * self._d_a.step(alpha_c4) + self._d_q.step(q) / self._m
+        return float(alpha_34), float(alpha_e), float(cn_c + cn_nc)
 
 
 def body_to_wind(cn: np.ndarray, cc: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

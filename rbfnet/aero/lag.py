@@ -12,6 +12,7 @@ with G = (1 - E) / (lam ds), exact when x is piecewise linear in s between sampl
 Both rules converge to the analytic result as ds -> 0; the exact rule is second order.
 
 Arrays are (batch, time); the recurrence runs along the last axis with ``scipy.signal.lfilter``.
+:class:`Deficiency` is the same recurrence one sample at a time (a step-by-step run).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import lfilter
 
-__all__ = ["ramp_gain", "deficiency", "RULES"]
+__all__ = ["ramp_gain", "deficiency", "Deficiency", "RULES"]
 
 RULES = ("exact", "midpoint")
 
@@ -63,3 +64,25 @@ def deficiency(
     # start is a rest sample in front, see AeroModel.simulate)
     e, g = ramp_gain(decay, rule)
     return lfilter([gain * float(g)], [1.0, -float(e)], dx, axis=-1)
+
+
+class Deficiency:
+    """:func:`deficiency` one sample at a time, for a step-by-step run.
+
+    :meth:`step` takes x_n (float) and returns D_n = E D_{n-1} + A G (x_n - x_{n-1}), with D_0 = 0 at
+    the first sample (the flow in equilibrium with it), as :func:`deficiency` of the whole series.
+    """
+
+    __slots__ = ("_e", "_ag", "_x", "d")
+
+    def __init__(self, decay: float, gain: float = 1.0, rule: str = "exact"):
+        e, g = ramp_gain(decay, rule)
+        self._e, self._ag = float(e), float(gain) * float(g)
+        self._x: float | None = None  # x_{n-1}
+        self.d = 0.0  # D_{n-1}, then D_n
+
+    def step(self, x: float) -> float:
+        if self._x is not None:
+            self.d = self._e * self.d + self._ag * (x - self._x)
+        self._x = x
+        return self.d

@@ -86,11 +86,20 @@ class Frame:
 
     @classmethod
     def build(cls, kin: Kinematics, cond: Condition, linear: bool = False) -> Frame:
+        alpha_c4, q, alpha_34 = cls.angles(kin.theta, kin.theta_dot, kin.h_dot, cond, linear)
+        return cls(
+            alpha_c4=alpha_c4, q=q, alpha_34=alpha_34, ds=2.0 * cond.velocity_mps * kin.dt / cond.chord_m, dt=kin.dt
+        )
+
+    @staticmethod
+    def angles(theta, theta_dot, h_dot, cond: Condition, linear: bool = False):
+        """(alpha_c4, q, alpha_34) of the attributes above from the motion (arrays of any shape or
+        floats; rad, rad/s, m/s), so that a step-by-step run uses the batch's formulas."""
         V, c = cond.velocity_mps, cond.chord_m
-        plunge = -(kin.h_dot / V if linear else np.arctan(kin.h_dot / V))
-        alpha_c4 = kin.theta + plunge + kin.theta_dot * c * (0.25 - cond.pivot_xc) / V
-        q = kin.theta_dot * c / V
-        return cls(alpha_c4=alpha_c4, q=q, alpha_34=alpha_c4 + 0.5 * q, ds=2.0 * V * kin.dt / c, dt=kin.dt)
+        plunge = -(h_dot / V if linear else np.arctan(h_dot / V))
+        alpha_c4 = theta + plunge + theta_dot * c * (0.25 - cond.pivot_xc) / V
+        q = theta_dot * c / V
+        return alpha_c4, q, alpha_c4 + 0.5 * q
 
 
 class AeroModel:

@@ -19,13 +19,18 @@ the ROM's own free run, so they carry no feedback error).
 
 The names are :data:`rbfnet.inputs.STATE_CHANNELS` (the config checks them there); the model is
 simulated on the motion at the motion's own sample interval, started from steady flow, at the
-motion's flight condition. Its discrete chain looks one sample ahead (the "moving back toward
-alpha0" test takes a centred difference of the angle), so a ROM with states predicts whole motions;
-a step-by-step run (:meth:`rbfnet.rom.ROM.stepper`) and the exports refuse it. Arrays are
+motion's flight condition, with the causal chain (``causal=True``: the "moving back toward alpha0"
+test takes the backward difference of the angle, where the hierarchy's level takes a centred one
+that looks one sample ahead). So the states at t[k] depend on the motion up to t[k] only, and
+:func:`stream` gives them one sample at a time, equal to :func:`compute` to round-off: the
+step-by-step run (:meth:`rbfnet.rom.ROM.stepper`) of a ROM with states uses it. The exports
+(TorchScript, ONNX, FMU) do not carry the physics model and refuse such a ROM. Arrays are
 (time, channel) for one motion.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -34,20 +39,35 @@ from ..inputs import STATE_CHANNELS, check_states
 from ..maneuvers import Motion
 from .beddoes import BeddoesLeishman
 
-__all__ = ["STATE_MODELS", "TAU_V_CAP_SEMICHORDS", "compute"]
+__all__ = ["STATE_MODELS", "TAU_V_CAP_SEMICHORDS", "compute", "stream"]
 
 #: the vortex clock tau_v is capped here (semichords): past about 2 T_vl the vortex has left
 TAU_V_CAP_SEMICHORDS = 15.0
 
 
-def _beddoes(motion: Motion, condition: Condition) -> np.ndarray:
-    st = BeddoesLeishman(constants="published").simulate([motion], condition).states
-    # (batch = 1, time) each -> (time, 3), in the order of STATE_CHANNELS["beddoes-leishman"]
-    return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], TAU_V_CAP_SEMICHORDS), st["cn_v"][0]], axis=-1)
+class _Beddoes:
+    """``beddoes-leishman``: the published constants, the causal chain."""
+
+    model = BeddoesLeishman(constants="published", causal=True)
+
+    def compute(self, motion: Motion, condition: Condition) -> np.ndarray:
+        st = self.model.simulate([motion], condition).states
+        # (batch = 1, time) each -> (time, 3), in the order of STATE_CHANNELS["beddoes-leishman"]
+        return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], TAU_V_CAP_SEMICHORDS), st["cn_v"][0]], axis=-1)
+
+    def stream(self, condition: Condition, dt_s: float):
+        chain = self.model.stream(condition, dt_s)
+
+        def step(theta: float, theta_dot: float, h_dot: float) -> np.ndarray:
+            f2, tau, cnv = chain.step(theta, theta_dot, h_dot)
+            return np.array([f2, min(tau, TAU_V_CAP_SEMICHORDS), cnv])
+
+        return step
 
 
-#: name -> function(motion, condition) -> (time, channels); the names' channels are STATE_CHANNELS
-STATE_MODELS = {"beddoes-leishman": _beddoes}
+#: name -> the model's states: ``compute(motion, condition)`` -> (time, channels) and
+#: ``stream(condition, dt_s)`` -> a function of one sample; the names' channels are STATE_CHANNELS
+STATE_MODELS = {"beddoes-leishman": _Beddoes()}
 if set(STATE_MODELS) != set(STATE_CHANNELS):  # one list of names, two homes: keep them one
     raise ImportError(f"rbfnet.aero.states: models {sorted(STATE_MODELS)} but channels for {sorted(STATE_CHANNELS)}")
 
@@ -58,7 +78,18 @@ def compute(name: str, motion: Motion, condition: Condition) -> np.ndarray:
     check_states(name)
     if name is None:
         raise ValueError("aero.states.compute: no state model named")
-    out = STATE_MODELS[name](motion, condition)[: len(motion)]
+    out = STATE_MODELS[name].compute(motion, condition)[: len(motion)]
     if out.shape[1] != len(STATE_CHANNELS[name]):
         raise RuntimeError(f"state model {name!r}: {out.shape[1]} columns for {len(STATE_CHANNELS[name])} channels")
     return out
+
+
+def stream(name: str, condition: Condition, dt_s: float) -> Callable[[float, float, float], np.ndarray]:
+    """The states of the model ``name`` one sample at a time, every ``dt_s`` seconds: a function of
+    the motion at the new instant (theta rad, theta_dot rad/s, h_dot m/s) that returns the (channels,)
+    states there; its n-th call equals row n of :func:`compute` of the motion sampled at those
+    instants, to round-off (the first call starts from steady flow)."""
+    check_states(name)
+    if name is None:
+        raise ValueError("aero.states.stream: no state model named")
+    return STATE_MODELS[name].stream(condition, float(dt_s))

@@ -108,8 +108,8 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
 
 
 def _per_call(rom, calls: int) -> dict[str, float]:
-    """Median microseconds of one step call: rom.stepper() and the TorchScript module (none for a ROM
-    with a physics model's states, which the exports refuse)."""
+    """Median microseconds of one step call: rom.stepper() and the TorchScript module (a ROM with a
+    physics model's states runs that model's chain in both)."""
     from rbfnet import export
 
     w, amp, dt = 2 * np.pi * 2.0, np.radians(3.0), rom.dt_s
@@ -122,8 +122,6 @@ def _per_call(rom, calls: int) -> dict[str, float]:
         sim.step(th, th_dot)
         t.append(time.perf_counter() - t0)
     out = {"rom.stepper()": 1e6 * float(np.median(t))}
-    if any(r.states is not None for r in rom.stages()):
-        return out  # the exports do not carry a physics model's states (model.states): no module
     with tempfile.TemporaryDirectory() as tmp:
         module = torch.jit.load(str(export.to_torchscript(rom, Path(tmp) / "rom.ts")))
     row = lambda th, th_dot: torch.tensor([[th, th_dot, 0.0, 0.0, 0.0, 0.0]], dtype=torch.float64)  # noqa: E731
@@ -211,8 +209,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
         share = f", of which the {rom.states} model's states {1e6 * t_states / len(motion):.1f}"
     print(f"motion to loads, rom.predict of one maneuver: {1e6 * t_pred / len(motion):.1f} us a step{share}")
     rows.append({"batch": 1, "path": "predict", "seconds": t_pred, "us_per_step": 1e6 * t_pred / len(motion)})
-    if any(r.states is not None for r in stages):
-        print("one step call, TorchScript module: none (the exports refuse a ROM with model.states)")
     for path, us in _per_call(rom, args.calls).items():
         print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
     return rows

@@ -3,7 +3,7 @@
 # ones of the data's truth: T_vl 7 against 5.95, T_f 3 against 2.1 semichords) is simulated on each
 # motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v join the inputs the
 # Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
-# with states predicts whole motions: the step-by-step run and the exports refuse it (rbfnet.states).
+# with states runs step by step (rom.stepper) and on whole motions; the exports refuse it.
 name: stall_physics
 data:
   dt_s: 4.0e-3            # 0.82 semichords a step

@@ -18,9 +18,12 @@ The caller steps at ``ROM.dt_at(ROM.at_mach(M))`` and checks the range (``ROM.ma
 is (B, S) and opaque to the caller; its layout, for a plain ROM, is
 
     state = [ y[k-1], ..., y[k-n]  (n p values, standardised, newest first),
-              u[k-1+lead], ..., u[k-n]  ((n + lead) m values, standardised, newest first) ]
+              u[k-1+lead], ..., u[k-n]  ((n + lead) m values, standardised, newest first),
+              the physics model's state  (a ROM with model.states only: rbfnet.chain, 15 values) ]
 
-and a fused ROM appends its secondary ROM's state behind its own. Input memory channels
+and a fused ROM appends its secondary ROM's state behind its own. A ROM with a physics model's
+hidden states (``model.states``) carries that model's causal chain in torch (:mod:`rbfnet.chain`),
+one flight condition only (a ROM across Mach numbers with states is refused). Input memory channels
 (:mod:`rbfnet.inputs`) are input channels like the others: each step continues their lags from
 the newest input lag of the state, so they need no state of their own. A free run through ``start``
 then ``forward`` once per step equals :meth:`rbfnet.rom.ROM.predict` from steady flow.
@@ -41,6 +44,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from . import chain
 from .atomic import replace, write_bytes
 from .inputs import (
     INPUT_SETS,
@@ -52,7 +56,7 @@ from .inputs import (
     semichords,
 )
 from .narx import FixedPoint
-from .rom import ROM, refuse_stepping
+from .rom import ROM
 from .similarity import LOAD_SCALING_CODES, TIME_BASE_CODES, rate, scale
 
 __all__ = ["StepModule", "to_torchscript", "to_onnx", "motion_row", "motion_doc", "STATE_DOC", "STATE_DOC_MACH"]
@@ -84,7 +88,11 @@ class StepModule(nn.Module):
         super().__init__()
         import copy
 
-        refuse_stepping(rom.stages(), "the TorchScript and ONNX export")
+        if rom.states is not None and rom.across_mach:
+            raise ValueError(
+                f"the TorchScript and ONNX export: a ROM across Mach numbers that reads the {rom.states!r} model's "
+                "states (model.states) is not exported (the model's constants would follow M at every step)"
+            )
 
         net = copy.deepcopy(rom.net).cpu()
         net.requires_grad_(False)  # inference only
@@ -125,12 +133,20 @@ class StepModule(nn.Module):
         self.residual = bool(rom.residual)  # loads = y~ + the network's d (fusion.strategy residual)
         # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in
         self.low = StepModule(rom.secondary, start_iterations) if self.fused else _NoSecondary()
-        self.own = self.n * self.p + (self.n + self.lead) * self.m
+        # a physics model's hidden states (model.states): its chain in torch, its memory in the state
+        self.has_states = rom.states is not None
+        self.physics = chain.step_module(rom.states, c, rom.dt_s) if self.has_states else _NoStates()
+        self.n_physics = chain.STATE_SIZE if self.has_states else 0
+        self.own = self.n * self.p + (self.n + self.lead) * self.m + self.n_physics
         self.state_size = self.own + (self.low.state_size if self.fused else 0)
 
-    def _base(self, motion: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
-        """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch); ``u_prev`` (B, m) the
-        previous standardised input (its memory channels continue), unused when ``steady``."""
+    def _base(
+        self, motion: torch.Tensor, u_prev: torch.Tensor, steady: bool, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, 6) motion -> (B, m0) physical inputs (rbfnet.inputs, in torch), with the physics
+        model's next state (B, n_physics); ``u_prev`` (B, m) the previous standardised input (its
+        memory channels continue) and ``physics`` (B, n_physics) the physics model's state, both
+        unused when ``steady``."""
         th, thd, h, hd, thdd, hdd = (motion[:, 0], motion[:, 1], motion[:, 2], motion[:, 3], motion[:, 4], motion[:, 5])
         ch = self.chord
         # (B,) speed: the ROM's, or M a of each row's Mach number (column 6)
@@ -154,12 +170,19 @@ class StepModule(nn.Module):
                     gain = torch.exp(-self._semichords(motion[:, 6]).unsqueeze(1) * self.inv_tau)  # (B, J)
                 mem = memory_step(prev, angle, gain)
             u = torch.cat([u, mem], dim=-1)
+        if self.has_states:  # after the memory, as rbfnet.inputs.compute places them
+            atan_hv = _atan(hd / V)
+            if steady:
+                st, physics = self.physics.start(th, thd, atan_hv)
+            else:
+                st, physics = self.physics(th, thd, atan_hv, physics)
+            u = torch.cat([u, st], dim=-1)
         if self.mach_order > 0:
             d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
             u = torch.cat([u] + schedule_terms(own, d, self.mach_order), dim=-1)  # the set's channels x (M - M_ref)^j
         if self.with_mach:
             u = torch.cat([u, motion[:, 6:7] if self.mach_in else torch.full_like(u[:, :1], self.mach)], dim=-1)
-        return u
+        return u, physics
 
     def _semichords(self, mach: torch.Tensor) -> torch.Tensor:
         """(B,) Mach numbers -> (B,) semichords 2 V dt(M) / c of one ROM step at each, with
@@ -175,11 +198,13 @@ class StepModule(nn.Module):
         m = motion[:, 6:7]
         return scale(self.scaling, 1.0 - m * m) / self.scale_ref
 
-    def _inputs(self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool) -> torch.Tensor:
-        u = self._base(motion, u_prev, steady)
+    def _inputs(
+        self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        u, physics = self._base(motion, u_prev, steady, physics)
         if self.fused:
             u = torch.cat([u, low_y], dim=-1)
-        return (u - self.u_mean) / self.u_std
+        return (u - self.u_mean) / self.u_std, physics
 
     @torch.jit.export
     def start(self, motion: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -198,7 +223,8 @@ class StepModule(nn.Module):
         low_y = motion.new_zeros(B, 0)
         if self.fused:
             low_y, low_state = self.low.start(motion)
-        us = self._inputs(motion, low_y, motion, True)  # (B, m); steady: no previous input
+        # (B, m); steady: no previous input, the physics model started at this motion state
+        us, physics = self._inputs(motion, low_y, motion, True, motion.new_zeros(B, 0))
         u_hist = us.repeat(1, self.n + self.lead)  # (B, (n + lead) m), all u[0]
         if loads is None:
             y = self._steady(u_hist)
@@ -206,7 +232,7 @@ class StepModule(nn.Module):
             y = ((loads - low_y) * self._factor(motion) - self.y_mean) / self.y_std
         else:
             y = (loads * self._factor(motion) - self.y_mean) / self.y_std
-        state = torch.cat([y.repeat(1, self.n), u_hist, low_state], dim=-1)
+        state = torch.cat([y.repeat(1, self.n), u_hist, physics, low_state], dim=-1)
         return self._loads(y, low_y, motion), state
 
     def _loads(self, y: torch.Tensor, low_y: torch.Tensor, motion: torch.Tensor) -> torch.Tensor:
@@ -224,13 +250,15 @@ class StepModule(nn.Module):
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
         ny = self.n * self.p
+        nu = ny + (self.n + self.lead) * self.m
         y_hist = state[:, :ny]  # y[k-1], ..., y[k-n]
-        u_hist = state[:, ny : self.own]  # u[k-1+lead], ..., u[k-n]
+        u_hist = state[:, ny:nu]  # u[k-1+lead], ..., u[k-n]
+        physics = state[:, nu : self.own]  # the physics model's state (model.states), (B, 0) without
         low_state = state[:, self.own :]
         low_y = motion.new_zeros(motion.shape[0], 0)
         if self.fused:
             low_y, low_state = self.low.forward(motion, low_state)
-        us = self._inputs(motion, low_y, u_hist[:, : self.m], False)  # u_hist begins with u[k-1]
+        us, physics = self._inputs(motion, low_y, u_hist[:, : self.m], False, physics)  # u_hist begins with u[k-1]
         if self.lead == 1:
             # x_k sees u[k] (the new input) .. u[k-n]: shift it in first
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
@@ -239,7 +267,7 @@ class StepModule(nn.Module):
             y = self.net(torch.cat([y_hist, u_hist], dim=-1))
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
         y_hist = torch.cat([y, y_hist[:, : -self.p]], dim=-1)
-        return self._loads(y, low_y, motion), torch.cat([y_hist, u_hist, low_state], dim=-1)
+        return self._loads(y, low_y, motion), torch.cat([y_hist, u_hist, physics, low_state], dim=-1)
 
 
 def _atan(x: torch.Tensor) -> torch.Tensor:
@@ -254,6 +282,21 @@ def _atan(x: torch.Tensor) -> torch.Tensor:
     for j in range(9, -1, -1):  # Horner: sum_j (-1)^j z^(2j+1) / (2j+1)
         s = s * z2 + ((-1.0) ** j) / (2 * j + 1)
     return 8.0 * z * s
+
+
+class _NoStates(nn.Module):
+    """Stand-in for the physics model of a ROM without states (never called)."""
+
+    @torch.jit.export
+    def start(
+        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        return theta.new_zeros(theta.shape[0], 0), theta.new_zeros(theta.shape[0], 0)
+
+    def forward(
+        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        return theta.new_zeros(theta.shape[0], 0), state
 
 
 class _NoSecondary(nn.Module):

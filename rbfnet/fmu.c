@@ -100,7 +100,84 @@ typedef struct {
     const double *W_s, *bias_s;    /* (q, p, K), (q, p) */
     long linear_order;             /* r: the linear term L + sum_j (M - M_ref)^j L_j, j = 1 .. r */
     const double *L_s;             /* (r, p, D) */
+    int states;                    /* 1: the B-L model's hidden states are inputs (model.states) */
+    const double *bl;              /* (BL_N,) its chain's constants (rbfnet.chain.CONSTANTS) */
 } rbfnet_rom;
+
+/* ---- a physics model's hidden states (model.states): the causal Leishman-Beddoes chain ------
+ * rbfnet.chain.BeddoesStep in C, one motion; its constants k[] in the order of rbfnet.chain.CONSTANTS
+ * and its state s[BL_STATE] in that of rbfnet.chain's docstring. Returns f'', min(tau_v, cap), CN_v. */
+enum {
+    BL_E1, BL_G1, BL_E2, BL_G2, BL_EA, BL_GA, BL_EQ, BL_GQ, BL_EP, BL_GP, BL_CNA, BL_ALPHA0, BL_CN1, BL_DA1,
+    BL_DAL, BL_S1, BL_S2, BL_WSTART, BL_WSPAN, BL_DS, BL_TVL, BL_STSH, BL_CAP, BL_INVM, BL_V, BL_CHORD,
+    BL_PIVOT, BL_EF, BL_GF = BL_EF + 7, BL_EV = BL_GF + 7, BL_GV = BL_EV + 4, BL_N = BL_GV + 4
+};
+#define BL_STATE 15
+
+/* the static separation point f' at d = |alpha_f - alpha0| with break a1 (rad, from alpha0) */
+static double bl_f(const double *k, double d, double a1)
+{
+    return d <= a1 ? 1.0 - 0.3 * exp(fmin(d - a1, 0.0) / k[BL_S1]) : 0.04 + 0.66 * exp(fmin(a1 - d, 0.0) / k[BL_S2]);
+}
+
+static double bl_cv(double c, double f2)
+{
+    const double kn = 0.5 * (1.0 + sqrt(f2));
+    return c * (1.0 - kn * kn);
+}
+
+/* one sample: s the state at the previous one (NULL: steady start at this one), ns the next */
+static void bl_step(const double *k, const double *s, double th, double thd, double atan_hv, double *out, double *ns)
+{
+    const double ac4 = th - atan_hv + thd * k[BL_CHORD] * (0.25 - k[BL_PIVOT]) / k[BL_V];
+    const double q = thd * k[BL_CHORD] / k[BL_V], a34 = ac4 + 0.5 * q;
+    const double a0 = k[BL_ALPHA0], cna = k[BL_CNA], tvl = k[BL_TVL];
+    if (!s) {
+        /* in equilibrium alpha_E = alpha_34, the impulsive terms and the pressure lag are zero */
+        const double c = cna * (a34 - a0);
+        const double fp = bl_f(k, fabs(c / cna + a0 - a0), k[BL_DA1]);
+        const double tau = fabs(c) > k[BL_CN1] ? k[BL_DS] : 0.0;
+        const double init[BL_STATE] = {0, 0, 0, 0, 0, a34, ac4, q, c, fp, fp, 0, tau, 0, bl_cv(c, fp)};
+        memcpy(ns, init, sizeof init);
+        out[0] = fp, out[1] = fmin(tau, k[BL_CAP]), out[2] = 0.0;
+        return;
+    }
+    const double x1 = k[BL_E1] * s[0] + k[BL_G1] * (a34 - s[5]);
+    const double x2 = k[BL_E2] * s[1] + k[BL_G2] * (a34 - s[5]);
+    const double alpha_e = a34 - x1 - x2;
+    const double d_a = k[BL_EA] * s[2] + k[BL_GA] * (ac4 - s[6]);
+    const double d_q = k[BL_EQ] * s[3] + k[BL_GQ] * (q - s[7]);
+    const double cn_pot = cna * (alpha_e - a0) + (4.0 * k[BL_INVM] * d_a + d_q * k[BL_INVM]);
+    const double d_p = k[BL_EP] * s[4] + k[BL_GP] * (cn_pot - s[8]);
+    const double cn_prime = cn_pot - d_p;
+    const double d = fabs(cn_prime / cna + a0 - a0);
+    const int tw = (a34 - a0) * (a34 - s[5]) < 0.0; /* moving back toward alpha0 (backward difference) */
+    const int le = fabs(cn_prime) > k[BL_CN1];
+    const double c = cna * (alpha_e - a0);
+    const double f_prev = s[9], fpp = s[10];
+    double tau = s[12];
+    double w = (k[BL_WSTART] - fpp) / k[BL_WSPAN];
+    w = w < 0.0 ? 0.0 : (w > 1.0 ? 1.0 : w);
+    const double fp = bl_f(k, d, k[BL_DA1] - k[BL_DAL] * (tw ? w : 0.0));
+    int kk;
+    if (fp < fpp)
+        kk = tw ? 3 : (le ? (fpp <= 0.7 ? 1 : 2) : 0);
+    else
+        kk = (tau > 0.0 && tau <= tvl) ? 4 : (tw ? 5 : 6);
+    const double d_f = k[BL_EF + kk] * s[11] + k[BL_GF + kk] * (fp - f_prev);
+    double f2 = fp - d_f;
+    f2 = f2 < 0.0 ? 0.0 : (f2 > 1.0 ? 1.0 : f2);
+    tau = (le || (tau > 0.0 && tau < 2.0 * tvl)) ? tau + k[BL_DS] : 0.0;
+    if (le && tau > tvl + 2.0 * (1.0 - f2) / k[BL_STSH]) tau = 0.0; /* shed the next vortex */
+    const double cv = bl_cv(c, f2);
+    const int wake = tau > tvl;
+    const int j = 2 * wake + tw;
+    double cnv = k[BL_EV + j] * s[13] + ((tau > 0.0 && !wake) ? k[BL_GV + j] * (cv - s[14]) : 0.0);
+    if (cnv * c < 0.0) cnv = 0.0;
+    const double next[BL_STATE] = {x1, x2, d_a, d_q, d_p, a34, ac4, q, cn_pot, fp, f2, d_f, tau, cnv, cv};
+    memcpy(ns, next, sizeof next);
+    out[0] = f2, out[1] = fmin(tau, k[BL_CAP]), out[2] = cnv;
+}
 
 #include "model.h"
 #include "formulas.h" /* generated from rbfnet/inputs.py and rbfnet/similarity.py */
@@ -111,6 +188,7 @@ typedef struct {
     double y_hist[RBFNET_MAX_LAGS * RBFNET_MAX_P];                 /* y[k-1], ..., y[k-n] */
     double u_hist[(RBFNET_MAX_LAGS + 1) * RBFNET_MAX_M];           /* u[k-1], ..., u[k-n-lead] */
     double mem[RBFNET_MAX_M];                                      /* a_j[k-1] */
+    double bl[BL_STATE];                                           /* the B-L chain at k-1 */
 } rom_state;
 
 /* the flight condition a ROM runs at: the reference's, or that of the parameter `mach` */
@@ -125,6 +203,7 @@ typedef struct {
 typedef struct {
     double us[RBFNET_MAX_M];  /* u[k] standardised */
     double mem[RBFNET_MAX_M]; /* a_j[k] */
+    double bl[BL_STATE];      /* the B-L chain at k */
     double y[RBFNET_MAX_P];   /* y[k] standardised (d[k] of a residual ROM) */
     double loads[RBFNET_MAX_P]; /* the loads at k, physical: y, or y~ + d */
 } rom_pending;
@@ -181,7 +260,7 @@ static void log_msg(rbfnet_instance *in, fmi2Status status, const char *category
  * (formulas.h, generated from rbfnet/inputs.py), its memory channels continued from mem_prev
  * (NULL: steady), M, and the secondary's loads low (physical, p of the secondary) of a fused ROM. */
 static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo, const double *mem_prev,
-                       const double *low, double *u, double *mem)
+                       const double *bl_prev, const double *low, double *u, double *mem, double *bl)
 {
     const double th = mo[0], thd = mo[1], h = mo[2], hd = mo[3];
     const double V = C->V, ch = R->chord;
@@ -196,6 +275,11 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
         /* a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k] */
         mem[i] = mem_prev ? rbfnet_memory_step(mem_prev[i], u[0], C->gain[i]) : u[0];
         u[j++] = mem[i];
+    }
+    /* the physics model's states after the memory (bl_prev NULL: steady start) */
+    if (R->states) {
+        bl_step(R->bl, bl_prev, th, thd, atan(hd / V), u + j, bl);
+        j += 3;
     }
     /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */
     for (long q = 1; q <= R->mach_order; q++)
@@ -262,7 +346,7 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
         for (long q = 0; q < Q->p; q++) low[q] = D->pend[R->secondary].loads[q];
     }
     const rom_cond *C = &D->cond[r];
-    rom_inputs(R, C, mo, D->k == 0 ? NULL : S->mem, low, u, P->mem);
+    rom_inputs(R, C, mo, D->k == 0 ? NULL : S->mem, D->k == 0 ? NULL : S->bl, low, u, P->mem, P->bl);
     for (long j = 0; j < m; j++) P->us[j] = (u[j] - R->u_mean[j]) / R->u_std[j];
     if (D->k == 0) {
         if (r == 0 && D->use_trim)
@@ -307,6 +391,7 @@ static void commit(rbfnet_data *D)
             memcpy(S->u_hist, P->us, sizeof(double) * (size_t)m);
         }
         memcpy(S->mem, P->mem, sizeof(double) * (size_t)R->n_mem);
+        memcpy(S->bl, P->bl, sizeof S->bl);
     }
     D->k += 1;
 }

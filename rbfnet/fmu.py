@@ -9,7 +9,8 @@ communication step. :func:`to_fmu` writes ``NAME.fmu``, a zip of
   start, the same C the free-run kernel compiles), ``formulas.h`` (the input sets, the input
   memory and the time bases, generated from their Python lines: :func:`formulas_header`) and
   ``model.h`` (this ROM's weights, normalisers and flight condition, every float64 written so that
-  it reads back exactly);
+  it reads back exactly; for a ROM with a physics model's states, ``model.states``, the constants
+  of that model's causal chain, which ``fmu.c`` runs beside the map: :mod:`rbfnet.chain` in C);
 * ``binaries/<platform>/NAME.so`` (``.dylib`` on macOS): those sources compiled with the system C
   compiler (``$CC``, else ``cc``), without ``-ffast-math``, so that the FMU computes what
   :meth:`rbfnet.rom.ROM.predict` computes, to rounding.
@@ -68,11 +69,11 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from . import _version, similarity
+from . import _version, chain, similarity
 from . import inputs as inp
 from .atomic import write_bytes
 from .inputs import memory_gains
-from .rom import ROM, refuse_stepping
+from .rom import ROM
 from .similarity import TIME_BASE_CODES
 
 __all__ = ["to_fmu", "fmpy_instance", "motion_names", "platform_folder", "compiler", "MOTION"]
@@ -254,7 +255,11 @@ def model_header(rom: ROM) -> tuple[str, str]:
     """``model.h``, the constants of ``rom`` (and its secondaries) that ``fmu.c`` runs on, and the
     FMU's GUID (a hash of them: the same ROM exports with the same GUID)."""
     roms = rom.stages()
-    refuse_stepping(roms, "the FMU export")
+    if any(r.states is not None for r in roms) and rom.across_mach:
+        raise ValueError(
+            "the FMU export: a ROM across Mach numbers that reads a physics model's states (model.states) is not "
+            "exported (the model's constants would follow M at every step)"
+        )
     lines = []  # the arrays, then the table of ROMs
     structs = []
     n_motion = len(motion_names(rom))
@@ -286,6 +291,8 @@ def model_header(rom: ROM) -> tuple[str, str]:
             "W_s": net.head_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p, K)
             "bias_s": net.bias_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p)
             "L_s": net.lin_s.detach().cpu().double().numpy() if net.linear_order else np.zeros(0),  # (r, p, D)
+            # model.states: the physics model's chain constants, in the order fmu.c's BL_* reads
+            "bl": chain.step_module(r.states, c, r.dt_s).constants() if r.states is not None else np.zeros(0),
         }
         for key, val in named.items():
             lines.append(_c_array(f"rom{i}_{key}", val))
@@ -313,6 +320,7 @@ def model_header(rom: ROM) -> tuple[str, str]:
                     f"rom{i}_inv_tau",
                     f"{int(net.head_order)}, rom{i}_W_s, rom{i}_bias_s",
                     f"{int(net.linear_order)}, rom{i}_L_s",
+                    f"{int(r.states is not None)}, rom{i}_bl",
                 ]
             )
             + "}"

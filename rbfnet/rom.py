@@ -517,18 +517,6 @@ class ROM:
         return Stepper(self, c, y0)
 
 
-def refuse_stepping(roms, what: str) -> None:
-    """ValueError naming ``what`` (an export) when a ROM of ``roms`` (a ROM's stages) reads a physics
-    model's states: the exported graph does not carry the physics model that computes them."""
-    for r in roms:
-        if r.states is not None:
-            raise ValueError(
-                f"{what}: the ROM reads the hidden states of the {r.states!r} model (model.states), which the "
-                "exported graph does not carry; in Python, ROM.stepper runs it step by step and ROM.predict "
-                "(rbfnet predict) on whole motions"
-            )
-
-
 class Stepper:
     """Step-by-step free run: call :meth:`step` once per ROM time step with the motion state at the
     new instant; it returns the loads there. Equals :meth:`ROM.predict` on the same motion.

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import small_config
+import torch
+from conftest import free_run, small_config
 
-from rbfnet import aero, checkpoint, cli, config, export, fmu, inputs, training
+from rbfnet import aero, chain, checkpoint, cli, config, export, fmu, inputs, training
 from rbfnet import maneuvers as mv
 from rbfnet.aero import states
 from rbfnet.conditions import Condition
@@ -149,18 +150,105 @@ def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(tr
         np.testing.assert_allclose(steps, full, rtol=1e-10, atol=1e-11)
 
 
-def test_the_exports_refuse_a_rom_with_states(trained, tmp_path, capsys):
+def _stall_motions(rom):
+    """(B, T, 6) motion states of two stall motions and the ROM's own free runs (B, T, p)."""
+    # within the training motion's range (where the tiny ROM's steady start is one the exports'
+    # fixed number of Newton steps reaches), with a small plunge so that h_dot enters the chain
+    specs = [
+        INSIDE,
+        "harmonic-pitch:alpha0_deg=9,amp_deg=7,freq_hz=1.6,duration_s=1+harmonic-plunge:amp_m=0.02,freq_hz=1.6,duration_s=1",
+    ]
+    ms = [_motion(s) for s in specs]
+    T = min(len(m) for m in ms)
+    M = np.stack([np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1)[:T] for m in ms])
+    ref = np.stack([rom.predict(m, warn=False)[list(rom.outputs)].to_numpy()[:T] for m in ms])
+    # the motions stall: the physics model separates and sheds a vortex on each
+    for m in ms:
+        s = states.compute("beddoes-leishman", m, COND)
+        assert s[:, 0].min() < 0.3 and s[:, 1].max() > 10 and s[:, 2].max() > 0.05
+    return M, ref
+
+
+def test_the_torchscript_and_onnx_exports_carry_the_physics_model(trained, tmp_path):
+    _, _, rom, _ = trained
+    M, ref = _stall_motions(rom)
+    ts = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
+    got = free_run(
+        lambda m: tuple(x.detach() for x in ts.start(m)),
+        lambda m, s: tuple(x.detach() for x in ts(m, s)),
+        torch.as_tensor(M),
+    )
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+    size = export.StepModule(rom).state_size
+    assert size == rom.net.n_lags * 2 + (rom.net.n_lags + rom.net.lead) * rom.net.n_in + chain.STATE_SIZE
+    ort = pytest.importorskip("onnxruntime")
+    step_path, start_path = export.to_onnx(rom, tmp_path / "rom.onnx")
+    step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
+    got = free_run(lambda m: start.run(None, {"motion": m}), lambda m, s: step.run(None, {"motion": m, "state": s}), M)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+    # in float32 the chain's thresholds see rounded angles: still within the README's 2e-5 of the
+    # load envelope (3.9e-6 measured here)
+    step_path, start_path = export.to_onnx(rom, tmp_path / "rom32.onnx", dtype="float32")
+    step, start = ort.InferenceSession(str(step_path)), ort.InferenceSession(str(start_path))
+    got = free_run(
+        lambda m: start.run(None, {"motion": m}),
+        lambda m, s: step.run(None, {"motion": m, "state": s}),
+        M.astype(np.float32),
+    )
+    env = np.array([rom.envelope[o] for o in rom.outputs])
+    assert float((np.abs(got - ref).max(axis=(0, 1)) / env).max()) < 2e-5
+
+
+def test_the_torch_chain_equals_the_states_of_whole_motions():
+    m = _motion(STALL + "+harmonic-plunge:amp_m=0.5,freq_hz=2.5,duration_s=1.4")
+    mod = torch.jit.script(chain.step_module("beddoes-leishman", COND, m.dt))
+    atan = np.arctan(m.h_dot / COND.velocity_mps)
+
+    def T(k):
+        return (
+            torch.tensor(m.theta[k : k + 1]),
+            torch.tensor(m.theta_dot[k : k + 1]),
+            torch.tensor(atan[k : k + 1]),
+        )
+
+    out, st = mod.start(*T(0))
+    rows = [out[0].numpy()]
+    for k in range(1, len(m)):
+        out, st = mod(*T(k), st)
+        rows.append(out[0].numpy())
+    np.testing.assert_allclose(np.array(rows), states.compute("beddoes-leishman", m, COND), rtol=0, atol=1e-12)
+
+
+def test_the_fmu_carries_the_physics_model_and_its_state(trained, tmp_path):
+    pytest.importorskip("fmpy", reason="the FMU runs in FMPy (the dev extra)")
+    if fmu.compiler() is None:  # pragma: no cover - CI has gcc
+        pytest.skip("no C compiler to build the FMU's binary")
     _, _, rom, ck = trained
-    with pytest.raises(ValueError, match="TorchScript and ONNX export.*beddoes-leishman.*ROM.stepper"):
-        export.StepModule(rom)
-    with pytest.raises(ValueError, match="FMU export"):
-        fmu.model_header(rom)
-    for fmt, name in (("torchscript", "rom.ts"), ("onnx", "rom.onnx"), ("fmu", "rom.fmu")):
-        out = tmp_path / name
-        assert cli.main(["export", "--checkpoint", str(ck), "--format", fmt, "--out", str(out)]) == 2
-        err = capsys.readouterr().err
-        assert f"--out {out}" in err and "'beddoes-leishman' model" in err and "nothing was written" in err
-        assert not list(tmp_path.iterdir())  # nothing half-written
+    M, ref = _stall_motions(rom)
+    path = tmp_path / "rom.fmu"
+    assert cli.main(["export", "--checkpoint", str(ck), "--format", "fmu", "--out", str(path)]) == 0
+
+    def advance(s, ins, outs, motion, k0, k1):
+        ys = []
+        for k in range(k0, k1):
+            if k:
+                s.setReal(ins, list(motion[k]))
+            ys.append(s.getReal(outs))
+            s.doStep(currentCommunicationPoint=k * rom.dt_s, communicationStepSize=rom.dt_s)
+        return np.array(ys)
+
+    for b in range(len(M)):
+        s, ins, outs, _ = fmu.fmpy_instance(path, M[b, 0])
+        head = advance(s, ins, outs, M[b], 0, 120)  # into the first stall
+        saved = s.getFMUstate()  # the chain's state travels with the lag buffers
+        tail = advance(s, ins, outs, M[b], 120, M.shape[1])
+        s.setFMUstate(saved)
+        again = advance(s, ins, outs, M[b], 120, M.shape[1])
+        s.freeFMUstate(saved)
+        s.freeInstance()
+        got = np.concatenate([head, tail])
+        np.testing.assert_allclose(got, ref[b], rtol=0, atol=1e-10)
+        assert np.array_equal(tail, again)
 
 
 def test_a_secondary_with_states_needs_a_primary_with_the_same(trained, tmp_path):

@@ -1,0 +1,191 @@
+"""A physics model's hidden states (``model.states``) as a torch step, for the exports.
+
+:func:`rbfnet.aero.states.stream` runs the states of the causal Leishman-Beddoes chain one sample at
+a time in Python floats; :class:`BeddoesStep` is the same chain for a batch of motions in torch, with
+no data-dependent control flow (every branch of :class:`rbfnet.aero.beddoes._Chain` is a
+``torch.where``, every per-case time constant a table lookup), so that it scripts (TorchScript) and
+traces (ONNX) inside :class:`rbfnet.export.StepModule`. Its memory is an explicit (B, 15) state:
+
+    state = [ X1, X2        deficiencies of alpha_34 (the circulatory lag, rad),
+              D_a, D_q      deficiencies of alpha_c4 and q (the impulsive terms),
+              D_p           deficiency of CN_pot (the leading-edge pressure lag),
+              alpha_34, alpha_c4, q, CN_pot   at the previous sample,
+              f', f'', D_f  separation point and its boundary-layer lag at the previous sample,
+              tau_v, CN_v   vortex clock (semichords) and vortex lift at the previous sample,
+              C_V           the vortex-lift driver at the previous sample ]
+
+Row k of a run started at the first sample (:meth:`BeddoesStep.start`) and continued with
+:meth:`BeddoesStep.forward` equals :func:`rbfnet.aero.states.compute` of the motion, to round-off
+(``tests/test_export.py``). One flight condition: a ROM across Mach numbers with states is not
+exported (its constants would follow M at every step).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .aero import states as aero_states
+from .aero.beddoes import BeddoesLeishman
+from .aero.indicial import A1, A2, B1, B2, time_constants
+from .aero.lag import ramp_gain
+from .conditions import Condition
+
+__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module"]
+
+#: width of :class:`BeddoesStep`'s state (module docstring)
+STATE_SIZE = 15
+#: :meth:`BeddoesStep.constants`: these attributes in this order, then the tables E_f, G_f (7 each,
+#: sigma1's cases k) and E_v, G_v (4 each, sigma3's cases j); the FMU's C chain reads them so
+#: (``BL_*`` in rbfnet/fmu.c)
+CONSTANTS = (
+    "e1", "g1", "e2", "g2", "ea", "ga", "eq", "gq", "ep", "gp", "cna", "alpha0", "cn1", "da1", "dal",
+    "s1", "s2", "w_start", "w_span", "ds", "tvl", "st_sh", "cap", "inv_m", "V", "chord", "pivot",
+)  # fmt: skip
+
+
+def _gains(decay: float, gain: float, rule: str) -> tuple[float, float]:
+    """(E, A G) of a Duhamel recurrence D_n = E D_{n-1} + A G (x_n - x_{n-1}) (rbfnet.aero.lag)."""
+    e, g = ramp_gain(decay, rule)
+    return float(e), float(gain) * float(g)
+
+
+class BeddoesStep(nn.Module):
+    """The causal B-L chain of ``model`` at ``condition``, one ROM step ``dt_s`` (s) at a time.
+
+    Both methods take the motion at the new instant as (B,) tensors: theta (rad), theta_dot
+    (rad/s) and ``atan_hv`` = atan(h_dot / V) (rad, computed by the caller: numpy's, or the export's
+    ONNX-safe one), and return the (B, 3) states f'', min(tau_v, 15) (semichords), CN_v, in the
+    order of ``STATE_CHANNELS["beddoes-leishman"]``, with the (B, 15) state.
+    """
+
+    def __init__(self, model: BeddoesLeishman, condition: Condition, dt_s: float):
+        super().__init__()
+        if not model.causal:
+            raise ValueError("chain.BeddoesStep: the states' model must be causal (its chain must not look ahead)")
+        p, r, rule = model.params(condition), model.rules, model.rule
+        V, c = condition.velocity_mps, condition.chord_m
+        self.V, self.chord, self.pivot = V, c, condition.pivot_xc
+        self.inv_m = 1.0 / condition.mach
+        ds = 2.0 * V * dt_s / c
+        b2 = condition.beta**2
+        tc = time_constants(condition)
+        self.e1, self.g1 = _gains(B1 * b2 * ds, A1, rule)
+        self.e2, self.g2 = _gains(B2 * b2 * ds, A2, rule)
+        self.ea, self.ga = _gains(dt_s / tc["T_alpha"], 1.0, rule)
+        self.eq, self.gq = _gains(dt_s / tc["T_q"], 1.0, rule)
+        self.ep, self.gp = _gains(ds / p.tp, 1.0, rule)
+        self.cna, self.alpha0, self.cn1 = p.cna, p.alpha0, p.cn1
+        self.da1, self.dal, self.s1, self.s2 = p.alpha1 - p.alpha0, p.dalpha1, p.s1, p.s2
+        self.w_start, self.w_span = r.delay_start, r.delay_start - r.delay_full
+        self.ds, self.tvl, self.st_sh = ds, p.tvl, p.st_sh
+        self.cap = aero_states.TAU_V_CAP_SEMICHORDS
+        e_f, g_f, e_v, g_v = model._tables(p, ds)  # sigma1 cases k = 0..6, sigma3 cases j = 0..3
+        self.register_buffer("e_f", torch.as_tensor(e_f, dtype=torch.float64))
+        self.register_buffer("g_f", torch.as_tensor(g_f, dtype=torch.float64))
+        self.register_buffer("e_v", torch.as_tensor(e_v, dtype=torch.float64))
+        self.register_buffer("g_v", torch.as_tensor(g_v, dtype=torch.float64))
+
+    @torch.jit.ignore
+    def constants(self) -> list[float]:
+        """Every constant of the chain as floats, in the order of :data:`CONSTANTS` (the FMU's)."""
+        tables = [float(x) for t in (self.e_f, self.g_f, self.e_v, self.g_v) for x in t.tolist()]
+        return [float(getattr(self, name)) for name in CONSTANTS] + tables
+
+    def _angles(self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor):
+        """(alpha_c4, q, alpha_34), rbfnet.aero.model.Frame.angles with the caller's atan."""
+        alpha_c4 = theta - atan_hv + theta_dot * self.chord * (0.25 - self.pivot) / self.V
+        q = theta_dot * self.chord / self.V
+        return alpha_c4, q, alpha_c4 + 0.5 * q
+
+    def _f(self, d: torch.Tensor, a1: torch.Tensor) -> torch.Tensor:
+        """Static separation point f'(|alpha_f - alpha0| = d) with break angle a1 - alpha0 (step 4)."""
+        zero = torch.zeros_like(d)
+        below = 1.0 - 0.3 * torch.exp(torch.minimum(d - a1, zero) / self.s1)
+        above = 0.04 + 0.66 * torch.exp(torch.minimum(a1 - d, zero) / self.s2)
+        return torch.where(d <= a1, below, above)
+
+    def _cv(self, c: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:
+        kn = 0.5 * (1.0 + torch.sqrt(f2))
+        return c * (1.0 - kn * kn)
+
+    def _out(self, f2: torch.Tensor, tau: torch.Tensor, cnv: torch.Tensor) -> torch.Tensor:
+        return torch.stack([f2, torch.clamp(tau, max=self.cap), cnv], dim=-1)  # (B, 3)
+
+    @torch.jit.export
+    def start(
+        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Steady flow at the first sample: the lags in equilibrium with it (deficiencies zero)."""
+        alpha_c4, q, a34 = self._angles(theta, theta_dot, atan_hv)
+        # in equilibrium alpha_E = alpha_34 and the impulsive terms and the pressure lag are zero
+        c = self.cna * (a34 - self.alpha0)
+        d = torch.abs(c / self.cna + self.alpha0 - self.alpha0)
+        fp = self._f(d, torch.full_like(d, self.da1))
+        zero = torch.zeros_like(d)
+        tau = torch.where(torch.abs(c) > self.cn1, torch.full_like(d, self.ds), zero)
+        # the order of the module docstring's state
+        state = torch.stack(
+            [zero, zero, zero, zero, zero, a34, alpha_c4, q, c, fp, fp, zero, tau, zero, self._cv(c, fp)], dim=-1
+        )
+        return self._out(fp, tau, zero), state
+
+    def forward(
+        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One sample: the chain of :class:`rbfnet.aero.beddoes._Chain`, every branch a where."""
+        x1, x2, d_a, d_q, d_p = state[:, 0], state[:, 1], state[:, 2], state[:, 3], state[:, 4]
+        a34_o, ac4_o, q_o, cnp_o = state[:, 5], state[:, 6], state[:, 7], state[:, 8]
+        f_prev, fpp, d_f, tau, cnv, cv_o = (
+            state[:, 9],
+            state[:, 10],
+            state[:, 11],
+            state[:, 12],
+            state[:, 13],
+            state[:, 14],
+        )
+        alpha_c4, q, a34 = self._angles(theta, theta_dot, atan_hv)
+        # attached flow (rbfnet.aero.indicial.AttachedStream) and the pressure lag
+        x1 = self.e1 * x1 + self.g1 * (a34 - a34_o)
+        x2 = self.e2 * x2 + self.g2 * (a34 - a34_o)
+        alpha_e = a34 - x1 - x2
+        d_a = self.ea * d_a + self.ga * (alpha_c4 - ac4_o)
+        d_q = self.eq * d_q + self.gq * (q - q_o)
+        cn_pot = self.cna * (alpha_e - self.alpha0) + (4.0 * self.inv_m * d_a + d_q * self.inv_m)
+        d_p = self.ep * d_p + self.gp * (cn_pot - cnp_o)
+        cn_prime = cn_pot - d_p
+        d = torch.abs(cn_prime / self.cna + self.alpha0 - self.alpha0)
+        tw = (a34 - self.alpha0) * (a34 - a34_o) < 0.0  # moving back toward alpha0 (backward difference)
+        le = torch.abs(cn_prime) > self.cn1
+        c = self.cna * (alpha_e - self.alpha0)
+        # step 4: f' with the downstroke delay of reattachment
+        w = torch.clamp((self.w_start - fpp) / self.w_span, 0.0, 1.0)
+        fp = self._f(d, self.da1 - self.dal * torch.where(tw, w, torch.zeros_like(w)))
+        # step 5: the case k of sigma1 (rbfnet.aero.beddoes._Chain)
+        one = torch.ones_like(fp)
+        k_sep = torch.where(tw, 3.0 * one, torch.where(le, torch.where(fpp <= 0.7, one, 2.0 * one), 0.0 * one))
+        on_chord = (tau > 0.0) & (tau <= self.tvl)
+        k_att = torch.where(on_chord, 4.0 * one, torch.where(tw, 5.0 * one, 6.0 * one))
+        k = torch.where(fp < fpp, k_sep, k_att).long()
+        d_f = self.e_f[k] * d_f + self.g_f[k] * (fp - f_prev)
+        f2 = torch.clamp(fp - d_f, 0.0, 1.0)
+        # step 7: the vortex clock, a new vortex shed every T_vl + T_sh under LE separation
+        running = le | ((tau > 0.0) & (tau < 2.0 * self.tvl))
+        tau = torch.where(running, tau + self.ds, torch.zeros_like(tau))
+        tau = torch.where(le & (tau > self.tvl + 2.0 * (1.0 - f2) / self.st_sh), torch.zeros_like(tau), tau)
+        cv = self._cv(c, f2)
+        wake = tau > self.tvl
+        j = (wake.long() * 2 + tw.long()).long()
+        building = (tau > 0.0) & ~wake
+        cnv = self.e_v[j] * cnv + torch.where(building, self.g_v[j] * (cv - cv_o), torch.zeros_like(cnv))
+        cnv = torch.where(cnv * c < 0.0, torch.zeros_like(cnv), cnv)
+        new = torch.stack([x1, x2, d_a, d_q, d_p, a34, alpha_c4, q, cn_pot, fp, f2, d_f, tau, cnv, cv], dim=-1)
+        return self._out(f2, tau, cnv), new
+
+
+def step_module(name: str, condition: Condition, dt_s: float) -> BeddoesStep:
+    """The torch step of the state model ``name`` (:data:`rbfnet.aero.states.STATE_MODELS`)."""
+    aero_states.check_states(name)
+    if name != "beddoes-leishman":  # pragma: no cover - one state model today
+        raise ValueError(f"chain: no torch step for the state model {name!r}")
+    return BeddoesStep(aero_states.STATE_MODELS[name].model, condition, float(dt_s))

@@ -54,9 +54,11 @@ class BeddoesStep(nn.Module):
     """The causal B-L chain of ``model`` at ``condition``, one ROM step ``dt_s`` (s) at a time.
 
     Both methods take the motion at the new instant as (B,) tensors: theta (rad), theta_dot
-    (rad/s) and ``atan_hv`` = atan(h_dot / V) (rad, computed by the caller: numpy's, or the export's
-    ONNX-safe one), and return the (B, 3) states f'', min(tau_v, 15) (semichords), CN_v, in the
-    order of ``STATE_CHANNELS["beddoes-leishman"]``, with the (B, 15) state.
+    (rad/s), ``atan_hv`` = atan(h_dot / V) (rad, computed by the caller: numpy's, or the export's
+    ONNX-safe one), and :meth:`forward` also h_dot (m/s), theta_ddot (rad/s^2) and h_ddot (m/s^2),
+    whose rate of alpha_34 makes the "toward alpha0" test; they return the (B, 3) states f'',
+    min(tau_v, 15) (semichords), CN_v, in the order of ``STATE_CHANNELS["beddoes-leishman"]``, with
+    the (B, 15) state.
     """
 
     def __init__(self, model: BeddoesLeishman, condition: Condition, dt_s: float):
@@ -131,7 +133,14 @@ class BeddoesStep(nn.Module):
         return self._out(fp, tau, zero), state
 
     def forward(
-        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
+        self,
+        theta: torch.Tensor,
+        theta_dot: torch.Tensor,
+        atan_hv: torch.Tensor,
+        h_dot: torch.Tensor,
+        theta_ddot: torch.Tensor,
+        h_ddot: torch.Tensor,
+        state: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """One sample: the chain of :class:`rbfnet.aero.beddoes._Chain`, every branch a where."""
         x1, x2, d_a, d_q, d_p = state[:, 0], state[:, 1], state[:, 2], state[:, 3], state[:, 4]
@@ -155,7 +164,15 @@ class BeddoesStep(nn.Module):
         d_p = self.ep * d_p + self.gp * (cn_pot - cnp_o)
         cn_prime = cn_pot - d_p
         d = torch.abs(cn_prime / self.cna + self.alpha0 - self.alpha0)
-        tw = (a34 - self.alpha0) * (a34 - a34_o) < 0.0  # moving back toward alpha0 (backward difference)
+        # moving back toward alpha0, with d alpha_34 / dt of rbfnet.aero.model.Frame.rate_34
+        r = h_dot / self.V
+        rate = (
+            theta_dot
+            - (h_ddot / self.V) / (1.0 + r * r)
+            + theta_ddot * self.chord * (0.25 - self.pivot) / self.V
+            + 0.5 * theta_ddot * self.chord / self.V
+        )
+        tw = (a34 - self.alpha0) * rate < 0.0
         le = torch.abs(cn_prime) > self.cn1
         c = self.cna * (alpha_e - self.alpha0)
         # step 4: f' with the downstroke delay of reattachment

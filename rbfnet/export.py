@@ -175,7 +175,7 @@ class StepModule(nn.Module):
             if steady:
                 st, physics = self.physics.start(th, thd, atan_hv)
             else:
-                st, physics = self.physics(th, thd, atan_hv, physics)
+                st, physics = self.physics(th, thd, atan_hv, hd, thdd, hdd, physics)
             u = torch.cat([u, st], dim=-1)
         if self.mach_order > 0:
             d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
@@ -294,7 +294,14 @@ class _NoStates(nn.Module):
         return theta.new_zeros(theta.shape[0], 0), theta.new_zeros(theta.shape[0], 0)
 
     def forward(
-        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
+        self,
+        theta: torch.Tensor,
+        theta_dot: torch.Tensor,
+        atan_hv: torch.Tensor,
+        h_dot: torch.Tensor,
+        theta_ddot: torch.Tensor,
+        h_ddot: torch.Tensor,
+        state: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         return theta.new_zeros(theta.shape[0], 0), state
 

@@ -127,7 +127,8 @@ static double bl_cv(double c, double f2)
 }
 
 /* one sample: s the state at the previous one (NULL: steady start at this one), ns the next */
-static void bl_step(const double *k, const double *s, double th, double thd, double atan_hv, double *out, double *ns)
+static void bl_step(const double *k, const double *s, double th, double thd, double atan_hv, double hd, double thdd,
+                    double hdd, double *out, double *ns)
 {
     const double ac4 = th - atan_hv + thd * k[BL_CHORD] * (0.25 - k[BL_PIVOT]) / k[BL_V];
     const double q = thd * k[BL_CHORD] / k[BL_V], a34 = ac4 + 0.5 * q;
@@ -151,7 +152,11 @@ static void bl_step(const double *k, const double *s, double th, double thd, dou
     const double d_p = k[BL_EP] * s[4] + k[BL_GP] * (cn_pot - s[8]);
     const double cn_prime = cn_pot - d_p;
     const double d = fabs(cn_prime / cna + a0 - a0);
-    const int tw = (a34 - a0) * (a34 - s[5]) < 0.0; /* moving back toward alpha0 (backward difference) */
+    /* moving back toward alpha0, with d alpha_34 / dt from the motion (rbfnet.aero.model.Frame.rate_34) */
+    const double r = hd / k[BL_V];
+    const double rate = thd - (hdd / k[BL_V]) / (1.0 + r * r) + thdd * k[BL_CHORD] * (0.25 - k[BL_PIVOT]) / k[BL_V] +
+                        0.5 * thdd * k[BL_CHORD] / k[BL_V];
+    const int tw = (a34 - a0) * rate < 0.0;
     const int le = fabs(cn_prime) > k[BL_CN1];
     const double c = cna * (alpha_e - a0);
     const double f_prev = s[9], fpp = s[10];
@@ -278,7 +283,8 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
     }
     /* the physics model's states after the memory (bl_prev NULL: steady start) */
     if (R->states) {
-        bl_step(R->bl, bl_prev, th, thd, atan(hd / V), u + j, bl);
+        const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
+        bl_step(R->bl, bl_prev, th, thd, atan(hd / V), hd, thdd, hdd, u + j, bl);
         j += 3;
     }
     /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */

@@ -23,7 +23,7 @@ name                causality   meaning
 ``theta``           input       pitch angle, rad (and ``theta_dot`` rad/s)
 ``h``               input       plunge displacement, m, up (and ``h_dot`` m/s)
 ``theta_ddot``      input       rad/s^2, and ``h_ddot`` m/s^2: only for the effective input
-                                set, whose alpha_e rate needs them
+                                set, whose alpha_e rate needs them, or with model.states
 ``CN``, ``Cm``...   output      the loads at the current instant
 ``out_of_range``    output      Boolean: the motion is outside the training range (by more
                                 than 5 % of a channel's span, as ``ROM.predict`` flags it)
@@ -120,8 +120,9 @@ def _identifier(stem: str) -> str:
 
 def motion_names(rom: ROM) -> tuple[str, ...]:
     """The FMU's motion inputs for ``rom``: theta, theta_dot, h, h_dot, and theta_ddot, h_ddot
-    where an input set of the ROM (or of a secondary) needs them (the effective set's alpha_e rate)."""
-    n = 6 if any(r.inputs == "effective" for r in rom.stages()) else 4
+    where an input set of the ROM (or of a secondary) needs them (the effective set's alpha_e rate)
+    or a physics model's states do (``model.states``: the rate of alpha_34 in the B-L chain)."""
+    n = 6 if any(r.inputs == "effective" or r.states is not None for r in rom.stages()) else 4
     return tuple(name for name, _, _ in MOTION[:n])
 
 

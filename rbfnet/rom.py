@@ -567,7 +567,9 @@ class Stepper:
             self._mem = mem
             u = np.concatenate([u, mem])
         if self._states is not None:  # after the memory, as rbfnet.inputs.compute places them
-            u = np.concatenate([u, self._states(state.theta, state.theta_dot, state.h_dot)])
+            u = np.concatenate(
+                [u, self._states(state.theta, state.theta_dot, state.h_dot, state.theta_ddot, state.h_ddot)]
+            )
         if self.rom.mach_order:
             u = np.concatenate(
                 [u, inp.scheduled(own, self.condition.mach, self.rom.condition.mach, self.rom.mach_order)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -352,13 +353,15 @@ def test_the_causal_chain_one_sample_at_a_time_equals_the_batch(spec):
     # the Duhamel recurrence alone, against lfilter's
     d = lag.Deficiency(0.3, 0.7)
     np.testing.assert_allclose([d.step(x) for x in m.theta], lag.deficiency(m.theta, 0.3, 0.7)[0], rtol=0, atol=1e-15)
-    s = np.array([st.step(m.theta[k], m.theta_dot[k], m.h_dot[k]) for k in range(len(m))])  # (time, 3)
+    s = np.array(
+        [st.step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    )  # (time, 3)
     for j, key in enumerate(("f2", "tau_v", "cn_v")):
         np.testing.assert_allclose(s[:, j], batch.states[key][0], rtol=0, atol=1e-12, err_msg=key)
     assert s[:, 0].min() < 0.5 and s[:, 2].__abs__().max() > 0.1  # the motions do stall
 
 
-def test_the_causal_chain_reads_the_past_only_and_converges_to_the_centred_one():
+def test_the_causal_chain_reads_the_past_only_and_agrees_with_the_centred_one():
     cond = Condition(mach=0.3, chord_m=1.0)
     spec = CAUSAL_MOTIONS[0]
     causal = aero.get("beddoes-leishman", constants="published", causal=True)
@@ -367,21 +370,25 @@ def test_the_causal_chain_reads_the_past_only_and_converges_to_the_centred_one()
     # a motion that follows m up to sample k - 1, on the upstroke past stall, and drops 3 deg at k
     k = int(np.argmax((causal.simulate([m], cond).states["f2"][0] < 0.8) & (m.theta_dot > 0)))
     assert k > 0
-    theta, theta_dot = m.theta.copy(), m.theta_dot.copy()
-    theta[k:], theta_dot[k:] = m.theta[k - 1] - math.radians(3), 0.0
-    other = mv.Motion.from_samples(m.t, theta, m.h, theta_dot=theta_dot, h_dot=m.h_dot)
+    theta, theta_dot, theta_ddot = m.theta.copy(), m.theta_dot.copy(), m.theta_ddot.copy()
+    theta[k:], theta_dot[k:], theta_ddot[k:] = m.theta[k - 1] - math.radians(3), 0.0, 0.0
+    other = dataclasses.replace(m, theta=theta, theta_dot=theta_dot, theta_ddot=theta_ddot)
     for name, model, same in (("causal", causal, True), ("centred", centred, False)):
         a, b = model.simulate([m], cond), model.simulate([other], cond)
         # the loads before sample k, which the two motions share
         differ = np.abs(a.CN[0, :k] - b.CN[0, :k]).max()
         assert (differ == 0) == same, (name, differ)
-    # the two tests of "toward alpha0" differ by one sample at a turning point: the loads differ at
-    # first order in the step, 0.054 in CN at 4 ms, 0.004 at 0.2 ms on this 5-19 deg stall cycle
+    # the rate of alpha_34 from the motion and the centred difference differ in sign only at a
+    # turning point: on the pitch cycles the two chains agree to the bit; on the plunge cycle they
+    # part at one sample there, by 2.8e-4 in CN at 4 ms, at first order in the step
+    for spec in (CAUSAL_MOTIONS[0], CAUSAL_MOTIONS[1]):
+        m = mv.parse(spec).sample(4e-3)
+        np.testing.assert_array_equal(causal.simulate([m], cond).CN, centred.simulate([m], cond).CN)
     gaps = []
     for dt in (4e-3, 1e-3, 2e-4):
-        m = mv.parse(spec).sample(dt)
+        m = mv.parse(CAUSAL_MOTIONS[2]).sample(dt)
         gaps.append(np.abs(causal.simulate([m], cond).CN - centred.simulate([m], cond).CN).max())
-    assert gaps[0] < 0.08 and gaps[2] < 0.006 and gaps[0] > gaps[1] > gaps[2]
+    assert 0 < gaps[0] < 5e-4 and gaps[0] > 3 * gaps[1] > 9 * gaps[2]
     assert causal.cache_key() != centred.cache_key() and "causal" not in centred.cache_key()
     with pytest.raises(ValueError, match="causal chain"):
         centred.stream(cond, 4e-3)

@@ -127,7 +127,9 @@ def test_the_states_one_sample_at_a_time_equal_the_whole_motions():
     m = _motion(STALL)
     whole = states.compute("beddoes-leishman", m, COND)
     step = states.stream("beddoes-leishman", COND, m.dt)
-    s = np.array([step(m.theta[k], m.theta_dot[k], m.h_dot[k]) for k in range(len(m))])  # (time, 3)
+    s = np.array(
+        [step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    )  # (time, 3)
     np.testing.assert_allclose(s, whole, rtol=0, atol=1e-12)
     assert s[:, 1].max() == states.TAU_V_CAP_SEMICHORDS  # the clock capped as in compute
     with pytest.raises(ValueError, match="unknown state model 'beddoes'"):
@@ -204,17 +206,13 @@ def test_the_torch_chain_equals_the_states_of_whole_motions():
     mod = torch.jit.script(chain.step_module("beddoes-leishman", COND, m.dt))
     atan = np.arctan(m.h_dot / COND.velocity_mps)
 
-    def T(k):
-        return (
-            torch.tensor(m.theta[k : k + 1]),
-            torch.tensor(m.theta_dot[k : k + 1]),
-            torch.tensor(atan[k : k + 1]),
-        )
+    def T(k, *series):
+        return tuple(torch.tensor(x[k : k + 1]) for x in (m.theta, m.theta_dot, atan, *series))
 
     out, st = mod.start(*T(0))
     rows = [out[0].numpy()]
     for k in range(1, len(m)):
-        out, st = mod(*T(k), st)
+        out, st = mod(*T(k, m.h_dot, m.theta_ddot, m.h_ddot), st)
         rows.append(out[0].numpy())
     np.testing.assert_allclose(np.array(rows), states.compute("beddoes-leishman", m, COND), rtol=0, atol=1e-12)
 

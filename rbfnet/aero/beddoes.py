@@ -53,7 +53,7 @@ from ..conditions import Condition
 from ..maneuvers import Kinematics
 from .indicial import AttachedStream, attached_flow, body_to_wind
 from .lag import Deficiency, deficiency, ramp_gain
-from .model import AeroModel, Loads, transfer_moment
+from .model import AeroModel, Frame, Loads, transfer_moment
 
 __all__ = ["BeddoesLeishman", "Params", "Rules", "Stream", "NACA0012_TABLE", "params_at", "static_separation"]
 
@@ -430,12 +430,12 @@ class BeddoesLeishman(AeroModel):
         alpha_f = cn_prime / p.cna + p.alpha0
         rel = fr.alpha_34 - p.alpha0
         # moving back toward alpha0: the centred difference of the angle looks one sample ahead; the
-        # causal chain takes the backward one (alpha_34[n] - alpha_34[n-1], 0 at n = 0)
-        rate = (
-            np.diff(fr.alpha_34, axis=1, prepend=fr.alpha_34[:, :1])
-            if self.causal
-            else np.gradient(fr.alpha_34, axis=1)
-        )
+        # causal chain takes the rate of alpha_34 from the motion's own rates and accelerations at
+        # the same instant (which the centred difference approximates to second order)
+        if self.causal:
+            rate = Frame.rate_34(kin.theta_dot, kin.theta_ddot, kin.h_dot, kin.h_ddot, cond)
+        else:
+            rate = np.gradient(fr.alpha_34, axis=1)
         toward = rel * rate < 0.0
         lesf = np.abs(cn_prime) > p.cn1
         cn_circ = p.cna * (att.alpha_e - p.alpha0)  # attached circulatory normal force
@@ -492,10 +492,11 @@ class BeddoesLeishman(AeroModel):
 class Stream:
     """The chain of a causal :class:`BeddoesLeishman` one sample at a time, for a step-by-step run.
 
-    :meth:`step` takes the motion at t_n (theta rad, theta_dot rad/s, h_dot m/s) and returns
-    (f'', tau_v, CN_v) there: the ``states`` of :meth:`BeddoesLeishman.run` on the motion sampled
-    every ``dt`` seconds from the first call (steady start), to round-off. The "toward alpha0" test
-    takes the backward difference of alpha_34, which is why the model must be causal.
+    :meth:`step` takes the motion at t_n (theta rad, theta_dot rad/s, h_dot m/s, theta_ddot
+    rad/s^2, h_ddot m/s^2) and returns (f'', tau_v, CN_v) there: the ``states`` of
+    :meth:`BeddoesLeishman.run` on the motion sampled every ``dt`` seconds from the first call
+    (steady start), to round-off. The "toward alpha0" test takes the rate of alpha_34 from the
+    motion's accelerations, not from the next sample, which is why the model must be causal.
     """
 
     def __init__(self, model: BeddoesLeishman, cond: Condition, dt: float):
@@ -509,15 +510,16 @@ class Stream:
         self._att = AttachedStream(cond, dt, cna=p.cna, alpha0=p.alpha0, rule=model.rule)
         self._dp = Deficiency(ds / p.tp, rule=model.rule)
         self._chain = _Chain(ds, p, model.rules, *model._tables(p, ds))
-        self._a34: float | None = None  # alpha_34 at the previous sample
+        self._cond = cond
 
-    def step(self, theta: float, theta_dot: float, h_dot: float) -> tuple[float, float, float]:
+    def step(
+        self, theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float
+    ) -> tuple[float, float, float]:
         p = self.p
         a34, alpha_e, cn_pot = self._att.step(theta, theta_dot, h_dot)
         cn_prime = cn_pot - self._dp.step(cn_pot)
         alpha_f = cn_prime / p.cna + p.alpha0  # the batch's arithmetic, for the same round-off
-        tw = self._a34 is not None and (a34 - p.alpha0) * (a34 - self._a34) < 0.0
-        self._a34 = a34
+        tw = (a34 - p.alpha0) * Frame.rate_34(theta_dot, theta_ddot, h_dot, h_ddot, self._cond) < 0.0
         _, f2, tau, cnv = self._chain.step(
             abs(alpha_f - p.alpha0), tw, abs(cn_prime) > p.cn1, p.cna * (alpha_e - p.alpha0)
         )

@@ -101,6 +101,16 @@ class Frame:
         q = theta_dot * c / V
         return alpha_c4, q, alpha_c4 + 0.5 * q
 
+    @staticmethod
+    def rate_34(theta_dot, theta_ddot, h_dot, h_ddot, cond: Condition, linear: bool = False):
+        """d alpha_34 / dt (rad/s) from the motion's rates and accelerations at the same instant
+        (arrays of any shape or floats): the derivative of :meth:`angles`' alpha_34, which needs no
+        neighbouring sample."""
+        V, c = cond.velocity_mps, cond.chord_m
+        r = h_dot / V
+        plunge = -(h_ddot / V if linear else (h_ddot / V) / (1.0 + r * r))
+        return theta_dot + plunge + theta_ddot * c * (0.25 - cond.pivot_xc) / V + 0.5 * theta_ddot * c / V
+
 
 class AeroModel:
     """Base class of a level of the hierarchy.

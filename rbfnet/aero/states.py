@@ -20,11 +20,12 @@ the ROM's own free run, so they carry no feedback error).
 The names are :data:`rbfnet.inputs.STATE_CHANNELS` (the config checks them there); the model is
 simulated on the motion at the motion's own sample interval, started from steady flow, at the
 motion's flight condition, with the causal chain (``causal=True``: the "moving back toward alpha0"
-test takes the backward difference of the angle, where the hierarchy's level takes a centred one
-that looks one sample ahead). So the states at t[k] depend on the motion up to t[k] only, and
+test takes the rate of the angle from the motion's rates and accelerations at the same instant,
+where the hierarchy's level takes a centred difference that looks one sample ahead; the two agree
+but for samples at a turning point). So the states at t[k] depend on the motion up to t[k] only, and
 :func:`stream` gives them one sample at a time, equal to :func:`compute` to round-off: the
 step-by-step run (:meth:`rbfnet.rom.ROM.stepper`) of a ROM with states uses it. The exports
-(TorchScript, ONNX, FMU) do not carry the physics model and refuse such a ROM. Arrays are
+(TorchScript, ONNX, FMU) carry the same chain (:mod:`rbfnet.chain`). Arrays are
 (time, channel) for one motion.
 """
 
@@ -58,8 +59,8 @@ class _Beddoes:
     def stream(self, condition: Condition, dt_s: float):
         chain = self.model.stream(condition, dt_s)
 
-        def step(theta: float, theta_dot: float, h_dot: float) -> np.ndarray:
-            f2, tau, cnv = chain.step(theta, theta_dot, h_dot)
+        def step(theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float) -> np.ndarray:
+            f2, tau, cnv = chain.step(theta, theta_dot, h_dot, theta_ddot, h_ddot)
             return np.array([f2, min(tau, TAU_V_CAP_SEMICHORDS), cnv])
 
         return step
@@ -84,9 +85,10 @@ def compute(name: str, motion: Motion, condition: Condition) -> np.ndarray:
     return out
 
 
-def stream(name: str, condition: Condition, dt_s: float) -> Callable[[float, float, float], np.ndarray]:
+def stream(name: str, condition: Condition, dt_s: float) -> Callable[..., np.ndarray]:
     """The states of the model ``name`` one sample at a time, every ``dt_s`` seconds: a function of
-    the motion at the new instant (theta rad, theta_dot rad/s, h_dot m/s) that returns the (channels,)
+    the motion at the new instant (theta rad, theta_dot rad/s, h_dot m/s, theta_ddot rad/s^2,
+    h_ddot m/s^2) that returns the (channels,)
     states there; its n-th call equals row n of :func:`compute` of the motion sampled at those
     instants, to round-off (the first call starts from steady flow)."""
     check_states(name)

@@ -50,6 +50,7 @@ bench:         ## speeds, printed and kept in reports/bench_*.txt (the README's 
 	$(PYTHON) benchmarks/bench_training.py | tee reports/bench_training.txt
 	$(PYTHON) benchmarks/bench_fmu.py | tee reports/bench_fmu.txt
 	$(PYTHON) benchmarks/bench_fmu.py --config configs/stall.yaml | tee reports/bench_fmu_stall.txt
+	$(PYTHON) benchmarks/bench_fmu.py --config configs/stall_physics.yaml | tee reports/bench_fmu_stall_physics.txt
 
 peers:         ## reports/peers.md: rbfnet beside RBFInterpolator, SysIdentPy, two LSTMs, deepSI (about 16 minutes; the bench extra)
 	$(PYTHON) benchmarks/peers.py

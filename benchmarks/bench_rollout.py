@@ -113,23 +113,29 @@ def _per_call(rom, calls: int) -> dict[str, float]:
     from rbfnet import export
 
     w, amp, dt = 2 * np.pi * 2.0, np.radians(3.0), rom.dt_s
-    motion = [(amp * np.sin(w * k * dt), amp * w * np.cos(w * k * dt)) for k in range(calls + 1)]
+    # (theta, theta_dot, theta_ddot) of a harmonic pitch: the accelerations too, which the effective
+    # input set and a physics model's states (model.states) read
+    motion = [
+        (amp * np.sin(w * k * dt), amp * w * np.cos(w * k * dt), -amp * w * w * np.sin(w * k * dt))
+        for k in range(calls + 1)
+    ]
     sim = rom.stepper()
-    sim.step(*motion[0])
+    th, th_dot, th_ddot = motion[0]
+    sim.step(th, th_dot, theta_ddot=th_ddot)
     t = []
-    for th, th_dot in motion[1:]:
+    for th, th_dot, th_ddot in motion[1:]:
         t0 = time.perf_counter()
-        sim.step(th, th_dot)
+        sim.step(th, th_dot, theta_ddot=th_ddot)
         t.append(time.perf_counter() - t0)
     out = {"rom.stepper()": 1e6 * float(np.median(t))}
     with tempfile.TemporaryDirectory() as tmp:
         module = torch.jit.load(str(export.to_torchscript(rom, Path(tmp) / "rom.ts")))
-    row = lambda th, th_dot: torch.tensor([[th, th_dot, 0.0, 0.0, 0.0, 0.0]], dtype=torch.float64)  # noqa: E731
+    row = lambda th, th_dot, th_ddot: torch.tensor([[th, th_dot, 0.0, 0.0, th_ddot, 0.0]], dtype=torch.float64)  # noqa: E731
     with torch.no_grad():
         _, state = module.start(row(*motion[0]))
         t = []
-        for th, th_dot in motion[1:]:
-            m = row(th, th_dot)
+        for th, th_dot, th_ddot in motion[1:]:
+            m = row(th, th_dot, th_ddot)
             t0 = time.perf_counter()
             _, state = module(m, state)
             t.append(time.perf_counter() - t0)

@@ -53,12 +53,12 @@ def _gains(decay: float, gain: float, rule: str) -> tuple[float, float]:
 class BeddoesStep(nn.Module):
     """The causal B-L chain of ``model`` at ``condition``, one ROM step ``dt_s`` (s) at a time.
 
-    Both methods take the motion at the new instant as (B,) tensors: theta (rad), theta_dot
-    (rad/s), ``atan_hv`` = atan(h_dot / V) (rad, computed by the caller: numpy's, or the export's
-    ONNX-safe one), and :meth:`forward` also h_dot (m/s), theta_ddot (rad/s^2) and h_ddot (m/s^2),
-    whose rate of alpha_34 makes the "toward alpha0" test; they return the (B, 3) states f'',
-    min(tau_v, 15) (semichords), CN_v, in the order of ``STATE_CHANNELS["beddoes-leishman"]``, with
-    the (B, 15) state.
+    Both methods take the motion at the new instant as the exports do, (B, 6): theta (rad),
+    theta_dot (rad/s), h (m), h_dot (m/s), theta_ddot (rad/s^2), h_ddot (m/s^2) (the accelerations
+    give the rate of alpha_34 of the "toward alpha0" test), and ``atan_hv`` (B,) = atan(h_dot / V)
+    (rad, computed by the caller: numpy's, or the export's ONNX-safe one); they return the (B, 3)
+    states f'', min(tau_v, 15) (semichords), CN_v, in the order of
+    ``STATE_CHANNELS["beddoes-leishman"]``, with the (B, 15) state.
     """
 
     def __init__(self, model: BeddoesLeishman, condition: Condition, dt_s: float):
@@ -115,11 +115,9 @@ class BeddoesStep(nn.Module):
         return torch.stack([f2, torch.clamp(tau, max=self.cap), cnv], dim=-1)  # (B, 3)
 
     @torch.jit.export
-    def start(
-        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+    def start(self, motion: torch.Tensor, atan_hv: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Steady flow at the first sample: the lags in equilibrium with it (deficiencies zero)."""
-        alpha_c4, q, a34 = self._angles(theta, theta_dot, atan_hv)
+        alpha_c4, q, a34 = self._angles(motion[:, 0], motion[:, 1], atan_hv)
         # in equilibrium alpha_E = alpha_34 and the impulsive terms and the pressure lag are zero
         c = self.cna * (a34 - self.alpha0)
         d = torch.abs(c / self.cna + self.alpha0 - self.alpha0)
@@ -133,16 +131,11 @@ class BeddoesStep(nn.Module):
         return self._out(fp, tau, zero), state
 
     def forward(
-        self,
-        theta: torch.Tensor,
-        theta_dot: torch.Tensor,
-        atan_hv: torch.Tensor,
-        h_dot: torch.Tensor,
-        theta_ddot: torch.Tensor,
-        h_ddot: torch.Tensor,
-        state: torch.Tensor,
+        self, motion: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """One sample: the chain of :class:`rbfnet.aero.beddoes._Chain`, every branch a where."""
+        theta, theta_dot, h_dot = motion[:, 0], motion[:, 1], motion[:, 3]
+        theta_ddot, h_ddot = motion[:, 4], motion[:, 5]
         x1, x2, d_a, d_q, d_p = state[:, 0], state[:, 1], state[:, 2], state[:, 3], state[:, 4]
         a34_o, ac4_o, q_o, cnp_o = state[:, 5], state[:, 6], state[:, 7], state[:, 8]
         f_prev, fpp, d_f, tau, cnv, cv_o = (

@@ -173,9 +173,9 @@ class StepModule(nn.Module):
         if self.has_states:  # after the memory, as rbfnet.inputs.compute places them
             atan_hv = _atan(hd / V)
             if steady:
-                st, physics = self.physics.start(th, thd, atan_hv)
+                st, physics = self.physics.start(motion, atan_hv)
             else:
-                st, physics = self.physics(th, thd, atan_hv, hd, thdd, hdd, physics)
+                st, physics = self.physics(motion, atan_hv, physics)
             u = torch.cat([u, st], dim=-1)
         if self.mach_order > 0:
             d = motion[:, 6:7] - self.mach  # (B, 1): M - M_ref
@@ -288,22 +288,13 @@ class _NoStates(nn.Module):
     """Stand-in for the physics model of a ROM without states (never called)."""
 
     @torch.jit.export
-    def start(
-        self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        return theta.new_zeros(theta.shape[0], 0), theta.new_zeros(theta.shape[0], 0)
+    def start(self, motion: torch.Tensor, atan_hv: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return motion.new_zeros(motion.shape[0], 0), motion.new_zeros(motion.shape[0], 0)
 
     def forward(
-        self,
-        theta: torch.Tensor,
-        theta_dot: torch.Tensor,
-        atan_hv: torch.Tensor,
-        h_dot: torch.Tensor,
-        theta_ddot: torch.Tensor,
-        h_ddot: torch.Tensor,
-        state: torch.Tensor,
+        self, motion: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        return theta.new_zeros(theta.shape[0], 0), state
+        return motion.new_zeros(motion.shape[0], 0), state
 
 
 class _NoSecondary(nn.Module):

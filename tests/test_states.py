@@ -206,13 +206,11 @@ def test_the_torch_chain_equals_the_states_of_whole_motions():
     mod = torch.jit.script(chain.step_module("beddoes-leishman", COND, m.dt))
     atan = np.arctan(m.h_dot / COND.velocity_mps)
 
-    def T(k, *series):
-        return tuple(torch.tensor(x[k : k + 1]) for x in (m.theta, m.theta_dot, atan, *series))
-
-    out, st = mod.start(*T(0))
+    M = torch.as_tensor(np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1))  # (T, 6)
+    out, st = mod.start(M[:1], torch.tensor(atan[:1]))
     rows = [out[0].numpy()]
     for k in range(1, len(m)):
-        out, st = mod(*T(k, m.h_dot, m.theta_ddot, m.h_ddot), st)
+        out, st = mod(M[k : k + 1], torch.tensor(atan[k : k + 1]), st)
         rows.append(out[0].numpy())
     np.testing.assert_allclose(np.array(rows), states.compute("beddoes-leishman", m, COND), rtol=0, atol=1e-12)
 

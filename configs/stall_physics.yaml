@@ -27,8 +27,8 @@ model:
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # with the states fewer centres do: on validation 48, 96, 200, 400, 600 centres score 0.006337,
-  # 0.005912, 0.005865, 0.006218, 0.006095 (reports/stall_peers_states.md); 200 is the best and
+  # with the states fewer centres do: on validation 48, 96, 200, 400, 600 centres score 0.006162,
+  # 0.005648, 0.005494, 0.005868, 0.005996 (reports/stall_peers_states.md); 200 is the best and
   # evaluates a third of stall.yaml's Gaussians per step
   n_centers: 200
 training:

@@ -851,7 +851,7 @@ def _paragraph(first_words: str) -> str:
 def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     para = _paragraph("Given a physics model's states, rbfnet is the best of these models")
     # sizes, the motions' count and the win counts (checked below against the report's sentences)
-    exempt = {"200", "48", "600", "10", "9", "7", "6"}
+    exempt = {"200", "48", "600", "10", "9", "7", "1", "0"}
     _every_number_is_reported(para, ("stall_peers_states.md", "stall_peers.md"), exempt, "README states peers")
     rep = _report("stall_peers_states.md")
     rows = _table(rep, "| model |")
@@ -889,16 +889,17 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
         "report",
     )
     w = _find(
-        r"CN error is lower on (\d+) of (\d+) motions against each, its Cm error on (\d+) against the LSTM and on (\d+) against the GRU",
+        r"CN error is\s+lower on (\d+) of (\d+) motions against the LSTM and on (\d+) against the GRU, its Cm error on "
+        r"(\d+) against the\s+LSTM and on (\d+) against the GRU",
         para,
         "README",
     )
-    assert w.group(1) == lstm.group(1) == gru.group(1) and w.group(2) == lstm.group(2), (
+    assert (w.group(1), w.group(2), w.group(3)) == (lstm.group(1), lstm.group(2), gru.group(1)), (
         w.groups(),
         lstm.groups(),
         gru.groups(),
     )
-    assert (w.group(3), w.group(4)) == (lstm.group(3), gru.group(3)), (w.groups(), lstm.groups(), gru.groups())
+    assert (w.group(4), w.group(5)) == (lstm.group(3), gru.group(3)), (w.groups(), lstm.groups(), gru.groups())
     # "whose mean Cm is the lower": the GRU's held-out mean Cm below rbfnet's
     pct = lambda r, c: float(r[f"held-out mean {c}"].rstrip(" %"))  # noqa: E731
     means = _find(
@@ -911,6 +912,7 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     for tok, v in zip(means.groups(), want):
         _check(tok, v, "a chosen model's held-out mean, %")
     assert ("whose mean Cm is the lower" in para) == (pct(chosen["GRU"], "Cm") < pct(ours, "Cm"))
+    assert ("as the LSTM's is" in para) == (pct(chosen["LSTM"], "Cm") < pct(ours, "Cm"))
     # "lower the held-out error of every family but SysIdentPy's": each family's chosen model, CN
     without = {
         r["model"].split(" (")[0]: r
@@ -948,6 +950,28 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ):
         _check(tok, v, what)
     assert stall["states"] is None and "3000-step" in para
+
+
+def test_the_seeds_paragraph_follows_reports_stall_seeds():
+    para = _paragraph("What the seed moves (`python scripts/stall_seeds.py`")
+    _every_number_is_reported(para, ("stall_seeds.md", "stall_peers_states.md"), {"5", "4"}, "README seeds")
+    rep = " ".join(_report("stall_seeds.md").split())
+    assert "`configs/stall_physics.yaml` from 5 seeds" in rep and "from 5 seeds" in para
+    m = _find(r"targets met (\d)–(\d) of 5", rep, "stall_seeds.md")
+    assert f"{m.group(1)} to {m.group(2)} of the 5 targets" in para
+    rows = {r["run"]: r for r in _table(_report("stall_seeds.md"), "| run |")}
+    best = min((r for k, r in rows.items() if k.startswith("seed ")), key=lambda r: float(r["validation score"]))
+    assert f"holds {best['mean CN']} / {best['mean Cm']} and all 5" in para and best["targets met"] == "5 of 5"
+    # "about as much as its gap to the GRU's": the seeds' Cm span within 25 % of |rbfnet - GRU|
+    cms = [float(r["mean Cm"].rstrip(" %")) for k, r in rows.items() if k.startswith("seed ")]
+    peers = {r["model"]: r for r in _table(_report("stall_peers_states.md"), "| model |")}
+    gru = next(
+        float(r["held-out mean Cm"].rstrip(" %")) for k, r in peers.items() if k.startswith("GRU") and "chosen" in k
+    )
+    ours = next(
+        float(r["held-out mean Cm"].rstrip(" %")) for k, r in peers.items() if k.startswith("rbfnet") and "chosen" in k
+    )
+    assert abs((max(cms) - min(cms)) - abs(ours - gru)) < 0.25 * abs(ours - gru)
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():

@@ -950,6 +950,22 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ):
         _check(tok, v, what)
     assert stall["states"] is None and "3000-step" in para
+    # the step calls (stepper, TorchScript) of each, and the FMU's native host with the states
+    call = lambda name, path: _find(rf"one step call, {re.escape(path)}: ({NUM}) us", _report(name), name).group(1)  # noqa: E731
+    m = _find(
+        rf"A step call takes ({NUM}) against ({NUM}) us in `rom\.stepper\(\)` and ({NUM}) against ({NUM}) us\s*in the "
+        rf"TorchScript module.*?the FMU's native host takes\s*({NUM}) us a step",
+        para,
+        "README states",
+    )
+    want = [
+        call(n, p)
+        for p in ("rom.stepper()", "TorchScript module")
+        for n in ("bench_rollout_stall_physics.txt", "bench_rollout_stall.txt")
+    ]
+    for tok, v in zip(m.groups()[:4], want):
+        _check(tok, _value(v), "a step call (us)")
+    _check(m.group(5), _value(call("bench_fmu_stall_physics.txt", "FMU, native host")), "the states FMU step (us)")
 
 
 def test_the_seeds_paragraph_follows_reports_stall_seeds():

@@ -36,6 +36,13 @@ under LE separation, and 2 when moving toward alpha0; while f'' rises (reattachm
 0.25 with a vortex on the chord, 0.75 when moving away from alpha0. sigma3 = 1 (2 toward alpha0)
 with the vortex on the chord, 3 (4 toward alpha0) once it has passed the trailing edge.
 
+The "moving back toward alpha0" test (steps 4, 5, 7) takes the sign of (alpha_34 - alpha0) times
+the angle's rate. By default the rate is the centred difference of alpha_34, which looks one sample
+ahead; ``causal=True`` takes it from the motion's own rates and accelerations at the same instant
+(:meth:`rbfnet.aero.model.Frame.rate_34`), so that the chain runs one sample at a time
+(:class:`Stream`; the states of ``model.states``, :mod:`rbfnet.aero.states`). On pitch cycles the
+two agree to the bit; where they part, at a turning point, by first order in the step.
+
 Mach dependence: rows of set (A) at M = 0.3 ... 0.8 are interpolated linearly; below 0.3 the M = 0.3
 row is used. The table's constant CNa = 0.113/deg is replaced by the Prandtl-Glauert-consistent
 0.113 beta(0.3) / beta(M) per degree (aero-models.md §1c.5); rows at M >= 0.5 are unverified.

@@ -585,7 +585,9 @@ class Stepper:
         theta_ddot: float = 0.0,
         h_ddot: float = 0.0,
     ) -> np.ndarray:
-        """Loads (p,) at the new instant from the motion there (SI units, radians).
+        """Loads (p,) at the new instant from the motion there (SI units, radians). The accelerations
+        matter where the effective input set (its alpha_e rate) or a physics model's states (the
+        rate of alpha_34 in the B-L chain) read them: pass the motion's own, not the zero default.
 
         Raises:
             PredictionDiverged: the loads left the training-derived bound (or are not finite).

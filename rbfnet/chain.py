@@ -29,6 +29,7 @@ from .aero import states as aero_states
 from .aero.beddoes import BeddoesLeishman
 from .aero.indicial import A1, A2, B1, B2, time_constants
 from .aero.lag import ramp_gain
+from .aero.model import quarter_chord, rate_34
 from .conditions import Condition
 
 __all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module"]
@@ -94,12 +95,6 @@ class BeddoesStep(nn.Module):
         tables = [float(x) for t in (self.e_f, self.g_f, self.e_v, self.g_v) for x in t.tolist()]
         return [float(getattr(self, name)) for name in CONSTANTS] + tables
 
-    def _angles(self, theta: torch.Tensor, theta_dot: torch.Tensor, atan_hv: torch.Tensor):
-        """(alpha_c4, q, alpha_34), rbfnet.aero.model.Frame.angles with the caller's atan."""
-        alpha_c4 = theta - atan_hv + theta_dot * self.chord * (0.25 - self.pivot) / self.V
-        q = theta_dot * self.chord / self.V
-        return alpha_c4, q, alpha_c4 + 0.5 * q
-
     def _f(self, d: torch.Tensor, a1: torch.Tensor) -> torch.Tensor:
         """Static separation point f'(|alpha_f - alpha0| = d) with break angle a1 - alpha0 (step 4)."""
         zero = torch.zeros_like(d)
@@ -117,7 +112,7 @@ class BeddoesStep(nn.Module):
     @torch.jit.export
     def start(self, motion: torch.Tensor, atan_hv: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Steady flow at the first sample: the lags in equilibrium with it (deficiencies zero)."""
-        alpha_c4, q, a34 = self._angles(motion[:, 0], motion[:, 1], atan_hv)
+        alpha_c4, q, a34 = quarter_chord(motion[:, 0], motion[:, 1], -atan_hv, self.V, self.chord, self.pivot)
         # in equilibrium alpha_E = alpha_34 and the impulsive terms and the pressure lag are zero
         c = self.cna * (a34 - self.alpha0)
         d = torch.abs(c / self.cna + self.alpha0 - self.alpha0)
@@ -146,7 +141,7 @@ class BeddoesStep(nn.Module):
             state[:, 13],
             state[:, 14],
         )
-        alpha_c4, q, a34 = self._angles(theta, theta_dot, atan_hv)
+        alpha_c4, q, a34 = quarter_chord(theta, theta_dot, -atan_hv, self.V, self.chord, self.pivot)
         # attached flow (rbfnet.aero.indicial.AttachedStream) and the pressure lag
         x1 = self.e1 * x1 + self.g1 * (a34 - a34_o)
         x2 = self.e2 * x2 + self.g2 * (a34 - a34_o)
@@ -157,15 +152,8 @@ class BeddoesStep(nn.Module):
         d_p = self.ep * d_p + self.gp * (cn_pot - cnp_o)
         cn_prime = cn_pot - d_p
         d = torch.abs(cn_prime / self.cna + self.alpha0 - self.alpha0)
-        # moving back toward alpha0, with d alpha_34 / dt of rbfnet.aero.model.Frame.rate_34
-        r = h_dot / self.V
-        rate = (
-            theta_dot
-            - (h_ddot / self.V) / (1.0 + r * r)
-            + theta_ddot * self.chord * (0.25 - self.pivot) / self.V
-            + 0.5 * theta_ddot * self.chord / self.V
-        )
-        tw = (a34 - self.alpha0) * rate < 0.0
+        # moving back toward alpha0
+        tw = (a34 - self.alpha0) * rate_34(theta_dot, theta_ddot, h_dot, h_ddot, self.V, self.chord, self.pivot) < 0.0
         le = torch.abs(cn_prime) > self.cn1
         c = self.cna * (alpha_e - self.alpha0)
         # step 4: f' with the downstroke delay of reattachment

@@ -104,6 +104,9 @@ typedef struct {
     const double *bl;              /* (BL_N,) its chain's constants (rbfnet.chain.CONSTANTS) */
 } rbfnet_rom;
 
+#include "model.h"
+#include "formulas.h" /* generated from rbfnet/inputs.py, rbfnet/similarity.py and rbfnet/aero/model.py */
+
 /* ---- a physics model's hidden states (model.states): the causal Leishman-Beddoes chain ------
  * rbfnet.chain.BeddoesStep in C, one motion; its constants k[] in the order of rbfnet.chain.CONSTANTS
  * and its state s[BL_STATE] in that of rbfnet.chain's docstring. Returns f'', min(tau_v, cap), CN_v. */
@@ -130,8 +133,9 @@ static double bl_cv(double c, double f2)
 static void bl_step(const double *k, const double *s, double th, double thd, double atan_hv, double hd, double thdd,
                     double hdd, double *out, double *ns)
 {
-    const double ac4 = th - atan_hv + thd * k[BL_CHORD] * (0.25 - k[BL_PIVOT]) / k[BL_V];
-    const double q = thd * k[BL_CHORD] / k[BL_V], a34 = ac4 + 0.5 * q;
+    double ang[3]; /* alpha_c4, q, alpha_34 (formulas.h) */
+    rbfnet_quarter_chord(th, thd, -atan_hv, k[BL_V], k[BL_CHORD], k[BL_PIVOT], ang);
+    const double ac4 = ang[0], q = ang[1], a34 = ang[2];
     const double a0 = k[BL_ALPHA0], cna = k[BL_CNA], tvl = k[BL_TVL];
     if (!s) {
         /* in equilibrium alpha_E = alpha_34, the impulsive terms and the pressure lag are zero */
@@ -152,10 +156,8 @@ static void bl_step(const double *k, const double *s, double th, double thd, dou
     const double d_p = k[BL_EP] * s[4] + k[BL_GP] * (cn_pot - s[8]);
     const double cn_prime = cn_pot - d_p;
     const double d = fabs(cn_prime / cna + a0 - a0);
-    /* moving back toward alpha0, with d alpha_34 / dt from the motion (rbfnet.aero.model.Frame.rate_34) */
-    const double r = hd / k[BL_V];
-    const double rate = thd - (hdd / k[BL_V]) / (1.0 + r * r) + thdd * k[BL_CHORD] * (0.25 - k[BL_PIVOT]) / k[BL_V] +
-                        0.5 * thdd * k[BL_CHORD] / k[BL_V];
+    /* moving back toward alpha0, with d alpha_34 / dt from the motion (rbfnet.aero.model.rate_34) */
+    const double rate = rbfnet_rate_34(thd, thdd, hd, hdd, k[BL_V], k[BL_CHORD], k[BL_PIVOT]);
     const int tw = (a34 - a0) * rate < 0.0;
     const int le = fabs(cn_prime) > k[BL_CN1];
     const double c = cna * (alpha_e - a0);
@@ -183,9 +185,6 @@ static void bl_step(const double *k, const double *s, double th, double thd, dou
     memcpy(ns, next, sizeof next);
     out[0] = f2, out[1] = fmin(tau, k[BL_CAP]), out[2] = cnv;
 }
-
-#include "model.h"
-#include "formulas.h" /* generated from rbfnet/inputs.py and rbfnet/similarity.py */
 
 /* the ROM's memory between steps, per ROM: lag buffers (standardised, newest first) and the memory
  * channels (physical) of the last instant */

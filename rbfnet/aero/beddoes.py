@@ -39,7 +39,7 @@ with the vortex on the chord, 3 (4 toward alpha0) once it has passed the trailin
 The "moving back toward alpha0" test (steps 4, 5, 7) takes the sign of (alpha_34 - alpha0) times
 the angle's rate. By default the rate is the centred difference of alpha_34, which looks one sample
 ahead; ``causal=True`` takes it from the motion's own rates and accelerations at the same instant
-(:meth:`rbfnet.aero.model.Frame.rate_34`), so that the chain runs one sample at a time
+(:func:`rbfnet.aero.model.rate_34`), so that the chain runs one sample at a time
 (:class:`Stream`; the states of ``model.states``, :mod:`rbfnet.aero.states`). On pitch cycles the
 two agree to the bit; where they part, at a turning point, by first order in the step.
 
@@ -60,7 +60,7 @@ from ..conditions import Condition
 from ..maneuvers import Kinematics
 from .indicial import AttachedStream, attached_flow, body_to_wind
 from .lag import Deficiency, deficiency, ramp_gain
-from .model import AeroModel, Frame, Loads, transfer_moment
+from .model import AeroModel, Loads, rate_34, transfer_moment
 
 __all__ = ["BeddoesLeishman", "Params", "Rules", "Stream", "NACA0012_TABLE", "params_at", "static_separation"]
 
@@ -440,7 +440,8 @@ class BeddoesLeishman(AeroModel):
         # causal chain takes the rate of alpha_34 from the motion's own rates and accelerations at
         # the same instant (which the centred difference approximates to second order)
         if self.causal:
-            rate = Frame.rate_34(kin.theta_dot, kin.theta_ddot, kin.h_dot, kin.h_ddot, cond)
+            V, c, x_p = cond.velocity_mps, cond.chord_m, cond.pivot_xc
+            rate = rate_34(kin.theta_dot, kin.theta_ddot, kin.h_dot, kin.h_ddot, V, c, x_p)
         else:
             rate = np.gradient(fr.alpha_34, axis=1)
         toward = rel * rate < 0.0
@@ -517,7 +518,7 @@ class Stream:
         self._att = AttachedStream(cond, dt, cna=p.cna, alpha0=p.alpha0, rule=model.rule)
         self._dp = Deficiency(ds / p.tp, rule=model.rule)
         self._chain = _Chain(ds, p, model.rules, *model._tables(p, ds))
-        self._cond = cond
+        self._frame = (cond.velocity_mps, cond.chord_m, cond.pivot_xc)  # rate_34's V, chord, pivot
 
     def step(
         self, theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float
@@ -526,7 +527,7 @@ class Stream:
         a34, alpha_e, cn_pot = self._att.step(theta, theta_dot, h_dot)
         cn_prime = cn_pot - self._dp.step(cn_pot)
         alpha_f = cn_prime / p.cna + p.alpha0  # the batch's arithmetic, for the same round-off
-        tw = (a34 - p.alpha0) * Frame.rate_34(theta_dot, theta_ddot, h_dot, h_ddot, self._cond) < 0.0
+        tw = (a34 - p.alpha0) * rate_34(theta_dot, theta_ddot, h_dot, h_ddot, *self._frame) < 0.0
         _, f2, tau, cnv = self._chain.step(
             abs(alpha_f - p.alpha0), tw, abs(cn_prime) > p.cn1, p.cna * (alpha_e - p.alpha0)
         )

@@ -94,22 +94,37 @@ class Frame:
     @staticmethod
     def angles(theta, theta_dot, h_dot, cond: Condition, linear: bool = False):
         """(alpha_c4, q, alpha_34) of the attributes above from the motion (arrays of any shape or
-        floats; rad, rad/s, m/s), so that a step-by-step run uses the batch's formulas."""
-        V, c = cond.velocity_mps, cond.chord_m
+        floats; rad, rad/s, m/s): :func:`quarter_chord` with numpy's atan."""
+        V = cond.velocity_mps
         plunge = -(h_dot / V if linear else np.arctan(h_dot / V))
-        alpha_c4 = theta + plunge + theta_dot * c * (0.25 - cond.pivot_xc) / V
-        q = theta_dot * c / V
-        return alpha_c4, q, alpha_c4 + 0.5 * q
+        return quarter_chord(theta, theta_dot, plunge, V, cond.chord_m, cond.pivot_xc)
 
-    @staticmethod
-    def rate_34(theta_dot, theta_ddot, h_dot, h_ddot, cond: Condition, linear: bool = False):
-        """d alpha_34 / dt (rad/s) from the motion's rates and accelerations at the same instant
-        (arrays of any shape or floats): the derivative of :meth:`angles`' alpha_34, which needs no
-        neighbouring sample."""
-        V, c = cond.velocity_mps, cond.chord_m
-        r = h_dot / V
-        plunge = -(h_ddot / V if linear else (h_ddot / V) / (1.0 + r * r))
-        return theta_dot + plunge + theta_ddot * c * (0.25 - cond.pivot_xc) / V + 0.5 * theta_ddot * c / V
+
+# The two formulas below are plain arithmetic, so that one line serves numbers, arrays, torch
+# tensors (the exports' chain, rbfnet.chain, scripts them) and the FMU's generated C (rbfnet.fmu).
+
+
+def quarter_chord(theta, theta_dot, plunge, V: float, chord: float, pivot_xc: float):
+    """(alpha_c4 (rad), q (-), alpha_34 (rad)) of :class:`Frame` from theta (rad), theta_dot (rad/s)
+    and the plunge's angle ``plunge`` = -atan(h_dot / V) (rad), which the caller computes (numpy's
+    atan, or the export's ONNX-safe one); V (m/s), chord (m), pivot_xc (x/c)."""
+    alpha_c4 = theta + plunge + theta_dot * chord * (0.25 - pivot_xc) / V
+    q = theta_dot * chord / V
+    return alpha_c4, q, alpha_c4 + 0.5 * q
+
+
+def rate_34(theta_dot, theta_ddot, h_dot, h_ddot, V: float, chord: float, pivot_xc: float):
+    """d alpha_34 / dt (rad/s) of :func:`quarter_chord`'s alpha_34 from the motion's rates and
+    accelerations at the same instant (rad/s, rad/s^2, m/s, m/s^2): it needs no neighbouring sample
+    (the causal B-L chain's "toward alpha0" test, rbfnet.aero.beddoes)."""
+    r = h_dot / V
+    # d/dt atan(h_dot / V) = (h_ddot / V) / (1 + r^2)
+    return (
+        theta_dot
+        - (h_ddot / V) / (1.0 + r * r)
+        + theta_ddot * chord * (0.25 - pivot_xc) / V
+        + 0.5 * theta_ddot * chord / V
+    )
 
 
 class AeroModel:

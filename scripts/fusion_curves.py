@@ -179,6 +179,7 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
         err, ev = rp._rmse(rom, truth), rp._rmse(rom, val)
         out = {c: float(sum(err[m][c] for m in names) / len(names)) for c in ("CN", "Cm")}
         out["val"] = float(sum(ev[m][c] / span[c] for m in ev for c in span) / (len(ev) * len(span)))
+        out["by"] = {m: {c: float(err[m][c]) for c in ("CN", "Cm")} for m in names}
         return out
 
     # two secondaries: the config's, and one of two of its maneuvers (cheaper: it leaves room under 40 %)
@@ -271,7 +272,9 @@ def study(st: rp.Study, key: str, lines: list[str], figs: Path) -> dict:
     # the high-only ROMs short of the reference's data: every step but the last, and the designs
     highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]]
     highs += [(f"design {d}", r["high_cost"] / ref_cost, r["high"]) for d, r in designs.items()]
-    lines += ["", _verdict(points, ref), "", _where_it_pays(points, highs, ref)]
+    lines += ["", _verdict(points, ref), "", _where_it_pays(points, highs, ref), "", _why(points, ref)]
+    keys = [(k, st) for k in secondaries for st in STRATEGIES]
+    lines += ["", _gains(rows, keys, ref_cost)]
     lines += ["", f"![{key}](fusion_curves/{key}.png)", ""]
     _figure(rows, secondaries, ref, ref_cost, figs / f"{key}.png", title)
     return {"rows": rows, "ref": ref}
@@ -475,6 +478,13 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
                 points.append((f"{s} with the {skey} secondary on {r['step']}", fc, r[(skey, s)], r["high"]))
     cheapest = min(points, key=lambda p: p[1])
     highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]]
+    # what every fused ROM pays before its RANS data grow: the RANS validation run, the shortest
+    # RANS step's runs, the cheaper Euler secondary (its runs and its own validation run)
+    floor = {
+        "the RANS validation run": cpu["rans"][val_name] / ref_cost,
+        "the shortest RANS step's runs": min(r["train"] for r in rows) / ref_cost,
+        "the cheaper Euler secondary": min(sec["cost"] for sec in secondaries.values()) / ref_cost,
+    }
     lines += [
         "",
         _verdict(points, ref),
@@ -482,11 +492,79 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
         "",
         _where_it_pays(points, highs, ref),
         "",
+        _why(points, ref, floor),
+        "",
+        _gains(rows, [(k, st) for k in secondaries for st in STRATEGIES], ref_cost),
+        "",
         "![openfoam](fusion_curves/openfoam.png)",
         "",
     ]
     _figure(rows, secondaries, ref, ref_cost, figs / "openfoam.png", "Real CFD (openfoam-euler -> openfoam-rans)")
     return {"rows": rows, "ref": ref}
+
+
+def _gains(rows: list, keys: list, ref_cost: float) -> str:
+    """Where fusion stops paying: at each step of expensive data, the best fused ROM's gain over
+    high only on the same data in its worse channel, min over CN, Cm of high only's RMSE / its RMSE
+    (``keys``: the rows' fused entries, (secondary, strategy))."""
+    gains = [max(min(r["high"][c] / r[k][c] for c in ("CN", "Cm")) for k in keys) for r in rows]
+    each = "; ".join(
+        f"{r['step']} (high only {r['high_cost'] / ref_cost:.0%} of the cost) {g:.2f}x" for r, g in zip(rows, gains)
+    )
+    text = f"The best fused ROM over high only on the same expensive data, in its worse channel: {each}."
+    stops = [r["step"] for r, g in zip(rows, gains) if g < TARGET_RATIO]
+    if not stops:
+        return text + f" Fusion pays {TARGET_RATIO}x or more at every step."
+    return text + f" Below {TARGET_RATIO}x (fusion no longer pays as the target asks): {', '.join(stops)}."
+
+
+def _why(points: list, ref: dict, floor: dict | None = None) -> str:
+    """Why a study misses issue 16's target, measured: what the target asks of a fused ROM at no
+    more than 40 % of the reference's cost, channel by channel, against the best any reached.
+
+    ``points``: (where, cost / the reference's, RMSE, high only's RMSE on the same expensive data),
+    an RMSE a dict of CN, Cm (and "by": test motion -> CN, Cm where there are several); ``floor``: the fixed costs every fused ROM pays, name -> cost / the reference's (the
+    validation run, the cheapest expensive step, the cheapest secondary), when the points alone do
+    not show why none is cheap enough."""
+    chans = ("CN", "Cm")
+    cheap = [p for p in points if p[1] <= TARGET_COST]
+    if not cheap:
+        text = (
+            f"Why no fused ROM is cheap enough: the cheapest costs {min(p[1] for p in points):.0%} of the reference's"
+        )
+        if floor:
+            parts = ", ".join(f"{k} {v:.0%}" for k, v in floor.items())
+            text += f"; every fused ROM here pays {parts} (together {sum(floor.values()):.0%})"
+        return text + "."
+    # the target, per channel: RMSE <= min(1.5 x the reference's, high only's / 1.5)
+    need = [{c: min(TARGET_RATIO * ref[c], p[3][c] / TARGET_RATIO) for c in chans} for p in cheap]
+    short = [max(p[2][c] / n[c] for c in chans) for p, n in zip(cheap, need)]
+    i = int(np.argmin(short))
+    p, n = cheap[i], need[i]
+    worst = max(chans, key=lambda c: p[2][c] / n[c])
+    text = (
+        f"What the target asks at {TARGET_COST:.0%} of the cost or less: the fused ROM nearest to it, {p[0]}, "
+        f"needs RMSE CN {n['CN']:.2e}, Cm {n['Cm']:.2e} (the lower of {TARGET_RATIO}x the reference's and high only's "
+        f"/ {TARGET_RATIO}) and has CN {p[2]['CN']:.2e}, Cm {p[2]['Cm']:.2e}: {short[i]:.2f}x too high in {worst}."
+    )
+    # a high-only ROM already near the reference leaves the fused one no room: 1.5x better than it
+    # would be better than the reference itself
+    above = [c for c in chans if p[3][c] / TARGET_RATIO < ref[c]]
+    if above:
+        text += (
+            f" High only on the same expensive data is already {', '.join(f'{p[3][c] / ref[c]:.2f}x' for c in chans)} "
+            f"the reference's RMSE (CN, Cm): {TARGET_RATIO}x better than it is below the reference's own RMSE in "
+            f"{' and '.join(above)}."
+        )
+    if "by" in p[2] and "by" in ref:  # where on the test it misses: each motion against the reference's
+        by = ", ".join(f"`{m}` {e[worst] / ref['by'][m][worst]:.1f}x" for m, e in p[2]["by"].items())
+        text += f" Its {worst} RMSE over the reference's, by test motion: {by}."
+    best = {c: min(q[2][c] for q in cheap) for c in chans}
+    text += (
+        f" The lowest of any fused ROM there, channel by channel: CN {best['CN'] / ref['CN']:.2f}x, Cm "
+        f"{best['Cm'] / ref['Cm']:.2f}x the reference's."
+    )
+    return text
 
 
 def _where_it_pays(points: list, highs: list, ref: dict) -> str:

@@ -13,8 +13,9 @@ validation data x each level's declared relative cost, or on real CFD the runs' 
 seconds; a fused ROM pays for the cheap data too. The reference is the high-only ROM on all the
 expensive maneuvers.
 
-On the built-in levels it also compares designs of the expensive runs to buy (DESIGNS), each 3 s
-of simulated training data, fused with the cheaper secondary.
+It also compares designs of the expensive runs to buy, fused with the cheaper secondary: on the
+built-in levels (DESIGNS) each 3 s of simulated training data, on real CFD (OPENFOAM_DESIGNS, the
+RANS runs of data/openfoam/rans-designs) each the RANS time of the two short maneuvers.
 
 Per study: a table (RMSE CN and Cm of each ROM at each step, and its cost relative to the
 reference's), a figure (reports/fusion_curves/STUDY.png: each ROM's RMSE over the reference's
@@ -22,7 +23,9 @@ against the data cost), how far the two levels' own histories differ on the test
 verdict against issue 16's target, computed: a fused ROM at no more than 40 % of the reference's
 cost within 1.5x of the reference's RMSE in both channels and at least 1.5x better than high only
 on the same expensive data. The verdict names the fused ROM that validation picks (the same
-validation maneuvers and scale for every ROM of the study) and the one closest on the test.
+validation maneuvers and scale for every ROM of the study) and the one closest on the test; where
+the target is missed, what it asks of the nearest fused ROM channel by channel (and by test
+motion), and where fusion stops paying (the best fused ROM's gain over high only at each step).
 
     python scripts/fusion_curves.py [--studies m03 stall openfoam] [--quick] [--out reports/fusion_curves.md]
 
@@ -131,6 +134,17 @@ OPENFOAM_STEPS = (
     ("2 chirps (the reference)", ["chirp_pitch.csv", "chirp_plunge.csv"]),
 )
 OPENFOAM_SECONDARIES = {"full": ["chirp_pitch.csv", "chirp_plunge.csv"], "cheap": ["chirp_pitch.csv"]}
+#: which RANS runs to buy on real CFD: designs at the RANS cost of the two short maneuvers (61 c/V
+#: with the spin-ups; configs/maneuvers/openfoam_rans_designs.yaml), each fused with the cheaper
+#: secondary: design -> (what it is, the RANS training files)
+OPENFOAM_DESIGNS = {
+    "short": ("the two short chirps (k = 0.05-0.2, 20 c/V each)", ["short_pitch.csv", "short_plunge.csv"]),
+    "schroeder": ("one Schroeder pitch sweep of 2, 4, 6 Hz (k = 0.06-0.18), 51 c/V", ["design_schroeder.csv"]),
+    "harmonics": (
+        "a pitch and a plunge harmonic at k = 0.12, 20 c/V each",
+        ["design_pitch_k012.csv", "design_plunge_k012.csv"],
+    ),
+}
 
 
 def _maneuver_files(fused_cfg: str, reference: str, work: Path) -> list[tuple[str, Path]]:
@@ -383,22 +397,24 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
     from rbfnet.data.source import resample_to
 
     data = ROOT / "data" / "openfoam"
-    hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans")}
+    hists = {fid: {h.name: h for h in read_dataset(data / fid)} for fid in ("euler", "rans", "rans-designs")}
     cpu = {fid: {n: ofs._cpu_s(h) for n, h in hs.items()} for fid, hs in hists.items()}
     val_name, test_name = "test_plunge_k018", "test_pitch_k015"
     quick_o = ["training.phases.0.epochs=12", "training.phases.1.epochs=2"] if quick else []
     n = [0]
 
-    def train(cfg_name: str, files: list[str], extra: list[str]):
+    def train(cfg_name: str, files: list[str], extra: list[str], folder: str | None = None):
+        """``folder``: of the training files (default: the level's own)."""
         fid = "euler" if cfg_name == "openfoam_euler" else "rans"
-        where = [f"data.{split}.0.folder={data / fid}" for split in ("train", "validation", "test")]
+        where = [f"data.{split}.0.folder={data / fid}" for split in ("validation", "test")]
+        where.append(f"data.train.0.folder={data / (folder or fid)}")
         o = where + [f"data.train.0.files=[{', '.join(files)}]", "tracking.tensorboard=false"] + extra + quick_o
         n[0] += 1
         return training.train(config.load(CONFIGS / f"{cfg_name}.yaml", o), work / f"of{n[0]:03d}", quiet=True)
 
-    def select(files: list[str], extra: list[str]):
+    def select(files: list[str], extra: list[str], folder: str | None = None):
         """The best of the centre candidates by validation (as reports/openfoam_fusion.md's ROMs)."""
-        runs = [train("openfoam_fusion", files, extra + [f"model.n_centers={nc}"]) for nc in ofs.CENTRES]
+        runs = [train("openfoam_fusion", files, extra + [f"model.n_centers={nc}"], folder) for nc in ofs.CENTRES]
         return min(runs, key=lambda r: r.best_score).rom
 
     def rmse(rom) -> dict[str, float]:
@@ -435,6 +451,26 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
         rows.append(row)
         print(f"openfoam: {label} done", flush=True)
     ref, ref_cost, ref_train = rows[-1]["high"], rows[-1]["high_cost"], rows[-1]["train"]
+    designs = {}
+    sec = secondaries["cheap"]
+    steps = {tuple(files): row for (_, files), row in zip(OPENFOAM_STEPS, rows)}
+    for d, (_, files) in OPENFOAM_DESIGNS.items():
+        # the designs' own runs are in data/openfoam/rans-designs (scripts/openfoam_dataset.py)
+        fid = "rans" if all(f[:-4] in cpu["rans"] for f in files) else "rans-designs"
+        train_cpu = sum(cpu[fid][f[:-4]] for f in files)
+        r = {"train": train_cpu, "high_cost": train_cpu + cpu["rans"][val_name]}
+        if tuple(files) in steps:  # a step of the curve already trained these: the same ROMs
+            row = steps[tuple(files)]
+            designs[d] = {**r, "high": row["high"], **{s: row[("cheap", s)] for s in STRATEGIES}, "step": True}
+            continue
+        r["high"] = rmse(select(files, ["fusion.secondary=null"], fid))
+        for s in STRATEGIES:
+            extra = [f"fusion.secondary={sec['ckpt']}", f"fusion.strategy={s}"]
+            r[s] = rmse(
+                train("openfoam_fusion", files, extra, fid).rom if s == "warm-start" else select(files, extra, fid)
+            )
+        designs[d] = r
+        print(f"openfoam: design {d} done", flush=True)
     # how far the two levels are apart on the test motion: the CFD histories themselves
     e_te, r_te = hists["euler"][test_name].frame, hists["rans"][test_name].frame
     gap = {
@@ -476,8 +512,34 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
             lines.append("| " + " | ".join(cells) + " |")
             for s in STRATEGIES:
                 points.append((f"{s} with the {skey} secondary on {r['step']}", fc, r[(skey, s)], r["high"]))
+    for d, r in designs.items():
+        if r.get("step"):  # its points are the curve's already
+            continue
+        fc = (r["high_cost"] + sec["cost"]) / ref_cost
+        for s in STRATEGIES:
+            points.append((f"{s} with the cheap secondary on design {d}", fc, r[s], r["high"]))
+    lines += [
+        "",
+        f"Which RANS runs to buy: {len(designs)} designs of 61 c/V with the spin-ups (the two short maneuvers' "
+        "RANS time), each fused with the cheap secondary. CPU s of the RANS training runs (their validation run adds "
+        f"{cpu['rans'][val_name]:.0f}); RMSE CN, Cm on the test over the reference's; each ROM's validation score "
+        "(mean RMSE on the validation run / each channel's range there; it picks, the test does not):",
+        "",
+        "| design | RANS CPU s | high only | "
+        + " | ".join(STRATEGIES)
+        + " | validation: high only, "
+        + ", ".join(STRATEGIES)
+        + " |",
+        "|---|---|---|" + "---|" * len(STRATEGIES) + "---|",
+    ]
+    for d, r in designs.items():
+        cells = [f"{d}: {OPENFOAM_DESIGNS[d][0]}", f"{r['train']:.0f}"]
+        cells += [f"{r[k]['CN'] / ref['CN']:.2f}x, {r[k]['Cm'] / ref['Cm']:.2f}x" for k in ("high", *STRATEGIES)]
+        cells.append(", ".join(f"{r[k]['val']:.3g}" for k in ("high", *STRATEGIES)))
+        lines.append("| " + " | ".join(cells) + " |")
+    highs_d = [(f"design {d}", r["high_cost"] / ref_cost, r["high"]) for d, r in designs.items() if not r.get("step")]
     cheapest = min(points, key=lambda p: p[1])
-    highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]]
+    highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]] + highs_d
     # what every fused ROM pays before its RANS data grow: the RANS validation run, the shortest
     # RANS step's runs, the cheaper Euler secondary (its runs and its own validation run)
     floor = {

@@ -4,15 +4,16 @@ One CSV per (fidelity, maneuver) in the project's history format, each with its 
 the header: the command, OpenFOAM's version, mesh, solver settings, the case's hash folder and
 the CPU seconds the case took (measured with ``wait4``; the fusion study's costs come from them).
 
-=========  ==========================================  =============================================
-fidelity   maneuvers                                   use
-=========  ==========================================  =============================================
-euler      ``openfoam_chirps`` (pitch, plunge, 61 c/V)  the secondary ROM's training data
-           ``openfoam_tests`` (two harmonics)          the low-fidelity ROM's own test
-rans       ``openfoam_chirps``                         the expensive reference ROM
-           ``openfoam_rans_short`` (two, 20 c/V)       the primary ROM of the fusion study
-           ``openfoam_tests``                          the held-out test
-=========  ==========================================  =============================================
+============  ==========================================  ==========================================
+fidelity      maneuvers                                   use
+============  ==========================================  ==========================================
+euler         ``openfoam_chirps`` (pitch, plunge, 61 c/V)  the secondary ROM's training data
+              ``openfoam_tests`` (two harmonics)          the low-fidelity ROM's own test
+rans          ``openfoam_chirps``                         the expensive reference ROM
+              ``openfoam_rans_short`` (two, 20 c/V)       the primary ROM of the fusion study
+              ``openfoam_tests``                          the held-out test
+rans-designs  ``openfoam_rans_designs`` (three)           which RANS runs to buy (fusion_curves.py)
+============  ==========================================  ==========================================
 
 Every case is a restartable OpenFOAM case folder in the cache (``--cache``, default
 ``$RBFNET_CACHE`` or ``~/.cache/rbfnet``): kill the script at any time and run it again, and it
@@ -65,6 +66,14 @@ SETS = {
         of.OpenFOAMRANS.default_grid,
         of.Settings(),
     ),
+    # which RANS runs to buy (issue 16, scripts/fusion_curves.py): designs at the short maneuvers'
+    # RANS cost, in a folder of their own (the level's data above are the validated set)
+    "rans-designs": (
+        "openfoam-rans",
+        ("openfoam_rans_designs.yaml",),
+        of.OpenFOAMRANS.default_grid,
+        of.Settings(),
+    ),
 }
 
 
@@ -85,7 +94,12 @@ def estimate_cpu_s(fid: str, motion: mv.Motion) -> float:
     """CPU seconds at the measured rate of the level (``CPU_S_PER_CV``), spin-up included."""
     settings = SETS[fid][3]
     tc = CONDITION.chord_m / CONDITION.velocity_mps
-    return of.CPU_S_PER_CV[fid] * 0.04 / settings.dt_cv * (motion.t[-1] / tc + settings.spinup_cv)
+    return (
+        of.CPU_S_PER_CV[SETS[fid][0].removeprefix("openfoam-")]
+        * 0.04
+        / settings.dt_cv
+        * (motion.t[-1] / tc + settings.spinup_cv)
+    )
 
 
 def foam_version() -> str:
@@ -116,6 +130,8 @@ def write_manifest(out: Path) -> Path:
         "- `euler/`: `openfoam-euler`, slip wall moving with the mesh, no turbulence model, 140 x 64 O-grid.",
         "- `rans/`: `openfoam-rans`, Spalart-Allmaras with Spalding's wall function, 200 x 90 O-grid "
         "(first cell 2e-4 c, y+ about 30).",
+        "- `rans-designs/`: the same RANS level on the designs of the fusion study's expensive runs "
+        "(`configs/maneuvers/openfoam_rans_designs.yaml`, `scripts/fusion_curves.py`).",
         "",
         "Every file's header holds the maneuver spec, the solver version, mesh and settings (JSON), the case's "
         "hash folder and `cpu_s`, the CPU seconds of the run measured with wait4 (spin-up included).",
@@ -123,16 +139,18 @@ def write_manifest(out: Path) -> Path:
         "| folder | file | maneuver | CPU s |",
         "|---|---|---|---|",
     ]
-    total = 0.0
+    total, by_set = 0.0, {}
     for fid in SETS:
         if not (out / fid).is_dir():
             continue
         for h in read_dataset(out / fid):
             total += float(h.meta["cpu_s"])
+            by_set[fid] = by_set.get(fid, 0.0) + float(h.meta["cpu_s"])
             lines.append(f"| {fid} | `{h.name}.csv` | `{h.meta.get('maneuver', '')}` | {float(h.meta['cpu_s']):.0f} |")
     lines += [
         "",
-        f"Total: {total / 3600:.2f} CPU-hours ({platform.machine()}, one core per case, two cases side by side).",
+        f"Total: {total / 3600:.2f} CPU-hours ({', '.join(f'{k} {v / 3600:.2f}' for k, v in by_set.items())}; "
+        f"{platform.machine()}, one core per case, two cases side by side).",
     ]
     path = out / "README.md"
     write_text(path, "\n".join(lines) + "\n")

@@ -17,15 +17,18 @@ from rbfnet.data.history import read_dataset
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "openfoam"
 FIDELITIES = {"euler": "openfoam-euler", "rans": "openfoam-rans"}
+#: folder -> level: the two fidelities, and the RANS designs of the fusion study (scripts/fusion_curves.py)
+FOLDERS = {**FIDELITIES, "rans-designs": "openfoam-rans"}
 EXPECTED = {
     "euler": {"chirp_pitch", "chirp_plunge", "test_pitch_k015", "test_plunge_k018"},
     "rans": {"chirp_pitch", "chirp_plunge", "short_pitch", "short_plunge", "test_pitch_k015", "test_plunge_k018"},
+    "rans-designs": {"design_schroeder", "design_pitch_k012", "design_plunge_k012"},
 }
 
 
 @pytest.fixture(scope="module")
 def data():
-    return {fid: {h.name: h for h in read_dataset(DATA / fid)} for fid in FIDELITIES}
+    return {fid: {h.name: h for h in read_dataset(DATA / fid)} for fid in FOLDERS}
 
 
 def _condition(h) -> Condition:
@@ -40,7 +43,7 @@ def _condition(h) -> Condition:
 
 
 def test_every_file_is_there_with_its_provenance(data):
-    for fid, level in FIDELITIES.items():
+    for fid, level in FOLDERS.items():
         assert set(data[fid]) == EXPECTED[fid]
         for h in data[fid].values():
             m = h.meta
@@ -52,7 +55,7 @@ def test_every_file_is_there_with_its_provenance(data):
 
 
 def test_the_motion_in_each_file_is_its_maneuver_sampled_on_the_files_clock(data):
-    for fid in FIDELITIES:
+    for fid in FOLDERS:
         for h in data[fid].values():
             cond = _condition(h)
             t = h.frame["t_s"].to_numpy()
@@ -68,9 +71,12 @@ def test_the_motion_in_each_file_is_its_maneuver_sampled_on_the_files_clock(data
 
 
 def test_a_symmetric_section_at_rest_at_zero_incidence_carries_no_lift(data):
-    for fid in FIDELITIES:
+    for fid in FOLDERS:
         for h in data[fid].values():
             rest = h.frame.iloc[0]
+            if rest["theta_deg"] != 0.0:  # a Schroeder sweep starts at its own angle
+                assert fid == "rans-designs" and abs(rest["CL"]) > 0.05, (fid, h.name)
+                continue
             assert abs(rest["CL"]) < 2e-3 and abs(rest["Cm"]) < 1e-3, (fid, h.name)
 
 

@@ -332,23 +332,34 @@ def _design_table(key: str, designs: dict, ref: dict, ref_cost: float, sec: dict
     """Markdown: which expensive runs to buy, at equal expensive cost."""
     costs = {round(r["high_cost"], 6) for r in designs.values()}
     fc = (next(iter(designs.values()))["high_cost"] + sec["cost"]) / ref_cost
-    lines = [
-        "",
+    intro = (
         f"Which expensive runs to buy: {len(designs)} designs of the same expensive cost "
         f"({', '.join(f'{c:.1f}' for c in sorted(costs))}: 3 s of training data and the validation run), each "
         f"fused with the cheap secondary ({fc:.0%} of the reference's cost). RMSE CN, Cm on the test motions over the "
         "reference's, and each ROM's validation score (mean RMSE over the validation maneuvers / each channel's range "
-        "there; lower is better; it picks, the test does not):",
+        "there; lower is better; it picks, the test does not):"
+    )
+    return _designs_markdown(intro, designs, ref, {d: what for d, (what, _) in DESIGNS[key].items()})
+
+
+def _designs_markdown(intro: str, designs: dict, ref: dict, what: dict[str, str], cpu: bool = False) -> list[str]:
+    """The designs' table: per design (``what`` says what it is; ``cpu``: a column of its training
+    runs' CPU seconds) each ROM's test RMSE over the reference's and its validation score."""
+    lines = [
         "",
-        "| design | high only | "
+        intro,
+        "",
+        "| design | "
+        + ("RANS CPU s | " if cpu else "")
+        + "high only | "
         + " | ".join(STRATEGIES)
         + " | validation: high only, "
         + ", ".join(STRATEGIES)
         + " |",
-        "|---|---|" + "---|" * len(STRATEGIES) + "---|",
+        "|---|" + ("---|" if cpu else "") + "---|" + "---|" * len(STRATEGIES) + "---|",
     ]
     for d, r in designs.items():
-        cells = [f"{d}: {DESIGNS[key][d][0]}"]
+        cells = [f"{d}: {what[d]}"] + ([f"{r['train']:.0f}"] if cpu else [])
         cells += [f"{r[k]['CN'] / ref['CN']:.2f}x, {r[k]['Cm'] / ref['Cm']:.2f}x" for k in ("high", *STRATEGIES)]
         cells.append(", ".join(f"{r[k]['val']:.3g}" for k in ("high", *STRATEGIES)))
         lines.append("| " + " | ".join(cells) + " |")
@@ -518,25 +529,13 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
         fc = (r["high_cost"] + sec["cost"]) / ref_cost
         for s in STRATEGIES:
             points.append((f"{s} with the cheap secondary on design {d}", fc, r[s], r["high"]))
-    lines += [
-        "",
+    intro = (
         f"Which RANS runs to buy: {len(designs)} designs of 61 c/V with the spin-ups (the two short maneuvers' "
         "RANS time), each fused with the cheap secondary. CPU s of the RANS training runs (their validation run adds "
         f"{cpu['rans'][val_name]:.0f}); RMSE CN, Cm on the test over the reference's; each ROM's validation score "
-        "(mean RMSE on the validation run / each channel's range there; it picks, the test does not):",
-        "",
-        "| design | RANS CPU s | high only | "
-        + " | ".join(STRATEGIES)
-        + " | validation: high only, "
-        + ", ".join(STRATEGIES)
-        + " |",
-        "|---|---|---|" + "---|" * len(STRATEGIES) + "---|",
-    ]
-    for d, r in designs.items():
-        cells = [f"{d}: {OPENFOAM_DESIGNS[d][0]}", f"{r['train']:.0f}"]
-        cells += [f"{r[k]['CN'] / ref['CN']:.2f}x, {r[k]['Cm'] / ref['Cm']:.2f}x" for k in ("high", *STRATEGIES)]
-        cells.append(", ".join(f"{r[k]['val']:.3g}" for k in ("high", *STRATEGIES)))
-        lines.append("| " + " | ".join(cells) + " |")
+        "(mean RMSE on the validation run / each channel's range there; it picks, the test does not):"
+    )
+    lines += _designs_markdown(intro, designs, ref, {d: what for d, (what, _) in OPENFOAM_DESIGNS.items()}, cpu=True)
     highs_d = [(f"design {d}", r["high_cost"] / ref_cost, r["high"]) for d, r in designs.items() if not r.get("step")]
     cheapest = min(points, key=lambda p: p[1])
     highs = [(r["step"], r["high_cost"] / ref_cost, r["high"]) for r in rows[:-1]] + highs_d

@@ -19,7 +19,8 @@ Every case is a restartable OpenFOAM case folder in the cache (``--cache``, defa
 ``$RBFNET_CACHE`` or ``~/.cache/rbfnet``): kill the script at any time and run it again, and it
 continues each unfinished case from its last write (every 2 c/V) and reads the finished ones.
 Each CSV is written as soon as its case ends. No case takes more than about 25 CPU-minutes;
-the whole set is about 2.3 CPU-hours (``--list`` prints the plan and the estimate).
+the whole set is about 2.7 CPU-hours, the designs 0.5 of them (``--list`` prints the plan and
+the estimate).
 
     python scripts/openfoam_dataset.py [--jobs 2] [--only rans] [--list] [--out data/openfoam]
 """

@@ -544,7 +544,7 @@ def study_openfoam(lines: list[str], figs: Path, work: Path, quick: bool) -> dic
     floor = {
         "the RANS validation run": cpu["rans"][val_name] / ref_cost,
         "the shortest RANS step's runs": min(r["train"] for r in rows) / ref_cost,
-        "the cheaper Euler secondary": min(sec["cost"] for sec in secondaries.values()) / ref_cost,
+        "the cheaper Euler secondary": min(x["cost"] for x in secondaries.values()) / ref_cost,
     }
     lines += [
         "",
@@ -584,9 +584,10 @@ def _why(points: list, ref: dict, floor: dict | None = None) -> str:
     more than 40 % of the reference's cost, channel by channel, against the best any reached.
 
     ``points``: (where, cost / the reference's, RMSE, high only's RMSE on the same expensive data),
-    an RMSE a dict of CN, Cm (and "by": test motion -> CN, Cm where there are several); ``floor``: the fixed costs every fused ROM pays, name -> cost / the reference's (the
-    validation run, the cheapest expensive step, the cheapest secondary), when the points alone do
-    not show why none is cheap enough."""
+    an RMSE a dict of CN, Cm (and "by": test motion -> CN, Cm where there are several). ``floor``:
+    the fixed costs every fused ROM pays, name -> cost / the reference's (the validation run, the
+    cheapest expensive step, the cheapest secondary), when the points alone do not show why none is
+    cheap enough."""
     chans = ("CN", "Cm")
     cheap = [p for p in points if p[1] <= TARGET_COST]
     if not cheap:

@@ -140,17 +140,16 @@ def write_manifest(out: Path) -> Path:
         "| folder | file | maneuver | CPU s |",
         "|---|---|---|---|",
     ]
-    total, by_set = 0.0, {}
+    by_set = {}  # folder -> CPU seconds of its files
     for fid in SETS:
         if not (out / fid).is_dir():
             continue
         for h in read_dataset(out / fid):
-            total += float(h.meta["cpu_s"])
             by_set[fid] = by_set.get(fid, 0.0) + float(h.meta["cpu_s"])
             lines.append(f"| {fid} | `{h.name}.csv` | `{h.meta.get('maneuver', '')}` | {float(h.meta['cpu_s']):.0f} |")
     lines += [
         "",
-        f"Total: {total / 3600:.2f} CPU-hours ({', '.join(f'{k} {v / 3600:.2f}' for k, v in by_set.items())}; "
+        f"Total: {sum(by_set.values()) / 3600:.2f} CPU-hours ({', '.join(f'{k} {v / 3600:.2f}' for k, v in by_set.items())}; "
         f"{platform.machine()}, one core per case, two cases side by side).",
     ]
     path = out / "README.md"

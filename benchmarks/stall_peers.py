@@ -18,8 +18,9 @@ rbfnet's size:
 
 The recurrent peers read rbfnet's input channels (its memory channels included), standardised as
 rbfnet standardises them. With ``--states`` every model reads the hidden states of the published-
-constants B-L model too (``configs/stall_physics.yaml``, ``model.states``): rbfnet at 48, 96, 200,
-400 and 600 centres, and every peer, on the same channels (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
+constants B-L model too (``configs/stall_physics.yaml``, ``model.states``, two stages and six
+validation maneuvers across the stall envelope): rbfnet at 48, 96, 200, 400 and 600 centres a stage,
+and every peer, on the same channels and validation set (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
 CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
 envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
 
@@ -123,7 +124,8 @@ def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str 
     res = training.train(cfg, quiet=True)
     fit_s = time.perf_counter() - t0
     rom = res.rom
-    label = label or f"rbfnet ({centres} centres)"
+    n, k = len(rom.stages()), rom.net.n_centers
+    label = label or (f"rbfnet ({n} x {k} centres)" if n > 1 else f"rbfnet ({k} centres)")
     out = {"model": label, "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s}
     # a cascade's weights are all its stages'
     out["weights"] = sum(p.numel() for stage in rom.stages() for p in stage.net.parameters())
@@ -278,7 +280,7 @@ def main(argv: list[str] | None = None) -> str:
     # with the states fewer centres may do (a smoke run scored 96 better than 600): smaller sizes too
     sizes = (96,) if args.quick else ((48, 96, 200, 400, 600) if args.states else (200, 400, 600))
     rows = [fit_rbfnet(c, cache, path) for c in sizes]
-    if not args.quick and not args.states:  # the cascade has no configuration with states
+    if not args.quick and not args.states:  # with the states the config is itself a cascade
         rows.append(fit_rbfnet(None, cache, CASCADE, "rbfnet cascade (2 x 300 centres)"))
     for r in rows:
         print(

@@ -3,7 +3,7 @@
 # ones of the data's truth: T_vl 7 against 5.95, T_f 3 against 2.1 semichords) is simulated on each
 # motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v join the inputs the
 # Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
-# with states runs step by step (rom.stepper) and on whole motions; the exports refuse it.
+# with states runs step by step (rom.stepper), on whole motions and in the exports (rbfnet.chain).
 name: stall_physics
 data:
   dt_s: 4.0e-3            # 0.82 semichords a step
@@ -12,7 +12,9 @@ data:
       maneuvers: maneuvers/stall_training_wide.yaml   # fourteen: eight left the held-out motions under-covered
   validation:
     - model: beddoes-leishman
-      maneuvers: maneuvers/stall_validation.yaml
+      # six maneuvers across the stall envelope: with the three of stall_validation.yaml (two of them
+      # peak below 14 deg) the kept ROM's Cm was a lottery of the seed (reports/stall_seeds.md)
+      maneuvers: maneuvers/stall_validation_wide.yaml
   test:
     - model: beddoes-leishman
       maneuvers: maneuvers/stall_tests.yaml
@@ -41,3 +43,9 @@ training:
     # phase takes gradient steps on windows; it scored better on validation, and an L-BFGS phase
     # after it changed nothing (variants +start and chosen+free of the report)
     - kind: output-error
+fusion:
+  # two stages: a second ROM of this config takes the first one's free-run prediction y~ among its
+  # inputs (Eq. 7 with a secondary of the same level, configs/stall_cascade.yaml's cascade), trained
+  # first into the run's secondary/; better on validation than one stage from every seed
+  # (reports/stall_seeds.md) at 400 Gaussians a step, two thirds of configs/stall.yaml's
+  stages: 2

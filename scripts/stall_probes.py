@@ -41,8 +41,9 @@ motions. The probes:
   and the package's trainer fits the ROM as configured (teacher phase, output-error phase), the
   trainer's own head scored. Since measured here it is a setting of the package (``model.states:
   beddoes-leishman``, :mod:`rbfnet.aero.states`; ``configs/stall_physics.yaml``), which this probe
-  now trains; ``stall-physics`` is ``configs/stall_physics.yaml``, the same with the centres
-  chosen on validation with the states (``benchmarks/stall_peers.py --states``).
+  now trains; ``stall-physics`` is ``configs/stall_physics.yaml``: the same in two stages, the
+  centres chosen on validation with the states (``benchmarks/stall_peers.py --states``), trained
+  with six validation maneuvers across the stall envelope and scored here on the probes' three.
 - ``ensemble``: the free runs of the chosen model trained from three seeds, averaged: what of the
   error is the seed's (variance), and what every seed makes alike (the model class and the data);
   the cascade's ensemble is section 5's.
@@ -631,8 +632,13 @@ def main(argv: list[str] | None = None) -> None:
     oracles.append(rows[-1])
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)
     # and the package's configuration of it, its centres chosen on validation with the states
-    _, sres, sfit = _train(args.physics_config, base)
-    what = f"{args.physics_config}: the same with {sres.rom.net.n_centers} centres (chosen on validation)"
+    scfg, sres, sfit = _train(args.physics_config, base)
+    n_stages, k = len(sres.rom.stages()), sres.rom.net.n_centers
+    vfiles = ", ".join(Path(str(v.get("maneuvers", "?"))).name for v in scfg["data"]["validation"])
+    what = (
+        f"{args.physics_config}: the same in {n_stages} stage(s) of {k} centres (chosen on validation), trained "
+        f"with the validation maneuvers of {vfiles} (scored here on the probes' own)"
+    )
     rows.append(free_run_row("stall-physics", what, [sres.rom], hists, sfit))
     oracles.append(rows[-1])
     print(rows[-1]["variant"], f"{rows[-1]['validation']:.4g}", flush=True)

@@ -968,26 +968,54 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     _check(m.group(5), _value(call("bench_fmu_stall_physics.txt", "FMU, native host")), "the states FMU step (us)")
 
 
+def _seed_lists(report: str) -> dict[str, list[tuple[int, float, float, float, float]]]:
+    """stall_seeds.md's seed-by-seed lines: label -> [(seed, validation, training Cm %, held-out CN %,
+    held-out Cm %)]."""
+    out = {}
+    for label, rest in re.findall(r"^- ([^:]+): (seed .*)$", report, flags=re.M):
+        out[label] = [
+            (int(a), float(b), float(c), float(d), float(e))
+            for a, b, c, d, e in re.findall(rf"seed (\d+) ({NUM}), ({NUM}) %, ({NUM}) % / ({NUM}) %", rest)
+        ]
+    return out
+
+
 def test_the_seeds_paragraph_follows_reports_stall_seeds():
     para = _paragraph("What the seed moves (`python scripts/stall_seeds.py`")
-    _every_number_is_reported(para, ("stall_seeds.md", "stall_peers_states.md"), {"5", "4"}, "README seeds")
-    rep = " ".join(_report("stall_seeds.md").split())
-    assert "`configs/stall_physics.yaml` from 5 seeds" in rep and "from 5 seeds" in para
-    m = _find(r"targets met (\d)–(\d) of 5", rep, "stall_seeds.md")
+    exempt = {"8", "5", "14", "20", "2", "3", "7", "1.5"}  # counts, angles, the seeds' names, a ratio
+    _every_number_is_reported(para, ("stall_seeds.md",), exempt, "README seeds")
+    rep = _report("stall_seeds.md")
+    flat = " ".join(rep.split())
+    assert "`configs/stall_physics.yaml` from 8 seeds" in flat and "from 8 seeds" in para
+    m = _find(r"targets met (\d)–(\d) of 5", flat, "stall_seeds.md")
     assert f"{m.group(1)} to {m.group(2)} of the 5 targets" in para
-    rows = {r["run"]: r for r in _table(_report("stall_seeds.md"), "| run |")}
+    rows = {r["run"]: r for r in _table(rep, "| run |")}
     best = min((r for k, r in rows.items() if k.startswith("seed ")), key=lambda r: float(r["validation score"]))
-    assert f"holds {best['mean CN']} / {best['mean Cm']} and all 5" in para and best["targets met"] == "5 of 5"
-    # "about as much as its gap to the GRU's": the seeds' Cm span within 25 % of |rbfnet - GRU|
-    cms = [float(r["mean Cm"].rstrip(" %")) for k, r in rows.items() if k.startswith("seed ")]
-    peers = {r["model"]: r for r in _table(_report("stall_peers_states.md"), "| model |")}
-    gru = next(
-        float(r["held-out mean Cm"].rstrip(" %")) for k, r in peers.items() if k.startswith("GRU") and "chosen" in k
-    )
-    ours = next(
-        float(r["held-out mean Cm"].rstrip(" %")) for k, r in peers.items() if k.startswith("rbfnet") and "chosen" in k
-    )
-    assert abs((max(cms) - min(cms)) - abs(ours - gru)) < 0.25 * abs(ours - gru)
+    assert f"would choose holds {best['mean CN']} / {best['mean Cm']}" in para
+    seeds = _seed_lists(rep)
+    assert set(seeds) == {"the config", "one stage", "three stages", "one stage, the narrow validation set"}
+    assert all(len(v) == 8 for v in seeds.values())
+    # the lottery: the narrow set's one stage falls in two groups of training Cm with a gap between,
+    # the README's seeds the lower group, which the wide validation set ranks first
+    narrow = seeds["one stage, the narrow validation set"]
+    low = sorted(r for r in narrow if r[2] < 1.5)
+    high = [r for r in narrow if r[2] >= 1.5]
+    assert [r[0] for r in low] == [2, 3, 7] and "(seeds 2, 3 and 7)" in para
+    assert min(r[2] for r in high) - max(r[2] for r in low) > 0.2
+    assert max(r[1] for r in low) < min(r[1] for r in high)
+    assert f"{min(r[2] for r in low):.2f} %–{max(r[2] for r in low):.2f} % (seeds" in para
+    assert f"{min(r[2] for r in high):.2f} %–{max(r[2] for r in high):.2f} % (the" in para
+    # one, two and three stages with the wide set: held-out Cm falls with each stage
+    span = {k: (min(r[4] for r in v), max(r[4] for r in v)) for k, v in seeds.items()}
+    for label, words in (
+        ("one stage", "one stage holds"),
+        ("the config", "takes it to"),
+        ("three stages", "a third to"),
+    ):
+        assert f"{words} {span[label][0]:.2f} %–{span[label][1]:.2f} %" in para, label
+    assert span["three stages"][1] < span["the config"][1] < span["one stage"][1]
+    mean = lambda k: np.mean([r[4] for r in seeds[k]])  # noqa: E731
+    assert mean("three stages") < mean("the config") < mean("one stage") < mean("one stage, the narrow validation set")
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():

@@ -12,6 +12,7 @@ from rbfnet import maneuvers
 
 MAN = ROOT / "configs" / "maneuvers"
 TRAINING = ("stall_training.yaml", "stall_training_wide.yaml")
+VALIDATION = ("stall_validation.yaml", "stall_validation_wide.yaml")
 
 
 def _items(name: str) -> list[dict]:
@@ -35,7 +36,7 @@ def _max_frequency_hz(spec: str) -> float:
 
 def test_the_generalisation_set_is_never_trained_or_validated_on():
     held = {m["spec"] for m in _items("stall_generalisation.yaml")} | {m["spec"] for m in _items("stall_tests.yaml")}
-    seen = {m["spec"] for f in (*TRAINING, "stall_validation.yaml") for m in _items(f)}
+    seen = {m["spec"] for f in (*TRAINING, *VALIDATION) for m in _items(f)}
     assert len(held) == len(_items("stall_generalisation.yaml")) + len(_items("stall_tests.yaml"))
     assert not held & seen
 
@@ -130,9 +131,41 @@ def test_stall_physics_is_the_stall_rom_with_the_published_models_states():
 
     stall, phys = config.load(ROOT / "configs" / "stall.yaml"), config.load(ROOT / "configs" / "stall_physics.yaml")
     assert phys["model"]["states"] == "beddoes-leishman" and stall["model"]["states"] is None
-    for key in ("data", "training", "condition", "fusion"):
+    for key in ("training", "condition"):
         assert phys[key] == stall[key], key
     assert {**phys["model"], "states": None, "n_centers": stall["model"]["n_centers"]} == stall["model"]
+    # and two stages, validated across the stall envelope: its data differ in the validation set alone
+    assert {**phys["data"], "validation": stall["data"]["validation"]} == stall["data"]
+    assert phys["data"]["validation"][0]["maneuvers"].endswith("stall_validation_wide.yaml")
+    assert {**phys["fusion"], "stages": 1} == stall["fusion"] and phys["fusion"]["stages"] == 2
+
+
+def _peak_angle_deg(spec: str, V: float) -> float:
+    """The largest angle theta - atan(h_dot / V) a maneuver reaches (deg), sampled at 4 ms."""
+    m = maneuvers.parse(spec).sample(4e-3)
+    return float(np.degrees(np.max(m.theta - np.arctan(m.h_dot / V))))
+
+
+def test_the_wide_validation_set_reaches_as_deep_into_stall_as_the_training_maneuvers():
+    from rbfnet import config
+    from rbfnet.conditions import Condition
+
+    V = Condition(**config.load(ROOT / "configs" / "stall_physics.yaml")["condition"]).velocity_mps
+    train = [_peak_angle_deg(m["spec"], V) for m in _items("stall_training_wide.yaml")]
+    narrow = {m["name"]: _peak_angle_deg(m["spec"], V) for m in _items("stall_validation.yaml")}
+    wide = {m["name"]: (m["spec"], _peak_angle_deg(m["spec"], V)) for m in _items("stall_validation_wide.yaml")}
+    # the wide set holds the narrow one, whose Schroeder sweep and plunge stay below 14 deg while
+    # the training maneuvers reach 20 deg
+    assert {k: v[1] for k, v in wide.items() if k in narrow} == narrow
+    assert sorted(narrow.values())[1] < 14.0 and max(train) > 20.0
+    # each kind of the set (pitch, plunge, Schroeder sweep) has a maneuver past 16 deg, the pitch
+    # to within a degree of the training maneuvers' deepest angle
+    deepest = {}
+    for spec, peak in wide.values():
+        kind = spec.split(":")[0]
+        deepest[kind] = max(deepest.get(kind, -90.0), peak)
+    assert set(deepest) == {"harmonic-pitch", "harmonic-plunge", "schroeder-pitch"}
+    assert min(deepest.values()) > 16.0 and deepest["harmonic-pitch"] > max(train) - 1.0
 
 
 def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_report():

@@ -182,3 +182,28 @@ def test_the_targets_met_are_counted_at_issue_15s_levels(sp):
     assert sp._met(at) == ["mean_CN", "mean_Cm", "max_CN", "max_Cm", "peak_CN"]  # at the target meets it
     over = dict(at, mean_Cm=0.0152, peak_pitch=0.109, peak_CN=0.05)  # peak_CN (every motion) does not count
     assert sp._met(over) == ["mean_CN", "max_CN", "max_Cm"]
+
+
+def test_stall_seeds_reads_variants_and_spans_the_seeds():
+    ss = load_script("stall_seeds")
+    assert ss.variant("one stage=fusion.stages=1") == ("one stage", ["fusion.stages=1"])
+    # overrides split at ';' only: a YAML value keeps its own '=' and ','
+    label, over = ss.variant("narrow=fusion.stages=1; data.validation=[{a: b=c, d: e}]")
+    assert label == "narrow" and over == ["fusion.stages=1", "data.validation=[{a: b=c, d: e}]"]
+    assert ss.variant("alone") == ("alone", [])
+    with pytest.raises(Exception, match="LABEL"):
+        ss.variant("=fusion.stages=1")
+    for name in ss.DEFAULT_VARIANTS:  # the defaults parse, each with overrides
+        assert ss.variant(name)[1]
+    keys = ("validation", "train_Cm", "mean_CN", "mean_Cm", "max_CN", "max_Cm")
+    rows = [
+        {"variant": f"seed {i}", "met": met, **dict(zip(keys, vals))}
+        for i, (met, vals) in enumerate(
+            [(5, (0.02, 0.012, 0.007, 0.011, 0.015, 0.02)), (4, (0.01, 0.017, 0.009, 0.016, 0.016, 0.03))]
+        )
+    ]
+    rows.append({"variant": "mean", "met": 0, **dict.fromkeys(keys, 9.0)})  # the averaged row: left out
+    s = ss.spread(rows)
+    assert s["best"]["variant"] == "seed 1"  # the lower validation score, not the lower error
+    assert s["mean_Cm"] == "1.10 %–1.60 %" and s["validation"] == "0.01–0.02" and s["met"] == "4–5"
+    assert s["median_CN"] == "0.80 %"

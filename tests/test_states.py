@@ -252,3 +252,45 @@ def test_a_secondary_with_states_needs_a_primary_with_the_same(trained, tmp_path
     cfg = small_config(tmp_path, TRAIN, VAL, "beddoes-leishman", secondary=str(ck), memory=[1.0, 4.0])
     with pytest.raises(config.ConfigError, match="secondary ROM reads the states of 'beddoes-leishman'"):
         training.train(cfg, quiet=True)
+
+
+def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
+    # configs/stall_physics.yaml is two stages that both read the states: the second stage's y~ is
+    # the first one's free run, and every path runs the physics model once per stage
+    cfg = small_config(
+        tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], rbf_lags=0, states="beddoes-leishman"
+    )
+    cfg = config.resolve({**cfg, "fusion": {**cfg["fusion"], "stages": 2}})
+    rom = training.train(cfg, quiet=True).rom
+    assert len(rom.stages()) == 2 and all(s.states == "beddoes-leishman" for s in rom.stages())
+    M, ref = _stall_motions(rom)
+    # the second stage's loads are not the first one's, so the checks below see both stages
+    m = _motion(INSIDE)
+    alone = rom.secondary.predict(m, warn=False)[["CN", "Cm"]].to_numpy()
+    assert np.abs(alone - rom.predict(m, warn=False)[["CN", "Cm"]].to_numpy()).max() > 1e-4
+    sim = rom.stepper()
+    steps = np.array(
+        [sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    )
+    np.testing.assert_allclose(steps, rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11)
+    ts = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
+    got = free_run(
+        lambda x: tuple(v.detach() for v in ts.start(x)),
+        lambda x, s: tuple(v.detach() for v in ts(x, s)),
+        torch.as_tensor(M),
+    )
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+    pytest.importorskip("fmpy", reason="the FMU runs in FMPy (the dev extra)")
+    if fmu.compiler() is None:  # pragma: no cover - CI has gcc
+        pytest.skip("no C compiler to build the FMU's binary")
+    path = fmu.to_fmu(rom, tmp_path / "rom.fmu")
+    for b in range(len(M)):
+        s, ins, outs, _ = fmu.fmpy_instance(path, M[b, 0])
+        ys = []
+        for k in range(M.shape[1]):
+            if k:
+                s.setReal(ins, list(M[b, k]))
+            ys.append(s.getReal(outs))
+            s.doStep(currentCommunicationPoint=k * rom.dt_s, communicationStepSize=rom.dt_s)
+        s.freeInstance()
+        np.testing.assert_allclose(np.array(ys), ref[b], rtol=0, atol=1e-10)

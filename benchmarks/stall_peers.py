@@ -19,8 +19,9 @@ rbfnet's size:
 The recurrent peers read rbfnet's input channels (its memory channels included), standardised as
 rbfnet standardises them. With ``--states`` every model reads the hidden states of the published-
 constants B-L model too (``configs/stall_physics.yaml``, ``model.states``, two stages and six
-validation maneuvers across the stall envelope): rbfnet at 48, 96, 200, 400 and 600 centres a stage,
-and every peer, on the same channels and validation set (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
+validation maneuvers across the stall envelope): rbfnet at 48, 96, 200, 400 and 600 centres a stage
+(chosen among the sizes of at most :data:`GAUSSIAN_BUDGET` Gaussians a step), and every peer, on the
+same channels and validation set (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
 CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
 envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
 
@@ -114,6 +115,11 @@ def fit_recurrent(cell: str, hidden: int, lr: float, data: dict, iterations: int
     }
 
 
+#: the most Gaussians a step of an eligible rbfnet size: configs/stall.yaml's 600 centres, since
+#: issue 15 keeps the stall ROM's prediction as fast as it was
+GAUSSIAN_BUDGET = 600
+
+
 def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str | None = None) -> dict:
     """rbfnet from the config at ``path`` (with ``centres`` centres, or the config's own: None)."""
     over = ["tracking.tensorboard=false", f"data.cache_dir={cache}"] + (
@@ -127,6 +133,7 @@ def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str 
     n, k = len(rom.stages()), rom.net.n_centers
     label = label or (f"rbfnet ({n} x {k} centres)" if n > 1 else f"rbfnet ({k} centres)")
     out = {"model": label, "family": "rbfnet", "validation": res.best_score, "fit_s": fit_s}
+    out["gaussians"] = sum(stage.net.n_centers for stage in rom.stages())  # evaluated a step
     # a cascade's weights are all its stages'
     out["weights"] = sum(p.numel() for stage in rom.stages() for p in stage.net.parameters())
     cond, dt = Condition(**cfg["condition"]), float(cfg["data"]["dt_s"])
@@ -309,8 +316,11 @@ def main(argv: list[str] | None = None) -> str:
                 )
     chosen = {}
     for r in rows:
+        if r.get("gaussians", 0) > GAUSSIAN_BUDGET:
+            continue  # slower to predict than the stall ROM was: not eligible (issue 15)
         if r["family"] not in chosen or r["validation"] < chosen[r["family"]]["validation"]:
             chosen[r["family"]] = r
+    over = [r for r in rows if r.get("gaussians", 0) > GAUSSIAN_BUDGET]
     ours = chosen["rbfnet"]
     names = data["names"]
     lines = [
@@ -330,7 +340,17 @@ def main(argv: list[str] | None = None) -> str:
         + "); held-out: its three test motions and the seven of "
         "`configs/maneuvers/stall_generalisation.yaml`. Free runs from steady flow with the initial loads; envelope "
         "NRMSE (RMSE / range of the training loads). Each family's size and learning rate are chosen on the "
-        f"validation score; recurrent peers get {args.iterations} Adam iterations.",
+        f"validation score; recurrent peers get {args.iterations} Adam iterations. rbfnet's size is chosen among "
+        f"those that evaluate no more than {GAUSSIAN_BUDGET} Gaussians a step, as many as `configs/stall.yaml`'s "
+        "(issue 15 keeps prediction as fast as it was)"
+        + (
+            ": "
+            + ", ".join(f"{r['model']} scores {r['validation']:.4g} on validation" for r in over)
+            + f", beyond the bound, and is not chosen (the chosen {chosen['rbfnet']['model']}: "
+            f"{chosen['rbfnet']['validation']:.4g})."
+            if over
+            else "."
+        ),
         "",
         "## Every fit",
         "",

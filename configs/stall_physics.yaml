@@ -29,9 +29,9 @@ model:
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # with the states fewer centres do: on validation 48, 96, 200, 400, 600 centres score 0.006162,
-  # 0.005648, 0.005494, 0.005868, 0.005996 (reports/stall_peers_states.md); 200 is the best and
-  # evaluates a third of stall.yaml's Gaussians per step
+  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.01124, 0.009701,
+  # 0.009302, 0.009157, 0.009946 (reports/stall_peers_states.md); 200 is the best of the sizes that
+  # evaluate no more Gaussians a step than stall.yaml's 600 (2 x 400 scores lower, at 800)
   n_centers: 200
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp

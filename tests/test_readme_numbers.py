@@ -850,18 +850,26 @@ def _paragraph(first_words: str) -> str:
 
 def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     para = _paragraph("Given a physics model's states, rbfnet is the best of these models")
-    # sizes, the motions' count and the win counts (checked below against the report's sentences)
-    exempt = {"200", "48", "600", "10", "9", "7", "1", "0"}
+    # sizes, the motions' count, the win counts (checked below against the report's sentences) and the bound
+    exempt = {"2", "200", "48", "400", "600", "10", "9", "7", "6", "5", "3", "1", "0"}
     _every_number_is_reported(para, ("stall_peers_states.md", "stall_peers.md"), exempt, "README states peers")
     rep = _report("stall_peers_states.md")
     rows = _table(rep, "| model |")
     chosen = {r["model"].split(" (")[0]: r for r in rows if r["model"].endswith("(chosen)")}
     ours = next(r for r in rows if r["model"].startswith("rbfnet") and r["model"].endswith("(chosen)"))
-    assert "rbfnet (200 centres) (chosen)" == ours["model"] and "best at 200 centres" in para
-    # rbfnet's validation score is the lowest of every fit's
-    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in rows)
+    assert "rbfnet (2 x 200 centres) (chosen)" == ours["model"] and "best at 2 x 200 centres" in para
+    # rbfnet's validation score is the lowest of every fit's but the sizes beyond the Gaussian bound,
+    # which the report names (and the README the one of them that scores lower)
+    flat = " ".join(rep.split())
+    beyond = set(re.findall(r"(rbfnet \(2 x \d+ centres\)) scores [\d.]+ on validation", flat))
+    assert beyond and "no more than 600 Gaussians a step" in flat
+    eligible = [r for r in rows if r["model"] not in beyond]
+    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in eligible)
+    lower = [r for r in rows if float(r["validation score"]) < float(ours["validation score"])]
+    assert [r["model"] for r in lower] == ["rbfnet (2 x 400 centres)"] and "2 x 400 scores" in para
     m = _find(
-        rf"best at 200 centres, ({NUM}) \(48 to 600 centres: ({NUM})–({NUM})\), the LSTM chosen ({NUM}), the GRU ({NUM})",
+        rf"best at 2 x 200 centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}); 2 x 400 scores ({NUM}) .*?"
+        rf"the LSTM chosen ({NUM}), the GRU ({NUM})",
         para,
         "README",
     )
@@ -872,10 +880,11 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
             float(ours["validation score"]),
             min(ours_rows),
             max(ours_rows),
+            float(lower[0]["validation score"]),
             float(chosen["LSTM"]["validation score"]),
             float(chosen["GRU"]["validation score"]),
         ),
-        ("rbfnet", "lowest rbfnet", "highest rbfnet", "LSTM", "GRU"),
+        ("rbfnet", "lowest rbfnet", "highest rbfnet", "2 x 400", "LSTM", "GRU"),
     ):
         _check(tok, v, f"{what} validation score")
     lstm = _find(
@@ -890,10 +899,20 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     )
     w = _find(
         r"CN error is\s+lower on (\d+) of (\d+) motions against the LSTM and on (\d+) against the GRU, its Cm error on "
-        r"(\d+) against the\s+LSTM and on (\d+) against the GRU",
+        r"(\d+) against the\s+LSTM and on (\d+) against the GRU, both on (\d+) against the LSTM and on (\d+) against "
+        r"the GRU",
         para,
         "README",
     )
+    both = [
+        _find(
+            rf"rbfnet against the {f} [^:]*: lower CN error on \d+ of \d+ motions, lower Cm error on \d+, both on (\d+);",
+            rep,
+            f,
+        ).group(1)
+        for f in ("LSTM", "GRU")
+    ]
+    assert [w.group(6), w.group(7)] == both, (w.groups(), both)
     assert (w.group(1), w.group(2), w.group(3)) == (lstm.group(1), lstm.group(2), gru.group(1)), (
         w.groups(),
         lstm.groups(),
@@ -911,8 +930,10 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     want = [pct(r, c) for r in (ours, chosen["LSTM"], chosen["GRU"]) for c in ("CN", "Cm")]
     for tok, v in zip(means.groups(), want):
         _check(tok, v, "a chosen model's held-out mean, %")
-    assert ("whose mean Cm is the lower" in para) == (pct(chosen["GRU"], "Cm") < pct(ours, "Cm"))
-    assert ("as the LSTM's is" in para) == (pct(chosen["LSTM"], "Cm") < pct(ours, "Cm"))
+    # "the best ... in the held-out means": rbfnet's mean CN and Cm below every chosen peer's
+    for f, r in chosen.items():
+        if r is not ours:
+            assert pct(ours, "CN") < pct(r, "CN") and pct(ours, "Cm") < pct(r, "Cm"), f
     # "lower the held-out error of every family but SysIdentPy's": each family's chosen model, CN
     without = {
         r["model"].split(" (")[0]: r

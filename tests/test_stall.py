@@ -171,17 +171,23 @@ def test_the_wide_validation_set_reaches_as_deep_into_stall_as_the_training_mane
 def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_report():
     text = (ROOT / "configs" / "stall_physics.yaml").read_text()
     comment = re.search(
-        r"on validation ([\d, ]+) centres score ([\d., ]+?) \(reports/stall_peers_states\.md\)",
+        r"on validation 2 x ([\d, ]+) centres score ([\d., ]+?) \(reports/stall_peers_states\.md\)",
         " ".join(ln.strip().lstrip("#").strip() for ln in text.splitlines()),
     )
     assert comment, "the config's comment on its centres"
     sizes = [int(x) for x in comment.group(1).split(",")]
     scores = [x.strip() for x in comment.group(2).split(",")]
     report = (ROOT / "reports" / "stall_peers_states.md").read_text()
-    rows = dict(re.findall(r"^\| rbfnet \((\d+) centres\)(?: \(chosen\))? \| \d+ \| ([\d.]+) \|", report, re.M))
+    rows = dict(re.findall(r"^\| rbfnet \(2 x (\d+) centres\)(?: \(chosen\))? \| \d+ \| ([\d.]+) \|", report, re.M))
     assert {int(k): v for k, v in rows.items()} == dict(zip(sizes, scores))
-    best = min(rows, key=lambda k: float(rows[k]))
+    # the best of the sizes that evaluate no more Gaussians a step than configs/stall.yaml (issue 15's
+    # prediction speed), two stages each
     from rbfnet import config
 
-    assert config.load(ROOT / "configs" / "stall_physics.yaml")["model"]["n_centers"] == int(best)
-    assert f"| rbfnet ({best} centres) (chosen) |" in report
+    budget = config.load(ROOT / "configs" / "stall.yaml")["model"]["n_centers"]
+    eligible = {k: v for k, v in rows.items() if 2 * int(k) <= budget}
+    best = min(eligible, key=lambda k: float(eligible[k]))
+    phys = config.load(ROOT / "configs" / "stall_physics.yaml")
+    assert phys["model"]["n_centers"] == int(best) and phys["fusion"]["stages"] == 2
+    assert f"| rbfnet (2 x {best} centres) (chosen) |" in report
+    assert f"no more than {budget} Gaussians a step" in " ".join(report.split())

@@ -960,7 +960,7 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     phys, stall = bench("bench_rollout_stall_physics.txt"), bench("bench_rollout_stall.txt")
     m = _find(
         rf"takes ({NUM}) us a step with `configs/stall_physics\.yaml`, ({NUM}) of them the states, against ({NUM}) with "
-        rf"`configs/stall\.yaml`.*?the free run alone ({NUM}) against ({NUM}): 200 centres against 600",
+        rf"`configs/stall\.yaml`.*?the free run alone ({NUM}) against ({NUM}): 2 x 200 centres against 600",
         para,
         "README states",
     )
@@ -971,6 +971,8 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ):
         _check(tok, v, what)
     assert stall["states"] is None and "3000-step" in para
+    # the speed target's verdict follows the figures (20 % slack for one run's noise)
+    assert ("is not met by this config" in para) == (phys["predict"] > 1.2 * stall["predict"])
     # the step calls (stepper, TorchScript) of each, and the FMU's native host with the states
     call = lambda name, path: _find(rf"one step call, {re.escape(path)}: ({NUM}) us", _report(name), name).group(1)  # noqa: E731
     m = _find(

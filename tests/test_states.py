@@ -171,16 +171,20 @@ def _stall_motions(rom):
     return M, ref
 
 
-def test_the_torchscript_and_onnx_exports_carry_the_physics_model(trained, tmp_path):
-    _, _, rom, _ = trained
-    M, ref = _stall_motions(rom)
-    ts = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
-    got = free_run(
+def _torchscript_free_run(rom, M: np.ndarray, path) -> np.ndarray:
+    """(B, T, p) free runs of the motions M (B, T, 6) through the ROM's TorchScript export at ``path``."""
+    ts = torch.jit.load(str(export.to_torchscript(rom, path)))
+    return free_run(
         lambda m: tuple(x.detach() for x in ts.start(m)),
         lambda m, s: tuple(x.detach() for x in ts(m, s)),
         torch.as_tensor(M),
     )
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+
+
+def test_the_torchscript_and_onnx_exports_carry_the_physics_model(trained, tmp_path):
+    _, _, rom, _ = trained
+    M, ref = _stall_motions(rom)
+    np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
     size = export.StepModule(rom).state_size
     assert size == rom.net.n_lags * 2 + (rom.net.n_lags + rom.net.lead) * rom.net.n_in + chain.STATE_SIZE
     ort = pytest.importorskip("onnxruntime")
@@ -273,13 +277,7 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
         [sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
     )
     np.testing.assert_allclose(steps, rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11)
-    ts = torch.jit.load(str(export.to_torchscript(rom, tmp_path / "rom.ts")))
-    got = free_run(
-        lambda x: tuple(v.detach() for v in ts.start(x)),
-        lambda x, s: tuple(v.detach() for v in ts(x, s)),
-        torch.as_tensor(M),
-    )
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
     pytest.importorskip("fmpy", reason="the FMU runs in FMPy (the dev extra)")
     if fmu.compiler() is None:  # pragma: no cover - CI has gcc
         pytest.skip("no C compiler to build the FMU's binary")

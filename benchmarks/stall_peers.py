@@ -20,7 +20,7 @@ The recurrent peers read rbfnet's input channels (its memory channels included),
 rbfnet standardises them. With ``--states`` every model reads the hidden states of the published-
 constants B-L model too (``configs/stall_physics.yaml``, ``model.states``, two stages and six
 validation maneuvers across the stall envelope): rbfnet at 48, 96, 200, 400 and 600 centres a stage
-(chosen among the sizes of at most :data:`GAUSSIAN_BUDGET` Gaussians a step), and every peer, on the
+(chosen among the sizes of at most :func:`gaussian_budget` Gaussians a step), and every peer, on the
 same channels and validation set (report ``reports/stall_peers_states.md``). The choice within a family is the validation score rbfnet's training uses (mean envelope NRMSE of
 CN and Cm over the validation maneuvers, free run from steady flow). Then the held-out motions:
 envelope NRMSE of CN and Cm per motion, and how many motions each peer beats rbfnet on.
@@ -115,9 +115,10 @@ def fit_recurrent(cell: str, hidden: int, lr: float, data: dict, iterations: int
     }
 
 
-#: the most Gaussians a step of an eligible rbfnet size: configs/stall.yaml's 600 centres, since
-#: issue 15 keeps the stall ROM's prediction as fast as it was
-GAUSSIAN_BUDGET = 600
+def gaussian_budget() -> int:
+    """The most Gaussians a step of an eligible rbfnet size: configs/stall.yaml's centres, since
+    issue 15 keeps the stall ROM's prediction as fast as it was."""
+    return int(config.load(CONFIG)["model"]["n_centers"])
 
 
 def fit_rbfnet(centres: int | None, cache: str, path: Path = CONFIG, label: str | None = None) -> dict:
@@ -314,13 +315,13 @@ def main(argv: list[str] | None = None) -> str:
                     f"({r['weights']} weights, {r['fit_s']:.0f} s)",
                     flush=True,
                 )
+    budget = gaussian_budget()
+    # sizes slower to predict than the stall ROM was are measured, not eligible (issue 15)
+    over = [r for r in rows if r.get("gaussians", 0) > budget]
     chosen = {}
     for r in rows:
-        if r.get("gaussians", 0) > GAUSSIAN_BUDGET:
-            continue  # slower to predict than the stall ROM was: not eligible (issue 15)
-        if r["family"] not in chosen or r["validation"] < chosen[r["family"]]["validation"]:
+        if r not in over and (r["family"] not in chosen or r["validation"] < chosen[r["family"]]["validation"]):
             chosen[r["family"]] = r
-    over = [r for r in rows if r.get("gaussians", 0) > GAUSSIAN_BUDGET]
     ours = chosen["rbfnet"]
     names = data["names"]
     lines = [
@@ -341,7 +342,7 @@ def main(argv: list[str] | None = None) -> str:
         "`configs/maneuvers/stall_generalisation.yaml`. Free runs from steady flow with the initial loads; envelope "
         "NRMSE (RMSE / range of the training loads). Each family's size and learning rate are chosen on the "
         f"validation score; recurrent peers get {args.iterations} Adam iterations. rbfnet's size is chosen among "
-        f"those that evaluate no more than {GAUSSIAN_BUDGET} Gaussians a step, as many as `configs/stall.yaml`'s "
+        f"those that evaluate no more than {budget} Gaussians a step, as many as `configs/stall.yaml`'s "
         "(issue 15 keeps prediction as fast as it was)"
         + (
             ": "

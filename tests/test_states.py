@@ -136,19 +136,31 @@ def test_the_states_one_sample_at_a_time_equal_the_whole_motions():
         states.stream("beddoes", COND, m.dt)
 
 
+def _stepped(sim, m: mv.Motion) -> np.ndarray:
+    """(time, p) loads of ``sim`` (a ``rom.stepper()``) stepped through the motion one sample a call."""
+    return np.array(
+        [sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    )
+
+
+def _advance(s, ins, outs, motion: np.ndarray, dt_s: float, k0: int, k1: int) -> np.ndarray:
+    """(k1 - k0, p) loads an FMPy instance gives from step k0 to k1 of ``motion`` (T, 6), one doStep a sample."""
+    ys = []
+    for k in range(k0, k1):
+        if k:
+            s.setReal(ins, list(motion[k]))
+        ys.append(s.getReal(outs))
+        s.doStep(currentCommunicationPoint=k * dt_s, communicationStepSize=dt_s)
+    return np.array(ys)
+
+
 def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(trained):
     _, _, rom, ck = trained
     m = _motion(INSIDE + "+harmonic-plunge:amp_m=0.3,freq_hz=2,duration_s=1")
     y0 = np.array([1.0, -0.01])
     full = rom.predict(m, y0=y0)[["CN", "Cm"]].to_numpy()
     for r in (rom, checkpoint.load(ck)):
-        sim = r.stepper(y0=y0)
-        steps = np.array(
-            [
-                sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k])
-                for k in range(len(m))
-            ]
-        )
+        steps = _stepped(r.stepper(y0=y0), m)
         np.testing.assert_allclose(steps, full, rtol=1e-10, atol=1e-11)
 
 
@@ -228,22 +240,13 @@ def test_the_fmu_carries_the_physics_model_and_its_state(trained, tmp_path):
     path = tmp_path / "rom.fmu"
     assert cli.main(["export", "--checkpoint", str(ck), "--format", "fmu", "--out", str(path)]) == 0
 
-    def advance(s, ins, outs, motion, k0, k1):
-        ys = []
-        for k in range(k0, k1):
-            if k:
-                s.setReal(ins, list(motion[k]))
-            ys.append(s.getReal(outs))
-            s.doStep(currentCommunicationPoint=k * rom.dt_s, communicationStepSize=rom.dt_s)
-        return np.array(ys)
-
     for b in range(len(M)):
         s, ins, outs, _ = fmu.fmpy_instance(path, M[b, 0])
-        head = advance(s, ins, outs, M[b], 0, 120)  # into the first stall
+        head = _advance(s, ins, outs, M[b], rom.dt_s, 0, 120)  # into the first stall
         saved = s.getFMUstate()  # the chain's state travels with the lag buffers
-        tail = advance(s, ins, outs, M[b], 120, M.shape[1])
+        tail = _advance(s, ins, outs, M[b], rom.dt_s, 120, M.shape[1])
         s.setFMUstate(saved)
-        again = advance(s, ins, outs, M[b], 120, M.shape[1])
+        again = _advance(s, ins, outs, M[b], rom.dt_s, 120, M.shape[1])
         s.freeFMUstate(saved)
         s.freeInstance()
         got = np.concatenate([head, tail])
@@ -260,7 +263,8 @@ def test_a_secondary_with_states_needs_a_primary_with_the_same(trained, tmp_path
 
 def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
     # configs/stall_physics.yaml is two stages that both read the states: the second stage's y~ is
-    # the first one's free run, and every path runs the physics model once per stage
+    # the first one's free run (rom.predict computes the states once for both, the step paths once
+    # per stage)
     cfg = small_config(
         tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], rbf_lags=0, states="beddoes-leishman"
     )
@@ -272,11 +276,9 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
     m = _motion(INSIDE)
     alone = rom.secondary.predict(m, warn=False)[["CN", "Cm"]].to_numpy()
     assert np.abs(alone - rom.predict(m, warn=False)[["CN", "Cm"]].to_numpy()).max() > 1e-4
-    sim = rom.stepper()
-    steps = np.array(
-        [sim.step(m.theta[k], m.theta_dot[k], m.h[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    np.testing.assert_allclose(
+        _stepped(rom.stepper(), m), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11
     )
-    np.testing.assert_allclose(steps, rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11)
     np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
     pytest.importorskip("fmpy", reason="the FMU runs in FMPy (the dev extra)")
     if fmu.compiler() is None:  # pragma: no cover - CI has gcc
@@ -284,11 +286,6 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
     path = fmu.to_fmu(rom, tmp_path / "rom.fmu")
     for b in range(len(M)):
         s, ins, outs, _ = fmu.fmpy_instance(path, M[b, 0])
-        ys = []
-        for k in range(M.shape[1]):
-            if k:
-                s.setReal(ins, list(M[b, k]))
-            ys.append(s.getReal(outs))
-            s.doStep(currentCommunicationPoint=k * rom.dt_s, communicationStepSize=rom.dt_s)
+        ys = _advance(s, ins, outs, M[b], rom.dt_s, 0, M.shape[1])
         s.freeInstance()
-        np.testing.assert_allclose(np.array(ys), ref[b], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(ys, ref[b], rtol=0, atol=1e-10)

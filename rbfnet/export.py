@@ -44,7 +44,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from . import chain
+from . import chain, fusion
 from .atomic import replace, write_bytes
 from .inputs import (
     INPUT_SETS,
@@ -84,7 +84,7 @@ class StepModule(nn.Module):
             steps; Newton converges quadratically, 8 steps are ample).
     """
 
-    def __init__(self, rom: ROM, start_iterations: int = 8):
+    def __init__(self, rom: ROM, start_iterations: int = 8, fed: bool = False):
         super().__init__()
         import copy
 
@@ -131,10 +131,15 @@ class StepModule(nn.Module):
         self.register_buffer("y_std", torch.tensor(rom.y_norm.std, dtype=dt))
         self.fused = rom.secondary is not None
         self.residual = bool(rom.residual)  # loads = y~ + the network's d (fusion.strategy residual)
-        # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in
-        self.low = StepModule(rom.secondary, start_iterations) if self.fused else _NoSecondary()
-        # a physics model's hidden states (model.states): its chain in torch, its memory in the state
-        self.has_states = rom.states is not None
+        # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in. A
+        # cascade's earlier stages are fed their columns of this stage's base inputs by channel
+        # name, as ROM.predict feeds them: the input formula and the physics chain run once a step
+        self.low = StepModule(rom.secondary, start_iterations, fed=True) if self.fused else _NoSecondary()
+        cols = fusion.columns(rom.base_names(), rom.secondary.base_names()) if self.fused else []
+        self.register_buffer("low_cols", torch.tensor(cols, dtype=torch.long))
+        # a physics model's hidden states (model.states): its chain in torch, its memory in the
+        # state (a fed stage has neither: it reads the states among its inputs)
+        self.has_states = rom.states is not None and not fed
         self.physics = chain.step_module(rom.states, c, rom.dt_s) if self.has_states else _NoStates()
         self.n_physics = chain.STATE_SIZE if self.has_states else 0
         self.own = self.n * self.p + (self.n + self.lead) * self.m + self.n_physics
@@ -198,33 +203,29 @@ class StepModule(nn.Module):
         m = motion[:, 6:7]
         return scale(self.scaling, 1.0 - m * m) / self.scale_ref
 
-    def _inputs(
-        self, motion: torch.Tensor, low_y: torch.Tensor, u_prev: torch.Tensor, steady: bool, physics: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        u, physics = self._base(motion, u_prev, steady, physics)
-        if self.fused:
-            u = torch.cat([u, low_y], dim=-1)
-        return (u - self.u_mean) / self.u_std, physics
-
     @torch.jit.export
     def start(self, motion: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Steady flow at ``motion`` (B, 6), loads at the map's fixed point: loads (B, p), state (B, S)."""
-        return self._start(motion, None)
+        u, physics = self._base(motion, motion, True, motion.new_zeros(motion.shape[0], 0))
+        return self._start_at(motion, u, None, physics)
 
     @torch.jit.export
     def start_from(self, motion: torch.Tensor, loads: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Steady flow at ``motion`` (B, 6) with known initial (trim) loads (B, p), as ``y0`` of
         :meth:`rbfnet.rom.ROM.predict`: loads (B, p), state (B, S)."""
-        return self._start(motion, loads)
+        u, physics = self._base(motion, motion, True, motion.new_zeros(motion.shape[0], 0))
+        return self._start_at(motion, u, loads, physics)
 
-    def _start(self, motion: torch.Tensor, loads: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-        B = motion.shape[0]
-        low_state = motion.new_zeros(B, 0)
-        low_y = motion.new_zeros(B, 0)
+    def _start_at(
+        self, motion: torch.Tensor, u: torch.Tensor, loads: torch.Tensor | None, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The steady start from this stage's physical base inputs u (B, m0) and the physics
+        model's started state (B, n_physics); the earlier stages first, on their columns of u."""
+        low_state = motion.new_zeros(motion.shape[0], 0)
+        low_y = motion.new_zeros(motion.shape[0], 0)
         if self.fused:
-            low_y, low_state = self.low.start(motion)
-        # (B, m); steady: no previous input, the physics model started at this motion state
-        us, physics = self._inputs(motion, low_y, motion, True, motion.new_zeros(B, 0))
+            low_y, low_state = self.low._start_at(motion, torch.index_select(u, 1, self.low_cols), None, low_state)
+        us = (torch.cat([u, low_y], dim=-1) - self.u_mean) / self.u_std  # (B, m)
         u_hist = us.repeat(1, self.n + self.lead)  # (B, (n + lead) m), all u[0]
         if loads is None:
             y = self._steady(u_hist)
@@ -249,16 +250,28 @@ class StepModule(nn.Module):
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One ROM step: motion (B, 6) at the new instant k, state (B, S) -> loads (B, p), state."""
+        nu = self.n * self.p + (self.n + self.lead) * self.m
+        u_prev = state[:, self.n * self.p : self.n * self.p + self.m]  # u[k-1], the newest input of the state
+        physics = state[:, nu : self.own]  # the physics model's state (model.states), (B, 0) without
+        u, physics = self._base(motion, u_prev, False, physics)
+        return self._step(motion, u, state, physics)
+
+    def _step(
+        self, motion: torch.Tensor, u: torch.Tensor, state: torch.Tensor, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One step from this stage's physical base inputs u (B, m0) at instant k, its state and the
+        physics model's next state; the earlier stages first, on their columns of u."""
         ny = self.n * self.p
         nu = ny + (self.n + self.lead) * self.m
         y_hist = state[:, :ny]  # y[k-1], ..., y[k-n]
         u_hist = state[:, ny:nu]  # u[k-1+lead], ..., u[k-n]
-        physics = state[:, nu : self.own]  # the physics model's state (model.states), (B, 0) without
         low_state = state[:, self.own :]
         low_y = motion.new_zeros(motion.shape[0], 0)
         if self.fused:
-            low_y, low_state = self.low.forward(motion, low_state)
-        us, physics = self._inputs(motion, low_y, u_hist[:, : self.m], False, physics)  # u_hist begins with u[k-1]
+            low_y, low_state = self.low._step(
+                motion, torch.index_select(u, 1, self.low_cols), low_state, motion.new_zeros(motion.shape[0], 0)
+            )
+        us = (torch.cat([u, low_y], dim=-1) - self.u_mean) / self.u_std  # (B, m)
         if self.lead == 1:
             # x_k sees u[k] (the new input) .. u[k-n]: shift it in first
             u_hist = torch.cat([us, u_hist[:, : -self.m]], dim=-1)
@@ -307,6 +320,16 @@ class _NoSecondary(nn.Module):
         return motion.new_zeros(motion.shape[0], 0), motion.new_zeros(motion.shape[0], 0)
 
     def forward(self, motion: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return motion.new_zeros(motion.shape[0], 0), state
+
+    def _start_at(
+        self, motion: torch.Tensor, u: torch.Tensor, loads: torch.Tensor | None, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        return motion.new_zeros(motion.shape[0], 0), physics
+
+    def _step(
+        self, motion: torch.Tensor, u: torch.Tensor, state: torch.Tensor, physics: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         return motion.new_zeros(motion.shape[0], 0), state
 
 

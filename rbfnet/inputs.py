@@ -36,6 +36,8 @@ the ROM's reference condition's Mach number. Arrays are (time, m) for one motion
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .conditions import Condition
@@ -43,6 +45,7 @@ from .maneuvers import Motion
 
 __all__ = [
     "INPUT_SETS",
+    "instant",
     "names",
     "compute",
     "n_inputs",
@@ -113,23 +116,41 @@ def schedule_terms(own, dmach, mach_order: int):
     return [schedule_term(own, dmach, j) for j in range(1, mach_order + 1)]
 
 
-def _paper(m: Motion, c: Condition) -> np.ndarray:
-    return np.stack(paper_channels(m.theta, m.theta_dot, m.h, m.h_dot, c.velocity_mps, c.chord_m), axis=-1)
+def _paper(m: Motion, c: Condition, atan=np.arctan) -> tuple:
+    # atan unused: the signature of every set's channels (instant passes math.atan)
+    return paper_channels(m.theta, m.theta_dot, m.h, m.h_dot, c.velocity_mps, c.chord_m)
 
 
-def _effective(m: Motion, c: Condition) -> np.ndarray:
+def _effective(m: Motion, c: Condition, atan=np.arctan) -> tuple:
     V = c.velocity_mps
-    ch = effective_channels(
-        m.theta, m.theta_dot, m.theta_ddot, m.h_dot, m.h_ddot, np.arctan(m.h_dot / V), V, c.chord_m, c.pivot_xc
+    return effective_channels(
+        m.theta, m.theta_dot, m.theta_ddot, m.h_dot, m.h_ddot, atan(m.h_dot / V), V, c.chord_m, c.pivot_xc
     )
-    return np.stack(ch, axis=-1)
+
+
+class _Stacked:
+    """A set's channel formula over a whole motion: (time, m_set) from the channels' tuple."""
+
+    def __init__(self, channels):
+        self.channels = channels
+
+    def __call__(self, m: Motion, c: Condition) -> np.ndarray:
+        return np.stack(self.channels(m, c), axis=-1)
 
 
 #: name -> (channel names, function(motion, condition) -> (time, m))
 INPUT_SETS = {
-    "paper": (("theta", "q_hat", "h_over_c", "h_dot_over_V"), _paper),
-    "effective": (("alpha_e", "alpha_e_dot_hat", "q_hat"), _effective),
+    "paper": (("theta", "q_hat", "h_over_c", "h_dot_over_V"), _Stacked(_paper)),
+    "effective": (("alpha_e", "alpha_e_dot_hat", "q_hat"), _Stacked(_effective)),
 }
+
+
+def instant(name: str, state, condition: Condition) -> np.ndarray:
+    """(m_set,) the set's channels at one instant, ``state`` a motion state of Python floats (the
+    attributes of :class:`rbfnet.maneuvers.Motion`): the same formulas as :data:`INPUT_SETS` with
+    ``math.atan`` and one small array, where the whole-motion form pays NumPy's per-call overhead
+    of stacking (the stepper calls this once a step)."""
+    return np.array(INPUT_SETS[name][1].channels(state, condition, math.atan), dtype=float)
 
 
 def _check(name: str) -> None:

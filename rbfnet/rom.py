@@ -528,9 +528,13 @@ class Stepper:
     sample at a time (:func:`rbfnet.aero.states.stream`), on the same motion states.
     """
 
-    def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None):
+    def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None, _fed: bool = False):
         self.rom, self.condition = rom, condition
-        self.low = Stepper(rom.secondary, condition) if rom.fused else None
+        # a cascade's earlier stages read their inputs from this stage's base inputs by channel
+        # name, as ROM.predict feeds them (rbfnet.fusion.low_fidelity): the input formula, the
+        # memory and the physics model's states run once a step, here, whatever the stages
+        self.low = Stepper(rom.secondary, condition, _fed=True) if rom.fused else None
+        self._low_cols = fusion.columns(rom.base_names(), rom.secondary.base_names()) if rom.fused else None
         self._y0 = y0
         # a Mach-scheduled head (rbfnet.narx): the map at this condition's Mach number
         net = rom.net.specialise(condition.mach - rom.condition.mach) if rom.net.n_powers else rom.net
@@ -538,24 +542,24 @@ class Stepper:
         self._n, self._p, self._lead = rom.net.n_lags, rom.net.n_out, rom.net.lead
         self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std
         self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std
-        self._formula = inp.INPUT_SETS[rom.inputs][1]
-        # the memory channels' lags, carried in physical units from step to step
         #: the ROM step at this condition (s): call step() once per dt
         self.dt = rom.dt_at(condition)
-        self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
         self._fac = rom.load_factor(condition.mach)  # 1 without a load scaling
+        self._gains = self._states = None
+        if not _fed:
+            # the memory channels' lags, carried in physical units from step to step
+            self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
+            # the physics model's hidden states, run beside the map on the same motion samples
+            self._states = aero_states.stream(rom.states, condition, self.dt) if rom.states is not None else None
         self._mem = None  # (J,) the memory channels at the last step
-        # the physics model's hidden states, run beside the map on the same motion samples
-        self._states = aero_states.stream(rom.states, condition, self.dt) if rom.states is not None else None
-        self._u_hist = None  # (n + lead, m) standardised, newest first
-        self._y_hist = None  # (n, p) standardised, newest first
+        self._x = None  # (n p + (n + lead) m,) the map's regressor, standardised (set at the first step)
         self._bound = rom.divergence_bound()
         self.k = -1
 
     def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
-        """(m0,) physical inputs of one motion state: the input set's own formula on scalars."""
+        """(m0,) physical base inputs of one motion state: the input set's own formula on scalars."""
         state = _MotionState(float(theta), float(theta_dot), float(h), float(h_dot), float(theta_ddot), float(h_ddot))
-        u = own = np.asarray(self._formula(state, self.condition), dtype=float)
+        u = own = inp.instant(self.rom.inputs, state, self.condition)
         if self._gains is not None:
             # a_j[k] = e_j a_j[k-1] + (1 - e_j) angle[k]; the first call starts them steady
             angle = u[0]
@@ -592,18 +596,21 @@ class Stepper:
         Raises:
             PredictionDiverged: the loads left the training-derived bound (or are not finite).
         """
-        u = self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+        return self._advance(self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot))
+
+    def _advance(self, u: np.ndarray) -> np.ndarray:
+        """Loads (p,) from this stage's (m0,) physical base inputs at the new instant; the earlier
+        stages first, on their columns of them."""
         low = 0.0  # y~ of a residual ROM (its loads are y~ + d)
         if self.low is not None:
-            y_low = self.low.step(theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+            y_low = self.low._advance(u[self._low_cols])
             u = np.concatenate([u, y_low])
             if self.rom.residual:
                 low = y_low
         us = (u - self._u_mean) / self._u_std
-        n, lead = self._n, self._lead
+        n, lead, ny, m = self._n, self._lead, self._n * self._p, len(u)
         self.k += 1
-        if self._u_hist is None:
-            self._u_hist = np.tile(us, (n + lead, 1))
+        if self._x is None:
             if self._y0 is None:
                 y0 = self._map.steady_state(us[None])[0]
             else:
@@ -612,24 +619,27 @@ class Stepper:
                 raise PredictionDiverged(
                     "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
                 )
-            self._y_hist = np.tile(y0, (n, 1))
-            return (self._y_hist[0] * self._y_std + self._y_mean) / self._fac + low
-        # x_k: y[k-1 ... k-n] (the buffer), u[k-1+lead ... k-n]: the new input is u[k]
-        if lead == 1:
-            self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
-            x = np.concatenate([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
-        else:
-            x = np.concatenate([self._y_hist.reshape(-1), self._u_hist.reshape(-1)])
-            self._u_hist = np.concatenate([us[None], self._u_hist[:-1]])
+            # the regressor buffer, steady: [y[0] x n, u[0] x (n + lead)] (NARX's layout)
+            self._x = np.concatenate([np.tile(y0, n), np.tile(us, n + lead)])
+            return (y0 * self._y_std + self._y_mean) / self._fac + low
+        x = self._x  # [y[k-1] ... y[k-n], u[k-1+lead] ... u[k-n]], newest first, shifted in place
+        if lead == 1:  # x_k sees the new input u[k]: shift it in first
+            x[ny + m :] = x[ny:-m]
+            x[ny : ny + m] = us
         with np.errstate(all="ignore"):  # runaway loads are reported just below
             y = self._map(x)
-        if not np.isfinite(y).all() or np.abs(y).max() > self._bound:
-            # the same guard as ROM.predict: a simulator must not fly on runaway loads
+        if lead != 1:
+            x[ny + m :] = x[ny:-m]
+            x[ny : ny + m] = us
+        # one reduction for both guards: a NaN fails the comparison (the same guard as ROM.predict:
+        # a simulator must not fly on runaway loads)
+        if not np.abs(y).max() <= self._bound:
             raise PredictionDiverged(
                 f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
                 f"{self._bound:g} standard deviations of the training loads"
             )
-        self._y_hist = np.concatenate([y[None], self._y_hist[:-1]])
+        x[self._p : ny] = x[: ny - self._p]
+        x[: self._p] = y
         return (y * self._y_std + self._y_mean) / self._fac + low
 
 

@@ -261,10 +261,10 @@ def test_a_secondary_with_states_needs_a_primary_with_the_same(trained, tmp_path
         training.train(cfg, quiet=True)
 
 
-def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
+def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path, monkeypatch):
     # configs/stall_physics.yaml is two stages that both read the states: the second stage's y~ is
-    # the first one's free run (rom.predict computes the states once for both, the step paths once
-    # per stage)
+    # the first one's free run (rom.predict, the stepper and the TorchScript/ONNX step compute the
+    # inputs and the states once for both stages; the FMU once per stage)
     cfg = small_config(
         tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], rbf_lags=0, states="beddoes-leishman"
     )
@@ -276,10 +276,17 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path):
     m = _motion(INSIDE)
     alone = rom.secondary.predict(m, warn=False)[["CN", "Cm"]].to_numpy()
     assert np.abs(alone - rom.predict(m, warn=False)[["CN", "Cm"]].to_numpy()).max() > 1e-4
+    streams = []
+    real_stream = states.stream
+    monkeypatch.setattr(states, "stream", lambda *a: streams.append(a) or real_stream(*a))
     np.testing.assert_allclose(
         _stepped(rom.stepper(), m), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11
     )
+    assert len(streams) == 1  # one B-L chain feeds both stages
     np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
+    # the exported state: each stage's lags, one physics chain
+    lags = sum(r.net.n_lags * r.net.n_out + (r.net.n_lags + r.net.lead) * r.net.n_in for r in rom.stages())
+    assert export.StepModule(rom).state_size == lags + chain.STATE_SIZE
     pytest.importorskip("fmpy", reason="the FMU runs in FMPy (the dev extra)")
     if fmu.compiler() is None:  # pragma: no cover - CI has gcc
         pytest.skip("no C compiler to build the FMU's binary")

@@ -10,7 +10,8 @@ A harmonic pitch (3 deg, 2 Hz) is stepped one ROM step a call, the loads read ea
   here (dlopen, set / get / doStep), the way a simulator written in C or C++ calls it.
 
 Python paths: the median over --calls calls; the native host: the mean over --host-steps steps
-(one clock around the loop). The native host's final loads are checked against ``ROM.predict`` on
+(one clock around the loop); each path the fastest of --passes passes (this machine's speed drifts
+by up to 1.6x between stretches of seconds). The native host's final loads are checked against ``ROM.predict`` on
 the same motion, so the timing is of a run that computes the right thing.
 
     python benchmarks/bench_fmu.py [--checkpoint runs/quickstart/best.pt | --config configs/stall.yaml]
@@ -109,6 +110,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     ap.add_argument("--config", help="train this config's ROM in full instead (without --checkpoint)")
     ap.add_argument("--calls", type=int, default=2000, help="step calls timed on the Python paths")
     ap.add_argument("--host-steps", type=int, default=100_000, help="steps of the native host's run")
+    ap.add_argument("--passes", type=int, default=5, help="passes of every path, the fastest kept")
     args = ap.parse_args(argv)
     rom = _rom(args.checkpoint, args.config)
     net = rom.net
@@ -121,15 +123,18 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         path = fmu.to_fmu(rom, tmp / "rom.fmu")
-        times = _per_call(rom, args.calls)  # rom.stepper() and the TorchScript module, as bench_rollout times them
-        times["FMU via FMPy"] = _fmpy(rom, M, path)
-        us, err = _native(rom, path, args.host_steps, tmp)
-        times["FMU, native host"] = us
+        # rom.stepper() and the TorchScript module, as bench_rollout times them
+        times = _per_call(rom, args.calls, args.passes)
+        times["FMU via FMPy"] = min(_fmpy(rom, M, path) for _ in range(max(1, args.passes)))
+        native = [_native(rom, path, args.host_steps, tmp) for _ in range(max(1, args.passes))]
+        times["FMU, native host"], err = min(r[0] for r in native), max(r[1] for r in native)
     if not err <= 1e-9:
         raise SystemExit(f"the native host's loads are {err:.3g} from ROM.predict: the timing is not of the ROM's run")
     for name, us in times.items():
         print(f"one step call, {name}: {us:.2f} us")
-    print(f"native host: mean of {args.host_steps} steps; its loads at the last step are {err:.1e} from ROM.predict")
+    print(
+        f"the fastest of {args.passes} passes a path; native host: mean of {args.host_steps} steps; its loads at the last step are {err:.1e} from ROM.predict"
+    )
     print(
         f"the native host is {times['rom.stepper()'] / times['FMU, native host']:.0f}x faster a step than rom.stepper()"
     )

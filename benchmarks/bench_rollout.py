@@ -13,7 +13,8 @@ loop's time over rbfnet's in the same run. On a GPU (``--device cuda``) the torc
 Then one maneuver from its motion to its loads (``rom.predict``: the input channels, a physics model's
 states included where the ROM has them, and the free run), and the cost of one call inside a simulator's loop (``examples/flight_loop.py``), one maneuver,
 one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (NumPy) and
-the TorchScript export's ``forward(motion, state)`` (none for a ROM with ``model.states``, which both refuse).
+the TorchScript export's ``forward(motion, state)`` (a ROM with ``model.states`` runs its physics
+model's chain in both, once for every stage of a cascade).
 
     python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt | --config configs/stall.yaml]
                                        [--repeat 3] [--steps 3000]
@@ -107,9 +108,11 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
     return torch.stack(out, dim=1)
 
 
-def _per_call(rom, calls: int) -> dict[str, float]:
-    """Median microseconds of one step call: rom.stepper() and the TorchScript module (a ROM with a
-    physics model's states runs that model's chain in both)."""
+def _per_call(rom, calls: int, passes: int = 5) -> dict[str, float]:
+    """Microseconds of one step call: rom.stepper() and the TorchScript module (a ROM with a
+    physics model's states runs that model's chain in both), each the lowest of ``passes`` passes'
+    medians over ``calls`` calls (a fresh stepper and state each pass): this machine's speed drifts
+    by up to 1.6x between stretches of seconds, which one pass's median reports as the ROM's."""
     from rbfnet import export
 
     w, amp, dt = 2 * np.pi * 2.0, np.radians(3.0), rom.dt_s
@@ -119,27 +122,36 @@ def _per_call(rom, calls: int) -> dict[str, float]:
         (amp * np.sin(w * k * dt), amp * w * np.cos(w * k * dt), -amp * w * w * np.sin(w * k * dt))
         for k in range(calls + 1)
     ]
-    sim = rom.stepper()
-    th, th_dot, th_ddot = motion[0]
-    sim.step(th, th_dot, theta_ddot=th_ddot)
-    t = []
-    for th, th_dot, th_ddot in motion[1:]:
-        t0 = time.perf_counter()
+
+    def stepper() -> float:
+        sim = rom.stepper()
+        th, th_dot, th_ddot = motion[0]
         sim.step(th, th_dot, theta_ddot=th_ddot)
-        t.append(time.perf_counter() - t0)
-    out = {"rom.stepper()": 1e6 * float(np.median(t))}
+        t = []
+        for th, th_dot, th_ddot in motion[1:]:
+            t0 = time.perf_counter()
+            sim.step(th, th_dot, theta_ddot=th_ddot)
+            t.append(time.perf_counter() - t0)
+        return 1e6 * float(np.median(t))
+
     with tempfile.TemporaryDirectory() as tmp:
         module = torch.jit.load(str(export.to_torchscript(rom, Path(tmp) / "rom.ts")))
     row = lambda th, th_dot, th_ddot: torch.tensor([[th, th_dot, 0.0, 0.0, th_ddot, 0.0]], dtype=torch.float64)  # noqa: E731
-    with torch.no_grad():
-        _, state = module.start(row(*motion[0]))
-        t = []
-        for th, th_dot, th_ddot in motion[1:]:
-            m = row(th, th_dot, th_ddot)
-            t0 = time.perf_counter()
-            _, state = module(m, state)
-            t.append(time.perf_counter() - t0)
-    out["TorchScript module"] = 1e6 * float(np.median(t))
+
+    def scripted() -> float:
+        with torch.no_grad():
+            _, state = module.start(row(*motion[0]))
+            t = []
+            for th, th_dot, th_ddot in motion[1:]:
+                m = row(th, th_dot, th_ddot)
+                t0 = time.perf_counter()
+                _, state = module(m, state)
+                t.append(time.perf_counter() - t0)
+        return 1e6 * float(np.median(t))
+
+    # the passes alternate, so that both paths see the same stretch of the machine's drift
+    runs = [(stepper(), scripted()) for _ in range(max(1, passes))]
+    out = {"rom.stepper()": min(r[0] for r in runs), "TorchScript module": min(r[1] for r in runs)}
     return out
 
 
@@ -153,6 +165,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     ap.add_argument("--plain-max-batch", type=int, default=1024, help="skip the plain loop above this batch")
     ap.add_argument("--calls", type=int, default=2000, help="step calls timed for the per-call latency")
+    ap.add_argument("--passes", type=int, default=5, help="passes of the per-call timings, the fastest kept")
     args = ap.parse_args(argv)
     rom = _rom(args.checkpoint, args.config)
     dev = torch.device(args.device)
@@ -215,8 +228,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         share = f", of which the {rom.states} model's states {1e6 * t_states / len(motion):.1f}"
     print(f"motion to loads, rom.predict of one maneuver: {1e6 * t_pred / len(motion):.1f} us a step{share}")
     rows.append({"batch": 1, "path": "predict", "seconds": t_pred, "us_per_step": 1e6 * t_pred / len(motion)})
-    for path, us in _per_call(rom, args.calls).items():
-        print(f"one step call, {path}: {us:.0f} us (median of {args.calls})")
+    for path, us in _per_call(rom, args.calls, args.passes).items():
+        print(f"one step call, {path}: {us:.0f} us (the lowest of {args.passes} passes' medians of {args.calls})")
     return rows
 
 

@@ -21,7 +21,10 @@ is (B, S) and opaque to the caller; its layout, for a plain ROM, is
               u[k-1+lead], ..., u[k-n]  ((n + lead) m values, standardised, newest first),
               the physics model's state  (a ROM with model.states only: rbfnet.chain, 15 values) ]
 
-and a fused ROM appends its secondary ROM's state behind its own. A ROM with a physics model's
+and a fused ROM appends its secondary ROM's state behind its own (a cascade's earlier stages carry
+no physics state: the last stage's inputs, the physics model's states among them, are computed once
+a step and feed every stage its columns, by channel name, as :meth:`rbfnet.rom.ROM.predict` feeds
+them). A ROM with a physics model's
 hidden states (``model.states``) carries that model's causal chain in torch (:mod:`rbfnet.chain`),
 one flight condition only (a ROM across Mach numbers with states is refused). Input memory channels
 (:mod:`rbfnet.inputs`) are input channels like the others: each step continues their lags from

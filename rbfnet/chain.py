@@ -18,21 +18,39 @@ Row k of a run started at the first sample (:meth:`BeddoesStep.start`) and conti
 :meth:`BeddoesStep.forward` equals :func:`rbfnet.aero.states.compute` of the motion, to round-off
 (``tests/test_export.py``). One flight condition: a ROM across Mach numbers with states is not
 exported (its constants would follow M at every step).
+
+``chain.c`` is the same chain in C (the FMU's, ``rbfnet/fmu.c`` includes it). :func:`native` runs it
+over a whole motion, compiled on first use as the rollout kernel is (:func:`rbfnet.kernel.build`,
+without -ffast-math): what :meth:`rbfnet.rom.ROM.predict` computes the states with, where the Python
+chain of :mod:`rbfnet.aero.states` costs more than the free run itself. Without a compiler, or with
+``RBFNET_KERNEL=0``, :func:`native` returns None and the Python chain runs: the same states to
+round-off (``tests/test_states.py``).
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
+from pathlib import Path
+
+import numpy as np
 import torch
 from torch import nn
 
+from . import kernel
 from .aero import states as aero_states
 from .aero.beddoes import BeddoesLeishman
 from .aero.indicial import A1, A2, B1, B2, time_constants
 from .aero.lag import ramp_gain
 from .aero.model import quarter_chord, rate_34
+from .ccode import formulas_header
 from .conditions import Condition
+from .maneuvers import Motion
 
-__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module"]
+__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module", "native", "C_SOURCE"]
+
+#: the chain in C (the FMU includes it; :func:`native` compiles it alone)
+C_SOURCE = Path(__file__).with_name("chain.c")
 
 #: width of :class:`BeddoesStep`'s state (module docstring)
 STATE_SIZE = 15
@@ -187,3 +205,58 @@ def step_module(name: str, condition: Condition, dt_s: float) -> BeddoesStep:
     if name != "beddoes-leishman":  # pragma: no cover - one state model today
         raise ValueError(f"chain: no torch step for the state model {name!r}")
     return BeddoesStep(aero_states.STATE_MODELS[name].model, condition, float(dt_s))
+
+
+# the compiled chain: tried once a process; None where it cannot be built (no compiler, or disabled)
+_lib: ctypes.CDLL | None = None
+_tried = False
+# (condition, dt_s) -> the chain's constants, a float64 array (the published B-L model's)
+_constants: dict = {}
+
+
+def _library() -> ctypes.CDLL | None:
+    global _lib, _tried
+    if os.environ.get("RBFNET_KERNEL", "1") == "0":
+        return None
+    if not _tried:
+        _tried = True
+        cc = kernel.compiler()
+        if cc is not None:
+            main = '#include <math.h>\n#include <string.h>\n#include "formulas.h"\n#include "chain.c"\n'
+            files = {"main.c": main, "formulas.h": formulas_header(), "chain.c": C_SOURCE.read_text()}
+            try:
+                lib = ctypes.CDLL(str(kernel.build("chain", files, "main.c", cc, ["-O2", "-fPIC", "-shared"])))
+            except OSError:  # the Python chain runs instead (the kernel's own build warns about compilers)
+                return None
+            d = ctypes.POINTER(ctypes.c_double)
+            lib.rbfnet_bl_run.restype = ctypes.c_int
+            lib.rbfnet_bl_run.argtypes = [d, ctypes.c_long, d, d]
+            _lib = lib
+    return _lib
+
+
+def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None:
+    """(time, 3) the states of :func:`rbfnet.aero.states.compute` (f'', min(tau_v, 15), CN_v) by the
+    compiled chain, at the motion's own sample interval; None where the chain is not compiled or
+    the motion's samples are not evenly spaced (the caller runs the Python chain)."""
+    aero_states.check_states(name)
+    lib = _library()
+    t = np.asarray(motion.t, dtype=float)
+    if lib is None or name != "beddoes-leishman" or len(t) < 2:
+        return None
+    dt = float(t[1] - t[0])
+    if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
+        return None
+    key = (condition, dt)
+    if key not in _constants:
+        _constants[key] = np.asarray(step_module(name, condition, dt).constants(), dtype=np.float64)
+    k = _constants[key]
+    # (T, 6) rows of the motion, C order
+    mo = np.ascontiguousarray(
+        np.stack([motion.theta, motion.theta_dot, motion.h, motion.h_dot, motion.theta_ddot, motion.h_ddot], axis=-1),
+        dtype=np.float64,
+    )
+    out = np.empty((len(t), 3))
+    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
+    lib.rbfnet_bl_run(ptr(k), len(t), ptr(mo), ptr(out))
+    return out

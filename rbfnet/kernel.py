@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "rollout", "steady", "flags"]
+__all__ = ["available", "load", "rollout", "steady", "flags", "build", "compiler"]
 
 SOURCE = Path(__file__).with_name("kernel.c")
 # -ffast-math lets GCC vectorise exp() with glibc's libmvec and reassociate the head's sums; the
@@ -90,26 +90,39 @@ def flags(cc: str) -> list[str]:
     return out + FLAGS[1:]
 
 
-def _build(cc: str) -> Path:
-    src = SOURCE.read_bytes()
-    fl = flags(cc)
-    key = hashlib.sha256(src + " ".join([cc, *fl]).encode() + _cpu_id().encode()).hexdigest()[:16]
-    target = _cache_dir() / f"kernel-{key}.so"
+def compiler() -> str | None:
+    """The system C compiler: ``$CC``, else ``cc`` or ``gcc`` on the path (None without one)."""
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+
+
+def build(stem: str, files: dict[str, str | bytes], main: str, cc: str, flags: list[str]) -> Path:
+    """A shared library of ``files`` (name -> text; ``main`` is the one compiled, the others its
+    includes) in the cache, keyed by a hash of every file, the compiler, its flags and the CPU:
+    built once, in a temporary folder, and renamed into place, so that a concurrent process never
+    loads a half-written file. OSError with the compiler's message when it fails."""
+    h = hashlib.sha256(" ".join([cc, *flags]).encode() + _cpu_id().encode())
+    for name in sorted(files):
+        text = files[name]
+        h.update(name.encode() + b"\0" + (text.encode() if isinstance(text, str) else text) + b"\0")
+    target = _cache_dir() / f"{stem}-{h.hexdigest()[:16]}.so"
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
-    os.close(fd)
-    try:
-        # built beside the target and renamed: a concurrent process never loads a half-written file
-        proc = subprocess.run([cc, *fl, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as d:
+        for name, text in files.items():
+            (Path(d) / name).write_bytes(text.encode() if isinstance(text, str) else text)
+        tmp = Path(d) / f"{stem}.so"
+        proc = subprocess.run(
+            [cc, *flags, f"-I{d}", "-o", str(tmp), str(Path(d) / main), "-lm"], capture_output=True, text=True
+        )
         if proc.returncode != 0:
-            raise OSError(f"{cc} failed on {SOURCE}: {proc.stderr.strip()[:500]}")
+            raise OSError(f"{cc} failed on {main}: {proc.stderr.strip()[:500]}")
         os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return target
+
+
+def _build(cc: str) -> Path:
+    return build("kernel", {"kernel.c": SOURCE.read_bytes()}, "kernel.c", cc, flags(cc))
 
 
 def load() -> ctypes.CDLL | None:
@@ -120,7 +133,7 @@ def load() -> ctypes.CDLL | None:
     if _tried:
         return _lib
     _tried = True
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    cc = compiler()
     if cc is None:
         _error = "no C compiler (set $CC or install gcc)"
         _warn()

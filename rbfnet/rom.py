@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from . import fusion, similarity
+from . import chain, fusion, similarity
 from . import inputs as inp
 from . import maneuvers as mv
 from .aero import states as aero_states
@@ -207,7 +207,11 @@ class ROM:
 
     def state_columns(self, motion: mv.Motion, condition: Condition) -> np.ndarray | None:
         """(time, k) hidden states of the ROM's physics model on ``motion`` (None without one)."""
-        return aero_states.compute(self.states, motion, condition) if self.states is not None else None
+        if self.states is None:
+            return None
+        # the compiled chain where it builds (rbfnet.chain.native: the same states to round-off)
+        fast = chain.native(self.states, motion, condition)
+        return fast if fast is not None else aero_states.compute(self.states, motion, condition)
 
     def sequences(self, histories: list[History]) -> Sequences:
         """Input and output arrays of histories with this ROM's input channels, each history

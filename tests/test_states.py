@@ -43,6 +43,28 @@ def test_state_channels_follow_the_memory_and_precede_mach():
     assert inputs.n_inputs("paper", False, (), 0, "beddoes-leishman") == 7
 
 
+def test_the_compiled_chain_gives_the_python_chains_states(monkeypatch):
+    # rom.predict's states come from chain.c where it compiles: the Python chain's to round-off on
+    # a pitch through stall, a plunge and a pitch + plunge mix (both measured equal to the bit here)
+    if chain.native("beddoes-leishman", _motion(STALL), COND) is None:  # pragma: no cover - CI has gcc
+        pytest.skip("no C compiler for the compiled chain")
+    for spec in (
+        STALL,
+        "harmonic-plunge:alpha0_deg=12,amp_m=0.3,freq_hz=2,duration_s=1",
+        "chirp-pitch:alpha0_deg=10,amp_deg=6,f0_hz=1,f1_hz=5,duration_s=1+chirp-plunge:amp_m=0.25,f0_hz=5,f1_hz=1,duration_s=1",
+    ):
+        m = _motion(spec)
+        np.testing.assert_allclose(
+            chain.native("beddoes-leishman", m, COND), states.compute("beddoes-leishman", m, COND), rtol=0, atol=1e-12
+        )
+    # unevenly spaced samples, or the kernels disabled: no compiled run (the caller runs Python's)
+    m = _motion(STALL)
+    uneven = mv.Motion(**{**m.__dict__, "t": m.t * (1 + 1e-3 * np.arange(len(m)) / len(m))})
+    assert chain.native("beddoes-leishman", uneven, COND) is None
+    monkeypatch.setenv("RBFNET_KERNEL", "0")
+    assert chain.native("beddoes-leishman", m, COND) is None
+
+
 def test_below_stall_the_flow_stays_attached_and_no_vortex_forms():
     s = states.compute("beddoes-leishman", _motion(ATTACHED), COND)
     assert s[:, 0].min() > 0.99  # f'' of a 2-4 deg angle: the separation point at the trailing edge

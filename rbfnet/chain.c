@@ -97,3 +97,14 @@ int rbfnet_bl_run(const double *k, long T, const double *mo, double *out)
     }
     return 0;
 }
+
+/* One sample, for a stepper: mo[6] the motion at it (as rbfnet_bl_run's rows), s the state at the
+ * previous sample (start != 0: the steady start at this one, s unread); out[3] the states there, ns
+ * the next state (it may be s). Returns 0. */
+int rbfnet_bl_one(const double *k, long start, const double *s, const double *mo, double *out, double *ns)
+{
+    double next[BL_STATE];
+    bl_step(k, start ? NULL : s, mo[0], mo[1], atan(mo[3] / k[BL_V]), mo[3], mo[4], mo[5], out, next);
+    memcpy(ns, next, sizeof next);
+    return 0;
+}

@@ -47,7 +47,7 @@ from .ccode import formulas_header
 from .conditions import Condition
 from .maneuvers import Motion
 
-__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module", "native", "C_SOURCE"]
+__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module", "native", "native_stream", "C_SOURCE"]
 
 #: the chain in C (the FMU includes it; :func:`native` compiles it alone)
 C_SOURCE = Path(__file__).with_name("chain.c")
@@ -231,8 +231,42 @@ def _library() -> ctypes.CDLL | None:
             d = ctypes.POINTER(ctypes.c_double)
             lib.rbfnet_bl_run.restype = ctypes.c_int
             lib.rbfnet_bl_run.argtypes = [d, ctypes.c_long, d, d]
+            vp = ctypes.c_void_p  # the stepper's call passes raw addresses: no conversion a step
+            lib.rbfnet_bl_one.restype = ctypes.c_int
+            lib.rbfnet_bl_one.argtypes = [vp, ctypes.c_long, vp, vp, vp, vp]
             _lib = lib
     return _lib
+
+
+def _chain_constants(name: str, condition: Condition, dt: float) -> np.ndarray:
+    key = (condition, dt)
+    if key not in _constants:
+        _constants[key] = np.asarray(step_module(name, condition, dt).constants(), dtype=np.float64)
+    return _constants[key]
+
+
+def native_stream(name: str, condition: Condition, dt_s: float):
+    """The compiled chain one sample a call, as :func:`rbfnet.aero.states.stream` (the same
+    arguments, the same (3,) states to round-off), for :class:`rbfnet.rom.Stepper`; None where the
+    chain is not compiled (the caller streams the Python chain)."""
+    aero_states.check_states(name)
+    lib = _library()
+    if lib is None or name != "beddoes-leishman":
+        return None
+    k = _chain_constants(name, condition, float(dt_s))
+    state, mo, out = np.zeros(STATE_SIZE), np.zeros(6), np.zeros(3)
+    # raw addresses: the arrays live as long as the closure; the steady start on the first call
+    ka, sa, ma, oa = (a.ctypes.data for a in (k, state, mo, out))
+    first = [1]
+    call = lib.rbfnet_bl_one
+
+    def step(theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float) -> np.ndarray:
+        mo[0], mo[1], mo[3], mo[4], mo[5] = theta, theta_dot, h_dot, theta_ddot, h_ddot
+        call(ka, first[0], sa, ma, oa, sa)
+        first[0] = 0
+        return out.copy()
+
+    return step
 
 
 def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None:
@@ -247,10 +281,7 @@ def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
         return None
-    key = (condition, dt)
-    if key not in _constants:
-        _constants[key] = np.asarray(step_module(name, condition, dt).constants(), dtype=np.float64)
-    k = _constants[key]
+    k = _chain_constants(name, condition, dt)
     # (T, 6) rows of the motion, C order
     mo = np.ascontiguousarray(
         np.stack([motion.theta, motion.theta_dot, motion.h, motion.h_dot, motion.theta_ddot, motion.h_ddot], axis=-1),

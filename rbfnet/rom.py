@@ -529,7 +529,8 @@ class Stepper:
     ((p,) physical) or the map's fixed point, and returns the loads there. Runs in float64 NumPy
     (:class:`rbfnet.narx.NumpyMap`): tens of microseconds a step, for use inside a simulator loop.
     A ROM with a physics model's states (``model.states``) runs that model beside the map, one
-    sample at a time (:func:`rbfnet.aero.states.stream`), on the same motion states.
+    sample at a time, on the same motion states: the compiled chain (:func:`rbfnet.chain.native_stream`)
+    where it builds, else :func:`rbfnet.aero.states.stream`.
     """
 
     def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None, _fed: bool = False):
@@ -553,8 +554,11 @@ class Stepper:
         if not _fed:
             # the memory channels' lags, carried in physical units from step to step
             self._gains = inp.memory_gains(rom.memory, self.dt, condition) if rom.memory else None
-            # the physics model's hidden states, run beside the map on the same motion samples
-            self._states = aero_states.stream(rom.states, condition, self.dt) if rom.states is not None else None
+            # the physics model's hidden states, run beside the map on the same motion samples: the
+            # compiled chain where it builds (rbfnet.chain.native_stream), else the Python one
+            if rom.states is not None:
+                fast = chain.native_stream(rom.states, condition, self.dt)
+                self._states = fast or aero_states.stream(rom.states, condition, self.dt)
         self._mem = None  # (J,) the memory channels at the last step
         self._x = None  # (n p + (n + lead) m,) the map's regressor, standardised (set at the first step)
         self._bound = rom.divergence_bound()

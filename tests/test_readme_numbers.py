@@ -971,13 +971,14 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ):
         _check(tok, v, what)
     assert stall["states"] is None and "3000-step" in para
-    # the speed target's verdict follows the figures (20 % slack for one run's noise)
-    assert ("is not met by this config" in para) == (phys["predict"] > 1.2 * stall["predict"])
+    # the speed target's verdicts follow the figures (20 % slack for one run's noise): rom.predict's,
+    # and the step calls' (stepper and TorchScript, both slower than stall.yaml's to say "do not")
+    assert ("`rom.predict` keeps issue 15's" in para) == (phys["predict"] <= 1.2 * stall["predict"])
     # the step calls (stepper, TorchScript) of each, and the FMU's native host with the states
     call = lambda name, path: _find(rf"one step call, {re.escape(path)}: ({NUM}) us", _report(name), name).group(1)  # noqa: E731
     m = _find(
-        rf"A step call takes ({NUM}) against ({NUM}) us in `rom\.stepper\(\)` and ({NUM}) against ({NUM}) us\s*in the "
-        rf"TorchScript module.*?the FMU's native host takes\s*({NUM}) us a step",
+        rf"[Aa] step\s+call takes ({NUM}) against ({NUM}) us in `rom\.stepper\(\)` and ({NUM}) against ({NUM}) us\s*in the "
+        rf"TorchScript module.*?the\s+FMU's native host takes\s*({NUM}) us a step",
         para,
         "README states",
     )
@@ -988,6 +989,8 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ]
     for tok, v in zip(m.groups()[:4], want):
         _check(tok, _value(v), "a step call (us)")
+    slower = all(_value(want[i]) > 1.2 * _value(want[i + 1]) for i in (0, 2))
+    assert ("the step calls do not" in para) == slower
     _check(m.group(5), _value(call("bench_fmu_stall_physics.txt", "FMU, native host")), "the states FMU step (us)")
 
 

@@ -54,15 +54,19 @@ def test_the_compiled_chain_gives_the_python_chains_states(monkeypatch):
         "chirp-pitch:alpha0_deg=10,amp_deg=6,f0_hz=1,f1_hz=5,duration_s=1+chirp-plunge:amp_m=0.25,f0_hz=5,f1_hz=1,duration_s=1",
     ):
         m = _motion(spec)
-        np.testing.assert_allclose(
-            chain.native("beddoes-leishman", m, COND), states.compute("beddoes-leishman", m, COND), rtol=0, atol=1e-12
-        )
+        want = states.compute("beddoes-leishman", m, COND)
+        np.testing.assert_allclose(chain.native("beddoes-leishman", m, COND), want, rtol=0, atol=1e-12)
+        # and one sample a call, as the stepper runs it
+        step = chain.native_stream("beddoes-leishman", COND, 4e-3)
+        got = [step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+        np.testing.assert_allclose(np.array(got), want, rtol=0, atol=1e-12)
     # unevenly spaced samples, or the kernels disabled: no compiled run (the caller runs Python's)
     m = _motion(STALL)
     uneven = mv.Motion(**{**m.__dict__, "t": m.t * (1 + 1e-3 * np.arange(len(m)) / len(m))})
     assert chain.native("beddoes-leishman", uneven, COND) is None
     monkeypatch.setenv("RBFNET_KERNEL", "0")
     assert chain.native("beddoes-leishman", m, COND) is None
+    assert chain.native_stream("beddoes-leishman", COND, 4e-3) is None
 
 
 def test_below_stall_the_flow_stays_attached_and_no_vortex_forms():
@@ -176,7 +180,7 @@ def _advance(s, ins, outs, motion: np.ndarray, dt_s: float, k0: int, k1: int) ->
     return np.array(ys)
 
 
-def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(trained):
+def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(trained, monkeypatch):
     _, _, rom, ck = trained
     m = _motion(INSIDE + "+harmonic-plunge:amp_m=0.3,freq_hz=2,duration_s=1")
     y0 = np.array([1.0, -0.01])
@@ -184,6 +188,10 @@ def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(tr
     for r in (rom, checkpoint.load(ck)):
         steps = _stepped(r.stepper(y0=y0), m)
         np.testing.assert_allclose(steps, full, rtol=1e-10, atol=1e-11)
+    # the Python chains, where nothing is compiled: the same loads
+    monkeypatch.setenv("RBFNET_KERNEL", "0")
+    np.testing.assert_allclose(_stepped(rom.stepper(y0=y0), m), full, rtol=1e-10, atol=1e-11)
+    np.testing.assert_allclose(rom.predict(m, y0=y0)[["CN", "Cm"]].to_numpy(), full, rtol=1e-10, atol=1e-11)
 
 
 def _stall_motions(rom):
@@ -298,13 +306,14 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path, monkey
     m = _motion(INSIDE)
     alone = rom.secondary.predict(m, warn=False)[["CN", "Cm"]].to_numpy()
     assert np.abs(alone - rom.predict(m, warn=False)[["CN", "Cm"]].to_numpy()).max() > 1e-4
-    streams = []
-    real_stream = states.stream
-    monkeypatch.setattr(states, "stream", lambda *a: streams.append(a) or real_stream(*a))
+    streams = []  # the B-L chains the stepper runs: compiled (chain.native_stream) or Python's
+    for owner, name in ((states, "stream"), (chain, "native_stream")):
+        real = getattr(owner, name)
+        monkeypatch.setattr(owner, name, lambda *a, real=real: streams.append(a) or real(*a))
     np.testing.assert_allclose(
         _stepped(rom.stepper(), m), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11
     )
-    assert len(streams) == 1  # one B-L chain feeds both stages
+    assert len(streams) == 1  # one B-L chain feeds both stages (the compiled one where it builds)
     np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
     # the exported state: each stage's lags, one physics chain
     lags = sum(r.net.n_lags * r.net.n_out + (r.net.n_lags + r.net.lead) * r.net.n_in for r in rom.stages())

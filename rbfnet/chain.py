@@ -255,12 +255,15 @@ def native_stream(name: str, condition: Condition, dt_s: float):
         return None
     k = _chain_constants(name, condition, float(dt_s))
     state, mo, out = np.zeros(STATE_SIZE), np.zeros(6), np.zeros(3)
-    # raw addresses: the arrays live as long as the closure; the steady start on the first call
-    ka, sa, ma, oa = (a.ctypes.data for a in (k, state, mo, out))
+    # raw addresses of arrays that the closure holds (buffers), so that they live as long as it;
+    # the steady start on the first call
+    buffers = (k, state, mo, out)
+    ka, sa, ma, oa = (a.ctypes.data for a in buffers)
     first = [1]
     call = lib.rbfnet_bl_one
 
     def step(theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float) -> np.ndarray:
+        k, state, mo, out = buffers
         mo[0], mo[1], mo[3], mo[4], mo[5] = theta, theta_dot, h_dot, theta_ddot, h_ddot
         call(ka, first[0], sa, ma, oa, sa)
         first[0] = 0

@@ -58,10 +58,15 @@ def test_the_compiled_chain_gives_the_python_chains_states(monkeypatch):
         np.testing.assert_allclose(chain.native("beddoes-leishman", m, COND), want, rtol=0, atol=1e-12)
         # and one sample a call, as the stepper runs it
         step = chain.native_stream("beddoes-leishman", COND, 4e-3)
-        junk = [np.full(chain.STATE_SIZE, 7.0) for _ in range(2000)]  # reuses any buffer the stream let go
-        got = [step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+        # arrays of the chain state's size, written between the calls: one that took over a buffer
+        # the stream let go would change the states
+        junk = [np.zeros(chain.STATE_SIZE) for _ in range(50)]
+        got = []
+        for k in range(len(m)):
+            got.append(step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]))
+            for j in junk:
+                j[:] = 7.0
         np.testing.assert_allclose(np.array(got), want, rtol=0, atol=1e-12)
-        del junk
     # unevenly spaced samples, or the kernels disabled: no compiled run (the caller runs Python's)
     m = _motion(STALL)
     uneven = mv.Motion(**{**m.__dict__, "t": m.t * (1 + 1e-3 * np.arange(len(m)) / len(m))})

@@ -31,7 +31,7 @@ one flight condition only (a ROM across Mach numbers with states is refused). In
 the newest input lag of the state, so they need no state of their own. A free run through ``start``
 then ``forward`` once per step equals :meth:`rbfnet.rom.ROM.predict` from steady flow.
 
-TorchScript (``torch.jit.script``) keeps both methods in one file. ONNX has one graph per file:
+TorchScript (``torch.jit.script``, then ``torch.jit.freeze``) keeps the methods in one file. ONNX has one graph per file:
 ``to_onnx`` writes ``NAME.onnx`` (the step) and ``NAME.start.onnx`` (the steady start, a fixed
 number of Newton steps). Neither export checks for divergence: the caller
 should stop when the loads stop being finite or leave the training range (``ROM.divergence_bound``).
@@ -360,10 +360,13 @@ def _metadata(rom: ROM, module: StepModule) -> dict[str, str]:
 
 
 def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Path:
-    """Write ``rom`` as a TorchScript module (``torch.jit.load(path)``; methods ``start`` and
-    ``forward``); the time step and outputs ride along as extra files. Written atomically."""
-    module = torch.jit.script(StepModule(rom, start_iterations).eval())
-    extra = {k: v.encode() for k, v in _metadata(rom, module).items()}
+    """Write ``rom`` as a TorchScript module (``torch.jit.load(path)``; methods ``start``,
+    ``start_from`` and ``forward``); the time step, outputs and state size ride along as extra
+    files. Frozen (``torch.jit.freeze``: the weights and constants folded into the graphs, which
+    makes a step call faster, most for a ROM with the B-L chain's many small ops). Written atomically."""
+    scripted = torch.jit.script(StepModule(rom, start_iterations).eval())
+    extra = {k: v.encode() for k, v in _metadata(rom, scripted).items()}
+    module = torch.jit.freeze(scripted, preserved_attrs=["start", "start_from"])
     return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)
 
 

@@ -108,11 +108,13 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
     return torch.stack(out, dim=1)
 
 
-def _per_call(rom, calls: int, passes: int = 5) -> dict[str, float]:
+def _per_call(rom, calls: int, passes: int = 5, also: dict | None = None) -> dict[str, float]:
     """Microseconds of one step call: rom.stepper() and the TorchScript module (a ROM with a
     physics model's states runs that model's chain in both), each the lowest of ``passes`` passes'
     medians over ``calls`` calls (a fresh stepper and state each pass): this machine's speed drifts
-    by up to 1.6x between stretches of seconds, which one pass's median reports as the ROM's."""
+    by up to 1.6x between stretches of seconds, which one pass's median reports as the ROM's.
+    ``also``: name -> a function returning seconds, run once a pass too, its lowest returned under
+    its name (so that it is sampled across the same stretches)."""
     from rbfnet import export
 
     w, amp, dt = 2 * np.pi * 2.0, np.radians(3.0), rom.dt_s
@@ -150,8 +152,10 @@ def _per_call(rom, calls: int, passes: int = 5) -> dict[str, float]:
         return 1e6 * float(np.median(t))
 
     # the passes alternate, so that both paths see the same stretch of the machine's drift
-    runs = [(stepper(), scripted()) for _ in range(max(1, passes))]
+    also = also or {}
+    runs = [(stepper(), scripted(), {k: f() for k, f in also.items()}) for _ in range(max(1, passes))]
     out = {"rom.stepper()": min(r[0] for r in runs), "TorchScript module": min(r[1] for r in runs)}
+    out.update({k: min(r[2][k] for r in runs) for k in also})
     return out
 
 
@@ -221,14 +225,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
     motion = m.sample(rom.dt_s)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a range warning of the stall ROM's: the timing is what counts here
-        t_pred = _best(lambda: rom.predict(motion), args.repeat)
+        # sampled once a pass of the step-call timings, the lowest kept (best of --repeat each time)
+        also = {"predict": lambda: _best(lambda: rom.predict(motion), args.repeat)}
+        if rom.states is not None:
+            also["states"] = lambda: _best(lambda: rom.state_columns(motion, rom.condition), args.repeat)
+        calls = _per_call(rom, args.calls, args.passes, also)
+    t_pred = calls.pop("predict")
     share = ""
     if rom.states is not None:
-        t_states = _best(lambda: rom.state_columns(motion, rom.condition), args.repeat)
-        share = f", of which the {rom.states} model's states {1e6 * t_states / len(motion):.1f}"
-    print(f"motion to loads, rom.predict of one maneuver: {1e6 * t_pred / len(motion):.1f} us a step{share}")
+        share = f", of which the {rom.states} model's states {1e6 * calls.pop('states') / len(motion):.1f}"
+    print(
+        f"motion to loads, rom.predict of one maneuver: {1e6 * t_pred / len(motion):.1f} us a step{share} "
+        f"(the lowest of {args.passes} passes, each the best of {args.repeat})"
+    )
     rows.append({"batch": 1, "path": "predict", "seconds": t_pred, "us_per_step": 1e6 * t_pred / len(motion)})
-    for path, us in _per_call(rom, args.calls, args.passes).items():
+    for path, us in calls.items():
         print(f"one step call, {path}: {us:.0f} us (the lowest of {args.passes} passes' medians of {args.calls})")
     return rows
 

@@ -85,6 +85,9 @@ class StepModule(nn.Module):
         start_iterations: Newton steps of the steady start, after 10 plain fixed-point iterations
             (:class:`rbfnet.narx.FixedPoint`, the loaded ROM's solve with a fixed number of
             steps; Newton converges quadratically, 8 steps are ample).
+        fed: a cascade's earlier stage, built by the stage after it, which feeds it its columns of
+            the base inputs (``_step``, ``_start_at``): no physics chain or state of its own, and
+            its own ``start``/``forward`` are not to be called.
     """
 
     def __init__(self, rom: ROM, start_iterations: int = 8, fed: bool = False):

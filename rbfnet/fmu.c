@@ -295,7 +295,8 @@ static int rom_eval(rbfnet_data *D, long r, const double *mo, double *work)
         map_call(R, C, x, P->y, w2);
     }
     for (long q = 0; q < p; q++) {
-        if (!isfinite(P->y[q]) || fabs(P->y[q]) > R->bound) return (int)r + 1;
+        /* the steady start is held to being finite only, as ROM.predict and the NumPy stepper hold it */
+        if (!isfinite(P->y[q]) || (D->k > 0 && fabs(P->y[q]) > R->bound)) return (int)r + 1;
         P->loads[q] = (P->y[q] * R->y_std[q] + R->y_mean[q]) / C->fac + (R->residual ? low[q] : 0.0);
     }
     return 0;
@@ -834,4 +835,45 @@ RBFNET_EXPORT fmi2Status FMI2(fmi2GetStringStatus)(fmi2Component c, const fmi2St
     (void)s;
     (void)value;
     return fmi2Discard;
+}
+
+
+/* ---- rbfnet.rom.Stepper's entry points: the same step, outside FMI, on a caller's buffer ------- */
+/* The caller (rbfnet/native.py) allocates rbfnet_stepper_size() bytes, aligned for doubles, one
+ * buffer per run, and calls reset once, then step once per ROM step: no FMI state machine, no
+ * communication points, the loads of each new instant committed as they are returned. */
+typedef struct {
+    rbfnet_data d;
+    double work[2 * RBFNET_MAX_D + 2 * RBFNET_MAX_K]; /* as rbfnet_instance's */
+} rbfnet_stepper;
+
+RBFNET_EXPORT size_t rbfnet_stepper_size(void) { return sizeof(rbfnet_stepper); }
+
+/* A fresh run at Mach number mach (a ROM of one condition ignores it), its first instant started
+ * from the trim loads y0 ((p,) physical, the primary's) or, y0 NULL, from the map's steady state. */
+RBFNET_EXPORT void rbfnet_stepper_reset(void *buf, double mach, const double *y0)
+{
+    rbfnet_stepper *s = buf;
+    reset_data(&s->d);
+    if (RBFNET_ACROSS) {
+        s->d.real[VR_MACH] = mach;
+        set_condition(&s->d, mach);
+    }
+    s->d.use_trim = y0 != NULL;
+    for (long q = 0; y0 && q < RBFNET_P; q++) s->d.real[VR_TRIM + q] = y0[q];
+    s->d.mode = ST_STEP;
+}
+
+/* The loads (p,) physical at the next instant (the first: steady) from the motion there, mo (6,):
+ * theta, theta_dot, h, h_dot, theta_ddot, h_ddot (SI, radians; the last two read only where
+ * RBFNET_N_MOTION is 6). Returns 0 and commits the instant, or the index + 1 of the ROM whose
+ * loads left its bound (or are not finite), committing nothing. */
+RBFNET_EXPORT int rbfnet_stepper_step(void *buf, const double *mo, double *loads)
+{
+    rbfnet_stepper *s = buf;
+    int bad = rom_eval(&s->d, 0, mo, s->work);
+    if (bad) return bad;
+    for (long q = 0; q < RBFNET_P; q++) loads[q] = s->d.pend[0].loads[q];
+    commit(&s->d);
+    return 0;
 }

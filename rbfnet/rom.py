@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from . import chain, fusion, similarity
+from . import chain, fusion, native, similarity
 from . import inputs as inp
 from . import maneuvers as mv
 from .aero import states as aero_states
@@ -526,15 +526,29 @@ class Stepper:
     new instant; it returns the loads there. Equals :meth:`ROM.predict` on the same motion.
 
     The first call sets the lag buffers to steady flow at that motion state, with loads ``y0``
-    ((p,) physical) or the map's fixed point, and returns the loads there. Runs in float64 NumPy
-    (:class:`rbfnet.narx.NumpyMap`): tens of microseconds a step, for use inside a simulator loop.
-    A ROM with a physics model's states (``model.states``) runs that model beside the map, one
-    sample at a time, on the same motion states: the compiled chain (:func:`rbfnet.chain.native_stream`)
-    where it builds, else :func:`rbfnet.aero.states.stream`.
+    ((p,) physical) or the map's fixed point, and returns the loads there. For use inside a
+    simulator loop: one C call a step where the ROM's step compiles (:func:`rbfnet.native.step_library`:
+    the FMU's C, the whole cascade and a physics model's chain in one call, microseconds a step),
+    else float64 NumPy (:class:`rbfnet.narx.NumpyMap`, tens of microseconds a step): with
+    ``RBFNET_KERNEL=0``, without a C compiler, for an input set or a flight condition the C does not
+    carry (another speed than the ROM's own, for a ROM of one condition). On the NumPy path a ROM
+    with a physics model's states (``model.states``) runs that model beside the map, one sample at
+    a time, on the same motion states: the compiled chain (:func:`rbfnet.chain.native_stream`) where
+    it builds, else :func:`rbfnet.aero.states.stream`. Both paths equal :meth:`ROM.predict` to
+    rounding (``tests/test_states.py``, ``tests/test_fmu.py``).
     """
 
     def __init__(self, rom: ROM, condition: Condition, y0: np.ndarray | None = None, _fed: bool = False):
         self.rom, self.condition = rom, condition
+        #: the ROM step at this condition (s): call step() once per dt
+        self.dt = rom.dt_at(condition)
+        self.k = -1
+        self._bound = rom.divergence_bound()
+        # the compiled step: the FMU's arithmetic on this run's own buffer (a fed stage is the
+        # compiled primary's business)
+        self._c = None if _fed else self._compile(y0)
+        if self._c is not None:
+            return
         # a cascade's earlier stages read their inputs from this stage's base inputs by channel
         # name, as ROM.predict feeds them (rbfnet.fusion.low_fidelity): the input formula, the
         # memory and the physics model's states run once a step, here, whatever the stages
@@ -547,8 +561,6 @@ class Stepper:
         self._n, self._p, self._lead = rom.net.n_lags, rom.net.n_out, rom.net.lead
         self._u_mean, self._u_std = rom.u_norm.mean, rom.u_norm.std
         self._y_mean, self._y_std = rom.y_norm.mean, rom.y_norm.std
-        #: the ROM step at this condition (s): call step() once per dt
-        self.dt = rom.dt_at(condition)
         self._fac = rom.load_factor(condition.mach)  # 1 without a load scaling
         self._gains = self._states = None
         if not _fed:
@@ -561,8 +573,21 @@ class Stepper:
                 self._states = fast or aero_states.stream(rom.states, condition, self.dt)
         self._mem = None  # (J,) the memory channels at the last step
         self._x = None  # (n p + (n + lead) m,) the map's regressor, standardised (set at the first step)
-        self._bound = rom.divergence_bound()
-        self.k = -1
+
+    def _compile(self, y0) -> _CompiledRun | None:
+        """The compiled step's run, reset (y0: trim loads), or None where it does not build or
+        the C does not carry this condition: fmu.c runs a ROM of one condition at its own, one
+        across Mach numbers at ``rom.at_mach(M)``."""
+        rom, c = self.rom, self.condition
+        if c != (rom.at_mach(c.mach) if rom.across_mach else rom.condition):
+            return None
+        lib = native.step_library(rom)
+        if lib is None:
+            return None
+        run = _CompiledRun(lib.rbfnet_stepper_step, lib.rbfnet_stepper_size(), rom.net.n_out)
+        trim = None if y0 is None else np.ascontiguousarray(y0, dtype=np.float64).reshape(rom.net.n_out)
+        lib.rbfnet_stepper_reset(run.buf.ctypes.data, float(c.mach), None if trim is None else trim.ctypes.data)
+        return run
 
     def _inputs(self, theta, theta_dot, h, h_dot, theta_ddot, h_ddot) -> np.ndarray:
         """(m0,) physical base inputs of one motion state: the input set's own formula on scalars."""
@@ -604,7 +629,20 @@ class Stepper:
         Raises:
             PredictionDiverged: the loads left the training-derived bound (or are not finite).
         """
-        return self._advance(self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot))
+        if self._c is None:
+            return self._advance(self._inputs(theta, theta_dot, h, h_dot, theta_ddot, h_ddot))
+        run = self._c
+        run.mo[:] = (theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
+        self.k += 1
+        bad = run.call(*run.addresses)
+        if bad:
+            raise PredictionDiverged(
+                "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
+                if self.k == 0
+                else f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
+                f"{self.rom.stages()[bad - 1].divergence_bound():g} standard deviations of the training loads"
+            )
+        return run.out.copy()
 
     def _advance(self, u: np.ndarray) -> np.ndarray:
         """Loads (p,) from this stage's (m0,) physical base inputs at the new instant; the earlier
@@ -649,6 +687,24 @@ class Stepper:
         x[self._p : ny] = x[: ny - self._p]
         x[: self._p] = y
         return (y * self._y_std + self._y_mean) / self._fac + low
+
+
+class _CompiledRun:
+    """The memory of one compiled run (fmu.c's ``rbfnet_stepper``, position-free: arrays, no
+    pointers) and its argument arrays, with their raw addresses for the call a step; a deep copy
+    (a simulator's rollback) copies the memory and keeps the compiled function."""
+
+    __slots__ = ("call", "buf", "mo", "out", "addresses")
+
+    def __init__(self, call, size: int, p: int, buf: np.ndarray | None = None):
+        self.call = call
+        # (size / 8 + 1,) float64: the run's memory, aligned for the struct's doubles
+        self.buf = np.zeros(size // 8 + 1) if buf is None else buf
+        self.mo, self.out = np.zeros(6), np.zeros(p)  # (6,) the motion state, (p,) the loads
+        self.addresses = (self.buf.ctypes.data, self.mo.ctypes.data, self.out.ctypes.data)
+
+    def __deepcopy__(self, memo) -> _CompiledRun:
+        return _CompiledRun(self.call, 0, len(self.out), self.buf.copy())
 
 
 class _MotionState:

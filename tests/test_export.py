@@ -217,10 +217,10 @@ def test_the_fmu_formulas_are_generated_from_the_python_lines():
     # rbfnet.inputs and rbfnet.similarity give, to the bit (the same operations in the same order)
     import re
 
-    from rbfnet import fmu, similarity
+    from rbfnet import ccode, similarity
     from rbfnet import inputs as inp
 
-    text = fmu.formulas_header()
+    text = ccode.formulas_header()
     rng = np.random.default_rng(3)
     env = dict(
         zip(["th", "thd", "thdd", "h", "hd", "hdd", "atan_r", "prev", "angle", "gain", "dt"], rng.normal(size=11))

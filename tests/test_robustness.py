@@ -388,7 +388,7 @@ def _diverging(ckpt: Path, tmp_path: Path) -> Path:
     return p
 
 
-def test_a_diverging_prediction_is_stopped_and_reported_not_returned(ckpt, tmp_path, capsys):
+def test_a_diverging_prediction_is_stopped_and_reported_not_returned(ckpt, tmp_path, capsys, monkeypatch):
     bad = _diverging(ckpt, tmp_path)
     with pytest.raises(rbfnet.rom.PredictionDiverged, match=r"diverged at step \d+ \(t = "):
         rbfnet.load(bad).predict(GOOD_SPEC, warn=False)
@@ -396,11 +396,16 @@ def test_a_diverging_prediction_is_stopped_and_reported_not_returned(ckpt, tmp_p
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "prediction diverged" in err[0]
     assert not (tmp_path / "pred").exists()
-    # the stepper (a simulator's interface) stops too, at the same step
-    st = rbfnet.load(bad).stepper()
-    with pytest.raises(rbfnet.rom.PredictionDiverged):
-        for _ in range(1000):
-            st.step(0.05, 0.0)
+    # the stepper (a simulator's interface) stops too: compiled (fmu.c) and NumPy at the same step
+    said = []
+    for kernel in ("1", "0"):
+        monkeypatch.setenv("RBFNET_KERNEL", kernel)
+        st = rbfnet.load(bad).stepper()
+        with pytest.raises(rbfnet.rom.PredictionDiverged, match=r"diverged at step \d+ \(t = ") as e:
+            for _ in range(1000):
+                st.step(0.05, 0.0)
+        said.append(str(e.value))
+    assert said[0] == said[1]
 
 
 # -- nothing written outside what the user named -----------------------------------------------------

@@ -5,12 +5,14 @@ exports do with them."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 import torch
 from conftest import free_run, small_config
 
-from rbfnet import aero, chain, checkpoint, cli, config, export, fmu, inputs, training
+from rbfnet import aero, chain, checkpoint, cli, config, export, fmu, inputs, native, training
 from rbfnet import maneuvers as mv
 from rbfnet.aero import states
 from rbfnet.conditions import Condition
@@ -193,8 +195,9 @@ def test_the_stepper_runs_the_physics_model_beside_the_map_and_equals_predict(tr
     y0 = np.array([1.0, -0.01])
     full = rom.predict(m, y0=y0)[["CN", "Cm"]].to_numpy()
     for r in (rom, checkpoint.load(ck)):
-        steps = _stepped(r.stepper(y0=y0), m)
-        np.testing.assert_allclose(steps, full, rtol=1e-10, atol=1e-11)
+        sim = r.stepper(y0=y0)
+        assert (sim._c is not None) == (fmu.compiler() is not None)  # the compiled step where it builds
+        np.testing.assert_allclose(_stepped(sim, m), full, rtol=1e-10, atol=1e-11)
     # the Python chains, where nothing is compiled: the same loads
     monkeypatch.setenv("RBFNET_KERNEL", "0")
     np.testing.assert_allclose(_stepped(rom.stepper(y0=y0), m), full, rtol=1e-10, atol=1e-11)
@@ -313,13 +316,23 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path, monkey
     m = _motion(INSIDE)
     alone = rom.secondary.predict(m, warn=False)[["CN", "Cm"]].to_numpy()
     assert np.abs(alone - rom.predict(m, warn=False)[["CN", "Cm"]].to_numpy()).max() > 1e-4
-    streams = []  # the B-L chains the stepper runs: compiled (chain.native_stream) or Python's
+    want = rom.predict(m)[["CN", "Cm"]].to_numpy()
+    # the compiled step (rbfnet.native): fmu.c runs the whole cascade in one call a step
+    sim = rom.stepper()
+    assert (sim._c is not None) == (fmu.compiler() is not None)
+    np.testing.assert_allclose(_stepped(sim, m), want, rtol=1e-10, atol=1e-11)
+    streams = []  # the B-L chains the NumPy stepper runs: compiled (chain.native_stream) or Python's
+
+    def counted(*a, real):
+        out = real(*a)
+        if out is not None:  # native_stream's None: the Python stream follows
+            streams.append(a)
+        return out
+
     for owner, name in ((states, "stream"), (chain, "native_stream")):
-        real = getattr(owner, name)
-        monkeypatch.setattr(owner, name, lambda *a, real=real: streams.append(a) or real(*a))
-    np.testing.assert_allclose(
-        _stepped(rom.stepper(), m), rom.predict(m)[["CN", "Cm"]].to_numpy(), rtol=1e-10, atol=1e-11
-    )
+        monkeypatch.setattr(owner, name, functools.partial(counted, real=getattr(owner, name)))
+    monkeypatch.setattr(native, "step_library", lambda rom: None)  # the NumPy step
+    np.testing.assert_allclose(_stepped(rom.stepper(), m), want, rtol=1e-10, atol=1e-11)
     assert len(streams) == 1  # one B-L chain feeds both stages (the compiled one where it builds)
     np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
     # the exported state: each stage's lags, one physics chain

@@ -2,8 +2,9 @@
 
 A harmonic pitch (3 deg, 2 Hz) is stepped one ROM step a call, the loads read each step:
 
-* ``rom.stepper()``: the Python stepper (NumPy), and ``TorchScript module``: the export's
-  ``forward(motion, state)``, both timed as ``benchmarks/bench_rollout.py`` times them;
+* ``rom.stepper()``: the Python stepper (its compiled step, the FMU's C called through ctypes,
+  where it builds), ``rom.stepper() on NumPy`` (the same without a C compiler) and ``TorchScript
+  module``: the export's ``forward(motion, state)``, timed as ``benchmarks/bench_rollout.py`` times them;
 * ``FMU via FMPy``: the FMU (``rbfnet export --out rom.fmu``) through FMPy's FMI 2.0 API from
   Python: setReal, getReal and doStep a step, each a ctypes call;
 * ``FMU, native host``: the same FMU driven by ``benchmarks/fmu_host.c``, a master in C compiled
@@ -123,7 +124,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         path = fmu.to_fmu(rom, tmp / "rom.fmu")
-        # rom.stepper() and the TorchScript module, as bench_rollout times them
+        # rom.stepper() (compiled, NumPy) and the TorchScript module, as bench_rollout times them
         times = _per_call(rom, args.calls, args.passes)
         times["FMU via FMPy"] = min(_fmpy(rom, M, path) for _ in range(max(1, args.passes)))
         native = [_native(rom, path, args.host_steps, tmp) for _ in range(max(1, args.passes))]
@@ -136,7 +137,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         f"the fastest of {args.passes} passes a path; native host: mean of {args.host_steps} steps; its loads at the last step are {err:.1e} from ROM.predict"
     )
     print(
-        f"the native host is {times['rom.stepper()'] / times['FMU, native host']:.0f}x faster a step than rom.stepper()"
+        f"the native host is {times['rom.stepper()'] / times['FMU, native host']:.1f}x faster a step than rom.stepper(), "
+        f"{times['rom.stepper() on NumPy'] / times['FMU, native host']:.0f}x than on NumPy"
     )
     return times
 

@@ -12,9 +12,10 @@ and prints microseconds per step (wall time / steps) and maneuvers per second, w
 loop's time over rbfnet's in the same run. On a GPU (``--device cuda``) the torch paths run there.
 Then one maneuver from its motion to its loads (``rom.predict``: the input channels, a physics model's
 states included where the ROM has them, and the free run), and the cost of one call inside a simulator's loop (``examples/flight_loop.py``), one maneuver,
-one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (NumPy) and
-the TorchScript export's ``forward(motion, state)`` (a ROM with ``model.states`` runs its physics
-model's chain in both, once for every stage of a cascade).
+one step a call, median over --calls calls of a harmonic pitch: ``rom.stepper().step`` (the ROM's
+compiled step, ``rbfnet.native``, where it builds), the same stepper on its NumPy path
+(``RBFNET_KERNEL=0``: no compiler) and the TorchScript export's ``forward(motion, state)`` (a ROM
+with ``model.states`` runs its physics model's chain in each).
 
     python benchmarks/bench_rollout.py [--checkpoint runs/quickstart/best.pt | --config configs/stall.yaml]
                                        [--repeat 3] [--steps 3000]
@@ -30,6 +31,7 @@ centres, 1024 x 3000 steps are 15 GB, so the stall ROM is timed on batches of 1 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 import warnings
@@ -109,8 +111,9 @@ def _plain_loop(net, u: torch.Tensor, y0: torch.Tensor) -> torch.Tensor:
 
 
 def _per_call(rom, calls: int, passes: int = 5, also: dict | None = None) -> dict[str, float]:
-    """Microseconds of one step call: rom.stepper() and the TorchScript module (a ROM with a
-    physics model's states runs that model's chain in both), each the lowest of ``passes`` passes'
+    """Microseconds of one step call: rom.stepper() (compiled where it builds), the same on NumPy
+    and the TorchScript module (a ROM with a physics model's states runs that model's chain in
+    each), each the lowest of ``passes`` passes'
     medians over ``calls`` calls (a fresh stepper and state each pass): this machine's speed drifts
     by up to 1.6x between stretches of seconds, which one pass's median reports as the ROM's.
     ``also``: name -> a function returning seconds, run once a pass too, its lowest returned under
@@ -125,8 +128,17 @@ def _per_call(rom, calls: int, passes: int = 5, also: dict | None = None) -> dic
         for k in range(calls + 1)
     ]
 
-    def stepper() -> float:
-        sim = rom.stepper()
+    def stepper(numpy: bool = False) -> float:
+        # the NumPy path as a machine without a C compiler runs it (RBFNET_KERNEL=0 at construction)
+        saved = os.environ.get("RBFNET_KERNEL")
+        os.environ["RBFNET_KERNEL"] = "0" if numpy else (saved or "1")
+        try:
+            sim = rom.stepper()
+        finally:
+            if saved is None:
+                del os.environ["RBFNET_KERNEL"]
+            else:
+                os.environ["RBFNET_KERNEL"] = saved
         th, th_dot, th_ddot = motion[0]
         sim.step(th, th_dot, theta_ddot=th_ddot)
         t = []
@@ -153,9 +165,15 @@ def _per_call(rom, calls: int, passes: int = 5, also: dict | None = None) -> dic
 
     # the passes alternate, so that both paths see the same stretch of the machine's drift
     also = also or {}
-    runs = [(stepper(), scripted(), {k: f() for k, f in also.items()}) for _ in range(max(1, passes))]
-    out = {"rom.stepper()": min(r[0] for r in runs), "TorchScript module": min(r[1] for r in runs)}
-    out.update({k: min(r[2][k] for r in runs) for k in also})
+    runs = [
+        (stepper(), stepper(numpy=True), scripted(), {k: f() for k, f in also.items()}) for _ in range(max(1, passes))
+    ]
+    out = {
+        "rom.stepper()": min(r[0] for r in runs),
+        "rom.stepper() on NumPy": min(r[1] for r in runs),
+        "TorchScript module": min(r[2] for r in runs),
+    }
+    out.update({k: min(r[3][k] for r in runs) for k in also})
     return out
 
 
@@ -240,7 +258,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     rows.append({"batch": 1, "path": "predict", "seconds": t_pred, "us_per_step": 1e6 * t_pred / len(motion)})
     for path, us in calls.items():
-        print(f"one step call, {path}: {us:.0f} us (the lowest of {args.passes} passes' medians of {args.calls})")
+        print(f"one step call, {path}: {us:.1f} us (the lowest of {args.passes} passes' medians of {args.calls})")
     return rows
 
 

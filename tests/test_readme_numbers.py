@@ -697,10 +697,17 @@ def test_simulation_speed_follows_reports_bench_simulate():
 def test_step_call_latency_follows_reports_bench_rollout():
     rep = _report("bench_rollout.txt")
     stepper = _value(_find(rf"one step call, rom\.stepper\(\): ({NUM}) us", rep, "bench_rollout.txt").group(1))
+    numpy = _value(_find(rf"one step call, rom\.stepper\(\) on NumPy: ({NUM}) us", rep, "bench_rollout.txt").group(1))
     module = _value(_find(rf"one step call, TorchScript module: ({NUM}) us", rep, "bench_rollout.txt").group(1))
     text = " ".join(_readme().split())
-    m = _find(rf"`rom\.stepper\(\)` \(NumPy, about ({NUM}) µs a call", text, "README stepper")
+    m = _find(
+        rf"`rom\.stepper\(\)` \(the ROM's step compiled, about ({NUM}) µs a call on this machine; on NumPy, "
+        rf"without a compiler, about ({NUM}) µs\)",
+        text,
+        "README stepper",
+    )
     _within_two(m.group(1), stepper, "rom.stepper() call (us)")
+    _within_two(m.group(2), numpy, "rom.stepper() call on NumPy (us)")
     m = _find(rf"TorchScript module \(about ({NUM}) µs a call", text, "README TorchScript call")
     _within_two(m.group(1), module, "TorchScript call (us)")
 
@@ -713,13 +720,15 @@ def test_fmu_step_figures_follow_reports_bench_fmu():
 
     text = " ".join(_readme().split())
     m = _find(
-        rf"the FMU takes ({NUM}) µs a step, against ({NUM}) µs through `rom\.stepper\(\)` and ({NUM}) µs through FMPy",
+        rf"the FMU takes ({NUM}) µs a step, against ({NUM}) µs through `rom\.stepper\(\)` \(the same C through "
+        rf"ctypes; ({NUM}) µs on NumPy\) and ({NUM}) µs through FMPy",
         text,
         "README FMU",
     )
     _within_two(m.group(1), call(rep, "FMU, native host", "bench_fmu.txt"), "FMU step in the C host (us)")
     _within_two(m.group(2), call(rep, "rom.stepper()", "bench_fmu.txt"), "rom.stepper() step (us)")
-    _within_two(m.group(3), call(rep, "FMU via FMPy", "bench_fmu.txt"), "FMU step through FMPy (us)")
+    _within_two(m.group(3), call(rep, "rom.stepper() on NumPy", "bench_fmu.txt"), "NumPy rom.stepper() step (us)")
+    _within_two(m.group(4), call(rep, "FMU via FMPy", "bench_fmu.txt"), "FMU step through FMPy (us)")
     m = _find(rf"The 600-centre stall ROM takes ({NUM}) µs a step in the C host", text, "README FMU stall")
     _within_two(m.group(1), call(stall, "FMU, native host", "bench_fmu_stall.txt"), "stall FMU step (us)")
     assert "600 centres" in stall
@@ -971,27 +980,41 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     ):
         _check(tok, v, what)
     assert stall["states"] is None and "3000-step" in para
-    # the speed target's verdicts follow the figures (20 % slack for one run's noise): rom.predict's,
-    # and the step calls' (stepper and TorchScript, both slower than stall.yaml's to say "do not")
-    assert ("`rom.predict` keeps issue 15's" in para) == (phys["predict"] <= 1.2 * stall["predict"])
-    # the step calls (stepper, TorchScript) of each, and the FMU's native host with the states
+    # the step calls (stepper compiled and on NumPy, TorchScript) of each, and the FMU's native host
     call = lambda name, path: _find(rf"one step call, {re.escape(path)}: ({NUM}) us", _report(name), name).group(1)  # noqa: E731
     m = _find(
-        rf"[Aa] step\s+call takes ({NUM}) against ({NUM}) us in `rom\.stepper\(\)` and ({NUM}) against ({NUM}) us\s*in the "
-        rf"TorchScript module.*?the\s+FMU's native host takes\s*({NUM}) us a step",
+        rf"[Aa] step\s+call takes ({NUM}) against ({NUM}) us in `rom\.stepper\(\)` \(({NUM}) against ({NUM}) on "
+        rf"NumPy\) and ({NUM}) against ({NUM}) us\s*in the TorchScript module.*?the\s+FMU's native host takes\s*"
+        rf"({NUM}) us a step",
         para,
         "README states",
     )
     want = [
-        call(n, p)
-        for p in ("rom.stepper()", "TorchScript module")
+        _value(call(n, p))
+        for p in ("rom.stepper()", "rom.stepper() on NumPy", "TorchScript module")
         for n in ("bench_rollout_stall_physics.txt", "bench_rollout_stall.txt")
     ]
-    for tok, v in zip(m.groups()[:4], want):
-        _check(tok, _value(v), "a step call (us)")
-    slower = all(_value(want[i]) > 1.2 * _value(want[i + 1]) for i in (0, 2))
-    assert ("the step calls do not" in para) == slower
-    _check(m.group(5), _value(call("bench_fmu_stall_physics.txt", "FMU, native host")), "the states FMU step (us)")
+    for tok, v in zip(m.groups()[:6], want):
+        _check(tok, v, "a step call (us)")
+    _check(m.group(7), _value(call("bench_fmu_stall_physics.txt", "FMU, native host")), "the states FMU step (us)")
+    # the speed target's verdict follows the figures (20 % slack for one run's noise), path by path:
+    # rom.predict, the stepper (compiled, as it runs where it builds), the TorchScript module
+    paths = {
+        "`rom.predict`": (phys["predict"], stall["predict"]),
+        "`rom.stepper()`": (want[0], want[1]),
+        "the TorchScript module": (want[4], want[5]),
+    }
+    kept = [k for k, (a, b) in paths.items() if a <= 1.2 * b]
+    lost = [k for k in paths if k not in kept]
+    both = lambda names: ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 else names[0]  # noqa: E731
+    verdict = (
+        f'So {both(kept)} {"keeps" if len(kept) == 1 else "keep"} issue 15\'s "prediction as fast as it was"'
+        if kept
+        else 'So no path keeps issue 15\'s "prediction as fast as it was"'
+    )
+    if lost:
+        verdict += f"; {both(lost)} {'does not' if len(lost) == 1 else 'do not'}"
+    assert verdict in para, f"README states: the verdict should read {verdict!r}"
 
 
 def _seed_lists(report: str) -> dict[str, list[tuple[int, float, float, float, float]]]:

@@ -2,6 +2,11 @@
 
 Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/variants.csv``):
 
+0. The stall ROM now, ``configs/stall_physics.yaml`` (``--physics``; the ROM of section 1 with the
+   hidden states of the printed-table B-L model among its inputs, in two stages): the same held-out
+   motions and targets, where its error lives (as section 2), and timing or amplitude: around each
+   passage of the truth's vortex past the trailing edge, the time shift of the free run that best
+   matches the truth and the share of the error it removes (:func:`vortex_timing`).
 1. The ROM of ``configs/stall.yaml``, free-run from steady flow with the initial loads, on the
    config's test motions and on the stall generalisation set
    (``configs/maneuvers/stall_generalisation.yaml``): envelope NRMSE (RMSE / training range) and the
@@ -27,7 +32,7 @@ Writes ``reports/stall.md`` (and ``reports/stall/*.png``, ``reports/stall/varian
    package), between its markers.
 
     python scripts/stall_study.py [--config configs/stall.yaml] [--out reports/stall.md]
-                                  [--only round1 chosen ...] [--skip-info]
+                                  [--only round1 chosen ...] [--skip-info] [--physics CONFIG | none]
 
 About 30 minutes on 2 idle cores (most of it the variants; the report says how long it took).
 """
@@ -276,9 +281,9 @@ def free_run_errors(rom, hists, preds: list[np.ndarray] | None = None) -> pd.Dat
     return pd.DataFrame(rows)
 
 
-def one_step_errors(rom, hists) -> np.ndarray:
-    """(2,) mean over motions of the teacher-forced (one-step, true lags) envelope NRMSE of CN, Cm."""
-    seqs = rom.sequences(hists)
+def one_step(rom, seqs) -> list[np.ndarray]:
+    """Per motion, (T - n, p) physical teacher-forced errors (every prediction from the true past
+    loads); row r is the step k -> k + 1 with k = r + n - 1."""
     net, out, us, ys = rom.net, [], seqs.u, seqs.y
     if rom.fused:
         # a cascade's last stage from the true past of what it learns (y, or y - y~), with the
@@ -290,9 +295,14 @@ def one_step_errors(rom, hists) -> np.ndarray:
         Y = torch.as_tensor(rom.y_norm(y), dtype=rom.dtype)[None]
         x, target = regressors(Y, U, net.n_lags, net.lead)  # row r predicts y[r + n]
         with torch.no_grad():
-            e = (net(x) - target)[0].numpy() * rom.y_norm.std  # (T - n, p) physical
-        out.append(np.sqrt((e**2).mean(0)) / np.array([rom.envelope[o] for o in rom.outputs]))
-    return np.mean(out, axis=0)
+            out.append((net(x) - target)[0].numpy() * rom.y_norm.std)  # (T - n, p) physical
+    return out
+
+
+def one_step_errors(rom, hists) -> np.ndarray:
+    """(2,) mean over motions of the teacher-forced (one-step, true lags) envelope NRMSE of CN, Cm."""
+    env = np.array([rom.envelope[o] for o in rom.outputs])
+    return np.mean([np.sqrt((e**2).mean(0)) / env for e in one_step(rom, rom.sequences(hists))], axis=0)
 
 
 def bl_states(
@@ -325,16 +335,11 @@ def where_the_error_lives(rom, hists, specs: dict, cond: Condition, sim_dt: floa
     seqs = rom.sequences(hists)
     preds = rom.predict_inputs(seqs.u, y0=[y[0] for y in seqs.y])
     cls_all, one_all, free_all = [], [], []
-    for name, u, y, p in zip(seqs.names, seqs.u, seqs.y, preds):
+    for name, y, p, one in zip(seqs.names, seqs.y, preds, one_step(rom, seqs)):
         st = bl_states(specs[name], cond, sim_dt, dt)
         T = min(len(y), len(st["CN"]))
         if not np.allclose(st["CN"][:T], y[:T, 0], atol=1e-9):
             raise SystemExit(f"{name}: the re-simulated truth does not match the data; cannot align the states")
-        U = torch.as_tensor(rom.u_norm(u), dtype=rom.dtype)[None]
-        Y = torch.as_tensor(rom.y_norm(y), dtype=rom.dtype)[None]
-        x, target = regressors(Y, U, net.n_lags, net.lead)  # row r predicts y[r + n]
-        with torch.no_grad():
-            one = (net(x) - target)[0].numpy() * rom.y_norm.std  # (T - n, p) physical
         n = net.n_lags
         # the state at the predicting instant k = r + n - 1 classifies the step k -> k + 1
         cls_all.append(st["tau_v"][n - 1 : T - 1])
@@ -350,6 +355,65 @@ def where_the_error_lives(rom, hists, specs: dict, cond: Condition, sim_dt: floa
             r[f"one-step RMSE {o} (% env)"] = 100 * np.sqrt(np.mean(one[mask, j] ** 2)) / env[j] if mask.any() else 0
             r[f"share of one-step SSE {o}"] = (one[mask, j] ** 2).sum() / (one[:, j] ** 2).sum()
             r[f"share of free-run SSE {o}"] = (free[mask, j] ** 2).sum() / (free[:, j] ** 2).sum()
+        rows.append(r)
+    return pd.DataFrame(rows)
+
+
+def vortex_timing(
+    y: np.ndarray, p: np.ndarray, tau: np.ndarray, tvl: float, dt: float, shift_s: float = 0.04
+) -> pd.DataFrame:
+    """The free run ``p`` (T, p) against the truth ``y`` (T, p) around each passage of the truth's
+    leading-edge vortex past the trailing edge (its clock ``tau`` (T,) crossing ``tvl``, semichords):
+    in the window from 100 ms before to 60 ms after the passage, per channel, the time shift of the
+    free run (within +-``shift_s``) that best matches the truth there (ms: negative, the ROM is early:
+    p(t + s) matches y(t)), and the share of the window's squared error that shift removes (what
+    is timing rather than amplitude). One row per passage and channel."""
+    before, after, most = round(0.10 / dt), round(0.06 / dt), round(shift_s / dt)
+    events = [k for k in range(1, len(tau)) if tau[k - 1] <= tvl < tau[k]]
+    rows = []
+    for k in events:
+        lo, hi = k - before, k + after + 1
+        if lo - most < 0 or hi + most > len(y):  # the shifted window must stay inside the motion
+            continue
+        for j in range(y.shape[1]):
+            err = {s: float(((p[lo + s : hi + s, j] - y[lo:hi, j]) ** 2).sum()) for s in range(-most, most + 1)}
+            best = min(err, key=err.get)
+            rows.append(
+                {
+                    "k": k,
+                    "channel": j,
+                    "shift_ms": 1e3 * best * dt,
+                    "timing_share": 1.0 - err[best] / err[0] if err[0] > 0 else 0.0,
+                    "sse": err[0],
+                }
+            )
+    return pd.DataFrame(rows, columns=["k", "channel", "shift_ms", "timing_share", "sse"])
+
+
+def vortex_timing_table(rom, hists, preds, specs: dict, cond: Condition, sim_dt: float) -> pd.DataFrame:
+    """Per held-out motion (:func:`vortex_timing`): the passages, per channel the median best shift
+    (ms; negative: early) and the share of the windows' squared error the shifts remove, and the
+    windows' share of the motion's squared free-run error."""
+    seqs = rom.sequences(hists)
+    tvl = aero.get("beddoes-leishman").params(cond).tvl
+    before, after = round(0.10 / rom.dt_s), round(0.06 / rom.dt_s)
+    rows = []
+    for name, y, p in zip(seqs.names, seqs.y, preds):
+        st = bl_states(specs[name], cond, sim_dt, rom.dt_s)
+        T = min(len(y), len(st["tau_v"]))
+        ev = vortex_timing(y[:T], p[:T], st["tau_v"][:T], tvl, rom.dt_s)
+        near = np.zeros(T, dtype=bool)
+        for k in ev["k"].unique():
+            near[k - before : k + after + 1] = True
+        r = {"motion": name, "passages": ev["k"].nunique(), "samples in the windows": float(near.mean())}
+        for j, o in enumerate(rom.outputs):
+            e = ev[ev["channel"] == j]
+            e2 = (p[:T, j] - y[:T, j]) ** 2
+            r[f"{o} shift (ms)"] = float(np.median(e["shift_ms"])) if len(e) else np.nan
+            r[f"{o} error removed by it"] = (
+                float(1.0 - (e["sse"] * (1 - e["timing_share"])).sum() / e["sse"].sum()) if len(e) else np.nan
+            )
+            r[f"{o} error in the windows"] = float(e2[near].sum() / e2.sum()) if len(e) else np.nan
         rows.append(r)
     return pd.DataFrame(rows)
 
@@ -743,6 +807,92 @@ def _would_lines(v: pd.DataFrame) -> list[str]:
     ]
 
 
+def _ms(x: float) -> str:
+    return f"{x:+.0f} ms" if np.isfinite(x) else "-"
+
+
+def _physics_lines(path, physics, results, held_runs, specs, cond, sim_dt, figdir, out) -> list[str]:
+    """Section 0: the stall ROM with a physics model's states on the same held-out motions, where
+    its error lives, and when its moment stalls come against the truth's (the ROM of section 1 beside it)."""
+    res, df, fit_s, runs, hists, pcfg = physics
+    rom = res.rom
+    s = _summary(df)
+    val = ", ".join(f"`{Path(v['maneuvers']).name}`" for v in pcfg["data"]["validation"])
+    lines = [
+        f"## 0. The stall ROM now: {path}",
+        "",
+        f"{len(rom.stages())} stage(s) reading the hidden states of the B-L model of the printed table "
+        f"(`model.states: {rom.states}`); fit in {fit_s:.0f} s, validation score {res.best_score:.4g} on its "
+        f"own validation set ({val}; the variants of section 4 are scored on `configs/stall.yaml`'s).",
+        "",
+        *_motion_table(df),
+        _targets_line(s),
+        "",
+    ]
+    if "chosen" in results:
+        c = _summary(results["chosen"][2])
+        lines += [
+            f"The ROM of section 1 (`configs/stall.yaml`, no states) on the same motions: mean CN "
+            f"{_pct(c['mean_CN'])} -> {_pct(s['mean_CN'])}, Cm {_pct(c['mean_Cm'])} -> {_pct(s['mean_Cm'])}; worst motion "
+            f"CN {_pct(c['max_CN'])} -> {_pct(s['max_CN'])}, Cm {_pct(c['max_Cm'])} -> {_pct(s['max_Cm'])}; peak CN "
+            f"error on the pitch oscillations {c['peak_CN']:.3f} -> {s['peak_CN']:.3f}.",
+            "",
+        ]
+    fig = figdir / "free_runs_physics.png"
+    _figure(rom, hists, specs, cond, sim_dt, fig)
+    tab = where_the_error_lives(rom, hists, specs, cond, sim_dt)
+    on = tab.iloc[1:]
+    lines += [
+        f"![free runs, with states]({fig.relative_to(out.parent)})",
+        "",
+        "Where its error lives (as section 2 classifies the samples):",
+        "",
+        evaluation.to_markdown(tab.set_index("flow state of the truth"), floatfmt=".3g"),
+        "",
+        f"While a leading-edge vortex is active ({_pct(on['share of samples'].sum())} of the samples) it makes "
+        f"{_pct(on['share of free-run SSE CN'].sum())} of its squared free-run CN error and "
+        f"{_pct(on['share of free-run SSE Cm'].sum())} of its Cm error.",
+        "",
+    ]
+    vt = vortex_timing_table(rom, hists, runs, specs, cond, sim_dt)
+    lines += [
+        "Timing or amplitude: around each passage of the truth's leading-edge vortex past the trailing "
+        "edge (its clock crossing T_vl; the moment stall), from 100 ms before to 60 ms after, the time "
+        "shift of the free run within +-40 ms that best matches the truth there (median over the "
+        "motion's passages; negative: the ROM is early), the share of the windows' squared error that "
+        "the shifts remove (what is timing, not amplitude) and the windows' share of the motion's "
+        "squared free-run error (beside their share of its samples):",
+        "",
+        evaluation.to_markdown(vt.set_index("motion"), floatfmt=".3g"),
+        "",
+    ]
+    ok = vt[vt["passages"] > 0]
+    if len(ok):
+        parts = []
+        for o in rom.outputs:
+            early = ok[ok[f"{o} shift (ms)"] < 0]
+            parts.append(
+                f"{o} early on {len(early)} of {len(ok)} motions (median shift {_ms(float(ok[f'{o} shift (ms)'].median()))}), "
+                f"the shifts removing {_pct(float(ok[f'{o} error removed by it'].median()))} of the windows' error "
+                f"(median), the windows holding {_pct(float(ok[f'{o} error in the windows'].median()))} of it"
+            )
+        sentence = f"Over the {len(ok)} motions with passages: " + "; ".join(parts) + "."
+        if "chosen" in results:
+            ct = vortex_timing_table(results["chosen"][1].rom, hists, held_runs["chosen"], specs, cond, sim_dt)
+            ct = ct[ct["passages"] > 0]
+            sentence += (
+                " The ROM of section 1 on the same passages: "
+                + "; ".join(
+                    f"{o} median shift {_ms(float(ct[f'{o} shift (ms)'].median()))}, "
+                    f"{_pct(float(ct[f'{o} error removed by it'].median()))} of the windows' error removed"
+                    for o in rom.outputs
+                )
+                + "."
+            )
+        lines += [sentence, ""]
+    return lines
+
+
 def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
@@ -766,6 +916,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--only", nargs="+", choices=list(VARIANTS), help="variants to train (default: all)")
     ap.add_argument("--skip-info", action="store_true", help="leave out the one-step floor study (section 3)")
     ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")
+    ap.add_argument(
+        "--physics",
+        default="configs/stall_physics.yaml",
+        help="the stall ROM with a physics model's states, section 0 ('none' leaves it out)",
+    )
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
     import tempfile
@@ -807,6 +962,19 @@ def main(argv: list[str] | None = None) -> None:
             flush=True,
         )
 
+    physics = None
+    if args.physics != "none":
+        pcfg = config.load(args.physics, base)
+        t0 = time.perf_counter()
+        res = training.train(pcfg, quiet=True)
+        fit_s = time.perf_counter() - t0
+        test, gen = _histories(pcfg)
+        runs = free_runs(res.rom, test + gen)
+        df = free_run_errors(res.rom, test + gen, runs)
+        df["set"] = ["test"] * len(test) + ["generalisation"] * len(gen)
+        physics = (res, df, fit_s, runs, test + gen, pcfg)
+        print(f"physics    val {res.best_score:.4g}  ({fit_s:.0f} s)", flush=True)
+
     lines = [
         "# The stall range: where the ROM misses, and why",
         "",
@@ -817,6 +985,8 @@ def main(argv: list[str] | None = None) -> None:
         "as envelope NRMSE (RMSE / range of the training loads).",
         "",
     ]
+    if physics is not None:
+        lines += _physics_lines(args.physics, physics, results, held_runs, specs, cond, sim_dt, figdir, out)
     if "chosen" in results:
         what, res, df, fit_s, _, _ = results["chosen"]
         s = _summary(df)

@@ -191,3 +191,24 @@ def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_re
     assert phys["model"]["n_centers"] == int(best) and phys["fusion"]["stages"] == 2
     assert f"| rbfnet (2 x {best} centres) (chosen) |" in report
     assert f"no more than {budget} Gaussians a step" in " ".join(report.split())
+
+
+def test_the_stall_studys_vortex_timing_finds_a_known_shift_and_no_shift_in_amplitude_errors():
+    # reports/stall.md section 0: around each passage of the truth's vortex the best time shift
+    # of the free run (negative: early) and the share of the window's error it removes
+    from conftest import load_script
+
+    study = load_script("stall_study")
+    dt = 0.004
+    t = np.arange(500) * dt
+    drop = lambda t: np.tanh((np.mod(t, 0.5) - 0.25) / 0.01)  # noqa: E731 - a stall break every 0.5 s
+    tau = np.mod(t, 0.5) / 0.5 * 10.0  # the clock crosses T_vl = 5 at each break
+    y = drop(t)[:, None]
+    early = study.vortex_timing(y, drop(t + 0.012)[:, None], tau, 5.0, dt)  # 12 ms ahead of the truth
+    assert len(early) == 4 and (early["shift_ms"] == -12.0).all()
+    np.testing.assert_allclose(early["timing_share"], 1.0, atol=1e-12)
+    late = study.vortex_timing(y, drop(t - 0.008)[:, None], tau, 5.0, dt)
+    assert (late["shift_ms"] == 8.0).all()
+    # an amplitude error only: no shift helps
+    scaled = study.vortex_timing(y, 1.1 * y, tau, 5.0, dt)
+    assert (scaled["shift_ms"] == 0.0).all() and (scaled["timing_share"] == 0.0).all()

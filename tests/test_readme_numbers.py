@@ -1084,3 +1084,54 @@ def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():
     m = _find(rf"the best with the states, three stages,\s*({NUM})", para, "README")
     _check(m.group(1), best_states, "the best validation score with the states")
     assert rows["mcalister_states.md"]["a cascade of 2 stages: 3 stages"]["validation score"] == m.group(1)
+
+
+def test_where_the_states_rom_misses_follows_section_0_of_reports_stall():
+    text = " ".join(_readme().split())
+    para = text[text.index("Where the stall ROM with states still misses") :]
+    para = para[: para.index("## Install")]
+    sec = _section(_report("stall.md"), "0. The stall ROM now")
+    flat = " ".join(sec.split())
+    live = _find(
+        rf"While a leading-edge vortex is active \(({NUM}) % of the samples\) it makes ({NUM}) % of its squared "
+        rf"free-run CN error and ({NUM}) % of its Cm error",
+        flat,
+        "stall.md section 0",
+    )
+    m = _find(
+        rf"leading-edge vortex \(({NUM}) % of the held-out samples\) `configs/stall_physics\.yaml` makes ({NUM}) % of "
+        rf"its squared free-run CN error and ({NUM}) % of its Cm error",
+        para,
+        "README",
+    )
+    for tok, rep, what in zip(m.groups(), live.groups(), ("vortex samples", "CN error share", "Cm error share")):
+        _check(tok, _value(rep), what)
+    over = _find(
+        rf"CN early on \d+ of \d+ motions \(median shift ({NUM}) ms\), the shifts removing ({NUM}) % .*?"
+        rf"Cm early on \d+ of \d+ motions \(median shift ({NUM}) ms\), the shifts removing ({NUM}) % .*?"
+        rf"The ROM of section 1 on the same passages: CN median shift {NUM} ms, ({NUM}) % .*?"
+        rf"Cm median shift {NUM} ms, ({NUM}) %",
+        flat,
+        "stall.md section 0",
+    )
+    m = _find(
+        rf"removes a median ({NUM}) % of the CN error there and ({NUM}) % of the Cm error \(the ROM without states: "
+        rf"({NUM}) % and ({NUM}) %\), and the best shift is ({NUM}) ms on the median motion",
+        para,
+        "README",
+    )
+    for tok, i, what in zip(m.groups()[:4], (2, 4, 5, 6), ("CN timing share", "Cm timing share", "no states CN", "Cm")):
+        _check(tok, _value(over.group(i)), what)
+    _check(m.group(5), _value(over.group(1)), "the median CN shift (ms)")
+    _check(m.group(5), _value(over.group(3)), "the median Cm shift (ms)")
+    # "amplitude, not timing" only while the shifts remove a small part of the error in both channels
+    assert ("That error is amplitude, not timing" in para) == (max(_value(over.group(2)), _value(over.group(4))) < 25)
+    row = next(r for r in _table(sec, "| motion | passages") if r["motion"] == "stall_plunge_2hz")
+    m = _find(
+        rf"`stall_plunge_2hz`, where the free run is ({NUM}) ms late in CN and the shift removes ({NUM}) %",
+        para,
+        "README",
+    )
+    _check(m.group(1), _value(row["CN shift (ms)"]), "the plunge's CN shift (ms)")
+    _check(m.group(2), 100 * _value(row["CN error removed by it"]), "the plunge's CN timing share (%)")
+    assert _value(row["CN shift (ms)"]) > 0  # "late"

@@ -116,14 +116,17 @@ def test_the_readme_quotes_the_cascade_as_the_committed_report_has_it():
 def test_the_readme_quotes_the_cascade_speed_as_the_benchmarks_have_it():
     para = _quoted("Two stages do better", "stall.md", r"\d+\.\d+ %", 8)
 
-    def figures(name: str) -> tuple[str, str, str]:
+    def figures(name: str) -> tuple[str, str, str, str]:
         text = (ROOT / "reports" / name).read_text()
         one, many = (re.search(rf"^\s+{b}\s+rbfnet\s+\S+\s+(\S+)", text, flags=re.M).group(1) for b in (1, 64))
-        return one, many, re.search(r"rom\.stepper\(\): (\d+) us", text).group(1)
+        step = (re.search(rf"rom\.stepper\(\){w}: ([0-9.]+) us", text).group(1) for w in ("", " on NumPy"))
+        return one, many, *step
 
     cas, one = figures("bench_rollout_cascade.txt"), figures("bench_rollout_stall.txt")
     assert f"{cas[0]} against {one[0]} us a step for one maneuver, {cas[1]} against {one[1]} for 64" in para
+    # the stepper compiled (where it builds) and on NumPy
     assert f"takes {cas[2]} against {one[2]} us" in para
+    assert f"on NumPy, without a compiler, {cas[3]} against {one[3]}" in para
 
 
 def test_stall_physics_is_the_stall_rom_with_the_published_models_states():

@@ -20,7 +20,8 @@
  *
  * Written for FMI 2.0 (the function names, types and semantics of the standard); compiled as a
  * shared library it exports the plain fmi2 names, compiled from source with FMI2_FUNCTION_PREFIX
- * defined they carry that prefix.
+ * defined they carry that prefix. Three more entry points, outside FMI, run the same step on a
+ * caller's buffer (rbfnet_stepper_size, _reset, _step: rbfnet.rom.Stepper through rbfnet/native.py).
  */
 #include <math.h>
 #include <stdarg.h>

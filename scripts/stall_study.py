@@ -523,6 +523,11 @@ def _motion_table(df: pd.DataFrame) -> list[str]:
     return [*rows, ""]
 
 
+def _rom_section(title: str, intro: str, df: pd.DataFrame) -> list[str]:
+    """A section's head: its title, a sentence, the ROM's held-out motions and its targets line."""
+    return [title, "", intro, "", *_motion_table(df), _targets_line(_summary(df)), ""]
+
+
 def _targets_line(s: dict) -> str:
     met = sum(s[k] <= TARGET[k] for k in TARGET)
     return (
@@ -818,17 +823,13 @@ def _physics_lines(path, physics, results, held_runs, specs, cond, sim_dt, figdi
     rom = res.rom
     s = _summary(df)
     val = ", ".join(f"`{Path(v['maneuvers']).name}`" for v in pcfg["data"]["validation"])
-    lines = [
+    lines = _rom_section(
         f"## 0. The stall ROM now: {path}",
-        "",
         f"{len(rom.stages())} stage(s) reading the hidden states of the B-L model of the printed table "
         f"(`model.states: {rom.states}`); fit in {fit_s:.0f} s, validation score {res.best_score:.4g} on its "
         f"own validation set ({val}; the variants of section 4 are scored on `configs/stall.yaml`'s).",
-        "",
-        *_motion_table(df),
-        _targets_line(s),
-        "",
-    ]
+        df,
+    )
     if "chosen" in results:
         c = _summary(results["chosen"][2])
         lines += [
@@ -989,16 +990,11 @@ def main(argv: list[str] | None = None) -> None:
         lines += _physics_lines(args.physics, physics, results, held_runs, specs, cond, sim_dt, figdir, out)
     if "chosen" in results:
         what, res, df, fit_s, _, _ = results["chosen"]
-        s = _summary(df)
-        lines += [
+        lines += _rom_section(
             "## 1. The ROM of configs/stall.yaml",
-            "",
             f"Trained in {fit_s:.0f} s; validation score {res.best_score:.4g}.",
-            "",
-            *_motion_table(df),
-            _targets_line(s),
-            "",
-        ]
+            df,
+        )
         if "round1" in results:
             r1 = _summary(results["round1"][2])
             lines += [

@@ -14,7 +14,7 @@ the validation score shows is a validation set that does not see what the traini
     python scripts/stall_seeds.py [--config configs/stall_physics.yaml] [--seeds 8] [--cache DIR]
                                   [--variant "LABEL=KEY=VALUE;KEY=VALUE" ...]
 
-About 10 minutes for configs/stall_physics.yaml and its three default variants from 8 seeds on 2 idle cores.
+About 13 minutes for configs/stall_physics.yaml and its four default variants from 8 seeds on 2 idle cores.
 """
 
 from __future__ import annotations
@@ -38,6 +38,9 @@ from rbfnet.atomic import write_text  # noqa: E402
 DEFAULT_VARIANTS = (
     "one stage=fusion.stages=1",
     "three stages=fusion.stages=3",
+    # one width per centre and input channel (model.width: dim): the states' channels (f'', tau_v,
+    # CN_v) switch at stall onset on scales unlike the memory's
+    "anisotropic widths=model.width=dim",
     "one stage, the narrow validation set=fusion.stages=1;"
     "data.validation=[{model: beddoes-leishman, maneuvers: configs/maneuvers/stall_validation.yaml}]",
 )
@@ -106,7 +109,7 @@ def main(argv: list[str] | None = None) -> None:
         action="append",
         default=None,
         help='"LABEL=KEY=VALUE;KEY=VALUE": the config with these overrides from the same seeds (repeatable; '
-        "default: the three of DEFAULT_VARIANTS; --variant none for the config alone)",
+        "default: the four of DEFAULT_VARIANTS; --variant none for the config alone)",
     )
     ap.add_argument("--out", default="reports/stall_seeds.md")
     ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")

@@ -1042,7 +1042,13 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     best = min((r for k, r in rows.items() if k.startswith("seed ")), key=lambda r: float(r["validation score"]))
     assert f"would choose holds {best['mean CN']} / {best['mean Cm']}" in para
     seeds = _seed_lists(rep)
-    assert set(seeds) == {"the config", "one stage", "three stages", "one stage, the narrow validation set"}
+    assert set(seeds) == {
+        "the config",
+        "one stage",
+        "three stages",
+        "anisotropic widths",
+        "one stage, the narrow validation set",
+    }
     assert all(len(v) == 8 for v in seeds.values())
     # the lottery: the narrow set's one stage falls in two groups of training Cm with a gap between,
     # the README's seeds the lower group, which the wide validation set ranks first
@@ -1065,6 +1071,22 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     assert span["three stages"][1] < span["the config"][1] < span["one stage"][1]
     mean = lambda k: np.mean([r[4] for r in seeds[k]])  # noqa: E731
     assert mean("three stages") < mean("the config") < mean("one stage") < mean("one stage, the narrow validation set")
+    # anisotropic widths from the same seeds: their spans and, seed by seed, how often they validate lower
+    dim, cfg = seeds["anisotropic widths"], seeds["the config"]
+    lower = sum(a[1] < b[1] for a, b in zip(dim, cfg))
+    m = _find(
+        rf"Anisotropic widths \(`model\.width: dim`[^)]*\) score ({NUM})–({NUM}) on validation from the same seeds, "
+        rf"lower than the config's on (\d) of 8, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in Cm",
+        para,
+        "README seeds",
+    )
+    _check(m.group(1), min(r[1] for r in dim), "anisotropic widths' lowest validation score")
+    _check(m.group(2), max(r[1] for r in dim), "their highest")
+    assert int(m.group(3)) == lower
+    for tok, v in zip(
+        m.groups()[3:], (min(r[3] for r in dim), max(r[3] for r in dim), min(r[4] for r in dim), max(r[4] for r in dim))
+    ):
+        _check(tok, v, "anisotropic widths' held-out span, %")
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():

@@ -635,14 +635,20 @@ class Stepper:
         run.mo[:] = (theta, theta_dot, h, h_dot, theta_ddot, h_ddot)
         self.k += 1
         bad = run.call(*run.addresses)
-        if bad:
-            raise PredictionDiverged(
-                "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
-                if self.k == 0
-                else f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
-                f"{self.rom.stages()[bad - 1].divergence_bound():g} standard deviations of the training loads"
-            )
+        if bad:  # the index + 1 of the stage whose loads left its bound
+            raise self._diverged(self.rom.stages()[bad - 1].divergence_bound())
         return run.out.copy()
+
+    def _diverged(self, bound: float) -> PredictionDiverged:
+        """The error of a run stopped at step ``self.k``, both paths' (step 0: no finite steady start)."""
+        if self.k == 0:
+            return PredictionDiverged(
+                "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
+            )
+        return PredictionDiverged(
+            f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
+            f"{bound:g} standard deviations of the training loads"
+        )
 
     def _advance(self, u: np.ndarray) -> np.ndarray:
         """Loads (p,) from this stage's (m0,) physical base inputs at the new instant; the earlier
@@ -662,9 +668,7 @@ class Stepper:
             else:
                 y0 = ((np.asarray(self._y0, dtype=float) - low) * self._fac - self._y_mean) / self._y_std
             if not np.isfinite(y0).all():
-                raise PredictionDiverged(
-                    "prediction diverged at step 0: the ROM has no finite steady state at this motion state"
-                )
+                raise self._diverged(self._bound)
             # the regressor buffer, steady: [y[0] x n, u[0] x (n + lead)] (NARX's layout)
             self._x = np.concatenate([np.tile(y0, n), np.tile(us, n + lead)])
             return (y0 * self._y_std + self._y_mean) / self._fac + low
@@ -680,10 +684,7 @@ class Stepper:
         # one reduction for both guards: a NaN fails the comparison (the same guard as ROM.predict:
         # a simulator must not fly on runaway loads)
         if not np.abs(y).max() <= self._bound:
-            raise PredictionDiverged(
-                f"prediction diverged at step {self.k} (t = {self.k * self.dt:.4g} s): the free run left "
-                f"{self._bound:g} standard deviations of the training loads"
-            )
+            raise self._diverged(self._bound)
         x[self._p : ny] = x[: ny - self._p]
         x[: self._p] = y
         return (y * self._y_std + self._y_mean) / self._fac + low

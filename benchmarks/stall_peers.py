@@ -347,7 +347,7 @@ def main(argv: list[str] | None = None) -> str:
         + (
             ": "
             + ", ".join(f"{r['model']} scores {r['validation']:.4g} on validation" for r in over)
-            + f", beyond the bound, and is not chosen (the chosen {chosen['rbfnet']['model']}: "
+            + f", beyond the bound, and {'is' if len(over) == 1 else 'are'} not chosen (the chosen {chosen['rbfnet']['model']}: "
             f"{chosen['rbfnet']['validation']:.4g})."
             if over
             else "."

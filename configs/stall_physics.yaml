@@ -29,10 +29,15 @@ model:
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.01124, 0.009701,
-  # 0.009302, 0.009157, 0.009946 (reports/stall_peers_states.md); 200 is the best of the sizes that
-  # evaluate no more Gaussians a step than stall.yaml's 600 (2 x 400 scores lower, at 800)
+  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.01047, 0.009599,
+  # 0.00917, 0.00941, 0.009578 (reports/stall_peers_states.md); 200 is the best of them, and no more
+  # Gaussians a step than stall.yaml's 600
   n_centers: 200
+  # one width per centre and input channel (an axis-aligned ellipsoid; the states f'', tau_v, CN_v
+  # switch on over scales unlike the lags'): from the same 8 seeds it scored lower on validation than
+  # one width per centre on 5 of 8 (mean 0.009233 against 0.009307) and held the held-out Cm at
+  # 0.96-1.23 % against 1.12-1.27 % (variant one width per centre of reports/stall_seeds.md)
+  width: dim
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp
   start_weight: 1.0       # starts weighted as other samples (the default 30: variant +centres of the report)

@@ -636,7 +636,8 @@ def main(argv: list[str] | None = None) -> None:
     n_stages, k = len(sres.rom.stages()), sres.rom.net.n_centers
     vfiles = ", ".join(Path(str(v.get("maneuvers", "?"))).name for v in scfg["data"]["validation"])
     what = (
-        f"{args.physics_config}: the same in {n_stages} stage(s) of {k} centres (chosen on validation), trained "
+        f"{args.physics_config}: the same in {n_stages} stage(s) of {k} centres (chosen on validation), "
+        f"{'one width per centre and input channel' if sres.rom.net.rbf.width == 'dim' else 'one width per centre'}, trained "
         f"with the validation maneuvers of {vfiles} (scored here on the probes' own)"
     )
     rows.append(free_run_row("stall-physics", what, [sres.rom], hists, sfit))

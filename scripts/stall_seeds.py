@@ -38,9 +38,9 @@ from rbfnet.atomic import write_text  # noqa: E402
 DEFAULT_VARIANTS = (
     "one stage=fusion.stages=1",
     "three stages=fusion.stages=3",
-    # one width per centre and input channel (model.width: dim): the states' channels (f'', tau_v,
-    # CN_v) switch at stall onset on scales unlike the memory's
-    "anisotropic widths=model.width=dim",
+    # one width per centre (model.width: center) where the config has one per centre and input
+    # channel: what the anisotropic widths are worth, seed by seed
+    "one width per centre=model.width=center",
     "one stage, the narrow validation set=fusion.stages=1;"
     "data.validation=[{model: beddoes-leishman, maneuvers: configs/maneuvers/stall_validation.yaml}]",
 )

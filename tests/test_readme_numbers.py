@@ -867,18 +867,16 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     chosen = {r["model"].split(" (")[0]: r for r in rows if r["model"].endswith("(chosen)")}
     ours = next(r for r in rows if r["model"].startswith("rbfnet") and r["model"].endswith("(chosen)"))
     assert "rbfnet (2 x 200 centres) (chosen)" == ours["model"] and "best at 2 x 200 centres" in para
-    # rbfnet's validation score is the lowest of every fit's but the sizes beyond the Gaussian bound,
-    # which the report names (and the README the one of them that scores lower)
+    # rbfnet's validation score is the lowest of every fit's, the sizes beyond the Gaussian bound
+    # (which the report names) included
     flat = " ".join(rep.split())
     beyond = set(re.findall(r"(rbfnet \(2 x \d+ centres\)) scores [\d.]+ on validation", flat))
     assert beyond and "no more than 600 Gaussians a step" in flat
-    eligible = [r for r in rows if r["model"] not in beyond]
-    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in eligible)
-    lower = [r for r in rows if float(r["validation score"]) < float(ours["validation score"])]
-    assert [r["model"] for r in lower] == ["rbfnet (2 x 400 centres)"] and "2 x 400 scores" in para
+    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in rows)
+    assert "the lowest score of every fit" in para and "one width per centre and input channel" in para
     m = _find(
-        rf"best at 2 x 200 centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}); 2 x 400 scores ({NUM}) .*?"
-        rf"the LSTM chosen ({NUM}), the GRU ({NUM})",
+        rf"best at 2 x 200 centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}), the lowest score of every "
+        rf"fit\), the LSTM chosen ({NUM}), the GRU ({NUM})",
         para,
         "README",
     )
@@ -889,11 +887,10 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
             float(ours["validation score"]),
             min(ours_rows),
             max(ours_rows),
-            float(lower[0]["validation score"]),
             float(chosen["LSTM"]["validation score"]),
             float(chosen["GRU"]["validation score"]),
         ),
-        ("rbfnet", "lowest rbfnet", "highest rbfnet", "2 x 400", "LSTM", "GRU"),
+        ("rbfnet", "lowest rbfnet", "highest rbfnet", "LSTM", "GRU"),
     ):
         _check(tok, v, f"{what} validation score")
     lstm = _find(
@@ -922,6 +919,8 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
         for f in ("LSTM", "GRU")
     ]
     assert [w.group(6), w.group(7)] == both, (w.groups(), both)
+    # the paragraph's opening sentence
+    assert 2 * int(both[0]) == int(lstm.group(2)) and "in both channels on half of the motions against the LSTM" in para
     assert (w.group(1), w.group(2), w.group(3)) == (lstm.group(1), lstm.group(2), gru.group(1)), (
         w.groups(),
         lstm.groups(),
@@ -1031,7 +1030,8 @@ def _seed_lists(report: str) -> dict[str, list[tuple[int, float, float, float, f
 
 def test_the_seeds_paragraph_follows_reports_stall_seeds():
     para = _paragraph("What the seed moves (`python scripts/stall_seeds.py`")
-    exempt = {"8", "5", "14", "20", "2", "3", "7", "1.5"}  # counts, angles, the seeds' names, a ratio
+    # counts, angles, the seeds' names, a ratio
+    exempt = {"8", "5", "14", "20", "1", "2", "3", "6", "7", "1.5"}
     _every_number_is_reported(para, ("stall_seeds.md",), exempt, "README seeds")
     rep = _report("stall_seeds.md")
     flat = " ".join(rep.split())
@@ -1046,7 +1046,7 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
         "the config",
         "one stage",
         "three stages",
-        "anisotropic widths",
+        "one width per centre",
         "one stage, the narrow validation set",
     }
     assert all(len(v) == 8 for v in seeds.values())
@@ -1055,7 +1055,10 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     narrow = seeds["one stage, the narrow validation set"]
     low = sorted(r for r in narrow if r[2] < 1.5)
     high = [r for r in narrow if r[2] >= 1.5]
-    assert [r[0] for r in low] == [2, 3, 7] and "(seeds 2, 3 and 7)" in para
+    words = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven"}
+    names = [str(r[0]) for r in low]
+    assert f"(seeds {', '.join(names[:-1])} and {names[-1]})" in para and f"(the other {words[len(high)]})" in para
+    assert f"the {words[len(low)]} lower seeds rank first" in para
     assert min(r[2] for r in high) - max(r[2] for r in low) > 0.2
     assert max(r[1] for r in low) < min(r[1] for r in high)
     assert f"{min(r[2] for r in low):.2f} %–{max(r[2] for r in low):.2f} % (seeds" in para
@@ -1071,22 +1074,23 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     assert span["three stages"][1] < span["the config"][1] < span["one stage"][1]
     mean = lambda k: np.mean([r[4] for r in seeds[k]])  # noqa: E731
     assert mean("three stages") < mean("the config") < mean("one stage") < mean("one stage, the narrow validation set")
-    # anisotropic widths from the same seeds: their spans and, seed by seed, how often they validate lower
-    dim, cfg = seeds["anisotropic widths"], seeds["the config"]
-    lower = sum(a[1] < b[1] for a, b in zip(dim, cfg))
+    # one width per centre from the same seeds: their spans and, seed by seed, how often they validate higher
+    iso, cfg = seeds["one width per centre"], seeds["the config"]
+    higher = sum(a[1] > b[1] for a, b in zip(iso, cfg))
     m = _find(
-        rf"Anisotropic widths \(`model\.width: dim`[^)]*\) score ({NUM})–({NUM}) on validation from the same seeds, "
-        rf"lower than the config's on (\d) of 8, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in Cm",
+        rf"with one width per centre \(`model\.width: center`\) where the config has one per centre and input channel "
+        rf"\(`model\.width: dim`\), the two stages score ({NUM})–({NUM}) on validation, higher than the config's on "
+        rf"(\d) of 8 seeds, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in Cm held out",
         para,
         "README seeds",
     )
-    _check(m.group(1), min(r[1] for r in dim), "anisotropic widths' lowest validation score")
-    _check(m.group(2), max(r[1] for r in dim), "their highest")
-    assert int(m.group(3)) == lower
+    _check(m.group(1), min(r[1] for r in iso), "one width per centre's lowest validation score")
+    _check(m.group(2), max(r[1] for r in iso), "their highest")
+    assert int(m.group(3)) == higher
     for tok, v in zip(
-        m.groups()[3:], (min(r[3] for r in dim), max(r[3] for r in dim), min(r[4] for r in dim), max(r[4] for r in dim))
+        m.groups()[3:], (min(r[3] for r in iso), max(r[3] for r in iso), min(r[4] for r in iso), max(r[4] for r in iso))
     ):
-        _check(tok, v, "anisotropic widths' held-out span, %")
+        _check(tok, v, "one width per centre's held-out span, %")
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():

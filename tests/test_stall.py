@@ -136,7 +136,10 @@ def test_stall_physics_is_the_stall_rom_with_the_published_models_states():
     assert phys["model"]["states"] == "beddoes-leishman" and stall["model"]["states"] is None
     for key in ("training", "condition"):
         assert phys[key] == stall[key], key
-    assert {**phys["model"], "states": None, "n_centers": stall["model"]["n_centers"]} == stall["model"]
+    # and anisotropic widths, measured from eight seeds (reports/stall_seeds.md)
+    assert phys["model"]["width"] == "dim" and stall["model"]["width"] == "center"
+    same = {"states": None, "n_centers": stall["model"]["n_centers"], "width": "center"}
+    assert {**phys["model"], **same} == stall["model"]
     # and two stages, validated across the stall envelope: its data differ in the validation set alone
     assert {**phys["data"], "validation": stall["data"]["validation"]} == stall["data"]
     assert phys["data"]["validation"][0]["maneuvers"].endswith("stall_validation_wide.yaml")
@@ -194,6 +197,38 @@ def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_re
     assert phys["model"]["n_centers"] == int(best) and phys["fusion"]["stages"] == 2
     assert f"| rbfnet (2 x {best} centres) (chosen) |" in report
     assert f"no more than {budget} Gaussians a step" in " ".join(report.split())
+
+
+def test_stall_physics_widths_are_the_better_of_the_seed_studys_two_on_validation():
+    # the config's comment on model.width against reports/stall_seeds.md's seed-by-seed lines: the
+    # config (one width per centre and input channel) and its variant with one width per centre
+    text = " ".join(
+        ln.strip().lstrip("#").strip() for ln in (ROOT / "configs" / "stall_physics.yaml").read_text().splitlines()
+    )
+    num = r"\d+(?:\.\d+)?"
+    m = re.search(
+        rf"one width per centre on (\d) of (\d) \(mean ({num}) against ({num})\) and held the held-out Cm at "
+        rf"({num})-({num}) % against ({num})-({num}) % \(variant one width per centre of reports/stall_seeds\.md\)",
+        text,
+    )
+    assert m, "the config's comment on its widths"
+    report = (ROOT / "reports" / "stall_seeds.md").read_text()
+    lines = dict(re.findall(r"^- ([^:]+): (seed .*)$", report, flags=re.M))
+    seeds = {
+        label: [
+            (float(v), float(cm))
+            for v, cm in re.findall(rf"seed \d+ ({num}), {num} %, {num} % / ({num}) %", lines[label])
+        ]
+        for label in ("the config", "one width per centre")
+    }
+    dim, iso = seeds["the config"], seeds["one width per centre"]
+    assert len(dim) == len(iso) == int(m.group(2)) == 8
+    assert sum(a[0] < b[0] for a, b in zip(dim, iso)) == int(m.group(1))
+    val = lambda rows: np.mean([r[0] for r in rows])  # noqa: E731
+    assert val(dim) < val(iso), "anisotropic widths are kept for a lower mean validation score"
+    assert [float(x) for x in m.group(3, 4)] == [round(val(dim), 6), round(val(iso), 6)]
+    spans = [min(r[1] for r in dim), max(r[1] for r in dim), min(r[1] for r in iso), max(r[1] for r in iso)]
+    assert [float(x) for x in m.group(5, 6, 7, 8)] == spans
 
 
 def test_the_stall_studys_vortex_timing_finds_a_known_shift_and_no_shift_in_amplitude_errors():

@@ -304,13 +304,24 @@ def test_a_secondary_with_states_needs_a_primary_with_the_same(trained, tmp_path
 def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path, monkeypatch):
     # configs/stall_physics.yaml is two stages that both read the states: the second stage's y~ is
     # the first one's free run (rom.predict, the stepper and the TorchScript/ONNX step compute the
-    # inputs and the states once for both stages; the FMU once per stage)
+    # inputs and the states once for both stages; the FMU once per stage), with its anisotropic widths
     cfg = small_config(
-        tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], rbf_lags=0, states="beddoes-leishman"
+        tmp_path,
+        TRAIN,
+        VAL,
+        "beddoes-leishman",
+        memory=[1.0, 4.0],
+        rbf_lags=0,
+        states="beddoes-leishman",
+        width="dim",
     )
     cfg = config.resolve({**cfg, "fusion": {**cfg["fusion"], "stages": 2}})
     rom = training.train(cfg, quiet=True).rom
     assert len(rom.stages()) == 2 and all(s.states == "beddoes-leishman" for s in rom.stages())
+    # one width per centre and input channel (a stage whose initial fit validated best keeps its
+    # widths alike along the channels; here one stage's teacher phase moved its own apart)
+    assert all(s.net.rbf.log_beta.shape == s.net.rbf.centers.shape for s in rom.stages())
+    assert any(s.net.rbf.inv_width2().detach().std(dim=1).min() > 0 for s in rom.stages())
     M, ref = _stall_motions(rom)
     # the second stage's loads are not the first one's, so the checks below see both stages
     m = _motion(INSIDE)

@@ -1161,3 +1161,17 @@ def test_where_the_states_rom_misses_follows_section_0_of_reports_stall():
     _check(m.group(1), _value(row["CN shift (ms)"]), "the plunge's CN shift (ms)")
     _check(m.group(2), 100 * _value(row["CN error removed by it"]), "the plunge's CN timing share (%)")
     assert _value(row["CN shift (ms)"]) > 0  # "late"
+    # "the exceptions": every motion whose shifts remove 40 % or more of its CN error there, and no other
+    rows = [r for r in _table(sec, "| motion | passages") if r["CN error removed by it"] != "nan"]
+    big = {r["motion"] for r in rows if _value(r["CN error removed by it"]) >= 0.4}
+    exc = para[para.index("The exceptions are in CN") :]
+    assert big == set(re.findall(r"`(stall_[a-z0-9_]+)`", exc)), big
+    assert all(_value(r["CN error removed by it"]) < 0.4 for r in rows if r["motion"] not in big)
+    row = next(r for r in rows if r["motion"] == "stall_gen_schroeder")
+    m = _find(
+        rf"`stall_gen_schroeder`, where the shifts \((\d+) ms on its median passage[^)]*\) remove ({NUM}) %",
+        exc,
+        "README",
+    )
+    _check(m.group(1), _value(row["CN shift (ms)"]), "the Schroeder sweep's median CN shift (ms)")
+    _check(m.group(2), 100 * _value(row["CN error removed by it"]), "the Schroeder sweep's CN timing share (%)")

@@ -1169,7 +1169,7 @@ def test_where_the_states_rom_misses_follows_section_0_of_reports_stall():
     assert all(_value(r["CN error removed by it"]) < 0.4 for r in rows if r["motion"] not in big)
     row = next(r for r in rows if r["motion"] == "stall_gen_schroeder")
     m = _find(
-        rf"`stall_gen_schroeder`, where the shifts \((\d+) ms on its median passage[^)]*\) remove ({NUM}) %",
+        rf"`stall_gen_schroeder`, where the shifts, passage by passage \((\d+) ms on its median passage\), remove ({NUM}) %",
         exc,
         "README",
     )

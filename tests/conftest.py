@@ -87,6 +87,21 @@ def revalidate_best(run_dir: Path) -> float:
     return score
 
 
+def seed_lists(report: str) -> dict[str, list[tuple[int, float, float, float, float]]]:
+    """reports/stall_seeds.md's seed-by-seed lines: label -> [(seed, validation, training Cm %,
+    held-out CN %, held-out Cm %)]."""
+    import re
+
+    num = r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+    out = {}
+    for label, rest in re.findall(r"^- ([^:]+): (seed .*)$", report, flags=re.M):
+        out[label] = [
+            (int(a), float(b), float(c), float(d), float(e))
+            for a, b, c, d, e in re.findall(rf"seed (\d+) ({num}), ({num}) %, ({num}) % / ({num}) %", rest)
+        ]
+    return out
+
+
 def small_config(
     tmp: Path,
     train: list,

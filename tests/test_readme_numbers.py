@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import seed_lists
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"
@@ -1016,18 +1017,6 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
     assert verdict in para, f"README states: the verdict should read {verdict!r}"
 
 
-def _seed_lists(report: str) -> dict[str, list[tuple[int, float, float, float, float]]]:
-    """stall_seeds.md's seed-by-seed lines: label -> [(seed, validation, training Cm %, held-out CN %,
-    held-out Cm %)]."""
-    out = {}
-    for label, rest in re.findall(r"^- ([^:]+): (seed .*)$", report, flags=re.M):
-        out[label] = [
-            (int(a), float(b), float(c), float(d), float(e))
-            for a, b, c, d, e in re.findall(rf"seed (\d+) ({NUM}), ({NUM}) %, ({NUM}) % / ({NUM}) %", rest)
-        ]
-    return out
-
-
 def test_the_seeds_paragraph_follows_reports_stall_seeds():
     para = _paragraph("What the seed moves (`python scripts/stall_seeds.py`")
     # counts, angles, the seeds' names, a ratio
@@ -1041,7 +1030,7 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     rows = {r["run"]: r for r in _table(rep, "| run |")}
     best = min((r for k, r in rows.items() if k.startswith("seed ")), key=lambda r: float(r["validation score"]))
     assert f"would choose holds {best['mean CN']} / {best['mean Cm']}" in para
-    seeds = _seed_lists(rep)
+    seeds = seed_lists(rep)
     assert set(seeds) == {
         "the config",
         "one stage",

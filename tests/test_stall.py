@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import yaml
-from conftest import ROOT
+from conftest import ROOT, seed_lists
 
 from rbfnet import maneuvers
 
@@ -212,15 +212,8 @@ def test_stall_physics_widths_are_the_better_of_the_seed_studys_two_on_validatio
         text,
     )
     assert m, "the config's comment on its widths"
-    report = (ROOT / "reports" / "stall_seeds.md").read_text()
-    lines = dict(re.findall(r"^- ([^:]+): (seed .*)$", report, flags=re.M))
-    seeds = {
-        label: [
-            (float(v), float(cm))
-            for v, cm in re.findall(rf"seed \d+ ({num}), {num} %, {num} % / ({num}) %", lines[label])
-        ]
-        for label in ("the config", "one width per centre")
-    }
+    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
+    seeds = {label: [(r[1], r[4]) for r in seeds[label]] for label in ("the config", "one width per centre")}
     dim, iso = seeds["the config"], seeds["one width per centre"]
     assert len(dim) == len(iso) == int(m.group(2)) == 8
     assert sum(a[0] < b[0] for a, b in zip(dim, iso)) == int(m.group(1))

@@ -7,13 +7,15 @@
 
 /* ---- the chain ----------------------------------------------------------------------------
  * rbfnet.chain.BeddoesStep in C, one motion; its constants k[] in the order of rbfnet.chain.CONSTANTS
- * and its state s[BL_STATE] in that of rbfnet.chain's docstring. Returns f'', min(tau_v, cap), CN_v. */
+ * and its state s[BL_STATE] in that of rbfnet.chain's docstring. Returns out[BL_OUT]: f'', min(tau_v, cap),
+ * CN_v, f', CN' (the order of rbfnet.inputs.STATE_CHANNELS; a state model reads a leading run). */
 enum {
     BL_E1, BL_G1, BL_E2, BL_G2, BL_EA, BL_GA, BL_EQ, BL_GQ, BL_EP, BL_GP, BL_CNA, BL_ALPHA0, BL_CN1, BL_DA1,
     BL_DAL, BL_S1, BL_S2, BL_WSTART, BL_WSPAN, BL_DS, BL_TVL, BL_STSH, BL_CAP, BL_INVM, BL_V, BL_CHORD,
     BL_PIVOT, BL_EF, BL_GF = BL_EF + 7, BL_EV = BL_GF + 7, BL_GV = BL_EV + 4, BL_N = BL_GV + 4
 };
 #define BL_STATE 15
+#define BL_OUT 5
 
 /* the static separation point f' at d = |alpha_f - alpha0| with break a1 (rad, from alpha0) */
 static double bl_f(const double *k, double d, double a1)
@@ -42,7 +44,7 @@ static void bl_step(const double *k, const double *s, double th, double thd, dou
         const double tau = fabs(c) > k[BL_CN1] ? k[BL_DS] : 0.0;
         const double init[BL_STATE] = {0, 0, 0, 0, 0, a34, ac4, q, c, fp, fp, 0, tau, 0, bl_cv(c, fp)};
         memcpy(ns, init, sizeof init);
-        out[0] = fp, out[1] = fmin(tau, k[BL_CAP]), out[2] = 0.0;
+        out[0] = fp, out[1] = fmin(tau, k[BL_CAP]), out[2] = 0.0, out[3] = fp, out[4] = c;
         return;
     }
     const double x1 = k[BL_E1] * s[0] + k[BL_G1] * (a34 - s[5]);
@@ -81,25 +83,25 @@ static void bl_step(const double *k, const double *s, double th, double thd, dou
     if (cnv * c < 0.0) cnv = 0.0;
     const double next[BL_STATE] = {x1, x2, d_a, d_q, d_p, a34, ac4, q, cn_pot, fp, f2, d_f, tau, cnv, cv};
     memcpy(ns, next, sizeof next);
-    out[0] = f2, out[1] = fmin(tau, k[BL_CAP]), out[2] = cnv;
+    out[0] = f2, out[1] = fmin(tau, k[BL_CAP]), out[2] = cnv, out[3] = fp, out[4] = cn_prime;
 }
 
 /* A whole motion from steady flow at its first sample: mo (T, 6) rows theta rad, theta_dot rad/s,
- * h m, h_dot m/s, theta_ddot rad/s^2, h_ddot m/s^2; out (T, 3) f'', min(tau_v, cap), CN_v. The
+ * h m, h_dot m/s, theta_ddot rad/s^2, h_ddot m/s^2; out (T, BL_OUT) as bl_step's. The
  * constants k[] are those of a chain at the motion's sample interval. Returns 0. */
 int rbfnet_bl_run(const double *k, long T, const double *mo, double *out)
 {
     double s[BL_STATE], ns[BL_STATE];
     for (long t = 0; t < T; t++) {
         const double *r = mo + 6 * t;
-        bl_step(k, t ? s : NULL, r[0], r[1], atan(r[3] / k[BL_V]), r[3], r[4], r[5], out + 3 * t, ns);
+        bl_step(k, t ? s : NULL, r[0], r[1], atan(r[3] / k[BL_V]), r[3], r[4], r[5], out + BL_OUT * t, ns);
         memcpy(s, ns, sizeof s);
     }
     return 0;
 }
 
 /* One sample, for a stepper: mo[6] the motion at it (as rbfnet_bl_run's rows), s the state at the
- * previous sample (start != 0: the steady start at this one, s unread); out[3] the states there, ns
+ * previous sample (start != 0: the steady start at this one, s unread); out[BL_OUT] the states there, ns
  * the next state (it may be s). Returns 0. */
 int rbfnet_bl_one(const double *k, long start, const double *s, const double *mo, double *out, double *ns)
 {

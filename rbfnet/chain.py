@@ -45,15 +45,19 @@ from .aero.lag import ramp_gain
 from .aero.model import quarter_chord, rate_34
 from .ccode import formulas_header
 from .conditions import Condition
+from .inputs import STATE_CHANNELS
 from .maneuvers import Motion
 
-__all__ = ["BeddoesStep", "CONSTANTS", "STATE_SIZE", "step_module", "native", "native_stream", "C_SOURCE"]
+__all__ = ["BeddoesStep", "CONSTANTS", "N_OUT", "STATE_SIZE", "step_module", "native", "native_stream", "C_SOURCE"]
 
 #: the chain in C (the FMU includes it; :func:`native` compiles it alone)
 C_SOURCE = Path(__file__).with_name("chain.c")
 
 #: width of :class:`BeddoesStep`'s state (module docstring)
 STATE_SIZE = 15
+#: channels the chain computes (f'', tau_v, CN_v, f', CN'; chain.c's BL_OUT): a state model of
+#: :data:`rbfnet.inputs.STATE_CHANNELS` reads a leading run of them
+N_OUT = 5
 #: :meth:`BeddoesStep.constants`: these attributes in this order, then the tables E_f, G_f (7 each,
 #: sigma1's cases k) and E_v, G_v (4 each, sigma3's cases j); the FMU's C chain reads them so
 #: (``BL_*`` in rbfnet/fmu.c)
@@ -75,13 +79,16 @@ class BeddoesStep(nn.Module):
     Both methods take the motion at the new instant as the exports do, (B, 6): theta (rad),
     theta_dot (rad/s), h (m), h_dot (m/s), theta_ddot (rad/s^2), h_ddot (m/s^2) (the accelerations
     give the rate of alpha_34 of the "toward alpha0" test), and ``atan_hv`` (B,) = atan(h_dot / V)
-    (rad, computed by the caller: numpy's, or the export's ONNX-safe one); they return the (B, 3)
-    states f'', min(tau_v, 15) (semichords), CN_v, in the order of
-    ``STATE_CHANNELS["beddoes-leishman"]``, with the (B, 15) state.
+    (rad, computed by the caller: numpy's, or the export's ONNX-safe one); they return the (B, n)
+    states, the first ``n`` of f'', min(tau_v, 15) (semichords), CN_v, f', CN' (the order of
+    :data:`rbfnet.inputs.STATE_CHANNELS`), with the (B, 15) state.
     """
 
-    def __init__(self, model: BeddoesLeishman, condition: Condition, dt_s: float):
+    def __init__(self, model: BeddoesLeishman, condition: Condition, dt_s: float, n: int = 3):
         super().__init__()
+        if not 1 <= n <= N_OUT:
+            raise ValueError(f"chain.BeddoesStep: n = {n} of the chain's {N_OUT} channels")
+        self.n = int(n)
         if not model.causal:
             raise ValueError("chain.BeddoesStep: the states' model must be causal (its chain must not look ahead)")
         p, r, rule = model.params(condition), model.rules, model.rule
@@ -124,8 +131,11 @@ class BeddoesStep(nn.Module):
         kn = 0.5 * (1.0 + torch.sqrt(f2))
         return c * (1.0 - kn * kn)
 
-    def _out(self, f2: torch.Tensor, tau: torch.Tensor, cnv: torch.Tensor) -> torch.Tensor:
-        return torch.stack([f2, torch.clamp(tau, max=self.cap), cnv], dim=-1)  # (B, 3)
+    def _out(
+        self, f2: torch.Tensor, tau: torch.Tensor, cnv: torch.Tensor, fp: torch.Tensor, cnp: torch.Tensor
+    ) -> torch.Tensor:
+        cols = [f2, torch.clamp(tau, max=self.cap), cnv, fp, cnp]
+        return torch.stack(cols[: self.n], dim=-1)  # (B, n)
 
     @torch.jit.export
     def start(self, motion: torch.Tensor, atan_hv: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -141,7 +151,7 @@ class BeddoesStep(nn.Module):
         state = torch.stack(
             [zero, zero, zero, zero, zero, a34, alpha_c4, q, c, fp, fp, zero, tau, zero, self._cv(c, fp)], dim=-1
         )
-        return self._out(fp, tau, zero), state
+        return self._out(fp, tau, zero, fp, c), state
 
     def forward(
         self, motion: torch.Tensor, atan_hv: torch.Tensor, state: torch.Tensor
@@ -196,15 +206,15 @@ class BeddoesStep(nn.Module):
         cnv = self.e_v[j] * cnv + torch.where(building, self.g_v[j] * (cv - cv_o), torch.zeros_like(cnv))
         cnv = torch.where(cnv * c < 0.0, torch.zeros_like(cnv), cnv)
         new = torch.stack([x1, x2, d_a, d_q, d_p, a34, alpha_c4, q, cn_pot, fp, f2, d_f, tau, cnv, cv], dim=-1)
-        return self._out(f2, tau, cnv), new
+        return self._out(f2, tau, cnv, fp, cn_prime), new
 
 
 def step_module(name: str, condition: Condition, dt_s: float) -> BeddoesStep:
     """The torch step of the state model ``name`` (:data:`rbfnet.aero.states.STATE_MODELS`)."""
     aero_states.check_states(name)
-    if name != "beddoes-leishman":  # pragma: no cover - one state model today
+    if not name.startswith("beddoes-leishman"):  # pragma: no cover - the B-L chain's names only today
         raise ValueError(f"chain: no torch step for the state model {name!r}")
-    return BeddoesStep(aero_states.STATE_MODELS[name].model, condition, float(dt_s))
+    return BeddoesStep(aero_states.STATE_MODELS[name].model, condition, float(dt_s), len(STATE_CHANNELS[name]))
 
 
 # the compiled chain: tried once a process; None where it cannot be built (no compiler, or disabled)
@@ -247,14 +257,15 @@ def _chain_constants(name: str, condition: Condition, dt: float) -> np.ndarray:
 
 def native_stream(name: str, condition: Condition, dt_s: float):
     """The compiled chain one sample a call, as :func:`rbfnet.aero.states.stream` (the same
-    arguments, the same (3,) states to round-off), for :class:`rbfnet.rom.Stepper`; None where the
+    arguments, the same (n,) states to round-off), for :class:`rbfnet.rom.Stepper`; None where the
     chain is not compiled (the caller streams the Python chain)."""
     aero_states.check_states(name)
     lib = _library()
-    if lib is None or name != "beddoes-leishman":
+    if lib is None or not name.startswith("beddoes-leishman"):
         return None
+    n = len(STATE_CHANNELS[name])
     k = _chain_constants(name, condition, float(dt_s))
-    state, mo, out = np.zeros(STATE_SIZE), np.zeros(6), np.zeros(3)
+    state, mo, out = np.zeros(STATE_SIZE), np.zeros(6), np.zeros(N_OUT)
     # raw addresses of arrays that the closure holds (buffers), so that they live as long as it;
     # the steady start on the first call
     buffers = (k, state, mo, out)
@@ -267,19 +278,19 @@ def native_stream(name: str, condition: Condition, dt_s: float):
         mo[0], mo[1], mo[3], mo[4], mo[5] = theta, theta_dot, h_dot, theta_ddot, h_ddot
         call(ka, first[0], sa, ma, oa, sa)
         first[0] = 0
-        return out.copy()
+        return out[:n].copy()
 
     return step
 
 
 def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None:
-    """(time, 3) the states of :func:`rbfnet.aero.states.compute` (f'', min(tau_v, 15), CN_v) by the
-    compiled chain, at the motion's own sample interval; None where the chain is not compiled or
+    """(time, n) the states of :func:`rbfnet.aero.states.compute` (f'', min(tau_v, 15), CN_v[, f',
+    CN']) by the compiled chain, at the motion's own sample interval; None where the chain is not compiled or
     the motion's samples are not evenly spaced (the caller runs the Python chain)."""
     aero_states.check_states(name)
     lib = _library()
     t = np.asarray(motion.t, dtype=float)
-    if lib is None or name != "beddoes-leishman" or len(t) < 2:
+    if lib is None or not name.startswith("beddoes-leishman") or len(t) < 2:
         return None
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
@@ -290,7 +301,7 @@ def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None
         np.stack([motion.theta, motion.theta_dot, motion.h, motion.h_dot, motion.theta_ddot, motion.h_ddot], axis=-1),
         dtype=np.float64,
     )
-    out = np.empty((len(t), 3))
+    out = np.empty((len(t), N_OUT))  # every channel of the chain; the model reads the first n
     ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
     lib.rbfnet_bl_run(ptr(k), len(t), ptr(mo), ptr(out))
-    return out
+    return np.ascontiguousarray(out[:, : len(STATE_CHANNELS[name])])

@@ -104,7 +104,8 @@ model:
   memory: []              # time constants (semichords c/2V) of first-order lags of the angle input, added
                           # as input channels: the motion's recent past, free of the ROM's own errors
   states: null            # null | beddoes-leishman: a physics model's hidden states (separation f'', vortex
-                          # clock and lift; published constants) as input channels (rbfnet.aero.states)
+                          # clock and lift; published constants) as input channels (rbfnet.aero.states);
+                          # beddoes-leishman-sep adds f', -sep-cn f' and CN'
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
   lag_candidates: [1, 2, 3, 4, 5, 6, 7, 8]  # initial (ridge) fit has the best free-run validation score
   n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)

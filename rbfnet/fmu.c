@@ -101,7 +101,7 @@ typedef struct {
     const double *W_s, *bias_s;    /* (q, p, K), (q, p) */
     long linear_order;             /* r: the linear term L + sum_j (M - M_ref)^j L_j, j = 1 .. r */
     const double *L_s;             /* (r, p, D) */
-    int states;                    /* 1: the B-L model's hidden states are inputs (model.states) */
+    int states;                    /* the B-L model's hidden states that are inputs (model.states): 0, 3 .. BL_OUT */
     const double *bl;              /* (BL_N,) its chain's constants (rbfnet.chain.CONSTANTS) */
 } rbfnet_rom;
 
@@ -207,8 +207,9 @@ static void rom_inputs(const rbfnet_rom *R, const rom_cond *C, const double *mo,
     /* the physics model's states after the memory (bl_prev NULL: steady start) */
     if (R->states) {
         const double thdd = RBFNET_N_MOTION > 4 ? mo[4] : 0.0, hdd = RBFNET_N_MOTION > 5 ? mo[5] : 0.0;
-        bl_step(R->bl, bl_prev, th, thd, atan(hd / V), hd, thdd, hdd, u + j, bl);
-        j += 3;
+        double o[BL_OUT]; /* the chain's channels; the ROM reads the first R->states of them */
+        bl_step(R->bl, bl_prev, th, thd, atan(hd / V), hd, thdd, hdd, o, bl);
+        for (int i = 0; i < R->states; i++) u[j++] = o[i];
     }
     /* the set's channels x (M - M_ref)^j (rbfnet.inputs.scheduled) */
     for (long q = 1; q <= R->mach_order; q++)

@@ -66,8 +66,15 @@ __all__ = [
 MAX_MEMORY = 16
 
 #: physics models whose hidden states a ROM may read (model.states) -> their channel names; the
-#: models themselves are :data:`rbfnet.aero.states.STATE_MODELS`
-STATE_CHANNELS = {"beddoes-leishman": ("bl_f2", "bl_tau_v", "bl_cn_v")}
+#: models themselves are :data:`rbfnet.aero.states.STATE_MODELS`. The B-L chain's channels in the
+#: order it computes them: f'' (the lagged separation point), tau_v, CN_v, then f' (the static
+#: separation point before the boundary-layer lag) and CN' (the normal force after the pressure
+#: lag); each name reads a leading run of them
+STATE_CHANNELS = {
+    "beddoes-leishman": ("bl_f2", "bl_tau_v", "bl_cn_v"),
+    "beddoes-leishman-sep": ("bl_f2", "bl_tau_v", "bl_cn_v", "bl_f1"),
+    "beddoes-leishman-sep-cn": ("bl_f2", "bl_tau_v", "bl_cn_v", "bl_f1", "bl_cn_prime"),
+}
 
 
 def check_states(name) -> None:

@@ -135,7 +135,8 @@ def model_header(rom) -> tuple[str, str]:
                     f"rom{i}_inv_tau",
                     f"{int(net.head_order)}, rom{i}_W_s, rom{i}_bias_s",
                     f"{int(net.linear_order)}, rom{i}_L_s",
-                    f"{int(r.states is not None)}, rom{i}_bl",
+                    # how many of the chain's channels the ROM reads (0: no states)
+                    f"{len(inp.STATE_CHANNELS[r.states]) if r.states is not None else 0}, rom{i}_bl",
                 ]
             )
             + "}"

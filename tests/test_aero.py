@@ -355,8 +355,8 @@ def test_the_causal_chain_one_sample_at_a_time_equals_the_batch(spec):
     np.testing.assert_allclose([d.step(x) for x in m.theta], lag.deficiency(m.theta, 0.3, 0.7)[0], rtol=0, atol=1e-15)
     s = np.array(
         [st.step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
-    )  # (time, 3)
-    for j, key in enumerate(("f2", "tau_v", "cn_v")):
+    )  # (time, 5)
+    for j, key in enumerate(("f2", "tau_v", "cn_v", "f1", "cn_prime")):
         np.testing.assert_allclose(s[:, j], batch.states[key][0], rtol=0, atol=1e-12, err_msg=key)
     assert s[:, 0].min() < 0.5 and s[:, 2].__abs__().max() > 0.1  # the motions do stall
 

@@ -6,6 +6,7 @@ exports do with them."""
 from __future__ import annotations
 
 import functools
+import importlib.util
 
 import numpy as np
 import pytest
@@ -76,6 +77,69 @@ def test_the_compiled_chain_gives_the_python_chains_states(monkeypatch):
     monkeypatch.setenv("RBFNET_KERNEL", "0")
     assert chain.native("beddoes-leishman", m, COND) is None
     assert chain.native_stream("beddoes-leishman", COND, 4e-3) is None
+
+
+@pytest.mark.parametrize("name", [n for n in inputs.STATE_CHANNELS if n != "beddoes-leishman"])
+def test_the_longer_state_models_add_channels_to_the_same_chain(name):
+    # beddoes-leishman-sep and -sep-cn read the chain's f'' tau_v CN_v as beddoes-leishman does,
+    # then f' (and CN'): every path (whole motion in Python and C, one sample at a time in Python
+    # and C, the torch step of the exports) gives the same columns
+    m = _motion(STALL + "+harmonic-plunge:amp_m=0.5,freq_hz=2.5,duration_s=1.4")
+    n = len(inputs.STATE_CHANNELS[name])
+    s = states.compute(name, m, COND)
+    assert s.shape == (len(m), n) and inputs.STATE_CHANNELS[name][:3] == inputs.STATE_CHANNELS["beddoes-leishman"]
+    np.testing.assert_array_equal(s[:, :3], states.compute("beddoes-leishman", m, COND))
+    pub = aero.get("beddoes-leishman", constants="published", causal=True).simulate([m], COND).states
+    np.testing.assert_array_equal(s[:, 3], pub["f1"][0])
+    if n > 4:
+        np.testing.assert_array_equal(s[:, 4], pub["cn_prime"][0])
+    # f'' is f' through the boundary-layer lag: equal in the steady start; in the first cycle of
+    # the 1.5 Hz pitch (167 samples) f' passes 0.7 first on the way down and on the way back up
+    f2, fp = s[:, 0], s[:, 3]
+    assert fp[0] == f2[0]
+    first = lambda x: int(np.argmax(x))  # noqa: E731  (the first True)
+    down_p, down_2 = first(fp[:167] < 0.7), first(f2[:167] < 0.7)
+    up_p, up_2 = down_p + first(fp[down_p:167] > 0.7), down_2 + first(f2[down_2:167] > 0.7)
+    assert 0 < down_p < down_2 < up_p < up_2
+    step = states.stream(name, COND, m.dt)
+    rows = [step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    np.testing.assert_allclose(np.array(rows), s, rtol=0, atol=1e-12)
+    mod = torch.jit.script(chain.step_module(name, COND, m.dt))
+    M = torch.as_tensor(np.stack([m.theta, m.theta_dot, m.h, m.h_dot, m.theta_ddot, m.h_ddot], -1))  # (T, 6)
+    atan = torch.as_tensor(np.arctan(m.h_dot / COND.velocity_mps))
+    out, st = mod.start(M[:1], atan[:1])
+    rows = [out[0].numpy()]
+    for k in range(1, len(m)):
+        out, st = mod(M[k : k + 1], atan[k : k + 1], st)
+        rows.append(out[0].numpy())
+    np.testing.assert_allclose(np.array(rows), s, rtol=0, atol=1e-12)
+    if chain.native(name, m, COND) is None:  # pragma: no cover - CI has gcc
+        pytest.skip("no C compiler for the compiled chain")
+    np.testing.assert_allclose(chain.native(name, m, COND), s, rtol=0, atol=1e-12)
+    step = chain.native_stream(name, COND, m.dt)
+    rows = [step(m.theta[k], m.theta_dot[k], m.h_dot[k], m.theta_ddot[k], m.h_ddot[k]) for k in range(len(m))]
+    np.testing.assert_allclose(np.array(rows), s, rtol=0, atol=1e-12)
+
+
+def test_a_rom_of_five_state_channels_steps_and_exports_as_it_predicts(tmp_path):
+    # the stepper, the TorchScript step and the FMU read the chain's first n channels, here all five
+    name = "beddoes-leishman-sep-cn"
+    cfg = small_config(tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], states=name)
+    rom = training.train(cfg, quiet=True).rom
+    assert rom.input_names()[-5:] == inputs.STATE_CHANNELS[name]
+    M, ref = _stall_motions(rom)
+    m = _motion(INSIDE)
+    np.testing.assert_allclose(_stepped(rom.stepper(), m), rom.predict(m)[["CN", "Cm"]], rtol=1e-10, atol=1e-11)
+    np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
+    if fmu.compiler() is None or importlib.util.find_spec("fmpy") is None:  # pragma: no cover - CI has both
+        pytest.skip("no C compiler or no FMPy for the FMU")
+    ck = checkpoint.save(rom, tmp_path / "rom.pt")
+    path = tmp_path / "rom.fmu"
+    assert cli.main(["export", "--checkpoint", str(ck), "--format", "fmu", "--out", str(path)]) == 0
+    s, ins, outs, _ = fmu.fmpy_instance(path, M[0, 0])
+    got = _advance(s, ins, outs, M[0], rom.dt_s, 0, M.shape[1])
+    s.freeInstance()
+    np.testing.assert_allclose(got, ref[0], rtol=0, atol=1e-10)
 
 
 def test_below_stall_the_flow_stays_attached_and_no_vortex_forms():

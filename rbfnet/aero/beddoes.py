@@ -486,8 +486,8 @@ class BeddoesLeishman(AeroModel):
         return ramp_gain(s1_vals * (ds / p.tf), self.rule) + ramp_gain(s3_vals * (ds / p.tv), self.rule)
 
     def stream(self, cond: Condition, dt: float) -> Stream:
-        """The states f'', tau_v, CN_v one sample at a time (:class:`Stream`); needs a causal model,
-        whose chain does not look ahead."""
+        """The states f'', tau_v, CN_v, f', CN' one sample at a time (:class:`Stream`); needs a
+        causal model, whose chain does not look ahead."""
         return Stream(self, cond, dt)
 
     def with_params(self, **changes) -> BeddoesLeishman:
@@ -501,7 +501,7 @@ class Stream:
     """The chain of a causal :class:`BeddoesLeishman` one sample at a time, for a step-by-step run.
 
     :meth:`step` takes the motion at t_n (theta rad, theta_dot rad/s, h_dot m/s, theta_ddot
-    rad/s^2, h_ddot m/s^2) and returns (f'', tau_v, CN_v) there: the ``states`` of
+    rad/s^2, h_ddot m/s^2) and returns (f'', tau_v, CN_v, f', CN') there: the ``states`` of
     :meth:`BeddoesLeishman.run` on the motion sampled every ``dt`` seconds from the first call
     (steady start), to round-off. The "toward alpha0" test takes the rate of alpha_34 from the
     motion's accelerations, not from the next sample, which is why the model must be causal.
@@ -522,13 +522,13 @@ class Stream:
 
     def step(
         self, theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float
-    ) -> tuple[float, float, float]:
+    ) -> tuple[float, float, float, float, float]:
         p = self.p
         a34, alpha_e, cn_pot = self._att.step(theta, theta_dot, h_dot)
         cn_prime = cn_pot - self._dp.step(cn_pot)
         alpha_f = cn_prime / p.cna + p.alpha0  # the batch's arithmetic, for the same round-off
         tw = (a34 - p.alpha0) * rate_34(theta_dot, theta_ddot, h_dot, h_ddot, *self._frame) < 0.0
-        _, f2, tau, cnv = self._chain.step(
+        fp, f2, tau, cnv = self._chain.step(
             abs(alpha_f - p.alpha0), tw, abs(cn_prime) > p.cn1, p.cna * (alpha_e - p.alpha0)
         )
-        return f2, tau, cnv
+        return f2, tau, cnv, fp, cn_prime

@@ -16,6 +16,12 @@ the ROM's own free run, so they carry no feedback error).
   the vortex clock, 0 in attached flow, counting from the leading-edge separation; past the
   vortex's passage, about 2 T_vl, its value no longer matters) and ``bl_cn_v`` (the vortex normal
   force, nondimensional).
+- ``beddoes-leishman-sep``: the same chain, and ``bl_f1``, f' (0 ... 1): the static separation
+  point at the lagged angle of attack, before the boundary-layer lag T_f that makes f'' of it. The
+  data's T_f (2.1) is shorter than the printed table's (3): f'' lags the truth's separation, and
+  f' lets the Gaussians re-time it.
+- ``beddoes-leishman-sep-cn``: and ``bl_cn_prime``, CN' (the potential normal force after the
+  leading-edge pressure lag T_p, whose crossing of CN1 starts the vortex clock).
 
 The names are :data:`rbfnet.inputs.STATE_CHANNELS` (the config checks them there); the model is
 simulated on the motion at the motion's own sample interval, started from steady flow, at the
@@ -47,28 +53,34 @@ TAU_V_CAP_SEMICHORDS = 15.0
 
 
 class _Beddoes:
-    """``beddoes-leishman``: the published constants, the causal chain."""
+    """``beddoes-leishman`` and its longer runs of channels: the published constants, the causal
+    chain; ``n`` of the chain's channels f'', tau_v, CN_v, f', CN' (STATE_CHANNELS' order)."""
 
     model = BeddoesLeishman(constants="published", causal=True)
 
+    def __init__(self, n: int):
+        self.n = int(n)
+
     def compute(self, motion: Motion, condition: Condition) -> np.ndarray:
         st = self.model.simulate([motion], condition).states
-        # (batch = 1, time) each -> (time, 3), in the order of STATE_CHANNELS["beddoes-leishman"]
-        return np.stack([st["f2"][0], np.minimum(st["tau_v"][0], TAU_V_CAP_SEMICHORDS), st["cn_v"][0]], axis=-1)
+        tau = np.minimum(st["tau_v"][0], TAU_V_CAP_SEMICHORDS)
+        # (batch = 1, time) each -> (time, n), in the order of STATE_CHANNELS
+        cols = (st["f2"][0], tau, st["cn_v"][0], st["f1"][0], st["cn_prime"][0])
+        return np.stack(cols[: self.n], axis=-1)
 
     def stream(self, condition: Condition, dt_s: float):
-        chain = self.model.stream(condition, dt_s)
+        chain, n = self.model.stream(condition, dt_s), self.n
 
         def step(theta: float, theta_dot: float, h_dot: float, theta_ddot: float, h_ddot: float) -> np.ndarray:
-            f2, tau, cnv = chain.step(theta, theta_dot, h_dot, theta_ddot, h_ddot)
-            return np.array([f2, min(tau, TAU_V_CAP_SEMICHORDS), cnv])
+            f2, tau, cnv, fp, cnp = chain.step(theta, theta_dot, h_dot, theta_ddot, h_ddot)
+            return np.array([f2, min(tau, TAU_V_CAP_SEMICHORDS), cnv, fp, cnp][:n])
 
         return step
 
 
 #: name -> the model's states: ``compute(motion, condition)`` -> (time, channels) and
 #: ``stream(condition, dt_s)`` -> a function of one sample; the names' channels are STATE_CHANNELS
-STATE_MODELS = {"beddoes-leishman": _Beddoes()}
+STATE_MODELS = {name: _Beddoes(len(ch)) for name, ch in STATE_CHANNELS.items() if name.startswith("beddoes-leishman")}
 if set(STATE_MODELS) != set(STATE_CHANNELS):  # one list of names, two homes: keep them one
     raise ImportError(f"rbfnet.aero.states: models {sorted(STATE_MODELS)} but channels for {sorted(STATE_CHANNELS)}")
 

@@ -88,9 +88,12 @@ class StepModule(nn.Module):
         fed: a cascade's earlier stage, built by the stage after it, which feeds it its columns of
             the base inputs (``_step``, ``_start_at``): no physics chain or state of its own, and
             its own ``start``/``forward`` are not to be called.
+        onnx_safe: atan(h_dot / V) from +, *, / and sqrt (:func:`_atan`, ONNX Runtime has no float64
+            Atan); False (the TorchScript export) takes ``torch.atan``: the same angle to
+            round-off, in one op a step instead of about 40.
     """
 
-    def __init__(self, rom: ROM, start_iterations: int = 8, fed: bool = False):
+    def __init__(self, rom: ROM, start_iterations: int = 8, fed: bool = False, onnx_safe: bool = True):
         super().__init__()
         import copy
 
@@ -111,6 +114,7 @@ class StepModule(nn.Module):
         self.V, self.chord, self.pivot, self.mach = c.velocity_mps, c.chord_m, c.pivot_xc, c.mach
         self.sound = c.speed_of_sound_mps
         self.code = _INPUT_CODES[rom.inputs]
+        self.onnx_safe = bool(onnx_safe)
         self.with_mach = bool(rom.with_mach)
         # M in the motion vector: a ROM across Mach numbers (one of one condition holds M_ref)
         self.mach_in = bool(rom.across_mach)
@@ -140,7 +144,9 @@ class StepModule(nn.Module):
         # TorchScript needs an attribute of one type: a plain ROM carries an unused stand-in. A
         # cascade's earlier stages are fed their columns of this stage's base inputs by channel
         # name, as ROM.predict feeds them: the input formula and the physics chain run once a step
-        self.low = StepModule(rom.secondary, start_iterations, fed=True) if self.fused else _NoSecondary()
+        self.low = (
+            StepModule(rom.secondary, start_iterations, fed=True, onnx_safe=onnx_safe) if self.fused else _NoSecondary()
+        )
         cols = fusion.columns(rom.base_names(), rom.secondary.base_names()) if self.fused else []
         self.register_buffer("low_cols", torch.tensor(cols, dtype=torch.long))
         # a physics model's hidden states (model.states): its chain in torch, its memory in the
@@ -162,8 +168,10 @@ class StepModule(nn.Module):
         ch = self.chord
         # (B,) speed: the ROM's, or M a of each row's Mach number (column 6)
         V = motion[:, 6] * self.sound if self.mach_in else torch.full_like(th, self.V)
-        if self.code == 0:  # the formulas of rbfnet.inputs, with the ONNX-safe atan
-            a, a_dot, q = effective_channels(th, thd, thdd, hd, hdd, _atan(hd / V), V, ch, self.pivot)
+        # (B,) atan(h_dot / V), rad: read by the effective set and the physics chain
+        atan_hv = _atan(hd / V) if self.onnx_safe else torch.atan(hd / V)
+        if self.code == 0:  # the formulas of rbfnet.inputs
+            a, a_dot, q = effective_channels(th, thd, thdd, hd, hdd, atan_hv, V, ch, self.pivot)
             u = torch.stack([a, a_dot, q], dim=-1)
         else:
             th_, q, h_c, hd_v = paper_channels(th, thd, h, hd, V, ch)
@@ -182,7 +190,6 @@ class StepModule(nn.Module):
                 mem = memory_step(prev, angle, gain)
             u = torch.cat([u, mem], dim=-1)
         if self.has_states:  # after the memory, as rbfnet.inputs.compute places them
-            atan_hv = _atan(hd / V)
             if steady:
                 st, physics = self.physics.start(motion, atan_hv)
             else:
@@ -367,7 +374,7 @@ def to_torchscript(rom: ROM, path: str | Path, start_iterations: int = 8) -> Pat
     ``start_from`` and ``forward``); the time step, outputs and state size ride along as extra
     files. Frozen (``torch.jit.freeze``: the weights and constants folded into the graphs, which
     makes a step call faster, most for a ROM with the B-L chain's many small ops). Written atomically."""
-    scripted = torch.jit.script(StepModule(rom, start_iterations).eval())
+    scripted = torch.jit.script(StepModule(rom, start_iterations, onnx_safe=False).eval())
     extra = {k: v.encode() for k, v in _metadata(rom, scripted).items()}
     module = torch.jit.freeze(scripted, preserved_attrs=["start", "start_from"])
     return replace(path, lambda fh: torch.jit.save(module, fh, _extra_files=extra), binary=True)

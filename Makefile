@@ -28,7 +28,7 @@ stall:         ## reports/stall.md: where the stall ROM misses, why, and every v
 probes:        ## reports/stall.md section 6: changes to the stall ROM measured before they enter the package (about 12 minutes)
 	$(PYTHON) scripts/stall_probes.py
 
-states:        ## reports/stall_peers_states.md, mcalister_states.md, stall_seeds.md: every model given the B-L model's states, model.states, and what the seed moves, the validation set and the stages do (about 45 minutes)
+states:        ## reports/stall_peers_states.md, mcalister_states.md, stall_seeds.md: every model given the B-L model's states, model.states, and what the seed moves, the validation set, the stages and the state models do (about 57 minutes)
 	$(PYTHON) benchmarks/stall_peers.py --states
 	$(PYTHON) scripts/mcalister_study.py --states
 	$(PYTHON) scripts/stall_seeds.py

@@ -52,7 +52,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from peer_lstm import LSTMPeer, _predict, fit  # noqa: E402
 from peer_rbfinterp import EPSILONS, SMOOTHINGS, free_run, select  # noqa: E402
 
-from rbfnet import config, evaluation, training  # noqa: E402
+from rbfnet import config, evaluation, inputs, training  # noqa: E402
 from rbfnet.atomic import write_text  # noqa: E402
 from rbfnet.conditions import Condition  # noqa: E402
 from rbfnet.data.source import load_sources  # noqa: E402
@@ -333,8 +333,9 @@ def main(argv: list[str] | None = None) -> str:
         f"{platform.machine()}, torch {torch.__version__}). Data: `{path.relative_to(ROOT)}` (fourteen B-L stall "
         "maneuvers, M = 0.3, 4 ms step"
         + (
-            "; every model, peers included, reads the hidden states f'', tau_v, CN_v of the B-L model of the "
-            "printed table, `model.states`"
+            "; every model, peers included, reads the hidden states "
+            f"{', '.join(inputs.STATE_CHANNELS[data['rom'].states])} of the B-L model of the printed table, "
+            f"`model.states: {data['rom'].states}`"
             if args.states
             else ""
         )

@@ -40,8 +40,8 @@ motions. The probes:
   channels (after the memory), simulated on each motion at the ROM step: the Gaussians see them
   and the package's trainer fits the ROM as configured (teacher phase, output-error phase), the
   trainer's own head scored. Since measured here it is a setting of the package (``model.states:
-  beddoes-leishman``, :mod:`rbfnet.aero.states`; ``configs/stall_physics.yaml``), which this probe
-  now trains; ``stall-physics`` is ``configs/stall_physics.yaml``: the same in two stages, the
+  beddoes-leishman``, :mod:`rbfnet.aero.states`), which this probe now trains; ``stall-physics``
+  is ``configs/stall_physics.yaml``: the same with the config's state model (f' and CN' too), in two stages, the
   centres chosen on validation with the states (``benchmarks/stall_peers.py --states``), trained
   with six validation maneuvers across the stall envelope and scored here on the probes' three.
 - ``ensemble``: the free runs of the chosen model trained from three seeds, averaged: what of the
@@ -622,7 +622,7 @@ def main(argv: list[str] | None = None) -> None:
     pr.extra = None
 
     # the published B-L model's states as inputs the Gaussians see: the package's setting
-    # model.states (configs/stall_physics.yaml is this config with it)
+    # model.states (configs/stall_physics.yaml is this config with it, or a longer run of its channels)
     _, pres, pfit = _train(args.config, base + ["model.states=beddoes-leishman"])
     what = (
         "+ the hidden states f'', tau_v, CN_v of the B-L model of the printed table as 3 input channels "
@@ -635,8 +635,10 @@ def main(argv: list[str] | None = None) -> None:
     scfg, sres, sfit = _train(args.physics_config, base)
     n_stages, k = len(sres.rom.stages()), sres.rom.net.n_centers
     vfiles = ", ".join(Path(str(v.get("maneuvers", "?"))).name for v in scfg["data"]["validation"])
+    st = sres.rom.states
     what = (
-        f"{args.physics_config}: the same in {n_stages} stage(s) of {k} centres (chosen on validation), "
+        f"{args.physics_config}: the same with the states of {st} ({', '.join(inputs.STATE_CHANNELS[st])}) "
+        f"in {n_stages} stage(s) of {k} centres (chosen on validation), "
         f"{'one width per centre and input channel' if sres.rom.net.rbf.width == 'dim' else 'one width per centre'}, trained "
         f"with the validation maneuvers of {vfiles} (scored here on the probes' own)"
     )

@@ -14,7 +14,7 @@ the validation score shows is a validation set that does not see what the traini
     python scripts/stall_seeds.py [--config configs/stall_physics.yaml] [--seeds 8] [--cache DIR]
                                   [--variant "LABEL=KEY=VALUE;KEY=VALUE" ...]
 
-About 13 minutes for configs/stall_physics.yaml and its four default variants from 8 seeds on 2 idle cores.
+About 23 minutes for configs/stall_physics.yaml and its six default variants from 8 seeds on 2 idle cores.
 """
 
 from __future__ import annotations
@@ -43,6 +43,9 @@ DEFAULT_VARIANTS = (
     "one width per centre=model.width=center",
     "one stage, the narrow validation set=fusion.stages=1;"
     "data.validation=[{model: beddoes-leishman, maneuvers: configs/maneuvers/stall_validation.yaml}]",
+    # the state models (model.states): f'', tau_v, CN_v alone, and with f' but not CN'
+    "the states of beddoes-leishman=model.states=beddoes-leishman",
+    "the states of beddoes-leishman-sep=model.states=beddoes-leishman-sep",
 )
 
 

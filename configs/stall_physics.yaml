@@ -1,8 +1,8 @@
 # configs/stall.yaml with the hidden states of a physics model among the inputs (model.states):
 # the Leishman-Beddoes model with the constants of the printed NACA 0012 table (not the calibrated
 # ones of the data's truth: T_vl 7 against 5.95, T_f 3 against 2.1 semichords) is simulated on each
-# motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v join the inputs the
-# Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
+# motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v, with f' and CN'
+# (model.states below), join the inputs the Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
 # with states runs step by step (rom.stepper), on whole motions and in the exports (rbfnet.chain).
 name: stall_physics
 data:
@@ -24,19 +24,25 @@ model:
   # lags scored better on validation than three (1, 3, 10: variant chosen-memory3 of the report)
   memory: [0.5, 1, 2, 4, 8, 16]
   # f'', tau_v and CN_v of the B-L model of the printed table: the separation and vortex state that
-  # the lags above carry only linearly (stall onset switches them on)
-  states: beddoes-leishman
+  # the lags above carry only linearly (stall onset switches them on); and f' and CN', the chain's
+  # separation point before its boundary-layer lag (the printed T_f 3 is not the data's 2.1) and
+  # its lagged normal force: from the same 8 seeds the five scored lower on validation than f'',
+  # tau_v, CN_v alone on 8 of 8 seeds (mean 0.008434 against 0.009233) and than f' without CN' on
+  # 5 of 8 (mean 0.00847), and held the held-out Cm at 1.01-1.13 % against 0.96-1.23 % (variants
+  # the states of beddoes-leishman and -sep of reports/stall_seeds.md)
+  states: beddoes-leishman-sep-cn
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.01047, 0.009599,
-  # 0.00917, 0.00941, 0.009578 (reports/stall_peers_states.md); 200 is the best of them, and no more
-  # Gaussians a step than stall.yaml's 600
+  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.009312, 0.00843,
+  # 0.008492, 0.00871, 0.008685, one fit each (reports/stall_peers_states.md); 200 was the best with
+  # the three states alone, and 96 scores lower by less than the seed moves 200 (0.008272-0.008555
+  # over 8 seeds, reports/stall_seeds.md): kept until 96 is measured from the seeds too
   n_centers: 200
-  # one width per centre and input channel (an axis-aligned ellipsoid; the states f'', tau_v, CN_v
+  # one width per centre and input channel (an axis-aligned ellipsoid; the states
   # switch on over scales unlike the lags'): from the same 8 seeds it scored lower on validation than
-  # one width per centre on 5 of 8 (mean 0.009233 against 0.009307) and held the held-out Cm at
-  # 0.96-1.23 % against 1.12-1.27 % (variant one width per centre of reports/stall_seeds.md)
+  # one width per centre on 8 of 8 (mean 0.008434 against 0.008642) and held the held-out Cm at
+  # 1.01-1.13 % against 1.09-1.17 % (variant one width per centre of reports/stall_seeds.md)
   width: dim
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp

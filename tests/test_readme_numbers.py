@@ -867,7 +867,8 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     rows = _table(rep, "| model |")
     chosen = {r["model"].split(" (")[0]: r for r in rows if r["model"].endswith("(chosen)")}
     ours = next(r for r in rows if r["model"].startswith("rbfnet") and r["model"].endswith("(chosen)"))
-    assert "rbfnet (2 x 200 centres) (chosen)" == ours["model"] and "best at 2 x 200 centres" in para
+    size = _find(r"^rbfnet \(2 x (\d+) centres\) \(chosen\)$", ours["model"], "report").group(1)
+    assert f"best at 2 x {size} centres" in para
     # rbfnet's validation score is the lowest of every fit's, the sizes beyond the Gaussian bound
     # (which the report names) included
     flat = " ".join(rep.split())
@@ -876,7 +877,7 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     assert float(ours["validation score"]) == min(float(r["validation score"]) for r in rows)
     assert "the lowest score of every fit" in para and "one width per centre and input channel" in para
     m = _find(
-        rf"best at 2 x 200 centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}), the lowest score of every "
+        rf"best at 2 x {size} centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}), the lowest score of every "
         rf"fit\), the LSTM chosen ({NUM}), the GRU ({NUM})",
         para,
         "README",
@@ -921,7 +922,8 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     ]
     assert [w.group(6), w.group(7)] == both, (w.groups(), both)
     # the paragraph's opening sentence
-    assert 2 * int(both[0]) == int(lstm.group(2)) and "in both channels on half of the motions against the LSTM" in para
+    opening = f"in both channels on only {both[0]} of the {lstm.group(2)} motions against the LSTM and {both[1]} against the GRU"
+    assert 2 * int(both[0]) < int(lstm.group(2)) and opening in para
     assert (w.group(1), w.group(2), w.group(3)) == (lstm.group(1), lstm.group(2), gru.group(1)), (
         w.groups(),
         lstm.groups(),
@@ -952,7 +954,7 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
     without["rbfnet"] = next(r for k, r in without.items() if k.startswith("rbfnet"))
     chosen["rbfnet"] = ours
     worse = {f for f in chosen if f in without and pct(chosen[f], "CN") >= pct(without[f], "CN")}
-    assert "every family but SysIdentPy's" in para and worse == {"SysIdentPy polynomial NARX"}, worse
+    assert "lower the held-out error of every family," in para and not worse, worse
 
 
 def test_the_states_speed_follows_the_rollout_benchmarks():
@@ -1037,21 +1039,23 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
         "three stages",
         "one width per centre",
         "one stage, the narrow validation set",
+        "the states of beddoes-leishman",
+        "the states of beddoes-leishman-sep",
     }
     assert all(len(v) == 8 for v in seeds.values())
-    # the lottery: the narrow set's one stage falls in two groups of training Cm with a gap between,
-    # the README's seeds the lower group, which the wide validation set ranks first
-    narrow = seeds["one stage, the narrow validation set"]
-    low = sorted(r for r in narrow if r[2] < 1.5)
-    high = [r for r in narrow if r[2] >= 1.5]
-    words = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven"}
-    names = [str(r[0]) for r in low]
-    assert f"(seeds {', '.join(names[:-1])} and {names[-1]})" in para and f"(the other {words[len(high)]})" in para
-    assert f"the {words[len(low)]} lower seeds rank first" in para
-    assert min(r[2] for r in high) - max(r[2] for r in low) > 0.2
-    assert max(r[1] for r in low) < min(r[1] for r in high)
-    assert f"{min(r[2] for r in low):.2f} %–{max(r[2] for r in low):.2f} % (seeds" in para
-    assert f"{min(r[2] for r in high):.2f} %–{max(r[2] for r in high):.2f} % (the" in para
+    # the lottery: one stage with the narrow set spreads over a wider span of training and held-out
+    # Cm than one stage with the config's wide set, and is worse at its worst
+    span_of = lambda rows, j: (min(r[j] for r in rows), max(r[j] for r in rows))  # noqa: E731
+    narrow, wide = seeds["one stage, the narrow validation set"], seeds["one stage"]
+    for j in (2, 4):  # training Cm, held-out Cm
+        lo, hi = span_of(narrow, j)
+        assert hi - lo > 2 * (span_of(wide, j)[1] - span_of(wide, j)[0]) and hi > span_of(wide, j)[1]
+    lo, hi = span_of(narrow, 2)
+    assert f"of the training maneuvers of {lo:.2f} %–{hi:.2f} % and holds" in para
+    lo, hi = span_of(narrow, 4)
+    assert f"and holds {lo:.2f} %–{hi:.2f} % in Cm held" in para
+    lo, hi = span_of(wide, 2)
+    assert f"one stage lands on {lo:.2f} %–{hi:.2f} %" in para
     # one, two and three stages with the wide set: held-out Cm falls with each stage
     span = {k: (min(r[4] for r in v), max(r[4] for r in v)) for k, v in seeds.items()}
     for label, words in (
@@ -1080,6 +1084,22 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
         m.groups()[3:], (min(r[3] for r in iso), max(r[3] for r in iso), min(r[4] for r in iso), max(r[4] for r in iso))
     ):
         _check(tok, v, "one width per centre's held-out span, %")
+    # the state models from the same seeds: f'', tau_v, CN_v alone, and with f' but not CN'
+    three, four = seeds["the states of beddoes-leishman"], seeds["the states of beddoes-leishman-sep"]
+    m = _find(
+        rf"beddoes-leishman`, the config before f' and CN'\) the two stages score ({NUM})–({NUM}) on validation, "
+        rf"higher than the config's on (\d) of 8 seeds, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in "
+        rf"Cm held out; with f' but not CN' \(`beddoes-leishman-sep`\), ({NUM})–({NUM}), higher on (\d) of 8, and "
+        rf"({NUM}) %–({NUM}) % / ({NUM}) %–({NUM}) %\.",
+        " ".join(para.split()),
+        "README seeds",
+    )
+    for rows, groups in ((three, m.groups()[:7]), (four, m.groups()[7:])):
+        _check(groups[0], min(r[1] for r in rows), "a state model's lowest validation score")
+        _check(groups[1], max(r[1] for r in rows), "its highest")
+        assert int(groups[2]) == sum(a[1] > b[1] for a, b in zip(rows, cfg))
+        for tok, v in zip(groups[3:], (*span_of(rows, 3), *span_of(rows, 4))):
+            _check(tok, v, "a state model's held-out span, %")
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():

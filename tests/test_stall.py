@@ -133,7 +133,7 @@ def test_stall_physics_is_the_stall_rom_with_the_published_models_states():
     from rbfnet import config
 
     stall, phys = config.load(ROOT / "configs" / "stall.yaml"), config.load(ROOT / "configs" / "stall_physics.yaml")
-    assert phys["model"]["states"] == "beddoes-leishman" and stall["model"]["states"] is None
+    assert phys["model"]["states"] == "beddoes-leishman-sep-cn" and stall["model"]["states"] is None
     for key in ("training", "condition"):
         assert phys[key] == stall[key], key
     # and anisotropic widths, measured from eight seeds (reports/stall_seeds.md)
@@ -177,7 +177,7 @@ def test_the_wide_validation_set_reaches_as_deep_into_stall_as_the_training_mane
 def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_report():
     text = (ROOT / "configs" / "stall_physics.yaml").read_text()
     comment = re.search(
-        r"on validation 2 x ([\d, ]+) centres score ([\d., ]+?) \(reports/stall_peers_states\.md\)",
+        r"on validation 2 x ([\d, ]+) centres score ([\d., ]+?),? (?:one fit each )?\(reports/stall_peers_states\.md\)",
         " ".join(ln.strip().lstrip("#").strip() for ln in text.splitlines()),
     )
     assert comment, "the config's comment on its centres"
@@ -194,17 +194,27 @@ def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_re
     eligible = {k: v for k, v in rows.items() if 2 * int(k) <= budget}
     best = min(eligible, key=lambda k: float(eligible[k]))
     phys = config.load(ROOT / "configs" / "stall_physics.yaml")
-    assert phys["model"]["n_centers"] == int(best) and phys["fusion"]["stages"] == 2
+    k = phys["model"]["n_centers"]
+    assert phys["fusion"]["stages"] == 2 and str(k) in eligible
+    if k != int(best):
+        # another size kept only while one fit of the best lies within what the seed moves the
+        # config's own score (reports/stall_seeds.md), and the comment says so
+        val = [r[1] for r in seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())["the config"]]
+        assert min(val) <= float(eligible[best]) <= max(val) and min(val) <= float(eligible[str(k)]) <= max(val)
+        assert f"{best} scores lower by less than the seed moves {k}" in _comments("stall_physics.yaml")
     assert f"| rbfnet (2 x {best} centres) (chosen) |" in report
     assert f"no more than {budget} Gaussians a step" in " ".join(report.split())
+
+
+def _comments(name: str) -> str:
+    """The config ``configs/<name>`` as one line, comment marks dropped (its comments' sentences whole)."""
+    return " ".join(ln.strip().lstrip("#").strip() for ln in (ROOT / "configs" / name).read_text().splitlines())
 
 
 def test_stall_physics_widths_are_the_better_of_the_seed_studys_two_on_validation():
     # the config's comment on model.width against reports/stall_seeds.md's seed-by-seed lines: the
     # config (one width per centre and input channel) and its variant with one width per centre
-    text = " ".join(
-        ln.strip().lstrip("#").strip() for ln in (ROOT / "configs" / "stall_physics.yaml").read_text().splitlines()
-    )
+    text = _comments("stall_physics.yaml")
     num = r"\d+(?:\.\d+)?"
     m = re.search(
         rf"one width per centre on (\d) of (\d) \(mean ({num}) against ({num})\) and held the held-out Cm at "
@@ -243,3 +253,25 @@ def test_the_stall_studys_vortex_timing_finds_a_known_shift_and_no_shift_in_ampl
     # an amplitude error only: no shift helps
     scaled = study.vortex_timing(y, 1.1 * y, tau, 5.0, dt)
     assert (scaled["shift_ms"] == 0.0).all() and (scaled["timing_share"] == 0.0).all()
+
+
+def test_stall_physics_state_model_is_the_best_of_the_seed_studys_three_on_validation():
+    # the config's comment on model.states against reports/stall_seeds.md's seed-by-seed lines: the
+    # config (f'', tau_v, CN_v, f', CN') and its variants with the first three and the first four
+    text = _comments("stall_physics.yaml")
+    num = r"\d+(?:\.\d+)?"
+    m = re.search(
+        rf"lower on validation than f'', tau_v, CN_v alone on (\d) of (\d) seeds \(mean ({num}) against ({num})\) "
+        rf"and than f' without CN' on (\d) of 8 \(mean ({num})\)",
+        text,
+    )
+    assert m, "the config's comment on its states"
+    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
+    labels = ("the config", "the states of beddoes-leishman", "the states of beddoes-leishman-sep")
+    cfg, three, four = ([r[1] for r in seeds[label]] for label in labels)
+    assert len(cfg) == len(three) == len(four) == int(m.group(2)) == 8
+    assert sum(a < b for a, b in zip(cfg, three)) == int(m.group(1))
+    assert sum(a < b for a, b in zip(cfg, four)) == int(m.group(5))
+    val = lambda xs: round(float(np.mean(xs)), 6)  # noqa: E731
+    assert val(cfg) < min(val(three), val(four)), "the state model is kept for the lowest mean validation score"
+    assert [float(x) for x in m.group(3, 4, 6)] == [val(cfg), val(three), val(four)]

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -209,18 +210,22 @@ class BeddoesStep(nn.Module):
         return self._out(f2, tau, cnv, fp, cn_prime), new
 
 
-def step_module(name: str, condition: Condition, dt_s: float) -> BeddoesStep:
-    """The torch step of the state model ``name`` (:data:`rbfnet.aero.states.STATE_MODELS`)."""
+def step_module(
+    name: str, condition: Condition, dt_s: float, constants: Mapping[str, float] | None = None
+) -> BeddoesStep:
+    """The torch step of the state model ``name`` (:data:`rbfnet.aero.states.STATE_MODELS`), with
+    ``constants`` overriding the published table's (``ROM.state_constants``)."""
     aero_states.check_states(name)
     if not name.startswith("beddoes-leishman"):  # pragma: no cover - the B-L chain's names only today
         raise ValueError(f"chain: no torch step for the state model {name!r}")
-    return BeddoesStep(aero_states.STATE_MODELS[name].model, condition, float(dt_s), len(STATE_CHANNELS[name]))
+    model = aero_states.STATE_MODELS[name].model_for(constants)
+    return BeddoesStep(model, condition, float(dt_s), len(STATE_CHANNELS[name]))
 
 
 # the compiled chain: tried once a process; None where it cannot be built (no compiler, or disabled)
 _lib: ctypes.CDLL | None = None
 _tried = False
-# (condition, dt_s) -> the chain's constants, a float64 array (the published B-L model's)
+# (condition, dt_s, overrides) -> the chain's constants, a float64 array
 _constants: dict = {}
 
 
@@ -248,14 +253,14 @@ def _library() -> ctypes.CDLL | None:
     return _lib
 
 
-def _chain_constants(name: str, condition: Condition, dt: float) -> np.ndarray:
-    key = (condition, dt)
+def _chain_constants(name: str, condition: Condition, dt: float, constants: Mapping[str, float] | None) -> np.ndarray:
+    key = (condition, dt, tuple(sorted((constants or {}).items())))
     if key not in _constants:
-        _constants[key] = np.asarray(step_module(name, condition, dt).constants(), dtype=np.float64)
+        _constants[key] = np.asarray(step_module(name, condition, dt, constants).constants(), dtype=np.float64)
     return _constants[key]
 
 
-def native_stream(name: str, condition: Condition, dt_s: float):
+def native_stream(name: str, condition: Condition, dt_s: float, constants: Mapping[str, float] | None = None):
     """The compiled chain one sample a call, as :func:`rbfnet.aero.states.stream` (the same
     arguments, the same (n,) states to round-off), for :class:`rbfnet.rom.Stepper`; None where the
     chain is not compiled (the caller streams the Python chain)."""
@@ -264,7 +269,7 @@ def native_stream(name: str, condition: Condition, dt_s: float):
     if lib is None or not name.startswith("beddoes-leishman"):
         return None
     n = len(STATE_CHANNELS[name])
-    k = _chain_constants(name, condition, float(dt_s))
+    k = _chain_constants(name, condition, float(dt_s), constants)
     state, mo, out = np.zeros(STATE_SIZE), np.zeros(6), np.zeros(N_OUT)
     # raw addresses of arrays that the closure holds (buffers), so that they live as long as it;
     # the steady start on the first call
@@ -283,7 +288,9 @@ def native_stream(name: str, condition: Condition, dt_s: float):
     return step
 
 
-def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None:
+def native(
+    name: str, motion: Motion, condition: Condition, constants: Mapping[str, float] | None = None
+) -> np.ndarray | None:
     """(time, n) the states of :func:`rbfnet.aero.states.compute` (f'', min(tau_v, 15), CN_v[, f',
     CN']) by the compiled chain, at the motion's own sample interval; None where the chain is not compiled or
     the motion's samples are not evenly spaced (the caller runs the Python chain)."""
@@ -295,7 +302,7 @@ def native(name: str, motion: Motion, condition: Condition) -> np.ndarray | None
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
         return None
-    k = _chain_constants(name, condition, dt)
+    k = _chain_constants(name, condition, dt, constants)
     # (T, 6) rows of the motion, C order
     mo = np.ascontiguousarray(
         np.stack([motion.theta, motion.theta_dot, motion.h, motion.h_dot, motion.theta_ddot, motion.h_ddot], axis=-1),

@@ -29,7 +29,8 @@ __all__ = ["FORMAT", "VERSION", "CheckpointError", "to_dict", "from_dict", "save
 FORMAT = "rbfnet.rom"
 #: 2: input memory channels (``memory``); version-1 files load as ROMs without them
 #: 3: a physics model's hidden states as inputs (``states``); older files load as ROMs without them
-VERSION = 3
+#: 4: that model's fitted constants (``state_constants``); older files read its published table
+VERSION = 4
 
 
 class CheckpointError(ValueError):
@@ -72,6 +73,7 @@ def to_dict(rom: ROM) -> dict:
         "with_mach": rom.with_mach,
         "memory": list(rom.memory),
         "states": rom.states,
+        "state_constants": dict(rom.state_constants),
         "outputs": list(rom.outputs),
         "dt_s": rom.dt_s,
         "condition": rom.condition.to_dict(),
@@ -125,6 +127,8 @@ def from_dict(d: dict, where: str = "checkpoint") -> ROM:
             load_scaling=d.get("load_scaling", "none"),
             mach_order=int(d.get("mach_order", 0)),
             states=d.get("states"),
+            # checkpoints from before model.states_fit read the published table
+            state_constants=d.get("state_constants") or {},
         )
         _check_consistent(rom, where)
         return rom
@@ -159,6 +163,12 @@ def _check_consistent(rom: ROM, where: str) -> None:
         problems.append("non-finite scalings")
     if not all(torch.isfinite(t).all() for t in net.state_dict().values()):
         problems.append("non-finite weights")
+    sec = rom.secondary
+    if sec is not None and sec.states is not None and sec.state_constants != rom.state_constants:
+        # the secondary reads the primary's state columns (rbfnet.fusion): one chain for both
+        problems.append(
+            f"state constants {rom.state_constants} and the secondary's {sec.state_constants} (one chain feeds both)"
+        )
     missing = [o for o in rom.outputs if rom.envelope and o not in rom.envelope]
     if missing:
         problems.append(f"no envelope for {missing}")

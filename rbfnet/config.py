@@ -106,6 +106,8 @@ model:
   states: null            # null | beddoes-leishman: a physics model's hidden states (separation f'', vortex
                           # clock and lift; published constants) as input channels (rbfnet.aero.states);
                           # beddoes-leishman-sep adds f', -sep-cn f' and CN'
+  states_fit: []          # constants of that model fitted on the training loads before training, e.g.
+                          # [tf, tvl, tv, tp, s1, s2] (rbfnet.aero.calibration); []: the published table
   n_lags: 4               # n of Eq. (4); the paper chose 4 by trial; auto: the candidate below whose
   lag_candidates: [1, 2, 3, 4, 5, 6, 7, 8]  # initial (ridge) fit has the best free-run validation score
   n_centers: 96           # RBF centres (a peer fixed-centre RBF NARX needs thousands)
@@ -392,6 +394,11 @@ def _check_model(cfg: dict, where: str) -> None:
         check_states(m["states"])
     except ValueError as exc:
         raise ConfigError(f"{where}: model.states: {exc}") from None
+    fit = m["states_fit"]
+    if not isinstance(fit, list) or not all(isinstance(n, str) for n in fit) or len(set(fit)) != len(fit):
+        raise ConfigError(f"{where}: model.states_fit must be a list of distinct constant names, got {fit!r}")
+    if fit and m["states"] is None:
+        raise ConfigError(f"{where}: model.states_fit {fit} fits the constants of a state model: set model.states")
     for key in ("linear", "with_mach", "mach_rbf"):
         if not isinstance(m[key], bool):
             raise ConfigError(f"{where}: model.{key} must be true or false, got {m[key]!r}")

@@ -152,7 +152,9 @@ class StepModule(nn.Module):
         # a physics model's hidden states (model.states): its chain in torch, its memory in the
         # state (a fed stage has neither: it reads the states among its inputs)
         self.has_states = rom.states is not None and not fed
-        self.physics = chain.step_module(rom.states, c, rom.dt_s) if self.has_states else _NoStates()
+        self.physics = (
+            chain.step_module(rom.states, c, rom.dt_s, rom.state_constants) if self.has_states else _NoStates()
+        )
         self.n_physics = chain.STATE_SIZE if self.has_states else 0
         self.own = self.n * self.p + (self.n + self.lead) * self.m + self.n_physics
         self.state_size = self.own + (self.low.state_size if self.fused else 0)

@@ -107,7 +107,11 @@ def model_header(rom) -> tuple[str, str]:
             "bias_s": net.bias_s.detach().cpu().double().numpy() if net.head_order else np.zeros(0),  # (q, p)
             "L_s": net.lin_s.detach().cpu().double().numpy() if net.linear_order else np.zeros(0),  # (r, p, D)
             # model.states: the physics model's chain constants, in the order fmu.c's BL_* reads
-            "bl": chain.step_module(r.states, c, r.dt_s).constants() if r.states is not None else np.zeros(0),
+            "bl": (
+                chain.step_module(r.states, c, r.dt_s, r.state_constants).constants()
+                if r.states is not None
+                else np.zeros(0)
+            ),
         }
         for key, val in named.items():
             lines.append(_c_array(f"rom{i}_{key}", val))

@@ -21,6 +21,7 @@ from . import config as cfgmod
 from . import fusion, similarity
 from . import inputs as inp
 from . import settings as typed
+from .aero import calibration
 from .aero import states as aero_states
 from .data.history import History
 from .data.normalizer import Normalizer
@@ -86,7 +87,8 @@ def build(
     dt, memory = float(st.data.dt_s), mc.memory
     tb, order, head_order, lin_order = mc.time_base, int(mc.mach_order), int(mc.head_order), int(mc.linear_order)
     # the physics model's hidden states on each motion (model.states), computed here, in the workflow layer
-    sfun = functools.partial(aero_states.compute, mc.states) if mc.states is not None else None
+    constants = _state_constants(st, train, secondary, log)
+    sfun = functools.partial(aero_states.compute, mc.states, constants=constants) if mc.states is not None else None
     tr = prepare(train, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order, sfun)
     va = prepare(val, mc.inputs, mc.with_mach, outputs, st.condition, memory, dt, tb, order, sfun)
     base_names = inp.names(mc.inputs, mc.with_mach, memory, order, mc.states)
@@ -172,8 +174,33 @@ def build(
         load_scaling=mc.load_scaling,
         mach_order=order,
         states=mc.states,
+        state_constants=constants,
     )
     return Problem(strat, tr, va, f_va, rom, net, envelope)
+
+
+def _state_constants(st: typed.Settings, train: list[History], secondary: ROM | None, log) -> dict[str, float]:
+    """The state model's constants (overrides of its published table): fitted on the training
+    histories for ``model.states_fit``, or a secondary's that reads the same states (it reads the
+    primary's state columns, so one chain must feed both: a cascade's later stage takes the first's)."""
+    mc = st.model
+    if mc.states is None:
+        return {}
+    try:
+        names = calibration.check(mc.states_fit)
+    except ValueError as exc:
+        raise cfgmod.ConfigError(f"model.states_fit: {exc}") from None
+    if secondary is not None and secondary.states is not None:
+        if set(secondary.state_constants) != set(names):
+            raise cfgmod.ConfigError(
+                f"fusion: the secondary ROM's state model has {sorted(secondary.state_constants) or 'no'} fitted "
+                f"constants, the primary's model.states_fit names {list(names) or 'none'}; the secondary reads the "
+                "primary's state channels, so both fit the same constants"
+            )
+        return dict(secondary.state_constants)
+    if not names:
+        return {}
+    return calibration.fit(train, st.data.outputs, st.condition, names, log=log)
 
 
 def _range(columns: list[np.ndarray]) -> tuple[float, float]:

@@ -54,6 +54,9 @@ class ROM:
         memory: time constants (semichords) of the input memory channels (:mod:`rbfnet.inputs`).
         states: the physics model whose hidden states are input channels (:mod:`rbfnet.aero.states`),
             or None.
+        state_constants: that model's constants where they differ from its published table
+            (:class:`rbfnet.aero.beddoes.Params` field -> value, radians and semichords; fitted on
+            the training loads by ``model.states_fit``), empty for the table as printed.
         outputs: output channel names, e.g. ("CN", "Cm").
         dt_s: the ROM's time step (s) at its reference condition; at another, :meth:`dt_at`.
         condition: the flight condition of the training data (default for predictions); for a
@@ -89,8 +92,11 @@ class ROM:
         load_scaling: str = "none",
         mach_order: int = 0,
         states: str | None = None,
+        state_constants: dict | None = None,
     ):
         inp.check_states(states)
+        if state_constants and states is None:
+            raise ValueError("a ROM's state_constants need a state model (states)")
         if strategy not in ("inputs", "residual"):
             raise ValueError(f"a ROM's fusion strategy is 'inputs' or 'residual', got {strategy!r}")
         similarity.check("time_base", time_base)
@@ -102,6 +108,8 @@ class ROM:
         self.strategy = strategy
         self.memory = tuple(float(t) for t in memory)
         self.states = states
+        # overrides of the state model's published constants (fitted: model.states_fit)
+        self.state_constants = {str(k): float(v) for k, v in (state_constants or {}).items()}
         self.u_norm, self.y_norm = u_norm, y_norm
         self.inputs, self.with_mach = inputs, with_mach
         self.outputs = tuple(outputs)
@@ -210,8 +218,10 @@ class ROM:
         if self.states is None:
             return None
         # the compiled chain where it builds (rbfnet.chain.native: the same states to round-off)
-        fast = chain.native(self.states, motion, condition)
-        return fast if fast is not None else aero_states.compute(self.states, motion, condition)
+        fast = chain.native(self.states, motion, condition, self.state_constants)
+        if fast is not None:
+            return fast
+        return aero_states.compute(self.states, motion, condition, self.state_constants)
 
     def sequences(self, histories: list[History]) -> Sequences:
         """Input and output arrays of histories with this ROM's input channels, each history
@@ -569,8 +579,9 @@ class Stepper:
             # the physics model's hidden states, run beside the map on the same motion samples: the
             # compiled chain where it builds (rbfnet.chain.native_stream), else the Python one
             if rom.states is not None:
-                fast = chain.native_stream(rom.states, condition, self.dt)
-                self._states = fast or aero_states.stream(rom.states, condition, self.dt)
+                k = rom.state_constants
+                fast = chain.native_stream(rom.states, condition, self.dt, k)
+                self._states = fast or aero_states.stream(rom.states, condition, self.dt, k)
         self._mem = None  # (J,) the memory channels at the last step
         self._x = None  # (n p + (n + lead) m,) the map's regressor, standardised (set at the first step)
 

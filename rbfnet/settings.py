@@ -65,7 +65,8 @@ class DataSettings:
 class ModelSettings:
     """``model``: the input set and the network (``n_lags`` an int, or "auto" before the lag
     search; ``rbf_lags`` None for all n; ``memory`` time constants in semichords; ``states`` a physics model's name of
-    :data:`rbfnet.inputs.STATE_CHANNELS`, or None)."""
+    :data:`rbfnet.inputs.STATE_CHANNELS`, or None; ``states_fit`` that model's constants fitted on the
+    training loads, :mod:`rbfnet.aero.calibration`)."""
 
     inputs: str
     with_mach: bool
@@ -77,6 +78,7 @@ class ModelSettings:
     mach_rbf: bool
     memory: tuple[float, ...]
     states: str | None
+    states_fit: tuple[str, ...]
     n_lags: int | str
     lag_candidates: tuple[int, ...]
     n_centers: int

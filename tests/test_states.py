@@ -422,3 +422,73 @@ def test_a_cascade_with_states_steps_and_exports_as_it_predicts(tmp_path, monkey
         ys = _advance(s, ins, outs, M[b], rom.dt_s, 0, M.shape[1])
         s.freeInstance()
         np.testing.assert_allclose(ys, ref[b], rtol=0, atol=1e-10)
+
+
+def test_a_cascade_with_fitted_state_constants_keeps_them_in_every_path(tmp_path, monkeypatch):
+    # model.states_fit: the state model's T_f and T_vl fitted on the training loads (the data's
+    # truth is not the published table), shared by both stages, kept by the checkpoint and carried
+    # by the stepper, the NumPy stepper, the TorchScript step and the FMU
+    name = "beddoes-leishman"
+    cfg = small_config(
+        tmp_path, TRAIN, VAL, "beddoes-leishman", memory=[1.0, 4.0], rbf_lags=0, states=name, states_fit=["tf", "tvl"]
+    )
+    cfg = config.resolve({**cfg, "fusion": {**cfg["fusion"], "stages": 2}})
+    rom = training.train(cfg, quiet=True).rom
+    k = rom.state_constants
+    assert set(k) == {"tf", "tvl"} and rom.secondary.state_constants == k
+    published = aero.beddoes.params_at(0.3, "published")
+    assert abs(k["tf"] - published.tf) > 0.1 and abs(k["tvl"] - published.tvl) > 0.1
+    m = _motion(INSIDE)
+    # the ROM's states are the fitted model's, not the table's
+    fitted = states.compute(name, m, COND, k)
+    np.testing.assert_allclose(rom.state_columns(m, COND), fitted, rtol=0, atol=1e-12)
+    assert np.abs(fitted - states.compute(name, m, COND)).max() > 0.05
+    want = rom.predict(m)[["CN", "Cm"]].to_numpy()
+    ck = checkpoint.save(rom, tmp_path / "rom.pt")
+    back = checkpoint.load(ck)
+    assert back.state_constants == k and back.secondary.state_constants == k
+    np.testing.assert_allclose(back.predict(m)[["CN", "Cm"]].to_numpy(), want, rtol=0, atol=1e-12)
+    for sim in (rom.stepper(), back.stepper()):
+        np.testing.assert_allclose(_stepped(sim, m), want, rtol=1e-10, atol=1e-11)
+    M, ref = _stall_motions(rom)
+    np.testing.assert_allclose(_torchscript_free_run(rom, M, tmp_path / "rom.ts"), ref, rtol=0, atol=1e-8)
+    # a stage that read other constants than the next one's would see other state channels
+    d = checkpoint.to_dict(rom)
+    d["secondary"]["state_constants"] = {}
+    with pytest.raises(checkpoint.CheckpointError, match="state constants"):
+        checkpoint.from_dict(d)
+    # a version-3 file (before fitted constants) reads the published table
+    d = checkpoint.to_dict(rom)
+    d["version"] = 3
+    for part in (d, d["secondary"]):
+        del part["state_constants"]
+    assert checkpoint.from_dict(d).state_constants == {}
+    if fmu.compiler() is not None and importlib.util.find_spec("fmpy") is not None:
+        path = fmu.to_fmu(rom, tmp_path / "rom.fmu")
+        s, ins, outs, _ = fmu.fmpy_instance(path, M[0, 0])
+        got = _advance(s, ins, outs, M[0], rom.dt_s, 0, M.shape[1])
+        s.freeInstance()
+        np.testing.assert_allclose(got, ref[0], rtol=0, atol=1e-10)
+    # the Python chains, where nothing is compiled: the same loads
+    monkeypatch.setenv("RBFNET_KERNEL", "0")
+    np.testing.assert_allclose(_stepped(rom.stepper(), m), want, rtol=1e-10, atol=1e-11)
+    np.testing.assert_allclose(rom.predict(m)[["CN", "Cm"]].to_numpy(), want, rtol=1e-10, atol=1e-11)
+
+
+def test_a_fitted_primary_refuses_a_secondary_whose_states_read_the_table(trained, tmp_path):
+    _, _, _, ck = trained
+    cfg = small_config(
+        tmp_path,
+        TRAIN,
+        VAL,
+        "beddoes-leishman",
+        secondary=str(ck),
+        memory=[1.0, 4.0],
+        states="beddoes-leishman",
+        states_fit=["tf"],
+    )
+    with pytest.raises(config.ConfigError, match="secondary ROM's state model has no fitted constants"):
+        training.train(cfg, quiet=True)
+    cfg["model"]["states_fit"] = ["t_f"]
+    with pytest.raises(config.ConfigError, match=r"model.states_fit: unknown constants \['t_f'\]"):
+        training.train(cfg, quiet=True)

@@ -14,7 +14,7 @@ the validation score shows is a validation set that does not see what the traini
     python scripts/stall_seeds.py [--config configs/stall_physics.yaml] [--seeds 8] [--cache DIR]
                                   [--variant "LABEL=KEY=VALUE;KEY=VALUE" ...]
 
-About 23 minutes for configs/stall_physics.yaml and its six default variants from 8 seeds on 2 idle cores.
+About 30 minutes for configs/stall_physics.yaml and its eight default variants from 8 seeds on 2 idle cores.
 """
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ DEFAULT_VARIANTS = (
     # the state models (model.states): f'', tau_v, CN_v alone, and with f' but not CN'
     "the states of beddoes-leishman=model.states=beddoes-leishman",
     "the states of beddoes-leishman-sep=model.states=beddoes-leishman-sep",
+    # the state model's constants as printed (model.states_fit []) where the config fits them
+    "the published constants=model.states_fit=[]",
+    # the centres of a stage: fewer Gaussians a step
+    "96 centres=model.n_centers=96",
 )
 
 
@@ -112,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
         action="append",
         default=None,
         help='"LABEL=KEY=VALUE;KEY=VALUE": the config with these overrides from the same seeds (repeatable; '
-        "default: the four of DEFAULT_VARIANTS; --variant none for the config alone)",
+        "default: those of DEFAULT_VARIANTS; --variant none for the config alone)",
     )
     ap.add_argument("--out", default="reports/stall_seeds.md")
     ap.add_argument("--cache", default=None, help="simulation cache folder (default: a temporary one)")

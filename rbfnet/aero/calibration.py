@@ -119,6 +119,10 @@ def fit(
     if key in _FITTED:  # the same fit again (the seeds of a study, a cascade's stages): deterministic
         return dict(_FITTED[key])
     span = np.ptp(np.concatenate([y for _, ys in groups.values() for y in ys]), axis=0)  # (p,)
+    log(
+        f"model.states_fit: fitting {', '.join(names)} to the {', '.join(fitted)} of {len(histories)} training "
+        f"histories (at most {max_evaluations} simulations)"
+    )
     span = np.where(span > 0, span, 1.0)
     base = model_for().params(condition)
     x0 = np.array([getattr(base, n) for n in names], dtype=float)

@@ -334,8 +334,13 @@ def main(argv: list[str] | None = None) -> str:
         "maneuvers, M = 0.3, 4 ms step"
         + (
             "; every model, peers included, reads the hidden states "
-            f"{', '.join(inputs.STATE_CHANNELS[data['rom'].states])} of the B-L model of the printed table, "
-            f"`model.states: {data['rom'].states}`"
+            f"{', '.join(inputs.STATE_CHANNELS[data['rom'].states])} of the B-L model "
+            + (
+                f"with its constants fitted on the training loads (`model.states_fit`: {', '.join(data['rom'].state_constants)}), "
+                if data["rom"].state_constants
+                else "of the printed table, "
+            )
+            + f"`model.states: {data['rom'].states}`"
             if args.states
             else ""
         )

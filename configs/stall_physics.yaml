@@ -1,9 +1,11 @@
 # configs/stall.yaml with the hidden states of a physics model among the inputs (model.states):
-# the Leishman-Beddoes model with the constants of the printed NACA 0012 table (not the calibrated
-# ones of the data's truth: T_vl 7 against 5.95, T_f 3 against 2.1 semichords) is simulated on each
-# motion, and its separation point f'', vortex clock tau_v and vortex lift CN_v, with f' and CN'
-# (model.states below), join the inputs the Gaussians see. Measured in reports/stall.md (probe physics-inputs, scripts/stall_probes.py). A ROM
-# with states runs step by step (rom.stepper), on whole motions and in the exports (rbfnet.chain).
+# the Leishman-Beddoes model, its constants fitted on the training loads from the printed NACA 0012
+# table (model.states_fit below; the printed table is not the data's truth: T_vl 7 against 5.95,
+# T_f 3 against 2.1 semichords), is simulated on each motion, and its separation point f'', vortex
+# clock tau_v and vortex lift CN_v, with f' and CN' (model.states below), join the inputs the
+# Gaussians see. Measured in reports/stall.md (probes physics-inputs and stall-physics,
+# scripts/stall_probes.py). A ROM with states runs step by step (rom.stepper), on whole motions and
+# in the exports (rbfnet.chain).
 name: stall_physics
 data:
   dt_s: 4.0e-3            # 0.82 semichords a step
@@ -23,26 +25,34 @@ model:
   # state follow the motion's recent past, which these carry without the ROM's own errors; six
   # lags scored better on validation than three (1, 3, 10: variant chosen-memory3 of the report)
   memory: [0.5, 1, 2, 4, 8, 16]
-  # f'', tau_v and CN_v of the B-L model of the printed table: the separation and vortex state that
-  # the lags above carry only linearly (stall onset switches them on); and f' and CN', the chain's
-  # separation point before its boundary-layer lag (the printed T_f 3 is not the data's 2.1) and
-  # its lagged normal force: from the same 8 seeds the five scored lower on validation than f'',
-  # tau_v, CN_v alone on 8 of 8 seeds (mean 0.008434 against 0.009233) and than f' without CN' on
-  # 5 of 8 (mean 0.00847), and held the held-out Cm at 1.01-1.13 % against 0.96-1.23 % (variants
-  # the states of beddoes-leishman and -sep of reports/stall_seeds.md)
+  # f'', tau_v and CN_v of the B-L model: the separation and vortex state that the lags above carry
+  # only linearly (stall onset switches them on); and f' and CN', the chain's separation point
+  # before its boundary-layer lag and its lagged normal force: from the same 8 seeds the five scored
+  # lower on validation than f'', tau_v, CN_v alone on 7 of 8 seeds (mean 0.006979 against 0.007162)
+  # and than f' without CN' on 6 of 8 (mean 0.007022), and held the held-out Cm at 0.68-0.77 %
+  # against 0.69-0.79 % and 0.70-0.76 % (variants the states of beddoes-leishman and -sep of
+  # reports/stall_seeds.md, each with the constants fitted)
   states: beddoes-leishman-sep-cn
+  # the constants of that B-L model fitted on the training loads (rbfnet.aero.calibration): its time
+  # constants, separation-curve widths and centre of pressure, the nine the built-in level
+  # calibrated on McAlister's frames. From the same 8 seeds the config scored lower on validation
+  # than the published constants on 8 of 8 seeds (mean 0.006979 against 0.008434) and held the
+  # held-out mean CN at 0.40-0.45 % against 0.62-0.71 %, Cm at 0.68-0.77 % against 1.01-1.13 %
+  # (variant the published constants of reports/stall_seeds.md)
+  states_fit: [tf, tvl, tv, tp, s1, s2, k1, k2, x_v]
   # the Gaussians see u[k+1] and its memory, not the fed-back loads (the ROM's own predictions in a
   # free run; they still enter through the linear term): variant chosen-rbf1 of the report
   rbf_lags: 0
-  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.009312, 0.00843,
-  # 0.008492, 0.00871, 0.008685, one fit each (reports/stall_peers_states.md); 200 was the best with
-  # the three states alone, and 96 scores lower by less than the seed moves 200 (0.008272-0.008555
-  # over 8 seeds, reports/stall_seeds.md): kept until 96 is measured from the seeds too
+  # a stage (two, below): on validation 2 x 48, 96, 200, 400, 600 centres score 0.006948, 0.006876,
+  # 0.006964, 0.007056, 0.006986, one fit each (reports/stall_peers_states.md); from the same 8 seeds
+  # 96 scored a mean of 0.006989 against 200's 0.006979 (variant 96 centres of reports/stall_seeds.md):
+  # 96 scores lower in one fit by less than the seed moves 200, and 200 is kept
   n_centers: 200
-  # one width per centre and input channel (an axis-aligned ellipsoid; the states
-  # switch on over scales unlike the lags'): from the same 8 seeds it scored lower on validation than
-  # one width per centre on 8 of 8 (mean 0.008434 against 0.008642) and held the held-out Cm at
-  # 1.01-1.13 % against 1.09-1.17 % (variant one width per centre of reports/stall_seeds.md)
+  # one width per centre and input channel (an axis-aligned ellipsoid; the states switch on over
+  # scales unlike the lags'): from the same 8 seeds it scored lower on validation than one width per
+  # centre on 3 of 8 (mean 0.006979 against 0.007029) and held the held-out Cm at 0.68-0.77 % against
+  # 0.70-0.76 % (variant one width per centre of reports/stall_seeds.md): with the published
+  # constants it was lower on 8 of 8; with the fitted ones the two are within the seed spread
   width: dim
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp
@@ -57,6 +67,6 @@ training:
 fusion:
   # two stages: a second ROM of this config takes the first one's free-run prediction y~ among its
   # inputs (Eq. 7 with a secondary of the same level, configs/stall_cascade.yaml's cascade), trained
-  # first into the run's secondary/; better on validation than one stage from every seed
+  # first into the run's secondary/; lower on validation than one stage on 7 of 8 seeds
   # (reports/stall_seeds.md) at 400 Gaussians a step, two thirds of configs/stall.yaml's
   stages: 2

@@ -825,8 +825,13 @@ def _physics_lines(path, physics, results, held_runs, specs, cond, sim_dt, figdi
     val = ", ".join(f"`{Path(v['maneuvers']).name}`" for v in pcfg["data"]["validation"])
     lines = _rom_section(
         f"## 0. The stall ROM now: {path}",
-        f"{len(rom.stages())} stage(s) reading the hidden states of the B-L model of the printed table "
-        f"(`model.states: {rom.states}`); fit in {fit_s:.0f} s, validation score {res.best_score:.4g} on its "
+        f"{len(rom.stages())} stage(s) reading the hidden states of the B-L model "
+        + (
+            f"with its constants fitted on the training loads (`model.states_fit`: {', '.join(rom.state_constants)}) "
+            if rom.state_constants
+            else "of the printed table "
+        )
+        + f"(`model.states: {rom.states}`); fit in {fit_s:.0f} s, validation score {res.best_score:.4g} on its "
         f"own validation set ({val}; the variants of section 4 are scored on `configs/stall.yaml`'s).",
         df,
     )

@@ -859,30 +859,28 @@ def _paragraph(first_words: str) -> str:
 
 
 def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
-    para = _paragraph("Given a physics model's states, rbfnet is the best of these models")
+    para = _paragraph("Given a physics model's states with their constants fitted, the families close up")
     # sizes, the motions' count, the win counts (checked below against the report's sentences) and the bound
-    exempt = {"2", "200", "48", "400", "600", "10", "9", "7", "6", "5", "3", "1", "0"}
+    exempt = {"2", "200", "48", "96", "400", "600", "10", "9", "7", "6", "5", "3", "1", "0", "8"}
     _every_number_is_reported(para, ("stall_peers_states.md", "stall_peers.md"), exempt, "README states peers")
     rep = _report("stall_peers_states.md")
+    flat = " ".join(rep.split())
+    assert "with its constants fitted on the training loads (`model.states_fit`" in flat
     rows = _table(rep, "| model |")
     chosen = {r["model"].split(" (")[0]: r for r in rows if r["model"].endswith("(chosen)")}
     ours = next(r for r in rows if r["model"].startswith("rbfnet") and r["model"].endswith("(chosen)"))
     size = _find(r"^rbfnet \(2 x (\d+) centres\) \(chosen\)$", ours["model"], "report").group(1)
-    assert f"best at 2 x {size} centres" in para
-    # rbfnet's validation score is the lowest of every fit's, the sizes beyond the Gaussian bound
-    # (which the report names) included
-    flat = " ".join(rep.split())
+    # rbfnet's chosen size is the best of its sizes within the Gaussian bound (which the report names)
     beyond = set(re.findall(r"(rbfnet \(2 x \d+ centres\)) scores [\d.]+ on validation", flat))
     assert beyond and "no more than 600 Gaussians a step" in flat
-    assert float(ours["validation score"]) == min(float(r["validation score"]) for r in rows)
-    assert "the lowest score of every fit" in para and "one width per centre and input channel" in para
+    ours_rows = [float(r["validation score"]) for r in rows if r["model"].startswith("rbfnet (")]
+    assert float(ours["validation score"]) == min(ours_rows)
     m = _find(
-        rf"best at 2 x {size} centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM}), the lowest score of every "
-        rf"fit\), the LSTM chosen ({NUM}), the GRU ({NUM})",
+        rf"scores best of its sizes at 2 x {size} centres, ({NUM}) \(2 x 48 to 2 x 600 centres: ({NUM})–({NUM})\), "
+        rf"the LSTM chosen ({NUM}), the GRU ({NUM})",
         para,
         "README",
     )
-    ours_rows = [float(r["validation score"]) for r in rows if r["model"].startswith("rbfnet (")]
     for tok, v, what in zip(
         m.groups(),
         (
@@ -895,57 +893,44 @@ def test_the_states_peers_paragraph_follows_reports_stall_peers_states():
         ("rbfnet", "lowest rbfnet", "highest rbfnet", "LSTM", "GRU"),
     ):
         _check(tok, v, f"{what} validation score")
-    lstm = _find(
-        r"rbfnet against the LSTM [^:]*: lower CN error on (\d+) of (\d+) motions, lower Cm error on (\d+),",
-        rep,
-        "report",
-    )
-    gru = _find(
-        r"rbfnet against the GRU [^:]*: lower CN error on (\d+) of (\d+) motions, lower Cm error on (\d+),",
-        rep,
-        "report",
-    )
-    w = _find(
-        r"CN error is\s+lower on (\d+) of (\d+) motions against the LSTM and on (\d+) against the GRU, its Cm error on "
-        r"(\d+) against the\s+LSTM and on (\d+) against the GRU, both on (\d+) against the LSTM and on (\d+) against "
-        r"the GRU",
-        para,
-        "README",
-    )
-    both = [
-        _find(
-            rf"rbfnet against the {f} [^:]*: lower CN error on \d+ of \d+ motions, lower Cm error on \d+, both on (\d+);",
+    # "the GRU ..., the lowest score of every fit"
+    lowest = min(rows, key=lambda r: float(r["validation score"]))
+    assert lowest is chosen["GRU"] and "the GRU " + m.group(5) + ", the lowest score of every fit" in para
+    counts = {}
+    for f in ("LSTM", "GRU", "RBFInterpolator"):
+        counts[f] = _find(
+            rf"rbfnet against the {f} [^:]*: lower CN error on (\d+) of (\d+) motions, lower Cm error on (\d+), "
+            r"both on (\d+);",
             rep,
             f,
-        ).group(1)
-        for f in ("LSTM", "GRU")
-    ]
-    assert [w.group(6), w.group(7)] == both, (w.groups(), both)
-    # the paragraph's opening sentence
-    opening = f"in both channels on only {both[0]} of the {lstm.group(2)} motions against the LSTM and {both[1]} against the GRU"
-    assert 2 * int(both[0]) < int(lstm.group(2)) and opening in para
-    assert (w.group(1), w.group(2), w.group(3)) == (lstm.group(1), lstm.group(2), gru.group(1)), (
-        w.groups(),
-        lstm.groups(),
-        gru.groups(),
+        ).groups()
+    lstm, gru, rbf = counts["LSTM"], counts["GRU"], counts["RBFInterpolator"]
+    want = (
+        f"CN error is lower on {lstm[0]} of {lstm[1]} motions against the LSTM and on {gru[0]} against the GRU, its Cm "
+        f"error on {lstm[2]} against the LSTM and on {gru[2]} against the GRU, both on {lstm[3]} against the LSTM and "
+        f"on {gru[3]} against the GRU, and on {rbf[3]} against the RBFInterpolator NARX (issue 15 asks for 5 of 6"
     )
-    assert (w.group(4), w.group(5)) == (lstm.group(3), gru.group(3)), (w.groups(), lstm.groups(), gru.groups())
-    # "whose mean Cm is the lower": the GRU's held-out mean Cm below rbfnet's
+    assert want in para
     pct = lambda r, c: float(r[f"held-out mean {c}"].rstrip(" %"))  # noqa: E731
     means = _find(
-        rf"rbfnet's mean is ({NUM}) % in CN and\s*({NUM}) % in Cm, the LSTM's ({NUM}) % and ({NUM}) %, the GRU's "
-        rf"({NUM}) % and ({NUM}) %",
+        rf"rbfnet's mean is ({NUM}) % in CN and ({NUM}) % in Cm, the LSTM's ({NUM}) % and ({NUM}) %, the GRU's "
+        rf"({NUM}) % and ({NUM}) %, the RBFInterpolator NARX's ({NUM}) % and ({NUM}) %",
         para,
         "README",
     )
-    want = [pct(r, c) for r in (ours, chosen["LSTM"], chosen["GRU"]) for c in ("CN", "Cm")]
-    for tok, v in zip(means.groups(), want):
+    fams = (ours, chosen["LSTM"], chosen["GRU"], chosen["RBFInterpolator NARX"])
+    for tok, v in zip(means.groups(), [pct(r, c) for r in fams for c in ("CN", "Cm")]):
         _check(tok, v, "a chosen model's held-out mean, %")
-    # "the best ... in the held-out means": rbfnet's mean CN and Cm below every chosen peer's
-    for f, r in chosen.items():
-        if r is not ours:
-            assert pct(ours, "CN") < pct(r, "CN") and pct(ours, "Cm") < pct(r, "Cm"), f
-    # "lower the held-out error of every family but SysIdentPy's": each family's chosen model, CN
+    # "the families close up": every chosen peer but SysIdentPy within 0.15 % of rbfnet's means
+    for r in fams[1:]:
+        assert abs(pct(r, "CN") - pct(ours, "CN")) <= 0.15 and abs(pct(r, "Cm") - pct(ours, "Cm")) <= 0.15
+    # the config's own size, scored here
+    from rbfnet import config
+
+    k = config.load(ROOT / "configs" / "stall_physics.yaml")["model"]["n_centers"]
+    here = next(r for r in rows if r["model"].startswith(f"rbfnet (2 x {k} centres)"))
+    assert f"The config keeps 2 x {k} centres ({here['validation score']} here" in para
+    # "lower the held-out error of every family": each family's chosen model, CN, against stall_peers.md
     without = {
         r["model"].split(" (")[0]: r
         for r in _table(_report("stall_peers.md"), "| model |")
@@ -1021,10 +1006,12 @@ def test_the_states_speed_follows_the_rollout_benchmarks():
 
 def test_the_seeds_paragraph_follows_reports_stall_seeds():
     para = _paragraph("What the seed moves (`python scripts/stall_seeds.py`")
-    # counts, angles, the seeds' names, a ratio
-    exempt = {"8", "5", "14", "20", "1", "2", "3", "6", "7", "1.5"}
-    _every_number_is_reported(para, ("stall_seeds.md",), exempt, "README seeds")
+    # counts, settings (stages, centres, Gaussians, the narrow set's angle)
+    exempt = {"8", "5", "1", "3", "96", "600", "14"}
     rep = _report("stall_seeds.md")
+    # the means of the seeds' validation scores are the README's, from the report's seed lines
+    means = [float(np.mean([r[1] for r in rows])) for rows in seed_lists(rep).values()]
+    _every_number_is_reported(para, ("stall_seeds.md",), exempt, "README seeds", extra=means)
     flat = " ".join(rep.split())
     assert "`configs/stall_physics.yaml` from 8 seeds" in flat and "from 8 seeds" in para
     m = _find(r"targets met (\d)–(\d) of 5", flat, "stall_seeds.md")
@@ -1033,73 +1020,43 @@ def test_the_seeds_paragraph_follows_reports_stall_seeds():
     best = min((r for k, r in rows.items() if k.startswith("seed ")), key=lambda r: float(r["validation score"]))
     assert f"would choose holds {best['mean CN']} / {best['mean Cm']}" in para
     seeds = seed_lists(rep)
-    assert set(seeds) == {
-        "the config",
+    variants = {
+        "the published constants",
         "one stage",
         "three stages",
         "one width per centre",
         "one stage, the narrow validation set",
         "the states of beddoes-leishman",
         "the states of beddoes-leishman-sep",
+        "96 centres",
     }
-    assert all(len(v) == 8 for v in seeds.values())
-    # the lottery: one stage with the narrow set spreads over a wider span of training and held-out
-    # Cm than one stage with the config's wide set, and is worse at its worst
-    span_of = lambda rows, j: (min(r[j] for r in rows), max(r[j] for r in rows))  # noqa: E731
-    narrow, wide = seeds["one stage, the narrow validation set"], seeds["one stage"]
-    for j in (2, 4):  # training Cm, held-out Cm
-        lo, hi = span_of(narrow, j)
-        assert hi - lo > 2 * (span_of(wide, j)[1] - span_of(wide, j)[0]) and hi > span_of(wide, j)[1]
-    lo, hi = span_of(narrow, 2)
-    assert f"of the training maneuvers of {lo:.2f} %–{hi:.2f} % and holds" in para
-    lo, hi = span_of(narrow, 4)
-    assert f"and holds {lo:.2f} %–{hi:.2f} % in Cm held" in para
-    lo, hi = span_of(wide, 2)
-    assert f"one stage lands on {lo:.2f} %–{hi:.2f} %" in para
-    # one, two and three stages with the wide set: held-out Cm falls with each stage
-    span = {k: (min(r[4] for r in v), max(r[4] for r in v)) for k, v in seeds.items()}
-    for label, words in (
-        ("one stage", "one stage holds"),
-        ("the config", "takes it to"),
-        ("three stages", "a third to"),
-    ):
-        assert f"{words} {span[label][0]:.2f} %–{span[label][1]:.2f} %" in para, label
-    assert span["three stages"][1] < span["the config"][1] < span["one stage"][1]
-    mean = lambda k: np.mean([r[4] for r in seeds[k]])  # noqa: E731
-    assert mean("three stages") < mean("the config") < mean("one stage") < mean("one stage, the narrow validation set")
-    # one width per centre from the same seeds: their spans and, seed by seed, how often they validate higher
-    iso, cfg = seeds["one width per centre"], seeds["the config"]
-    higher = sum(a[1] > b[1] for a, b in zip(iso, cfg))
-    m = _find(
-        rf"with one width per centre \(`model\.width: center`\) where the config has one per centre and input channel "
-        rf"\(`model\.width: dim`\), the two stages score ({NUM})–({NUM}) on validation, higher than the config's on "
-        rf"(\d) of 8 seeds, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in Cm held out",
-        para,
-        "README seeds",
-    )
-    _check(m.group(1), min(r[1] for r in iso), "one width per centre's lowest validation score")
-    _check(m.group(2), max(r[1] for r in iso), "their highest")
-    assert int(m.group(3)) == higher
-    for tok, v in zip(
-        m.groups()[3:], (min(r[3] for r in iso), max(r[3] for r in iso), min(r[4] for r in iso), max(r[4] for r in iso))
-    ):
-        _check(tok, v, "one width per centre's held-out span, %")
-    # the state models from the same seeds: f'', tau_v, CN_v alone, and with f' but not CN'
-    three, four = seeds["the states of beddoes-leishman"], seeds["the states of beddoes-leishman-sep"]
-    m = _find(
-        rf"beddoes-leishman`, the config before f' and CN'\) the two stages score ({NUM})–({NUM}) on validation, "
-        rf"higher than the config's on (\d) of 8 seeds, and hold ({NUM}) %–({NUM}) % in CN and ({NUM}) %–({NUM}) % in "
-        rf"Cm held out; with f' but not CN' \(`beddoes-leishman-sep`\), ({NUM})–({NUM}), higher on (\d) of 8, and "
-        rf"({NUM}) %–({NUM}) % / ({NUM}) %–({NUM}) %\.",
-        " ".join(para.split()),
-        "README seeds",
-    )
-    for rows, groups in ((three, m.groups()[:7]), (four, m.groups()[7:])):
-        _check(groups[0], min(r[1] for r in rows), "a state model's lowest validation score")
-        _check(groups[1], max(r[1] for r in rows), "its highest")
-        assert int(groups[2]) == sum(a[1] > b[1] for a, b in zip(rows, cfg))
-        for tok, v in zip(groups[3:], (*span_of(rows, 3), *span_of(rows, 4))):
-            _check(tok, v, "a state model's held-out span, %")
+    assert set(seeds) == variants | {"the config"} and all(len(v) == 8 for v in seeds.values())
+    cfg = seeds["the config"]
+    mean = lambda rows: round(float(np.mean([r[1] for r in rows])), 6)  # noqa: E731
+    span = lambda rows, j: (min(r[j] for r in rows), max(r[j] for r in rows))  # noqa: E731
+    lo, hi = span(cfg, 1)
+    assert f"scores {lo:.4g}–{hi:.4g} on validation (mean {mean(cfg):g})" in para
+    # each variant: its validation span and mean, the seeds it scores higher on, its held-out spans
+    for label in variants:
+        v = seeds[label]
+        higher = sum(a[1] > b[1] for a, b in zip(v, cfg))
+        (a, b), (c, d), (e, f) = span(v, 1), span(v, 3), span(v, 4)
+        want = f"{a:.4g}–{b:.4g}, mean {mean(v):g}, higher on {higher} of 8, {c:.2f} %–{d:.2f} % / {e:.2f} %–{f:.2f} %"
+        assert f"{label} (" in para and want in para, label
+    # the fitted constants move it most: every seed lower with them, held-out means about half lower
+    table = seeds["the published constants"]
+    assert all(a[1] < b[1] for a, b in zip(cfg, table))
+    for j in (3, 4):
+        ratio = np.mean([r[j] for r in table]) / np.mean([r[j] for r in cfg])
+        assert 1.3 < ratio < 1.7, "the held-out means rise by about half"
+    # the config has the lowest mean validation score; 96 centres and three stages follow by less
+    # than the config's own seed span
+    assert all(mean(cfg) < mean(seeds[k]) for k in variants)
+    for k in ("96 centres", "three stages"):
+        assert mean(seeds[k]) - mean(cfg) < hi - lo, k
+    # the narrow validation set: one stage's held-out Cm spans as with the wide one, to 0.02 %
+    narrow, wide = span(seeds["one stage, the narrow validation set"], 4), span(seeds["one stage"], 4)
+    assert abs(narrow[0] - wide[0]) <= 0.02 and abs(narrow[1] - wide[1]) <= 0.02
 
 
 def test_the_mcalister_states_paragraph_follows_both_mcalister_reports():
@@ -1161,26 +1118,22 @@ def test_where_the_states_rom_misses_follows_section_0_of_reports_stall():
     _check(m.group(5), _value(over.group(3)), "the median Cm shift (ms)")
     # "amplitude, not timing" only while the shifts remove a small part of the error in both channels
     assert ("That error is amplitude, not timing" in para) == (max(_value(over.group(2)), _value(over.group(4))) < 25)
-    row = next(r for r in _table(sec, "| motion | passages") if r["motion"] == "stall_plunge_2hz")
+    # "the exceptions": every motion whose shifts remove 40 % or more of its CN error there (none:
+    # the README says so), and the motion whose shifts remove the most
+    rows = [r for r in _table(sec, "| motion | passages") if r["CN error removed by it"] != "nan"]
+    big = {r["motion"] for r in rows if _value(r["CN error removed by it"]) >= 0.4}
+    if big:
+        exc = para[para.index("The exceptions are in CN") :]
+        assert big == set(re.findall(r"`(stall_[a-z0-9_]+)`", exc)), big
+    else:
+        assert "No motion's CN error there is 40 % timing" in para
+    top = max(rows, key=lambda r: _value(r["CN error removed by it"]))
     m = _find(
-        rf"`stall_plunge_2hz`, where the free run is ({NUM}) ms late in CN and the shift removes ({NUM}) %",
+        rf"the most is `{top['motion']}`, where the free run is ({NUM}) ms (late|early) in CN and the shift removes "
+        rf"({NUM}) %",
         para,
         "README",
     )
-    _check(m.group(1), _value(row["CN shift (ms)"]), "the plunge's CN shift (ms)")
-    _check(m.group(2), 100 * _value(row["CN error removed by it"]), "the plunge's CN timing share (%)")
-    assert _value(row["CN shift (ms)"]) > 0  # "late"
-    # "the exceptions": every motion whose shifts remove 40 % or more of its CN error there, and no other
-    rows = [r for r in _table(sec, "| motion | passages") if r["CN error removed by it"] != "nan"]
-    big = {r["motion"] for r in rows if _value(r["CN error removed by it"]) >= 0.4}
-    exc = para[para.index("The exceptions are in CN") :]
-    assert big == set(re.findall(r"`(stall_[a-z0-9_]+)`", exc)), big
-    assert all(_value(r["CN error removed by it"]) < 0.4 for r in rows if r["motion"] not in big)
-    row = next(r for r in rows if r["motion"] == "stall_gen_schroeder")
-    m = _find(
-        rf"`stall_gen_schroeder`, where the shifts, passage by passage \((\d+) ms on its median passage\), remove ({NUM}) %",
-        exc,
-        "README",
-    )
-    _check(m.group(1), _value(row["CN shift (ms)"]), "the Schroeder sweep's median CN shift (ms)")
-    _check(m.group(2), 100 * _value(row["CN error removed by it"]), "the Schroeder sweep's CN timing share (%)")
+    _check(m.group(1), abs(_value(top["CN shift (ms)"])), "the top motion's CN shift (ms)")
+    assert (m.group(2) == "late") == (_value(top["CN shift (ms)"]) > 0)
+    _check(m.group(3), 100 * _value(top["CN error removed by it"]), "the top motion's CN timing share (%)")

@@ -124,21 +124,40 @@ def test_the_readme_quotes_the_cascade_speed_as_the_benchmarks_have_it():
 
     cas, one = figures("bench_rollout_cascade.txt"), figures("bench_rollout_stall.txt")
     assert f"{cas[0]} against {one[0]} us a step for one maneuver, {cas[1]} against {one[1]} for 64" in para
+    # more or less for one maneuver and for 64, as the figures go
+    more = lambda a, b: "more" if float(a) > float(b) else "less"  # noqa: E731
+    words = f"cost {more(cas[0], one[0])} than the one stage's 600 for one maneuver"
+    if more(cas[1], one[1]) == more(cas[0], one[0]):
+        words += " and for 64 at once"
+    else:
+        words += f" and {more(cas[1], one[1])} for 64 at once"
+    assert words in para, words
+    # rom.predict from the motion
+    pred = [
+        re.search(r"rom\.predict of one maneuver: ([0-9.]+) us", (ROOT / "reports" / n).read_text()).group(1)
+        for n in ("bench_rollout_cascade.txt", "bench_rollout_stall.txt")
+    ]
+    assert f"`rom.predict`, {pred[0]} against {pred[1]};" in para
     # the stepper compiled (where it builds) and on NumPy
     assert f"takes {cas[2]} against {one[2]} us" in para
     assert f"on NumPy, without a compiler, {cas[3]} against {one[3]}" in para
 
 
-def test_stall_physics_is_the_stall_rom_with_the_published_models_states():
+def test_stall_physics_is_the_stall_rom_with_the_states_of_a_fitted_b_l_model():
     from rbfnet import config
 
     stall, phys = config.load(ROOT / "configs" / "stall.yaml"), config.load(ROOT / "configs" / "stall_physics.yaml")
     assert phys["model"]["states"] == "beddoes-leishman-sep-cn" and stall["model"]["states"] is None
+    # the nine constants the built-in level calibrated (rbfnet.aero.beddoes.CALIBRATED_M03), fitted
+    # here on the training loads
+    from rbfnet.aero.beddoes import CALIBRATED_M03
+
+    assert sorted(phys["model"]["states_fit"]) == sorted(CALIBRATED_M03)
     for key in ("training", "condition"):
         assert phys[key] == stall[key], key
     # and anisotropic widths, measured from eight seeds (reports/stall_seeds.md)
     assert phys["model"]["width"] == "dim" and stall["model"]["width"] == "center"
-    same = {"states": None, "n_centers": stall["model"]["n_centers"], "width": "center"}
+    same = {"states": None, "states_fit": [], "n_centers": stall["model"]["n_centers"], "width": "center"}
     assert {**phys["model"], **same} == stall["model"]
     # and two stages, validated across the stall envelope: its data differ in the validation set alone
     assert {**phys["data"], "validation": stall["data"]["validation"]} == stall["data"]
@@ -197,11 +216,21 @@ def test_stall_physics_centres_are_the_best_on_validation_of_the_states_peers_re
     k = phys["model"]["n_centers"]
     assert phys["fusion"]["stages"] == 2 and str(k) in eligible
     if k != int(best):
-        # another size kept only while one fit of the best lies within what the seed moves the
-        # config's own score (reports/stall_seeds.md), and the comment says so
-        val = [r[1] for r in seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())["the config"]]
-        assert min(val) <= float(eligible[best]) <= max(val) and min(val) <= float(eligible[str(k)]) <= max(val)
-        assert f"{best} scores lower by less than the seed moves {k}" in _comments("stall_physics.yaml")
+        # another size kept only where the seed study (reports/stall_seeds.md) has the best one as a
+        # variant whose mean validation score over the seeds is not lower than the config's, and
+        # the comment says so
+        seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
+        mean = lambda label: round(float(np.mean([r[1] for r in seeds[label]])), 6)  # noqa: E731
+        variant = f"{best} centres"
+        assert variant in seeds and mean(variant) >= mean("the config"), "the seeds do not back the kept size"
+        said = (
+            f"from the same 8 seeds {best} scored a mean of {mean(variant):g} against {k}'s {mean('the config'):g} "
+            f"(variant {variant} of reports/stall_seeds.md)"
+        )
+        assert said in _comments("stall_physics.yaml")
+        assert f"{best} scores lower in one fit by less than the seed moves {k}" in _comments("stall_physics.yaml")
+        val = [r[1] for r in seeds["the config"]]
+        assert float(eligible[str(k)]) - float(eligible[best]) < max(val) - min(val)
     assert f"| rbfnet (2 x {best} centres) (chosen) |" in report
     assert f"no more than {budget} Gaussians a step" in " ".join(report.split())
 
@@ -275,3 +304,27 @@ def test_stall_physics_state_model_is_the_best_of_the_seed_studys_three_on_valid
     val = lambda xs: round(float(np.mean(xs)), 6)  # noqa: E731
     assert val(cfg) < min(val(three), val(four)), "the state model is kept for the lowest mean validation score"
     assert [float(x) for x in m.group(3, 4, 6)] == [val(cfg), val(three), val(four)]
+
+
+def test_stall_physics_fits_its_state_constants_for_a_lower_validation_score_from_every_seed():
+    # the config's comment on model.states_fit against reports/stall_seeds.md's seed-by-seed lines:
+    # the config (the nine constants fitted) and its variant with the published table
+    text = _comments("stall_physics.yaml")
+    num = r"\d+(?:\.\d+)?"
+    m = re.search(
+        rf"lower on validation than the published constants on (\d) of (\d) seeds \(mean ({num}) against ({num})\) "
+        rf"and held the held-out mean CN at ({num})-({num}) % against ({num})-({num}) %, Cm at ({num})-({num}) % "
+        rf"against ({num})-({num}) % \(variant the published constants of reports/stall_seeds\.md\)",
+        text,
+    )
+    assert m, "the config's comment on its fitted constants"
+    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
+    fit, table = seeds["the config"], seeds["the published constants"]
+    assert len(fit) == len(table) == int(m.group(2)) == 8
+    assert sum(a[1] < b[1] for a, b in zip(fit, table)) == int(m.group(1))
+    val = lambda rows: round(float(np.mean([r[1] for r in rows])), 6)  # noqa: E731
+    assert val(fit) < val(table), "the constants are fitted for a lower mean validation score"
+    assert [float(x) for x in m.group(3, 4)] == [val(fit), val(table)]
+    span = lambda rows, j: [min(r[j] for r in rows), max(r[j] for r in rows)]  # noqa: E731
+    assert [float(x) for x in m.group(5, 6, 7, 8)] == span(fit, 3) + span(table, 3)
+    assert [float(x) for x in m.group(9, 10, 11, 12)] == span(fit, 4) + span(table, 4)

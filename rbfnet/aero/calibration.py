@@ -17,18 +17,19 @@ the model computes: CN, Cm, CL, CD, CC), range_o the training span of output o. 
 constants (k0 ... k2, x_v, cm0: the centre of pressure) change no state, but fitting them with the
 others keeps the moment's mismatch from bending the time constants.
 
-The chain switches (stall onset, the vortex's release, the sigma1 and sigma3 cases), so the cost is
-piecewise smooth in c and finite-difference gradients mislead: the search is Powell's
-derivative-free method (scipy ``minimize``), started from the published table, each positive
-constant searched in log c within a factor of 10 of it. It is deterministic, so each stage of a
-cascade fitted on the same histories gets the same constants. At most ``max_evaluations``
-simulations of the training motions: about 40 s for configs/stall_physics.yaml's fourteen
-maneuvers (one simulation of all of them takes about 20 ms with the Python chain).
+The chain switches (stall onset, the vortex's release, the sigma1 and sigma3 cases), so the cost
+has local minima a line search falls into (a vortex timed one passage off). The search starts from
+the published table and sweeps a grid one constant at a time around the best point so far (log c
+within a factor of 3, then 1.6, 1.25, 1.1 and 1.04; 11 points each), then polishes the best point
+by Nelder-Mead, each positive constant kept within a factor of 10 of the table; at most ``max_evaluations`` simulations of the training motions. It is deterministic,
+and a process keeps each fit it made (keyed by the histories and the settings), so the seeds of a
+study and the stages of a cascade pay for one. About 20 s for configs/stall_physics.yaml's
+fourteen maneuvers (reports/stall_seeds.md: its first seed's fit against the next ones').
 
-The fitted constants are not the data's own where the data come from a finer simulation step or
-another model: they are those of the chain *at the ROM step* that best explains the loads (on
-configs/stall_physics.yaml's data, simulated at a finer step than the ROM's, they fit the loads
-closer than the truth's own constants run at the ROM step).
+One set of constants holds at every Mach number of the histories (each simulated at its own
+condition). The fitted constants are not the data's own where the data come from a finer
+simulation step or another model: they are those of the chain *at the ROM step* that explain the
+loads best.
 """
 
 from __future__ import annotations

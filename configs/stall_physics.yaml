@@ -15,7 +15,9 @@ data:
   validation:
     - model: beddoes-leishman
       # six maneuvers across the stall envelope: with the three of stall_validation.yaml (two of them
-      # peak below 14 deg) the kept ROM's Cm was a lottery of the seed (reports/stall_seeds.md)
+      # peak below 14 deg) and the printed table's states the kept ROM's Cm was a lottery of the seed
+      # (reports/stall_seeds.md at cfe61ab); with the fitted constants one stage holds the same
+      # held-out Cm with either set (variant one stage, the narrow validation set)
       maneuvers: maneuvers/stall_validation_wide.yaml
   test:
     - model: beddoes-leishman
@@ -52,7 +54,8 @@ model:
   # scales unlike the lags'): from the same 8 seeds it scored lower on validation than one width per
   # centre on 3 of 8 (mean 0.006979 against 0.007029) and held the held-out Cm at 0.68-0.77 % against
   # 0.70-0.76 % (variant one width per centre of reports/stall_seeds.md): with the published
-  # constants it was lower on 8 of 8; with the fitted ones the two are within the seed spread
+  # constants it was lower on 8 of 8 (the report at cfe61ab); with the fitted ones the two are
+  # within the seed spread
   width: dim
 training:
   width_scale: 1.5        # narrower than the default: the vortex loads are sharp

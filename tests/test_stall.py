@@ -240,18 +240,26 @@ def _comments(name: str) -> str:
     return " ".join(ln.strip().lstrip("#").strip() for ln in (ROOT / "configs" / name).read_text().splitlines())
 
 
+#: a number as the config comments write it
+_NUM = r"\d+(?:\.\d+)?"
+
+
+def _comment_against_seeds(pattern: str, what: str):
+    """(match of ``pattern`` in configs/stall_physics.yaml's comments, reports/stall_seeds.md's seed lines)."""
+    m = re.search(pattern, _comments("stall_physics.yaml"))
+    assert m, f"the config's comment on {what}"
+    return m, seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
+
+
 def test_stall_physics_widths_are_the_better_of_the_seed_studys_two_on_validation():
     # the config's comment on model.width against reports/stall_seeds.md's seed-by-seed lines: the
     # config (one width per centre and input channel) and its variant with one width per centre
-    text = _comments("stall_physics.yaml")
-    num = r"\d+(?:\.\d+)?"
-    m = re.search(
+    num = _NUM
+    m, seeds = _comment_against_seeds(
         rf"one width per centre on (\d) of (\d) \(mean ({num}) against ({num})\) and held the held-out Cm at "
         rf"({num})-({num}) % against ({num})-({num}) % \(variant one width per centre of reports/stall_seeds\.md\)",
-        text,
+        "its widths",
     )
-    assert m, "the config's comment on its widths"
-    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
     seeds = {label: [(r[1], r[4]) for r in seeds[label]] for label in ("the config", "one width per centre")}
     dim, iso = seeds["the config"], seeds["one width per centre"]
     assert len(dim) == len(iso) == int(m.group(2)) == 8
@@ -287,15 +295,12 @@ def test_the_stall_studys_vortex_timing_finds_a_known_shift_and_no_shift_in_ampl
 def test_stall_physics_state_model_is_the_best_of_the_seed_studys_three_on_validation():
     # the config's comment on model.states against reports/stall_seeds.md's seed-by-seed lines: the
     # config (f'', tau_v, CN_v, f', CN') and its variants with the first three and the first four
-    text = _comments("stall_physics.yaml")
-    num = r"\d+(?:\.\d+)?"
-    m = re.search(
+    num = _NUM
+    m, seeds = _comment_against_seeds(
         rf"lower on validation than f'', tau_v, CN_v alone on (\d) of (\d) seeds \(mean ({num}) against ({num})\) "
         rf"and than f' without CN' on (\d) of 8 \(mean ({num})\)",
-        text,
+        "its states",
     )
-    assert m, "the config's comment on its states"
-    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
     labels = ("the config", "the states of beddoes-leishman", "the states of beddoes-leishman-sep")
     cfg, three, four = ([r[1] for r in seeds[label]] for label in labels)
     assert len(cfg) == len(three) == len(four) == int(m.group(2)) == 8
@@ -309,16 +314,13 @@ def test_stall_physics_state_model_is_the_best_of_the_seed_studys_three_on_valid
 def test_stall_physics_fits_its_state_constants_for_a_lower_validation_score_from_every_seed():
     # the config's comment on model.states_fit against reports/stall_seeds.md's seed-by-seed lines:
     # the config (the nine constants fitted) and its variant with the published table
-    text = _comments("stall_physics.yaml")
-    num = r"\d+(?:\.\d+)?"
-    m = re.search(
+    num = _NUM
+    m, seeds = _comment_against_seeds(
         rf"lower on validation than the published constants on (\d) of (\d) seeds \(mean ({num}) against ({num})\) "
         rf"and held the held-out mean CN at ({num})-({num}) % against ({num})-({num}) %, Cm at ({num})-({num}) % "
         rf"against ({num})-({num}) % \(variant the published constants of reports/stall_seeds\.md\)",
-        text,
+        "its fitted constants",
     )
-    assert m, "the config's comment on its fitted constants"
-    seeds = seed_lists((ROOT / "reports" / "stall_seeds.md").read_text())
     fit, table = seeds["the config"], seeds["the published constants"]
     assert len(fit) == len(table) == int(m.group(2)) == 8
     assert sum(a[1] < b[1] for a, b in zip(fit, table)) == int(m.group(1))
